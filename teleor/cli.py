@@ -1,0 +1,134 @@
+"""The ``teleor`` command line: a thin layer over the library.
+
+Exit codes: 0 success, 1 the input has errors, 2 a usage error, 3 an internal error (a bug
+in teleor, reported as such rather than as a traceback).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import sys
+from pathlib import Path
+from typing import Sequence, TextIO
+
+from teleor import __version__
+from teleor.diagnostics import Diagnostic, render_text
+from teleor.lang import parser, printer
+
+
+def _emit(diags: Sequence[Diagnostic], source: str | None, out: TextIO) -> None:
+    for diag in diags:
+        print(render_text(diag, source), file=out)
+
+
+_TELEOR1 = re.compile(r"^(def|tel_percept|tel_action|tel_start|tel_atomic|tel)\b", re.MULTILINE)
+
+
+def guess_dialect(path: str, text: str) -> str:
+    """The dialect a file is written in: ``.qlg`` files and files that use TeleoR 1.0's
+    declaration keywords are ``teleor1``; everything else is ``paper``."""
+    if path.endswith(".qlg") or _TELEOR1.search(text):
+        return "teleor1"
+    return "paper"
+
+
+def cmd_parse(args: argparse.Namespace) -> int:
+    status = 0
+    report = []
+    for path in args.files:
+        result = parser.parse_file(path)
+        errors = [x for x in result.diagnostics if x.is_error]
+        if errors:
+            status = 1
+        if args.format == "json":
+            report.append({"file": path, "ok": not errors, "items": len(result.program.items),
+                           "diagnostics": [x.to_json() for x in result.diagnostics]})
+            continue
+        if errors:
+            _emit(result.diagnostics, result.source, sys.stdout)
+            print(f"{path}  failed  {len(errors)} error{'s' if len(errors) != 1 else ''}")
+        else:
+            _emit(result.diagnostics, result.source, sys.stdout)
+            n = len(result.program.items)
+            print(f"{path}  ok  {n} item{'s' if n != 1 else ''}")
+    if args.format == "json":
+        print(json.dumps(report, indent=2))
+    return status
+
+
+def cmd_fmt(args: argparse.Namespace) -> int:
+    status = 0
+    for path in args.files:
+        result = parser.parse_file(path)
+        errors = [x for x in result.diagnostics if x.is_error]
+        if errors:
+            _emit(result.diagnostics, result.source, sys.stderr)
+            print(f"{path}: not formatted: fix the errors above first", file=sys.stderr)
+            status = 1
+            continue
+        dialect = args.dialect or guess_dialect(path, result.source)
+        text = printer.print_program(result.program, dialect)
+        if args.check:
+            if text != result.source:
+                print(f"{path}: would be reformatted")
+                status = 1
+        elif args.in_place:
+            if text != result.source:
+                Path(path).write_text(text, encoding="utf-8")
+                print(f"{path}: reformatted ({dialect})", file=sys.stderr)
+        else:
+            sys.stdout.write(text)
+    return status
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(
+        prog="teleor",
+        description="TeleoR teleo-reactive programs: parse, format and check them.")
+    ap.add_argument("--version", action="version", version=f"teleor {__version__}")
+    sub = ap.add_subparsers(dest="command", metavar="COMMAND")
+    sub.required = True
+
+    p = sub.add_parser("parse", help="parse programs and report syntax errors",
+                       description="Parse each FILE (either dialect); print `FILE  ok  N items` "
+                                   "or its diagnostics.  Exit 1 if any file has errors.")
+    p.add_argument("files", nargs="+", metavar="FILE")
+    p.add_argument("--format", choices=("text", "json"), default="text")
+    p.set_defaults(func=cmd_parse)
+
+    f = sub.add_parser("fmt", help="print programs in canonical form",
+                       description="Print each FILE in canonical form, comments kept.  The "
+                                   "dialect defaults to the file's own.")
+    f.add_argument("files", nargs="+", metavar="FILE")
+    f.add_argument("--dialect", choices=printer.DIALECTS,
+                   help="spell the output as the paper (`paper`) or TeleoR 1.0 (`teleor1`)")
+    g = f.add_mutually_exclusive_group()
+    g.add_argument("--in-place", "-i", action="store_true", help="rewrite the files")
+    g.add_argument("--check", action="store_true",
+                   help="exit 1 if any file is not in canonical form; change nothing")
+    f.set_defaults(func=cmd_fmt)
+    return ap
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    sys.setrecursionlimit(max(sys.getrecursionlimit(), 10000))
+    ap = build_parser()
+    args = ap.parse_args(argv)
+    try:
+        return int(args.func(args))
+    except KeyboardInterrupt:
+        print("teleor: interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:
+        return 0
+    except Exception as err:  # a bug in teleor: say so plainly, not with a traceback
+        print(f"teleor: internal error: {type(err).__name__}: {err}\n"
+              "This is a bug in teleor; please report it with the input that caused it.",
+              file=sys.stderr)
+        return 3
+
+
+if __name__ == "__main__":
+    sys.exit(main())

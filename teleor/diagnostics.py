@@ -1,0 +1,177 @@
+"""Positions, error codes and diagnostics shared by every stage.
+
+A :class:`Span` is 0-based inside the program and printed 1-based.  Every error the
+tool reports is a :class:`Diagnostic` carrying a registered :class:`ErrorCode`; the
+renderers turn diagnostics into ``file:line:col: error: message  [code]`` text with
+the source line and a ``^~~~`` marker, or into JSON.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from enum import Enum
+from typing import Iterable, Sequence
+
+
+@dataclass(frozen=True, slots=True)
+class Span:
+    """A region of a source file: 0-based lines and columns, end exclusive."""
+
+    line: int
+    column: int
+    end_line: int
+    end_column: int
+
+    @staticmethod
+    def point(line: int, column: int) -> "Span":
+        return Span(line, column, line, column + 1)
+
+    def to(self, other: "Span") -> "Span":
+        """The span from the start of ``self`` to the end of ``other``."""
+        return Span(self.line, self.column, other.end_line, other.end_column)
+
+    def __str__(self) -> str:
+        return f"{self.line + 1}:{self.column + 1}"
+
+
+NO_SPAN = Span(0, 0, 0, 0)
+
+
+class Severity(str, Enum):
+    ERROR = "error"
+    WARNING = "warning"
+    NOTE = "note"
+
+
+@dataclass(frozen=True, slots=True)
+class ErrorCode:
+    """A registered diagnostic code: short kebab-case name and a one-line description."""
+
+    code: str
+    description: str
+    category: str
+
+    def __str__(self) -> str:
+        return self.code
+
+
+REGISTRY: dict[str, ErrorCode] = {}
+
+
+def register(code: str, description: str, category: str) -> ErrorCode:
+    if code in REGISTRY:
+        raise ValueError(f"error code {code!r} registered twice")
+    ec = ErrorCode(code, description, category)
+    REGISTRY[code] = ec
+    return ec
+
+
+# ---- input and syntax -------------------------------------------------------------
+FILE_UNREADABLE = register("file-unreadable", "The file cannot be read", "input")
+NOT_UTF8 = register("not-utf8", "The file is not valid UTF-8 text", "input")
+BINARY_FILE = register("binary-file", "The file contains NUL bytes: it is not a program", "input")
+SYNTAX = register("syntax", "The text does not follow the grammar", "syntax")
+UNEXPECTED_CHAR = register("unexpected-char", "A character that cannot start any token", "syntax")
+UNTERMINATED_STRING = register("unterminated-string", "A string or quoted atom is not closed", "syntax")
+UNTERMINATED_COMMENT = register("unterminated-comment", "A /* comment is not closed", "syntax")
+UNCLOSED_BRACKET = register("unclosed-bracket", "An opening bracket has no matching close", "syntax")
+UNMATCHED_BRACKET = register("unmatched-bracket", "A closing bracket has no matching open", "syntax")
+MISSING_ARROW = register("missing-arrow", "A rule has no `~>` after its guard", "syntax")
+TOO_DEEP = register("too-deep", "Terms or brackets nested beyond the supported depth", "syntax")
+BAD_CONDITION = register("bad-condition", "An expression is used where a condition is needed", "syntax")
+BAD_TERM = register("bad-term", "A condition is used where a term is needed", "syntax")
+BAD_ACTION = register("bad-action", "Something that is not an action in an action position", "syntax")
+BAD_INHIBITION = register("bad-inhibition", "A while/until/commit_while part is repeated or empty", "syntax")
+BAD_TYPE = register("bad-type", "A malformed type expression or declaration", "syntax")
+BAD_HEAD = register("bad-head", "A rule, procedure or declaration head that is not a name or call", "syntax")
+BAD_REPEAT = register("bad-repeat", "wait ... repeat N with N outside 1..5", "syntax")
+
+
+@dataclass(frozen=True, slots=True)
+class Diagnostic:
+    code: ErrorCode
+    severity: Severity
+    span: Span
+    message: str
+    file: str = "<input>"
+    notes: tuple[str, ...] = field(default=())
+
+    @staticmethod
+    def error(code: ErrorCode, span: Span, message: str, file: str = "<input>",
+              notes: Sequence[str] = ()) -> "Diagnostic":
+        return Diagnostic(code, Severity.ERROR, span, message, file, tuple(notes))
+
+    @staticmethod
+    def warning(code: ErrorCode, span: Span, message: str, file: str = "<input>",
+                notes: Sequence[str] = ()) -> "Diagnostic":
+        return Diagnostic(code, Severity.WARNING, span, message, file, tuple(notes))
+
+    def in_file(self, file: str) -> "Diagnostic":
+        return Diagnostic(self.code, self.severity, self.span, self.message, file, self.notes)
+
+    @property
+    def is_error(self) -> bool:
+        return self.severity is Severity.ERROR
+
+    def to_json(self) -> dict[str, object]:
+        return {
+            "file": self.file,
+            "line": self.span.line + 1,
+            "column": self.span.column + 1,
+            "end_line": self.span.end_line + 1,
+            "end_column": self.span.end_column + 1,
+            "severity": self.severity.value,
+            "code": self.code.code,
+            "message": self.message,
+            "notes": list(self.notes),
+        }
+
+
+class DiagnosticError(Exception):
+    """Raised inside a stage to abort with one or more diagnostics (never escapes the CLI)."""
+
+    def __init__(self, diagnostics: Sequence[Diagnostic]) -> None:
+        super().__init__("; ".join(d.message for d in diagnostics))
+        self.diagnostics = tuple(diagnostics)
+
+
+_MAX_SHOWN_LINE = 200
+
+
+def _display_line(line: str) -> str:
+    """Tabs become single spaces so the caret lines up; control characters become '?'."""
+    out = []
+    for ch in line[:_MAX_SHOWN_LINE]:
+        if ch == "\t":
+            out.append(" ")
+        elif ch < " " or ch == "\x7f":
+            out.append("?")
+        else:
+            out.append(ch)
+    return "".join(out)
+
+
+def render_text(diag: Diagnostic, source: str | None) -> str:
+    """``file:line:col: severity: message  [code]`` plus the source line and a marker."""
+    head = (f"{diag.file}:{diag.span.line + 1}:{diag.span.column + 1}: "
+            f"{diag.severity.value}: {diag.message}  [{diag.code.code}]")
+    parts = [head]
+    if source is not None:
+        lines = source.splitlines()
+        if 0 <= diag.span.line < len(lines):
+            text = _display_line(lines[diag.span.line])
+            col = min(diag.span.column, len(text))
+            if diag.span.end_line == diag.span.line:
+                width = max(1, min(diag.span.end_column, len(text)) - col)
+            else:
+                width = max(1, len(text) - col)
+            parts.append("    " + text)
+            parts.append("    " + " " * col + "^" + "~" * (width - 1))
+    for note in diag.notes:
+        parts.append(f"    note: {note}")
+    return "\n".join(parts)
+
+
+def render_json(diags: Iterable[Diagnostic]) -> str:
+    return json.dumps([d.to_json() for d in diags], indent=2)

@@ -1,0 +1,391 @@
+"""The TeleoR abstract syntax tree: one tree for both dialects.
+
+Every node is a frozen, slotted dataclass whose last field is its :class:`Span`.  Spans
+take no part in equality, so ``parse(print(ast)) == ast`` compares structure only.
+Later passes never mutate nodes; they keep their results in side tables.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Union
+
+from teleor.diagnostics import NO_SPAN, Span
+
+
+def _span() -> Span:
+    return field(default=NO_SPAN, compare=False, repr=False)
+
+
+# ---------------------------------------------------------------- terms / expressions
+@dataclass(frozen=True, slots=True)
+class Var:
+    """A variable; ``_`` is anonymous (each occurrence a fresh variable)."""
+    name: str
+    span: Span = _span()
+
+
+@dataclass(frozen=True, slots=True)
+class Atom:
+    name: str
+    span: Span = _span()
+
+
+@dataclass(frozen=True, slots=True)
+class Num:
+    value: int | float
+    span: Span = _span()
+
+
+@dataclass(frozen=True, slots=True)
+class Str:
+    value: str
+    span: Span = _span()
+
+
+@dataclass(frozen=True, slots=True)
+class Call:
+    """A compound term, or a call of a relation, function, action or procedure."""
+    name: str
+    args: tuple["Expr", ...]
+    span: Span = _span()
+
+
+@dataclass(frozen=True, slots=True)
+class ListExpr:
+    """``[a, b]``, ``[H, ..T]`` / ``[H | T]``; the open form ``[B, ..]`` has tail ``Var('_')``."""
+    items: tuple["Expr", ...]
+    tail: "Expr | None" = None
+    span: Span = _span()
+
+
+@dataclass(frozen=True, slots=True)
+class TupleExpr:
+    items: tuple["Expr", ...]
+    span: Span = _span()
+
+
+@dataclass(frozen=True, slots=True)
+class BinOp:
+    """Arithmetic ``+ - * / mod``, list append ``<>`` and string ``++``."""
+    op: str
+    left: "Expr"
+    right: "Expr"
+    span: Span = _span()
+
+
+@dataclass(frozen=True, slots=True)
+class Neg:
+    operand: "Expr"
+    span: Span = _span()
+
+
+@dataclass(frozen=True, slots=True)
+class GlobalRef:
+    """``$name``: the current value of a global number."""
+    name: str
+    span: Span = _span()
+
+
+@dataclass(frozen=True, slots=True)
+class Handle:
+    """An agent address ``name@host`` or ``thread:name@host``."""
+    name: str
+    host: str
+    thread: str | None = None
+    span: Span = _span()
+
+
+@dataclass(frozen=True, slots=True)
+class Comprehension:
+    """``[Template :: Cond]``: the list of Template for every answer of Cond."""
+    template: "Expr"
+    cond: "Cond"
+    span: Span = _span()
+
+
+Expr = Union[Var, Atom, Num, Str, Call, ListExpr, TupleExpr, BinOp, Neg, GlobalRef, Handle,
+             Comprehension]
+
+
+# ---------------------------------------------------------------- conditions
+@dataclass(frozen=True, slots=True)
+class Conj:
+    items: tuple["Cond", ...]
+    span: Span = _span()
+
+
+@dataclass(frozen=True, slots=True)
+class Not:
+    cond: "Cond"
+    span: Span = _span()
+
+
+@dataclass(frozen=True, slots=True)
+class Once:
+    cond: "Cond"
+    span: Span = _span()
+
+
+@dataclass(frozen=True, slots=True)
+class NotExists:
+    vars: tuple[Var, ...]
+    cond: "Cond"
+    span: Span = _span()
+
+
+@dataclass(frozen=True, slots=True)
+class Forall:
+    """``forall X (C1 => C2)``."""
+    vars: tuple[Var, ...]
+    cond: "Cond"
+    then: "Cond"
+    span: Span = _span()
+
+
+COMPARISON_OPS = ("=", "\\=", "==", "\\==", "<", "=<", ">", ">=", "in")
+
+
+@dataclass(frozen=True, slots=True)
+class Compare:
+    """``=``, ``\\=``, ``==``, ``\\==``, ``<``, ``=<``, ``>``, ``>=`` and ``X in List``."""
+    op: str
+    left: Expr
+    right: Expr
+    span: Span = _span()
+
+
+# A call, an atom (``true``, ``false``, a 0-ary relation) or a variable bound to a query.
+Cond = Union[Conj, Not, Once, NotExists, Forall, Compare, Call, Atom, Var]
+
+
+# ---------------------------------------------------------------- types
+@dataclass(frozen=True, slots=True)
+class TypeName:
+    name: str
+    span: Span = _span()
+
+
+@dataclass(frozen=True, slots=True)
+class TypeApp:
+    """``list(T)`` (also spelt ``[T]``), or a constructor alternative ``newTower(list(block))``."""
+    name: str
+    args: tuple["TypeExpr", ...]
+    span: Span = _span()
+
+
+@dataclass(frozen=True, slots=True)
+class TupleType:
+    items: tuple["TypeExpr", ...]
+    span: Span = _span()
+
+
+TypeExpr = Union[TypeName, TypeApp, TupleType]
+
+MODES = ("!", "?", "??")
+
+
+@dataclass(frozen=True, slots=True)
+class ArgType:
+    """An argument type with its mode: ``!`` (ground input, the default), ``?``, ``??``."""
+    type: TypeExpr
+    mode: str = "!"
+    explicit_mode: bool = False
+    span: Span = _span()
+
+
+@dataclass(frozen=True, slots=True)
+class Range:
+    lo: int
+    hi: int
+    span: Span = _span()
+
+
+@dataclass(frozen=True, slots=True)
+class Alternatives:
+    """``a | b(t) | c`` / ``t1 || t2``: atoms, constructors and (resolved later) type names."""
+    items: tuple[TypeExpr, ...]
+    span: Span = _span()
+
+
+# ---------------------------------------------------------------- program items
+@dataclass(frozen=True, slots=True)
+class TypeDef:
+    """``def name ::= body`` / ``name ::= body``; ``resource a | b`` is ``TypeDef('resource', ...)``."""
+    name: str
+    body: Range | Alternatives
+    span: Span = _span()
+
+
+DECL_KINDS = ("percept", "durative", "discrete", "tel", "tel_start", "tel_atomic",
+              "rel", "fun", "act", "dyn")
+
+
+@dataclass(frozen=True, slots=True)
+class Decl:
+    """A declaration of one name.  ``params`` is ``None`` for the paper's bare
+    ``task_atomic p`` whose type line is elsewhere in the file."""
+    kind: str
+    name: str
+    params: tuple[ArgType, ...] | None
+    result: TypeExpr | None = None
+    span: Span = _span()
+
+
+@dataclass(frozen=True, slots=True)
+class GlobalDecl:
+    """``int collected := 0``."""
+    type: str
+    name: str
+    init: Expr
+    span: Span = _span()
+
+
+@dataclass(frozen=True, slots=True)
+class RelRule:
+    """A relation fact or rule: ``Head``, ``Head <= Body``, ``Head :: Test <= Body``."""
+    head: Call | Atom
+    commit: Cond | None
+    body: Cond | None
+    span: Span = _span()
+
+
+@dataclass(frozen=True, slots=True)
+class FunRule:
+    """``Head -> Expr`` or ``Head :: Guard -> Expr``."""
+    head: Call | Atom
+    guard: Cond | None
+    result: Expr
+    span: Span = _span()
+
+
+# ---------------------------------------------------------------- actions
+@dataclass(frozen=True, slots=True)
+class Send:
+    """``Msg to Handle``."""
+    message: Expr
+    to: Expr
+    span: Span = _span()
+
+
+GLOBAL_OPS = (":=", "+:=", "-:=")
+
+
+@dataclass(frozen=True, slots=True)
+class GlobalUpdate:
+    name: str
+    op: str
+    value: Expr
+    span: Span = _span()
+
+
+@dataclass(frozen=True, slots=True)
+class ForallAct:
+    """``forall X {Cond ~> Acts}``: do Acts for every answer of Cond."""
+    vars: tuple[Var, ...]
+    cond: Cond
+    actions: tuple["Action", ...]
+    span: Span = _span()
+
+
+# A call of an action rule or built-in action, or a robot action / procedure call term.
+Action = Union[Send, GlobalUpdate, ForallAct, Call, Atom, Var]
+
+
+@dataclass(frozen=True, slots=True)
+class ActRule:
+    """A QuLog action rule: ``Head ~> A1 ; A2`` or ``Head :: Guard ~> A1 ; A2``."""
+    head: Call | Atom
+    guard: Cond | None
+    actions: tuple[Action, ...]
+    span: Span = _span()
+
+
+# ---------------------------------------------------------------- TeleoR procedures
+@dataclass(frozen=True, slots=True)
+class Inhibit:
+    """A ``while``/``or_while``, ``until`` or ``commit_while`` part, with its ``min`` time."""
+    cond: Cond | None
+    min_time: Expr | None = None
+    span: Span = _span()
+
+
+@dataclass(frozen=True, slots=True)
+class Actions:
+    """``()``, one action (a robot action or a procedure call), or a parallel tuple."""
+    items: tuple[Expr, ...]
+    span: Span = _span()
+
+
+@dataclass(frozen=True, slots=True)
+class TimedStep:
+    actions: tuple[Expr, ...]
+    time: Expr | None
+    span: Span = _span()
+
+
+@dataclass(frozen=True, slots=True)
+class TimedSeq:
+    """``A1 for T1; A2 for T2`` / ``[A1:T1, A2:T2]``; the last step may be untimed."""
+    steps: tuple[TimedStep, ...]
+    span: Span = _span()
+
+
+@dataclass(frozen=True, slots=True)
+class WaitRepeat:
+    """``Action wait T repeat N``."""
+    actions: tuple[Expr, ...]
+    wait: Expr
+    repeat: Expr
+    span: Span = _span()
+
+
+RHS = Union[Actions, TimedSeq, WaitRepeat]
+
+
+@dataclass(frozen=True, slots=True)
+class TRRule:
+    """``Guard [while W [min T]] [until U [min T]] [commit_while C [min_time T]] ~> RHS [++ Aux]``.
+
+    The TeleoR 1.0 ``or_while`` is ``while_`` and ``min_time`` is ``min``; ``~+> Acts`` is
+    ``~> () ++ Acts``; message sends written among the actions are auxiliary actions.
+    """
+    guard: Cond
+    rhs: RHS
+    aux: tuple[Action, ...] = ()
+    while_: Inhibit | None = None
+    until: Inhibit | None = None
+    commit_while: Inhibit | None = None
+    span: Span = _span()
+
+
+@dataclass(frozen=True, slots=True)
+class Procedure:
+    head: Call | Atom
+    rules: tuple[TRRule, ...]
+    span: Span = _span()
+
+
+@dataclass(frozen=True, slots=True)
+class Directive:
+    """``?- A1 ; A2``: actions run when the program is loaded."""
+    actions: tuple[Action, ...]
+    span: Span = _span()
+
+
+Item = Union[TypeDef, Decl, GlobalDecl, RelRule, FunRule, ActRule, Procedure, Directive]
+
+
+@dataclass(frozen=True, slots=True)
+class Comment:
+    """A comment (or a ``>>>``/``<<<`` marker line), kept so that ``fmt`` loses nothing."""
+    text: str
+    line: int
+    own_line: bool
+
+
+@dataclass(frozen=True, slots=True)
+class Program:
+    items: tuple[Item, ...]
+    comments: tuple[Comment, ...] = field(default=(), compare=False, repr=False)
+    path: str = field(default="<input>", compare=False, repr=False)

@@ -1,0 +1,160 @@
+"""The layout rule: cut program text into items before the grammar sees it.
+
+A program item starts in column 0; continuation lines are indented; a full stop at the end
+of an item is optional.  Inside ``{ ... }`` nothing starts an item, so procedure rules may
+begin in any column.  This pass also keeps every comment (and ``>>>``/``<<<`` marker line)
+so that ``teleor fmt`` loses nothing, and it finds the lexical faults that a user should
+hear about in their own words: unterminated strings and comments, brackets that are never
+closed or never opened, and nesting too deep to be a real program.
+
+It is one regular-expression sweep over the text, so a 50 MB file is cut in seconds.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass, field
+
+from teleor import diagnostics as d
+from teleor.diagnostics import Diagnostic, Span
+from teleor.lang.ast import Comment
+
+MAX_DEPTH = 100
+"""Brackets nested deeper than this are reported as ``too-deep`` (no real program comes near)."""
+
+_SCAN = re.compile(
+    r"""
+     (?P<marker>^[ \t]*(?:>>>|<<<)[^\n]*)
+    |(?P<lc>%[^\n]*)
+    |(?P<bc>/\*.*?\*/)
+    |(?P<bcu>/\*)
+    |(?P<str>"(?:\\.|[^"\\\n])*")
+    |(?P<stru>"(?:\\.|[^"\\\n])*)
+    |(?P<qa>'(?:\\.|[^'\\\n])*')
+    |(?P<qau>'(?:\\.|[^'\\\n])*)
+    |(?P<open>[(\[{])
+    |(?P<close>[)\]}])
+    |(?P<dots>\.\.)
+    |(?P<stop>\.(?=[ \t\r\f\n%]|\Z))
+    |(?P<nl>\n)
+    |(?P<word>[^ \t\r\f\n%/"'()\[\]{}.]+|[/.])
+    """,
+    re.VERBOSE | re.DOTALL | re.MULTILINE,
+)
+
+_CLOSER = {"(": ")", "[": "]", "{": "}"}
+
+
+@dataclass(slots=True)
+class ItemText:
+    """One program item: ``text[start:end]``, starting at (0-based) ``line``, ``column``."""
+
+    start: int
+    end: int
+    line: int
+    column: int
+    unclosed: list[tuple[str, Span]] = field(default_factory=list)
+    last: Span | None = None  # the item's last character that is not a comment
+    failed: bool = False  # a lexical error was already reported for this item
+
+
+@dataclass(slots=True)
+class Layout:
+    items: list[ItemText]
+    comments: list[Comment]
+    diagnostics: list[Diagnostic]
+
+
+def split_items(text: str, file: str = "<input>") -> Layout:
+    """Cut ``text`` into program items, collecting comments and lexical errors."""
+    items: list[ItemText] = []
+    comments: list[Comment] = []
+    diags: list[Diagnostic] = []
+    line = 0
+    line_start = 0  # offset of the current line's first character
+    cur: ItemText | None = None
+    stack: list[tuple[str, Span]] = []
+    last_code_line = -1  # the last line on which a token (not a comment) was seen
+
+    def close_item(end: int) -> None:
+        nonlocal cur, stack
+        if cur is not None:
+            cur.end = end
+            cur.unclosed = list(stack)
+            items.append(cur)
+        cur = None
+        stack = []
+
+    for m in _SCAN.finditer(text):
+        kind = m.lastgroup
+        pos = m.start()
+        col = pos - line_start
+        if kind == "nl":
+            line += 1
+            line_start = pos + 1
+            continue
+        if kind == "marker" or kind == "lc":
+            comments.append(Comment(m.group().strip(), line, last_code_line != line))
+            continue
+        if kind == "bc":
+            body = m.group()
+            comments.append(Comment(body, line, last_code_line != line))
+            nls = body.count("\n")
+            if nls:
+                line += nls
+                line_start = pos + body.rfind("\n") + 1
+            continue
+        if kind == "bcu":
+            diags.append(Diagnostic.error(d.UNTERMINATED_COMMENT, Span(line, col, line, col + 2),
+                                          "unterminated comment: `/*` is never closed by `*/`", file))
+            if cur is not None:
+                cur.failed = True
+            close_item(pos)
+            break
+        # A token: does it start a new item?
+        at_col0 = col == 0
+        if cur is None or (at_col0 and not any(b == "{" for b, _ in stack)):
+            if cur is not None:
+                close_item(pos)
+            cur = ItemText(pos, len(text), line, col)
+        last_code_line = line
+        end_col = col + len(m.group())
+        cur.last = Span(line, end_col - 1, line, end_col)
+        if kind == "stru" or kind == "qau":
+            what = "string" if kind == "stru" else "quoted atom"
+            quote = '"' if kind == "stru" else "'"
+            diags.append(Diagnostic.error(
+                d.UNTERMINATED_STRING, Span(line, col, line, col + len(m.group())),
+                f"unterminated {what}: `{quote}` opened here is not closed on this line", file))
+            cur.failed = True
+            continue
+        if kind == "open":
+            br = m.group()
+            stack.append((br, Span(line, col, line, col + 1)))
+            if len(stack) > MAX_DEPTH and not cur.failed:
+                diags.append(Diagnostic.error(
+                    d.TOO_DEEP, Span(line, col, line, col + 1),
+                    f"brackets nested more than {MAX_DEPTH} deep; a program this deep cannot be "
+                    "a TeleoR program", file))
+                cur.failed = True
+            continue
+        if kind == "close":
+            br = m.group()
+            if stack and _CLOSER[stack[-1][0]] == br:
+                stack.pop()
+            elif not cur.failed:
+                span = Span(line, col, line, col + 1)
+                if stack:
+                    opener, ospan = stack[-1]
+                    msg = (f"`{br}` does not close `{opener}` opened at {ospan}; "
+                           f"expected `{_CLOSER[opener]}`")
+                else:
+                    msg = f"`{br}` has no matching opening bracket"
+                diags.append(Diagnostic.error(d.UNMATCHED_BRACKET, span, msg, file))
+                cur.failed = True
+            continue
+        if kind == "stop" and not stack:
+            close_item(pos)
+            continue
+    close_item(len(text))
+    return Layout(items, comments, diags)

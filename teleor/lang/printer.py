@@ -1,0 +1,371 @@
+"""AST to canonical program text, in either dialect.
+
+``print_program(p, "paper")`` spells the program as the multi-tasking paper does,
+``"teleor1"`` as TeleoR 1.0 does.  A construct one dialect has no spelling for (the paper's
+``wait ... repeat``, 1.0's ``commit_while``) is written the only way there is; the parser
+reads both dialects at once, so for every AST ``parse(print(ast)) == ast``.  Comments and
+``>>>``/``<<<`` markers of a parsed program are kept in place.
+"""
+
+from __future__ import annotations
+
+import re
+from typing import Iterable, Sequence
+
+from teleor.lang import ast as A
+
+DIALECTS = ("paper", "teleor1")
+
+KEYWORDS = frozenset("""
+def resource percept durative discrete tel_percept tel_action tel tel_start tel_atomic
+task_start task_atomic rel fun act dyn while or_while until commit_while min min_time wait
+repeat for to not once exists forall in mod
+""".split())
+
+BUILTIN_TYPES = frozenset(
+    "nat int num atom string term bool list trcall tel_term pedro_handle agent_handle".split())
+
+_PLAIN_ATOM = re.compile(r"[a-z][A-Za-z0-9_]*\Z")
+_VAR = re.compile(r"[A-Z_][A-Za-z0-9_]*\Z")
+
+# precedence levels (higher binds tighter)
+P_CONJ, P_NOT, P_CMP, P_SUM, P_PROD, P_UNARY, P_PRIMARY = 1, 2, 3, 4, 5, 6, 7
+_OP_PREC = {"+": P_SUM, "-": P_SUM, "<>": P_SUM, "++": P_SUM, "*": P_PROD, "/": P_PROD,
+            "mod": P_PROD}
+
+
+def _escape(text: str, quote: str) -> str:
+    out = []
+    for ch in text:
+        if ch == "\\":
+            out.append("\\\\")
+        elif ch == quote:
+            out.append("\\" + quote)
+        elif ch == "\n":
+            out.append("\\n")
+        elif ch == "\t":
+            out.append("\\t")
+        elif ch == "\r":
+            out.append("\\r")
+        elif ch < " " or ch == "\x7f":
+            out.append(f"\\x{ord(ch):02x}")
+        else:
+            out.append(ch)
+    return quote + "".join(out) + quote
+
+
+def number_text(value: int | float) -> str:
+    """Numbers as the lexer reads them back: floats always have digits on both sides of
+    the point (``1.0e-05``, not ``1e-05``)."""
+    if isinstance(value, int):
+        return str(value)
+    text = repr(value)
+    mantissa, e, exp = text.partition("e")
+    if "." not in mantissa:
+        mantissa += ".0"
+    return mantissa + (("e" + exp) if e else "")
+
+
+def atom_text(name: str) -> str:
+    if _PLAIN_ATOM.match(name) and name not in KEYWORDS:
+        return name
+    return _escape(name, "'")
+
+
+class Printer:
+    def __init__(self, dialect: str = "paper", type_names: Iterable[str] = ()) -> None:
+        if dialect not in DIALECTS:
+            raise ValueError(f"unknown dialect {dialect!r}; use one of {', '.join(DIALECTS)}")
+        self.paper = dialect == "paper"
+        self.type_names = set(BUILTIN_TYPES) | set(type_names)
+
+    # ---------------------------------------------------------------- expressions
+    def prec(self, e: object) -> int:
+        if isinstance(e, A.Conj):
+            return P_CONJ
+        if isinstance(e, (A.Not, A.Once, A.NotExists, A.Forall)):
+            return P_NOT
+        if isinstance(e, A.Compare):
+            return P_CMP
+        if isinstance(e, A.BinOp):
+            return _OP_PREC[e.op]
+        if isinstance(e, A.Neg) or (isinstance(e, A.Num) and e.value < 0):
+            return P_UNARY
+        return P_PRIMARY
+
+    def sub(self, e: object, need: int) -> str:
+        text = self.expr(e)
+        return f"({text})" if self.prec(e) < need else text
+
+    def expr(self, e: object) -> str:
+        if isinstance(e, A.Var):
+            return e.name
+        if isinstance(e, A.Atom):
+            return atom_text(e.name)
+        if isinstance(e, A.Num):
+            return number_text(e.value)
+        if isinstance(e, A.Str):
+            return _escape(e.value, '"')
+        if isinstance(e, A.Call):
+            return f"{e.name}({self.args(e.args)})"
+        if isinstance(e, A.ListExpr):
+            body = self.args(e.items)
+            if e.tail is None:
+                return f"[{body}]"
+            if isinstance(e.tail, A.Var) and e.tail.name == "_":
+                return f"[{body}, ..]"
+            return f"[{body}, ..{self.expr(e.tail)}]"
+        if isinstance(e, A.TupleExpr):
+            return f"({self.args(e.items)})"
+        if isinstance(e, A.BinOp):
+            p = _OP_PREC[e.op]
+            return f"{self.sub(e.left, p)} {e.op} {self.sub(e.right, p + 1)}"
+        if isinstance(e, A.Neg):
+            inner = self.expr(e.operand)
+            if self.prec(e.operand) < P_PRIMARY:
+                inner = f"({inner})"
+            return f"-{inner}"
+        if isinstance(e, A.GlobalRef):
+            return f"${e.name}"
+        if isinstance(e, A.Handle):
+            base = f"{e.name}@{e.host}"
+            return f"{e.thread}:{base}" if e.thread else base
+        if isinstance(e, A.Comprehension):
+            return f"[{self.expr(e.template)} :: {self.expr(e.cond)}]"
+        if isinstance(e, A.Conj):
+            return " & ".join(self.sub(c, P_NOT) for c in e.items)
+        if isinstance(e, A.Not):
+            return f"not {self.sub(e.cond, P_NOT)}"
+        if isinstance(e, A.Once):
+            return f"once {self.sub(e.cond, P_NOT)}"
+        if isinstance(e, A.NotExists):
+            return f"not exists {self.vars(e.vars)} ({self.expr(e.cond)})"
+        if isinstance(e, A.Forall):
+            return f"forall {self.vars(e.vars)} ({self.expr(e.cond)} => {self.expr(e.then)})"
+        if isinstance(e, A.Compare):
+            return f"{self.sub(e.left, P_SUM)} {e.op} {self.sub(e.right, P_SUM)}"
+        raise TypeError(f"not an expression: {e!r}")
+
+    def args(self, items: Sequence[object]) -> str:
+        return ", ".join(self.expr(a) for a in items)
+
+    @staticmethod
+    def vars(vs: Sequence[A.Var]) -> str:
+        return ", ".join(v.name for v in vs)
+
+    def time(self, e: object) -> str:
+        """A time or count after ``for``/``min``/``wait``/``repeat``/``:`` (a product at most)."""
+        return self.sub(e, P_PROD)
+
+    # ---------------------------------------------------------------- types
+    def type(self, t: A.TypeExpr) -> str:
+        if isinstance(t, A.TypeName):
+            return t.name
+        if isinstance(t, A.TypeApp):
+            if t.name == "list" and len(t.args) == 1 and self.paper:
+                return f"[{self.type(t.args[0])}]"
+            return f"{t.name}({', '.join(self.type(a) for a in t.args)})"
+        if isinstance(t, A.TupleType):
+            return f"({', '.join(self.type(a) for a in t.items)})"
+        raise TypeError(f"not a type: {t!r}")
+
+    def arg_type(self, t: A.ArgType) -> str:
+        return (t.mode if t.explicit_mode else "") + self.type(t.type)
+
+    def params(self, ps: Sequence[A.ArgType]) -> str:
+        return ", ".join(self.arg_type(p) for p in ps)
+
+    # ---------------------------------------------------------------- actions
+    def action(self, a: object) -> str:
+        if isinstance(a, A.Send):
+            return f"{self.expr(a.message)} to {self.expr(a.to)}"
+        if isinstance(a, A.GlobalUpdate):
+            return f"{a.name} {a.op} {self.expr(a.value)}"
+        if isinstance(a, A.ForallAct):
+            return (f"forall {self.vars(a.vars)} {{{self.expr(a.cond)} ~> "
+                    f"{self.act_seq(a.actions)}}}")
+        return self.expr(a)
+
+    def act_seq(self, acts: Sequence[object]) -> str:
+        return " ; ".join(self.action(a) for a in acts)
+
+    def robot_acts(self, acts: Sequence[A.Expr], group: bool = False) -> str:
+        text = ", ".join(self.expr(a) for a in acts)
+        return f"({text})" if group and len(acts) > 1 else text
+
+    def rhs(self, r: A.RHS) -> str:
+        if isinstance(r, A.Actions):
+            return "()" if not r.items else self.robot_acts(r.items)
+        if isinstance(r, A.WaitRepeat):
+            return f"{self.robot_acts(r.actions)} wait {self.time(r.wait)} repeat {self.time(r.repeat)}"
+        if isinstance(r, A.TimedSeq):
+            if self.paper:
+                parts = [self.robot_acts(s.actions) + ("" if s.time is None else f" for {self.time(s.time)}")
+                         for s in r.steps]
+                return "; ".join(parts)
+            els = [self.robot_acts(s.actions, group=True)
+                   + ("" if s.time is None else f":{self.time(s.time)}") for s in r.steps]
+            return "[" + ", ".join(els) + "]"
+        raise TypeError(f"not a rule action: {r!r}")
+
+    def tr_rule(self, r: A.TRRule) -> str:
+        parts = [self.expr(r.guard)]
+        if r.while_ is not None:
+            word, minw = ("while", "min") if self.paper else ("or_while", "min_time")
+            parts.append(self.inhibit(word, minw, r.while_))
+        if r.until is not None:
+            parts.append(self.inhibit("until", "min", r.until))
+        if r.commit_while is not None:
+            parts.append(self.inhibit("commit_while", "min_time", r.commit_while))
+        lhs = " ".join(parts)
+        empty = isinstance(r.rhs, A.Actions) and not r.rhs.items
+        if empty and r.aux:
+            if not self.paper:
+                return f"{lhs} ~+> {self.act_seq(r.aux)}"
+            if all(isinstance(a, A.Send) for a in r.aux):
+                return f"{lhs} ~> {', '.join(self.action(a) for a in r.aux)}"
+        text = f"{lhs} ~> {self.rhs(r.rhs)}"
+        if r.aux:
+            text += f" ++ {self.act_seq(r.aux)}"
+        return text
+
+    def inhibit(self, word: str, minw: str, inh: A.Inhibit) -> str:
+        text = word
+        if inh.cond is not None:
+            text += f" {self.expr(inh.cond)}"
+        if inh.min_time is not None:
+            text += f" {minw} {self.time(inh.min_time)}"
+        return text
+
+    # ---------------------------------------------------------------- items
+    def sig(self, d: A.Decl) -> str:
+        if d.params is None:
+            return d.name
+        if self.paper and d.kind in ("percept", "durative", "discrete", "tel", "tel_start", "tel_atomic"):
+            return f"{d.name}: ({self.params(d.params)})"
+        text = f"{d.name}({self.params(d.params)})"
+        if d.result is not None:
+            text += f" -> {self.type(d.result)}"
+        return text
+
+    def decl(self, d: A.Decl) -> str:
+        if self.paper:
+            word = {"percept": "percept", "durative": "durative", "discrete": "discrete",
+                    "tel": "", "tel_start": "task_start", "tel_atomic": "task_atomic"}.get(d.kind, d.kind)
+        else:
+            word = {"percept": "tel_percept", "durative": "tel_action"}.get(d.kind, d.kind)
+        return f"{word} {self.sig(d)}" if word else self.sig(d)
+
+    def typedef(self, t: A.TypeDef) -> str:
+        if isinstance(t.body, A.Range):
+            body = f"{t.body.lo}..{t.body.hi}"
+            if self.paper and t.name != "resource":
+                return f"{t.name} ::= {body}"
+            return f"def {t.name} ::= {body}"
+        alts = t.body.items
+        if self.paper:
+            body = " | ".join(self.type(a) for a in alts)
+            return f"resource {body}" if t.name == "resource" else f"{t.name} ::= {body}"
+        union = t.name == "resource" or any(
+            isinstance(a, A.TypeName) and a.name in self.type_names for a in alts) or any(
+            isinstance(a, A.TypeApp) and a.name == "list" for a in alts)
+        if union:
+            return f"def {t.name} == " + " || ".join(self.type(a) for a in alts)
+        return f"def {t.name} ::= " + " | ".join(self.type(a) for a in alts)
+
+    def item_lines(self, it: A.Item) -> list[str]:
+        if isinstance(it, A.TypeDef):
+            return [self.typedef(it)]
+        if isinstance(it, A.Decl):
+            return [self.decl(it)]
+        if isinstance(it, A.GlobalDecl):
+            return [f"{it.type} {it.name} := {self.expr(it.init)}"]
+        if isinstance(it, A.RelRule):
+            text = self.expr(it.head)
+            if it.commit is not None:
+                text += f" :: {self.expr(it.commit)}"
+            if it.body is not None:
+                text += f" <= {self.expr(it.body)}"
+            return [text]
+        if isinstance(it, A.FunRule):
+            text = self.expr(it.head)
+            if it.guard is not None:
+                text += f" :: {self.expr(it.guard)}"
+            return [text + f" -> {self.expr(it.result)}"]
+        if isinstance(it, A.ActRule):
+            text = self.expr(it.head)
+            if it.guard is not None:
+                text += f" :: {self.expr(it.guard)}"
+            return [text + f" ~> {self.act_seq(it.actions)}"]
+        if isinstance(it, A.Directive):
+            return [f"?- {self.act_seq(it.actions)}"]
+        if isinstance(it, A.Procedure):
+            return ([f"{self.expr(it.head)} {{"] + ["  " + self.tr_rule(r) for r in it.rules]
+                    + ["}"])
+        raise TypeError(f"not a program item: {it!r}")
+
+    # ---------------------------------------------------------------- programs
+    def program(self, prog: A.Program) -> str:
+        comments = sorted(prog.comments, key=lambda c: c.line)
+        ci = 0
+        out: list[str] = []
+        prev_end = -1
+        prev_proc = False
+
+        def leading(before_line: int) -> None:
+            nonlocal ci
+            while ci < len(comments) and comments[ci].line < before_line:
+                out.append(comments[ci].text)
+                ci += 1
+
+        def trailing(upto_line: int) -> str:
+            nonlocal ci
+            extra = []
+            while ci < len(comments) and comments[ci].line <= upto_line:
+                extra.append(comments[ci].text)
+                ci += 1
+            return ("  " + "  ".join(extra)) if extra else ""
+
+        for it in prog.items:
+            span = it.span
+            is_proc = isinstance(it, A.Procedure)
+            if out and (is_proc or prev_proc or (comments and span.line - prev_end > 1)):
+                if out[-1] != "":
+                    out.append("")
+            leading(span.line)
+            if isinstance(it, A.Procedure) and comments:
+                out.append(f"{self.expr(it.head)} {{" + trailing(it.rules[0].span.line - 1
+                                                                 if it.rules else span.line))
+                for r in it.rules:
+                    while ci < len(comments) and comments[ci].line < r.span.line:
+                        out.append("  " + comments[ci].text)
+                        ci += 1
+                    out.append("  " + self.tr_rule(r) + trailing(r.span.end_line))
+                leading(span.end_line)
+                out.append("}" + trailing(span.end_line))
+            else:
+                lines = self.item_lines(it)
+                lines[-1] += trailing(span.end_line) if comments else ""
+                out.extend(lines)
+            prev_end = span.end_line
+            prev_proc = is_proc
+        while ci < len(comments):
+            out.append(comments[ci].text)
+            ci += 1
+        return "\n".join(out) + "\n" if out else ""
+
+
+def type_names_of(prog: A.Program) -> set[str]:
+    return {it.name for it in prog.items if isinstance(it, A.TypeDef)}
+
+
+def print_program(prog: A.Program, dialect: str = "paper") -> str:
+    return Printer(dialect, type_names_of(prog)).program(prog)
+
+
+def print_item(item: A.Item, dialect: str = "paper") -> str:
+    return "\n".join(Printer(dialect).item_lines(item))
+
+
+def print_expr(e: object, dialect: str = "paper") -> str:
+    return Printer(dialect).expr(e)
