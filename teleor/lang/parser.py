@@ -31,6 +31,9 @@ GRAMMAR_PATH = Path(__file__).with_name("grammar.lark")
 MAX_TREE_DEPTH = 400
 """Parse-tree depth beyond which an item is reported as ``too-deep`` (about 200 term levels)."""
 
+MAX_ERRORS = 200
+"""After this many errors in one file the rest of it is not parsed (and that is said)."""
+
 _lock = threading.Lock()
 _parser: Lark | None = None
 
@@ -38,8 +41,8 @@ _parser: Lark | None = None
 def _get_parser() -> Lark:
     global _parser
     if _parser is None:
-        _parser = Lark.open(str(GRAMMAR_PATH), parser="lalr", propagate_positions=True,
-                            cache=True, maybe_placeholders=False)
+        _parser = Lark.open(str(GRAMMAR_PATH), parser="lalr", cache=True,
+                            maybe_placeholders=False)
     return _parser
 
 
@@ -99,6 +102,7 @@ class _Build:
         self.line0 = line0
         self.col0 = col0
         self.last_span = Span(line0, col0, line0, col0 + 1)
+        self.chunk = ""
 
     # ---- positions
     def tspan(self, tok: Token) -> Span:
@@ -615,25 +619,55 @@ def _unquote(text: str) -> str:
     return str(value)
 
 
+class _Meta:
+    """Positions of a subtree, computed from its first and last tokens (cheaper than lark's
+    propagate_positions, which costs a third of the parse)."""
+
+    __slots__ = ("empty", "line", "column", "end_line", "end_column")
+
+    def __init__(self, first: Token | None, last: Token | None) -> None:
+        self.empty = first is None or last is None
+        if first is not None and last is not None:
+            self.line = first.line
+            self.column = first.column
+            self.end_line = last.end_line
+            self.end_column = last.end_column
+
+
 def _transform(tree: Tree[Token], build: _Build) -> Any:
     depth: dict[int, int] = {}
     results: dict[int, Any] = {}
+    ends: dict[int, tuple[Token | None, Token | None]] = {}
     for sub in tree.iter_subtrees():
         kids = []
         deepest = 0
+        first: Token | None = None
+        last: Token | None = None
         for c in sub.children:
             if isinstance(c, Tree):
-                kids.append(results.pop(id(c)))
-                deepest = max(deepest, depth.pop(id(c)))
+                key = id(c)
+                kids.append(results.pop(key))
+                deepest = max(deepest, depth.pop(key))
+                cf, cl = ends.pop(key)
+                if cf is not None:
+                    if first is None:
+                        first = cf
+                    last = cl
             else:
                 kids.append(c)
+                if first is None:
+                    first = c
+                last = c
+        meta = _Meta(first, last)
         if deepest + 1 > MAX_TREE_DEPTH:
-            raise build.fail(d.TOO_DEEP, build.mspan(sub.meta),
+            raise build.fail(d.TOO_DEEP, build.mspan(meta),
                              "expression nested too deeply for a TeleoR program "
                              f"(more than {MAX_TREE_DEPTH // 2} levels)")
-        depth[id(sub)] = deepest + 1
+        key = id(sub)
+        depth[key] = deepest + 1
+        ends[key] = (first, last)
         handler: Callable[[Any, list[Any]], Any] = getattr(build, str(sub.data))
-        results[id(sub)] = handler(sub.meta, kids)
+        results[key] = handler(meta, kids)
     return results[id(tree)]
 
 
@@ -710,7 +744,11 @@ def _syntax_diagnostic(err: UnexpectedInput, item: layout.ItemText, build: _Buil
         opener, ospan = item.unclosed[-1]
         return Diagnostic.error(d.UNCLOSED_BRACKET, ospan,
                                 f"unclosed `{opener}` opened at {ospan}", file)
-    if at_end:
+    prev = _previous_token(parser, build, item, tok)
+    if prev is not None and (at_end or prev.end_line != tok.line):
+        # something is missing at the end of a line: point at what it should follow
+        span = build.tspan(prev)
+    elif at_end:
         span = _end_span(item, build)
     else:
         span = build.tspan(tok)
@@ -726,6 +764,20 @@ def _syntax_diagnostic(err: UnexpectedInput, item: layout.ItemText, build: _Buil
     else:
         message = f"unexpected {_token_text(tok)}"
     return Diagnostic.error(code, span, message, file)
+
+
+def _previous_token(parser: Lark, build: _Build, item: layout.ItemText,
+                    tok: Token) -> Token | None:
+    """The token before ``tok`` in the item (``None`` if it cannot be found)."""
+    chunk = build.chunk
+    end = len(chunk) if tok.type == "$END" else (tok.start_pos or 0)
+    prev = None
+    try:
+        for t in parser.lex(chunk[:end]):
+            prev = t
+    except LarkError:
+        return None
+    return prev
 
 
 def _end_span(item: layout.ItemText, build: _Build) -> Span:
@@ -766,9 +818,16 @@ def parse_text(text: str, file: str = "<input>") -> ParseResult:
         for it in lay.items:
             if it.failed:
                 continue
+            if len(diags) >= MAX_ERRORS:
+                diags.append(Diagnostic.error(
+                    d.TOO_MANY_ERRORS, Span(it.line, it.column, it.line, it.column + 1),
+                    f"too many errors ({len(diags)}); the rest of the file, from here on, "
+                    "was not parsed", file))
+                break
             chunk = text[it.start:it.end]
             build = _Build(file, it.line, it.column)
             build.last_span = _last_char_span(text, it)
+            build.chunk = chunk
             try:
                 tree = parser.parse(chunk)
                 node = _transform(tree, build)
@@ -797,29 +856,37 @@ def _last_char_span(text: str, it: layout.ItemText) -> Span:
 def _merge_atomic_markers(items: list[A.Item], file: str) -> tuple[list[A.Item], list[Diagnostic]]:
     """The paper writes ``task_atomic p`` (or ``task_start p``) and, separately, the type
     line ``p: (...)``.  Both spellings mean one declaration: merge them into
-    ``Decl('tel_atomic', p, types)`` (or ``tel_start``) where the marker stood."""
-    markers = {it.name: i for i, it in enumerate(items)
-               if isinstance(it, A.Decl) and it.kind in ("tel_atomic", "tel_start")
-               and it.params is None}
+    ``Decl('tel_atomic', p, types)`` (or ``tel_start``) where the marker stood.  Markers and
+    type lines of one name pair up in the order they appear."""
+    markers: dict[str, list[int]] = {}
+    lines: dict[str, list[int]] = {}
+    for i, it in enumerate(items):
+        if isinstance(it, A.Decl):
+            if it.kind in ("tel_atomic", "tel_start") and it.params is None:
+                markers.setdefault(it.name, []).append(i)
+            elif it.kind == "tel":
+                lines.setdefault(it.name, []).append(i)
     if not markers:
         return items, []
     out: list[A.Item | None] = list(items)
-    for i, it in enumerate(items):
-        if isinstance(it, A.Decl) and it.kind == "tel" and it.name in markers:
-            j = markers.pop(it.name)
+    diags = []
+    for name, marks in markers.items():
+        tlines = lines.get(name, [])
+        for k, j in enumerate(marks):
             marker = items[j]
             assert isinstance(marker, A.Decl)
-            out[j] = A.Decl(marker.kind, it.name, it.params, None, it.span)
-            out[i] = None
-    diags = []
-    for name, j in markers.items():
-        marker = items[j]
-        assert isinstance(marker, A.Decl)
-        word = "task_atomic" if marker.kind == "tel_atomic" else "task_start"
-        diags.append(Diagnostic.error(
-            d.BAD_TYPE, marker.span,
-            f"`{word} {name}` has no type line `{name}: (...)` giving its argument types", file))
-        out[j] = None
+            if k < len(tlines):
+                tl = items[tlines[k]]
+                assert isinstance(tl, A.Decl)
+                out[j] = A.Decl(marker.kind, name, tl.params, None, tl.span)
+                out[tlines[k]] = None
+                continue
+            word = "task_atomic" if marker.kind == "tel_atomic" else "task_start"
+            diags.append(Diagnostic.error(
+                d.BAD_TYPE, marker.span,
+                f"`{word} {name}` has no type line `{name}: (...)` giving its argument types",
+                file))
+            out[j] = None
     return [x for x in out if x is not None], diags
 
 
