@@ -84,7 +84,6 @@ BAD_TERM = register("bad-term", "A condition is used where a term is needed", "s
 BAD_ACTION = register("bad-action", "Something that is not an action in an action position", "syntax")
 BAD_INHIBITION = register("bad-inhibition", "A while/until/commit_while part is repeated or empty", "syntax")
 BAD_TYPE = register("bad-type", "A malformed type expression or declaration", "syntax")
-BAD_HEAD = register("bad-head", "A rule, procedure or declaration head that is not a name or call", "syntax")
 TOO_MANY_ERRORS = register("too-many-errors", "Parsing stopped after too many errors", "syntax")
 BAD_REPEAT = register("bad-repeat", "wait ... repeat N with N outside 1..5", "syntax")
 

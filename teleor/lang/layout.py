@@ -37,7 +37,7 @@ _SCAN = re.compile(
     |(?P<dots>\.\.)
     |(?P<stop>\.(?=[ \t\r\f\n%]|\Z))
     |(?P<nl>\n)
-    |(?P<word>[^ \t\r\f\n%/"'()\[\]{}.]+|[/.])
+    |(?P<word>[^\n%/"'()\[\]{}.]+|[/.])
     """,
     re.VERBOSE | re.DOTALL | re.MULTILINE,
 )
@@ -111,6 +111,19 @@ def split_items(text: str, file: str = "<input>") -> Layout:
                 cur.failed = True
             close_item(pos)
             break
+        if kind == "word":
+            # a run of ordinary characters and blanks: find the token in it, if any
+            word = m.group()
+            stripped = word.lstrip(" \t\r\f")
+            if not stripped:
+                continue
+            lead = len(word) - len(stripped)
+            pos += lead
+            col += lead
+            stripped = stripped.rstrip(" \t\r\f")
+            width = len(stripped)
+        else:
+            width = len(m.group())
         # A token: does it start a new item?
         at_col0 = col == 0
         if cur is None or (at_col0 and not any(b == "{" for b, _ in stack)):
@@ -118,7 +131,7 @@ def split_items(text: str, file: str = "<input>") -> Layout:
                 close_item(pos)
             cur = ItemText(pos, len(text), line, col)
         last_code_line = line
-        end_col = col + len(m.group())
+        end_col = col + width
         cur.last = Span(line, end_col - 1, line, end_col)
         if kind == "stru" or kind == "qau":
             what = "string" if kind == "stru" else "quoted atom"
@@ -134,8 +147,8 @@ def split_items(text: str, file: str = "<input>") -> Layout:
             if len(stack) > MAX_DEPTH and not cur.failed:
                 diags.append(Diagnostic.error(
                     d.TOO_DEEP, Span(line, col, line, col + 1),
-                    f"brackets nested more than {MAX_DEPTH} deep; a program this deep cannot be "
-                    "a TeleoR program", file))
+                    f"brackets nested more than {MAX_DEPTH} deep; teleor reads at most "
+                    f"{MAX_DEPTH} levels", file))
                 cur.failed = True
             continue
         if kind == "close":

@@ -634,41 +634,47 @@ class _Meta:
             self.end_column = last.end_column
 
 
+_HANDLERS: dict[str, Callable[[_Build, Any, list[Any]], Any]] = {}
+
+
+def _handler(name: str) -> Callable[[_Build, Any, list[Any]], Any]:
+    fn = _HANDLERS.get(name)
+    if fn is None:
+        fn = _HANDLERS[name] = getattr(_Build, name)
+    return fn
+
+
 def _transform(tree: Tree[Token], build: _Build) -> Any:
-    depth: dict[int, int] = {}
-    results: dict[int, Any] = {}
-    ends: dict[int, tuple[Token | None, Token | None]] = {}
+    """Bottom-up, without recursion: each subtree's handler gets its children's results."""
+    done: dict[int, tuple[Any, int, Token | None, Token | None]] = {}
+    pop = done.pop
     for sub in tree.iter_subtrees():
         kids = []
         deepest = 0
         first: Token | None = None
         last: Token | None = None
         for c in sub.children:
-            if isinstance(c, Tree):
-                key = id(c)
-                kids.append(results.pop(key))
-                deepest = max(deepest, depth.pop(key))
-                cf, cl = ends.pop(key)
-                if cf is not None:
-                    if first is None:
-                        first = cf
-                    last = cl
-            else:
+            if type(c) is Token:
                 kids.append(c)
                 if first is None:
                     first = c
                 last = c
+            else:
+                value, dep, cf, cl = pop(id(c))
+                kids.append(value)
+                if dep > deepest:
+                    deepest = dep
+                if cf is not None:
+                    if first is None:
+                        first = cf
+                    last = cl
         meta = _Meta(first, last)
-        if deepest + 1 > MAX_TREE_DEPTH:
+        if deepest >= MAX_TREE_DEPTH:
             raise build.fail(d.TOO_DEEP, build.mspan(meta),
                              "expression nested too deeply for a TeleoR program "
                              f"(more than {MAX_TREE_DEPTH // 2} levels)")
-        key = id(sub)
-        depth[key] = deepest + 1
-        ends[key] = (first, last)
-        handler: Callable[[Any, list[Any]], Any] = getattr(build, str(sub.data))
-        results[key] = handler(meta, kids)
-    return results[id(tree)]
+        done[id(sub)] = (_handler(str(sub.data))(build, meta, kids), deepest + 1, first, last)
+    return done[id(tree)][0]
 
 
 # ---------------------------------------------------------------- error messages

@@ -1,0 +1,31 @@
+"""docs/diagnostics.md lists every registered code, and each example gives its code."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+from teleor.diagnostics import REGISTRY
+from teleor.lang.parser import parse_text
+
+DOC = Path(__file__).resolve().parent.parent / "docs" / "diagnostics.md"
+SECTION = re.compile(r"^### `([\w-]+)`\n(.*?)(?=^### |\Z)", re.M | re.S)
+EXAMPLE = re.compile(r"```tr\n(.*?)```", re.S)
+
+
+def sections() -> dict[str, str]:
+    return {m.group(1): m.group(2) for m in SECTION.finditer(DOC.read_text())}
+
+
+def test_every_registered_code_is_documented() -> None:
+    assert set(sections()) == set(REGISTRY)
+
+
+def test_every_documented_example_gives_its_code() -> None:
+    checked = 0
+    for code, text in sections().items():
+        for example in EXAMPLE.findall(text):
+            result = parse_text(example, "example.tr")
+            assert code in [d.code.code for d in result.diagnostics], (code, example)
+            checked += 1
+    assert checked >= 14
