@@ -83,6 +83,55 @@ def cmd_fmt(args: argparse.Namespace) -> int:
     return status
 
 
+def _load_program(path: str) -> tuple[parser.ParseResult, bool]:
+    result = parser.parse_file(path)
+    errors = [x for x in result.diagnostics if x.is_error]
+    if errors:
+        _emit(result.diagnostics, result.source, sys.stderr)
+    return result, not errors
+
+
+def cmd_query(args: argparse.Namespace) -> int:
+    from teleor import facts as factfiles
+    from teleor.diagnostics import DiagnosticError
+    from teleor.logic.solve import Engine, EvalError
+    from teleor.runtime.beliefs import BeliefStore
+
+    result, ok = _load_program(args.file)
+    if not ok:
+        return 2
+    engine = Engine(result.program)
+    store = BeliefStore(result.program)
+    if args.facts:
+        loaded = factfiles.load_facts_file(args.facts, engine.db, store)
+        _emit(loaded.diagnostics, loaded.source, sys.stderr)
+        if any(x.is_error for x in loaded.diagnostics):
+            return 2
+    try:
+        query = engine.query(args.query)
+    except DiagnosticError as err:
+        _emit(err.diagnostics, args.query, sys.stderr)
+        return 2
+    for diag in factfiles.unknown_relations(query, engine.db, store.snapshot()):
+        _emit([diag], args.query, sys.stderr)
+    limit = None if args.all else (args.limit if args.limit is not None else 1)
+    if args.limit is not None:
+        limit = args.limit
+    snap = store.snapshot()
+    count = 0
+    try:
+        for answer in query.answers(snap, snap.globals, limit=limit):
+            print(answer.text())
+            count += 1
+    except EvalError as err:
+        _emit([factfiles.eval_diagnostic(err, "<query>")], args.query, sys.stderr)
+        return 2
+    if count == 0:
+        print("false")
+        return 1
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(
         prog="teleor",
@@ -109,6 +158,19 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--check", action="store_true",
                    help="exit 1 if any file is not in canonical form; change nothing")
     f.set_defaults(func=cmd_fmt)
+
+    q = sub.add_parser("query", help="ask a question of a program's relations",
+                       description="Load FILE's definitions (and the facts of --facts), ask "
+                                   "QUERY and print each answer as `X = ..., Y = ...` (or "
+                                   "`true` / `false`).  Exit 0 with an answer, 1 with none, "
+                                   "2 on an error.")
+    q.add_argument("file", metavar="FILE")
+    q.add_argument("query", metavar="QUERY", help='a condition, e.g. "tower(L, table1)"')
+    q.add_argument("--facts", metavar="FACTS",
+                   help="facts, one per line in program syntax (percepts and beliefs)")
+    q.add_argument("--all", action="store_true", help="print every answer, not just the first")
+    q.add_argument("--limit", type=int, metavar="N", help="print at most N answers")
+    q.set_defaults(func=cmd_query)
     return ap
 
 

@@ -87,6 +87,12 @@ BAD_TYPE = register("bad-type", "A malformed type expression or declaration", "s
 TOO_MANY_ERRORS = register("too-many-errors", "Parsing stopped after too many errors", "syntax")
 BAD_REPEAT = register("bad-repeat", "wait ... repeat N with N outside 1..5", "syntax")
 
+# ---- inference and beliefs ---------------------------------------------------------
+EVAL_ERROR = register("eval-error", "A runtime fault while answering a query or guard", "runtime")
+BAD_FACT = register("bad-fact", "A facts file line that is not a ground fact", "runtime")
+REJECTED_FACT = register("rejected-fact", "A percept or belief the BeliefStore refused", "runtime")
+UNKNOWN_RELATION = register("unknown-relation", "A query calls a relation nothing defines", "runtime")
+
 
 @dataclass(frozen=True, slots=True)
 class Diagnostic:

@@ -42,7 +42,7 @@ def _get_parser() -> Lark:
     global _parser
     if _parser is None:
         _parser = Lark.open(str(GRAMMAR_PATH), parser="lalr", cache=True,
-                            maybe_placeholders=False)
+                            maybe_placeholders=False, start=["start", "query_start"])
     return _parser
 
 
@@ -149,6 +149,9 @@ class _Build:
     # ---- top level
     def start(self, meta: Any, kids: list[Any]) -> Any:
         return kids[0]
+
+    def query_start(self, meta: Any, kids: list[Any]) -> Any:
+        return self.cond(kids[0])
 
     def tname(self, meta: Any, kids: list[Any]) -> str:
         return str(kids[0])
@@ -710,7 +713,8 @@ _example_labels: dict[str, str] | None = None
 
 def _match_example(err: UnexpectedInput, parser: Lark) -> str | None:
     try:
-        label = err.match_examples(parser.parse, _EXAMPLES, use_accepts=True)
+        label = err.match_examples(lambda text: parser.parse(text, start="start"), _EXAMPLES,
+                                   use_accepts=True)
     except LarkError:
         return None
     return label if isinstance(label, str) else None
@@ -766,9 +770,10 @@ def _syntax_diagnostic(err: UnexpectedInput, item: layout.ItemText, build: _Buil
             code = d.MISSING_ARROW
         message = f"{label}; found {_token_text(tok)}"
     elif expected:
-        message = f"unexpected {_token_text(tok)}; expected {_expected_text(expected)}"
+        found = "the item ends too soon" if at_end else f"unexpected {_token_text(tok)}"
+        message = f"{found}; expected {_expected_text(expected)}"
     else:
-        message = f"unexpected {_token_text(tok)}"
+        message = "the item ends too soon" if at_end else f"unexpected {_token_text(tok)}"
     return Diagnostic.error(code, span, message, file)
 
 
@@ -835,7 +840,7 @@ def parse_text(text: str, file: str = "<input>") -> ParseResult:
             build.last_span = _last_char_span(text, it)
             build.chunk = chunk
             try:
-                tree = parser.parse(chunk)
+                tree = parser.parse(chunk, start="start")
                 node = _transform(tree, build)
             except UnexpectedInput as err:
                 diags.append(_syntax_diagnostic(err, it, build, parser))
@@ -923,6 +928,28 @@ def parse_file(path: str) -> ParseResult:
         assert diag is not None
         return ParseResult(A.Program((), (), path), [diag], "")
     return parse_text(text, path)
+
+
+def parse_query(text: str, file: str = "<query>") -> A.Cond:
+    """Parse a condition such as ``tower(L, table1) & L = [_, ..]``; raise
+    :class:`DiagnosticError` if it is not one."""
+    lay = layout.split_items(text, file)
+    if lay.diagnostics:
+        raise DiagnosticError(lay.diagnostics)
+    item = layout.ItemText(0, len(text), 0, 0)
+    if lay.items:
+        item.unclosed = [u for it in lay.items for u in it.unclosed]
+        item.last = lay.items[-1].last
+    build = _Build(file, 0, 0)
+    build.chunk = text
+    build.last_span = _last_char_span(text, item)
+    with _lock:
+        parser = _get_parser()
+        try:
+            tree = parser.parse(text, start="query_start")
+            return _transform(tree, build)  # type: ignore[no-any-return]
+        except UnexpectedInput as err:
+            raise DiagnosticError([_syntax_diagnostic(err, item, build, parser)]) from None
 
 
 def parse(text: str, file: str = "<input>") -> A.Program:

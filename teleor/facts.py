@@ -1,0 +1,104 @@
+"""Facts written in program syntax (facts files, percept scripts) turned into terms."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+from teleor import diagnostics as d
+from teleor.diagnostics import Diagnostic, Span
+from teleor.lang import ast as A
+from teleor.lang import parser
+from teleor.logic.builtins import EvalError
+from teleor.logic.compile import Context, Database, Scope, build
+from teleor.logic.solve import Query
+from teleor.logic.terms import Term, is_ground, resolve
+from teleor.runtime.beliefs import BeliefStore, Update, fact_key
+
+
+def eval_diagnostic(err: EvalError, file: str) -> Diagnostic:
+    span = err.span if err.span is not None else Span(0, 0, 0, 1)
+    return Diagnostic.error(d.EVAL_ERROR, span, err.message, file)
+
+
+def ground_fact(expr: A.Expr, db: Database) -> Term | None:
+    """The ground term an expression denotes (arithmetic evaluated), or ``None``."""
+    scope = Scope()
+    tmpl = db.term(expr, scope)
+    frame: list[Any] = [None] * scope.size
+    value = resolve(build(tmpl, frame, Context({})))
+    return value if is_ground(value) else None
+
+
+@dataclass
+class LoadedFacts:
+    facts: list[Term] = field(default_factory=list)
+    diagnostics: list[Diagnostic] = field(default_factory=list)
+    source: str | None = None
+
+
+def load_facts_file(path: str, db: Database, store: BeliefStore) -> LoadedFacts:
+    """Read a facts file into ``store``: declared percepts as percepts (checked against their
+    types), everything else as beliefs.  Every refused line is a diagnostic."""
+    out = LoadedFacts()
+    result = parser.parse_file(path)
+    out.source = result.source
+    out.diagnostics.extend(result.diagnostics)
+    percepts: list[Term] = []
+    beliefs: list[Term] = []
+    for item in result.program.items:
+        if not isinstance(item, A.RelRule) or item.body is not None or item.commit is not None:
+            out.diagnostics.append(Diagnostic.error(
+                d.BAD_FACT, item.span, "a facts file holds facts only, one per line "
+                "(no rules or declarations)", path))
+            continue
+        try:
+            fact = ground_fact(item.head, db)
+        except EvalError as err:
+            out.diagnostics.append(eval_diagnostic(err, path))
+            continue
+        if fact is None:
+            out.diagnostics.append(Diagnostic.error(
+                d.BAD_FACT, item.span, "a fact must be ground: it has a variable", path))
+            continue
+        key = fact_key(fact)
+        (percepts if key in store.percept_decls else beliefs).append(fact)
+        out.facts.append(fact)
+    change = store.apply(Update(add=percepts, remember=beliefs, new_percepts=True))
+    for rej in change.rejected:
+        span = next((it.span for it in result.program.items
+                     if isinstance(it, A.RelRule) and _text_of(it, result.source) == rej.fact),
+                    Span(0, 0, 0, 1))
+        out.diagnostics.append(Diagnostic.warning(
+            d.REJECTED_FACT, span, f"`{rej.fact}` not stored: {rej.reason}", path))
+    return out
+
+
+def _text_of(item: A.RelRule, source: str) -> str:
+    from teleor.lang.printer import print_expr
+    return print_expr(item.head)
+
+
+def unknown_relations(query: Query, db: Database, facts: Any) -> list[Diagnostic]:
+    """Warnings for calls in a query to relations that nothing defines or provides."""
+    out: list[Diagnostic] = []
+    cond = getattr(query, "cond", None)
+    if cond is None:
+        return out
+    stack: list[Any] = [cond]
+    while stack:
+        c = stack.pop()
+        if isinstance(c, A.Conj):
+            stack.extend(c.items)
+        elif isinstance(c, (A.Not, A.Once, A.NotExists)):
+            stack.append(c.cond)
+        elif isinstance(c, A.Forall):
+            stack.extend([c.cond, c.then])
+        elif isinstance(c, (A.Call, A.Atom)):
+            key = (c.name, len(c.args)) if isinstance(c, A.Call) else (c.name, 0)
+            if not db.knows(key) and key not in facts and key not in (("not", 1), ("once", 1)):
+                out.append(Diagnostic.warning(
+                    d.UNKNOWN_RELATION, c.span,
+                    f"`{key[0]}/{key[1]}` is not defined, declared or given as facts; "
+                    "it has no answers", "<query>"))
+    return out

@@ -1,0 +1,720 @@
+"""Clauses and guards compiled once into Python closures.
+
+* Each clause's variables are numbered into slots; a call allocates one frame (a list) and
+  head unification fills slots directly, so renaming a clause apart is one allocation.
+* Terms in clause bodies are *templates* (constants, :class:`Slot`, :class:`SFun` for
+  compound terms, :class:`SEval` for arithmetic and function calls evaluated as the term is
+  built); ground subterms are built once at compile time.
+* A goal compiles to ``goal(frame, ctx) -> iterator``: each iteration is one answer (its
+  bindings on ``ctx.trail``); a goal undoes its own bindings when it is exhausted.  Search
+  is therefore lazy and in Prolog order: clauses top to bottom, conditions left to right.
+* Program clauses are indexed on their first argument; dynamic facts (percepts, beliefs)
+  live in :class:`FactTable` objects indexed on every argument, and a call uses the
+  smallest candidate list among its bound arguments.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Callable, Iterable, Iterator, Mapping
+
+from teleor.diagnostics import Span
+from teleor.lang import ast as A
+from teleor.logic import builtins as B
+from teleor.logic.builtins import EvalError
+from teleor.logic.terms import (CONS, NIL, TUPLE, Atom, Struct, Term, Var, deref, is_ground,
+                                make_list, resolve, term_text, undo, unify)
+
+Goal = Callable[[list[Any], "Context"], Iterable[None]]
+Key = tuple[str, int]
+
+MAX_DEPTH = 5000
+"""Nested calls deeper than this raise ``EvalError`` (never a Python ``RecursionError``)."""
+
+_ONE = (None,)
+_NONE: tuple[()] = ()
+
+
+# ---------------------------------------------------------------- templates
+class Slot:
+    __slots__ = ("i", "name")
+
+    def __init__(self, i: int, name: str) -> None:
+        self.i = i
+        self.name = name
+
+    def __repr__(self) -> str:
+        return f"Slot({self.i}, {self.name})"
+
+
+class SFun:
+    __slots__ = ("name", "args")
+
+    def __init__(self, name: str, args: tuple[Any, ...]) -> None:
+        self.name = name
+        self.args = args
+
+
+class SEval:
+    """A subterm computed when the term is built (arithmetic, a function call, a global)."""
+
+    __slots__ = ("fn", "span")
+
+    def __init__(self, fn: Callable[[list[Any], "Context"], Term], span: Span) -> None:
+        self.fn = fn
+        self.span = span
+
+
+def build(t: Any, frame: list[Any], ctx: "Context") -> Term:
+    tt = type(t)
+    if tt is Slot:
+        v = frame[t.i]
+        if v is None:
+            v = frame[t.i] = Var(t.name)
+        return v  # type: ignore[no-any-return]
+    if tt is SFun:
+        return Struct(t.name, tuple([build(a, frame, ctx) for a in t.args]))
+    if tt is SEval:
+        return t.fn(frame, ctx)  # type: ignore[no-any-return]
+    return t  # type: ignore[no-any-return]
+
+
+def unify_head(t: Any, term: Term, frame: list[Any], trail: list[Var], ctx: "Context") -> bool:
+    tt = type(t)
+    if tt is Slot:
+        v = frame[t.i]
+        if v is None:
+            frame[t.i] = term
+            return True
+        return unify(v, term, trail)
+    while type(term) is Var:
+        r = term.ref
+        if r is None:
+            trail.append(term)
+            term.ref = build(t, frame, ctx)
+            return True
+        term = r
+    if tt is SFun:
+        if type(term) is not Struct or term.name != t.name or len(term.args) != len(t.args):
+            return False
+        for a, b in zip(t.args, term.args):
+            if not unify_head(a, b, frame, trail, ctx):
+                return False
+        return True
+    if tt is SEval:
+        return unify(t.fn(frame, ctx), term, trail)
+    if tt is Struct:
+        return unify(t, term, trail)
+    return term is t or (type(term) is tt and term == t)
+
+
+# ---------------------------------------------------------------- facts
+class FactTable:
+    """The facts of one dynamic predicate, in insertion order, indexed on every argument."""
+
+    __slots__ = ("rows", "_index")
+
+    def __init__(self, rows: Iterable[tuple[Term, ...]]) -> None:
+        self.rows: tuple[tuple[Term, ...], ...] = tuple(rows)
+        self._index: dict[int, dict[Term, list[tuple[Term, ...]]]] = {}
+
+    def __len__(self) -> int:
+        return len(self.rows)
+
+    def index(self, i: int) -> dict[Term, list[tuple[Term, ...]]]:
+        idx = self._index.get(i)
+        if idx is None:
+            idx = {}
+            for row in self.rows:
+                idx.setdefault(row[i], []).append(row)
+            self._index[i] = idx
+        return idx
+
+    def candidates(self, args: tuple[Term, ...]) -> Iterable[tuple[Term, ...]]:
+        best: Iterable[tuple[Term, ...]] | None = None
+        best_n = len(self.rows)
+        for i, a in enumerate(args):
+            while type(a) is Var:
+                r = a.ref
+                if r is None:
+                    break
+                a = r
+            ta = type(a)
+            if ta is Var or (ta is Struct and not is_ground(a)):
+                continue
+            lst = self.index(i).get(a, _NONE)
+            n = len(lst)
+            if n < best_n or best is None:
+                best, best_n = lst, n
+                if n == 0:
+                    return _NONE
+        return self.rows if best is None else best
+
+    def solve(self, args: tuple[Term, ...], trail: list[Var]) -> Iterator[None]:
+        for row in self.candidates(args):
+            mark = len(trail)
+            for a, v in zip(args, row):
+                if not unify(a, v, trail):
+                    break
+            else:
+                yield
+            undo(trail, mark)
+
+
+FactSource = Mapping[Key, FactTable]
+
+
+@dataclass
+class Context:
+    """One inference: the trail, the facts to query, the global numbers."""
+
+    facts: FactSource
+    globals: Mapping[str, int | float] = field(default_factory=dict)
+    trail: list[Var] = field(default_factory=list)
+    depth: int = 0
+    max_depth: int = MAX_DEPTH
+
+
+# ---------------------------------------------------------------- predicates and functions
+@dataclass
+class Clause:
+    nvars: int
+    head: tuple[Any, ...]
+    commit: Goal | None
+    body: Goal | None
+    span: Span
+
+
+class Pred:
+    """A relation defined by program clauses (and, maybe, by facts in the store too)."""
+
+    def __init__(self, key: Key) -> None:
+        self.key = key
+        self.clauses: list[Clause] = []
+        self._by_first: dict[Any, list[Clause]] | None = None
+        self._var_first: list[Clause] = []
+
+    def add(self, clause: Clause) -> None:
+        self.clauses.append(clause)
+        self._by_first = None
+
+    def _index(self) -> dict[Any, list[Clause]]:
+        by: dict[Any, list[Clause]] = {}
+        var_first: list[Clause] = []
+        keys: list[Any] = []
+        for c in self.clauses:
+            k = _first_key(c.head[0]) if c.head else None
+            if k is None:
+                var_first.append(c)
+                for kk in keys:
+                    by[kk].append(c)
+            else:
+                if k not in by:
+                    keys.append(k)
+                    by[k] = list(var_first)  # the var-first clauses before this one
+                by[k].append(c)
+        self._var_first = var_first
+        self._by_first = by
+        return by
+
+    def select(self, args: tuple[Term, ...]) -> list[Clause]:
+        by = self._by_first if self._by_first is not None else self._index()
+        if not args:
+            return self.clauses
+        a = deref(args[0])
+        ta = type(a)
+        if ta is Var:
+            return self.clauses
+        if ta is Struct:
+            k: Any = ("$s", a.name, len(a.args))  # type: ignore[union-attr]
+        else:
+            k = a
+        return by.get(k, self._var_first)
+
+    def solve(self, args: tuple[Term, ...], ctx: Context) -> Iterator[None]:
+        ctx.depth += 1
+        if ctx.depth > ctx.max_depth:
+            ctx.depth -= 1
+            raise EvalError(f"calls nested deeper than {ctx.max_depth} (in "
+                            f"{self.key[0]}/{self.key[1]}): runaway recursion?")
+        trail = ctx.trail
+        try:
+            for cl in self.select(args):
+                frame: list[Any] = [None] * cl.nvars
+                mark = len(trail)
+                ok = True
+                for t, a in zip(cl.head, args):
+                    if not unify_head(t, a, frame, trail, ctx):
+                        ok = False
+                        break
+                if ok:
+                    if cl.commit is not None:
+                        committed = False
+                        for _ in cl.commit(frame, ctx):
+                            committed = True
+                            break
+                        if committed:
+                            if cl.body is None:
+                                yield
+                            else:
+                                yield from cl.body(frame, ctx)
+                            undo(trail, mark)
+                            return
+                    elif cl.body is None:
+                        yield
+                    else:
+                        yield from cl.body(frame, ctx)
+                undo(trail, mark)
+            table = ctx.facts.get(self.key)
+            if table is not None:
+                yield from table.solve(args, trail)
+        finally:
+            ctx.depth -= 1
+
+
+def _first_key(t: Any) -> Any:
+    tt = type(t)
+    if tt is Slot or tt is SEval:
+        return None
+    if tt is SFun:
+        return ("$s", t.name, len(t.args))
+    if tt is Struct:
+        return ("$s", t.name, len(t.args))
+    return t
+
+
+@dataclass
+class FunRuleC:
+    nvars: int
+    head: tuple[Any, ...]
+    guard: Goal | None
+    result: Any
+    span: Span
+
+
+class Fun:
+    """A QuLog function: the first rule whose head matches and whose guard holds wins."""
+
+    def __init__(self, key: Key) -> None:
+        self.key = key
+        self.rules: list[FunRuleC] = []
+
+    def call(self, args: tuple[Term, ...], ctx: Context, span: Span | None) -> Term:
+        for a in args:
+            if not is_ground(a):
+                raise EvalError(f"function {self.key[0]}/{self.key[1]} called with an unbound "
+                                f"argument: {self.key[0]}({', '.join(term_text(x) for x in args)})",
+                                span)
+        trail = ctx.trail
+        ctx.depth += 1
+        if ctx.depth > ctx.max_depth:
+            ctx.depth -= 1
+            raise EvalError(f"calls nested deeper than {ctx.max_depth} (in function "
+                            f"{self.key[0]}/{self.key[1]}): runaway recursion?", span)
+        try:
+            for r in self.rules:
+                frame: list[Any] = [None] * r.nvars
+                mark = len(trail)
+                if all(unify_head(t, a, frame, trail, ctx) for t, a in zip(r.head, args)):
+                    ok = r.guard is None
+                    if r.guard is not None:
+                        for _ in r.guard(frame, ctx):
+                            ok = True
+                            break
+                    if ok:
+                        value = resolve(build(r.result, frame, ctx))
+                        undo(trail, mark)
+                        if not is_ground(value):
+                            raise EvalError(f"function {self.key[0]}/{self.key[1]} returned "
+                                            f"the non-ground value `{term_text(value)}`", r.span)
+                        return value
+                undo(trail, mark)
+        finally:
+            ctx.depth -= 1
+        call = f"{self.key[0]}({', '.join(term_text(a) for a in args)})"
+        raise EvalError(f"no rule of function {self.key[0]}/{self.key[1]} matches `{call}`", span)
+
+
+# ---------------------------------------------------------------- scopes
+class Scope:
+    """Variable names to frame slots, for one clause or one TeleoR rule."""
+
+    def __init__(self) -> None:
+        self.slots: dict[str, int] = {}
+        self.size = 0
+
+    def slot(self, name: str) -> Slot:
+        if name == "_":
+            i = self.size
+            self.size += 1
+            return Slot(i, "_")
+        i = self.slots.get(name)  # type: ignore[assignment]
+        if i is None:
+            i = self.slots[name] = self.size
+            self.size += 1
+        return Slot(i, name)
+
+
+# ---------------------------------------------------------------- the database
+DYNAMIC_KINDS = ("percept", "dyn")
+CONTROL_RELATIONS = {("true", 0), ("false", 0)}
+
+
+class Database:
+    """A program's relations, functions and types, compiled.  Build with :meth:`load`."""
+
+    def __init__(self, types: B.TypeTable) -> None:
+        self.types = types
+        self.preds: dict[Key, Pred] = {}
+        self.funs: dict[Key, Fun] = {}
+        self.fun_names: set[Key] = set()
+        self.dynamic: set[Key] = set()
+        self.declared: dict[Key, A.Decl] = {}
+
+    # -- loading
+    @staticmethod
+    def load(prog: A.Program) -> "Database":
+        db = Database(B.TypeTable.from_program(prog))
+        rel_rules = [it for it in prog.items if isinstance(it, A.RelRule)]
+        fun_rules = [it for it in prog.items if isinstance(it, A.FunRule)]
+        for it in prog.items:
+            if isinstance(it, A.Decl) and it.params is not None:
+                key = (it.name, len(it.params))
+                db.declared[key] = it
+                if it.kind in DYNAMIC_KINDS:
+                    db.dynamic.add(key)
+                if it.kind == "fun":
+                    db.fun_names.add(key)
+        for fr in fun_rules:
+            db.fun_names.add(_head_key(fr.head))
+        for key in db.fun_names:
+            db.funs[key] = Fun(key)
+        for rr in rel_rules:
+            key = _head_key(rr.head)
+            if key not in db.preds:
+                db.preds[key] = Pred(key)
+        for rr in rel_rules:
+            db.preds[_head_key(rr.head)].add(db._compile_clause(rr))
+        for fr in fun_rules:
+            db.funs[_head_key(fr.head)].rules.append(db._compile_fun_rule(fr))
+        return db
+
+    def _compile_clause(self, rr: A.RelRule) -> Clause:
+        scope = Scope()
+        head = tuple(self.term(a, scope) for a in _head_args(rr.head))
+        commit = self.goal(rr.commit, scope) if rr.commit is not None else None
+        body = self.goal(rr.body, scope) if rr.body is not None else None
+        return Clause(scope.size, head, commit, body, rr.span)
+
+    def _compile_fun_rule(self, fr: A.FunRule) -> FunRuleC:
+        scope = Scope()
+        head = tuple(self.term(a, scope) for a in _head_args(fr.head))
+        guard = self.goal(fr.guard, scope) if fr.guard is not None else None
+        result = self.term(fr.result, scope)
+        return FunRuleC(scope.size, head, guard, result, fr.span)
+
+    # -- terms
+    def is_function(self, name: str, arity: int) -> bool:
+        return (name, arity) in self.fun_names or (name, arity) in B.BUILTIN_FUNCTIONS
+
+    def term(self, e: A.Expr, scope: Scope) -> Any:
+        """A template for expression ``e`` (ground parts built now)."""
+        if isinstance(e, A.Var):
+            return scope.slot(e.name)
+        if isinstance(e, A.Atom):
+            return Atom(e.name)
+        if isinstance(e, A.Num):
+            return e.value
+        if isinstance(e, A.Str):
+            return e.value
+        if isinstance(e, A.Handle):
+            text = f"{e.name}@{e.host}"
+            return Atom(f"{e.thread}:{text}" if e.thread else text)
+        if isinstance(e, A.Call):
+            if self.is_function(e.name, len(e.args)):
+                return SEval(self.evaluator(e, scope), e.span)
+            return _struct(e.name, [self.term(a, scope) for a in e.args])
+        if isinstance(e, A.ListExpr):
+            tail = self.term(e.tail, scope) if e.tail is not None else NIL
+            for item in reversed(e.items):
+                tail = _struct(CONS, [self.term(item, scope), tail])
+            return tail
+        if isinstance(e, A.TupleExpr):
+            return _struct(TUPLE, [self.term(a, scope) for a in e.items])
+        if isinstance(e, (A.BinOp, A.Neg, A.GlobalRef, A.Comprehension)):
+            return SEval(self.evaluator(e, scope), e.span)
+        raise EvalError(f"`{type(e).__name__}` cannot be used as a term", getattr(e, "span", None))
+
+    def evaluator(self, e: A.Expr, scope: Scope) -> Callable[[list[Any], Context], Term]:
+        """A closure computing the value of ``e`` (arithmetic and function calls evaluated)."""
+        span = e.span
+        if isinstance(e, A.BinOp):
+            left = self._operand(e.left, scope)
+            right = self._operand(e.right, scope)
+            op = e.op
+            arith = B.arith
+            if op == "+":
+                def plus(frame: list[Any], ctx: Context) -> Term:
+                    x = left(frame, ctx)
+                    y = right(frame, ctx)
+                    if type(x) is int and type(y) is int:
+                        return x + y
+                    return arith("+", x, y, span)
+                return plus
+            return lambda frame, ctx: arith(op, left(frame, ctx), right(frame, ctx), span)
+        if isinstance(e, A.Neg):
+            inner = self._operand(e.operand, scope)
+            return lambda frame, ctx: -B.num(inner(frame, ctx), "the operand of `-`", span)
+        if isinstance(e, A.GlobalRef):
+            name = e.name
+
+            def global_value(frame: list[Any], ctx: Context) -> Term:
+                try:
+                    return ctx.globals[name]
+                except KeyError:
+                    raise EvalError(f"`${name}` is not a declared global", span) from None
+            return global_value
+        if isinstance(e, A.Comprehension):
+            tmpl = self.term(e.template, scope)
+            cond = self.goal(e.cond, scope)
+
+            def collect(frame: list[Any], ctx: Context) -> Term:
+                out = [resolve(build(tmpl, frame, ctx)) for _ in cond(frame, ctx)]
+                return make_list(out)
+            return collect
+        if isinstance(e, A.Call):
+            key = (e.name, len(e.args))
+            args = [self.term(a, scope) for a in e.args]
+            if key in self.fun_names:
+                fun = self.funs[key]
+                return lambda frame, ctx: fun.call(tuple(build(a, frame, ctx) for a in args),
+                                                   ctx, span)
+            if key in B.BUILTIN_FUNCTIONS:
+                fn = B.BUILTIN_FUNCTIONS[key]
+                name = e.name
+
+                def builtin(frame: list[Any], ctx: Context) -> Term:
+                    vals = [B.num(build(a, frame, ctx), f"an argument of `{name}`", span)
+                            for a in args]
+                    try:
+                        return fn(*vals)
+                    except EvalError as err:
+                        raise EvalError(err.message, span) from None
+                return builtin
+        tmpl = self.term(e, scope)
+        return lambda frame, ctx: build(tmpl, frame, ctx)
+
+    def _operand(self, e: A.Expr, scope: Scope) -> Callable[[list[Any], Context], Term]:
+        if isinstance(e, A.Num):
+            value = e.value
+            return lambda frame, ctx: value
+        if isinstance(e, A.Var) and e.name != "_":
+            slot = scope.slot(e.name)
+            i = slot.i
+
+            def var_value(frame: list[Any], ctx: Context) -> Term:
+                v = frame[i]
+                if v is None:
+                    v = frame[i] = Var(slot.name)
+                return deref(v)
+            return var_value
+        return self.evaluator(e, scope)
+
+    # -- goals
+    def goal(self, c: A.Cond, scope: Scope) -> Goal:
+        if isinstance(c, A.Conj):
+            goals = [self.goal(x, scope) for x in c.items]
+            out = goals[-1]
+            for g in reversed(goals[:-1]):
+                out = _seq(g, out)
+            return out
+        if isinstance(c, A.Not):
+            return _negate(self.goal(c.cond, scope))
+        if isinstance(c, A.NotExists):
+            return _negate(self.goal(c.cond, scope))
+        if isinstance(c, A.Once):
+            return _once(self.goal(c.cond, scope))
+        if isinstance(c, A.Forall):
+            cond = self.goal(c.cond, scope)
+            then = self.goal(c.then, scope)
+            return _negate(_seq(cond, _negate(then)))
+        if isinstance(c, A.Compare):
+            return self._compare(c, scope)
+        if isinstance(c, A.Atom):
+            if c.name == "true":
+                return lambda frame, ctx: _ONE
+            if c.name == "false":
+                return lambda frame, ctx: _NONE
+            return self._call(c.name, [], c.span, scope)
+        if isinstance(c, A.Call):
+            return self._call(c.name, list(c.args), c.span, scope)
+        if isinstance(c, A.Var):
+            return self._meta_call(scope.slot(c.name), c.span)
+        raise EvalError(f"`{type(c).__name__}` is not a condition", getattr(c, "span", None))
+
+    def _compare(self, c: A.Compare, scope: Scope) -> Goal:
+        op, span = c.op, c.span
+        if op in ("=", "\\=", "==", "\\==", "in"):
+            left = self.term(c.left, scope)
+            right = self.term(c.right, scope)
+            if op == "=":
+                def eq(frame: list[Any], ctx: Context) -> Iterator[None]:
+                    trail = ctx.trail
+                    mark = len(trail)
+                    if unify(build(left, frame, ctx), build(right, frame, ctx), trail):
+                        yield
+                    undo(trail, mark)
+                return eq
+            if op == "\\=":
+                def neq(frame: list[Any], ctx: Context) -> Iterable[None]:
+                    trail = ctx.trail
+                    mark = len(trail)
+                    ok = unify(build(left, frame, ctx), build(right, frame, ctx), trail)
+                    undo(trail, mark)
+                    return _NONE if ok else _ONE
+                return neq
+            if op == "in":
+                return lambda frame, ctx: B.rel_member(
+                    (build(left, frame, ctx), build(right, frame, ctx)), ctx.trail, span)
+            same = op == "=="
+            return lambda frame, ctx: (
+                _ONE if B.identical(build(left, frame, ctx), build(right, frame, ctx)) == same
+                else _NONE)
+        lv = self._operand(c.left, scope)
+        rv = self._operand(c.right, scope)
+        cmp = B.compare_values
+        if op == "<":
+            def lt(frame: list[Any], ctx: Context) -> Iterable[None]:
+                x = lv(frame, ctx)
+                y = rv(frame, ctx)
+                tx, ty = type(x), type(y)
+                if (tx is int or tx is float) and (ty is int or ty is float):
+                    return _ONE if x < y else _NONE  # type: ignore[operator]
+                return _ONE if cmp("<", x, y, span) else _NONE
+            return lt
+        return lambda frame, ctx: _ONE if cmp(op, lv(frame, ctx), rv(frame, ctx), span) else _NONE
+
+    def _call(self, name: str, args: list[A.Expr], span: Span, scope: Scope) -> Goal:
+        key = (name, len(args))
+        if key in (("not", 1), ("once", 1)):
+            inner = self.goal(args[0], scope)  # type: ignore[arg-type]
+            return _negate(inner) if name == "not" else _once(inner)
+        tmpls = [self.term(a, scope) for a in args]
+        if key == ("type", 2):
+            types = self.types
+            return lambda frame, ctx: B.rel_type(
+                types, (build(tmpls[0], frame, ctx), build(tmpls[1], frame, ctx)), ctx.trail, span)
+        pred = self.preds.get(key)
+        if pred is not None:
+            if len(tmpls) == 2:
+                t0, t1 = tmpls
+                return lambda frame, ctx: pred.solve(
+                    (build(t0, frame, ctx), build(t1, frame, ctx)), ctx)
+            return lambda frame, ctx: pred.solve(tuple([build(t, frame, ctx) for t in tmpls]), ctx)
+        rel = B.LIST_RELATIONS.get(key)
+        if rel is not None:
+            return lambda frame, ctx: rel(tuple([build(t, frame, ctx) for t in tmpls]),
+                                          ctx.trail, span)
+        # a dynamic relation: percepts, beliefs, facts given at run time
+        def facts(frame: list[Any], ctx: Context) -> Iterable[None]:
+            table = ctx.facts.get(key)
+            if table is None:
+                return _NONE
+            return table.solve(tuple([build(t, frame, ctx) for t in tmpls]), ctx.trail)
+        return facts
+
+    def _meta_call(self, slot: Slot, span: Span) -> Goal:
+        """A variable used as a condition: call the term it is bound to."""
+        def meta(frame: list[Any], ctx: Context) -> Iterable[None]:
+            t = deref(build(slot, frame, ctx))
+            if type(t) is Var:
+                raise EvalError(f"`{slot.name}` is unbound where a condition is needed", span)
+            args: tuple[Term, ...] = ()
+            if type(t) is Atom:
+                name = t.name
+            elif type(t) is Struct:
+                name, args = t.name, t.args
+            else:
+                raise EvalError(f"`{term_text(t)}` is not a condition", span)
+            return self.call_term(name, tuple(args), ctx, span)
+        return meta
+
+    def call_term(self, name: str, args: tuple[Term, ...], ctx: Context,
+                  span: Span | None = None) -> Iterable[None]:
+        """Call relation ``name`` on ready-made argument terms."""
+        key = (name, len(args))
+        if key == ("true", 0):
+            return _ONE
+        if key == ("false", 0):
+            return _NONE
+        if key == ("type", 2):
+            return B.rel_type(self.types, args, ctx.trail, span)
+        pred = self.preds.get(key)
+        if pred is not None:
+            return pred.solve(args, ctx)
+        rel = B.LIST_RELATIONS.get(key)
+        if rel is not None:
+            return rel(args, ctx.trail, span)
+        table = ctx.facts.get(key)
+        return table.solve(args, ctx.trail) if table is not None else _NONE
+
+    def knows(self, key: Key) -> bool:
+        """Is ``key`` a relation this program defines, declares or has built in?"""
+        return (key in self.preds or key in self.declared or key in B.LIST_RELATIONS
+                or key in (("type", 2), ("true", 0), ("false", 0), ("not", 1), ("once", 1)))
+
+
+def _struct(name: str, args: list[Any]) -> Any:
+    if all(type(a) not in (Slot, SFun, SEval) for a in args):
+        return Struct(name, tuple(args))
+    return SFun(name, tuple(args))
+
+
+def _head_key(h: A.Call | A.Atom) -> Key:
+    return (h.name, len(h.args)) if isinstance(h, A.Call) else (h.name, 0)
+
+
+def _head_args(h: A.Call | A.Atom) -> tuple[A.Expr, ...]:
+    return h.args if isinstance(h, A.Call) else ()
+
+
+def _seq(g1: Goal, g2: Goal) -> Goal:
+    def seq(frame: list[Any], ctx: Context) -> Iterator[None]:
+        for _ in g1(frame, ctx):
+            yield from g2(frame, ctx)
+    return seq
+
+
+def _negate(g: Goal) -> Goal:
+    def neg(frame: list[Any], ctx: Context) -> Iterable[None]:
+        trail = ctx.trail
+        mark = len(trail)
+        it = iter(g(frame, ctx))
+        try:
+            for _ in it:
+                undo(trail, mark)
+                return _NONE
+        finally:
+            close = getattr(it, "close", None)
+            if close is not None:
+                close()
+        return _ONE
+    return neg
+
+
+def _once(g: Goal) -> Goal:
+    def once(frame: list[Any], ctx: Context) -> Iterator[None]:
+        trail = ctx.trail
+        mark = len(trail)
+        it = iter(g(frame, ctx))
+        found = False
+        for _ in it:
+            found = True
+            break
+        close = getattr(it, "close", None)
+        if close is not None:
+            close()
+        if found:
+            yield
+        undo(trail, mark)
+    return once

@@ -1,0 +1,350 @@
+"""Terms, unification and the trail: the bottom layer of the QuLog engine.
+
+Representation (chosen for speed in CPython):
+
+* atoms are interned :class:`Atom` objects, so equality is identity;
+* numbers are Python ``int`` (unbounded) and ``float``; strings are Python ``str``;
+* compound terms are :class:`Struct` (functor name and a tuple of arguments); lists are
+  cons cells ``Struct('.', (Head, Tail))`` ending in the atom ``[]``; tuples are
+  ``Struct('()', items)``;
+* variables are :class:`Var` objects whose ``ref`` is ``None`` while unbound.  Binding
+  records the variable on a trail (a list); backtracking undoes back to a mark.
+
+Unification is iterative (an explicit stack), so deep terms never hit Python's recursion
+limit, and there is no occurs check (as in Prolog).
+"""
+
+from __future__ import annotations
+
+import re
+from typing import Iterable, Iterator, Union
+
+
+class Atom:
+    __slots__ = ("name", "__weakref__")
+    _table: dict[str, "Atom"] = {}
+    name: str
+
+    def __new__(cls, name: str) -> "Atom":
+        atom = cls._table.get(name)
+        if atom is None:
+            atom = object.__new__(cls)
+            atom.name = name
+            cls._table[name] = atom
+        return atom
+
+    def __repr__(self) -> str:
+        return f"Atom({self.name!r})"
+
+    def __reduce__(self) -> tuple[type, tuple[str]]:
+        return (Atom, (self.name,))
+
+    def __lt__(self, other: "Atom") -> bool:
+        return self.name < other.name
+
+
+class Struct:
+    __slots__ = ("name", "args", "_hash")
+
+    def __init__(self, name: str, args: tuple["Term", ...]) -> None:
+        self.name = name
+        self.args = args
+        self._hash: int | None = None
+
+    def __eq__(self, other: object) -> bool:
+        """Structural equality (meant for ground terms: facts, table keys)."""
+        if self is other:
+            return True
+        if type(other) is not Struct:
+            return False
+        stack: list[tuple[object, object]] = [(self, other)]
+        while stack:
+            a, b = stack.pop()
+            if a is b:
+                continue
+            ta = type(a)
+            if ta is not type(b):
+                return False
+            if ta is Struct:
+                assert isinstance(a, Struct) and isinstance(b, Struct)
+                if a.name != b.name or len(a.args) != len(b.args):
+                    return False
+                stack.extend(zip(a.args, b.args))
+            elif ta is Var:
+                return False
+            elif a != b:
+                return False
+        return True
+
+    def __hash__(self) -> int:
+        h = self._hash
+        if h is None:
+            flat: list[object] = []
+            stack: list[object] = [self]
+            while stack:
+                x = stack.pop()
+                tx = type(x)
+                if tx is Struct:
+                    cached = x._hash  # type: ignore[attr-defined]
+                    if cached is not None and x is not self:
+                        flat.append(cached)
+                        continue
+                    flat.append(x.name)  # type: ignore[attr-defined]
+                    flat.append(len(x.args))  # type: ignore[attr-defined]
+                    stack.extend(x.args)  # type: ignore[attr-defined]
+                elif tx is Var:
+                    flat.append(id(x))
+                else:
+                    flat.append(tx)
+                    flat.append(x)
+            h = hash(tuple(flat))
+            self._hash = h
+        return h
+
+    def __repr__(self) -> str:
+        return f"Struct({self.name!r}, {self.args!r})"
+
+
+class Var:
+    __slots__ = ("ref", "name")
+
+    def __init__(self, name: str | None = None) -> None:
+        self.ref: Term | None = None
+        self.name = name
+
+    def __repr__(self) -> str:
+        return f"Var({self.name or hex(id(self))})" if self.ref is None else f"Var->{self.ref!r}"
+
+
+Term = Union[Atom, Struct, Var, int, float, str]
+
+NIL = Atom("[]")
+TRUE = Atom("true")
+FALSE = Atom("false")
+CONS = "."
+TUPLE = "()"
+
+
+class DeepTermError(Exception):
+    """A term too deep to be processed (raised instead of RecursionError)."""
+
+
+# ---------------------------------------------------------------- binding
+def deref(t: Term) -> Term:
+    while type(t) is Var:
+        r = t.ref
+        if r is None:
+            return t
+        t = r
+    return t
+
+
+def bind(v: Var, value: Term, trail: list[Var]) -> None:
+    v.ref = value
+    trail.append(v)
+
+
+def undo(trail: list[Var], mark: int) -> None:
+    while len(trail) > mark:
+        trail.pop().ref = None
+
+
+def unify(a: Term, b: Term, trail: list[Var]) -> bool:
+    """Unify ``a`` and ``b``, recording bindings on ``trail``.  On failure the caller undoes
+    to its mark (partial bindings may remain until then)."""
+    stack = [(a, b)]
+    pop = stack.pop
+    while stack:
+        a, b = pop()
+        while type(a) is Var and a.ref is not None:
+            a = a.ref
+        while type(b) is Var and b.ref is not None:
+            b = b.ref
+        if a is b:
+            continue
+        ta = type(a)
+        if ta is Var:
+            a.ref = b  # type: ignore[union-attr]
+            trail.append(a)  # type: ignore[arg-type]
+            continue
+        tb = type(b)
+        if tb is Var:
+            b.ref = a  # type: ignore[union-attr]
+            trail.append(b)  # type: ignore[arg-type]
+            continue
+        if ta is Struct:
+            if tb is not Struct or a.name != b.name or len(a.args) != len(b.args):  # type: ignore[union-attr]
+                return False
+            stack.extend(zip(a.args, b.args))  # type: ignore[union-attr]
+            continue
+        if ta is not tb or a != b:
+            return False
+    return True
+
+
+# ---------------------------------------------------------------- lists and inspection
+def make_list(items: Iterable[Term], tail: Term = NIL) -> Term:
+    out = tail
+    for item in reversed(list(items)):
+        out = Struct(CONS, (item, out))
+    return out
+
+
+def list_items(t: Term) -> list[Term] | None:
+    """The elements of a proper list, or ``None`` if ``t`` is not one (iteratively)."""
+    out = []
+    t = deref(t)
+    while type(t) is Struct and t.name == CONS and len(t.args) == 2:
+        out.append(t.args[0])
+        t = deref(t.args[1])
+    return out if t is NIL else None
+
+
+def is_ground(t: Term) -> bool:
+    stack = [t]
+    while stack:
+        x = deref(stack.pop())
+        tx = type(x)
+        if tx is Var:
+            return False
+        if tx is Struct:
+            stack.extend(x.args)  # type: ignore[union-attr]
+    return True
+
+
+def resolve(t: Term) -> Term:
+    """A copy of ``t`` with every bound variable replaced by its value (iterative)."""
+    t = deref(t)
+    if type(t) is not Struct:
+        return t
+    # post-order rebuild with an explicit stack
+    result: dict[int, Term] = {}
+    stack: list[tuple[Struct, bool]] = [(t, False)]
+    while stack:
+        node, expanded = stack.pop()
+        if expanded:
+            args = []
+            for a in node.args:
+                a = deref(a)
+                args.append(result.pop(id(a)) if type(a) is Struct else a)
+            result[id(node)] = Struct(node.name, tuple(args))
+            continue
+        stack.append((node, True))
+        for a in node.args:
+            a = deref(a)
+            if type(a) is Struct:
+                stack.append((a, False))
+    return result[id(t)]
+
+
+def variables(t: Term) -> list[Var]:
+    seen: dict[int, Var] = {}
+    stack = [t]
+    while stack:
+        x = deref(stack.pop())
+        if type(x) is Var:
+            seen.setdefault(id(x), x)
+        elif type(x) is Struct:
+            stack.extend(reversed(x.args))
+    return list(seen.values())
+
+
+# ---------------------------------------------------------------- text
+_PLAIN = re.compile(r"[a-z][A-Za-z0-9_]*\Z")
+_HANDLE = re.compile(r"([a-z][A-Za-z0-9_]*:)?[a-z][A-Za-z0-9_]*@[A-Za-z0-9_]+(\.[A-Za-z0-9_]+)*\Z")
+_KEYWORDS = frozenset("""def resource percept durative discrete tel_percept tel_action tel
+tel_start tel_atomic task_start task_atomic rel fun act dyn while or_while until commit_while
+min min_time wait repeat for to not once exists forall in mod""".split())
+
+
+def _atom_text(name: str) -> str:
+    if (_PLAIN.match(name) and name not in _KEYWORDS) or name == "[]" or _HANDLE.match(name):
+        return name
+    return "'" + name.replace("\\", "\\\\").replace("'", "\\'").replace("\n", "\\n") + "'"
+
+
+def _str_text(s: str) -> str:
+    return '"' + s.replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n") + '"'
+
+
+def _num_text(n: int | float) -> str:
+    if isinstance(n, int):
+        return str(n)
+    text = repr(n)
+    mantissa, e, exp = text.partition("e")
+    if "." not in mantissa and mantissa not in ("inf", "-inf", "nan"):
+        mantissa += ".0"
+    return mantissa + (("e" + exp) if e else "")
+
+
+def term_text(t: Term, names: dict[int, str] | None = None, limit: int = 100_000) -> str:
+    """Program syntax for a term (iterative, so any depth prints)."""
+    out: list[str] = []
+    names = names if names is not None else {}
+    stack: list[object] = [t]
+    while stack:
+        if len(out) > limit:
+            out.append("...")
+            break
+        x = stack.pop()
+        if type(x) is _Lit:
+            out.append(x.text)
+            continue
+        x = deref(x)  # type: ignore[arg-type]
+        tx = type(x)
+        if isinstance(x, Atom):
+            out.append(_atom_text(x.name))
+        elif tx is Var:
+            name = names.get(id(x))
+            if name is None:
+                name = names[id(x)] = f"_G{len(names)}"
+            out.append(name)
+        elif tx is str:
+            out.append(_str_text(x))  # type: ignore[arg-type]
+        elif tx is int or tx is float:
+            out.append(_num_text(x))  # type: ignore[arg-type]
+        elif tx is Struct:
+            s: Struct = x  # type: ignore[assignment]
+            if s.name == CONS and len(s.args) == 2:
+                items: list[object] = []
+                cur: Term = s
+                while type(cur) is Struct and cur.name == CONS and len(cur.args) == 2:
+                    items.append(cur.args[0])
+                    cur = deref(cur.args[1])
+                seq: list[object] = [_Lit("[")]
+                for i, item in enumerate(items):
+                    if i:
+                        seq.append(_Lit(", "))
+                    seq.append(item)
+                if cur is not NIL:
+                    seq.append(_Lit(", .."))
+                    seq.append(cur)
+                seq.append(_Lit("]"))
+                stack.extend(reversed(seq))
+            else:
+                head = "(" if s.name == TUPLE else _atom_text(s.name) + "("
+                seq = [_Lit(head)]
+                for i, a in enumerate(s.args):
+                    if i:
+                        seq.append(_Lit(", "))
+                    seq.append(a)
+                seq.append(_Lit(")"))
+                stack.extend(reversed(seq))
+        else:
+            out.append(repr(x))
+    return "".join(out)
+
+
+class _Lit:
+    __slots__ = ("text",)
+
+    def __init__(self, text: str) -> None:
+        self.text = text
+
+
+def iter_cons(t: Term) -> Iterator[Term]:
+    """The elements of a (possibly partial) list, in order."""
+    t = deref(t)
+    while type(t) is Struct and t.name == CONS and len(t.args) == 2:
+        yield t.args[0]
+        t = deref(t.args[1])

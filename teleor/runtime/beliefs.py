@@ -1,0 +1,311 @@
+"""The BeliefStore: what the agent currently perceives and believes.
+
+It holds percept facts (replaced whole per batch with the ``all`` convention, or changed by
+``add``/``remove`` deltas with ``updates``), belief facts (told by messages, remembered and
+forgotten by actions, facts of ``dyn`` relations), global numbers, and the coordination
+facts ``time_``, ``seen_``, ``resources_`` and ``running_`` that make multi-tasking
+observable.
+
+Every :meth:`BeliefStore.apply` is atomic: it builds a new immutable :class:`Snapshot` and
+publishes it with one reference assignment, under a writers' lock.  Readers take
+:meth:`BeliefStore.snapshot` and query it for as long as they like; they never see half an
+update.  Each update returns a :class:`ChangeSet` naming the predicates whose facts changed
+(what step 7 of the evaluation cycle needs) and every fact that was rejected, with the
+reason: a non-ground or ill-typed percept is never stored, and never dropped silently.
+"""
+
+from __future__ import annotations
+
+import threading
+from dataclasses import dataclass, field
+from typing import Iterable, Iterator, Mapping, Sequence
+
+from teleor.lang import ast as A
+from teleor.logic.builtins import TypeTable
+from teleor.logic.compile import FactTable, Key
+from teleor.logic.terms import Atom, Struct, Term, Var, deref, is_ground, resolve, term_text, \
+    undo, unify
+
+Fact = Term
+Row = tuple[Term, ...]
+
+COORDINATION = (("time_", 1), ("seen_", 2), ("resources_", 3), ("running_", 1))
+
+
+def fact_key(fact: Term) -> Key | None:
+    fact = deref(fact)
+    if type(fact) is Atom:
+        return (fact.name, 0)
+    if type(fact) is Struct:
+        return (fact.name, len(fact.args))
+    return None
+
+
+def fact_row(fact: Term) -> Row:
+    fact = deref(fact)
+    return tuple(resolve(a) for a in fact.args) if type(fact) is Struct else ()
+
+
+def row_fact(key: Key, row: Row) -> Term:
+    return Struct(key[0], row) if key[1] else Atom(key[0])
+
+
+@dataclass(frozen=True)
+class Rejected:
+    fact: str
+    reason: str
+
+
+@dataclass(frozen=True)
+class ChangeSet:
+    """What one update did: its number, the predicates that changed, what was refused."""
+
+    update: int
+    time: float
+    changed: frozenset[Key]
+    rejected: tuple[Rejected, ...] = ()
+
+    def touches(self, keys: Iterable[Key]) -> bool:
+        return any(k in self.changed for k in keys)
+
+
+class Snapshot(Mapping[Key, FactTable]):
+    """An immutable view of the store: a fact source for queries, plus the globals."""
+
+    __slots__ = ("_tables", "globals", "update", "time")
+
+    def __init__(self, tables: dict[Key, FactTable], globals: dict[str, int | float],
+                 update: int, time: float) -> None:
+        self._tables = tables
+        self.globals = globals
+        self.update = update
+        self.time = time
+
+    def __getitem__(self, key: Key) -> FactTable:
+        return self._tables[key]
+
+    def get(self, key: Key, default: FactTable | None = None) -> FactTable | None:  # type: ignore[override]
+        return self._tables.get(key, default)
+
+    def __iter__(self) -> Iterator[Key]:
+        return iter(self._tables)
+
+    def __len__(self) -> int:
+        return len(self._tables)
+
+    def facts(self, key: Key) -> list[Term]:
+        table = self._tables.get(key)
+        return [] if table is None else [row_fact(key, r) for r in table.rows]
+
+    def all_facts(self) -> list[Term]:
+        return [row_fact(k, r) for k, t in self._tables.items() for r in t.rows]
+
+
+@dataclass
+class Update:
+    """One atomic change.  ``percepts`` (if given) replaces every percept fact; ``add`` and
+    ``remove`` change them; ``remember``/``forget`` change beliefs (``forget`` patterns may
+    contain variables: every matching belief goes); ``coordination`` replaces the facts of
+    the coordination predicates it names; ``globals`` sets global numbers."""
+
+    percepts: Sequence[Fact] | None = None
+    add: Sequence[Fact] = ()
+    remove: Sequence[Fact] = ()
+    remember: Sequence[Fact] = ()
+    forget: Sequence[Fact] = ()
+    coordination: Mapping[Key, Sequence[Row]] = field(default_factory=dict)
+    globals: Mapping[str, int | float] = field(default_factory=dict)
+    time: float | None = None
+    new_percepts: bool = False  # counts as a percept batch (advances time_) even if empty
+
+
+class BeliefStore:
+    def __init__(self, program: A.Program | None = None) -> None:
+        self._lock = threading.Lock()
+        self.types = TypeTable.from_program(program) if program is not None else TypeTable({})
+        self.percept_decls: dict[Key, A.Decl] = {}
+        self.globals_decl: dict[str, str] = {}
+        globals_: dict[str, int | float] = {}
+        if program is not None:
+            for it in program.items:
+                if isinstance(it, A.Decl) and it.kind == "percept" and it.params is not None:
+                    self.percept_decls[(it.name, len(it.params))] = it
+                elif isinstance(it, A.GlobalDecl) and isinstance(it.init, A.Num):
+                    globals_[it.name] = it.init.value
+                    self.globals_decl[it.name] = it.type
+        self._percepts: dict[Key, list[Row]] = {}
+        self._beliefs: dict[Key, list[Row]] = {}
+        self._coord: dict[Key, list[Row]] = {}
+        self._update = 0
+        self._snap = Snapshot({}, globals_, 0, 0.0)
+
+    # ---- reading
+    def snapshot(self) -> Snapshot:
+        return self._snap
+
+    # ---- checking
+    def check_percept(self, fact: Term) -> str | None:
+        """Why ``fact`` cannot be a percept, or ``None`` if it can."""
+        key = fact_key(fact)
+        if key is None:
+            return "a percept must be an atom or a compound term"
+        if not is_ground(fact):
+            return "a percept must be ground (it has unbound variables)"
+        if self.percept_decls:
+            decl = self.percept_decls.get(key)
+            if decl is None:
+                names = sorted(f"{k[0]}/{k[1]}" for k in self.percept_decls)
+                return f"{key[0]}/{key[1]} is not a declared percept (declared: {', '.join(names)})"
+            assert decl.params is not None
+            for i, (arg, p) in enumerate(zip(fact_row(fact), decl.params), start=1):
+                if not self.types.member(arg, p.type):
+                    from teleor.lang.printer import Printer
+                    return (f"argument {i} `{term_text(arg)}` is not of type "
+                            f"`{Printer('teleor1').type(p.type)}`")
+        return None
+
+    def _check_belief(self, fact: Term) -> str | None:
+        if fact_key(fact) is None:
+            return "a belief must be an atom or a compound term"
+        if not is_ground(fact):
+            return "a remembered fact must be ground (it has unbound variables)"
+        return None
+
+    # ---- writing
+    def apply(self, upd: Update) -> ChangeSet:
+        with self._lock:
+            rejected: list[Rejected] = []
+            changed: set[Key] = set()
+            old = self._snap
+            percepts = self._percepts
+            if upd.percepts is not None:
+                fresh: dict[Key, list[Row]] = {}
+                for f in upd.percepts:
+                    why = self.check_percept(f)
+                    if why is not None:
+                        rejected.append(Rejected(term_text(f), why))
+                        continue
+                    key = fact_key(f)
+                    assert key is not None
+                    rows = fresh.setdefault(key, [])
+                    row = fact_row(f)
+                    if row not in rows:
+                        rows.append(row)
+                changed.update(k for k in set(fresh) | set(percepts)
+                               if fresh.get(k) != percepts.get(k))
+                percepts = fresh
+            if upd.add or upd.remove:
+                percepts = {k: list(v) for k, v in percepts.items()}
+                for f in upd.remove:
+                    key = fact_key(f)
+                    if key is None:
+                        rejected.append(Rejected(term_text(f), "not a fact"))
+                        continue
+                    if _remove_matching(percepts, key, f):
+                        changed.add(key)
+                for f in upd.add:
+                    why = self.check_percept(f)
+                    if why is not None:
+                        rejected.append(Rejected(term_text(f), why))
+                        continue
+                    key = fact_key(f)
+                    assert key is not None
+                    rows = percepts.setdefault(key, [])
+                    row = fact_row(f)
+                    if row not in rows:
+                        rows.append(row)
+                        changed.add(key)
+            beliefs = self._beliefs
+            if upd.remember or upd.forget:
+                beliefs = {k: list(v) for k, v in beliefs.items()}
+                for f in upd.forget:
+                    key = fact_key(f)
+                    if key is not None and _remove_matching(beliefs, key, f):
+                        changed.add(key)
+                for f in upd.remember:
+                    why = self._check_belief(f)
+                    if why is not None:
+                        rejected.append(Rejected(term_text(f), why))
+                        continue
+                    key = fact_key(f)
+                    assert key is not None
+                    rows = beliefs.setdefault(key, [])
+                    row = fact_row(f)
+                    if row not in rows:
+                        rows.append(row)
+                        changed.add(key)
+            coord = self._coord
+            update_no = self._update
+            is_batch = upd.percepts is not None or bool(upd.add or upd.remove) or upd.new_percepts
+            if is_batch or upd.coordination:
+                coord = dict(coord)
+                if is_batch:
+                    update_no += 1
+                    coord[("time_", 1)] = [(update_no,)]
+                    changed.add(("time_", 1))
+                for key, coord_rows in upd.coordination.items():
+                    new_rows = [tuple(r) for r in coord_rows]
+                    if coord.get(key, []) != new_rows:
+                        coord[key] = new_rows
+                        changed.add(key)
+            globals_ = old.globals
+            if upd.globals:
+                globals_ = dict(globals_)
+                for name, value in upd.globals.items():
+                    if type(value) not in (int, float):
+                        rejected.append(Rejected(f"${name}", f"{value!r} is not a number"))
+                        continue
+                    if globals_.get(name) != value:
+                        globals_[name] = value
+                        changed.add(("$" + name, 0))
+            tables = dict(old._tables)
+            for key in changed:
+                rows = (percepts.get(key, []) + beliefs.get(key, []) + coord.get(key, []))
+                if rows:
+                    tables[key] = FactTable(rows)
+                else:
+                    tables.pop(key, None)
+            time = upd.time if upd.time is not None else old.time
+            self._percepts, self._beliefs, self._coord, self._update = (
+                percepts, beliefs, coord, update_no)
+            self._snap = Snapshot(tables, globals_, update_no, time)
+            return ChangeSet(update_no, time, frozenset(changed), tuple(rejected))
+
+    # ---- conveniences
+    def perceive(self, facts: Sequence[Fact], time: float | None = None) -> ChangeSet:
+        """A percept batch with the ``all`` convention."""
+        return self.apply(Update(percepts=facts, time=time, new_percepts=True))
+
+    def perceive_delta(self, add: Sequence[Fact], remove: Sequence[Fact],
+                       time: float | None = None) -> ChangeSet:
+        """A percept batch with the ``updates`` convention."""
+        return self.apply(Update(add=add, remove=remove, time=time, new_percepts=True))
+
+    def remember(self, facts: Sequence[Fact]) -> ChangeSet:
+        return self.apply(Update(remember=facts))
+
+    def forget(self, patterns: Sequence[Fact]) -> ChangeSet:
+        return self.apply(Update(forget=patterns))
+
+
+def _remove_matching(store: dict[Key, list[Row]], key: Key, pattern: Term) -> bool:
+    rows = store.get(key)
+    if not rows:
+        return False
+    pargs = fact_row(pattern)
+    trail: list[Var] = []
+    keep = []
+    for row in rows:
+        mark = len(trail)
+        if all(unify(p, v, trail) for p, v in zip(pargs, row)):
+            undo(trail, mark)
+            continue
+        undo(trail, mark)
+        keep.append(row)
+    if len(keep) == len(rows):
+        return False
+    if keep:
+        store[key] = keep
+    else:
+        del store[key]
+    return True
