@@ -1,11 +1,16 @@
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 import pytest
 
 from teleor.lang import ast as A
 from teleor.lang import parser
+
+# the engine raises the limit when it loads a program; do it once, up front, so that
+# hypothesis does not warn that the limit changed during a test
+sys.setrecursionlimit(max(sys.getrecursionlimit(), 40000))
 
 ROOT = Path(__file__).resolve().parent.parent
 EXAMPLES = sorted([*ROOT.glob("examples/*.tr"), *ROOT.glob("examples/*.qlg")])

@@ -9,7 +9,7 @@ from teleor.diagnostics import REGISTRY
 from teleor.lang.parser import parse_text
 
 DOC = Path(__file__).resolve().parent.parent / "docs" / "diagnostics.md"
-SECTION = re.compile(r"^### `([\w-]+)`\n(.*?)(?=^### |\Z)", re.M | re.S)
+SECTION = re.compile(r"^### `([\w-]+)`[^\n]*\n(.*?)(?=^### |^## |\Z)", re.M | re.S)
 EXAMPLE = re.compile(r"```tr\n(.*?)```", re.S)
 
 

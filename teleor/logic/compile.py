@@ -15,6 +15,7 @@
 
 from __future__ import annotations
 
+import sys
 from dataclasses import dataclass, field
 from typing import Any, Callable, Iterable, Iterator, Mapping
 
@@ -374,6 +375,10 @@ class Database:
     # -- loading
     @staticmethod
     def load(prog: A.Program) -> "Database":
+        # Search nests Python generators (a few frames per call level); make room for
+        # MAX_DEPTH levels so the depth check, not Python, reports runaway recursion.
+        if sys.getrecursionlimit() < 8 * MAX_DEPTH:
+            sys.setrecursionlimit(8 * MAX_DEPTH)
         db = Database(B.TypeTable.from_program(prog))
         rel_rules = [it for it in prog.items if isinstance(it, A.RelRule)]
         fun_rules = [it for it in prog.items if isinstance(it, A.FunRule)]
@@ -435,9 +440,10 @@ class Database:
                 return SEval(self.evaluator(e, scope), e.span)
             return _struct(e.name, [self.term(a, scope) for a in e.args])
         if isinstance(e, A.ListExpr):
+            items = [self.term(item, scope) for item in e.items]  # slots in reading order
             tail = self.term(e.tail, scope) if e.tail is not None else NIL
-            for item in reversed(e.items):
-                tail = _struct(CONS, [self.term(item, scope), tail])
+            for item in reversed(items):
+                tail = _struct(CONS, [item, tail])
             return tail
         if isinstance(e, A.TupleExpr):
             return _struct(TUPLE, [self.term(a, scope) for a in e.items])
