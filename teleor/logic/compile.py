@@ -29,8 +29,17 @@ from teleor.logic.terms import (CONS, NIL, TUPLE, Atom, Struct, Term, Var, deref
 Goal = Callable[[list[Any], "Context"], Iterable[None]]
 Key = tuple[str, int]
 
-MAX_DEPTH = 5000
-"""Nested calls deeper than this raise ``EvalError`` (never a Python ``RecursionError``)."""
+MAX_DEPTH = 2000
+"""Relation calls nested deeper than this raise ``EvalError`` (runaway recursion).  Search
+nests one Python generator per call level (a conjunction adds none), so the interpreter's
+recursion limit is raised to RECURSION_LIMIT; that limit is kept low enough that Python
+raises RecursionError (reported by callers as :func:`too_deep`) before the C stack of an
+8 MiB thread could overflow."""
+RECURSION_LIMIT = 18_000
+
+
+def too_deep() -> EvalError:
+    return EvalError("calls nested too deeply for the interpreter's stack: runaway recursion?")
 
 _ONE = (None,)
 _NONE: tuple[()] = ()
@@ -109,6 +118,111 @@ def unify_head(t: Any, term: Term, frame: list[Any], trail: list[Var], ctx: "Con
     return term is t or (type(term) is tt and term == t)
 
 
+HeadFn = Callable[[Term, list[Any], list[Var], "Context"], bool]
+ArgsFn = Callable[[tuple[Term, ...], list[Any], list[Var], "Context"], bool]
+
+
+def head_matcher(t: Any, seen: set[int]) -> HeadFn:
+    """A closure unifying one head argument template with a term.  ``seen`` holds the slots
+    already filled by earlier arguments: a slot's first occurrence just stores the term."""
+    tt = type(t)
+    if tt is Slot:
+        i = t.i
+        if i not in seen:
+            seen.add(i)
+
+            def store(term: Term, frame: list[Any], trail: list[Var], ctx: Context) -> bool:
+                frame[i] = term
+                return True
+            return store
+
+        def same(term: Term, frame: list[Any], trail: list[Var], ctx: Context) -> bool:
+            return unify(frame[i], term, trail)
+        return same
+    if tt is SFun:
+        name, n, tmpl = t.name, len(t.args), t
+        subs = [head_matcher(a, seen) for a in t.args]
+        if n == 2:
+            s0, s1 = subs
+
+            def match2(term: Term, frame: list[Any], trail: list[Var], ctx: Context) -> bool:
+                while type(term) is Var:
+                    r = term.ref
+                    if r is None:
+                        term.ref = build(tmpl, frame, ctx)
+                        trail.append(term)
+                        return True
+                    term = r
+                if type(term) is not Struct or term.name != name or len(term.args) != 2:
+                    return False
+                args = term.args
+                return s0(args[0], frame, trail, ctx) and s1(args[1], frame, trail, ctx)
+            return match2
+
+        def match(term: Term, frame: list[Any], trail: list[Var], ctx: Context) -> bool:
+            while type(term) is Var:
+                r = term.ref
+                if r is None:
+                    term.ref = build(tmpl, frame, ctx)
+                    trail.append(term)
+                    return True
+                term = r
+            if type(term) is not Struct or term.name != name or len(term.args) != n:
+                return False
+            for sub, a in zip(subs, term.args):
+                if not sub(a, frame, trail, ctx):
+                    return False
+            return True
+        return match
+    if tt is SEval:
+        fn = t.fn
+
+        def evaluated(term: Term, frame: list[Any], trail: list[Var], ctx: Context) -> bool:
+            return unify(fn(frame, ctx), term, trail)
+        return evaluated
+    if tt is Struct:
+        return lambda term, frame, trail, ctx: unify(t, term, trail)
+    const, tc = t, tt
+
+    def constant(term: Term, frame: list[Any], trail: list[Var], ctx: Context) -> bool:
+        while type(term) is Var:
+            r = term.ref
+            if r is None:
+                term.ref = const
+                trail.append(term)
+                return True
+            term = r
+        return term is const or (type(term) is tc and term == const)
+    return constant
+
+
+def args_matcher(templates: tuple[Any, ...]) -> ArgsFn:
+    """One closure unifying all head arguments, specialised for small arities."""
+    seen: set[int] = set()
+    ms = [head_matcher(t, seen) for t in templates]
+    if not ms:
+        return lambda args, frame, trail, ctx: True
+    if len(ms) == 1:
+        m0 = ms[0]
+        return lambda args, frame, trail, ctx: m0(args[0], frame, trail, ctx)
+    if len(ms) == 2:
+        m0, m1 = ms
+        return lambda args, frame, trail, ctx: (m0(args[0], frame, trail, ctx)
+                                                and m1(args[1], frame, trail, ctx))
+    if len(ms) == 3:
+        m0, m1, m2 = ms
+        return lambda args, frame, trail, ctx: (m0(args[0], frame, trail, ctx)
+                                                and m1(args[1], frame, trail, ctx)
+                                                and m2(args[2], frame, trail, ctx))
+
+    def match_all(args: tuple[Term, ...], frame: list[Any], trail: list[Var], ctx: Context) -> bool:
+        for m, a in zip(ms, args):
+            if not m(a, frame, trail, ctx):
+                return False
+        return True
+    return match_all
+
+
 # ---------------------------------------------------------------- facts
 class FactTable:
     """The facts of one dynamic predicate, in insertion order, indexed on every argument."""
@@ -152,6 +266,31 @@ class FactTable:
         return self.rows if best is None else best
 
     def solve(self, args: tuple[Term, ...], trail: list[Var]) -> Iterator[None]:
+        if len(args) == 2:
+            return self._solve2(args[0], args[1], trail)
+        return self._solve(args, trail)
+
+    def _solve2(self, a0: Term, a1: Term, trail: list[Var]) -> Iterator[None]:
+        """The common case, two arguments: use the index of whichever is bound, and skip
+        unifying the argument the index already matched."""
+        while type(a0) is Var:
+            r = a0.ref
+            if r is None:
+                break
+            a0 = r
+        if type(a0) is not Var and (type(a0) is not Struct or is_ground(a0)):
+            rows = self.index(0).get(a0, _NONE)
+            for row in rows:
+                if type(a0) is not type(row[0]):  # 1 and 1.0 share an index entry
+                    continue
+                mark = len(trail)
+                if unify(a1, row[1], trail):
+                    yield
+                undo(trail, mark)
+            return
+        yield from self._solve((a0, a1), trail)
+
+    def _solve(self, args: tuple[Term, ...], trail: list[Var]) -> Iterator[None]:
         for row in self.candidates(args):
             mark = len(trail)
             for a, v in zip(args, row):
@@ -173,7 +312,6 @@ class Context:
     globals: Mapping[str, int | float] = field(default_factory=dict)
     trail: list[Var] = field(default_factory=list)
     depth: int = 0
-    max_depth: int = MAX_DEPTH
 
 
 # ---------------------------------------------------------------- predicates and functions
@@ -184,6 +322,10 @@ class Clause:
     commit: Goal | None
     body: Goal | None
     span: Span
+    match: ArgsFn = field(init=False)
+
+    def __post_init__(self) -> None:
+        self.match = args_matcher(self.head)
 
 
 class Pred:
@@ -194,6 +336,7 @@ class Pred:
         self.clauses: list[Clause] = []
         self._by_first: dict[Any, list[Clause]] | None = None
         self._var_first: list[Clause] = []
+        self._no_index = False
 
     def add(self, clause: Clause) -> None:
         self.clauses.append(clause)
@@ -216,11 +359,14 @@ class Pred:
                 by[k].append(c)
         self._var_first = var_first
         self._by_first = by
+        # an index that cannot rule out a clause is not worth consulting
+        self._no_index = len(self.clauses) < 2 or all(len(v) == len(self.clauses)
+                                                       for v in by.values())
         return by
 
     def select(self, args: tuple[Term, ...]) -> list[Clause]:
         by = self._by_first if self._by_first is not None else self._index()
-        if not args:
+        if not args or self._no_index:
             return self.clauses
         a = deref(args[0])
         ta = type(a)
@@ -233,22 +379,17 @@ class Pred:
         return by.get(k, self._var_first)
 
     def solve(self, args: tuple[Term, ...], ctx: Context) -> Iterator[None]:
-        ctx.depth += 1
-        if ctx.depth > ctx.max_depth:
+        depth = ctx.depth = ctx.depth + 1
+        if depth > MAX_DEPTH:
             ctx.depth -= 1
-            raise EvalError(f"calls nested deeper than {ctx.max_depth} (in "
+            raise EvalError(f"calls nested deeper than {MAX_DEPTH} (in "
                             f"{self.key[0]}/{self.key[1]}): runaway recursion?")
         trail = ctx.trail
         try:
             for cl in self.select(args):
                 frame: list[Any] = [None] * cl.nvars
                 mark = len(trail)
-                ok = True
-                for t, a in zip(cl.head, args):
-                    if not unify_head(t, a, frame, trail, ctx):
-                        ok = False
-                        break
-                if ok:
+                if cl.match(args, frame, trail, ctx):
                     if cl.commit is not None:
                         committed = False
                         for _ in cl.commit(frame, ctx):
@@ -291,6 +432,10 @@ class FunRuleC:
     guard: Goal | None
     result: Any
     span: Span
+    match: ArgsFn = field(init=False)
+
+    def __post_init__(self) -> None:
+        self.match = args_matcher(self.head)
 
 
 class Fun:
@@ -307,31 +452,23 @@ class Fun:
                                 f"argument: {self.key[0]}({', '.join(term_text(x) for x in args)})",
                                 span)
         trail = ctx.trail
-        ctx.depth += 1
-        if ctx.depth > ctx.max_depth:
-            ctx.depth -= 1
-            raise EvalError(f"calls nested deeper than {ctx.max_depth} (in function "
-                            f"{self.key[0]}/{self.key[1]}): runaway recursion?", span)
-        try:
-            for r in self.rules:
-                frame: list[Any] = [None] * r.nvars
-                mark = len(trail)
-                if all(unify_head(t, a, frame, trail, ctx) for t, a in zip(r.head, args)):
-                    ok = r.guard is None
-                    if r.guard is not None:
-                        for _ in r.guard(frame, ctx):
-                            ok = True
-                            break
-                    if ok:
-                        value = resolve(build(r.result, frame, ctx))
-                        undo(trail, mark)
-                        if not is_ground(value):
-                            raise EvalError(f"function {self.key[0]}/{self.key[1]} returned "
-                                            f"the non-ground value `{term_text(value)}`", r.span)
-                        return value
-                undo(trail, mark)
-        finally:
-            ctx.depth -= 1
+        for r in self.rules:
+            frame: list[Any] = [None] * r.nvars
+            mark = len(trail)
+            if r.match(args, frame, trail, ctx):
+                ok = r.guard is None
+                if r.guard is not None:
+                    for _ in r.guard(frame, ctx):
+                        ok = True
+                        break
+                if ok:
+                    value = resolve(build(r.result, frame, ctx))
+                    undo(trail, mark)
+                    if not is_ground(value):
+                        raise EvalError(f"function {self.key[0]}/{self.key[1]} returned "
+                                        f"the non-ground value `{term_text(value)}`", r.span)
+                    return value
+            undo(trail, mark)
         call = f"{self.key[0]}({', '.join(term_text(a) for a in args)})"
         raise EvalError(f"no rule of function {self.key[0]}/{self.key[1]} matches `{call}`", span)
 
@@ -375,10 +512,10 @@ class Database:
     # -- loading
     @staticmethod
     def load(prog: A.Program) -> "Database":
-        # Search nests Python generators (a few frames per call level); make room for
-        # MAX_DEPTH levels so the depth check, not Python, reports runaway recursion.
-        if sys.getrecursionlimit() < 8 * MAX_DEPTH:
-            sys.setrecursionlimit(8 * MAX_DEPTH)
+        # Search nests Python generators (a few frames per call level): make room for
+        # about MAX_DEPTH levels; beyond that, callers turn RecursionError into too_deep().
+        if sys.getrecursionlimit() < RECURSION_LIMIT:
+            sys.setrecursionlimit(RECURSION_LIMIT)
         db = Database(B.TypeTable.from_program(prog))
         rel_rules = [it for it in prog.items if isinstance(it, A.RelRule)]
         fun_rules = [it for it in prog.items if isinstance(it, A.FunRule)]
@@ -530,10 +667,7 @@ class Database:
     def goal(self, c: A.Cond, scope: Scope) -> Goal:
         if isinstance(c, A.Conj):
             goals = [self.goal(x, scope) for x in c.items]
-            out = goals[-1]
-            for g in reversed(goals[:-1]):
-                out = _seq(g, out)
-            return out
+            return _seq(goals[0], goals[1]) if len(goals) == 2 else _conj(goals)
         if isinstance(c, A.Not):
             return _negate(self.goal(c.cond, scope))
         if isinstance(c, A.NotExists):
@@ -622,6 +756,16 @@ class Database:
             return lambda frame, ctx: rel(tuple([build(t, frame, ctx) for t in tmpls]),
                                           ctx.trail, span)
         # a dynamic relation: percepts, beliefs, facts given at run time
+        if len(tmpls) == 2:
+            f0, f1 = tmpls
+
+            def facts2(frame: list[Any], ctx: Context) -> Iterable[None]:
+                table = ctx.facts.get(key)
+                if table is None:
+                    return _NONE
+                return table._solve2(build(f0, frame, ctx), build(f1, frame, ctx), ctx.trail)
+            return facts2
+
         def facts(frame: list[Any], ctx: Context) -> Iterable[None]:
             table = ctx.facts.get(key)
             if table is None:
@@ -682,6 +826,30 @@ def _head_key(h: A.Call | A.Atom) -> Key:
 
 def _head_args(h: A.Call | A.Atom) -> tuple[A.Expr, ...]:
     return h.args if isinstance(h, A.Call) else ()
+
+
+def _conj(goals: list[Goal]) -> Goal:
+    """A conjunction of three or more goals as one generator: backtracking through the
+    goals with a list of iterators rather than one nested generator per goal."""
+    n = len(goals)
+    last = n - 1
+
+    def conj(frame: list[Any], ctx: Context) -> Iterator[None]:
+        its: list[Any] = [None] * n
+        its[0] = iter(goals[0](frame, ctx))
+        i = 0
+        while i >= 0:
+            try:
+                next(its[i])
+            except StopIteration:
+                i -= 1
+                continue
+            if i == last:
+                yield
+            else:
+                i += 1
+                its[i] = iter(goals[i](frame, ctx))
+    return conj
 
 
 def _seq(g1: Goal, g2: Goal) -> Goal:

@@ -14,7 +14,8 @@ from typing import Any, Iterator, Mapping
 from teleor.lang import ast as A
 from teleor.lang.parser import parse_query
 from teleor.logic.builtins import EvalError
-from teleor.logic.compile import Context, Database, FactSource, FactTable, Goal, Key, Scope
+from teleor.logic.compile import (Context, Database, FactSource, FactTable, Goal, Key, Scope,
+                                  too_deep)
 from teleor.logic.terms import Term, Var, resolve, term_text, undo
 
 __all__ = ["Answer", "Engine", "EvalError", "Query", "facts_from"]
@@ -46,7 +47,15 @@ class Query:
         ctx = Context(facts, dict(globals or {}))
         frame: list[Any] = [None] * self.scope.size
         count = 0
-        for _ in self.goal(frame, ctx):
+        it = iter(self.goal(frame, ctx))
+        while True:
+            try:
+                next(it)
+            except StopIteration:
+                break
+            except RecursionError:
+                undo(ctx.trail, 0)
+                raise too_deep() from None
             bindings = {}
             for name in self.names:
                 value = frame[self.scope.slots[name]]
@@ -70,9 +79,13 @@ class Query:
     def holds(self, facts: FactSource, globals: Mapping[str, int | float] | None = None) -> bool:
         ctx = Context(facts, dict(globals or {}))
         frame: list[Any] = [None] * self.scope.size
-        for _ in self.goal(frame, ctx):
+        try:
+            for _ in self.goal(frame, ctx):
+                undo(ctx.trail, 0)
+                return True
+        except RecursionError:
             undo(ctx.trail, 0)
-            return True
+            raise too_deep() from None
         return False
 
 
