@@ -1,0 +1,367 @@
+"""Z3: the arbiter's safety invariant is inductive for ANY number of tasks and resources.
+
+Tasks and resources are uninterpreted sorts (no bound on either); resource sets are arrays
+to Bool; the state is spec/TaskArbiter.tla's (status, need, holds, order, time_, seen_).
+For every action of the spec we prove, with all its parameters universally quantified:
+
+    Inv(s) /\\ Action(s, s')  =>  Inv(s')                   (induction)
+    Inv(s) /\\ Action(s, s')  =>  StepProperties(s, s')     (ResponseOrder, WaitOrderKept,
+                                                             FairEntry: one-step properties)
+and Init => Inv.  Inv = TypeOK /\\ MutualExclusion /\\ NoHoldAndWait /\\ wait-order
+well-formedness.  Then each mutant of spec/mutants/EXPECTED is encoded the same way and we
+check that some obligation FAILS for it, printing Z3's counterexample: a state satisfying
+Inv and a step of the mutant that breaks the property.
+
+The wait order: the spec gives a joining task the rank |Waiting| + 1; here a joining task
+gets any rank above every current rank (an abstraction the concrete rank satisfies), so the
+proof does not need cardinalities.  The model checker checks the density of ranks
+(WaitOrderOK).  Exit status 0 iff every obligation is proved and every mutant is caught.
+"""
+
+from __future__ import annotations
+
+import sys
+from dataclasses import dataclass
+from typing import Callable
+
+from z3 import (And, Array, ArraySort, BoolSort, Const, Consts, DeclareSort, EnumSort, Exists,
+                ForAll, If, Implies, Int, IntSort, K, Lambda, Not, Or, Select, Solver, Store,
+                sat, unsat, BoolVal, Bool)
+
+TIMEOUT_MS = 120_000
+
+Task = DeclareSort("Task")
+Res = DeclareSort("Res")
+St, (IDLE, WAITING, RUNNING) = EnumSort("St", ["idle", "waiting", "running"])
+SetR = ArraySort(Res, BoolSort())
+EMPTY = K(Res, BoolVal(False))
+
+
+@dataclass
+class S:
+    status: object
+    need: object
+    holds: object
+    order: object
+    seen: object
+    time: object
+    jumped: object
+
+
+def state(tag: str) -> S:
+    return S(Array(f"status{tag}", Task, St), Array(f"need{tag}", Task, SetR),
+             Array(f"holds{tag}", Task, SetR), Array(f"order{tag}", Task, IntSort()),
+             Array(f"seen{tag}", Task, IntSort()), Int(f"time{tag}"), Bool(f"jumped{tag}"))
+
+
+u, v, e, w = Consts("u v e w", Task)
+r = Const("r", Res)
+
+
+def disjoint(a: object, b: object) -> object:
+    return ForAll([r], Not(And(Select(a, r), Select(b, r))))
+
+
+def nonempty(a: object) -> object:
+    return Exists([r], Select(a, r))
+
+
+def responded(s: S, t: object) -> object:
+    return Select(s.seen, t) == s.time
+
+
+def earlier(s: S, a: object, b: object) -> object:
+    return And(0 < Select(s.order, a), Select(s.order, a) < Select(s.order, b))
+
+
+# ---------------------------------------------------------------- the invariant
+def inv(s: S) -> object:
+    return And(
+        Or(s.time == 0, s.time == 1),
+        ForAll([u], Or(Select(s.seen, u) == 0, Select(s.seen, u) == 1)),
+        # MutualExclusion
+        ForAll([u, v, r], Implies(And(u != v, Select(Select(s.holds, u), r)),
+                                  Not(Select(Select(s.holds, v), r)))),
+        # NoHoldAndWait
+        ForAll([u], And(
+            Implies(Select(s.status, u) != RUNNING, Select(s.holds, u) == EMPTY),
+            Implies(Select(s.status, u) == RUNNING,
+                    And(Select(s.holds, u) == Select(s.need, u), nonempty(Select(s.need, u)))),
+            Implies(Select(s.status, u) == IDLE, Select(s.need, u) == EMPTY))),
+        # wait order: exactly the waiting tasks have a rank, ranks are distinct
+        ForAll([u], And(Select(s.order, u) >= 0,
+                        (Select(s.order, u) == 0) == (Select(s.status, u) != WAITING))),
+        ForAll([u, v], Implies(And(u != v, Select(s.order, u) > 0),
+                               Select(s.order, u) != Select(s.order, v))),
+    )
+
+
+def init(s: S) -> object:
+    return And(s.status == K(Task, IDLE), s.need == K(Task, EMPTY), s.holds == K(Task, EMPTY),
+               s.order == K(Task, 0), s.time == 0, s.seen == K(Task, 0), Not(s.jumped))
+
+
+# ---------------------------------------------------------------- the actions
+@dataclass(frozen=True)
+class Rules:
+    """The arbiter's rules; a mutant switches one off."""
+    earlier_waiter_check: bool = True
+    running_respond_first: bool = True
+    free_check: bool = True
+    release_on_leave: bool = True
+    keep_place_on_change: bool = True
+    idle_entry_checks_waiters: bool = True
+
+
+def free(s: S, S_: object) -> object:
+    return ForAll([u, r], Not(And(Select(S_, r), Select(Select(s.holds, u), r))))
+
+
+def can_acquire(s: S, t: object, S_: object, R: Rules) -> object:
+    parts = [free(s, S_)] if R.free_check else []
+    if R.earlier_waiter_check:
+        parts.append(ForAll([e], Implies(earlier(s, e, t), disjoint(Select(s.need, e), S_))))
+    return And(*parts) if parts else BoolVal(True)
+
+
+def can_enter(s: S, t: object, S_: object, R: Rules) -> object:
+    parts = [free(s, S_)]
+    if R.idle_entry_checks_waiters:
+        parts.append(ForAll([w], Implies(Select(s.status, w) == WAITING,
+                                         disjoint(Select(s.need, w), S_))))
+    return And(*parts)
+
+
+def may_respond(s: S, t: object, R: Rules) -> object:
+    cond = [ForAll([e], Implies(earlier(s, e, t), responded(s, e)))]
+    if R.running_respond_first:
+        cond.append(ForAll([v], Implies(Select(s.status, v) == RUNNING, responded(s, v))))
+    return And(Not(responded(s, t)), Implies(Select(s.status, t) == WAITING, And(*cond)))
+
+
+def respond(s: S, s2: S, t: object) -> object:
+    return s2.seen == Store(s.seen, t, s.time)
+
+
+def same(s: S, s2: S, *names: str) -> object:
+    return And(*[getattr(s2, n) == getattr(s, n) for n in names])
+
+
+def join(s: S, s2: S, t: object, k: object) -> object:
+    """t joins the wait order last: a rank above every current rank."""
+    return And(ForAll([u], Select(s.order, u) < k), k > 0, s2.order == Store(s.order, t, k))
+
+
+def leave(s: S, s2: S, t: object) -> object:
+    ot = Select(s.order, t)
+    return s2.order == Lambda([u], If(u == t, 0, If(Select(s.order, u) > ot,
+                                                    Select(s.order, u) - 1, Select(s.order, u))))
+
+
+def actions(R: Rules) -> dict[str, Callable[[S, S, object, object, object], object]]:
+    def percept_update(s: S, s2: S, t: object, S_: object, k: object) -> object:
+        return And(ForAll([u], responded(s, u)), s2.time == 1 - s.time,
+                   same(s, s2, "status", "need", "holds", "order", "seen", "jumped"))
+
+    def run_stay(s: S, s2: S, t: object, S_: object, k: object) -> object:
+        return And(Select(s.status, t) == RUNNING, may_respond(s, t, R), respond(s, s2, t),
+                   same(s, s2, "status", "need", "holds", "order", "time", "jumped"))
+
+    def run_leave(s: S, s2: S, t: object, S_: object, k: object) -> object:
+        return And(Select(s.status, t) == RUNNING, may_respond(s, t, R),
+                   s2.status == Store(s.status, t, IDLE), s2.need == Store(s.need, t, EMPTY),
+                   (s2.holds == Store(s.holds, t, EMPTY)) if R.release_on_leave
+                   else (s2.holds == s.holds),
+                   respond(s, s2, t), same(s, s2, "order", "time", "jumped"))
+
+    def run_leave_and_wait(s: S, s2: S, t: object, S_: object, k: object) -> object:
+        return And(Select(s.status, t) == RUNNING, may_respond(s, t, R), nonempty(S_),
+                   s2.status == Store(s.status, t, WAITING), s2.need == Store(s.need, t, S_),
+                   s2.holds == Store(s.holds, t, EMPTY), join(s, s2, t, k),
+                   respond(s, s2, t), same(s, s2, "time", "jumped"))
+
+    def wait_keep(s: S, s2: S, t: object, S_: object, k: object) -> object:
+        return And(Select(s.status, t) == WAITING, may_respond(s, t, R),
+                   Not(can_acquire(s, t, Select(s.need, t), R)), respond(s, s2, t),
+                   same(s, s2, "status", "need", "holds", "order", "time", "jumped"))
+
+    def wait_change(s: S, s2: S, t: object, S_: object, k: object) -> object:
+        order = (same(s, s2, "order") if R.keep_place_on_change else
+                 And(ForAll([u], Implies(u != t, Select(s.order, u) < k)), k > 0,
+                     s2.order == Lambda([u], If(u == t, k, If(
+                         Select(s.order, u) > Select(s.order, t), Select(s.order, u) - 1,
+                         Select(s.order, u))))))
+        return And(Select(s.status, t) == WAITING, may_respond(s, t, R), nonempty(S_),
+                   S_ != Select(s.need, t), Not(can_acquire(s, t, S_, R)),
+                   s2.need == Store(s.need, t, S_), respond(s, s2, t), order,
+                   same(s, s2, "status", "holds", "time", "jumped"))
+
+    def acquire(s: S, s2: S, t: object, S_: object, k: object) -> object:
+        return And(Select(s.status, t) == WAITING, may_respond(s, t, R), nonempty(S_),
+                   can_acquire(s, t, S_, R), s2.status == Store(s.status, t, RUNNING),
+                   s2.need == Store(s.need, t, S_), s2.holds == Store(s.holds, t, S_),
+                   leave(s, s2, t), respond(s, s2, t), same(s, s2, "time"))
+
+    def stop_waiting(s: S, s2: S, t: object, S_: object, k: object) -> object:
+        return And(Select(s.status, t) == WAITING, may_respond(s, t, R),
+                   s2.status == Store(s.status, t, IDLE), s2.need == Store(s.need, t, EMPTY),
+                   leave(s, s2, t), respond(s, s2, t), same(s, s2, "holds", "time", "jumped"))
+
+    def idle_stay(s: S, s2: S, t: object, S_: object, k: object) -> object:
+        return And(Select(s.status, t) == IDLE, may_respond(s, t, R), respond(s, s2, t),
+                   same(s, s2, "status", "need", "holds", "order", "time", "jumped"))
+
+    def idle_enter(s: S, s2: S, t: object, S_: object, k: object) -> object:
+        return And(Select(s.status, t) == IDLE, may_respond(s, t, R), nonempty(S_),
+                   can_enter(s, t, S_, R), s2.status == Store(s.status, t, RUNNING),
+                   s2.need == Store(s.need, t, S_), s2.holds == Store(s.holds, t, S_),
+                   respond(s, s2, t), same(s, s2, "order", "time", "jumped"))
+
+    def idle_wait(s: S, s2: S, t: object, S_: object, k: object) -> object:
+        return And(Select(s.status, t) == IDLE, may_respond(s, t, R), nonempty(S_),
+                   Not(can_enter(s, t, S_, R)), s2.status == Store(s.status, t, WAITING),
+                   s2.need == Store(s.need, t, S_), join(s, s2, t, k), respond(s, s2, t),
+                   same(s, s2, "holds", "time", "jumped"))
+
+    return {"PerceptUpdate": percept_update, "RunStay": run_stay, "RunLeave": run_leave,
+            "RunLeaveAndWait": run_leave_and_wait, "WaitKeep": wait_keep,
+            "WaitChange": wait_change, "Acquire": acquire, "StopWaiting": stop_waiting,
+            "IdleStay": idle_stay, "IdleEnter": idle_enter, "IdleWait": idle_wait}
+
+
+# ---------------------------------------------------------------- step properties
+def response_order(s: S, s2: S) -> object:
+    return ForAll([u], Implies(
+        And(Select(s.status, u) == WAITING, Not(responded(s, u)), Select(s2.seen, u) == s.time),
+        And(ForAll([v], Implies(Select(s.status, v) == RUNNING, responded(s, v))),
+            ForAll([e], Implies(earlier(s, e, u), responded(s, e))))))
+
+
+def wait_order_kept(s: S, s2: S) -> object:
+    both = lambda a: And(Select(s.status, a) == WAITING, Select(s2.status, a) == WAITING)  # noqa: E731
+    return ForAll([u, v], Implies(And(u != v, both(u), both(v)),
+                                  (Select(s.order, u) < Select(s.order, v))
+                                  == (Select(s2.order, u) < Select(s2.order, v))))
+
+
+def fair_entry(s: S, s2: S) -> object:
+    return ForAll([u], Implies(
+        And(Select(s.status, u) != RUNNING, Select(s2.status, u) == RUNNING),
+        ForAll([e], Implies(
+            And(Select(s.status, e) == WAITING, e != u,
+                Implies(Select(s.status, u) == WAITING, earlier(s, e, u))),
+            disjoint(Select(s.need, e), Select(s2.need, u))))))
+
+
+STEP_PROPERTIES = {"ResponseOrder": response_order, "WaitOrderKept": wait_order_kept,
+                   "FairEntry": fair_entry}
+
+
+# ---------------------------------------------------------------- obligations
+def obligations(R: Rules) -> list[tuple[str, str, object, S, S, object]]:
+    s, s2 = state(""), state("'")
+    t = Const("t", Task)
+    S_ = Const("S", SetR)
+    k = Int("k")
+    out = []
+    for name, act in actions(R).items():
+        step = And(inv(s), act(s, s2, t, S_, k))
+        out.append((name, "Inv", step, s, s2, inv(s2)))
+        for pname, prop in STEP_PROPERTIES.items():
+            out.append((name, pname, step, s, s2, prop(s, s2)))
+    return out
+
+
+def check(hyp: object, goal: object) -> tuple[str, Solver]:
+    solver = Solver()
+    solver.set("timeout", TIMEOUT_MS)
+    solver.add(hyp, Not(goal))
+    res = solver.check()
+    return ("proved" if res == unsat else "refuted" if res == sat else "unknown"), solver
+
+
+def describe(solver: Solver, s: S, s2: S) -> str:
+    m = solver.model()
+    tasks = m.get_universe(Task) or []
+    res = m.get_universe(Res) or []
+
+    def show_set(arr: object) -> str:
+        return "{" + ", ".join(str(x) for x in res if m.eval(Select(arr, x), True)) + "}"
+
+    lines = []
+    for label, st in (("before", s), ("after ", s2)):
+        for x in tasks:
+            lines.append(f"    {label} {x}: status={m.eval(Select(st.status, x), True)} "
+                         f"need={show_set(m.eval(Select(st.need, x), True))} "
+                         f"holds={show_set(m.eval(Select(st.holds, x), True))} "
+                         f"order={m.eval(Select(st.order, x), True)} "
+                         f"seen_={m.eval(Select(st.seen, x), True)}")
+        lines.append(f"    {label} time_={m.eval(st.time, True)}")
+    return "\n".join(lines)
+
+
+MUTANTS = {
+    "no_earlier_waiter": Rules(earlier_waiter_check=False),
+    "waiters_before_running": Rules(running_respond_first=False),
+    "acquire_without_free_check": Rules(free_check=False),
+    "keep_resources_after_leaving": Rules(release_on_leave=False),
+    "reset_wait_start_on_change": Rules(keep_place_on_change=False),
+    "idle_entry_ignores_waiters": Rules(idle_entry_checks_waiters=False),
+}
+
+
+def main() -> int:
+    ok = True
+    s0 = state("0")
+    res, _ = check(init(s0), inv(s0))
+    print(f"Init => Inv: {res}")
+    ok &= res == "proved"
+    n = 1
+    # not vacuous: the invariant and every action's step are satisfiable (with a task
+    # running and another waiting in the invariant's case)
+    sv = state("v")
+    a, b = Consts("a b", Task)
+    witness = And(inv(sv), Select(sv.status, a) == RUNNING, Select(sv.status, b) == WAITING)
+    solver = Solver()
+    solver.add(witness)
+    if solver.check() != sat:
+        ok = False
+        print("VACUOUS: no state satisfies Inv with one task running and one waiting")
+    for act, prop, hyp, s, s2, goal in obligations(Rules()):
+        if prop != "Inv":
+            continue
+        solver = Solver()
+        solver.set("timeout", TIMEOUT_MS)
+        solver.add(hyp)
+        if solver.check() != sat:
+            ok = False
+            print(f"VACUOUS: action {act} can never be taken from a state satisfying Inv")
+    for act, prop, hyp, s, s2, goal in obligations(Rules()):
+        res, solver = check(hyp, goal)
+        n += 1
+        if res != "proved":
+            ok = False
+            print(f"NOT PROVED: {act} => {prop}: {res}")
+            if res == "refuted":
+                print(describe(solver, s, s2))
+    print(f"arbiter: checked {n} obligations for any number of tasks and resources: "
+          f"{'all proved' if ok else 'SOME FAILED'}")
+    for name, rules in MUTANTS.items():
+        caught = None
+        for act, prop, hyp, s, s2, goal in obligations(rules):
+            res, solver = check(hyp, goal)
+            if res == "refuted":
+                caught = (act, prop, solver, s, s2)
+                break
+        if caught is None:
+            ok = False
+            print(f"mutant {name}: NOT caught by any obligation")
+            continue
+        act, prop, solver, s, s2 = caught
+        print(f"mutant {name}: caught: a step of {act} breaks {prop}; counterexample:")
+        print(describe(solver, s, s2))
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,85 @@
+"""spec/: the small model passes, a mutant is caught, a proof runs, and breaking the
+acquire rule of TaskArbiter.tla makes the check fail with a counterexample."""
+
+from __future__ import annotations
+
+import importlib.util
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+from types import ModuleType
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+SPEC = ROOT / "spec"
+
+
+def load(path: Path, name: str) -> ModuleType:
+    spec = importlib.util.spec_from_file_location(name, path)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+check = load(SPEC / "check.py", "spec_check")
+mutants = load(SPEC / "mutants" / "make_mutants.py", "spec_mutants")
+
+
+@pytest.fixture(scope="module")
+def checker() -> object:
+    found = check.find_checker()
+    assert found is not None, "no model checker: `make setup` installs tla-checker into .tools"
+    return found
+
+
+def test_the_small_model_passes(checker: object) -> None:
+    o = check.run_checker(checker, (SPEC / "TaskArbiter.tla").read_text(),
+                          (SPEC / "MCTaskArbiter3.cfg").read_text())
+    assert o.result == "pass", o.output[-2000:]
+    assert int(o.states) > 1000
+
+
+def test_a_mutant_is_caught_with_a_counterexample(checker: object) -> None:
+    o = check.run_checker(checker, (SPEC / "mutants" / "acquire_without_free_check.tla").read_text(),
+                          (SPEC / "MCTaskArbiter3.cfg").read_text())
+    assert o.result == "violated: MutualExclusion"
+    assert "State" in o.output and "holds" in o.output
+
+
+def test_mutants_are_one_change_each_and_in_step_with_the_spec() -> None:
+    spec = (SPEC / "TaskArbiter.tla").read_text()
+    names = set()
+    for name, (old, new, model, prop) in mutants.MUTANTS.items():
+        assert spec.count(old) == 1, name
+        committed = (SPEC / "mutants" / f"{name}.tla").read_text()
+        assert committed.split("\n", 1)[1] == spec.replace(old, new), (
+            f"{name}.tla is stale: run python3 spec/mutants/make_mutants.py")
+        names.add(name)
+    assert len(names) >= 5
+
+
+def test_a_proof_runs() -> None:
+    proc = subprocess.run([sys.executable, str(ROOT / "proofs" / "arbiter_induction.py")],
+                          capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stdout[-3000:]
+    assert "all proved" in proc.stdout
+    assert "mutant acquire_without_free_check: caught" in proc.stdout
+
+
+def test_breaking_the_acquire_rule_fails_the_check(tmp_path: Path,
+                                                   capsys: pytest.CaptureFixture[str]) -> None:
+    broken = tmp_path / "spec"
+    shutil.copytree(SPEC, broken)
+    text = (broken / "TaskArbiter.tla").read_text()
+    rule = "CanAcquire(t, S) ==\n    /\\ S \\cap InUse = {}\n"
+    assert rule in text
+    (broken / "TaskArbiter.tla").write_text(text.replace(rule, "CanAcquire(t, S) ==\n"))
+    code = check.main(["--spec-dir", str(broken), "--only", "MCTaskArbiterPaper"])
+    out = capsys.readouterr().out
+    assert code == 1
+    assert "UNEXPECTED" in out and "MutualExclusion" in out
+    assert "Counterexample" in out or "State 0" in out
