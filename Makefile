@@ -43,13 +43,17 @@ test: setup
 test-slow: setup
 	$(BIN)/pytest -m slow
 
-# The main job that exists so far: read every example program (both dialects) and show the
-# two-arm tower program in TeleoR 1.0 spelling.
+# The main job that exists so far: read every example program (both dialects), show the
+# two-arm tower program in TeleoR 1.0 spelling, and ask its tower guards of a world.
 demo: setup
 	$(BIN)/teleor parse examples/*.tr examples/*.qlg
 	@echo
 	@echo "--- examples/towers_two_arm.tr, spelt as TeleoR 1.0 (teleor fmt --dialect teleor1):"
 	@$(BIN)/teleor fmt --dialect teleor1 examples/towers_two_arm.tr
+	@echo
+	@echo "--- the tower guards asked of examples/towers_world.facts (teleor query --all):"
+	$(BIN)/teleor query examples/towers_two_arm.tr "tower(L, T)" --facts examples/towers_world.facts --all
+	$(BIN)/teleor query examples/towers_two_arm.tr "can_reach_block(Arm, 6, T)" --facts examples/towers_world.facts --all
 
 # Model-check spec/ (every model, the reachability checks, every mutant) and run the Z3
 # proofs; prints a table and exits 1 if anything is not as expected.  Uses TLC when
