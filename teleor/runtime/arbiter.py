@@ -20,11 +20,11 @@ from typing import Hashable, Iterable, Iterator, Mapping
 
 Task = Hashable
 Resource = Hashable
-ResourceSet = frozenset
+RSet = frozenset[Resource]
 
 IDLE, WAITING, RUNNING = "idle", "waiting", "running"
 
-Frozen = tuple[tuple[tuple[Task, str, frozenset, frozenset, int, int], ...], int, bool]
+Frozen = tuple[tuple[tuple[Task, str, RSet, RSet, int, int], ...], int, bool]
 
 
 class ArbiterError(Exception):
@@ -36,7 +36,7 @@ class Step:
     """One action taken: the spec's action name, the task, the resource set (if any)."""
     action: str
     task: Task | None = None
-    resources: frozenset | None = None
+    resources: RSet | None = None
 
 
 class Arbiter:
@@ -44,15 +44,15 @@ class Arbiter:
     ``t`` may ask for (the spec's ``Needs``); without it any non-empty set is allowed."""
 
     def __init__(self, tasks: Iterable[Task], resources: Iterable[Resource] = (),
-                 needs: Mapping[Task, Iterable[frozenset]] | None = None) -> None:
+                 needs: Mapping[Task, Iterable[RSet]] | None = None) -> None:
         self.tasks: list[Task] = list(tasks)
         self.resources = frozenset(resources)
         self.needs = ({t: [frozenset(s) for s in needs[t]] for t in self.tasks}
                       if needs is not None else None)
         # Init
         self.status: dict[Task, str] = {t: IDLE for t in self.tasks}
-        self.need: dict[Task, frozenset] = {t: frozenset() for t in self.tasks}
-        self.holds: dict[Task, frozenset] = {t: frozenset() for t in self.tasks}
+        self.need: dict[Task, RSet] = {t: frozenset() for t in self.tasks}
+        self.holds: dict[Task, RSet] = {t: frozenset() for t in self.tasks}
         self.order: dict[Task, int] = {t: 0 for t in self.tasks}
         self.time_ = 0
         self.seen_: dict[Task, int] = {t: 0 for t in self.tasks}
@@ -76,7 +76,7 @@ class Arbiter:
         if self.status[t] == WAITING:
             self._leave(t)
         for d in (self.status, self.need, self.holds, self.order, self.seen_):
-            del d[t]  # type: ignore[attr-defined]
+            del d[t]
         self.tasks.remove(t)
 
     # ------------------------------------------------------------ helpers (spec names)
@@ -86,8 +86,8 @@ class Arbiter:
     def running(self) -> list[Task]:
         return [t for t in self.tasks if self.status[t] == RUNNING]
 
-    def in_use(self) -> frozenset:
-        out: frozenset = frozenset()
+    def in_use(self) -> RSet:
+        out: RSet = frozenset()
         for t in self.tasks:
             out |= self.holds[t]
         return out
@@ -102,11 +102,11 @@ class Arbiter:
     def responded(self, t: Task) -> bool:
         return self.seen_[t] == self.time_
 
-    def can_acquire(self, t: Task, s: frozenset) -> bool:
+    def can_acquire(self, t: Task, s: RSet) -> bool:
         return not (s & self.in_use()) and all(not (self.need[e] & s)
                                                for e in self.earlier_waiters(t))
 
-    def can_enter(self, t: Task, s: frozenset) -> bool:
+    def can_enter(self, t: Task, s: RSet) -> bool:
         return not (s & self.in_use()) and all(not (self.need[w] & s) for w in self.waiting())
 
     def may_respond(self, t: Task) -> bool:
@@ -122,7 +122,7 @@ class Arbiter:
         if not cond:
             raise ArbiterError(what)
 
-    def _needed(self, t: Task, s: frozenset) -> None:
+    def _needed(self, t: Task, s: RSet) -> None:
         if not s:
             raise ArbiterError("a resource set must not be empty")
         if self.needs is not None and s not in self.needs[t]:
@@ -166,7 +166,7 @@ class Arbiter:
         self.holds[t] = frozenset()
         self._respond(t)
 
-    def run_leave_and_wait(self, t: Task, s: frozenset) -> None:
+    def run_leave_and_wait(self, t: Task, s: RSet) -> None:
         """RunLeaveAndWait(t, S)."""
         self._respondable(t, RUNNING)
         self._needed(t, s)
@@ -182,7 +182,7 @@ class Arbiter:
         self._require(not self.can_acquire(t, self.need[t]), f"{t} can acquire: it must")
         self._respond(t)
 
-    def wait_change(self, t: Task, s: frozenset) -> None:
+    def wait_change(self, t: Task, s: RSet) -> None:
         """WaitChange(t, S): new needs, the same place in the wait order."""
         self._respondable(t, WAITING)
         self._needed(t, s)
@@ -191,7 +191,7 @@ class Arbiter:
         self.need[t] = s
         self._respond(t)
 
-    def acquire(self, t: Task, s: frozenset) -> None:
+    def acquire(self, t: Task, s: RSet) -> None:
         """Acquire(t, S)."""
         self._respondable(t, WAITING)
         self._needed(t, s)
@@ -217,7 +217,7 @@ class Arbiter:
         self._respondable(t, IDLE)
         self._respond(t)
 
-    def idle_enter(self, t: Task, s: frozenset) -> None:
+    def idle_enter(self, t: Task, s: RSet) -> None:
         """IdleEnter(t, S)."""
         self._respondable(t, IDLE)
         self._needed(t, s)
@@ -227,7 +227,7 @@ class Arbiter:
         self.holds[t] = s
         self._respond(t)
 
-    def idle_wait(self, t: Task, s: frozenset) -> None:
+    def idle_wait(self, t: Task, s: RSet) -> None:
         """IdleWait(t, S)."""
         self._respondable(t, IDLE)
         self._needed(t, s)
@@ -238,7 +238,7 @@ class Arbiter:
         self._respond(t)
 
     # ------------------------------------------------------------ the agent's entry point
-    def respond(self, t: Task, wants: frozenset | None) -> Step:
+    def respond(self, t: Task, wants: RSet | None) -> Step:
         """Task ``t`` responds to the latest update.  ``wants`` is the resource set of its
         outermost task-atomic call now (``None``: it needs no atomic call).  Takes the one
         action of the spec that fits and returns it."""
@@ -319,13 +319,13 @@ class Arbiter:
         current state is restored afterwards).  Needs ``needs``."""
         assert self.needs is not None, "exploration needs the Needs table"
         start = self.freeze()
-        moves: list[tuple[str, Task | None, frozenset | None]] = [("percept_update", None, None)]
+        moves: list[tuple[str, Task | None, RSet | None]] = [("percept_update", None, None)]
         for t in self.tasks:
             moves += [("run_stay", t, None), ("run_leave", t, None), ("wait_keep", t, None),
                       ("stop_waiting", t, None), ("idle_stay", t, None)]
-            for s in self.needs[t]:
-                moves += [(m, t, s) for m in ("run_leave_and_wait", "wait_change", "acquire",
-                                              "idle_enter", "idle_wait")]
+            for need in self.needs[t]:
+                moves += [(m, t, need) for m in ("run_leave_and_wait", "wait_change", "acquire",
+                                                 "idle_enter", "idle_wait")]
         for name, t, s in moves:
             method = getattr(self, name)
             try:
