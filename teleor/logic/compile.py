@@ -197,6 +197,81 @@ def head_matcher(t: Any, seen: set[int]) -> HeadFn:
 
 
 def args_matcher(templates: tuple[Any, ...]) -> ArgsFn:
+    """One function unifying all head arguments with a call's arguments, generated as
+    straight-line Python for this head (one call instead of one closure per subterm)."""
+    try:
+        return _generate_matcher(templates)
+    except RecursionError:  # an absurdly deep head: fall back to the closures
+        return closure_matcher(templates)
+
+
+def _generate_matcher(templates: tuple[Any, ...]) -> ArgsFn:
+    lines = ["def match(args, frame, trail, ctx):"]
+    env: dict[str, Any] = {"Var": Var, "Struct": Struct, "unify": unify, "build": build}
+    seen: set[int] = set()
+    counter = [0]
+
+    def const(value: Any) -> str:
+        counter[0] += 1
+        name = f"k{counter[0]}"
+        env[name] = value
+        return name
+
+    def emit(t: Any, src: str, ind: str) -> None:
+        tt = type(t)
+        if tt is Slot:
+            if t.i not in seen:
+                seen.add(t.i)
+                lines.append(f"{ind}frame[{t.i}] = {src}")
+            else:
+                lines.append(f"{ind}if not unify(frame[{t.i}], {src}, trail): return False")
+            return
+        if tt is SEval:
+            lines.append(f"{ind}if not unify({const(t.fn)}(frame, ctx), {src}, trail): "
+                         "return False")
+            return
+        if tt is Struct:
+            lines.append(f"{ind}if not unify({const(t)}, {src}, trail): return False")
+            return
+        counter[0] += 1
+        x = f"x{counter[0]}"
+        lines.append(f"{ind}{x} = {src}")
+        lines.append(f"{ind}while type({x}) is Var:")
+        lines.append(f"{ind}    r = {x}.ref")
+        lines.append(f"{ind}    if r is None: break")
+        lines.append(f"{ind}    {x} = r")
+        if tt is SFun:
+            k = const(t)
+            lines.append(f"{ind}if type({x}) is Var:")
+            lines.append(f"{ind}    {x}.ref = build({k}, frame, ctx)")
+            lines.append(f"{ind}    trail.append({x})")
+            lines.append(f"{ind}elif type({x}) is Struct and {x}.name == {t.name!r} "
+                         f"and len({x}.args) == {len(t.args)}:")
+            a = f"a{counter[0]}"
+            lines.append(f"{ind}    {a} = {x}.args")
+            for j, sub in enumerate(t.args):
+                emit(sub, f"{a}[{j}]", ind + "    ")
+            lines.append(f"{ind}else:")
+            lines.append(f"{ind}    return False")
+            return
+        k = const(t)
+        lines.append(f"{ind}if type({x}) is Var:")
+        lines.append(f"{ind}    {x}.ref = {k}")
+        lines.append(f"{ind}    trail.append({x})")
+        if tt is Atom:
+            lines.append(f"{ind}elif {x} is not {k}: return False")
+        else:
+            env[f"T{counter[0]}"] = tt
+            lines.append(f"{ind}elif type({x}) is not T{counter[0]} or {x} != {k}: return False")
+
+    for i, t in enumerate(templates):
+        emit(t, f"args[{i}]", "    ")
+    lines.append("    return True")
+    exec("\n".join(lines), env)  # noqa: S102 - generated from compiled templates only
+    return env["match"]  # type: ignore[no-any-return]
+
+
+def closure_matcher(templates: tuple[Any, ...]) -> ArgsFn:
     """One closure unifying all head arguments, specialised for small arities."""
     seen: set[int] = set()
     ms = [head_matcher(t, seen) for t in templates]
@@ -323,6 +398,8 @@ class Clause:
     body: Goal | None
     span: Span
     match: ArgsFn = field(init=False)
+    # a generated generator running head and body in one frame, when the body allows
+    run: Callable[[tuple[Term, ...], "Context"], Iterator[None]] | None = None
 
     def __post_init__(self) -> None:
         self.match = args_matcher(self.head)
@@ -387,6 +464,10 @@ class Pred:
         trail = ctx.trail
         try:
             for cl in self.select(args):
+                run = cl.run
+                if run is not None:
+                    yield from run(args, ctx)
+                    continue
                 frame: list[Any] = [None] * cl.nvars
                 mark = len(trail)
                 if cl.match(args, frame, trail, ctx):
@@ -544,9 +625,105 @@ class Database:
     def _compile_clause(self, rr: A.RelRule) -> Clause:
         scope = Scope()
         head = tuple(self.term(a, scope) for a in _head_args(rr.head))
+        if rr.commit is None:
+            body_goals = ([] if rr.body is None else
+                          list(rr.body.items) if isinstance(rr.body, A.Conj) else [rr.body])
+            mark = scope.size, dict(scope.slots)
+            try:
+                run = self._generate_clause(head, body_goals, scope)
+            except (RecursionError, SyntaxError):
+                run = None
+            if run is not None:
+                clause = Clause(scope.size, head, None, None, rr.span)
+                clause.run = run
+                return clause
+            scope.size, scope.slots = mark[0], mark[1]
         commit = self.goal(rr.commit, scope) if rr.commit is not None else None
         body = self.goal(rr.body, scope) if rr.body is not None else None
         return Clause(scope.size, head, commit, body, rr.span)
+
+    def _generate_clause(self, head: tuple[Any, ...], goals: list[A.Cond],
+                         scope: Scope) -> Callable[[tuple[Term, ...], Context], Iterator[None]]:
+        """Generate one Python generator for a clause: its head match, then its body goals
+        as nested loops (calls of relations and fact tables inline; other goals through
+        their compiled closures), all in one frame."""
+        env: dict[str, Any] = {"Var": Var, "Struct": Struct, "undo": undo, "_fresh": _fresh}
+        counter = [0]
+
+        def name(value: Any, prefix: str = "k") -> str:
+            counter[0] += 1
+            n = f"{prefix}{counter[0]}"
+            env[n] = value
+            return n
+
+        env["match"] = args_matcher(head)
+        bound: set[int] = set()
+        for t in head:
+            _slots_of(t, bound)
+
+        def expr(t: Any) -> str:
+            tt = type(t)
+            if tt is Slot:
+                if t.i in bound:
+                    return f"frame[{t.i}]"
+                bound.add(t.i)
+                return f"_fresh(frame, {t.i}, {t.name!r})"
+            if tt is SFun:
+                inner = ", ".join(expr(a) for a in t.args)
+                return f"Struct({t.name!r}, ({inner}{',' if len(t.args) == 1 else ''}))"
+            if tt is SEval:
+                # evaluation reads slots; any slot it mentions gets created by build()
+                return f"{name(t.fn, 'e')}(frame, ctx)"
+            return name(t)
+
+        lines = ["def run(args, ctx):",
+                 "    trail = ctx.trail",
+                 f"    frame = [None] * {{NVARS}}",
+                 "    mark = len(trail)",
+                 "    if match(args, frame, trail, ctx):"]
+        ind = "        "
+        for g in goals:
+            if isinstance(g, A.Atom) and g.name == "true":
+                continue
+            if isinstance(g, (A.Call, A.Atom)) and not (isinstance(g, A.Call)
+                                                       and g.name in ("not", "once", "type")):
+                args = g.args if isinstance(g, A.Call) else ()
+                key = (g.name, len(args))
+                if key in self.preds and key not in B.LIST_RELATIONS:
+                    tmpls = [self.term(a, scope) for a in args]
+                    argtext = ", ".join(expr(t) for t in tmpls)
+                    if len(tmpls) == 1:
+                        argtext += ","
+                    lines.append(f"{ind}for _ in {name(self.preds[key], 'P')}.solve(({argtext}), ctx):")
+                    ind += "    "
+                    continue
+                if key not in self.preds and key not in B.LIST_RELATIONS \
+                        and key not in CONTROL_RELATIONS and key != ("type", 2):
+                    tmpls = [self.term(a, scope) for a in args]
+                    argexprs = [expr(t) for t in tmpls]
+                    tab = f"t{counter[0] + 1}"
+                    counter[0] += 1
+                    lines.append(f"{ind}{tab} = ctx.facts.get({key!r})")
+                    lines.append(f"{ind}if {tab} is not None:")
+                    ind += "    "
+                    if len(argexprs) == 2:
+                        lines.append(f"{ind}for _ in {tab}._solve2({argexprs[0]}, {argexprs[1]}, trail):")
+                    else:
+                        argtext = ", ".join(argexprs) + ("," if len(argexprs) == 1 else "")
+                        lines.append(f"{ind}for _ in {tab}.solve(({argtext}), trail):")
+                    ind += "    "
+                    continue
+            # any other goal: its compiled closure, on the same frame
+            goal = self.goal(g, scope)
+            for sl in scope.slots.values():
+                bound.add(sl)
+            lines.append(f"{ind}for _ in {name(goal, 'g')}(frame, ctx):")
+            ind += "    "
+        lines.append(f"{ind}yield")
+        lines.append("    undo(trail, mark)")
+        src = "\n".join(lines).replace("{NVARS}", str(max(scope.size, 1)))
+        exec(src, env)  # noqa: S102 - generated from compiled templates only
+        return env["run"]  # type: ignore[no-any-return]
 
     def _compile_fun_rule(self, fr: A.FunRule) -> FunRuleC:
         scope = Scope()
@@ -812,6 +989,22 @@ class Database:
         """Is ``key`` a relation this program defines, declares or has built in?"""
         return (key in self.preds or key in self.declared or key in B.LIST_RELATIONS
                 or key in (("type", 2), ("true", 0), ("false", 0), ("not", 1), ("once", 1)))
+
+
+def _fresh(frame: list[Any], i: int, name: str) -> Var:
+    v = frame[i]
+    if v is None:
+        v = frame[i] = Var(name)
+    return v  # type: ignore[no-any-return]
+
+
+def _slots_of(t: Any, out: set[int]) -> None:
+    tt = type(t)
+    if tt is Slot:
+        out.add(t.i)
+    elif tt is SFun:
+        for a in t.args:
+            _slots_of(a, out)
 
 
 def _struct(name: str, args: list[Any]) -> Any:
