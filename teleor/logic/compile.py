@@ -647,7 +647,8 @@ class Database:
         """Generate one Python generator for a clause: its head match, then its body goals
         as nested loops (calls of relations and fact tables inline; other goals through
         their compiled closures), all in one frame."""
-        env: dict[str, Any] = {"Var": Var, "Struct": Struct, "undo": undo, "_fresh": _fresh}
+        env: dict[str, Any] = {"Var": Var, "Struct": Struct, "undo": undo, "_fresh": _fresh,
+                               "unify": unify, "is_ground": is_ground}
         counter = [0]
 
         def name(value: Any, prefix: str = "k") -> str:
@@ -682,6 +683,7 @@ class Database:
                  "    mark = len(trail)",
                  "    if match(args, frame, trail, ctx):"]
         ind = "        "
+        pending_undos: list[tuple[str, str]] = []
         for g in goals:
             if isinstance(g, A.Atom) and g.name == "true":
                 continue
@@ -701,17 +703,42 @@ class Database:
                         and key not in CONTROL_RELATIONS and key != ("type", 2):
                     tmpls = [self.term(a, scope) for a in args]
                     argexprs = [expr(t) for t in tmpls]
-                    tab = f"t{counter[0] + 1}"
                     counter[0] += 1
+                    c = counter[0]
+                    tab = f"t{c}"
                     lines.append(f"{ind}{tab} = ctx.facts.get({key!r})")
                     lines.append(f"{ind}if {tab} is not None:")
                     ind += "    "
-                    if len(argexprs) == 2:
-                        lines.append(f"{ind}for _ in {tab}._solve2({argexprs[0]}, {argexprs[1]}, trail):")
-                    else:
-                        argtext = ", ".join(argexprs) + ("," if len(argexprs) == 1 else "")
-                        lines.append(f"{ind}for _ in {tab}.solve(({argtext}), trail):")
-                    ind += "    "
+                    if not argexprs:
+                        lines.append(f"{ind}for _ in {tab}.rows:")
+                        ind += "    "
+                        continue
+                    qs = [f"q{c}_{i}" for i in range(len(argexprs))]
+                    for q, e_ in zip(qs, argexprs):
+                        lines.append(f"{ind}{q} = {e_}")
+                    q0 = qs[0]
+                    lines.append(f"{ind}while type({q0}) is Var:")
+                    lines.append(f"{ind}    r = {q0}.ref")
+                    lines.append(f"{ind}    if r is None: break")
+                    lines.append(f"{ind}    {q0} = r")
+                    lines.append(f"{ind}if type({q0}) is not Var and (type({q0}) is not Struct "
+                                 f"or is_ground({q0})):")
+                    lines.append(f"{ind}    rows{c} = {tab}.index(0).get({q0}, ())")
+                    lines.append(f"{ind}    skip{c} = True")
+                    lines.append(f"{ind}else:")
+                    lines.append(f"{ind}    rows{c} = {tab}.candidates(({', '.join(qs)},))")
+                    lines.append(f"{ind}    skip{c} = False")
+                    lines.append(f"{ind}for row in rows{c}:")
+                    lines.append(f"{ind}    m{c} = len(trail)")
+                    conds = [f"(type(row[0]) is type({q0}) if skip{c} else "
+                             f"unify({q0}, row[0], trail))"]
+                    conds += [f"unify({q}, row[{i}], trail)" for i, q in enumerate(qs) if i]
+                    lines.append(f"{ind}    if {' and '.join(conds)}:")
+                    inner_ind = ind + "        "
+                    # the goals after this one go inside; undo after them
+                    undo_line = (ind + "    ", f"undo(trail, m{c})")
+                    pending_undos.append(undo_line)
+                    ind = inner_ind
                     continue
             # any other goal: its compiled closure, on the same frame
             goal = self.goal(g, scope)
@@ -720,6 +747,8 @@ class Database:
             lines.append(f"{ind}for _ in {name(goal, 'g')}(frame, ctx):")
             ind += "    "
         lines.append(f"{ind}yield")
+        for undo_ind, text in reversed(pending_undos):
+            lines.append(undo_ind + text)
         lines.append("    undo(trail, mark)")
         src = "\n".join(lines).replace("{NVARS}", str(max(scope.size, 1)))
         exec(src, env)  # noqa: S102 - generated from compiled templates only
