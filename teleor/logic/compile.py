@@ -455,6 +455,58 @@ class Pred:
             k = a
         return by.get(k, self._var_first)
 
+    def generate(self) -> None:
+        """When every clause has generated code, generate the whole relation as one
+        generator (the clauses inline, chosen by the first-argument index)."""
+        codes = [getattr(c.run, "code", None) for c in self.clauses]
+        if not codes or any(c is None for c in codes):
+            return
+        by = self._by_first if self._by_first is not None else self._index()
+        pos = {id(c): i for i, c in enumerate(self.clauses)}
+        idx_all = list(range(len(self.clauses)))
+        idx_by = {k: [pos[id(c)] for c in v] for k, v in by.items()}
+        idx_var = [pos[id(c)] for c in self._var_first]
+        no_index = self._no_index
+        env: dict[str, Any] = {"MAX_DEPTH": MAX_DEPTH, "EvalError": EvalError, "Var": Var,
+                               "Struct": Struct, "KEY": self.key, "IDX_ALL": idx_all,
+                               "IDX_BY": idx_by, "IDX_VAR": idx_var}
+        lines = ["def solve(args, ctx):",
+                 "    depth = ctx.depth = ctx.depth + 1",
+                 "    if depth > MAX_DEPTH:",
+                 "        ctx.depth -= 1",
+                 "        raise EvalError(f'calls nested deeper than {MAX_DEPTH} (in "
+                 "{KEY[0]}/{KEY[1]}): runaway recursion?')",
+                 "    trail = ctx.trail",
+                 "    try:"]
+        if no_index or not self.key[1]:
+            lines.append("        chosen = IDX_ALL")
+        else:
+            lines += ["        a = args[0]",
+                      "        while type(a) is Var:",
+                      "            r = a.ref",
+                      "            if r is None: break",
+                      "            a = r",
+                      "        if type(a) is Var: chosen = IDX_ALL",
+                      "        elif type(a) is Struct: chosen = IDX_BY.get(('$s', a.name, "
+                      "len(a.args)), IDX_VAR)",
+                      "        else: chosen = IDX_BY.get(a, IDX_VAR)"]
+        lines.append("        for ci in chosen:")
+        for i, code in enumerate(codes):
+            body, cenv = code  # type: ignore[misc]
+            env.update(cenv)
+            lines.append(f"            {'if' if i == 0 else 'elif'} ci == {i}:")
+            lines.extend("                " + x for x in body)
+        lines += ["        table = ctx.facts.get(KEY)",
+                  "        if table is not None:",
+                  "            yield from table.solve(args, trail)",
+                  "    finally:",
+                  "        ctx.depth -= 1"]
+        try:
+            exec("\n".join(lines), env)  # noqa: S102 - generated from compiled templates only
+        except (SyntaxError, RecursionError):
+            return
+        self.solve = env["solve"]  # type: ignore[method-assign]
+
     def solve(self, args: tuple[Term, ...], ctx: Context) -> Iterator[None]:
         depth = ctx.depth = ctx.depth + 1
         if depth > MAX_DEPTH:
@@ -589,6 +641,7 @@ class Database:
         self.fun_names: set[Key] = set()
         self.dynamic: set[Key] = set()
         self.declared: dict[Key, A.Decl] = {}
+        self._gen_counter = 0
 
     # -- loading
     @staticmethod
@@ -620,6 +673,8 @@ class Database:
             db.preds[_head_key(rr.head)].add(db._compile_clause(rr))
         for fr in fun_rules:
             db.funs[_head_key(fr.head)].rules.append(db._compile_fun_rule(fr))
+        for pred in db.preds.values():
+            pred.generate()
         return db
 
     def _compile_clause(self, rr: A.RelRule) -> Clause:
@@ -649,7 +704,8 @@ class Database:
         their compiled closures), all in one frame."""
         env: dict[str, Any] = {"Var": Var, "Struct": Struct, "undo": undo, "_fresh": _fresh,
                                "unify": unify, "is_ground": is_ground}
-        counter = [0]
+        self._gen_counter += 1000
+        counter = [self._gen_counter]
 
         def name(value: Any, prefix: str = "k") -> str:
             counter[0] += 1
@@ -657,7 +713,7 @@ class Database:
             env[n] = value
             return n
 
-        env["match"] = args_matcher(head)
+        match_name = name(args_matcher(head), "match")
         bound: set[int] = set()
         for t in head:
             _slots_of(t, bound)
@@ -677,12 +733,10 @@ class Database:
                 return f"{name(t.fn, 'e')}(frame, ctx)"
             return name(t)
 
-        lines = ["def run(args, ctx):",
-                 "    trail = ctx.trail",
-                 f"    frame = [None] * {{NVARS}}",
-                 "    mark = len(trail)",
-                 "    if match(args, frame, trail, ctx):"]
-        ind = "        "
+        lines = [f"frame = [None] * {{NVARS}}",
+                 "mark = len(trail)",
+                 f"if {match_name}(args, frame, trail, ctx):"]
+        ind = "    "
         pending_undos: list[tuple[str, str]] = []
         for g in goals:
             if isinstance(g, A.Atom) and g.name == "true":
@@ -749,10 +803,13 @@ class Database:
         lines.append(f"{ind}yield")
         for undo_ind, text in reversed(pending_undos):
             lines.append(undo_ind + text)
-        lines.append("    undo(trail, mark)")
-        src = "\n".join(lines).replace("{NVARS}", str(max(scope.size, 1)))
+        lines.append("undo(trail, mark)")
+        body = [line.replace("{NVARS}", str(max(scope.size, 1))) for line in lines]
+        src = "def run(args, ctx):\n    trail = ctx.trail\n" + "\n".join("    " + x for x in body)
         exec(src, env)  # noqa: S102 - generated from compiled templates only
-        return env["run"]  # type: ignore[no-any-return]
+        run = env["run"]
+        run.code = (body, env)
+        return run  # type: ignore[no-any-return]
 
     def _compile_fun_rule(self, fr: A.FunRule) -> FunRuleC:
         scope = Scope()
