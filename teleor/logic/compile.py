@@ -379,14 +379,17 @@ class FactTable:
 FactSource = Mapping[Key, FactTable]
 
 
-@dataclass
 class Context:
     """One inference: the trail, the facts to query, the global numbers."""
 
-    facts: FactSource
-    globals: Mapping[str, int | float] = field(default_factory=dict)
-    trail: list[Var] = field(default_factory=list)
-    depth: int = 0
+    __slots__ = ("facts", "globals", "trail", "depth")
+
+    def __init__(self, facts: FactSource, globals: Mapping[str, int | float] | None = None
+                 ) -> None:
+        self.facts = facts
+        self.globals = globals if globals is not None else {}
+        self.trail: list[Var] = []
+        self.depth = 0
 
 
 # ---------------------------------------------------------------- predicates and functions
@@ -434,6 +437,12 @@ class Pred:
                     keys.append(k)
                     by[k] = list(var_first)  # the var-first clauses before this one
                 by[k].append(c)
+        # lists: tell `[X]` (tail []) from `[X, Y, ..]` (tail a cons) apart, so that a call
+        # with a long list does not try the one-element clause (and the other way round)
+        lk = ("$s", CONS, 2)
+        if lk in by:
+            for sub in ("nil", "cons"):
+                by[lk + (sub,)] = [c for c in by[lk] if _list_sub(c) in (sub, None)]
         self._var_first = var_first
         self._by_first = by
         # an index that cannot rule out a clause is not worth consulting
@@ -451,6 +460,12 @@ class Pred:
             return self.clauses
         if ta is Struct:
             k: Any = ("$s", a.name, len(a.args))  # type: ignore[union-attr]
+            if a.name == CONS and len(a.args) == 2:  # type: ignore[union-attr]
+                tail = deref(a.args[1])  # type: ignore[union-attr]
+                if tail is NIL:
+                    k = k + ("nil",)
+                elif type(tail) is Struct and tail.name == CONS:
+                    k = k + ("cons",)
         else:
             k = a
         return by.get(k, self._var_first)
@@ -468,6 +483,7 @@ class Pred:
         idx_var = [pos[id(c)] for c in self._var_first]
         no_index = self._no_index
         env: dict[str, Any] = {"MAX_DEPTH": MAX_DEPTH, "EvalError": EvalError, "Var": Var,
+                               "NIL": NIL,
                                "Struct": Struct, "KEY": self.key, "IDX_ALL": idx_all,
                                "IDX_BY": idx_by, "IDX_VAR": idx_var}
         lines = ["def solve(args, ctx):",
@@ -477,7 +493,7 @@ class Pred:
                  "        raise EvalError(f'calls nested deeper than {MAX_DEPTH} (in "
                  "{KEY[0]}/{KEY[1]}): runaway recursion?')",
                  "    trail = ctx.trail",
-                 "    try:"]
+                 "    if True:"]
         if no_index or not self.key[1]:
             lines.append("        chosen = IDX_ALL")
         else:
@@ -487,8 +503,17 @@ class Pred:
                       "            if r is None: break",
                       "            a = r",
                       "        if type(a) is Var: chosen = IDX_ALL",
-                      "        elif type(a) is Struct: chosen = IDX_BY.get(('$s', a.name, "
-                      "len(a.args)), IDX_VAR)",
+                      "        elif type(a) is Struct:",
+                      "            k = ('$s', a.name, len(a.args))",
+                      "            if a.name == '.' and len(a.args) == 2:",
+                      "                tl = a.args[1]",
+                      "                while type(tl) is Var:",
+                      "                    r = tl.ref",
+                      "                    if r is None: break",
+                      "                    tl = r",
+                      "                if tl is NIL: k = k + ('nil',)",
+                      "                elif type(tl) is Struct and tl.name == '.': k = k + ('cons',)",
+                      "            chosen = IDX_BY.get(k, IDX_VAR)",
                       "        else: chosen = IDX_BY.get(a, IDX_VAR)"]
         lines.append("        for ci in chosen:")
         for i, code in enumerate(codes):
@@ -499,8 +524,7 @@ class Pred:
         lines += ["        table = ctx.facts.get(KEY)",
                   "        if table is not None:",
                   "            yield from table.solve(args, trail)",
-                  "    finally:",
-                  "        ctx.depth -= 1"]
+                  "    ctx.depth -= 1"]
         try:
             exec("\n".join(lines), env)  # noqa: S102 - generated from compiled templates only
         except (SyntaxError, RecursionError):
@@ -513,38 +537,56 @@ class Pred:
             ctx.depth -= 1
             raise EvalError(f"calls nested deeper than {MAX_DEPTH} (in "
                             f"{self.key[0]}/{self.key[1]}): runaway recursion?")
+        # ctx.depth counts live nested calls: decremented when this generator is exhausted;
+        # whoever abandons a generator early (negation, once, commit) restores the depth.
         trail = ctx.trail
-        try:
-            for cl in self.select(args):
-                run = cl.run
-                if run is not None:
-                    yield from run(args, ctx)
-                    continue
-                frame: list[Any] = [None] * cl.nvars
-                mark = len(trail)
-                if cl.match(args, frame, trail, ctx):
-                    if cl.commit is not None:
-                        committed = False
-                        for _ in cl.commit(frame, ctx):
-                            committed = True
-                            break
-                        if committed:
-                            if cl.body is None:
-                                yield
-                            else:
-                                yield from cl.body(frame, ctx)
-                            undo(trail, mark)
-                            return
-                    elif cl.body is None:
-                        yield
-                    else:
-                        yield from cl.body(frame, ctx)
-                undo(trail, mark)
-            table = ctx.facts.get(self.key)
-            if table is not None:
-                yield from table.solve(args, trail)
-        finally:
-            ctx.depth -= 1
+        for cl in self.select(args):
+            run = cl.run
+            if run is not None:
+                yield from run(args, ctx)
+                continue
+            frame: list[Any] = [None] * cl.nvars
+            mark = len(trail)
+            if cl.match(args, frame, trail, ctx):
+                if cl.commit is not None:
+                    committed = False
+                    saved = ctx.depth
+                    for _ in cl.commit(frame, ctx):
+                        committed = True
+                        break
+                    ctx.depth = saved
+                    if committed:
+                        if cl.body is None:
+                            yield
+                        else:
+                            yield from cl.body(frame, ctx)
+                        undo(trail, mark)
+                        ctx.depth -= 1
+                        return
+                elif cl.body is None:
+                    yield
+                else:
+                    yield from cl.body(frame, ctx)
+            undo(trail, mark)
+        table = ctx.facts.get(self.key)
+        if table is not None:
+            yield from table.solve(args, trail)
+        ctx.depth -= 1
+
+
+def _list_sub(c: "Clause") -> str | None:
+    """For a clause whose first head argument is a list pattern: is its tail `[]`
+    ("nil"), another cons ("cons"), or open (None)?"""
+    if not c.head:
+        return None
+    t = c.head[0]
+    if type(t) in (SFun, Struct) and t.name == CONS and len(t.args) == 2:
+        tail = t.args[1]
+        if tail is NIL:
+            return "nil"
+        if type(tail) in (SFun, Struct) and tail.name == CONS:
+            return "cons"
+    return None
 
 
 def _first_key(t: Any) -> Any:
@@ -591,9 +633,11 @@ class Fun:
             if r.match(args, frame, trail, ctx):
                 ok = r.guard is None
                 if r.guard is not None:
+                    saved = ctx.depth
                     for _ in r.guard(frame, ctx):
                         ok = True
                         break
+                    ctx.depth = saved
                 if ok:
                     value = resolve(build(r.result, frame, ctx))
                     undo(trail, mark)
@@ -777,7 +821,9 @@ class Database:
                     lines.append(f"{ind}    {q0} = r")
                     lines.append(f"{ind}if type({q0}) is not Var and (type({q0}) is not Struct "
                                  f"or is_ground({q0})):")
-                    lines.append(f"{ind}    rows{c} = {tab}.index(0).get({q0}, ())")
+                    lines.append(f"{ind}    ix{c} = {tab}._index.get(0)")
+                    lines.append(f"{ind}    if ix{c} is None: ix{c} = {tab}.index(0)")
+                    lines.append(f"{ind}    rows{c} = ix{c}.get({q0}, ())")
                     lines.append(f"{ind}    skip{c} = True")
                     lines.append(f"{ind}else:")
                     lines.append(f"{ind}    rows{c} = {tab}.candidates(({', '.join(qs)},))")
@@ -803,7 +849,7 @@ class Database:
         lines.append(f"{ind}yield")
         for undo_ind, text in reversed(pending_undos):
             lines.append(undo_ind + text)
-        lines.append("undo(trail, mark)")
+        lines.append("if len(trail) > mark: undo(trail, mark)")
         body = [line.replace("{NVARS}", str(max(scope.size, 1))) for line in lines]
         src = "def run(args, ctx):\n    trail = ctx.trail\n" + "\n".join("    " + x for x in body)
         exec(src, env)  # noqa: S102 - generated from compiled templates only
@@ -1142,15 +1188,11 @@ def _negate(g: Goal) -> Goal:
     def neg(frame: list[Any], ctx: Context) -> Iterable[None]:
         trail = ctx.trail
         mark = len(trail)
-        it = iter(g(frame, ctx))
-        try:
-            for _ in it:
-                undo(trail, mark)
-                return _NONE
-        finally:
-            close = getattr(it, "close", None)
-            if close is not None:
-                close()
+        saved = ctx.depth
+        for _ in g(frame, ctx):
+            undo(trail, mark)
+            ctx.depth = saved
+            return _NONE
         return _ONE
     return neg
 
@@ -1159,14 +1201,12 @@ def _once(g: Goal) -> Goal:
     def once(frame: list[Any], ctx: Context) -> Iterator[None]:
         trail = ctx.trail
         mark = len(trail)
-        it = iter(g(frame, ctx))
+        saved = ctx.depth
         found = False
-        for _ in it:
+        for _ in g(frame, ctx):
             found = True
             break
-        close = getattr(it, "close", None)
-        if close is not None:
-            close()
+        ctx.depth = saved
         if found:
             yield
         undo(trail, mark)

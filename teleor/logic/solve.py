@@ -44,7 +44,7 @@ class Query:
 
     def answers(self, facts: FactSource, globals: Mapping[str, int | float] | None = None,
                 limit: int | None = None) -> Iterator[Answer]:
-        ctx = Context(facts, dict(globals or {}))
+        ctx = Context(facts, globals)
         frame: list[Any] = [None] * self.scope.size
         count = 0
         it = iter(self.goal(frame, ctx))
@@ -77,7 +77,7 @@ class Query:
         return None
 
     def holds(self, facts: FactSource, globals: Mapping[str, int | float] | None = None) -> bool:
-        ctx = Context(facts, dict(globals or {}))
+        ctx = Context(facts, globals)
         frame: list[Any] = [None] * self.scope.size
         try:
             for _ in self.goal(frame, ctx):
