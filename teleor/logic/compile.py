@@ -205,17 +205,32 @@ def args_matcher(templates: tuple[Any, ...]) -> ArgsFn:
         return closure_matcher(templates)
 
 
-def _generate_matcher(templates: tuple[Any, ...]) -> ArgsFn:
-    lines = ["def match(args, frame, trail, ctx):"]
-    env: dict[str, Any] = {"Var": Var, "Struct": Struct, "unify": unify, "build": build}
-    seen: set[int] = set()
-    counter = [0]
+def _tkey(t: Any) -> Any:
+    """A structural key of a template (for sharing a matched head subterm in the body)."""
+    tt = type(t)
+    if tt is Slot:
+        return ("V", t.i)
+    if tt is SFun:
+        return ("S", t.name, tuple(_tkey(a) for a in t.args))
+    if tt is SEval:
+        return ("E", id(t))
+    if tt is Atom or tt is Struct:
+        return ("C", id(t))
+    return ("N", tt.__name__, t)
+
+
+def emit_head_match(templates: tuple[Any, ...], env: dict[str, Any], fail: str, ind: str,
+                    names: Callable[[str], str], seen: set[int],
+                    shared: dict[Any, str] | None = None) -> list[str]:
+    """Straight-line Python unifying head templates with ``args[i]``; ``fail`` is the
+    statement run on a mismatch.  Fills ``seen`` with the slots it sets and, if given,
+    ``shared`` with the local variable holding each compound subterm's value."""
+    lines: list[str] = []
 
     def const(value: Any) -> str:
-        counter[0] += 1
-        name = f"k{counter[0]}"
-        env[name] = value
-        return name
+        n = names("k")
+        env[n] = value
+        return n
 
     def emit(t: Any, src: str, ind: str) -> None:
         tt = type(t)
@@ -224,50 +239,61 @@ def _generate_matcher(templates: tuple[Any, ...]) -> ArgsFn:
                 seen.add(t.i)
                 lines.append(f"{ind}frame[{t.i}] = {src}")
             else:
-                lines.append(f"{ind}if not unify(frame[{t.i}], {src}, trail): return False")
+                lines.append(f"{ind}if not unify(frame[{t.i}], {src}, trail): {fail}")
             return
         if tt is SEval:
-            lines.append(f"{ind}if not unify({const(t.fn)}(frame, ctx), {src}, trail): "
-                         "return False")
+            lines.append(f"{ind}if not unify({const(t.fn)}(frame, ctx), {src}, trail): {fail}")
             return
         if tt is Struct:
-            lines.append(f"{ind}if not unify({const(t)}, {src}, trail): return False")
+            lines.append(f"{ind}if not unify({const(t)}, {src}, trail): {fail}")
             return
-        counter[0] += 1
-        x = f"x{counter[0]}"
+        x = names("x")
         lines.append(f"{ind}{x} = {src}")
-        lines.append(f"{ind}while type({x}) is Var:")
-        lines.append(f"{ind}    r = {x}.ref")
-        lines.append(f"{ind}    if r is None: break")
-        lines.append(f"{ind}    {x} = r")
+        lines.append(f"{ind}while type({x}) is Var and {x}.ref is not None: {x} = {x}.ref")
         if tt is SFun:
             k = const(t)
             lines.append(f"{ind}if type({x}) is Var:")
             lines.append(f"{ind}    {x}.ref = build({k}, frame, ctx)")
             lines.append(f"{ind}    trail.append({x})")
+            lines.append(f"{ind}    {x} = {x}.ref")
             lines.append(f"{ind}elif type({x}) is Struct and {x}.name == {t.name!r} "
                          f"and len({x}.args) == {len(t.args)}:")
-            a = f"a{counter[0]}"
+            a = names("a")
             lines.append(f"{ind}    {a} = {x}.args")
             for j, sub in enumerate(t.args):
                 emit(sub, f"{a}[{j}]", ind + "    ")
             lines.append(f"{ind}else:")
-            lines.append(f"{ind}    return False")
+            lines.append(f"{ind}    {fail}")
+            if shared is not None:
+                shared.setdefault(_tkey(t), x)
             return
         k = const(t)
         lines.append(f"{ind}if type({x}) is Var:")
         lines.append(f"{ind}    {x}.ref = {k}")
         lines.append(f"{ind}    trail.append({x})")
         if tt is Atom:
-            lines.append(f"{ind}elif {x} is not {k}: return False")
+            lines.append(f"{ind}elif {x} is not {k}: {fail}")
         else:
-            env[f"T{counter[0]}"] = tt
-            lines.append(f"{ind}elif type({x}) is not T{counter[0]} or {x} != {k}: return False")
+            tn = names("T")
+            env[tn] = tt
+            lines.append(f"{ind}elif type({x}) is not {tn} or {x} != {k}: {fail}")
 
     for i, t in enumerate(templates):
-        emit(t, f"args[{i}]", "    ")
-    lines.append("    return True")
-    exec("\n".join(lines), env)  # noqa: S102 - generated from compiled templates only
+        emit(t, f"args[{i}]", ind)
+    return lines
+
+
+def _generate_matcher(templates: tuple[Any, ...]) -> ArgsFn:
+    env: dict[str, Any] = {"Var": Var, "Struct": Struct, "unify": unify, "build": build}
+    counter = [0]
+
+    def names(prefix: str) -> str:
+        counter[0] += 1
+        return f"{prefix}{counter[0]}"
+
+    body = emit_head_match(templates, env, "return False", "    ", names, set())
+    src = "def match(args, frame, trail, ctx):\n" + "\n".join(body) + "\n    return True"
+    exec(src, env)  # noqa: S102 - generated from compiled templates only
     return env["match"]  # type: ignore[no-any-return]
 
 
@@ -757,10 +783,15 @@ class Database:
             env[n] = value
             return n
 
-        match_name = name(args_matcher(head), "match")
+        env["build"] = build
+
+        def fresh_name(prefix: str) -> str:
+            counter[0] += 1
+            return f"{prefix}{counter[0]}"
+
         bound: set[int] = set()
-        for t in head:
-            _slots_of(t, bound)
+        shared: dict[Any, str] = {}
+        match_lines = emit_head_match(head, env, "break", "    ", fresh_name, bound, shared)
 
         def expr(t: Any) -> str:
             tt = type(t)
@@ -770,6 +801,9 @@ class Database:
                 bound.add(t.i)
                 return f"_fresh(frame, {t.i}, {t.name!r})"
             if tt is SFun:
+                same = shared.get(_tkey(t))
+                if same is not None:
+                    return same
                 inner = ", ".join(expr(a) for a in t.args)
                 return f"Struct({t.name!r}, ({inner}{',' if len(t.args) == 1 else ''}))"
             if tt is SEval:
@@ -779,7 +813,7 @@ class Database:
 
         lines = [f"frame = [None] * {{NVARS}}",
                  "mark = len(trail)",
-                 f"if {match_name}(args, frame, trail, ctx):"]
+                 "while True:"] + match_lines
         ind = "    "
         pending_undos: list[tuple[str, str]] = []
         for g in goals:
@@ -849,6 +883,7 @@ class Database:
         lines.append(f"{ind}yield")
         for undo_ind, text in reversed(pending_undos):
             lines.append(undo_ind + text)
+        lines.append("    break")
         lines.append("if len(trail) > mark: undo(trail, mark)")
         body = [line.replace("{NVARS}", str(max(scope.size, 1))) for line in lines]
         src = "def run(args, ctx):\n    trail = ctx.trail\n" + "\n".join("    " + x for x in body)
