@@ -389,6 +389,21 @@ class FactTable:
                     yield
                 undo(trail, mark)
             return
+        b = a1
+        while type(b) is Var:
+            r = b.ref
+            if r is None:
+                break
+            b = r
+        if type(b) is not Var and (type(b) is not Struct or is_ground(b)):
+            for row in self.index(1).get(b, _NONE):
+                if type(b) is not type(row[1]):
+                    continue
+                mark = len(trail)
+                if unify(a0, row[0], trail):
+                    yield
+                undo(trail, mark)
+            return
         yield from self._solve((a0, a1), trail)
 
     def _solve(self, args: tuple[Term, ...], trail: list[Var]) -> Iterator[None]:
@@ -751,7 +766,7 @@ class Database:
         scope = Scope()
         head = tuple(self.term(a, scope) for a in _head_args(rr.head))
         if rr.commit is None:
-            body_goals = ([] if rr.body is None else
+            body_goals: list[A.Cond] = ([] if rr.body is None else
                           list(rr.body.items) if isinstance(rr.body, A.Conj) else [rr.body])
             mark = scope.size, dict(scope.slots)
             try:
@@ -866,7 +881,8 @@ class Database:
                     lines.append(f"{ind}    m{c} = len(trail)")
                     conds = [f"(type(row[0]) is type({q0}) if skip{c} else "
                              f"unify({q0}, row[0], trail))"]
-                    conds += [f"unify({q}, row[{i}], trail)" for i, q in enumerate(qs) if i]
+                    conds += [f"({q} is row[{i}] or unify({q}, row[{i}], trail))"
+                              for i, q in enumerate(qs) if i]
                     lines.append(f"{ind}    if {' and '.join(conds)}:")
                     inner_ind = ind + "        "
                     # the goals after this one go inside; undo after them
@@ -875,9 +891,7 @@ class Database:
                     ind = inner_ind
                     continue
             # any other goal: its compiled closure, on the same frame
-            goal = self.goal(g, scope)
-            for sl in scope.slots.values():
-                bound.add(sl)
+            goal = self.goal(g, scope)  # its slots may stay unset: later uses go via _fresh
             lines.append(f"{ind}for _ in {name(goal, 'g')}(frame, ctx):")
             ind += "    "
         lines.append(f"{ind}yield")

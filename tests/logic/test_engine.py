@@ -189,3 +189,33 @@ def test_recursion_over_a_tall_tower(n: int) -> None:
 def test_runaway_recursion_is_an_error_not_a_crash() -> None:
     with pytest.raises(EvalError, match="nested deeper than"):
         ask("loop(X) <= loop(X)\n", "loop(1)")
+
+
+def test_abandoned_searches_do_not_count_towards_the_depth_limit() -> None:
+    src = """
+    good(N) <= N > 0
+    good(N) <= N > 1
+    walk(0)
+    walk(N) <= N > 0 & once good(N) & not not good(N) & M = N - 1 & walk(M)
+    """
+    assert ask(src, "walk(1500)") == ["true"]
+
+
+def test_slots_first_bound_inside_a_comprehension_or_negation() -> None:
+    src = """
+    q(1)
+    q(2)
+    r(X) <= L = [Z :: q(Z) & Z > 5] & not q(W) & X = L
+    s(X) <= L = [Z :: q(Z)] & X = Z
+    """
+    assert ask(src, "r(X)") == []
+    assert ask(src, "s(X)") == ["true"]
+
+
+def test_committed_clauses_take_the_general_path() -> None:
+    src = """
+    pick(X, Y) :: X > 0 <= Y = pos
+    pick(_, other)
+    """
+    assert ask(src, "pick(3, Y)") == ["Y = pos"]
+    assert ask(src, "pick(-3, Y)") == ["Y = other"]
