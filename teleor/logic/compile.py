@@ -8,9 +8,15 @@
 * A goal compiles to ``goal(frame, ctx) -> iterator``: each iteration is one answer (its
   bindings on ``ctx.trail``); a goal undoes its own bindings when it is exhausted.  Search
   is therefore lazy and in Prolog order: clauses top to bottom, conditions left to right.
-* Program clauses are indexed on their first argument; dynamic facts (percepts, beliefs)
-  live in :class:`FactTable` objects indexed on every argument, and a call uses the
-  smallest candidate list among its bound arguments.
+* Program clauses are indexed on their first argument (lists: on whether the tail is
+  ``[]``); dynamic facts (percepts, beliefs) live in :class:`FactTable` objects indexed on
+  every argument, and a call uses the smallest candidate list among its bound arguments.
+* On top of the closures, each relation whose clauses have no ``::`` commit is generated
+  as Python source (``Pred.generate``): one generator with every clause inline, head
+  unification as straight-line code, calls of relations and fact tables and ``not`` of
+  them as nested loops, any other goal through its closure, and body terms that repeat a
+  head subterm reusing the matched term.  The closures remain the reference semantics;
+  the engine-vs-reference-solver property test runs through the generated code.
 """
 
 from __future__ import annotations
@@ -834,6 +840,35 @@ class Database:
         for g in goals:
             if isinstance(g, A.Atom) and g.name == "true":
                 continue
+            neg = g.cond if isinstance(g, A.Not) else None
+            if isinstance(neg, (A.Call, A.Atom)) and not (isinstance(neg, A.Call) and neg.name in (
+                    "not", "once", "type")):
+                # `not p(...)` of a relation or fact table: inline, no closures
+                nargs = neg.args if isinstance(neg, A.Call) else ()
+                nkey = (neg.name, len(nargs))
+                if nkey not in B.LIST_RELATIONS and nkey not in CONTROL_RELATIONS \
+                        and nkey != ("type", 2):
+                    argtext = ", ".join(expr(self.term(a, scope)) for a in nargs)
+                    argtext += "," if len(nargs) == 1 else ""
+                    counter[0] += 1
+                    c = counter[0]
+                    if nkey in self.preds:
+                        gen = f"{name(self.preds[nkey], 'P')}.solve(({argtext}), ctx)"
+                    else:
+                        lines.append(f"{ind}nt{c} = ctx.facts.get({nkey!r})")
+                        gen = f"(nt{c}.solve(({argtext}), trail) if nt{c} is not None else ())"
+                    lines.append(f"{ind}nm{c} = len(trail)")
+                    lines.append(f"{ind}nd{c} = ctx.depth")
+                    lines.append(f"{ind}found{c} = False")
+                    lines.append(f"{ind}for _ in {gen}:")
+                    lines.append(f"{ind}    found{c} = True")
+                    lines.append(f"{ind}    break")
+                    lines.append(f"{ind}if found{c}:")
+                    lines.append(f"{ind}    undo(trail, nm{c})")
+                    lines.append(f"{ind}    ctx.depth = nd{c}")
+                    lines.append(f"{ind}else:")
+                    ind += "    "
+                    continue
             if isinstance(g, (A.Call, A.Atom)) and not (isinstance(g, A.Call)
                                                        and g.name in ("not", "once", "type")):
                 args = g.args if isinstance(g, A.Call) else ()
