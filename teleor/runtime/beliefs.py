@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import threading
 from dataclasses import dataclass, field
-from typing import Iterable, Iterator, Mapping, Sequence
+from typing import Callable, Iterable, Iterator, Mapping, Sequence
 
 from teleor.lang import ast as A
 from teleor.logic.builtins import TypeTable
@@ -180,17 +180,7 @@ class BeliefStore:
             percepts = self._percepts
             if upd.percepts is not None:
                 fresh: dict[Key, list[Row]] = {}
-                for f in upd.percepts:
-                    why = self.check_percept(f)
-                    if why is not None:
-                        rejected.append(Rejected(term_text(f), why))
-                        continue
-                    key = fact_key(f)
-                    assert key is not None
-                    rows = fresh.setdefault(key, [])
-                    row = fact_row(f)
-                    if row not in rows:
-                        rows.append(row)
+                _add_checked(fresh, upd.percepts, self.check_percept, rejected, set())
                 changed.update(k for k in set(fresh) | set(percepts)
                                if fresh.get(k) != percepts.get(k))
                 percepts = fresh
@@ -203,18 +193,7 @@ class BeliefStore:
                         continue
                     if _remove_matching(percepts, key, f):
                         changed.add(key)
-                for f in upd.add:
-                    why = self.check_percept(f)
-                    if why is not None:
-                        rejected.append(Rejected(term_text(f), why))
-                        continue
-                    key = fact_key(f)
-                    assert key is not None
-                    rows = percepts.setdefault(key, [])
-                    row = fact_row(f)
-                    if row not in rows:
-                        rows.append(row)
-                        changed.add(key)
+                _add_checked(percepts, upd.add, self.check_percept, rejected, changed)
             beliefs = self._beliefs
             if upd.remember or upd.forget:
                 beliefs = {k: list(v) for k, v in beliefs.items()}
@@ -222,18 +201,7 @@ class BeliefStore:
                     key = fact_key(f)
                     if key is not None and _remove_matching(beliefs, key, f):
                         changed.add(key)
-                for f in upd.remember:
-                    why = self._check_belief(f)
-                    if why is not None:
-                        rejected.append(Rejected(term_text(f), why))
-                        continue
-                    key = fact_key(f)
-                    assert key is not None
-                    rows = beliefs.setdefault(key, [])
-                    row = fact_row(f)
-                    if row not in rows:
-                        rows.append(row)
-                        changed.add(key)
+                _add_checked(beliefs, upd.remember, self._check_belief, rejected, changed)
             coord = self._coord
             update_no = self._update
             is_batch = upd.percepts is not None or bool(upd.add or upd.remove) or upd.new_percepts
@@ -286,6 +254,25 @@ class BeliefStore:
 
     def forget(self, patterns: Sequence[Fact]) -> ChangeSet:
         return self.apply(Update(forget=patterns))
+
+
+def _add_checked(store: dict[Key, list[Row]], facts: Sequence[Fact],
+                 check: Callable[[Term], str | None], rejected: list[Rejected],
+                 changed: set[Key]) -> None:
+    """Add each fact that passes ``check`` (once: no duplicates), noting what changed and
+    what was refused and why."""
+    for f in facts:
+        why = check(f)
+        if why is not None:
+            rejected.append(Rejected(term_text(f), why))
+            continue
+        key = fact_key(f)
+        assert key is not None
+        rows = store.setdefault(key, [])
+        row = fact_row(f)
+        if row not in rows:
+            rows.append(row)
+            changed.add(key)
 
 
 def _remove_matching(store: dict[Key, list[Row]], key: Key, pattern: Term) -> bool:
