@@ -1,0 +1,107 @@
+"""From the last tuple of robot actions to the new one: the controls to send.
+
+LANGUAGE.md section 6: actions no longer present are *stopped*, new ones *started*; a
+durative action whose name and resource arguments are unchanged but whose other arguments
+changed (``move(4.5)`` to ``move(4.0)``) is *modified*; a discrete action is *done* once per
+new firing of the rule that asks for it.  Stops come first (an actuator is freed before it
+is given new work), then modifications, starts and discrete actions, each in tuple order.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Mapping, Protocol, Sequence
+
+from teleor.logic.terms import Atom, Struct, Term, deref, term_text
+
+Key = tuple[str, int]
+
+
+@dataclass(frozen=True)
+class Control:
+    """``start``/``stop``/``do`` an action, or ``modify`` ``old`` into ``action``."""
+
+    kind: str
+    action: Term
+    old: Term | None = None
+
+    def text(self) -> str:
+        if self.kind == "modify":
+            assert self.old is not None
+            return f"modify({term_text(self.old)}, {term_text(self.action)})"
+        return f"{self.kind}({term_text(self.action)})"
+
+
+class RobotInterface(Protocol):
+    """What a robot (or the simulator) must accept."""
+
+    def start(self, action: Term) -> None: ...
+
+    def stop(self, action: Term) -> None: ...
+
+    def modify(self, old: Term, new: Term) -> None: ...
+
+    def do(self, action: Term) -> None: ...
+
+
+def action_key(action: Term) -> Key:
+    a = deref(action)
+    if type(a) is Struct:
+        return (a.name, len(a.args))
+    if type(a) is Atom:
+        return (a.name, 0)
+    raise TypeError(f"not an action: {term_text(a)}")
+
+
+def _identity(action: Term, resource_args: Mapping[Key, tuple[int, ...]]) -> tuple[object, ...]:
+    """What makes two durative actions 'the same action': name, arity, resource arguments."""
+    key = action_key(action)
+    a = deref(action)
+    positions = resource_args.get(key, ())
+    args = a.args if type(a) is Struct else ()
+    return (key, tuple(args[i] for i in positions))
+
+
+def compute_controls(last: Sequence[Term], new: Sequence[Term], *,
+                     discrete: frozenset[Key] = frozenset(),
+                     resource_args: Mapping[Key, tuple[int, ...]] | None = None,
+                     new_discrete: Sequence[Term] = ()) -> list[Control]:
+    """Controls that turn the durative actions ``last`` into ``new``.
+
+    ``discrete`` names the discrete actions: they are never started, stopped or modified;
+    those in ``new_discrete`` (the discrete actions of rule firings that are new in this
+    round) are done once.  ``resource_args[key]`` lists the argument positions of an
+    action that are resources (its identity together with its name)."""
+    res = resource_args or {}
+    old_dur = [a for a in last if action_key(a) not in discrete]
+    new_dur = [a for a in new if action_key(a) not in discrete]
+    old_by_id: dict[tuple[object, ...], Term] = {}
+    for a in old_dur:
+        old_by_id.setdefault(_identity(a, res), a)
+    new_ids = {_identity(a, res) for a in new_dur}
+    stops = [Control("stop", a) for ident, a in old_by_id.items() if ident not in new_ids]
+    modifies: list[Control] = []
+    starts: list[Control] = []
+    for a in new_dur:
+        old = old_by_id.get(_identity(a, res))
+        if old is None:
+            starts.append(Control("start", a))
+        elif old != a:
+            modifies.append(Control("modify", a, old))
+    dos = [Control("do", a) for a in new_discrete if action_key(a) in discrete]
+    return stops + modifies + starts + dos
+
+
+def send(robot: RobotInterface, controls: Sequence[Control]) -> None:
+    for c in controls:
+        if c.kind == "start":
+            robot.start(c.action)
+        elif c.kind == "stop":
+            robot.stop(c.action)
+        elif c.kind == "modify":
+            assert c.old is not None
+            robot.modify(c.old, c.action)
+        elif c.kind == "do":
+            robot.do(c.action)
+        else:
+            raise ValueError(f"unknown control {c.kind!r}")
