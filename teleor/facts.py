@@ -21,12 +21,17 @@ def eval_diagnostic(err: EvalError, file: str) -> Diagnostic:
     return Diagnostic.error(d.EVAL_ERROR, span, err.message, file)
 
 
-def ground_fact(expr: A.Expr, db: Database) -> Term | None:
-    """The ground term an expression denotes (arithmetic evaluated), or ``None``."""
+def term_of(expr: A.Expr, db: Database) -> Term:
+    """The term an expression denotes (arithmetic evaluated; variables stay variables)."""
     scope = Scope()
     tmpl = db.term(expr, scope)
     frame: list[Any] = [None] * scope.size
-    value = resolve(build(tmpl, frame, Context({})))
+    return resolve(build(tmpl, frame, Context({})))
+
+
+def ground_fact(expr: A.Expr, db: Database) -> Term | None:
+    """The ground term an expression denotes (arithmetic evaluated), or ``None``."""
+    value = term_of(expr, db)
     return value if is_ground(value) else None
 
 

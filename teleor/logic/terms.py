@@ -322,7 +322,9 @@ def term_text(t: Term, names: dict[int, str] | None = None, limit: int = 100_000
                 seq.append(_Lit("]"))
                 stack.extend(reversed(seq))
             else:
-                head = "(" if s.name == TUPLE else _atom_text(s.name) + "("
+                # a functor is read as a call even when it is a keyword (`wait(...)`)
+                fname = s.name if _PLAIN.match(s.name) else _atom_text(s.name)
+                head = "(" if s.name == TUPLE else fname + "("
                 seq = [_Lit(head)]
                 for i, a in enumerate(s.args):
                     if i:

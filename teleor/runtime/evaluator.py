@@ -1,0 +1,545 @@
+"""One task's evaluation: the paper's section-2 cycle over the FrdRules stack.
+
+A task runs a root procedure call.  Each round (a BeliefStore update or a timer expiry)
+re-evaluates the fired rules from the root call downward: a call whose rule fires again
+with the same bindings is *continued* (nothing is re-sent, its ``++`` actions do not run
+again); the first call that fires a different rule, or the same rule with different
+bindings, gets a *new firing*, and the stack above it is discarded and rebuilt down to a
+rule with robot actions.  The new action tuple is compared with the last to give controls.
+
+Inhibitions (LANGUAGE.md section 6): a rule fired with bindings theta continues, when its
+guard fails, while ``while W`` holds with theta (rules before it still win); ahead of every
+rule while ``commit_while C`` holds with theta; ``until U`` is ``commit_while (G & not U)``;
+``min T`` / ``min_time T`` add "or less than T seconds since it first fired".  Timed
+sequences step with the time since the firing started (cycling, or staying on an untimed
+last step); ``A wait T repeat N`` re-sends A every T seconds, N times, and then adds the
+belief ``error(A, wait(T, repeat(N)))``.
+
+Not here yet (see the README's status): the step-7 skip of unaffected calls, the trace
+format and ``teleor trace``; the multi-task agent drives several of these evaluators.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Mapping, Sequence
+
+from teleor.lang import ast as A
+from teleor.logic.builtins import EvalError
+from teleor.logic.compile import (ArgsFn, Context, Database, Goal, Scope, args_matcher, build)
+from teleor.logic.terms import Atom, Struct, Term, Var, deref, is_ground, list_items, resolve, \
+    term_text, undo
+from teleor.runtime.controls import Control, action_key, compute_controls
+
+MAX_CALL_DEPTH = 100
+"""The paper's MaxDp: more nested procedure calls than this is a call-depth-reached error."""
+
+
+class TaskError(Exception):
+    """A task's evaluation failed: ``no-fireable-rule``, ``call-depth-reached`` or a
+    runtime fault in a guard or action (``eval-error``), naming the call."""
+
+    def __init__(self, code: str, message: str, call: Term | None = None) -> None:
+        super().__init__(message)
+        self.code = code
+        self.message = message
+        self.call = call
+
+
+# ---------------------------------------------------------------- compiled procedures
+@dataclass
+class Inhib:
+    cond: Goal | None
+    min_time: Any | None  # template of a number
+
+
+@dataclass
+class RuleC:
+    index: int
+    nvars: int
+    match: ArgsFn
+    guard: Goal
+    kind: str                     # "actions", "timed", "wait"
+    actions: list[Any]            # templates (kind "actions" and "wait")
+    steps: list[tuple[list[Any], Any | None]]  # kind "timed": (templates, time template)
+    wait: Any | None
+    repeat: Any | None
+    aux: list[A.Action]
+    while_: Inhib | None
+    until: Inhib | None
+    commit: Inhib | None
+    theta_slots: tuple[int, ...]  # the slots of the variables the rule's actions use
+    scope: Scope
+    span: Any
+
+
+@dataclass
+class ProcC:
+    key: tuple[str, int]
+    rules: list[RuleC]
+
+
+@dataclass
+class Firing:
+    """One rule firing of one call: the rule, its bindings, when it first fired."""
+    rule: int
+    frame: list[Any]
+    theta: tuple[Any, ...]
+    started: float
+    sends: int = 0
+    error_added: bool = False
+
+    def same(self, other: "Firing") -> bool:
+        return self.rule == other.rule and self.theta == other.theta
+
+
+@dataclass
+class Entry:
+    call: Term
+    proc: ProcC
+    firing: Firing
+    new: bool
+
+
+@dataclass
+class Round:
+    """What one evaluation round produced."""
+    actions: list[Term]
+    controls: list[Control]
+    stack: list[Entry]
+    remember: list[Term] = field(default_factory=list)
+    forget: list[Term] = field(default_factory=list)
+    messages: list[tuple[Term, Term]] = field(default_factory=list)
+    globals: dict[str, int | float] = field(default_factory=dict)
+    wakeup: float | None = None
+    error: TaskError | None = None
+
+
+def _vars_in(node: Any, out: set[str]) -> None:
+    stack = [node]
+    while stack:
+        x = stack.pop()
+        if isinstance(x, A.Var):
+            if x.name != "_":
+                out.add(x.name)
+        elif isinstance(x, (tuple, list)):
+            stack.extend(x)
+        elif hasattr(x, "__dataclass_fields__"):
+            for f in x.__dataclass_fields__:
+                if f != "span":
+                    stack.append(getattr(x, f))
+
+
+class Program:
+    """A program's TeleoR procedures compiled for evaluation (relations via the engine)."""
+
+    def __init__(self, prog: A.Program) -> None:
+        self.ast = prog
+        self.db = Database.load(prog)
+        self.procs: dict[tuple[str, int], ProcC] = {}
+        self.discrete: set[tuple[str, int]] = set()
+        self.durative: set[tuple[str, int]] = set()
+        self.act_rules: dict[tuple[str, int], list[A.ActRule]] = {}
+        for it in prog.items:
+            if isinstance(it, A.Decl) and it.params is not None:
+                key = (it.name, len(it.params))
+                if it.kind == "discrete":
+                    self.discrete.add(key)
+                elif it.kind == "durative":
+                    self.durative.add(key)
+            elif isinstance(it, A.ActRule):
+                h = it.head
+                key = (h.name, len(h.args)) if isinstance(h, A.Call) else (h.name, 0)
+                self.act_rules.setdefault(key, []).append(it)
+        for it in prog.items:
+            if isinstance(it, A.Procedure):
+                self._compile_proc(it)
+
+    def _compile_proc(self, p: A.Procedure) -> None:
+        head_args = p.head.args if isinstance(p.head, A.Call) else ()
+        key = (p.head.name, len(head_args))
+        rules = []
+        for i, r in enumerate(p.rules):
+            scope = Scope()
+            db = self.db
+            head = tuple(db.term(a, scope) for a in head_args)
+            guard = db.goal(r.guard, scope)
+
+            def inhib(x: A.Inhibit | None) -> Inhib | None:
+                if x is None:
+                    return None
+                return Inhib(db.goal(x.cond, scope) if x.cond is not None else None,
+                             db.term(x.min_time, scope) if x.min_time is not None else None)
+            while_, until, commit = inhib(r.while_), inhib(r.until), inhib(r.commit_while)
+            steps: list[tuple[list[Any], Any | None]] = []
+            actions: list[Any] = []
+            wait = repeat = None
+            if isinstance(r.rhs, A.Actions):
+                kind = "actions"
+                actions = [db.term(a, scope) for a in r.rhs.items]
+            elif isinstance(r.rhs, A.TimedSeq):
+                kind = "timed"
+                steps = [([db.term(a, scope) for a in s.actions],
+                          db.term(s.time, scope) if s.time is not None else None)
+                         for s in r.rhs.steps]
+            else:
+                kind = "wait"
+                actions = [db.term(a, scope) for a in r.rhs.actions]
+                wait = db.term(r.rhs.wait, scope)
+                repeat = db.term(r.rhs.repeat, scope)
+            names: set[str] = set()
+            _vars_in((r.rhs, r.aux), names)
+            for n in names:
+                scope.slot(n)
+            theta = tuple(sorted(scope.slots[n] for n in names))
+            rules.append(RuleC(i, 0, args_matcher(head), guard, kind, actions, steps, wait,
+                               repeat, list(r.aux), while_, until, commit, theta, scope, r.span))
+        for rc in rules:
+            rc.nvars = rc.scope.size
+        self.procs[key] = ProcC(key, rules)
+
+    def is_procedure_call(self, t: Term) -> bool:
+        t = deref(t)
+        if type(t) is Struct:
+            return (t.name, len(t.args)) in self.procs
+        if type(t) is Atom:
+            return (t.name, 0) in self.procs
+        return False
+
+
+# ---------------------------------------------------------------- one task
+class Evaluator:
+    """The evaluation of one task call; :meth:`step` runs one round."""
+
+    def __init__(self, program: Program, call: Term,
+                 resource_args: Mapping[tuple[str, int], tuple[int, ...]] | None = None) -> None:
+        self.program = program
+        self.root = call
+        self.stack: list[Entry] = []
+        self.last_actions: list[Term] = []
+        self.resource_args = dict(resource_args or {})
+        self.failed: TaskError | None = None
+
+    # -- rule testing
+    def _ctx(self, facts: Mapping[Any, Any], globals_: Mapping[str, int | float]) -> Context:
+        return Context(facts, globals_)
+
+    def _holds(self, goal: Goal, frame: list[Any], ctx: Context) -> bool:
+        work = list(frame)
+        mark = len(ctx.trail)
+        depth = ctx.depth
+        for _ in goal(work, ctx):
+            undo(ctx.trail, mark)
+            ctx.depth = depth
+            return True
+        return False
+
+    def _number(self, tmpl: Any, frame: list[Any], ctx: Context, what: str) -> float:
+        v = deref(build(tmpl, list(frame), ctx))
+        if type(v) not in (int, float):
+            raise EvalError(f"{what} must be a number of seconds, not `{term_text(v)}`")
+        return float(v)  # type: ignore[arg-type]
+
+    def _try_rule(self, rule: RuleC, args: tuple[Term, ...], ctx: Context,
+                  now: float) -> Firing | None:
+        frame: list[Any] = [None] * rule.nvars
+        trail = ctx.trail
+        if not rule.match(args, frame, trail, ctx):
+            undo(trail, 0)
+            return None
+        for _ in rule.guard(frame, ctx):
+            snap = [resolve(v) if v is not None else None for v in frame]
+            undo(trail, 0)
+            ctx.depth = 0
+            theta = tuple(snap[i] for i in rule.theta_slots)
+            return Firing(rule.index, snap, theta, now)
+        undo(trail, 0)
+        return None
+
+    def _inhib_holds(self, inh: Inhib, prev: Firing, ctx: Context, now: float) -> bool:
+        """Does a while/commit_while part keep ``prev`` going: its min time has not run out,
+        or its condition holds with the firing's bindings?"""
+        if inh.min_time is not None:
+            if now - prev.started < self._number(inh.min_time, prev.frame, ctx, "a min time"):
+                return True
+        return inh.cond is not None and self._holds(inh.cond, prev.frame, ctx)
+
+    def _choose(self, proc: ProcC, call: Term, prev: Firing | None, ctx: Context,
+                now: float) -> Firing:
+        args = tuple(deref(call).args) if type(deref(call)) is Struct else ()  # type: ignore[union-attr]
+        if prev is not None:
+            pr = proc.rules[prev.rule]
+            if pr.commit is not None and self._inhib_holds(pr.commit, prev, ctx, now):
+                return prev
+            if pr.until is not None:
+                # until U == commit_while (Guard & not U), with its min time
+                u = pr.until
+                if u.min_time is not None and now - prev.started < self._number(
+                        u.min_time, prev.frame, ctx, "a min time"):
+                    return prev
+                if self._holds(pr.guard, prev.frame, ctx) and (
+                        u.cond is None or not self._holds(u.cond, prev.frame, ctx)):
+                    return prev
+        for rule in proc.rules:
+            f = self._try_rule(rule, args, ctx, now)
+            if f is not None:
+                if prev is not None and f.same(prev):
+                    return prev
+                return f
+            if prev is not None and rule.index == prev.rule and rule.while_ is not None \
+                    and self._inhib_holds(rule.while_, prev, ctx, now):
+                return prev
+        raise TaskError("no-fireable-rule",
+                        f"no rule of {proc.key[0]}/{proc.key[1]} can fire for "
+                        f"`{term_text(call)}`", call)
+
+    # -- what a firing asks for now
+    def _current(self, proc: ProcC, f: Firing, ctx: Context, now: float
+                 ) -> tuple[list[Term], float | None]:
+        """The (instantiated) actions the firing asks for at ``now``, and when that may
+        next change of its own accord (a timed step ends)."""
+        rule = proc.rules[f.rule]
+        frame = list(f.frame)
+        if rule.kind == "timed":
+            times = [None if t is None else self._number(t, frame, ctx, "a step time")
+                     for _, t in rule.steps]
+            elapsed = now - f.started
+            cycle = sum(t for t in times if t is not None)
+            untimed_last = times[-1] is None
+            if not untimed_last and cycle > 0:
+                n = int(elapsed // cycle)
+                elapsed -= n * cycle
+                base = f.started + n * cycle
+            else:
+                base = f.started
+            acc = 0.0
+            for i, t in enumerate(times):
+                if t is None or elapsed < acc + t:
+                    nxt = None if t is None else base + acc + t
+                    return [resolve(build(a, frame, ctx)) for a in rule.steps[i][0]], nxt
+                acc += t
+            i = len(times) - 1
+            return [resolve(build(a, frame, ctx)) for a in rule.steps[i][0]], None
+        return [resolve(build(a, frame, ctx)) for a in rule.actions], None
+
+    # -- the round
+    def step(self, facts: Mapping[Any, Any], now: float,
+             globals_: Mapping[str, int | float] | None = None) -> Round:
+        """One evaluation round against a BeliefStore snapshot (or any fact source)."""
+        g = dict(globals_ if globals_ is not None else getattr(facts, "globals", {}) or {})
+        ctx = self._ctx(facts, g)
+        try:
+            return self._step(ctx, now, g)
+        except TaskError as err:
+            return self._fail(err)
+        except EvalError as err:
+            return self._fail(TaskError("eval-error", err.message, None))
+        except RecursionError:
+            return self._fail(TaskError("eval-error", "inference nested too deeply", None))
+
+    def _fail(self, err: TaskError) -> Round:
+        controls = compute_controls(self.last_actions, [], discrete=frozenset(self.program.discrete),
+                                    resource_args=self.resource_args)
+        self.last_actions = []
+        self.failed = err
+        return Round([], controls, self.stack, error=err)
+
+    def _step(self, ctx: Context, now: float, globals_: dict[str, int | float]) -> Round:
+        prog = self.program
+        new_stack: list[Entry] = []
+        call = self.root
+        depth = 0
+        changed = False
+        wakeups: list[float] = []
+        while True:
+            if depth >= MAX_CALL_DEPTH:
+                raise TaskError("call-depth-reached",
+                                f"more than {MAX_CALL_DEPTH} nested procedure calls, at "
+                                f"`{term_text(call)}`", call)
+            c = deref(call)
+            proc = None
+            if isinstance(c, Struct):
+                proc = prog.procs.get((c.name, len(c.args)))
+            elif isinstance(c, Atom):
+                proc = prog.procs.get((c.name, 0))
+            if proc is None:
+                raise TaskError("eval-error", f"`{term_text(call)}` is not a procedure call",
+                                call)
+            prev = None
+            if not changed and depth < len(self.stack) and self.stack[depth].call == call:
+                prev = self.stack[depth].firing
+            firing = self._choose(proc, call, prev, ctx, now)
+            is_new = firing is not prev
+            if is_new:
+                changed = True
+            new_stack.append(Entry(call, proc, firing, is_new))
+            wakeups.extend(self._deadlines(proc, firing, ctx, now))
+            actions, next_change = self._current(proc, firing, ctx, now)
+            if next_change is not None:
+                wakeups.append(next_change)
+            if len(actions) == 1 and prog.is_procedure_call(actions[0]):
+                if not is_ground(actions[0]):
+                    raise TaskError("eval-error", f"procedure call `{term_text(actions[0])}` is "
+                                    "not ground", actions[0])
+                call = actions[0]
+                depth += 1
+                continue
+            break
+        for a in actions:
+            if not is_ground(a):
+                raise TaskError("eval-error", f"robot action `{term_text(a)}` is not ground",
+                                call)
+        top = new_stack[-1]
+        rule = top.proc.rules[top.firing.rule]
+        new_discrete: list[Term] = []
+        remember: list[Term] = []
+        if rule.kind == "wait":
+            new_discrete, remember = self._wait_repeat(top, rule, actions, ctx, now, wakeups)
+        elif top.new:
+            new_discrete = [a for a in actions if action_key(a) in prog.discrete]
+        controls = compute_controls(self.last_actions, actions,
+                                    discrete=frozenset(prog.discrete),
+                                    resource_args=self.resource_args,
+                                    new_discrete=new_discrete)
+        self.last_actions = [a for a in actions if action_key(a) not in prog.discrete]
+        self.stack = new_stack
+        out = Round(actions, controls, new_stack, remember=remember,
+                    wakeup=min((w for w in wakeups if w > now), default=None))
+        for e in new_stack:
+            if e.new and e.proc.rules[e.firing.rule].aux:
+                self._run_aux(e, ctx, out, globals_)
+        return out
+
+    def _deadlines(self, proc: ProcC, f: Firing, ctx: Context, now: float) -> list[float]:
+        rule = proc.rules[f.rule]
+        out = []
+        for inh in (rule.while_, rule.until, rule.commit):
+            if inh is not None and inh.min_time is not None:
+                out.append(f.started + self._number(inh.min_time, f.frame, ctx, "a min time"))
+        return out
+
+    def _wait_repeat(self, top: Entry, rule: RuleC, actions: list[Term], ctx: Context,
+                     now: float, wakeups: list[float]) -> tuple[list[Term], list[Term]]:
+        f = top.firing
+        t = self._number(rule.wait, f.frame, ctx, "a wait time")
+        n = int(self._number(rule.repeat, f.frame, ctx, "a repeat count"))
+        sends: list[Term] = []
+        remember: list[Term] = []
+        if top.new:
+            f.sends = 1
+            sends = list(actions)
+        else:
+            while f.sends <= n and now >= f.started + f.sends * t:
+                f.sends += 1
+                sends = list(actions)
+        if f.sends > n and not f.error_added and now >= f.started + (n + 1) * t:
+            f.error_added = True
+            act = actions[0] if len(actions) == 1 else Struct("()", tuple(actions))
+            secs: int | float = int(t) if float(t).is_integer() else t
+            wait_term = Struct("wait", (secs, Struct("repeat", (n,))))
+            remember.append(Struct("error", (act, wait_term)))
+        if not f.error_added:
+            wakeups.append(f.started + f.sends * t)
+        return sends, remember
+
+    # -- ++ actions
+    def _run_aux(self, e: Entry, ctx: Context, out: Round, globals_: dict[str, int | float]) -> None:
+        rule = e.proc.rules[e.firing.rule]
+        frame = list(e.firing.frame)
+        self._do_actions(rule.aux, rule.scope, frame, ctx, out, globals_, depth=0)
+
+    def _do_actions(self, acts: Sequence[A.Action], scope: Scope, frame: list[Any],
+                    ctx: Context, out: Round, globals_: dict[str, int | float],
+                    depth: int) -> None:
+        db = self.program.db
+        if depth > 50:
+            raise TaskError("eval-error", "action rules call each other too deeply")
+
+        def value_of(e: A.Expr) -> Term:
+            tmpl = db.term(e, scope)
+            if len(frame) < scope.size:  # `_` in an action gets a slot of its own
+                frame.extend([None] * (scope.size - len(frame)))
+            return resolve(build(tmpl, frame, ctx))
+
+        for act in acts:
+            if isinstance(act, A.Send):
+                out.messages.append((value_of(act.message), value_of(act.to)))
+            elif isinstance(act, A.GlobalUpdate):
+                value = deref(value_of(act.value))
+                if type(value) not in (int, float):
+                    raise TaskError("eval-error", f"global `{act.name}` needs a number, not "
+                                    f"`{term_text(value)}`")
+                old = globals_.get(act.name, 0)
+                new = value if act.op == ":=" else (old + value if act.op == "+:="  # type: ignore[operator]
+                                                    else old - value)  # type: ignore[operator]
+                globals_[act.name] = new  # type: ignore[assignment]
+                out.globals[act.name] = new  # type: ignore[assignment]
+            elif isinstance(act, A.ForallAct):
+                goal = db.goal(act.cond, scope)
+                work = list(frame) + [None] * max(0, scope.size - len(frame))
+                answers = []
+                for _ in goal(work, ctx):
+                    answers.append([resolve(v) if v is not None else None for v in work])
+                undo(ctx.trail, 0)
+                for ans in answers:
+                    self._do_actions(act.actions, scope, ans, ctx, out, globals_, depth + 1)
+            else:
+                self._call_action(value_of(act), ctx, out, globals_, depth)
+
+    def _call_action(self, term: Term, ctx: Context, out: Round,
+                     globals_: dict[str, int | float], depth: int) -> None:
+        t = deref(term)
+        name, args = ((t.name, t.args) if type(t) is Struct else
+                      (t.name, ()) if type(t) is Atom else (None, ()))
+        if name in ("remember", "forget") and len(args) == 1:
+            items = list_items(args[0])
+            if items is None:
+                raise TaskError("eval-error", f"{name} needs a list of facts, not "
+                                f"`{term_text(args[0])}`")
+            (out.remember if name == "remember" else out.forget).extend(items)
+            return
+        rules = self.program.act_rules.get((name, len(args))) if name else None
+        if not rules:
+            raise TaskError("eval-error", f"`{term_text(term)}` is not an action this agent "
+                            "can do", term)
+        db = self.program.db
+        for r in rules:
+            scope = Scope()
+            head_args = r.head.args if isinstance(r.head, A.Call) else ()
+            match = args_matcher(tuple(db.term(a, scope) for a in head_args))
+            guard = db.goal(r.guard, scope) if r.guard is not None else None
+            frame: list[Any] = [None] * scope.size
+            if not match(tuple(args), frame, ctx.trail, ctx):
+                undo(ctx.trail, 0)
+                continue
+            if guard is not None:
+                found = None
+                for _ in guard(frame, ctx):
+                    found = [resolve(v) if v is not None else None for v in frame]
+                    break
+                undo(ctx.trail, 0)
+                ctx.depth = 0
+                if found is None:
+                    continue
+                frame = found
+            else:
+                frame = [resolve(v) if v is not None else None for v in frame]
+                undo(ctx.trail, 0)
+            self._do_actions(r.actions, scope, frame, ctx, out, globals_, depth + 1)
+            return
+        raise TaskError("eval-error", f"no rule of action {name}/{len(args)} applies to "
+                        f"`{term_text(term)}`", term)
+
+
+def describe_stack(stack: Sequence[Entry]) -> list[tuple[str, int, dict[str, str]]]:
+    """The fired stack as (call, rule number counted from 1, bindings) for traces."""
+    out = []
+    for e in stack:
+        rule = e.proc.rules[e.firing.rule]
+        names = {i: n for n, i in rule.scope.slots.items() if not n.startswith("_")}
+        bindings = {names[i]: term_text(e.firing.frame[i]) for i in sorted(names)
+                    if i < len(e.firing.frame) and e.firing.frame[i] is not None
+                    and type(deref(e.firing.frame[i])) is not Var}
+        out.append((term_text(e.call), rule.index + 1, bindings))
+    return out
+
