@@ -132,6 +132,62 @@ def cmd_query(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_trace(args: argparse.Namespace) -> int:
+    from teleor.diagnostics import DiagnosticError
+    from teleor.facts import term_of
+    from teleor.lang.parser import parse_query
+    from teleor.logic.builtins import EvalError
+    from teleor.logic.terms import is_ground
+    from teleor.runtime.evaluator import Program
+    from teleor.runtime.replay import Replay, read_script
+    from teleor.runtime.trace import JsonlSink, ListSink, text_line
+
+    result, ok = _load_program(args.file)
+    if not ok:
+        return 2
+    program = Program(result.program)
+    if len(args.task) > 1:
+        print("teleor trace: several --task options need the multi-task agent, which is not "
+              "built yet; give one task", file=sys.stderr)
+        return 2
+    try:
+        call = term_of(parse_query(args.task[0], "<task>"), program.db)  # type: ignore[arg-type]
+    except DiagnosticError as err:
+        _emit(err.diagnostics, args.task[0], sys.stderr)
+        return 2
+    except EvalError as err:
+        print(f"<task>: error: {err.message}", file=sys.stderr)
+        return 2
+    if not is_ground(call) or not program.is_procedure_call(call):
+        print(f"<task>: error: `{args.task[0]}` is not a ground call of a procedure of "
+              f"{args.file}", file=sys.stderr)
+        return 2
+    try:
+        script = read_script(args.percepts, program)
+    except DiagnosticError as err:
+        source = None
+        try:
+            source = open(args.percepts, encoding="utf-8").read()
+        except (OSError, UnicodeDecodeError):
+            pass
+        _emit(err.diagnostics, source, sys.stderr)
+        return 2
+    events = ListSink()
+    sink = JsonlSink(sys.stdout) if args.format == "jsonl" else events
+    replay = Replay(program, call, sink, step7=not args.no_step7)
+    for line in script:
+        replay.feed(line)
+    replay.finish(args.until)
+    if args.format == "text":
+        for event in events.events:
+            print(text_line(event))
+    if replay.task.failed is not None:
+        print(f"{args.file}: task {args.task[0]} failed: [{replay.task.failed.code}] "
+              f"{replay.task.failed.message}", file=sys.stderr)
+        return 1
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(
         prog="teleor",
@@ -171,6 +227,24 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("--all", action="store_true", help="print every answer, not just the first")
     q.add_argument("--limit", type=int, metavar="N", help="print at most N answers")
     q.set_defaults(func=cmd_query)
+
+    t = sub.add_parser("trace", help="replay a percept script against a task and print the trace",
+                       description="Run the task CALL of FILE on the simulated clock against "
+                                   "the percept script SCRIPT (docs/percepts.md) and print "
+                                   "what it does each round: the fired rules, the controls "
+                                   "sent, beliefs and messages.  The same input gives the "
+                                   "same output, byte for byte.  Exit 1 if the task fails.")
+    t.add_argument("file", metavar="FILE")
+    t.add_argument("--task", action="append", required=True, metavar="CALL",
+                   help='the task\'s start call, e.g. "collect()"')
+    t.add_argument("--percepts", required=True, metavar="SCRIPT", help="a .jsonl percept script")
+    t.add_argument("--format", choices=("text", "jsonl"), default="text",
+                   help="text: one line a round; jsonl: the trace events (docs/trace.md)")
+    t.add_argument("--until", type=float, metavar="T",
+                   help="after the script, go on running timers up to time T")
+    t.add_argument("--no-step7", action="store_true",
+                   help="re-evaluate every call each round (switch off the step-7 skip)")
+    t.set_defaults(func=cmd_trace)
     return ap
 
 

@@ -91,6 +91,8 @@ BAD_REPEAT = register("bad-repeat", "wait ... repeat N with N outside 1..5", "sy
 EVAL_ERROR = register("eval-error", "A runtime fault while answering a query or guard", "runtime")
 BAD_FACT = register("bad-fact", "A facts file line that is not a ground fact", "runtime")
 REJECTED_FACT = register("rejected-fact", "A percept or belief the BeliefStore refused", "runtime")
+BAD_SCRIPT = register("bad-script", "A percept script line that cannot be read", "runtime")
+TASK_ERROR = register("task-error", "A task failed: no fireable rule, call depth or a fault", "runtime")
 UNKNOWN_RELATION = register("unknown-relation", "A query calls a relation nothing defines", "runtime")
 
 

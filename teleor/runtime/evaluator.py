@@ -115,6 +115,29 @@ class Round:
     error: TaskError | None = None
 
 
+def _has_meta_call(node: Any) -> bool:
+    """Does a condition use a variable as a condition (so it may read anything)?"""
+    stack = [node]
+    while stack:
+        x = stack.pop()
+        if isinstance(x, A.Conj):
+            stack.extend(x.items)
+        elif isinstance(x, (A.Not, A.Once, A.NotExists)):
+            stack.append(x.cond)
+        elif isinstance(x, A.Forall):
+            stack.extend([x.cond, x.then])
+        elif isinstance(x, A.TRRule):
+            stack.append(x.guard)
+            for inh in (x.while_, x.until, x.commit_while):
+                if inh is not None and inh.cond is not None:
+                    stack.append(inh.cond)
+        elif isinstance(x, A.Var):
+            return True
+        elif isinstance(x, (tuple, list)):
+            stack.extend(x)
+    return False
+
+
 def _vars_in(node: Any, out: set[str]) -> None:
     stack = [node]
     while stack:
@@ -154,6 +177,75 @@ class Program:
         for it in prog.items:
             if isinstance(it, A.Procedure):
                 self._compile_proc(it)
+        self.reads: dict[tuple[str, int], frozenset[tuple[str, int]] | None] = {}
+        self._dependencies(prog)
+
+    # -- step 7: what each procedure's rules can read
+    def _dependencies(self, prog: A.Program) -> None:
+        """For each procedure, the BeliefStore predicates (and ``$globals``) its rules can
+        read, through relation and function definitions; ``None`` means "anything" (a
+        variable used as a condition)."""
+        defs: dict[tuple[str, int], list[Any]] = {}
+        for it in prog.items:
+            if isinstance(it, (A.RelRule, A.FunRule)):
+                h = it.head
+                key = (h.name, len(h.args)) if isinstance(h, A.Call) else (h.name, 0)
+                defs.setdefault(key, []).append(it)
+        memo: dict[tuple[str, int], frozenset[tuple[str, int]] | None] = {}
+
+        def direct(node: Any) -> tuple[set[tuple[str, int]], set[tuple[str, int]]]:
+            """(facts read, definitions used) of a subtree, not following definitions."""
+            reads: set[tuple[str, int]] = set()
+            uses: set[tuple[str, int]] = set()
+            stack = [node]
+            while stack:
+                x = stack.pop()
+                if isinstance(x, A.Call):
+                    key = (x.name, len(x.args))
+                    (uses if key in defs else reads).add(key)
+                    stack.extend(x.args)
+                elif isinstance(x, A.Atom):
+                    reads.add((x.name, 0))
+                elif isinstance(x, A.GlobalRef):
+                    reads.add(("$" + x.name, 0))
+                elif isinstance(x, (tuple, list)):
+                    stack.extend(x)
+                elif hasattr(x, "__dataclass_fields__") and not isinstance(x, A.Var):
+                    for f in x.__dataclass_fields__:
+                        if f != "span":
+                            stack.append(getattr(x, f))
+            return reads, uses
+
+        def closure(start: Any) -> frozenset[tuple[str, int]] | None:
+            reads, uses = direct(start)
+            meta = _has_meta_call(start)
+            seen: set[tuple[str, int]] = set()
+            todo = list(uses)
+            while todo:
+                k = todo.pop()
+                if k in seen:
+                    continue
+                seen.add(k)
+                for d in defs.get(k, ()):
+                    r2, u2 = direct((d.commit, d.body) if isinstance(d, A.RelRule)
+                                    else (d.guard, d.result, d.head))
+                    if isinstance(d, A.RelRule):
+                        r2 |= direct(d.head)[0] - {(d.head.name, len(d.head.args))
+                                                     if isinstance(d.head, A.Call)
+                                                     else (d.head.name, 0)}
+                    meta = meta or _has_meta_call((getattr(d, "body", None),
+                                                   getattr(d, "guard", None)))
+                    reads |= r2
+                    todo.extend(u2)
+                reads.add(k)  # a defined relation may also have told/remembered facts
+            return None if meta else frozenset(reads)
+
+        for it in prog.items:
+            if isinstance(it, A.Procedure):
+                head_args = it.head.args if isinstance(it.head, A.Call) else ()
+                key = (it.head.name, len(head_args))
+                memo[key] = closure(tuple(it.rules))
+        self.reads = memo
 
     def _compile_proc(self, p: A.Procedure) -> None:
         head_args = p.head.args if isinstance(p.head, A.Call) else ()
@@ -212,13 +304,17 @@ class Evaluator:
     """The evaluation of one task call; :meth:`step` runs one round."""
 
     def __init__(self, program: Program, call: Term,
-                 resource_args: Mapping[tuple[str, int], tuple[int, ...]] | None = None) -> None:
+                 resource_args: Mapping[tuple[str, int], tuple[int, ...]] | None = None,
+                 step7: bool = True) -> None:
         self.program = program
         self.root = call
         self.stack: list[Entry] = []
         self.last_actions: list[Term] = []
         self.resource_args = dict(resource_args or {})
         self.failed: TaskError | None = None
+        self.step7 = step7
+        self.skipped = 0     # calls kept by step 7 without evaluating their guards
+        self.evaluated = 0   # calls whose guards were evaluated
 
     # -- rule testing
     def _ctx(self, facts: Mapping[Any, Any], globals_: Mapping[str, int | float]) -> Context:
@@ -324,12 +420,16 @@ class Evaluator:
 
     # -- the round
     def step(self, facts: Mapping[Any, Any], now: float,
-             globals_: Mapping[str, int | float] | None = None) -> Round:
-        """One evaluation round against a BeliefStore snapshot (or any fact source)."""
+             globals_: Mapping[str, int | float] | None = None,
+             changed: frozenset[tuple[str, int]] | None = None) -> Round:
+        """One evaluation round against a BeliefStore snapshot (or any fact source).
+        ``changed`` is the update's change set (``None``: unknown, evaluate everything);
+        with it, step 7 keeps the firing of every call whose rules cannot read what
+        changed and that has no live timer."""
         g = dict(globals_ if globals_ is not None else getattr(facts, "globals", {}) or {})
         ctx = self._ctx(facts, g)
         try:
-            return self._step(ctx, now, g)
+            return self._step(ctx, now, g, changed if self.step7 else None)
         except TaskError as err:
             return self._fail(err)
         except EvalError as err:
@@ -344,7 +444,19 @@ class Evaluator:
         self.failed = err
         return Round([], controls, self.stack, error=err)
 
-    def _step(self, ctx: Context, now: float, globals_: dict[str, int | float]) -> Round:
+    def _unaffected(self, proc: ProcC, f: Firing, changed: frozenset[tuple[str, int]]) -> bool:
+        """Step 7: can nothing that changed alter this call's firing, and has it no timer?"""
+        rule = proc.rules[f.rule]
+        if rule.kind != "actions" or any(inh is not None and inh.min_time is not None
+                                         for inh in (rule.while_, rule.until, rule.commit)):
+            return False
+        if any(r.while_ is not None and r.while_.min_time is not None for r in proc.rules):
+            return False
+        reads = self.program.reads.get(proc.key)
+        return reads is not None and not (reads & changed)
+
+    def _step(self, ctx: Context, now: float, globals_: dict[str, int | float],
+              changed_keys: frozenset[tuple[str, int]] | None = None) -> Round:
         prog = self.program
         new_stack: list[Entry] = []
         call = self.root
@@ -368,7 +480,13 @@ class Evaluator:
             prev = None
             if not changed and depth < len(self.stack) and self.stack[depth].call == call:
                 prev = self.stack[depth].firing
-            firing = self._choose(proc, call, prev, ctx, now)
+            if prev is not None and changed_keys is not None and \
+                    self._unaffected(proc, prev, changed_keys):
+                firing = prev
+                self.skipped += 1
+            else:
+                firing = self._choose(proc, call, prev, ctx, now)
+                self.evaluated += 1
             is_new = firing is not prev
             if is_new:
                 changed = True

@@ -1,0 +1,209 @@
+"""Replaying a percept script against a task on the simulated clock (``teleor trace``).
+
+A script is JSON lines (docs/percepts.md): ``{"t": 0.0, "percepts": [...]}`` replaces all
+percepts, ``{"t": 1.0, "add": [...], "remove": [...]}`` changes some, ``{"t": 2.0,
+"message": "...", "from": "..."}`` delivers a message to ``handle_message``, and
+``{"t": 3.0}`` lets time pass.  Facts are written in program syntax.  Between lines, the
+task also runs at every timer it asks for (a ``min`` time, a timed step, a ``wait``).
+Belief updates that a round makes (``++ remember/forget``) form the next update, at the
+same time.  The same program and script give the same events, byte for byte.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from typing import Any
+
+from teleor import diagnostics as d
+from teleor.diagnostics import Diagnostic, DiagnosticError, Span
+from teleor.facts import term_of
+from teleor.lang.parser import parse_query
+from teleor.logic.builtins import EvalError
+from teleor.logic.terms import Struct, Term, is_ground, term_text
+from teleor.runtime.beliefs import BeliefStore, ChangeSet, Update
+from teleor.runtime.evaluator import Evaluator, Program, Round, TaskError
+from teleor.runtime.timers import SimClock
+from teleor.runtime.trace import TraceSink, round_event
+
+MAX_CHAINED = 20
+"""Rounds whose own belief updates trigger another round, at one instant, at most."""
+
+
+@dataclass
+class ScriptLine:
+    line: int
+    t: float
+    kind: str                      # "percepts", "delta", "message", "time"
+    facts: list[Term] = field(default_factory=list)
+    remove: list[Term] = field(default_factory=list)
+    message: Term | None = None
+    sender: Term | None = None
+
+
+def read_script(path: str, program: Program) -> list[ScriptLine]:
+    """Read and check a percept script; raise DiagnosticError on any bad line."""
+    diags: list[Diagnostic] = []
+    out: list[ScriptLine] = []
+    try:
+        text = open(path, encoding="utf-8").read()
+    except (OSError, UnicodeDecodeError) as err:
+        raise DiagnosticError([Diagnostic.error(d.FILE_UNREADABLE, Span(0, 0, 0, 1),
+                                                f"cannot read `{path}`: {err}", path)]) from None
+    last_t = None
+    for n, raw in enumerate(text.splitlines()):
+        if not raw.strip():
+            continue
+        span = Span(n, 0, n, max(1, len(raw)))
+
+        def bad(msg: str) -> None:
+            diags.append(Diagnostic.error(d.BAD_SCRIPT, span, msg, path))
+        try:
+            obj = json.loads(raw)
+        except json.JSONDecodeError as err:
+            diags.append(Diagnostic.error(d.BAD_SCRIPT, Span(n, err.colno - 1, n, err.colno),
+                                          f"not JSON: {err.msg}", path))
+            continue
+        if not isinstance(obj, dict) or not isinstance(obj.get("t"), (int, float)) \
+                or isinstance(obj.get("t"), bool):
+            bad('each line is an object with a time: {"t": 1.5, ...}')
+            continue
+        t = float(obj["t"])
+        if last_t is not None and t < last_t:
+            bad(f"time goes back: {t} after {last_t}")
+            continue
+        last_t = t
+        unknown = set(obj) - {"t", "percepts", "add", "remove", "message", "from"}
+        if unknown:
+            bad(f"unknown field(s) {', '.join(sorted(unknown))}")
+            continue
+
+        def facts_of(key: str, ground: bool = True) -> list[Term]:
+            items = obj.get(key, [])
+            if not isinstance(items, list) or not all(isinstance(x, str) for x in items):
+                bad(f'"{key}" must be a list of facts written as strings')
+                return []
+            terms = []
+            for item in items:
+                try:
+                    term = term_of(parse_query(item), program.db)  # type: ignore[arg-type]
+                except DiagnosticError as err:
+                    bad(f"`{item}`: {err.diagnostics[0].message}")
+                    continue
+                except EvalError as err:  # an evaluation fault in the fact
+                    bad(f"`{item}`: {err.message}")
+                    continue
+                if ground and not is_ground(term):
+                    bad(f"`{item}` is not ground")
+                    continue
+                terms.append(term)
+            return terms
+        if "percepts" in obj:
+            out.append(ScriptLine(n + 1, t, "percepts", facts_of("percepts")))
+        elif "add" in obj or "remove" in obj:
+            out.append(ScriptLine(n + 1, t, "delta", facts_of("add"), facts_of("remove", False)))
+        elif "message" in obj:
+            msgs = facts_of("message") if isinstance(obj["message"], list) else None
+            if msgs is None:
+                obj["message"] = [obj["message"]]
+                msgs = facts_of("message")
+            sender_text = obj.get("from", "unknown")
+            obj["from"] = [sender_text] if isinstance(sender_text, str) else sender_text
+            senders = facts_of("from")
+            if msgs and senders:
+                out.append(ScriptLine(n + 1, t, "message", message=msgs[0], sender=senders[0]))
+        else:
+            out.append(ScriptLine(n + 1, t, "time"))
+    if diags:
+        raise DiagnosticError(diags)
+    return out
+
+
+class Replay:
+    """One task, a BeliefStore, a simulated clock; feed it script lines."""
+
+    def __init__(self, program: Program, call: Term, sink: TraceSink, step7: bool = True) -> None:
+        self.program = program
+        self.store = BeliefStore(program.ast)
+        self.clock = SimClock()
+        self.task = Evaluator(program, call, step7=step7)
+        self.name = term_text(call)
+        self.sink = sink
+        self.wakeup: float | None = None
+        self.rounds: list[Round] = []
+
+    def _round(self, cause: str, change: ChangeSet | None) -> None:
+        now = self.clock.now()
+        changed = None if change is None else change.changed
+        for _ in range(MAX_CHAINED):
+            snap = self.store.snapshot()
+            r = self.task.step(snap, now, snap.globals, changed=changed)
+            self.rounds.append(r)
+            self.sink.emit(round_event(snap.update, now, self.name, cause, r))
+            self.wakeup = r.wakeup
+            if r.error is not None or not (r.remember or r.forget or r.globals):
+                return
+            change = self.store.apply(Update(remember=r.remember, forget=r.forget,
+                                             globals=r.globals, time=now))
+            changed, cause = change.changed, "beliefs"
+        self.sink.emit({"event": "warning", "time": now, "task": self.name,
+                        "message": f"belief updates kept triggering rounds at t={now}; stopped "
+                                   f"after {MAX_CHAINED}"})
+
+    def _timers_until(self, t: float) -> None:
+        while self.wakeup is not None and self.wakeup < t and self.task.failed is None:
+            self.clock.set(self.wakeup)
+            self._round("timer", ChangeSet(self.store.snapshot().update, self.wakeup,
+                                           frozenset()))
+
+    def feed(self, line: ScriptLine) -> None:
+        self._timers_until(line.t)
+        if self.task.failed is not None:
+            return
+        self.clock.set(max(line.t, self.clock.now()))
+        now = self.clock.now()
+        if line.kind in ("percepts", "delta"):
+            upd = (Update(percepts=line.facts, time=now, new_percepts=True)
+                   if line.kind == "percepts" else
+                   Update(add=line.facts, remove=line.remove, time=now, new_percepts=True))
+            change = self.store.apply(upd)
+            facts = [term_text(f) for f in self.store.snapshot().all_facts()
+                     if not term_text(f).startswith("time_(")]
+            self.sink.emit({"event": "percepts", "update": change.update, "time": now,
+                            "facts": facts if line.kind == "percepts" else
+                            [term_text(f) for f in line.facts],
+                            "rejected": [{"fact": r.fact, "reason": r.reason}
+                                         for r in change.rejected]})
+            self._round("percepts", change)
+        elif line.kind == "message":
+            assert line.message is not None and line.sender is not None
+            self._message(line.message, line.sender)
+        else:
+            self._round("time", ChangeSet(self.store.snapshot().update, now, frozenset()))
+
+    def _message(self, msg: Term, sender: Term) -> None:
+        now = self.clock.now()
+        event: dict[str, Any] = {"event": "message", "time": now, "message": term_text(msg),
+                                 "from": term_text(sender)}
+        if ("handle_message", 2) not in self.program.act_rules:
+            event["note"] = "ignored: the program defines no handle_message action rule"
+            self.sink.emit(event)
+            return
+        out = Round([], [], [])
+        try:
+            self.task._call_action(Struct("handle_message", (msg, sender)),
+                                   self.task._ctx(self.store.snapshot(), {}), out,
+                                   dict(self.store.snapshot().globals), 0)
+        except (TaskError, EvalError) as err:
+            event["note"] = f"handle_message failed: {err}"
+            self.sink.emit(event)
+            return
+        self.sink.emit(event)
+        change = self.store.apply(Update(remember=out.remember, forget=out.forget,
+                                         globals=out.globals, time=now))
+        self._round("message", change)
+
+    def finish(self, until: float | None = None) -> None:
+        if until is not None:
+            self._timers_until(until + 1e-9)
+

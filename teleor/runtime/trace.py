@@ -1,0 +1,87 @@
+"""Trace events: one JSON object per task per evaluation round (schema: docs/trace.md).
+
+A :class:`TraceSink` receives events; the default :class:`NullSink` does nothing, so an
+agent without a trace pays nothing.  Sinks only read what they are given.
+"""
+
+from __future__ import annotations
+
+import json
+from typing import IO, Any, Protocol
+
+from teleor.logic.terms import term_text
+from teleor.runtime.evaluator import Round, describe_stack
+
+
+class TraceSink(Protocol):
+    def emit(self, event: dict[str, Any]) -> None: ...
+
+
+class NullSink:
+    def emit(self, event: dict[str, Any]) -> None:
+        return None
+
+
+class ListSink:
+    def __init__(self) -> None:
+        self.events: list[dict[str, Any]] = []
+
+    def emit(self, event: dict[str, Any]) -> None:
+        self.events.append(event)
+
+
+class JsonlSink:
+    """One JSON object per line, keys in a fixed order: the same run gives the same bytes."""
+
+    def __init__(self, out: IO[str]) -> None:
+        self.out = out
+
+    def emit(self, event: dict[str, Any]) -> None:
+        self.out.write(json.dumps(event, separators=(", ", ": ")) + "\n")
+
+
+def round_event(update: int, time: float, task: str, cause: str, r: Round) -> dict[str, Any]:
+    return {
+        "event": "round",
+        "update": update,
+        "time": round(time, 6),
+        "task": task,
+        "cause": cause,
+        "stack": [{"call": call, "rule": rule, "bindings": bindings, "new": e.new}
+                  for (call, rule, bindings), e in zip(describe_stack(r.stack), r.stack)],
+        "actions": [term_text(a) for a in r.actions],
+        "controls": [c.text() for c in r.controls],
+        "remember": [term_text(f) for f in r.remember],
+        "forget": [term_text(f) for f in r.forget],
+        "messages": [{"message": term_text(m), "to": term_text(t)} for m, t in r.messages],
+        "globals": dict(sorted(r.globals.items())),
+        "wakeup": None if r.wakeup is None else round(r.wakeup, 6),
+        "error": None if r.error is None else {"code": r.error.code, "message": r.error.message},
+    }
+
+
+def text_line(event: dict[str, Any]) -> str:
+    """A one-line human reading of an event."""
+    if event["event"] == "round":
+        stack = " > ".join(f"{s['call']}#{s['rule']}" for s in event["stack"]) or "-"
+        parts = [f"{event['time']:8.2f}s  {stack}"]
+        if event["controls"]:
+            parts.append("  " + " ".join(event["controls"]))
+        for m in event["messages"]:
+            parts.append(f"  send {m['message']} to {m['to']}")
+        if event["remember"]:
+            parts.append("  remember " + ", ".join(event["remember"]))
+        if event["forget"]:
+            parts.append("  forget " + ", ".join(event["forget"]))
+        if event["error"]:
+            parts.append(f"  ERROR [{event['error']['code']}] {event['error']['message']}")
+        return "".join(parts)
+    if event["event"] == "percepts":
+        return (f"{event['time']:8.2f}s  percepts: " + (", ".join(event["facts"]) or "(none)")
+                + ("" if not event["rejected"] else
+                   "  REJECTED " + "; ".join(f"{r['fact']}: {r['reason']}"
+                                             for r in event["rejected"])))
+    if event["event"] == "message":
+        return f"{event['time']:8.2f}s  message {event['message']} from {event['from']}" + (
+            f"  ({event['note']})" if event.get("note") else "")
+    return json.dumps(event)
