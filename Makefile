@@ -70,9 +70,10 @@ tools/tla2tools.jar:
 	echo "$(TLC_SHA256)  $@.part" | sha256sum --check --strict
 	mv $@.part $@
 
-# Every benchmark in bench/, each printing its figures.
+# Every benchmark in bench/, each printing its figures, then one table of the targets.
 bench: setup
-	@for b in bench/*.py; do echo "== $$b"; $(BIN)/python $$b || exit 1; done
+	@$(BIN)/python -m pip install --quiet -e '.[dev,bench]'
+	$(BIN)/python bench/summary.py
 
 clean:
 	rm -rf $(VENV) $(TOOLS) .mypy_cache .pytest_cache .hypothesis

@@ -92,7 +92,6 @@ EVAL_ERROR = register("eval-error", "A runtime fault while answering a query or 
 BAD_FACT = register("bad-fact", "A facts file line that is not a ground fact", "runtime")
 REJECTED_FACT = register("rejected-fact", "A percept or belief the BeliefStore refused", "runtime")
 BAD_SCRIPT = register("bad-script", "A percept script line that cannot be read", "runtime")
-TASK_ERROR = register("task-error", "A task failed: no fireable rule, call depth or a fault", "runtime")
 UNKNOWN_RELATION = register("unknown-relation", "A query calls a relation nothing defines", "runtime")
 
 

@@ -15,8 +15,10 @@ sequences step with the time since the firing started (cycling, or staying on an
 last step); ``A wait T repeat N`` re-sends A every T seconds, N times, and then adds the
 belief ``error(A, wait(T, repeat(N)))``.
 
-Not here yet (see the README's status): the step-7 skip of unaffected calls, the trace
-format and ``teleor trace``; the multi-task agent drives several of these evaluators.
+Step 7: at load time :class:`Program` finds, for each procedure, the BeliefStore
+predicates its rules can read (through relation and function definitions); given an
+update's change set, a call that reads none of it and has no live timer keeps its firing
+without its guards being asked.  The multi-task agent drives several of these evaluators.
 """
 
 from __future__ import annotations

@@ -23,6 +23,7 @@ from teleor.logic.builtins import EvalError
 from teleor.logic.terms import Struct, Term, is_ground, term_text
 from teleor.runtime.beliefs import BeliefStore, ChangeSet, Update
 from teleor.runtime.evaluator import Evaluator, Program, Round, TaskError
+from teleor.runtime.messages import InProcessRouter, Router
 from teleor.runtime.timers import SimClock
 from teleor.runtime.trace import TraceSink, round_event
 
@@ -122,8 +123,11 @@ def read_script(path: str, program: Program) -> list[ScriptLine]:
 class Replay:
     """One task, a BeliefStore, a simulated clock; feed it script lines."""
 
-    def __init__(self, program: Program, call: Term, sink: TraceSink, step7: bool = True) -> None:
+    def __init__(self, program: Program, call: Term, sink: TraceSink, step7: bool = True,
+                 router: Router | None = None, me: Term | None = None) -> None:
         self.program = program
+        self.router: Router = router if router is not None else InProcessRouter()
+        self.me = me
         self.store = BeliefStore(program.ast)
         self.clock = SimClock()
         self.task = Evaluator(program, call, step7=step7)
@@ -140,6 +144,8 @@ class Replay:
             r = self.task.step(snap, now, snap.globals, changed=changed)
             self.rounds.append(r)
             self.sink.emit(round_event(snap.update, now, self.name, cause, r))
+            for msg, to in r.messages:
+                self.router.send(msg, to, self.me)
             self.wakeup = r.wakeup
             if r.error is not None or not (r.remember or r.forget or r.globals):
                 return

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from teleor.logic.terms import term_text
+from teleor.runtime.beliefs import Update
 from tests.runtime.scenario import actions, controls, scenario
 
 DECLS = """
@@ -223,3 +224,85 @@ def test_a_failing_task_stops_its_actions() -> None:
     sc.at(0, "g()")
     r = sc.at(1)
     assert r.error is not None and controls(r) == ["stop(a())"]
+
+
+def test_discrete_actions_are_done_once_per_firing_not_per_round() -> None:
+    sc = scenario(DECLS + """
+    p() {
+      g() ~> beep(), move(1)
+      true ~> ()
+    }
+    """, "p()")
+    assert controls(sc.at(0, "g()")) == ["start(move(1))", "do(beep())"]
+    assert controls(sc.at(1, "g()")) == []
+    assert controls(sc.at(2)) == ["stop(move(1))"]
+    assert controls(sc.at(3, "g()")) == ["start(move(1))", "do(beep())"]
+
+
+def test_aux_calls_qulog_action_rules_and_forall() -> None:
+    sc = scenario(DECLS + """
+    dyn mark(num)
+    note(X) :: X > 1 ~> remember([mark(X)])
+    note(_) ~> remember([mark(0)])
+    p() {
+      see(_, D) ~+> note(D) ; forall X {X in [7, 8] ~> remember([mark(X)])}
+      true ~> ()
+    }
+    """, "p()")
+    r = sc.at(0, "see(left, 3)")
+    assert [term_text(f) for f in r.remember] == ["mark(3)", "mark(7)", "mark(8)"]
+    r = sc.at(1, "see(left, 0.5)")
+    assert [term_text(f) for f in r.remember][0] == "mark(0)"
+
+
+def test_globals_are_read_in_guards_and_step7_notices_them_change() -> None:
+    sc = scenario(DECLS + """
+    int level := 0
+    p() {
+      $level > 2 ~> a()
+      true ~> b() ++ level +:= 1
+    }
+    """, "p()")
+    assert actions(sc.at(0)) == ["b()"]
+    change = sc.store.apply(Update(globals={"level": 5}))
+    r = sc.evaluator.step(sc.store.snapshot(), 1.0, changed=change.changed)
+    assert actions(r) == ["a()"]
+
+
+def test_or_while_with_a_condition_and_a_min_time() -> None:
+    sc = scenario(DECLS + """
+    p() {
+      g() or_while w() min_time 1 ~> a()
+      true ~> b()
+    }
+    """, "p()")
+    assert actions(sc.at(0, "g()")) == ["a()"]
+    assert actions(sc.at(0.5)) == ["a()"]        # the min time
+    assert actions(sc.at(2, "w()")) == ["a()"]   # the condition
+    assert actions(sc.at(3)) == ["b()"]
+
+
+def test_commit_while_with_only_a_min_time_holds_off_every_rule() -> None:
+    sc = scenario(DECLS + """
+    p() {
+      g() ~> a()
+      true commit_while min_time 2 ~> b()
+    }
+    """, "p()")
+    assert actions(sc.at(0)) == ["b()"]
+    assert actions(sc.at(1, "g()")) == ["b()"]
+    assert actions(sc.at(2.5, "g()")) == ["a()"]
+
+
+def test_a_variable_action_calls_the_procedure_it_is_bound_to() -> None:
+    sc = scenario(DECLS + """
+    run(P) {
+      true ~> P
+    }
+    spin_it() {
+      true ~> spin()
+    }
+    """, "run(spin_it())")
+    r = sc.at(0)
+    assert [term_text(e.call) for e in r.stack] == ["run(spin_it())", "spin_it()"]
+    assert actions(r) == ["spin()"]
