@@ -24,7 +24,7 @@ without its guards being asked.  The multi-task agent drives several of these ev
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Mapping, Sequence
+from typing import Any, Callable, Mapping, Sequence
 
 from teleor.lang import ast as A
 from teleor.logic.builtins import EvalError
@@ -115,6 +115,7 @@ class Round:
     globals: dict[str, int | float] = field(default_factory=dict)
     wakeup: float | None = None
     error: TaskError | None = None
+    waiting: frozenset[Term] | None = None  # the resources the task waits for, if it waits
 
 
 def _has_meta_call(node: Any) -> bool:
@@ -181,6 +182,41 @@ class Program:
                 self._compile_proc(it)
         self.reads: dict[tuple[str, int], frozenset[tuple[str, int]] | None] = {}
         self._dependencies(prog)
+        self._resources(prog)
+
+    # -- multi-tasking: atomic procedures and their resource parameters
+    def _resources(self, prog: A.Program) -> None:
+        """``atomic[key]``: the argument positions of a task_atomic procedure whose declared
+        type is a resource type (LANGUAGE.md section 6).  With task_atomic procedures but
+        no resource type, the whole agent is one implicit resource."""
+        types = {it.name: it for it in prog.items if isinstance(it, A.TypeDef)}
+        res_def = types.get("resource")
+        resource_types: set[str] = set()
+        if res_def is not None and isinstance(res_def.body, A.Alternatives):
+            todo = [a for a in res_def.body.items if isinstance(a, A.TypeName)]
+            while todo:
+                t = todo.pop()
+                if t.name in resource_types:
+                    continue
+                resource_types.add(t.name)
+        self.resource_types = frozenset(resource_types)
+        self.atomic: dict[tuple[str, int], tuple[int, ...]] = {}
+        for it in prog.items:
+            if isinstance(it, A.Decl) and it.kind == "tel_atomic" and it.params is not None:
+                pos = tuple(i for i, p in enumerate(it.params)
+                            if isinstance(p.type, A.TypeName) and p.type.name in resource_types)
+                self.atomic[(it.name, len(it.params))] = pos
+        self.implicit_resource = bool(self.atomic) and not resource_types
+
+    def resources_of(self, call: Term) -> frozenset[Term]:
+        """The resources an atomic call needs: its resource-typed arguments."""
+        c = deref(call)
+        if self.implicit_resource:
+            return frozenset({Atom("$agent")})
+        if not isinstance(c, Struct):
+            return frozenset()
+        pos = self.atomic.get((c.name, len(c.args)), ())
+        return frozenset(resolve(c.args[i]) for i in pos)
 
     # -- step 7: what each procedure's rules can read
     def _dependencies(self, prog: A.Program) -> None:
@@ -423,15 +459,22 @@ class Evaluator:
     # -- the round
     def step(self, facts: Mapping[Any, Any], now: float,
              globals_: Mapping[str, int | float] | None = None,
-             changed: frozenset[tuple[str, int]] | None = None) -> Round:
+             changed: frozenset[tuple[str, int]] | None = None,
+             gate: Callable[[frozenset[Term] | None], bool] | None = None) -> Round:
         """One evaluation round against a BeliefStore snapshot (or any fact source).
         ``changed`` is the update's change set (``None``: unknown, evaluate everything);
         with it, step 7 keeps the firing of every call whose rules cannot read what
-        changed and that has no live timer."""
+        changed and that has no live timer.
+
+        ``gate`` (the multi-task agent's) is asked once per round: with the resources of
+        the task's outermost task_atomic call when that call's goal does not hold, or with
+        ``None`` when the task needs no atomic call; it answers whether the task may go on
+        into the call.  If not, the task waits: the stack stops above the call and its
+        robot actions are stopped."""
         g = dict(globals_ if globals_ is not None else getattr(facts, "globals", {}) or {})
         ctx = self._ctx(facts, g)
         try:
-            return self._step(ctx, now, g, changed if self.step7 else None)
+            return self._step(ctx, now, g, changed if self.step7 else None, gate)
         except TaskError as err:
             return self._fail(err)
         except EvalError as err:
@@ -458,13 +501,15 @@ class Evaluator:
         return reads is not None and not (reads & changed)
 
     def _step(self, ctx: Context, now: float, globals_: dict[str, int | float],
-              changed_keys: frozenset[tuple[str, int]] | None = None) -> Round:
+              changed_keys: frozenset[tuple[str, int]] | None = None,
+              gate: Callable[[frozenset[Term] | None], bool] | None = None) -> Round:
         prog = self.program
         new_stack: list[Entry] = []
         call = self.root
         depth = 0
         changed = False
         wakeups: list[float] = []
+        asked = gate is None
         while True:
             if depth >= MAX_CALL_DEPTH:
                 raise TaskError("call-depth-reached",
@@ -479,6 +524,14 @@ class Evaluator:
             if proc is None:
                 raise TaskError("eval-error", f"`{term_text(call)}` is not a procedure call",
                                 call)
+            if not asked and proc.key in prog.atomic:
+                asked = True
+                args = tuple(c.args) if isinstance(c, Struct) else ()
+                goal_holds = self._try_rule(proc.rules[0], args, ctx, now) is not None
+                wants = None if goal_holds else prog.resources_of(call)
+                assert gate is not None
+                if not gate(wants) and wants is not None:
+                    return self._wait(new_stack, wants, now, wakeups)
             prev = None
             if not changed and depth < len(self.stack) and self.stack[depth].call == call:
                 prev = self.stack[depth].firing
@@ -505,6 +558,9 @@ class Evaluator:
                 depth += 1
                 continue
             break
+        if not asked:
+            assert gate is not None
+            gate(None)
         for a in actions:
             if not is_ground(a):
                 raise TaskError("eval-error", f"robot action `{term_text(a)}` is not ground",
@@ -529,6 +585,16 @@ class Evaluator:
             if e.new and e.proc.rules[e.firing.rule].aux:
                 self._run_aux(e, ctx, out, globals_)
         return out
+
+    def _wait(self, stack: list[Entry], wants: frozenset[Term], now: float,
+              wakeups: list[float]) -> Round:
+        """The task may not enter its atomic call: it waits, its robot actions stopped."""
+        controls = compute_controls(self.last_actions, [], discrete=frozenset(self.program.discrete),
+                                    resource_args=self.resource_args)
+        self.last_actions = []
+        self.stack = stack
+        return Round([], controls, stack, waiting=wants,
+                     wakeup=min((w for w in wakeups if w > now), default=None))
 
     def _deadlines(self, proc: ProcC, f: Firing, ctx: Context, now: float) -> list[float]:
         rule = proc.rules[f.rule]

@@ -1,0 +1,115 @@
+"""The multi-tasking agent (paper Figures 1-2), deterministic stepping.
+
+N tasks, each an :class:`~teleor.runtime.evaluator.Evaluator`, share one BeliefStore and
+one :class:`~teleor.runtime.arbiter.Arbiter` (spec/TaskArbiter.tla, transcribed).  Each
+round (a percept batch, a message, a timer) is a percept update for the arbiter; then every
+task responds in the arbiter's order: running and idle tasks first, then waiting tasks in
+wait order.  A task's response is decided where its evaluation reaches its outermost
+task_atomic call: with that call's resource arguments when the call's goal does not hold
+(enter, or wait with its robot actions stopped), with none otherwise (any resources it held
+are released).  After the round the arbiter's MutualExclusion and NoHoldAndWait are
+checked, and the coordination facts ``seen_``, ``resources_`` and ``running_`` are updated.
+
+Not here yet: the threaded real-time mode, ``start_task``/``kill_task`` from action rules,
+the coordination built-ins (``task/2``, ``running/1``...) and the ``resources_hook``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import cast
+
+from teleor.logic.terms import Atom, Term, make_list, term_text
+from teleor.runtime.arbiter import RUNNING, WAITING, Arbiter
+from teleor.runtime.beliefs import BeliefStore, ChangeSet, Update
+from teleor.runtime.controls import Control, compute_controls
+from teleor.runtime.evaluator import Evaluator, Program, Round
+
+
+class MonitorError(AssertionError):
+    """The arbiter's safety invariants failed after a round (a bug, never a user error)."""
+
+
+@dataclass
+class AgentRound:
+    time: float
+    rounds: dict[str, Round] = field(default_factory=dict)
+    steps: dict[str, str] = field(default_factory=dict)  # the arbiter action each task took
+    killed: dict[str, list[Control]] = field(default_factory=dict)
+
+
+class Agent:
+    def __init__(self, program: Program, step7: bool = True, monitor: bool = True) -> None:
+        self.program = program
+        self.store = BeliefStore(program.ast)
+        self.arbiter = Arbiter([])
+        self.tasks: dict[str, Evaluator] = {}
+        self.step7 = step7
+        self.monitor = monitor
+        self.failed: dict[str, str] = {}
+
+    # -- tasks
+    def start_task(self, name: str, call: Term) -> None:
+        if name in self.tasks:
+            raise ValueError(f"a task named {name} exists already")
+        self.tasks[name] = Evaluator(self.program, call, step7=self.step7)
+        self.arbiter.add_task(name)
+
+    def kill_task(self, name: str) -> list[Control]:
+        """End a task: its robot actions are stopped and its resources released."""
+        ev = self.tasks.pop(name)
+        self.arbiter.remove_task(name)
+        stops = compute_controls(ev.last_actions, [], discrete=frozenset(self.program.discrete))
+        ev.last_actions = []
+        return stops
+
+    # -- a round
+    def step(self, now: float, change: ChangeSet | None) -> AgentRound:
+        out = AgentRound(now)
+        self.arbiter.percept_update()
+        snap = self.store.snapshot()
+        changed = None if change is None else change.changed
+        for name in [str(n) for n in self.arbiter.response_order()]:
+            ev = self.tasks[name]
+
+            def gate(wants: frozenset[Term] | None, name: str = name) -> bool:
+                step = self.arbiter.respond(name, wants)
+                out.steps[name] = step.action
+                return self.arbiter.status[name] == RUNNING
+
+            r = ev.step(snap, now, snap.globals, changed=changed, gate=gate)
+            out.rounds[name] = r
+            if r.error is not None:
+                self.failed[name] = f"[{r.error.code}] {r.error.message}"
+                self.tasks.pop(name)
+                self.arbiter.remove_task(name)  # a failed task's resources are released
+                continue
+            if not self.arbiter.responded(name):  # the task never reached a decision point
+                out.steps[name] = self.arbiter.respond(name, None).action
+        if self.monitor:
+            bad = self.arbiter.check_invariants()
+            if bad:
+                raise MonitorError("; ".join(bad))
+        self._coordination()
+        return out
+
+    def _coordination(self) -> None:
+        arb = self.arbiter
+
+        def res(t: object) -> Term:
+            return make_list(sorted((cast(Term, r) for r in arb.need[t]), key=term_text))
+        upd = Update(coordination={
+            ("seen_", 2): [(Atom(str(t)), arb.seen_[t]) for t in arb.tasks],
+            ("running_", 1): [(Atom(str(t)),) for t in arb.tasks if arb.status[t] == RUNNING],
+            ("resources_", 3): [(Atom(str(t)), Atom(arb.status[t]), res(t))
+                                for t in arb.tasks if arb.status[t] in (RUNNING, WAITING)],
+        })
+        self.store.apply(upd)
+
+    def state(self) -> dict[str, dict[str, object]]:
+        """The arbiter state, per task, for traces and tests."""
+        arb = self.arbiter
+        return {str(t): {"status": arb.status[t],
+                         "holds": sorted(term_text(cast(Term, r)) for r in arb.holds[t]),
+                         "need": sorted(term_text(cast(Term, r)) for r in arb.need[t]),
+                         "order": arb.order[t]} for t in arb.tasks}
