@@ -44,7 +44,8 @@ test-slow: setup
 	$(BIN)/pytest -m slow
 
 # The main job that exists so far: read every example program (both dialects), show the
-# two-arm tower program in TeleoR 1.0 spelling, and ask its tower guards of a world.
+# two-arm tower program in TeleoR 1.0 spelling, ask its tower guards of a world, and run the
+# bottle-collecting task against a percept script.
 demo: setup
 	$(BIN)/teleor parse examples/*.tr examples/*.qlg
 	@echo
@@ -54,6 +55,9 @@ demo: setup
 	@echo "--- the tower guards asked of examples/towers_world.facts (teleor query --all):"
 	$(BIN)/teleor query examples/towers_two_arm.tr "tower(L, T)" --facts examples/towers_world.facts --all
 	$(BIN)/teleor query examples/towers_two_arm.tr "can_reach_block(Arm, 6, T)" --facts examples/towers_world.facts --all
+	@echo
+	@echo "--- a task run against a percept script: search, approach, grab (teleor trace):"
+	$(BIN)/teleor trace examples/bottle.tr --task "collect()" --percepts examples/bottle_percepts.jsonl
 
 # Model-check spec/ (every model, the reachability checks, every mutant) and run the Z3
 # proofs; prints a table and exits 1 if anything is not as expected.  Uses TLC when

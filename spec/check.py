@@ -147,7 +147,7 @@ def main(argv: list[str] | None = None) -> int:
               "or set TLA2TOOLS_JAR to a tla2tools.jar", file=sys.stderr)
         return 2
     print(f"check: model checker: {checker.name} ({' '.join(checker.argv[:1])})")
-    rows: list[tuple[str, str, str, float, str, str, str]] = []  # last: unused
+    rows: list[tuple[str, str, str, float, str, str]] = []
     failures: list[tuple[str, str]] = []
 
     tlatools = find_tlatools()
@@ -158,7 +158,7 @@ def main(argv: list[str] | None = None) -> int:
                               text=True)
         ok = proc.returncode == 0
         rows.append(("parse all .tla", "tlatools", str(len(files)), 0.0, "ok",
-                     "ok" if ok else "error", ""))
+                     "ok" if ok else "error"))
         if not ok:
             failures.append(("tlatools parse", proc.stdout + proc.stderr))
     elif not tlatools:
@@ -169,7 +169,7 @@ def main(argv: list[str] | None = None) -> int:
         if cfg.stem.endswith("Reachability") or not wanted(cfg.stem):
             continue
         o = run_checker(checker, spec, cfg.read_text())
-        rows.append((cfg.stem, checker.name, o.states, o.seconds, "pass", o.result, ""))
+        rows.append((cfg.stem, checker.name, o.states, o.seconds, "pass", o.result))
         if o.result != "pass":
             failures.append((cfg.stem, o.output))
 
@@ -179,7 +179,7 @@ def main(argv: list[str] | None = None) -> int:
             continue
         o = run_checker(checker, spec, text)
         want = f"violated: {inv}"
-        rows.append((f"reach {inv}", checker.name, o.states, o.seconds, want, o.result, ""))
+        rows.append((f"reach {inv}", checker.name, o.states, o.seconds, want, o.result))
         if o.result != want:
             failures.append((f"reachability {inv}", o.output))
 
@@ -193,7 +193,7 @@ def main(argv: list[str] | None = None) -> int:
         text = (SPEC_DIR / "mutants" / f"{name}.tla").read_text()
         o = run_checker(checker, text, (SPEC_DIR / f"{model}.cfg").read_text())
         want = f"violated: {prop}"
-        rows.append((row, checker.name, o.states, o.seconds, want, o.result, ""))
+        rows.append((row, checker.name, o.states, o.seconds, want, o.result))
         if o.result != want:
             failures.append((row, o.output))
 
@@ -207,7 +207,7 @@ def main(argv: list[str] | None = None) -> int:
         got = "proved" if proc.returncode == 0 else "FAILED"
         m = re.search(r"checked (\d+) obligations", proc.stdout)
         rows.append((f"proof {proof.stem}", "z3", m.group(1) if m else "-", seconds, "proved",
-                     got, ""))
+                     got))
         if proc.returncode != 0:
             failures.append((f"proof {proof.stem}", proc.stdout + proc.stderr))
 
