@@ -139,29 +139,32 @@ def cmd_trace(args: argparse.Namespace) -> int:
     from teleor.logic.builtins import EvalError
     from teleor.logic.terms import is_ground
     from teleor.runtime.evaluator import Program
-    from teleor.runtime.replay import Replay, read_script
+    from teleor.runtime.replay import AgentReplay, Replay, read_script
     from teleor.runtime.trace import JsonlSink, ListSink, text_line
 
     result, ok = _load_program(args.file)
     if not ok:
         return 2
     program = Program(result.program)
-    if len(args.task) > 1:
-        print("teleor trace: several --task options need the multi-task agent, which is not "
-              "built yet; give one task", file=sys.stderr)
-        return 2
-    try:
-        call = term_of(parse_query(args.task[0], "<task>"), program.db)  # type: ignore[arg-type]
-    except DiagnosticError as err:
-        _emit(err.diagnostics, args.task[0], sys.stderr)
-        return 2
-    except EvalError as err:
-        print(f"<task>: error: {err.message}", file=sys.stderr)
-        return 2
-    if not is_ground(call) or not program.is_procedure_call(call):
-        print(f"<task>: error: `{args.task[0]}` is not a ground call of a procedure of "
-              f"{args.file}", file=sys.stderr)
-        return 2
+    tasks = []
+    for i, spec in enumerate(args.task, start=1):
+        name, text = f"task{i}", spec
+        head = spec.split("=", 1)[0].strip()
+        if "=" in spec and head.isidentifier() and "(" not in head:
+            name, text = head, spec.split("=", 1)[1].strip()
+        try:
+            call = term_of(parse_query(text, "<task>"), program.db)  # type: ignore[arg-type]
+        except DiagnosticError as err:
+            _emit(err.diagnostics, text, sys.stderr)
+            return 2
+        except EvalError as err:
+            print(f"<task>: error: {err.message}", file=sys.stderr)
+            return 2
+        if not is_ground(call) or not program.is_procedure_call(call):
+            print(f"<task>: error: `{text}` is not a ground call of a procedure of "
+                  f"{args.file}", file=sys.stderr)
+            return 2
+        tasks.append((name, call))
     try:
         script = read_script(args.percepts, program)
     except DiagnosticError as err:
@@ -174,18 +177,24 @@ def cmd_trace(args: argparse.Namespace) -> int:
         return 2
     events = ListSink()
     sink = JsonlSink(sys.stdout) if args.format == "jsonl" else events
-    replay = Replay(program, call, sink, step7=not args.no_step7)
-    for line in script:
-        replay.feed(line)
-    replay.finish(args.until)
+    if len(tasks) == 1 and not program.atomic:
+        replay = Replay(program, tasks[0][1], sink, step7=not args.no_step7)
+        for line in script:
+            replay.feed(line)
+        replay.finish(args.until)
+        failed = ({} if replay.task.failed is None else
+                  {tasks[0][0]: f"[{replay.task.failed.code}] {replay.task.failed.message}"})
+    else:
+        multi = AgentReplay(program, tasks, sink, step7=not args.no_step7)
+        for line in script:
+            multi.feed(line)
+        failed = multi.failed
     if args.format == "text":
         for event in events.events:
             print(text_line(event))
-    if replay.task.failed is not None:
-        print(f"{args.file}: task {args.task[0]} failed: [{replay.task.failed.code}] "
-              f"{replay.task.failed.message}", file=sys.stderr)
-        return 1
-    return 0
+    for name, why in failed.items():
+        print(f"{args.file}: task {name} failed: {why}", file=sys.stderr)
+    return 1 if failed else 0
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -235,8 +244,9 @@ def build_parser() -> argparse.ArgumentParser:
                                    "sent, beliefs and messages.  The same input gives the "
                                    "same output, byte for byte.  Exit 1 if the task fails.")
     t.add_argument("file", metavar="FILE")
-    t.add_argument("--task", action="append", required=True, metavar="CALL",
-                   help='the task\'s start call, e.g. "collect()"')
+    t.add_argument("--task", action="append", required=True, metavar="[NAME=]CALL",
+                   help='a task\'s start call, e.g. "collect()"; repeat for several tasks '
+                        '(they share resources through the arbiter)')
     t.add_argument("--percepts", required=True, metavar="SCRIPT", help="a .jsonl percept script")
     t.add_argument("--format", choices=("text", "jsonl"), default="text",
                    help="text: one line a round; jsonl: the trace events (docs/trace.md)")

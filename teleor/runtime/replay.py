@@ -213,3 +213,71 @@ class Replay:
         if until is not None:
             self._timers_until(until + 1e-9)
 
+
+
+class AgentReplay:
+    """Several tasks under the multi-task agent; the same script format as :class:`Replay`.
+    Each update also emits an ``arbiter`` event: every task's status, held and awaited
+    resources and place in the wait order, and the arbiter action it took."""
+
+    def __init__(self, program: Program, tasks: list[tuple[str, Term]], sink: TraceSink,
+                 step7: bool = True) -> None:
+        from teleor.runtime.agent import Agent
+        self.program = program
+        self.agent = Agent(program, step7=step7)
+        for name, call in tasks:
+            self.agent.start_task(name, call)
+        self.names = {name: term_text(call) for name, call in tasks}
+        self.sink = sink
+        self.clock = SimClock()
+        self.wakeup: float | None = None
+
+    @property
+    def failed(self) -> dict[str, str]:
+        return self.agent.failed
+
+    def _round(self, cause: str, change: ChangeSet | None) -> None:
+        now = self.clock.now()
+        for _ in range(MAX_CHAINED):
+            snap = self.agent.store.snapshot()
+            out = self.agent.step(now, change)
+            remember: list[Term] = []
+            forget: list[Term] = []
+            globals_: dict[str, int | float] = {}
+            for name, r in out.rounds.items():
+                ev = round_event(snap.update, now, self.names[name], cause, r)
+                ev["task_name"] = name
+                self.sink.emit(ev)
+                remember += r.remember
+                forget += r.forget
+                globals_.update(r.globals)
+            wakeups = [r.wakeup for r in out.rounds.values() if r.wakeup is not None]
+            self.wakeup = min(wakeups) if wakeups else None
+            self.sink.emit({"event": "arbiter", "update": snap.update, "time": now,
+                            "tasks": self.agent.state(), "steps": dict(sorted(out.steps.items())),
+                            "failed": dict(sorted(self.agent.failed.items()))})
+            if not (remember or forget or globals_):
+                return
+            change = self.agent.store.apply(Update(remember=remember, forget=forget,
+                                                   globals=globals_, time=now))
+            cause = "beliefs"
+
+    def feed(self, line: ScriptLine) -> None:
+        while self.wakeup is not None and self.wakeup < line.t:
+            self.clock.set(self.wakeup)
+            self._round("timer", ChangeSet(self.agent.store.snapshot().update, self.wakeup,
+                                           frozenset()))
+        self.clock.set(max(line.t, self.clock.now()))
+        now = self.clock.now()
+        if line.kind in ("percepts", "delta"):
+            upd = (Update(percepts=line.facts, time=now, new_percepts=True)
+                   if line.kind == "percepts" else
+                   Update(add=line.facts, remove=line.remove, time=now, new_percepts=True))
+            change = self.agent.store.apply(upd)
+            self.sink.emit({"event": "percepts", "update": change.update, "time": now,
+                            "facts": [term_text(f) for f in line.facts],
+                            "rejected": [{"fact": r.fact, "reason": r.reason}
+                                         for r in change.rejected]})
+            self._round("percepts", change)
+        else:
+            self._round("time", ChangeSet(self.agent.store.snapshot().update, now, frozenset()))

@@ -64,7 +64,8 @@ def text_line(event: dict[str, Any]) -> str:
     """A one-line human reading of an event."""
     if event["event"] == "round":
         stack = " > ".join(f"{s['call']}#{s['rule']}" for s in event["stack"]) or "-"
-        parts = [f"{event['time']:8.2f}s  {stack}"]
+        who = f"{event['task_name']}: " if "task_name" in event else ""
+        parts = [f"{event['time']:8.2f}s  {who}{stack}"]
         if event["controls"]:
             parts.append("  " + " ".join(event["controls"]))
         for m in event["messages"]:
@@ -76,6 +77,18 @@ def text_line(event: dict[str, Any]) -> str:
         if event["error"]:
             parts.append(f"  ERROR [{event['error']['code']}] {event['error']['message']}")
         return "".join(parts)
+    if event["event"] == "arbiter":
+        parts = []
+        for name, st in event["tasks"].items():
+            what = st["status"]
+            if st["status"] == "running":
+                what += " holding " + ", ".join(st["holds"])
+            elif st["status"] == "waiting":
+                what += f" #{st['order']} for " + ", ".join(st["need"])
+            parts.append(f"{name} {what}")
+        for name, why in event.get("failed", {}).items():
+            parts.append(f"{name} FAILED {why}")
+        return f"{event['time']:8.2f}s  arbiter: " + "; ".join(parts)
     if event["event"] == "percepts":
         return (f"{event['time']:8.2f}s  percepts: " + (", ".join(event["facts"]) or "(none)")
                 + ("" if not event["rejected"] else

@@ -122,3 +122,30 @@ def test_step7_skips_calls_an_update_cannot_affect() -> None:
                             [term_of(parse_query(f), program.db) for f in batch]))  # type: ignore[arg-type]
     # other/1 is read by no rule: top() and go(left) are both kept without evaluation twice
     assert rep.task.skipped == 4
+
+
+TWO_ARM = str(ROOT / "examples" / "towers_two_arm.tr")
+TOWERS = str(ROOT / "examples" / "towers_percepts.jsonl")
+TASKS = ["--task", "t1=makeTower(arm1, [3, 1], table1)",
+         "--task", "t2=makeTower(arm2, [5, 2], table2)",
+         "--task", "t3=makeTower(arm1, [6, 4], table1)"]
+
+
+def test_several_tasks_show_who_holds_and_who_waits(capsys: pytest.CaptureFixture[str]) -> None:
+    code, out, err = run(capsys, "trace", TWO_ARM, *TASKS, "--percepts", TOWERS,
+                         "--format", "jsonl")
+    assert code == 0, err
+    events = [json.loads(x) for x in out.splitlines()]
+    arbiter = [e for e in events if e["event"] == "arbiter"]
+    assert len(arbiter) == 17
+    first = arbiter[0]["tasks"]
+    assert first["t1"] == {"status": "running", "holds": ["arm2", "shared", "table2"],
+                           "need": ["arm2", "shared", "table2"], "order": 0}
+    assert first["t2"]["status"] == "waiting" and first["t2"]["order"] == 1
+    for e in arbiter:
+        held = [r for st in e["tasks"].values() for r in st["holds"]]
+        assert len(held) == len(set(held)), e          # nobody shares an arm or a table
+    assert all(st["status"] == "idle" for st in arbiter[-1]["tasks"].values())
+    code, text, _ = run(capsys, "trace", TWO_ARM, *TASKS, "--percepts", TOWERS)
+    assert "arbiter: t1 running holding arm2, shared, table2; t2 waiting #1 for arm1, " \
+           "shared, table1" in text
