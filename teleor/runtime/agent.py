@@ -10,8 +10,13 @@ task_atomic call: with that call's resource arguments when the call's goal does 
 are released).  After the round the arbiter's MutualExclusion and NoHoldAndWait are
 checked, and the coordination facts ``seen_``, ``resources_`` and ``running_`` are updated.
 
-Not here yet: the threaded real-time mode, ``start_task``/``kill_task`` from action rules,
-the coordination built-ins (``task/2``, ``running/1``...) and the ``resources_hook``.
+Tasks start and end through the API (:meth:`Agent.start_task`, :meth:`Agent.kill_task`) or
+the ``start_task``/``start_named_task``/``kill_task`` actions of rules; a task's failure is
+reported and its resources released while the others carry on.  The coordination built-ins
+``task/2``, ``running/1``, ``waiting/1``, ``get_active_resources/1`` and
+``get_waiting_resources/1`` are BeliefStore facts the agent keeps up to date.
+
+Not here yet: the threaded real-time mode and the ``resources_hook``.
 """
 
 from __future__ import annotations
@@ -86,6 +91,7 @@ class Agent:
                 continue
             if not self.arbiter.responded(name):  # the task never reached a decision point
                 out.steps[name] = self.arbiter.respond(name, None).action
+        self._task_requests(out)
         if self.monitor:
             bad = self.arbiter.check_invariants()
             if bad:
@@ -94,17 +100,55 @@ class Agent:
         return out
 
     def _coordination(self) -> None:
+        """The coordination facts, and the built-in relations a program may query:
+        ``task(Name, Call)``, ``running(Name)``, ``waiting(Name)``,
+        ``get_active_resources(L)``, ``get_waiting_resources(L)``."""
         arb = self.arbiter
 
+        def sorted_list(rs: object) -> Term:
+            return make_list(sorted((cast(Term, r) for r in rs), key=term_text))  # type: ignore[attr-defined]
+
         def res(t: object) -> Term:
-            return make_list(sorted((cast(Term, r) for r in arb.need[t]), key=term_text))
+            return sorted_list(arb.need[t])
+        running = [t for t in arb.tasks if arb.status[t] == RUNNING]
+        waiting = [t for t in arb.tasks if arb.status[t] == WAITING]
+        active: set[object] = set()
+        for t in running:
+            active |= arb.holds[t]
+        awaited: set[object] = set()
+        for t in waiting:
+            awaited |= arb.need[t]
         upd = Update(coordination={
             ("seen_", 2): [(Atom(str(t)), arb.seen_[t]) for t in arb.tasks],
-            ("running_", 1): [(Atom(str(t)),) for t in arb.tasks if arb.status[t] == RUNNING],
+            ("running_", 1): [(Atom(str(t)),) for t in running],
             ("resources_", 3): [(Atom(str(t)), Atom(arb.status[t]), res(t))
-                                for t in arb.tasks if arb.status[t] in (RUNNING, WAITING)],
+                                for t in running + waiting],
+            ("task", 2): [(Atom(n), ev.root) for n, ev in self.tasks.items()],
+            ("running", 1): [(Atom(str(t)),) for t in running],
+            ("waiting", 1): [(Atom(str(t)),) for t in arb.wait_order()],
+            ("get_active_resources", 1): [(sorted_list(active),)],
+            ("get_waiting_resources", 1): [(sorted_list(awaited),)],
         })
         self.store.apply(upd)
+
+    def _task_requests(self, out: AgentRound) -> None:
+        """start_task / start_named_task / kill_task asked for by the round's actions."""
+        for r in list(out.rounds.values()):
+            for kind, call, name in r.tasks:
+                if kind == "start" and call is not None:
+                    n = term_text(name) if name is not None else self._fresh_name()
+                    if n not in self.tasks:
+                        self.start_task(n, call)
+                elif kind == "kill" and name is not None:
+                    n = term_text(name)
+                    if n in self.tasks:
+                        out.killed[n] = self.kill_task(n)
+
+    def _fresh_name(self) -> str:
+        i = len(self.tasks) + 1
+        while f"task{i}" in self.tasks:
+            i += 1
+        return f"task{i}"
 
     def state(self) -> dict[str, dict[str, object]]:
         """The arbiter state, per task, for traces and tests."""

@@ -116,6 +116,8 @@ class Round:
     wakeup: float | None = None
     error: TaskError | None = None
     waiting: frozenset[Term] | None = None  # the resources the task waits for, if it waits
+    tasks: list[tuple[str, Term | None, Term | None]] = field(default_factory=list)
+    # ("start", Call, Name or None) and ("kill", None, Name): for the multi-task agent
 
 
 def _has_meta_call(node: Any) -> bool:
@@ -677,6 +679,19 @@ class Evaluator:
         t = deref(term)
         name, args = ((t.name, t.args) if type(t) is Struct else
                       (t.name, ()) if type(t) is Atom else (None, ()))
+        if (name, len(args)) in (("start_task", 3), ("start_task", 2),
+                                 ("start_named_task", 2)):
+            call, task_name = args[0], (args[1] if name == "start_named_task" else None)
+            if name == "start_task" and type(deref(args[1])) is not Var:
+                task_name = args[1]
+            if not is_ground(call):
+                raise TaskError("eval-error", f"{name} needs a ground call, not "
+                                f"`{term_text(call)}`", term)
+            out.tasks.append(("start", call, task_name))
+            return
+        if name == "kill_task" and len(args) == 1:
+            out.tasks.append(("kill", None, args[0]))
+            return
         if name in ("remember", "forget") and len(args) == 1:
             items = list_items(args[0])
             if items is None:

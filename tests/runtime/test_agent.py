@@ -73,3 +73,49 @@ def test_a_failed_task_is_reported_and_the_others_carry_on() -> None:
     perceive(agent, program, 0, "on(1, table1)", "on(2, table1)")
     assert "no-fireable-rule" in agent.failed["a"]
     assert agent.state()["b"]["status"] == "running"
+
+
+def test_coordination_built_ins_can_be_queried() -> None:
+    agent, program = setup()
+    agent.start_task("a", t(program, "makeTower([2, 1])"))
+    agent.start_task("b", t(program, "makeTower([4, 3])"))
+    perceive(agent, program, 0, "on(1, table1)", "on(2, table1)", "on(3, table1)",
+             "on(4, table1)")
+    from teleor.logic.solve import Query
+    snap = agent.store.snapshot()
+
+    def ask(q: str) -> list[str]:
+        return [a.text() for a in Query(program.db, parse_query(q)).answers(snap)]
+    assert ask("running(N)") == ["N = a"] and ask("waiting(N)") == ["N = b"]
+    assert ask("get_active_resources(L)") == ["L = [arm1]"]
+    assert ask("get_waiting_resources(L)") == ["L = [arm1]"]
+    assert ask("task(b, C)") == ["C = makeTower([4, 3])"]
+
+
+def test_tasks_start_and_end_from_rule_actions() -> None:
+    from teleor.lang.parser import parse
+    src = """
+    percept go: (), stop: ()
+    durative spin: ()
+    boss() {
+      stop() ~+> kill_task(worker)
+      go() ~+> start_named_task(work(), worker)
+      true ~> ()
+    }
+    work() {
+      true ~> spin()
+    }
+    """
+    import textwrap
+    program = Program(parse(textwrap.dedent(src)))
+    agent = Agent(program)
+    agent.start_task("boss", t(program, "boss()"))
+    perceive(agent, program, 0, "go()")
+    assert set(agent.tasks) == {"boss", "worker"}
+    sent = perceive(agent, program, 1, "go()")
+    assert sent["worker"] == ["start(spin())"]
+    change = agent.store.apply(Update(percepts=[t(program, "stop()")], time=2.0,
+                                      new_percepts=True))
+    r = agent.step(2.0, change)
+    assert [c.text() for c in r.killed["worker"]] == ["stop(spin())"]
+    assert set(agent.tasks) == {"boss"}
