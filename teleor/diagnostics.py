@@ -3,15 +3,14 @@
 A :class:`Span` is 0-based inside the program and printed 1-based.  Every error the
 tool reports is a :class:`Diagnostic` carrying a registered :class:`ErrorCode`; the
 renderers turn diagnostics into ``file:line:col: error: message  [code]`` text with
-the source line and a ``^~~~`` marker, or into JSON.
+the source line and a ``^~~~`` marker, or, with ``Diagnostic.to_json``, into JSON.
 """
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field
 from enum import Enum
-from typing import Iterable, Sequence
+from typing import Sequence
 
 
 @dataclass(frozen=True, slots=True)
@@ -178,7 +177,3 @@ def render_text(diag: Diagnostic, source: str | None) -> str:
     for note in diag.notes:
         parts.append(f"    note: {note}")
     return "\n".join(parts)
-
-
-def render_json(diags: Iterable[Diagnostic]) -> str:
-    return json.dumps([d.to_json() for d in diags], indent=2)

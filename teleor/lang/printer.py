@@ -26,7 +26,6 @@ BUILTIN_TYPES = frozenset(
     "nat int num atom string term bool list trcall tel_term pedro_handle agent_handle".split())
 
 _PLAIN_ATOM = re.compile(r"[a-z][A-Za-z0-9_]*\Z")
-_VAR = re.compile(r"[A-Z_][A-Za-z0-9_]*\Z")
 
 # precedence levels (higher binds tighter)
 P_CONJ, P_NOT, P_CMP, P_SUM, P_PROD, P_UNARY, P_PRIMARY = 1, 2, 3, 4, 5, 6, 7
@@ -361,10 +360,6 @@ def type_names_of(prog: A.Program) -> set[str]:
 
 def print_program(prog: A.Program, dialect: str = "paper") -> str:
     return Printer(dialect, type_names_of(prog)).program(prog)
-
-
-def print_item(item: A.Item, dialect: str = "paper") -> str:
-    return "\n".join(Printer(dialect).item_lines(item))
 
 
 def print_expr(e: object, dialect: str = "paper") -> str:

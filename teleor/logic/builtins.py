@@ -12,7 +12,7 @@ from typing import Any, Callable, Iterator, Mapping, Sequence
 
 from teleor.diagnostics import Span
 from teleor.lang import ast as A
-from teleor.logic.terms import (CONS, FALSE, NIL, TRUE, TUPLE, Atom, Struct, Term, Var, deref,
+from teleor.logic.terms import (CONS, FALSE, TRUE, TUPLE, Atom, Struct, Term, Var, deref,
                                 is_ground, list_items, make_list, term_text, undo, unify)
 
 
@@ -23,9 +23,6 @@ class EvalError(Exception):
         super().__init__(message)
         self.message = message
         self.span = span
-
-
-Number = (int, float)
 
 
 def num(value: Term, what: str, span: Span | None) -> int | float:
@@ -107,7 +104,6 @@ BUILTIN_FUNCTIONS: dict[tuple[str, int], Callable[..., Term]] = {
     ("truncate", 1): _checked(math.trunc, "truncate"),
     ("float", 1): _checked(float, "float"),
 }
-NUMERIC_FUNCTIONS = {k for k in BUILTIN_FUNCTIONS}
 
 
 def compare_values(op: str, a: Term, b: Term, span: Span | None) -> bool:

@@ -832,7 +832,7 @@ class Database:
                 return f"{name(t.fn, 'e')}(frame, ctx)"
             return name(t)
 
-        lines = [f"frame = [None] * {{NVARS}}",
+        lines = ["frame = [None] * {NVARS}",
                  "mark = len(trail)",
                  "while True:"] + match_lines
         ind = "    "
@@ -1212,15 +1212,6 @@ def _fresh(frame: list[Any], i: int, name: str) -> Var:
     if v is None:
         v = frame[i] = Var(name)
     return v  # type: ignore[no-any-return]
-
-
-def _slots_of(t: Any, out: set[int]) -> None:
-    tt = type(t)
-    if tt is Slot:
-        out.add(t.i)
-    elif tt is SFun:
-        for a in t.args:
-            _slots_of(a, out)
 
 
 def _struct(name: str, args: list[Any]) -> Any:

@@ -17,7 +17,7 @@ limit, and there is no occurs check (as in Prolog).
 from __future__ import annotations
 
 import re
-from typing import Iterable, Iterator, Union
+from typing import Iterable, Union
 
 
 class Atom:
@@ -125,10 +125,6 @@ CONS = "."
 TUPLE = "()"
 
 
-class DeepTermError(Exception):
-    """A term too deep to be processed (raised instead of RecursionError)."""
-
-
 # ---------------------------------------------------------------- binding
 def deref(t: Term) -> Term:
     while type(t) is Var:
@@ -137,11 +133,6 @@ def deref(t: Term) -> Term:
             return t
         t = r
     return t
-
-
-def bind(v: Var, value: Term, trail: list[Var]) -> None:
-    v.ref = value
-    trail.append(v)
 
 
 def undo(trail: list[Var], mark: int) -> None:
@@ -342,11 +333,3 @@ class _Lit:
 
     def __init__(self, text: str) -> None:
         self.text = text
-
-
-def iter_cons(t: Term) -> Iterator[Term]:
-    """The elements of a (possibly partial) list, in order."""
-    t = deref(t)
-    while type(t) is Struct and t.name == CONS and len(t.args) == 2:
-        yield t.args[0]
-        t = deref(t.args[1])

@@ -29,9 +29,6 @@ from teleor.logic.terms import Atom, Struct, Term, Var, deref, is_ground, resolv
 Fact = Term
 Row = tuple[Term, ...]
 
-COORDINATION = (("time_", 1), ("seen_", 2), ("resources_", 3), ("running_", 1))
-
-
 def fact_key(fact: Term) -> Key | None:
     fact = deref(fact)
     if type(fact) is Atom:
