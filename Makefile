@@ -48,6 +48,7 @@ test-slow: setup
 # bottle-collecting task against a percept script.
 demo: setup
 	$(BIN)/teleor parse examples/*.tr examples/*.qlg
+	$(BIN)/teleor check examples/towers_two_arm.tr
 	@echo
 	@echo "--- examples/towers_two_arm.tr, spelt as TeleoR 1.0 (teleor fmt --dialect teleor1):"
 	@$(BIN)/teleor fmt --dialect teleor1 examples/towers_two_arm.tr

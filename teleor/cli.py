@@ -197,6 +197,33 @@ def cmd_trace(args: argparse.Namespace) -> int:
     return 1 if failed else 0
 
 
+def cmd_check(args: argparse.Namespace) -> int:
+    from teleor.check.symbols import check_names
+
+    status = 0
+    report = []
+    for path in args.files:
+        result = parser.parse_file(path)
+        diags = list(result.diagnostics)
+        if result.ok:
+            diags += check_names(result.program, path)
+        errors = [x for x in diags if x.is_error]
+        warnings = [x for x in diags if not x.is_error]
+        if errors or (args.strict and warnings):
+            status = 1
+        if args.format == "json":
+            report.append({"file": path, "errors": len(errors), "warnings": len(warnings),
+                           "diagnostics": [x.to_json() for x in diags]})
+            continue
+        _emit(diags, result.source, sys.stdout)
+        print(f"{path}  {'ok' if not errors else 'failed'}  {len(errors)} error"
+              f"{'s' if len(errors) != 1 else ''}, {len(warnings)} warning"
+              f"{'s' if len(warnings) != 1 else ''}")
+    if args.format == "json":
+        print(json.dumps(report, indent=2))
+    return status
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(
         prog="teleor",
@@ -223,6 +250,17 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--check", action="store_true",
                    help="exit 1 if any file is not in canonical form; change nothing")
     f.set_defaults(func=cmd_fmt)
+
+    c = sub.add_parser("check", help="check programs: names so far (types, modes, resources "
+                                     "and guard analysis are to come)",
+                       description="Check each FILE: every relation, action, procedure and "
+                                   "type a program uses must exist with that arity; "
+                                   "procedures need declarations; singleton variables are "
+                                   "warnings.  Exit 1 on errors (or warnings with --strict).")
+    c.add_argument("files", nargs="+", metavar="FILE")
+    c.add_argument("--format", choices=("text", "json"), default="text")
+    c.add_argument("--strict", action="store_true", help="warnings count as errors")
+    c.set_defaults(func=cmd_check)
 
     q = sub.add_parser("query", help="ask a question of a program's relations",
                        description="Load FILE's definitions (and the facts of --facts), ask "

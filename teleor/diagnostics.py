@@ -93,6 +93,16 @@ REJECTED_FACT = register("rejected-fact", "A percept or belief the BeliefStore r
 BAD_SCRIPT = register("bad-script", "A percept script line that cannot be read", "runtime")
 UNKNOWN_RELATION = register("unknown-relation", "A query calls a relation nothing defines", "runtime")
 
+# ---- names (teleor check) ----------------------------------------------------------
+UNDEFINED_RELATION = register("undefined-relation", "A condition calls a relation nothing defines", "names")
+UNDEFINED_ACTION = register("undefined-action", "An action that is no robot action, procedure or action rule", "names")
+UNDEFINED_PROCEDURE = register("undefined-procedure", "A declared procedure with no rules", "names")
+UNDEFINED_TYPE = register("undefined-type", "A type name that is not defined", "names")
+ARITY_MISMATCH = register("arity-mismatch", "A known name used with the wrong number of arguments", "names")
+DUPLICATE_DECLARATION = register("duplicate-declaration", "A name declared or defined twice", "names")
+MISSING_DECLARATION = register("missing-declaration", "A procedure without a type declaration", "names")
+SINGLETON_VARIABLE = register("singleton-variable", "A variable that occurs only once", "names")
+
 
 @dataclass(frozen=True, slots=True)
 class Diagnostic:

@@ -102,3 +102,21 @@ def test_console_script_and_module_entry_points() -> None:
     proc = subprocess.run([sys.executable, "-m", "teleor", "parse",
                            str(ROOT / "examples" / "bottle.tr")], capture_output=True, text=True)
     assert proc.returncode == 0 and "ok  19 items" in proc.stdout
+
+
+def test_check_reports_names_and_exit_codes(tmp_path: Path,
+                                            capsys: pytest.CaptureFixture[str]) -> None:
+    bad = tmp_path / "bad.tr"
+    bad.write_text("percept on: (num, num)\nq(X) <= on(X)\nr(X, Y) <= on(X, _)\n")
+    code, out, _ = run(capsys, "check", str(bad))
+    assert code == 1
+    assert f"{bad}:2:9: error: `on` takes 2 arguments, not 1  [arity-mismatch]" in out
+    assert "[singleton-variable]" in out and out.rstrip().endswith("1 error, 1 warning")
+    warn = tmp_path / "warn.tr"
+    warn.write_text("percept on: (num, num)\nr(X, Y) <= on(X, _)\n")
+    assert run(capsys, "check", str(warn))[0] == 0
+    assert run(capsys, "check", "--strict", str(warn))[0] == 1
+    code, out, _ = run(capsys, "check", "--format", "json", str(warn))
+    assert json.loads(out)[0]["warnings"] == 1
+    code, out, _ = run(capsys, "check", *map(str, EXAMPLES))
+    assert code == 0 and out.count("ok  0 errors, 0 warnings") == len(EXAMPLES)

@@ -1,0 +1,313 @@
+"""Names: what each name in a program is, and every use of a name checked against it.
+
+One pass collects the declarations and definitions (relations, functions, QuLog actions,
+TeleoR procedures, percepts, robot actions, types, globals); a second walks every use:
+calls in conditions must be relations, items of a rule's right-hand side procedures or
+robot actions, calls after ``++`` and in action rules QuLog actions.  Unknown names and
+wrong arities are errors naming what does exist; duplicate declarations and undeclared or
+undefined procedures are errors; singleton variables are warnings.  The results are
+diagnostics only: the AST is not touched.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Iterable
+
+from teleor import diagnostics as d
+from teleor.diagnostics import Diagnostic, Span
+from teleor.lang import ast as A
+
+Key = tuple[str, int]
+
+BUILTIN_RELATIONS: frozenset[Key] = frozenset({
+    ("true", 0), ("false", 0), ("type", 2), ("member", 2), ("length", 2), ("reverse", 2),
+    ("sort", 2), ("msort", 2), ("sum", 2), ("nth", 3), ("last", 2), ("append", 3),
+    ("not", 1), ("once", 1),
+    # the multi-task agent's coordination relations
+    ("task", 2), ("running", 1), ("waiting", 1), ("get_active_resources", 1),
+    ("get_waiting_resources", 1), ("time_", 1), ("seen_", 2), ("resources_", 3),
+    ("running_", 1),
+})
+BUILTIN_FUNCTIONS: frozenset[Key] = frozenset({
+    ("abs", 1), ("min", 2), ("max", 2), ("sqrt", 1), ("exp", 1), ("log", 1), ("sin", 1),
+    ("cos", 1), ("tan", 1), ("atan2", 2), ("round", 1), ("floor", 1), ("ceiling", 1),
+    ("truncate", 1), ("float", 1),
+})
+BUILTIN_ACTIONS: frozenset[Key] = frozenset({
+    ("remember", 1), ("forget", 1), ("start_task", 3), ("start_task", 2),
+    ("start_named_task", 2), ("kill_task", 1), ("start_agent", 2),
+})
+BUILTIN_TYPES = frozenset("nat int num atom string term bool list trcall tel_term "
+                          "pedro_handle agent_handle resource".split())
+
+
+@dataclass
+class Symbols:
+    relations: dict[Key, Span] = field(default_factory=dict)   # defined or declared
+    functions: dict[Key, Span] = field(default_factory=dict)
+    actions: dict[Key, Span] = field(default_factory=dict)     # QuLog action rules
+    procedures: dict[Key, Span] = field(default_factory=dict)  # defined
+    proc_decls: dict[Key, Span] = field(default_factory=dict)
+    robot: dict[Key, Span] = field(default_factory=dict)       # durative / discrete
+    types: set[str] = field(default_factory=set)
+
+    def names(self, table: dict[Key, Span], name: str) -> list[int]:
+        return sorted(k[1] for k in table if k[0] == name)
+
+
+def _key(head: A.Call | A.Atom) -> Key:
+    return (head.name, len(head.args)) if isinstance(head, A.Call) else (head.name, 0)
+
+
+def collect(prog: A.Program, file: str) -> tuple[Symbols, list[Diagnostic]]:
+    sym = Symbols()
+    diags: list[Diagnostic] = []
+    seen_decl: dict[tuple[str, Key], Span] = {}
+    for it in prog.items:
+        if isinstance(it, A.TypeDef):
+            sym.types.add(it.name)
+    for it in prog.items:
+        if isinstance(it, A.Decl) and it.params is not None:
+            key = (it.name, len(it.params))
+            group = {"percept": "rel", "dyn": "rel", "rel": "rel", "tel": "tel",
+                     "tel_start": "tel", "tel_atomic": "tel"}.get(it.kind, it.kind)
+            if (group, key) in seen_decl:
+                diags.append(Diagnostic.error(
+                    d.DUPLICATE_DECLARATION, it.span,
+                    f"`{it.name}/{key[1]}` is declared twice (first at "
+                    f"{seen_decl[(group, key)]})", file))
+            seen_decl.setdefault((group, key), it.span)
+            if it.kind in ("percept", "dyn", "rel"):
+                sym.relations.setdefault(key, it.span)
+            elif it.kind == "fun":
+                sym.functions.setdefault(key, it.span)
+            elif it.kind == "act":
+                sym.actions.setdefault(key, it.span)
+            elif it.kind in ("durative", "discrete"):
+                sym.robot.setdefault(key, it.span)
+            else:
+                sym.proc_decls.setdefault(key, it.span)
+            for p in it.params:
+                diags.extend(_check_type(p.type, sym, file))
+            if it.result is not None:
+                diags.extend(_check_type(it.result, sym, file))
+        elif isinstance(it, A.RelRule):
+            sym.relations.setdefault(_key(it.head), it.span)
+        elif isinstance(it, A.FunRule):
+            sym.functions.setdefault(_key(it.head), it.span)
+        elif isinstance(it, A.ActRule):
+            sym.actions.setdefault(_key(it.head), it.span)
+        elif isinstance(it, A.Procedure):
+            key = _key(it.head)
+            if key in sym.procedures:
+                diags.append(Diagnostic.error(
+                    d.DUPLICATE_DECLARATION, it.head.span,
+                    f"procedure `{key[0]}/{key[1]}` is defined twice (first at "
+                    f"{sym.procedures[key]})", file))
+            sym.procedures.setdefault(key, it.head.span)
+    return sym, diags
+
+
+def _check_type(t: A.TypeExpr, sym: Symbols, file: str) -> list[Diagnostic]:
+    out = []
+    stack: list[A.TypeExpr] = [t]
+    while stack:
+        x = stack.pop()
+        if isinstance(x, A.TypeName):
+            if x.name not in BUILTIN_TYPES and x.name not in sym.types:
+                out.append(Diagnostic.error(d.UNDEFINED_TYPE, x.span,
+                                            f"type `{x.name}` is not defined", file))
+        elif isinstance(x, A.TypeApp):
+            stack.extend(x.args)
+        else:
+            stack.extend(x.items)
+    return out
+
+
+class _Uses:
+    def __init__(self, sym: Symbols, file: str) -> None:
+        self.sym = sym
+        self.file = file
+        self.diags: list[Diagnostic] = []
+
+    def unknown(self, code: d.ErrorCode, what: str, node: A.Call | A.Atom,
+                tables: Iterable[dict[Key, Span]]) -> None:
+        key = _key(node)
+        arities = sorted({a for t in tables for a in self.sym.names(t, key[0])})
+        if arities:
+            took = " or ".join(str(a) for a in arities)
+            msg = (f"`{key[0]}` takes {took} argument{'s' if arities != [1] else ''}, "
+                   f"not {key[1]}")
+            self.diags.append(Diagnostic.error(d.ARITY_MISMATCH, node.span, msg, self.file))
+        else:
+            self.diags.append(Diagnostic.error(code, node.span,
+                                               f"{what} `{key[0]}/{key[1]}` is not defined "
+                                               "or declared", self.file))
+
+    # -- conditions and terms
+    def cond(self, c: Any) -> None:
+        stack = [c]
+        while stack:
+            x = stack.pop()
+            if isinstance(x, A.Conj):
+                stack.extend(x.items)
+            elif isinstance(x, (A.Not, A.Once, A.NotExists)):
+                stack.append(x.cond)
+            elif isinstance(x, A.Forall):
+                stack.extend([x.cond, x.then])
+            elif isinstance(x, A.Compare):
+                self.term(x.left)
+                self.term(x.right)
+            elif isinstance(x, (A.Call, A.Atom)):
+                key = _key(x)
+                if isinstance(x, A.Call) and x.name in ("not", "once") and len(x.args) == 1:
+                    stack.append(x.args[0])
+                    continue
+                if key not in self.sym.relations and key not in BUILTIN_RELATIONS:
+                    self.unknown(d.UNDEFINED_RELATION, "relation", x, [self.sym.relations])
+                if isinstance(x, A.Call):
+                    for a in x.args:
+                        self.term(a)
+
+    def term(self, e: Any) -> None:
+        stack = [e]
+        while stack:
+            x = stack.pop()
+            if isinstance(x, A.Comprehension):
+                self.cond(x.cond)
+                stack.append(x.template)
+            elif isinstance(x, A.Call):
+                stack.extend(x.args)
+            elif isinstance(x, A.ListExpr):
+                stack.extend(x.items)
+                if x.tail is not None:
+                    stack.append(x.tail)
+            elif isinstance(x, A.TupleExpr):
+                stack.extend(x.items)
+            elif isinstance(x, A.BinOp):
+                stack.extend([x.left, x.right])
+            elif isinstance(x, A.Neg):
+                stack.append(x.operand)
+
+    # -- actions
+    def robot_or_call(self, items: tuple[A.Expr, ...]) -> None:
+        for x in items:
+            if isinstance(x, (A.Call, A.Atom)):
+                key = _key(x)
+                if key in self.sym.procedures:
+                    if len(items) > 1:
+                        self.diags.append(Diagnostic.error(
+                            d.BAD_ACTION, x.span, f"procedure call `{key[0]}/{key[1]}` must "
+                            "be a rule's only action, not part of a tuple", self.file))
+                elif key not in self.sym.robot:
+                    self.unknown(d.UNDEFINED_ACTION, "robot action or procedure", x,
+                                 [self.sym.robot, self.sym.procedures])
+                if isinstance(x, A.Call):
+                    for a in x.args:
+                        self.term(a)
+
+    def qulog_actions(self, acts: Iterable[A.Action]) -> None:
+        for a in acts:
+            if isinstance(a, A.Send):
+                self.term(a.message)
+            elif isinstance(a, A.GlobalUpdate):
+                self.term(a.value)
+            elif isinstance(a, A.ForallAct):
+                self.cond(a.cond)
+                self.qulog_actions(a.actions)
+            elif isinstance(a, (A.Call, A.Atom)):
+                key = _key(a)
+                if key not in self.sym.actions and key not in BUILTIN_ACTIONS:
+                    self.unknown(d.UNDEFINED_ACTION, "action", a, [self.sym.actions])
+                if isinstance(a, A.Call):
+                    for x in a.args:
+                        self.term(x)
+
+
+def _singletons(node: Any, file: str, exclude: frozenset[str] = frozenset()
+                ) -> list[Diagnostic]:
+    counts: dict[str, list[A.Var]] = {}
+    stack = [node]
+    while stack:
+        x = stack.pop()
+        if isinstance(x, A.Var):
+            if not x.name.startswith("_") and x.name not in exclude:
+                counts.setdefault(x.name, []).append(x)
+        elif isinstance(x, (tuple, list)):
+            stack.extend(x)
+        elif hasattr(x, "__dataclass_fields__"):
+            for f in x.__dataclass_fields__:
+                if f != "span":
+                    stack.append(getattr(x, f))
+    return [Diagnostic.warning(d.SINGLETON_VARIABLE, vs[0].span,
+                               f"variable `{n}` occurs only once; write `_{n}` or `_` if "
+                               "that is meant", file)
+            for n, vs in sorted(counts.items()) if len(vs) == 1]
+
+
+def _var_names(node: Any, out: set[str]) -> None:
+    stack = [node]
+    while stack:
+        x = stack.pop()
+        if isinstance(x, A.Var):
+            out.add(x.name)
+        elif isinstance(x, (tuple, list)):
+            stack.extend(x)
+        elif hasattr(x, "__dataclass_fields__"):
+            stack.extend(getattr(x, f) for f in x.__dataclass_fields__ if f != "span")
+
+
+def check_names(prog: A.Program, file: str) -> list[Diagnostic]:
+    sym, diags = collect(prog, file)
+    uses = _Uses(sym, file)
+    for it in prog.items:
+        if isinstance(it, A.RelRule):
+            for c in (it.commit, it.body):
+                if c is not None:
+                    uses.cond(c)
+            uses.term(it.head)
+            diags.extend(_singletons(it, file))
+        elif isinstance(it, A.FunRule):
+            if it.guard is not None:
+                uses.cond(it.guard)
+            uses.term(it.result)
+            diags.extend(_singletons(it, file))
+        elif isinstance(it, A.ActRule):
+            if it.guard is not None:
+                uses.cond(it.guard)
+            uses.qulog_actions(it.actions)
+            diags.extend(_singletons(it, file))
+        elif isinstance(it, A.Directive):
+            uses.qulog_actions(it.actions)
+        elif isinstance(it, A.Procedure):
+            key = _key(it.head)
+            if key not in sym.proc_decls:
+                diags.append(Diagnostic.error(
+                    d.MISSING_DECLARATION, it.head.span,
+                    f"procedure `{key[0]}/{key[1]}` has no type declaration "
+                    f"(e.g. `{key[0]}: (...)` or `tel {key[0]}(...)`)", file))
+            for r in it.rules:
+                uses.cond(r.guard)
+                for inh in (r.while_, r.until, r.commit_while):
+                    if inh is not None and inh.cond is not None:
+                        uses.cond(inh.cond)
+                if isinstance(r.rhs, A.Actions):
+                    uses.robot_or_call(r.rhs.items)
+                elif isinstance(r.rhs, A.TimedSeq):
+                    for step in r.rhs.steps:
+                        uses.robot_or_call(step.actions)
+                else:
+                    uses.robot_or_call(r.rhs.actions)
+                uses.qulog_actions(r.aux)
+                head_vars: set[str] = set()
+                _var_names(it.head, head_vars)
+                diags.extend(_singletons(r, file, frozenset(head_vars)))
+    for key, span in sym.proc_decls.items():
+        if key not in sym.procedures:
+            diags.append(Diagnostic.error(d.UNDEFINED_PROCEDURE, span,
+                                          f"procedure `{key[0]}/{key[1]}` is declared but "
+                                          "has no rules", file))
+    diags.extend(uses.diags)
+    diags.sort(key=lambda x: (x.span.line, x.span.column))
+    return diags
