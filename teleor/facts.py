@@ -90,16 +90,8 @@ def unknown_relations(query: Query, db: Database, facts: Any) -> list[Diagnostic
     cond = getattr(query, "cond", None)
     if cond is None:
         return out
-    stack: list[Any] = [cond]
-    while stack:
-        c = stack.pop()
-        if isinstance(c, A.Conj):
-            stack.extend(c.items)
-        elif isinstance(c, (A.Not, A.Once, A.NotExists)):
-            stack.append(c.cond)
-        elif isinstance(c, A.Forall):
-            stack.extend([c.cond, c.then])
-        elif isinstance(c, (A.Call, A.Atom)):
+    for c in A.condition_atoms(cond):
+        if isinstance(c, (A.Call, A.Atom)):
             key = (c.name, len(c.args)) if isinstance(c, A.Call) else (c.name, 0)
             if not db.knows(key) and key not in facts and key not in (("not", 1), ("once", 1)):
                 out.append(Diagnostic.warning(

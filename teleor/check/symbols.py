@@ -147,23 +147,12 @@ class _Uses:
 
     # -- conditions and terms
     def cond(self, c: Any) -> None:
-        stack = [c]
-        while stack:
-            x = stack.pop()
-            if isinstance(x, A.Conj):
-                stack.extend(x.items)
-            elif isinstance(x, (A.Not, A.Once, A.NotExists)):
-                stack.append(x.cond)
-            elif isinstance(x, A.Forall):
-                stack.extend([x.cond, x.then])
-            elif isinstance(x, A.Compare):
+        for x in A.condition_atoms(c):
+            if isinstance(x, A.Compare):
                 self.term(x.left)
                 self.term(x.right)
             elif isinstance(x, (A.Call, A.Atom)):
                 key = _key(x)
-                if isinstance(x, A.Call) and x.name in ("not", "once") and len(x.args) == 1:
-                    stack.append(x.args[0])
-                    continue
                 if key not in self.sym.relations and key not in BUILTIN_RELATIONS:
                     self.unknown(d.UNDEFINED_RELATION, "relation", x, [self.sym.relations])
                 if isinstance(x, A.Call):

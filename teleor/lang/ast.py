@@ -159,6 +159,26 @@ class Compare:
 Cond = Union[Conj, Not, Once, NotExists, Forall, Compare, Call, Atom, Var]
 
 
+def condition_atoms(cond: "Cond") -> "list[Compare | Call | Atom | Var]":
+    """The atomic conditions inside a condition (through ``&``, ``not``, ``once``,
+    ``not exists`` and ``forall``; also inside ``not(C)``/``once(C)`` written as calls)."""
+    out: list[Compare | Call | Atom | Var] = []
+    stack: list[object] = [cond]
+    while stack:
+        x = stack.pop()
+        if isinstance(x, Conj):
+            stack.extend(reversed(x.items))
+        elif isinstance(x, (Not, Once, NotExists)):
+            stack.append(x.cond)
+        elif isinstance(x, Forall):
+            stack.extend([x.then, x.cond])
+        elif isinstance(x, Call) and x.name in ("not", "once") and len(x.args) == 1:
+            stack.append(x.args[0])
+        elif isinstance(x, (Compare, Call, Atom, Var)):
+            out.append(x)
+    return out
+
+
 # ---------------------------------------------------------------- types
 @dataclass(frozen=True, slots=True)
 class TypeName:

@@ -121,26 +121,21 @@ class Round:
 
 
 def _has_meta_call(node: Any) -> bool:
-    """Does a condition use a variable as a condition (so it may read anything)?"""
+    """Does a condition (or the guards and inhibitions of TeleoR rules, or a tuple of
+    either) use a variable as a condition, so that it may read anything?"""
+    conds: list[Any] = []
     stack = [node]
     while stack:
         x = stack.pop()
-        if isinstance(x, A.Conj):
-            stack.extend(x.items)
-        elif isinstance(x, (A.Not, A.Once, A.NotExists)):
-            stack.append(x.cond)
-        elif isinstance(x, A.Forall):
-            stack.extend([x.cond, x.then])
-        elif isinstance(x, A.TRRule):
-            stack.append(x.guard)
-            for inh in (x.while_, x.until, x.commit_while):
-                if inh is not None and inh.cond is not None:
-                    stack.append(inh.cond)
-        elif isinstance(x, A.Var):
-            return True
-        elif isinstance(x, (tuple, list)):
+        if isinstance(x, (tuple, list)):
             stack.extend(x)
-    return False
+        elif isinstance(x, A.TRRule):
+            conds.append(x.guard)
+            conds += [inh.cond for inh in (x.while_, x.until, x.commit_while)
+                      if inh is not None and inh.cond is not None]
+        elif x is not None:
+            conds.append(x)
+    return any(isinstance(a, A.Var) for c in conds for a in A.condition_atoms(c))
 
 
 def _vars_in(node: Any, out: set[str]) -> None:

@@ -120,6 +120,13 @@ def read_script(path: str, program: Program) -> list[ScriptLine]:
     return out
 
 
+def percept_update(line: ScriptLine, now: float) -> Update:
+    """The BeliefStore update of a ``percepts`` (all) or ``delta`` (add/remove) line."""
+    if line.kind == "percepts":
+        return Update(percepts=line.facts, time=now, new_percepts=True)
+    return Update(add=line.facts, remove=line.remove, time=now, new_percepts=True)
+
+
 class Replay:
     """One task, a BeliefStore, a simulated clock; feed it script lines."""
 
@@ -169,10 +176,7 @@ class Replay:
         self.clock.set(max(line.t, self.clock.now()))
         now = self.clock.now()
         if line.kind in ("percepts", "delta"):
-            upd = (Update(percepts=line.facts, time=now, new_percepts=True)
-                   if line.kind == "percepts" else
-                   Update(add=line.facts, remove=line.remove, time=now, new_percepts=True))
-            change = self.store.apply(upd)
+            change = self.store.apply(percept_update(line, now))
             facts = [term_text(f) for f in self.store.snapshot().all_facts()
                      if not term_text(f).startswith("time_(")]
             self.sink.emit({"event": "percepts", "update": change.update, "time": now,
@@ -270,10 +274,7 @@ class AgentReplay:
         self.clock.set(max(line.t, self.clock.now()))
         now = self.clock.now()
         if line.kind in ("percepts", "delta"):
-            upd = (Update(percepts=line.facts, time=now, new_percepts=True)
-                   if line.kind == "percepts" else
-                   Update(add=line.facts, remove=line.remove, time=now, new_percepts=True))
-            change = self.agent.store.apply(upd)
+            change = self.agent.store.apply(percept_update(line, now))
             self.sink.emit({"event": "percepts", "update": change.update, "time": now,
                             "facts": [term_text(f) for f in line.facts],
                             "rejected": [{"fact": r.fact, "reason": r.reason}
