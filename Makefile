@@ -34,7 +34,7 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet -e '.[dev]'
 	@touch $@
 
-# Type-check (mypy, strict on teleor/) and run the test suite (slow suites excluded).
+# Type-check (mypy, strict on teleor/ and sim2d/) and run the test suite (slow suites excluded).
 test: setup
 	$(BIN)/mypy
 	$(BIN)/pytest
@@ -43,22 +43,16 @@ test: setup
 test-slow: setup
 	$(BIN)/pytest -m slow
 
-# The main job that exists so far: read every example program (both dialects), show the
-# two-arm tower program in TeleoR 1.0 spelling, ask its tower guards of a world, and run the
-# bottle-collecting task against a percept script.
+# The main job: check the two-arm tower program, run its three tower tasks in the sim2d
+# world (blocks start on the other arm's table, so they cross through shared), write
+# demo/towers.gif and demo/trace.jsonl, print the summary, and check the run's arbiter
+# steps against the TLA+ spec.
 demo: setup
-	$(BIN)/teleor parse examples/*.tr examples/*.qlg
 	$(BIN)/teleor check examples/towers_two_arm.tr
-	@echo
-	@echo "--- examples/towers_two_arm.tr, spelt as TeleoR 1.0 (teleor fmt --dialect teleor1):"
-	@$(BIN)/teleor fmt --dialect teleor1 examples/towers_two_arm.tr
-	@echo
-	@echo "--- the tower guards asked of examples/towers_world.facts (teleor query --all):"
-	$(BIN)/teleor query examples/towers_two_arm.tr "tower(L, T)" --facts examples/towers_world.facts --all
-	$(BIN)/teleor query examples/towers_two_arm.tr "can_reach_block(Arm, 6, T)" --facts examples/towers_world.facts --all
-	@echo
-	@echo "--- a task run against a percept script: search, approach, grab (teleor trace):"
-	$(BIN)/teleor trace examples/bottle.tr --task "collect()" --percepts examples/bottle_percepts.jsonl
+	@mkdir -p demo
+	$(BIN)/teleor run examples/towers_two_arm.tr --world two-arm --scenario demo --until-done \
+		--record demo/towers.gif --trace demo/trace.jsonl
+	$(BIN)/teleor conform demo/trace.jsonl
 
 # Model-check spec/ (every model, the reachability checks, every mutant) and run the Z3
 # proofs; prints a table and exits 1 if anything is not as expected.  Uses TLC when

@@ -1,1 +1,7 @@
-"""sim2d: the planar Pymunk two-arm, three-table world (see DESIGN.md; built in its own issue)."""
+"""sim2d: a planar Pymunk world with two arms and three tables, where TeleoR tower tasks
+run, are disturbed, and are tested (docs/sim.md).
+
+``world`` builds the space, ``arm`` moves the grippers, ``percepts`` reads facts off the
+physics, ``interface`` is the RobotInterface and run loop, ``render`` draws frames and
+GIFs, ``scenarios`` holds layouts, ``runner`` is ``teleor run``.
+"""

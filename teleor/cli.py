@@ -11,11 +11,15 @@ import json
 import re
 import sys
 from pathlib import Path
-from typing import Sequence, TextIO
+from typing import TYPE_CHECKING, Sequence, TextIO
 
 from teleor import __version__
 from teleor.diagnostics import Diagnostic, render_text
 from teleor.lang import parser, printer
+
+if TYPE_CHECKING:
+    from teleor.logic.terms import Term
+    from teleor.runtime.evaluator import Program
 
 
 def _emit(diags: Sequence[Diagnostic], source: str | None, out: TextIO) -> None:
@@ -132,22 +136,18 @@ def cmd_query(args: argparse.Namespace) -> int:
     return 0
 
 
-def cmd_trace(args: argparse.Namespace) -> int:
+def _parse_tasks(program: Program, specs: Sequence[str],
+                 path: str) -> list[tuple[str, Term]] | None:
+    """``[NAME=]CALL`` task options: (name, ground procedure call) each, or None after
+    printing what is wrong."""
     from teleor.diagnostics import DiagnosticError
     from teleor.facts import term_of
     from teleor.lang.parser import parse_query
     from teleor.logic.builtins import EvalError
     from teleor.logic.terms import is_ground
-    from teleor.runtime.evaluator import Program
-    from teleor.runtime.replay import AgentReplay, Replay, read_script
-    from teleor.runtime.trace import JsonlSink, ListSink, text_line
 
-    result, ok = _load_program(args.file)
-    if not ok:
-        return 2
-    program = Program(result.program)
-    tasks = []
-    for i, spec in enumerate(args.task, start=1):
+    tasks: list[tuple[str, Term]] = []
+    for i, spec in enumerate(specs, start=1):
         name, text = f"task{i}", spec
         head = spec.split("=", 1)[0].strip()
         if "=" in spec and head.isidentifier() and "(" not in head:
@@ -156,15 +156,31 @@ def cmd_trace(args: argparse.Namespace) -> int:
             call = term_of(parse_query(text, "<task>"), program.db)  # type: ignore[arg-type]
         except DiagnosticError as err:
             _emit(err.diagnostics, text, sys.stderr)
-            return 2
+            return None
         except EvalError as err:
             print(f"<task>: error: {err.message}", file=sys.stderr)
-            return 2
+            return None
         if not is_ground(call) or not program.is_procedure_call(call):
             print(f"<task>: error: `{text}` is not a ground call of a procedure of "
-                  f"{args.file}", file=sys.stderr)
-            return 2
+                  f"{path}", file=sys.stderr)
+            return None
         tasks.append((name, call))
+    return tasks
+
+
+def cmd_trace(args: argparse.Namespace) -> int:
+    from teleor.diagnostics import DiagnosticError
+    from teleor.runtime.evaluator import Program
+    from teleor.runtime.replay import AgentReplay, Replay, read_script
+    from teleor.runtime.trace import JsonlSink, ListSink, text_line
+
+    result, ok = _load_program(args.file)
+    if not ok:
+        return 2
+    program = Program(result.program)
+    tasks = _parse_tasks(program, args.task, args.file)
+    if tasks is None:
+        return 2
     try:
         script = read_script(args.percepts, program)
     except DiagnosticError as err:
@@ -195,6 +211,74 @@ def cmd_trace(args: argparse.Namespace) -> int:
     for name, why in failed.items():
         print(f"{args.file}: task {name} failed: {why}", file=sys.stderr)
     return 1 if failed else 0
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from teleor.check.symbols import check_names
+    from teleor.runtime.evaluator import Program
+
+    result, ok = _load_program(args.file)
+    if not ok:
+        return 2
+    errors = [x for x in check_names(result.program, args.file) if x.is_error]
+    if errors:
+        _emit(errors, result.source, sys.stderr)
+        return 2
+    try:
+        from sim2d.runner import run_command
+    except ImportError as err:
+        print(f"teleor run: error: the simulator cannot load: {err}", file=sys.stderr)
+        return 2
+    program = Program(result.program)
+    tasks = _parse_tasks(program, args.task, args.file) if args.task else None
+    if args.task and tasks is None:
+        return 2
+    return run_command(args, program, tasks)
+
+
+def cmd_conform(args: argparse.Namespace) -> int:
+    from teleor.runtime.tracecheck import (TraceRejected, arbiter_events, replay_arbiter,
+                                           run_tlatools, tlatools_job)
+
+    try:
+        events = arbiter_events(open(args.trace, encoding="utf-8"))
+    except (OSError, UnicodeDecodeError) as err:
+        print(f"teleor conform: error: cannot read `{args.trace}`: {err}", file=sys.stderr)
+        return 2
+    except json.JSONDecodeError as err:
+        print(f"{args.trace}:{err.lineno}:{err.colno}: error: not JSON: {err.msg}",
+              file=sys.stderr)
+        return 2
+    try:
+        r = replay_arbiter(events)
+    except TraceRejected as err:
+        print(f"{args.trace}: rejected: {err}")
+        return 1
+    except (KeyError, TypeError, ValueError) as err:
+        print(f"{args.trace}: error: not a trace of arbiter events ({err})", file=sys.stderr)
+        return 2
+    scope = (f", up to update {r.stopped_at} (tasks start or end there; the spec's task "
+             f"set is fixed)" if r.stopped_at is not None else "")
+    print(f"{args.trace}: {r.updates} updates, {r.steps} arbiter steps, {len(r.states)} "
+          f"distinct states: every step is an action of spec/TaskArbiter.tla{scope}")
+    tool = Path(args.tlatools) if args.tlatools else (
+        Path(__file__).resolve().parent.parent / ".tools" / "bin" / "tlatools")
+    spec = Path(__file__).resolve().parent.parent / "spec" / "TaskArbiter.tla"
+    if not tool.exists() or not spec.exists():
+        print(f"  (tlatools not found at {tool}: `make setup` builds it; the steps were "
+              f"checked by the transcription only)")
+        return 0
+    try:
+        verdict = run_tlatools(tlatools_job(r, spec.read_text()), tool)
+    except (OSError, RuntimeError) as err:
+        print(f"teleor conform: error: {err}", file=sys.stderr)
+        return 2
+    if not verdict.ok:
+        print(f"{args.trace}: rejected by tlatools: {verdict.detail}")
+        return 1
+    print(f"  tlatools check: {verdict.detail} (Init at the first state, Next at each of "
+          f"{verdict.report.get('stats', {}).get('edges_checked', '?')} steps)")
+    return 0
 
 
 def cmd_check(args: argparse.Namespace) -> int:
@@ -293,6 +377,26 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--no-step7", action="store_true",
                    help="re-evaluate every call each round (switch off the step-7 skip)")
     t.set_defaults(func=cmd_trace)
+
+    k = sub.add_parser("conform", help="check a trace's arbiter steps against the TLA+ spec",
+                       description="Replay the arbiter events of TRACE (a JSONL trace of "
+                                   "`teleor trace --format jsonl` or `teleor run --trace`) "
+                                   "against spec/TaskArbiter.tla's actions, then ask "
+                                   "tlatools whether every step is one the spec permits.  "
+                                   "Exit 0 if it conforms, 1 if not, 2 on bad input.")
+    k.add_argument("trace", metavar="TRACE")
+    k.add_argument("--tlatools", metavar="PATH", help="the tlatools binary (default: "
+                                                      ".tools/bin/tlatools)")
+    k.set_defaults(func=cmd_conform)
+
+    r = sub.add_parser("run", help="run a program's tasks in the simulated two-arm world",
+                       description="Check PROGRAM and run its tasks in the sim2d two-arm, "
+                                   "three-table world (docs/sim.md), headless and faster "
+                                   "than real time.  Exit 0 when every task's goal holds "
+                                   "at the end, 1 otherwise, 2 on bad input.")
+    from sim2d.options import add_arguments
+    add_arguments(r)
+    r.set_defaults(func=cmd_run)
     return ap
 
 

@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 from typing import cast
 
 from teleor.logic.terms import Atom, Term, make_list, term_text
-from teleor.runtime.arbiter import RUNNING, WAITING, Arbiter
+from teleor.runtime.arbiter import RUNNING, WAITING, Arbiter, Step
 from teleor.runtime.beliefs import BeliefStore, ChangeSet, Update
 from teleor.runtime.controls import Control, compute_controls
 from teleor.runtime.evaluator import Evaluator, Program, Round
@@ -40,6 +40,9 @@ class AgentRound:
     time: float
     rounds: dict[str, Round] = field(default_factory=dict)
     steps: dict[str, str] = field(default_factory=dict)  # the arbiter action each task took
+    # every arbiter action of the round, in the order taken: (task, action, resources);
+    # "Add"/"Remove" when a task starts or ends (not spec actions: the spec's tasks are fixed)
+    sequence: list[tuple[str, str, list[str] | None]] = field(default_factory=list)
     killed: dict[str, list[Control]] = field(default_factory=dict)
 
 
@@ -78,8 +81,7 @@ class Agent:
             ev = self.tasks[name]
 
             def gate(wants: frozenset[Term] | None, name: str = name) -> bool:
-                step = self.arbiter.respond(name, wants)
-                out.steps[name] = step.action
+                self._record(out, name, self.arbiter.respond(name, wants))
                 return self.arbiter.status[name] == RUNNING
 
             r = ev.step(snap, now, snap.globals, changed=changed, gate=gate)
@@ -88,9 +90,10 @@ class Agent:
                 self.failed[name] = f"[{r.error.code}] {r.error.message}"
                 self.tasks.pop(name)
                 self.arbiter.remove_task(name)  # a failed task's resources are released
+                out.sequence.append((name, "Remove", None))
                 continue
             if not self.arbiter.responded(name):  # the task never reached a decision point
-                out.steps[name] = self.arbiter.respond(name, None).action
+                self._record(out, name, self.arbiter.respond(name, None))
         self._task_requests(out)
         if self.monitor:
             bad = self.arbiter.check_invariants()
@@ -98,6 +101,13 @@ class Agent:
                 raise MonitorError("; ".join(bad))
         self._coordination()
         return out
+
+    @staticmethod
+    def _record(out: AgentRound, name: str, step: Step) -> None:
+        out.steps[name] = step.action
+        res = None if step.resources is None else sorted(term_text(cast(Term, r))
+                                                         for r in step.resources)
+        out.sequence.append((name, step.action, res))
 
     def _coordination(self) -> None:
         """The coordination facts, and the built-in relations a program may query:
@@ -139,10 +149,12 @@ class Agent:
                     n = term_text(name) if name is not None else self._fresh_name()
                     if n not in self.tasks:
                         self.start_task(n, call)
+                        out.sequence.append((n, "Add", None))
                 elif kind == "kill" and name is not None:
                     n = term_text(name)
                     if n in self.tasks:
                         out.killed[n] = self.kill_task(n)
+                        out.sequence.append((n, "Remove", None))
 
     def _fresh_name(self) -> str:
         i = len(self.tasks) + 1

@@ -22,6 +22,7 @@ from teleor.lang.parser import parse_query
 from teleor.logic.builtins import EvalError
 from teleor.logic.terms import Struct, Term, is_ground, term_text
 from teleor.runtime.beliefs import BeliefStore, ChangeSet, Update
+from teleor.runtime.controls import RobotInterface, send
 from teleor.runtime.evaluator import Evaluator, Program, Round, TaskError
 from teleor.runtime.messages import InProcessRouter, Router
 from teleor.runtime.timers import SimClock
@@ -225,10 +226,12 @@ class AgentReplay:
     resources and place in the wait order, and the arbiter action it took."""
 
     def __init__(self, program: Program, tasks: list[tuple[str, Term]], sink: TraceSink,
-                 step7: bool = True) -> None:
+                 step7: bool = True, robot: RobotInterface | None = None) -> None:
         from teleor.runtime.agent import Agent
         self.program = program
         self.agent = Agent(program, step7=step7)
+        self.robot = robot
+        self.last: dict[str, Round] = {}
         for name, call in tasks:
             self.agent.start_task(name, call)
         self.names = {name: term_text(call) for name, call in tasks}
@@ -249,16 +252,25 @@ class AgentReplay:
             forget: list[Term] = []
             globals_: dict[str, int | float] = {}
             for name, r in out.rounds.items():
-                ev = round_event(snap.update, now, self.names[name], cause, r)
+                self.last[name] = r
+                if self.robot is not None:
+                    send(self.robot, r.controls)
+                call = self.names.get(name) or (term_text(self.agent.tasks[name].root)
+                                               if name in self.agent.tasks else name)
+                ev = round_event(snap.update, now, call, cause, r)
                 ev["task_name"] = name
                 self.sink.emit(ev)
                 remember += r.remember
                 forget += r.forget
                 globals_.update(r.globals)
+            if self.robot is not None:
+                for stops in out.killed.values():
+                    send(self.robot, stops)
             wakeups = [r.wakeup for r in out.rounds.values() if r.wakeup is not None]
             self.wakeup = min(wakeups) if wakeups else None
-            self.sink.emit({"event": "arbiter", "update": snap.update, "time": now,
+            self.sink.emit({"event": "arbiter", "update": snap.update, "time": round(now, 6),
                             "tasks": self.agent.state(), "steps": dict(sorted(out.steps.items())),
+                            "sequence": [[t, a, r] for t, a, r in out.sequence],
                             "failed": dict(sorted(self.agent.failed.items()))})
             if not (remember or forget or globals_):
                 return

@@ -1,0 +1,270 @@
+"""The two-arm world: three tables, labelled blocks and two planar arms in a pymunk space.
+
+Units are centimetres and seconds; gravity is -981 cm/s^2.  ``table1``, ``shared`` and
+``table2`` stand left to right with their tops at y = 0 and a floor below them.  Blocks are
+dynamic 6 cm cubes with mass and friction: they stack, topple and collide.  ``arm1`` is based
+on the left and reaches ``table1`` and ``shared``; ``arm2`` is based on the right and reaches
+``table2`` and ``shared``.  Each arm ends in a kinematic gripper (a palm and two fingers)
+that grasps with a pivot and a gear joint while closed (``sim2d.arm``).
+
+The world also keeps the safety record: every moment the two arms (grippers, links or held
+blocks) touch, and every moment both grippers are over ``shared`` (:meth:`World.safety`).
+"""
+
+from __future__ import annotations
+
+import math
+import random
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+import pymunk
+
+if TYPE_CHECKING:
+    from sim2d.arm import Arm
+
+BLOCK = 6.0                 # block side, cm
+GRAVITY = -981.0
+DT = 1.0 / 120.0            # physics step, s
+FLOOR_Y = -40.0
+TABLE_THICK = 4.0
+SLOT = 10.0                 # distance between stack positions on a table
+SETTLE_STEPS = 60
+
+ARM_NAMES = ("arm1", "arm2")
+TABLE_NAMES = ("table1", "shared", "table2")
+
+
+@dataclass(frozen=True)
+class Table:
+    name: str
+    x: float          # centre
+    width: float
+
+    @property
+    def left(self) -> float:
+        return self.x - self.width / 2
+
+    @property
+    def right(self) -> float:
+        return self.x + self.width / 2
+
+    def slots(self) -> list[float]:
+        """Stack positions, left to right, SLOT apart."""
+        n = int((self.width - BLOCK) // SLOT) + 1
+        first = self.x - (n - 1) * SLOT / 2
+        return [first + i * SLOT for i in range(n)]
+
+
+TABLES = {
+    "table1": Table("table1", -117.0, 84.0),
+    "shared": Table("shared", 0.0, 62.0),
+    "table2": Table("table2", 117.0, 84.0),
+}
+HOME = {"arm1": "table1", "arm2": "table2"}
+BASE = {"arm1": (-185.0, 45.0), "arm2": (185.0, 45.0)}
+LINK = (108.0, 108.0)          # link lengths of each arm, cm
+
+BLOCK_CAT = 0b01
+GRIPPER_CAT = 0b10
+
+
+class LayoutError(ValueError):
+    """A layout that cannot be built (unknown table, repeated block, too many stacks)."""
+
+
+@dataclass
+class Block:
+    label: int
+    body: pymunk.Body
+    shape: pymunk.Poly
+
+    @property
+    def x(self) -> float:
+        return float(self.body.position.x)
+
+    @property
+    def y(self) -> float:
+        return float(self.body.position.y)
+
+    @property
+    def top(self) -> float:
+        return self.y + BLOCK / 2
+
+    @property
+    def bottom(self) -> float:
+        return self.y - BLOCK / 2
+
+    def upright(self) -> bool:
+        a = self.body.angle % (math.pi / 2)
+        return min(a, math.pi / 2 - a) < 0.2
+
+
+@dataclass
+class SafetyEvent:
+    time: float
+    kind: str          # "contact" or "both-over-shared"
+    detail: str
+
+
+@dataclass
+class World:
+    """A pymunk space holding the tables, blocks and arms; :meth:`step` advances it."""
+
+    layout: dict[str, list[list[int]]]
+    seed: int = 0
+    miss_rate: float = 0.0      # probability that a grasp misses
+    space: pymunk.Space = field(init=False)
+    blocks: dict[int, Block] = field(init=False, default_factory=dict)
+    arms: dict[str, "Arm"] = field(init=False, default_factory=dict)
+    time: float = field(init=False, default=0.0)
+    steps: int = field(init=False, default=0)
+    rng: random.Random = field(init=False)
+    safety_events: list[SafetyEvent] = field(init=False, default_factory=list)
+    notes: list[tuple[float, str]] = field(init=False, default_factory=list)
+    _in_violation: dict[str, bool] = field(init=False, default_factory=dict)
+
+    def __post_init__(self) -> None:
+        from sim2d.arm import Arm
+        self.rng = random.Random(self.seed)
+        self.space = pymunk.Space()
+        self.space.gravity = (0.0, GRAVITY)
+        self.space.iterations = 30
+        self.space.collision_slop = 0.05
+        static = self.space.static_body
+        for t in TABLES.values():
+            box = pymunk.Poly(static, [(t.left, -TABLE_THICK), (t.right, -TABLE_THICK),
+                                       (t.right, 0.0), (t.left, 0.0)])
+            box.friction = 0.9
+            self.space.add(box)
+        floor = pymunk.Segment(static, (-300.0, FLOOR_Y), (300.0, FLOOR_Y), 1.0)
+        floor.friction = 0.9
+        self.space.add(floor)
+        self._build(self.layout)
+        for name in ARM_NAMES:
+            self.arms[name] = Arm(self, name)
+        for _ in range(SETTLE_STEPS):        # let the stacks settle before time 0
+            self.space.step(DT)
+
+    # -- layout
+    def _build(self, layout: dict[str, list[list[int]]]) -> None:
+        seen: set[int] = set()
+        for table, stacks in layout.items():
+            if table not in TABLES:
+                raise LayoutError(f"unknown table `{table}` (tables: {', '.join(TABLE_NAMES)})")
+            slots = TABLES[table].slots()
+            if len(stacks) > len(slots):
+                raise LayoutError(f"{table} holds at most {len(slots)} stacks, not {len(stacks)}")
+            for stack, x in zip(stacks, slots):
+                for level, label in enumerate(stack):
+                    if not isinstance(label, int) or isinstance(label, bool) or label < 1:
+                        raise LayoutError(f"block labels are positive integers, not {label!r}")
+                    if label in seen:
+                        raise LayoutError(f"block {label} appears twice in the layout")
+                    seen.add(label)
+                    self.add_block(label, x, BLOCK / 2 + level * BLOCK)
+
+    def add_block(self, label: int, x: float, y: float) -> Block:
+        mass = 0.1
+        body = pymunk.Body(mass, pymunk.moment_for_box(mass, (BLOCK, BLOCK)))
+        body.position = (x, y)
+        shape = pymunk.Poly.create_box(body, (BLOCK - 0.02, BLOCK - 0.02), radius=0.01)
+        shape.friction = 0.8
+        shape.elasticity = 0.0
+        shape.filter = pymunk.ShapeFilter(categories=BLOCK_CAT)
+        self.space.add(body, shape)
+        b = Block(label, body, shape)
+        self.blocks[label] = b
+        return b
+
+    # -- stepping
+    def step(self) -> None:
+        for arm in self.arms.values():
+            arm.update(DT)
+        self.space.step(DT)
+        self.steps += 1
+        self.time = self.steps * DT
+        for arm in self.arms.values():
+            arm.after_step()
+        self._monitor()
+
+    def run_for(self, seconds: float) -> None:
+        for _ in range(max(0, round(seconds / DT))):
+            self.step()
+
+    # -- geometry helpers
+    def held_by(self, label: int) -> str | None:
+        for arm in self.arms.values():
+            if arm.held == label:
+                return arm.name
+        return None
+
+    def highest_top(self, exclude: int | None = None) -> float:
+        tops = [b.top for b in self.blocks.values() if b.label != exclude and
+                self.held_by(b.label) is None and b.y > FLOOR_Y + BLOCK]
+        return max(tops, default=0.0)
+
+    def stack_top_at(self, x: float, exclude: int | None = None) -> float:
+        """The top of what stands at x (a table top is 0): blocks within a block's width."""
+        tops = [b.top for b in self.blocks.values() if abs(b.x - x) < BLOCK * 0.9
+                and b.label != exclude and self.held_by(b.label) is None]
+        return max(tops, default=0.0)
+
+    def free_slot(self, table: str, near: float) -> float | None:
+        """The free stack position of ``table`` nearest to x = near."""
+        t = TABLES[table]
+        free = [x for x in t.slots()
+                if all(abs(b.x - x) > BLOCK or self.held_by(b.label) is not None
+                       or b.y < -1.0 for b in self.blocks.values())]
+        return min(free, key=lambda x: abs(x - near)) if free else None
+
+    def table_under(self, x: float) -> str | None:
+        for t in TABLES.values():
+            if t.left <= x <= t.right:
+                return t.name
+        return None
+
+    # -- disturbances
+    def move_block(self, label: int, table: str) -> str:
+        """A hand moves block ``label`` to a free place on ``table`` (what stood on it falls)."""
+        if label not in self.blocks:
+            return f"no block {label}"
+        if table not in TABLES:
+            return f"no table {table}"
+        holder = self.held_by(label)
+        if holder is not None:
+            self.arms[holder].drop()
+        x = self.free_slot(table, TABLES[table].x)
+        if x is None:
+            return f"{table} has no free place for block {label}"
+        body = self.blocks[label].body
+        body.position = (x, BLOCK / 2 + 0.05)
+        body.velocity = (0.0, 0.0)
+        body.angle = 0.0
+        body.angular_velocity = 0.0
+        self.space.reindex_shapes_for_body(body)
+        return f"block {label} moved to {table}"
+
+    def knock(self, label: int, dx: float = 1.0) -> str:
+        """Push block ``label`` sideways (an impulse of 60 cm/s)."""
+        if label not in self.blocks:
+            return f"no block {label}"
+        b = self.blocks[label].body
+        b.apply_impulse_at_local_point((60.0 * b.mass * dx, 0.0))
+        return f"block {label} knocked"
+
+    # -- safety
+    def _monitor(self) -> None:
+        a1, a2 = self.arms["arm1"], self.arms["arm2"]
+        contact = a1.touches(a2)
+        shared = TABLES["shared"]
+        both = a1.over(shared) and a2.over(shared)
+        for kind, now, detail in (("contact", contact, "arm1 and arm2 touch"),
+                                  ("both-over-shared", both, "both arms are over shared")):
+            if now and not self._in_violation.get(kind):
+                self.safety_events.append(SafetyEvent(self.time, kind, detail))
+            self._in_violation[kind] = now
+
+    def note(self, text: str) -> None:
+        self.notes.append((self.time, text))
+
