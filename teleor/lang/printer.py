@@ -208,7 +208,10 @@ class Printer:
         raise TypeError(f"not a rule action: {r!r}")
 
     def tr_rule(self, r: A.TRRule) -> str:
-        parts = [self.expr(r.guard)]
+        guard = self.expr(r.guard)
+        if guard.startswith("-"):   # else it reads as a subtraction from the rule above
+            guard = f"({guard})"
+        parts = [guard]
         if r.while_ is not None:
             word, minw = ("while", "min") if self.paper else ("or_while", "min_time")
             parts.append(self.inhibit(word, minw, r.while_))

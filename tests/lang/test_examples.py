@@ -14,10 +14,11 @@ def decls(prog: A.Program) -> dict[str, A.Decl]:
     return {d.name: d for d in prog.items if isinstance(d, A.Decl)}
 
 
-def test_all_five_examples_are_there(example_programs: dict[str, A.Program]) -> None:
-    assert set(example_programs) == {"towers_two_arm.tr", "towers_one_arm.tr",
-                                     "towers_one_arm.qlg", "task_wrapper.tr", "bottle.tr"}
-    assert len(EXAMPLES) == 5
+def test_all_six_examples_are_there(example_programs: dict[str, A.Program]) -> None:
+    assert set(example_programs) == {"towers_two_arm.tr", "towers_two_arm.qlg",
+                                     "towers_one_arm.tr", "towers_one_arm.qlg",
+                                     "task_wrapper.tr", "bottle.tr"}
+    assert len(EXAMPLES) == 6
 
 
 def test_two_arm_program_has_the_papers_procedures(example_programs: dict[str, A.Program]) -> None:

@@ -80,3 +80,27 @@ def test_a_bad_layout_file_names_the_problem(tmp_path: Path,
     layout.write_text('{"table1": [[1, 2]')
     assert main(["run", TOWERS, "--layout", str(layout)]) == 2
     assert "not JSON" in capsys.readouterr().err
+
+
+def test_conform_accepts_a_run_and_rejects_a_corrupted_trace(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    trace = tmp_path / "t.jsonl"
+    assert main(["run", TOWERS, "--until-done", "--quiet", "--trace", str(trace)]) == 0
+    capsys.readouterr()
+    assert main(["conform", str(trace)]) == 0
+    out = capsys.readouterr().out
+    assert "every step is an action of spec/TaskArbiter.tla" in out
+    lines = trace.read_text().splitlines()
+    for i, line in enumerate(lines):       # a waiting task that takes what another holds
+        ev = json.loads(line)
+        if ev["event"] == "arbiter" and any(a == "WaitKeep" for _, a, _ in ev["sequence"]):
+            ev["sequence"] = [[t, "Acquire", ev["tasks"][t]["need"]] if a == "WaitKeep"
+                              else [t, a, r] for t, a, r in ev["sequence"]]
+            lines[i] = json.dumps(ev)
+            break
+    else:
+        raise AssertionError("no task waited")
+    bad = tmp_path / "bad.jsonl"
+    bad.write_text("\n".join(lines) + "\n")
+    assert main(["conform", str(bad)]) == 1
+    assert "rejected: update" in capsys.readouterr().out
