@@ -171,6 +171,7 @@ class SimRun:
     sink: TraceSink
     disturbances: list[Disturbance] = field(default_factory=list)
     step7: bool = True
+    monitor: bool = True
     on_percepts: Callable[["SimRun"], None] | None = None
     replay: AgentReplay = field(init=False)
     robot: SimRobot = field(init=False)
@@ -184,7 +185,7 @@ class SimRun:
     def __post_init__(self) -> None:
         self.robot = SimRobot(self.world, self.sensor.profile)
         self.replay = AgentReplay(self.program, self.tasks, self.sink, step7=self.step7,
-                                  robot=self.robot)
+                                  robot=self.robot, monitor=self.monitor)
         self._pending = sorted(self.disturbances, key=lambda d: d.time)
 
     # -- what a user sees

@@ -48,3 +48,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--trace", metavar="OUT.jsonl", help="write the JSONL trace")
     p.add_argument("--view", action="store_true", help="watch in a window (needs pygame)")
     p.add_argument("--quiet", action="store_true", help="no live status, only the summary")
+    p.add_argument("--debug", action="store_true",
+                   help="assert the arbiter's MutualExclusion and NoHoldAndWait after every "
+                        "round (a violation stops the run with exit status 3)")

@@ -138,7 +138,7 @@ def run_command(args: argparse.Namespace, program: Program,
     sink: TraceSink = JsonlSink(trace_file) if trace_file else NullSink()
     sensor = Sensor(world, args.profile, rate=args.rate, noise=args.noise,
                     latency=args.latency, dropout=args.dropout, seed=args.seed)
-    run = SimRun(program, tasks, world, sensor, sink, disturbances)
+    run = SimRun(program, tasks, world, sensor, sink, disturbances, monitor=args.debug)
     recorder = Recorder(fps=args.fps) if args.record else None
     window = None
     if args.view:

@@ -201,7 +201,7 @@ def cmd_trace(args: argparse.Namespace) -> int:
         failed = ({} if replay.task.failed is None else
                   {tasks[0][0]: f"[{replay.task.failed.code}] {replay.task.failed.message}"})
     else:
-        multi = AgentReplay(program, tasks, sink, step7=not args.no_step7)
+        multi = AgentReplay(program, tasks, sink, step7=not args.no_step7, monitor=args.debug)
         for line in script:
             multi.feed(line)
         failed = multi.failed
@@ -376,6 +376,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="after the script, go on running timers up to time T")
     t.add_argument("--no-step7", action="store_true",
                    help="re-evaluate every call each round (switch off the step-7 skip)")
+    t.add_argument("--debug", action="store_true",
+                   help="assert the arbiter's MutualExclusion and NoHoldAndWait after every "
+                        "round (a violation stops the run with exit status 3)")
     t.set_defaults(func=cmd_trace)
 
     k = sub.add_parser("conform", help="check a trace's arbiter steps against the TLA+ spec",
@@ -411,6 +414,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 130
     except BrokenPipeError:
         return 0
+    except AssertionError as err:
+        from teleor.runtime.agent import MonitorError
+        if not isinstance(err, MonitorError):
+            raise
+        print(f"teleor: the runtime monitor found a violation: {err}\n"
+              "This is a bug in teleor; please report it with the input that caused it.",
+              file=sys.stderr)
+        return 3
     except Exception as err:  # a bug in teleor: say so plainly, not with a traceback
         print(f"teleor: internal error: {type(err).__name__}: {err}\n"
               "This is a bug in teleor; please report it with the input that caused it.",

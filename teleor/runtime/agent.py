@@ -16,7 +16,12 @@ reported and its resources released while the others carry on.  The coordination
 ``task/2``, ``running/1``, ``waiting/1``, ``get_active_resources/1`` and
 ``get_waiting_resources/1`` are BeliefStore facts the agent keeps up to date.
 
-Not here yet: the threaded real-time mode and the ``resources_hook``.
+Messages (:meth:`Agent.message`) go to the program's ``handle_message(Msg, From)`` action
+rule; a message that no rule of it accepts goes to ``handle_invalid_message(Msg, From)``,
+and without that hook it is reported as ignored, never dropped silently.  After any round
+that changes who holds or waits for which resources, the ``resources_hook()`` action rule,
+if the program has one, runs; its belief updates form the next update.  The threaded
+real-time mode is :class:`teleor.runtime.realtime.RealTimeAgent`.
 """
 
 from __future__ import annotations
@@ -24,11 +29,12 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import cast
 
-from teleor.logic.terms import Atom, Term, make_list, term_text
+from teleor.logic.builtins import EvalError
+from teleor.logic.terms import Atom, Struct, Term, make_list, term_text
 from teleor.runtime.arbiter import RUNNING, WAITING, Arbiter, Step
 from teleor.runtime.beliefs import BeliefStore, ChangeSet, Update
 from teleor.runtime.controls import Control, compute_controls
-from teleor.runtime.evaluator import Evaluator, Program, Round
+from teleor.runtime.evaluator import Evaluator, NoRuleApplies, Program, Round, TaskError, run_action
 
 
 class MonitorError(AssertionError):
@@ -44,6 +50,8 @@ class AgentRound:
     # "Add"/"Remove" when a task starts or ends (not spec actions: the spec's tasks are fixed)
     sequence: list[tuple[str, str, list[str] | None]] = field(default_factory=list)
     killed: dict[str, list[Control]] = field(default_factory=dict)
+    hooks: list[tuple[str, Round]] = field(default_factory=list)   # hook calls that ran
+    notes: list[str] = field(default_factory=list)     # hook faults, ignored messages
 
 
 class Agent:
@@ -71,9 +79,45 @@ class Agent:
         ev.last_actions = []
         return stops
 
+    # -- hooks and messages
+    def _hook(self, out: AgentRound, name: str, args: tuple[Term, ...]) -> bool:
+        """Run the action rule ``name(args)`` if the program has one; False if no rule of
+        it applies (or it does not exist)."""
+        if (name, len(args)) not in self.program.act_rules:
+            return False
+        call: Term = Struct(name, args) if args else Atom(name)
+        snap = self.store.snapshot()
+        try:
+            out.hooks.append((name, run_action(self.program, call, snap, snap.globals)))
+        except NoRuleApplies:
+            return False
+        except (TaskError, EvalError) as err:
+            out.notes.append(f"{term_text(call)} failed: {err}")
+        return True
+
+    def message(self, now: float, msg: Term, sender: Term) -> AgentRound:
+        """A message arrives: ``handle_message(Msg, From)`` decides what it means.  The
+        returned round holds the hook's belief updates (for the caller to apply as the next
+        update) and its messages."""
+        out = AgentRound(now)
+        if self._hook(out, "handle_message", (msg, sender)) or \
+                self._hook(out, "handle_invalid_message", (msg, sender)):
+            self._task_requests(out, [r for _, r in out.hooks])
+            return out
+        what = ("no rule of handle_message accepts it" if ("handle_message", 2)
+                in self.program.act_rules else "the program defines no handle_message")
+        out.notes.append(f"message {term_text(msg)} from {term_text(sender)} ignored: {what}")
+        return out
+
+    def _resources(self) -> object:
+        arb = self.arbiter
+        return sorted((str(t), arb.status[t], sorted(map(str, arb.holds[t])),
+                       sorted(map(str, arb.need[t]))) for t in arb.tasks)
+
     # -- a round
     def step(self, now: float, change: ChangeSet | None) -> AgentRound:
         out = AgentRound(now)
+        before = self._resources()
         self.arbiter.percept_update()
         snap = self.store.snapshot()
         changed = None if change is None else change.changed
@@ -100,6 +144,8 @@ class Agent:
             if bad:
                 raise MonitorError("; ".join(bad))
         self._coordination()
+        if self._resources() != before and self._hook(out, "resources_hook", ()):
+            self._task_requests(out, [r for _, r in out.hooks])
         return out
 
     @staticmethod
@@ -141,9 +187,9 @@ class Agent:
         })
         self.store.apply(upd)
 
-    def _task_requests(self, out: AgentRound) -> None:
+    def _task_requests(self, out: AgentRound, rounds: list[Round] | None = None) -> None:
         """start_task / start_named_task / kill_task asked for by the round's actions."""
-        for r in list(out.rounds.values()):
+        for r in (list(out.rounds.values()) if rounds is None else rounds):
             for kind, call, name in r.tasks:
                 if kind == "start" and call is not None:
                     n = term_text(name) if name is not None else self._fresh_name()

@@ -727,6 +727,28 @@ class Evaluator:
                         f"`{term_text(term)}`", term)
 
 
+class NoRuleApplies(TaskError):
+    """An action rule (a hook such as ``handle_message``) has no rule for its arguments."""
+
+
+def run_action(program: Program, term: Term, facts: Mapping[Any, Any],
+               globals_: Mapping[str, int | float]) -> Round:
+    """Run the action rule call ``term`` (a hook: ``handle_message(M, F)``,
+    ``resources_hook()``, ...) against the beliefs ``facts``; the belief updates, messages
+    and task requests it makes are in the returned round.  Raises :class:`NoRuleApplies`
+    when no rule of the action matches, TaskError or EvalError on a fault."""
+    ev = Evaluator(program, term)
+    out = Round([], [], [])
+    g = dict(globals_)
+    try:
+        ev._call_action(term, ev._ctx(facts, g), out, g, 0)
+    except TaskError as err:
+        if err.message.startswith("no rule of action"):
+            raise NoRuleApplies(err.code, err.message, err.call) from None
+        raise
+    return out
+
+
 def describe_stack(stack: Sequence[Entry]) -> list[tuple[str, int, dict[str, str]]]:
     """The fired stack as (call, rule number counted from 1, bindings) for traces."""
     out = []

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import json
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from teleor import diagnostics as d
 from teleor.diagnostics import Diagnostic, DiagnosticError, Span
@@ -22,6 +22,8 @@ from teleor.lang.parser import parse_query
 from teleor.logic.builtins import EvalError
 from teleor.logic.terms import Struct, Term, is_ground, term_text
 from teleor.runtime.beliefs import BeliefStore, ChangeSet, Update
+if TYPE_CHECKING:
+    from teleor.runtime.agent import AgentRound
 from teleor.runtime.controls import RobotInterface, send
 from teleor.runtime.evaluator import Evaluator, Program, Round, TaskError
 from teleor.runtime.messages import InProcessRouter, Router
@@ -226,10 +228,12 @@ class AgentReplay:
     resources and place in the wait order, and the arbiter action it took."""
 
     def __init__(self, program: Program, tasks: list[tuple[str, Term]], sink: TraceSink,
-                 step7: bool = True, robot: RobotInterface | None = None) -> None:
+                 step7: bool = True, robot: RobotInterface | None = None,
+                 router: Router | None = None, monitor: bool = True) -> None:
         from teleor.runtime.agent import Agent
         self.program = program
-        self.agent = Agent(program, step7=step7)
+        self.agent = Agent(program, step7=step7, monitor=monitor)
+        self.router: Router = router if router is not None else InProcessRouter()
         self.robot = robot
         self.last: dict[str, Round] = {}
         for name, call in tasks:
@@ -263,9 +267,12 @@ class AgentReplay:
                 remember += r.remember
                 forget += r.forget
                 globals_.update(r.globals)
+                for msg, to in r.messages:
+                    self.router.send(msg, to, None)
             if self.robot is not None:
                 for stops in out.killed.values():
                     send(self.robot, stops)
+            self._hook_outputs(out, now, remember, forget, globals_)
             wakeups = [r.wakeup for r in out.rounds.values() if r.wakeup is not None]
             self.wakeup = min(wakeups) if wakeups else None
             self.sink.emit({"event": "arbiter", "update": snap.update, "time": round(now, 6),
@@ -277,6 +284,38 @@ class AgentReplay:
             change = self.agent.store.apply(Update(remember=remember, forget=forget,
                                                    globals=globals_, time=now))
             cause = "beliefs"
+
+    def _hook_outputs(self, out: AgentRound, now: float, remember: list[Term],
+                      forget: list[Term], globals_: dict[str, int | float]) -> None:
+        """The belief updates and messages of the hooks that ran (handle_message,
+        resources_hook); notes (hook faults, ignored messages) become trace events."""
+        for name, r in out.hooks:
+            self.sink.emit({"event": "hook", "time": round(now, 6), "hook": name,
+                            "remember": [term_text(f) for f in r.remember],
+                            "forget": [term_text(f) for f in r.forget],
+                            "messages": [{"message": term_text(m), "to": term_text(t)}
+                                         for m, t in r.messages]})
+            remember += r.remember
+            forget += r.forget
+            globals_.update(r.globals)
+            for msg, to in r.messages:
+                self.router.send(msg, to, None)
+        for note in out.notes:
+            self.sink.emit({"event": "note", "time": round(now, 6), "note": note})
+
+    def message(self, msg: Term, sender: Term) -> None:
+        """Deliver a message now: handle_message decides; then every task responds."""
+        now = self.clock.now()
+        self.sink.emit({"event": "message", "time": round(now, 6), "message": term_text(msg),
+                        "from": term_text(sender)})
+        out = self.agent.message(now, msg, sender)
+        remember: list[Term] = []
+        forget: list[Term] = []
+        globals_: dict[str, int | float] = {}
+        self._hook_outputs(out, now, remember, forget, globals_)
+        change = self.agent.store.apply(Update(remember=remember, forget=forget,
+                                               globals=globals_, time=now))
+        self._round("message", change)
 
     def feed(self, line: ScriptLine) -> None:
         while self.wakeup is not None and self.wakeup < line.t:
@@ -292,5 +331,8 @@ class AgentReplay:
                             "rejected": [{"fact": r.fact, "reason": r.reason}
                                          for r in change.rejected]})
             self._round("percepts", change)
+        elif line.kind == "message":
+            assert line.message is not None and line.sender is not None
+            self.message(line.message, line.sender)
         else:
             self._round("time", ChangeSet(self.agent.store.snapshot().update, now, frozenset()))

@@ -1,0 +1,223 @@
+"""The agent in real time: one thread owns the agent; percepts, messages and task commands
+arrive from other threads.
+
+:class:`RealTimeAgent` runs the same multi-task agent as the deterministic replay (one
+atomic BeliefStore update per percept batch, every task responding in the arbiter's order,
+the hooks), on a wall clock.  Other threads call :meth:`RealTimeAgent.percepts`,
+:meth:`~RealTimeAgent.update`, :meth:`~RealTimeAgent.message`,
+:meth:`~RealTimeAgent.start_task` and :meth:`~RealTimeAgent.kill_task`; these only queue
+work, so a sensor thread never waits for an evaluation.  Percept batches that queue up
+while a round runs are merged into one update (the latest full set, then the later
+additions and removals), as the paper's percept handler does.  Timers (``min`` times, timed
+sequences, ``wait``) fire on time while the queue is quiet.
+
+A fault never stops the agent: a robot interface that raises, a hook that fails or a bad
+fact is recorded in :attr:`RealTimeAgent.errors` (and the trace), and the tasks carry on.
+"""
+
+from __future__ import annotations
+
+import queue
+import threading
+from dataclasses import dataclass, field
+from typing import Any, Iterable
+
+from teleor.logic.terms import Term, term_text
+from teleor.runtime.controls import RobotInterface
+from teleor.runtime.evaluator import Program
+from teleor.runtime.replay import AgentReplay, ScriptLine
+from teleor.runtime.timers import Clock, WallClock
+from teleor.runtime.trace import NullSink, TraceSink
+
+
+class _GuardedRobot:
+    """Passes controls on; a robot that raises is an error entry, not a dead agent."""
+
+    def __init__(self, robot: RobotInterface, errors: list[str], lock: threading.RLock) -> None:
+        self.robot = robot
+        self.errors = errors
+        self.lock = lock
+
+    def _call(self, what: str, fn: Any, *args: Term) -> None:
+        try:
+            fn(*args)
+        except Exception as err:  # the robot's fault, reported, and the agent goes on
+            with self.lock:
+                self.errors.append(f"robot interface: {what}({', '.join(map(term_text, args))}) "
+                                   f"raised {type(err).__name__}: {err}")
+
+    def start(self, action: Term) -> None:
+        self._call("start", self.robot.start, action)
+
+    def stop(self, action: Term) -> None:
+        self._call("stop", self.robot.stop, action)
+
+    def modify(self, old: Term, new: Term) -> None:
+        self._call("modify", self.robot.modify, old, new)
+
+    def do(self, action: Term) -> None:
+        self._call("do", self.robot.do, action)
+
+
+@dataclass
+class _Item:
+    kind: str                       # percepts, delta, message, start, kill, stop
+    facts: list[Term] = field(default_factory=list)
+    remove: list[Term] = field(default_factory=list)
+    message: Term | None = None
+    sender: Term | None = None
+    name: str = ""
+    call: Term | None = None
+
+
+class RealTimeAgent:
+    def __init__(self, program: Program, robot: RobotInterface,
+                 tasks: Iterable[tuple[str, Term]] = (), sink: TraceSink | None = None,
+                 clock: Clock | None = None, step7: bool = True, monitor: bool = False) -> None:
+        self.errors: list[str] = []
+        self._lock = threading.RLock()
+        self.clock = clock or WallClock()
+        self.replay = AgentReplay(program, list(tasks), sink or NullSink(), step7=step7,
+                                  robot=_GuardedRobot(robot, self.errors, self._lock),
+                                  monitor=monitor)
+        self._q: queue.Queue[_Item] = queue.Queue()
+        self._thread: threading.Thread | None = None
+        self._pending = 0
+        self._cond = threading.Condition()
+        self._line = 0
+        self.rounds = 0
+
+    # -- what other threads call
+    def start(self) -> "RealTimeAgent":
+        if self._thread is None:
+            self._thread = threading.Thread(target=self._loop, name="teleor-agent", daemon=True)
+            self._thread.start()
+        return self
+
+    def stop(self, timeout: float = 5.0) -> None:
+        if self._thread is not None:
+            self._put(_Item("stop"))
+            self._thread.join(timeout)
+            self._thread = None
+
+    def percepts(self, facts: Iterable[Term]) -> None:
+        """A full percept batch (convention ``all``)."""
+        self._put(_Item("percepts", list(facts)))
+
+    def update(self, add: Iterable[Term] = (), remove: Iterable[Term] = ()) -> None:
+        """A percept batch of changes (convention ``updates``)."""
+        self._put(_Item("delta", list(add), list(remove)))
+
+    def message(self, msg: Term, sender: Term) -> None:
+        self._put(_Item("message", message=msg, sender=sender))
+
+    def start_task(self, name: str, call: Term) -> None:
+        self._put(_Item("start", name=name, call=call))
+
+    def kill_task(self, name: str) -> None:
+        self._put(_Item("kill", name=name))
+
+    def wait_idle(self, timeout: float = 5.0) -> bool:
+        """Block until everything queued so far has been handled (for tests and tools)."""
+        with self._cond:
+            return self._cond.wait_for(lambda: self._pending == 0, timeout)
+
+    def state(self) -> dict[str, dict[str, object]]:
+        with self._lock:
+            return self.replay.agent.state()
+
+    @property
+    def failed(self) -> dict[str, str]:
+        with self._lock:
+            return dict(self.replay.failed)
+
+    # -- the agent's thread
+    def _put(self, item: _Item) -> None:
+        with self._cond:
+            self._pending += 1
+        self._q.put(item)
+
+    def _done(self, n: int) -> None:
+        with self._cond:
+            self._pending -= n
+            self._cond.notify_all()
+
+    def _loop(self) -> None:
+        while True:
+            wake = self.replay.wakeup
+            timeout = None if wake is None else max(0.0, wake - self.clock.now())
+            try:
+                first = self._q.get(timeout=timeout)
+            except queue.Empty:
+                self._handle([])
+                continue
+            items = [first]
+            while True:
+                try:
+                    items.append(self._q.get_nowait())
+                except queue.Empty:
+                    break
+            if any(i.kind == "stop" for i in items):
+                self._handle([i for i in items if i.kind != "stop"])
+                self._done(len(items))
+                return
+            self._handle(items)
+            self._done(len(items))
+
+    def _handle(self, items: list[_Item]) -> None:
+        now = self.clock.now()
+        with self._lock:
+            try:
+                self._handle_locked(items, now)
+            except Exception as err:  # a fault in a round: reported; the agent goes on
+                self.errors.append(f"at {now:.3f}s: {type(err).__name__}: {err}")
+
+    def _handle_locked(self, items: list[_Item], now: float) -> None:
+        if not items:                       # a timer fell due
+            self._feed(ScriptLine(self._next(), now, "time"))
+            return
+        batch: _Item | None = None
+        for item in items + [_Item("flush")]:
+            if item.kind in ("percepts", "delta"):
+                batch = _merge(batch, item)
+                continue
+            if batch is not None:
+                self._feed(ScriptLine(self._next(), now, batch.kind, batch.facts, batch.remove))
+                batch = None
+            agent = self.replay.agent
+            if item.kind == "message":
+                self._feed(ScriptLine(self._next(), now, "message", message=item.message,
+                                      sender=item.sender))
+            elif item.kind == "start" and item.call is not None:
+                if item.name in agent.tasks:
+                    self.errors.append(f"start_task: a task named {item.name} exists already")
+                else:
+                    agent.start_task(item.name, item.call)
+                    self.replay.names[item.name] = term_text(item.call)
+            elif item.kind == "kill":
+                if item.name not in agent.tasks:
+                    self.errors.append(f"kill_task: no task named {item.name}")
+                else:
+                    from teleor.runtime.controls import send
+                    assert self.replay.robot is not None
+                    send(self.replay.robot, agent.kill_task(item.name))
+
+    def _feed(self, line: ScriptLine) -> None:
+        self.replay.feed(line)
+        self.rounds += 1
+
+    def _next(self) -> int:
+        self._line += 1
+        return self._line
+
+
+def _merge(batch: _Item | None, item: _Item) -> _Item:
+    """Two queued percept batches as one: a full set replaces what came before it."""
+    if batch is None or item.kind == "percepts":
+        return _Item(item.kind, list(item.facts), list(item.remove))
+    if batch.kind == "percepts":
+        facts = [f for f in batch.facts if f not in item.remove] + list(item.facts)
+        return _Item("percepts", facts)
+    removed = set(map(term_text, item.remove))
+    added = [f for f in batch.facts if term_text(f) not in removed] + list(item.facts)
+    return _Item("delta", added, [f for f in batch.remove if f not in item.facts] + item.remove)
