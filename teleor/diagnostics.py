@@ -102,6 +102,18 @@ ARITY_MISMATCH = register("arity-mismatch", "A known name used with the wrong nu
 DUPLICATE_DECLARATION = register("duplicate-declaration", "A name declared or defined twice", "names")
 MISSING_DECLARATION = register("missing-declaration", "A procedure without a type declaration", "names")
 SINGLETON_VARIABLE = register("singleton-variable", "A variable that occurs only once", "names")
+UNUSED_DEFINITION = register("unused-definition", "A relation, function, action or procedure nothing uses", "names")
+TYPE_MISMATCH = register("type-mismatch", "A value or variable used where its type cannot be", "types")
+UNBOUND_INPUT = register("unbound-input", "A `!` argument or an evaluated expression that may not be ground", "modes")
+UNBOUND_ACTION_VAR = register("unbound-action-var", "An action of a rule that may not be ground when the rule fires", "modes")
+RESOURCE_ESCAPE = register("resource-escape", "A resource used inside a task-atomic call that is not one of its resource parameters", "resources")
+ACTION_OUTSIDE_ATOMIC = register("action-outside-atomic", "A robot action between a task_start procedure and the first task-atomic call", "resources")
+MISSING_TASK_START = register("missing-task-start", "Resources or task-atomic procedures without any task_start procedure", "resources")
+ATOMIC_WITHOUT_GOAL = register("atomic-without-goal", "A task-atomic procedure whose first rule is not its goal with ()", "resources")
+NOT_UNIVERSAL = register("not-universal", "A belief state in which no rule of a procedure fires", "guards")
+DEAD_RULE = register("dead-rule", "A rule whose guard implies an earlier rule's guard: it never fires", "guards")
+NO_REGRESSION = register("no-regression", "A called procedure's goal does not bring about an earlier rule of its caller", "guards")
+INCONCLUSIVE = register("inconclusive", "A guard analysis query that ran out of time", "guards")
 
 
 @dataclass(frozen=True, slots=True)

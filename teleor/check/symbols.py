@@ -300,3 +300,65 @@ def check_names(prog: A.Program, file: str) -> list[Diagnostic]:
     diags.extend(uses.diags)
     diags.sort(key=lambda x: (x.span.line, x.span.column))
     return diags
+
+
+HOOKS: frozenset[Key] = frozenset({
+    ("handle_message", 2), ("handle_invalid_message", 2), ("resources_hook", 0),
+    ("post_process_percepts", 2), ("overlapping_resources", 2)})
+
+
+def _calls(node: Any, out: set[Key]) -> None:
+    """Every name/arity called or used as a term anywhere inside ``node``."""
+    stack = [node]
+    while stack:
+        x = stack.pop()
+        if isinstance(x, A.Call):
+            out.add((x.name, len(x.args)))
+            stack.extend(x.args)
+        elif isinstance(x, A.Atom):
+            out.add((x.name, 0))
+        elif isinstance(x, (tuple, list)):
+            stack.extend(x)
+        elif hasattr(x, "__dataclass_fields__"):
+            stack.extend(getattr(x, f) for f in x.__dataclass_fields__ if f != "span")
+
+
+def check_unused(prog: A.Program, file: str) -> list[Diagnostic]:
+    """Relations, functions, action rules and procedures that nothing else uses
+    (warnings).  Task_start procedures, hooks and percepts count as used."""
+    defined: dict[Key, tuple[str, Span]] = {}
+    used: set[Key] = set()
+    meta_start = False        # a task_start procedure takes a procedure call: any may be one
+    for it in prog.items:
+        if isinstance(it, A.Decl) and it.params is not None and it.kind == "tel_start":
+            used.add((it.name, len(it.params)))
+            meta_start |= any(isinstance(p.type, A.TypeName) and p.type.name in
+                              ("trcall", "tel_term") for p in it.params)
+    for it in prog.items:
+        if isinstance(it, A.Decl) and it.params is not None:
+            key = (it.name, len(it.params))
+            if it.kind in ("rel", "fun", "act", "tel", "tel_atomic"):
+                defined.setdefault(key, (it.kind, it.span))
+        elif isinstance(it, (A.RelRule, A.FunRule, A.ActRule, A.Procedure)):
+            key = _key(it.head)
+            kind = {A.RelRule: "rel", A.FunRule: "fun", A.ActRule: "act"}.get(type(it), "tel")
+            defined.setdefault(key, (kind, it.head.span))
+            body: set[Key] = set()
+            parts: list[Any] = ([it.commit, it.body] if isinstance(it, A.RelRule) else
+                                [it.guard, it.result] if isinstance(it, A.FunRule) else
+                                [it.guard, it.actions] if isinstance(it, A.ActRule) else
+                                [it.rules])
+            _calls(parts, body)
+            used |= body - {key}          # a definition does not use itself
+        elif isinstance(it, A.Directive):
+            _calls(it.actions, used)
+    words = {"rel": "relation", "fun": "function", "act": "action", "tel": "procedure",
+             "tel_atomic": "procedure"}
+    out = []
+    for key, (kind, span) in sorted(defined.items(), key=lambda kv: (kv[1][1].line, kv[0])):
+        if key in used or key in HOOKS or (meta_start and kind in ("tel", "tel_atomic")):
+            continue
+        out.append(Diagnostic.warning(
+            d.UNUSED_DEFINITION, span,
+            f"{words[kind]} `{key[0]}/{key[1]}` is defined but nothing uses it", file))
+    return out

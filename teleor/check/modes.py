@@ -1,0 +1,262 @@
+"""Modes: every `!` argument ground at its call, every evaluated expression ground, and
+every action of a rule ground when the rule fires.
+
+The analysis follows evaluation: conditions left to right, each binding what its modes
+say it binds.  A procedure's parameters are ground (calls are ground); a relation clause
+starts with its `!` head arguments; a function or action rule with all its arguments.
+Percepts and dynamic beliefs bind every argument; a declared relation binds its `?`
+arguments and needs its `!` arguments ground (its `??` arguments may stay unbound);
+`X = T` binds one side when the other is ground; comparisons, arithmetic and function
+calls need ground operands; ``not`` binds nothing.  Built-ins such as ``member(X, L)``,
+``length(L, N)`` and ``type(X, T)`` bind as they do at run time.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Iterable
+
+from teleor import diagnostics as d
+from teleor.check.symbols import BUILTIN_FUNCTIONS
+from teleor.check.types import expr_text, key_of
+from teleor.diagnostics import Diagnostic, Span
+from teleor.lang import ast as A
+
+Key = tuple[str, int]
+
+# built-in relations: (arguments that must be ground, arguments bound afterwards)
+BUILTIN_MODES: dict[Key, tuple[tuple[int, ...], tuple[int, ...]]] = {
+    ("type", 2): ((), (0,)), ("member", 2): ((1,), (0,)), ("length", 2): ((0,), (1,)),
+    ("reverse", 2): ((0,), (1,)), ("sort", 2): ((0,), (1,)), ("msort", 2): ((0,), (1,)),
+    ("sum", 2): ((0,), (1,)), ("last", 2): ((0,), (1,)), ("nth", 3): ((1,), (0, 2)),
+    ("append", 3): ((), (0, 1, 2)), ("true", 0): ((), ()), ("false", 0): ((), ()),
+}
+EVALUATED = (A.BinOp, A.Neg, A.GlobalRef)
+
+
+def variables(e: Any, out: list[A.Var] | None = None) -> list[A.Var]:
+    out = [] if out is None else out
+    stack = [e]
+    while stack:
+        x = stack.pop()
+        if isinstance(x, A.Var):
+            if x.name != "_":
+                out.append(x)
+        elif isinstance(x, A.Comprehension):
+            continue                     # its variables are its own
+        elif isinstance(x, (tuple, list)):
+            stack.extend(x)
+        elif hasattr(x, "__dataclass_fields__"):
+            stack.extend(getattr(x, f) for f in x.__dataclass_fields__ if f != "span")
+    return out
+
+
+class _Flow:
+    def __init__(self, checker: "_Modes", bound: set[str], where: str) -> None:
+        self.c = checker
+        self.bound = set(bound)
+        self.where = where
+
+    def unbound(self, e: Any) -> list[A.Var]:
+        return [v for v in variables(e) if v.name not in self.bound]
+
+    def evaluated(self, e: Any) -> None:
+        """Arithmetic and function calls inside ``e`` need ground operands."""
+        stack = [e]
+        while stack:
+            x = stack.pop()
+            if isinstance(x, EVALUATED) or (isinstance(x, A.Call) and (
+                    key_of(x) in BUILTIN_FUNCTIONS or key_of(x) in self.c.functions)):
+                free = self.unbound(x)
+                if free:
+                    self.c.report(d.UNBOUND_INPUT, free[0].span,
+                                  f"`{expr_text(x) if not isinstance(x, A.BinOp) else 'the arithmetic'}`"
+                                  f" is evaluated here, but `{free[0].name}` may be unbound "
+                                  f"({self.where})")
+                continue
+            if isinstance(x, A.Call):
+                stack.extend(x.args)
+            elif isinstance(x, A.ListExpr):
+                stack.extend(x.items)
+                if x.tail is not None:
+                    stack.append(x.tail)
+            elif isinstance(x, A.TupleExpr):
+                stack.extend(x.items)
+
+    def need(self, e: Any, why: str) -> None:
+        for v in self.unbound(e):
+            self.c.report(d.UNBOUND_INPUT, v.span,
+                          f"`{v.name}` may be unbound here, but {why} ({self.where})")
+            return
+
+    def bind(self, e: Any) -> None:
+        self.bound |= {v.name for v in variables(e)}
+
+    def cond(self, c: Any) -> None:
+        if isinstance(c, A.Conj):
+            for item in c.items:
+                self.cond(item)
+        elif isinstance(c, (A.Not, A.NotExists)):
+            inner = _Flow(self.c, self.bound, self.where)
+            inner.cond(c.cond)
+        elif isinstance(c, A.Once):
+            self.cond(c.cond)
+        elif isinstance(c, A.Forall):
+            inner = _Flow(self.c, self.bound, self.where)
+            inner.cond(c.cond)
+            inner.cond(c.then)
+        elif isinstance(c, A.Call) and c.name in ("not", "once") and len(c.args) == 1:
+            if c.name == "not":
+                _Flow(self.c, self.bound, self.where).cond(c.args[0])
+            else:
+                self.cond(c.args[0])
+        elif isinstance(c, A.Compare):
+            self.compare(c)
+        elif isinstance(c, (A.Call, A.Atom)):
+            self.call(c)
+        elif isinstance(c, A.Var):
+            self.need(c, "a variable used as a condition must be bound to one")
+
+    def compare(self, c: A.Compare) -> None:
+        self.evaluated(c.left)
+        self.evaluated(c.right)
+        if c.op == "=":
+            if not self.unbound(c.left):
+                self.bind(c.right)
+            elif not self.unbound(c.right):
+                self.bind(c.left)
+            # two unbound sides: they are made equal, and neither is ground yet
+            return
+        self.need(c.left, f"`{c.op}` compares ground values")
+        self.need(c.right, f"`{c.op}` compares ground values")
+
+    def call(self, c: A.Call | A.Atom) -> None:
+        args = c.args if isinstance(c, A.Call) else ()
+        for a in args:
+            self.evaluated(a)
+        key = key_of(c)
+        decl = self.c.decls.get(key)
+        if key in BUILTIN_MODES and decl is None:
+            ins, outs = BUILTIN_MODES[key]
+            if key == ("append", 3):
+                if self.unbound(args[0]) or self.unbound(args[1]):
+                    self.need(args[2], "append/3 needs its first two or its last "
+                                       "argument ground")
+                self.bind(args)
+                return
+            for i in ins:
+                self.need(args[i], f"argument {i + 1} of {c.name}/{len(args)} must be ground")
+            for i in outs:
+                self.bind(args[i])
+            return
+        if decl is None or decl.params is None or decl.kind in ("percept", "dyn"):
+            self.bind(args)               # facts, coordination facts, undeclared relations
+            return
+        for i, (a, p) in enumerate(zip(args, decl.params)):
+            if p.mode == "!":
+                self.need(a, f"argument {i + 1} of {c.name}/{len(args)} has mode `!` "
+                             "(it must be ground)")
+        for a, p in zip(args, decl.params):
+            if p.mode == "?":
+                self.bind(a)
+
+    def actions(self, items: Iterable[Any], rule: str) -> None:
+        for x in items:
+            self.evaluated(x)
+            free = self.unbound(x)
+            if free:
+                v = free[0]
+                self.c.report(d.UNBOUND_ACTION_VAR, v.span,
+                              f"`{v.name}` in `{expr_text(x)}` may be unbound when {rule} "
+                              f"fires: its guard does not bind it")
+
+    def qulog(self, acts: Iterable[Any], rule: str) -> None:
+        for a in acts:
+            if isinstance(a, A.ForallAct):
+                inner = _Flow(self.c, self.bound, self.where)
+                inner.cond(a.cond)
+                inner.qulog(a.actions, rule)
+            elif isinstance(a, A.Send):
+                self.actions([a.message, a.to], rule)
+            elif isinstance(a, A.GlobalUpdate):
+                self.actions([a.value], rule)
+            elif isinstance(a, A.Call) and a.name == "start_task" and len(a.args) == 3:
+                self.actions([a.args[0], a.args[2]], rule)   # the name may be an output
+            else:
+                self.actions([a], rule)
+
+
+class _Modes:
+    def __init__(self, prog: A.Program, file: str) -> None:
+        self.file = file
+        self.diags: list[Diagnostic] = []
+        self.decls: dict[Key, A.Decl] = {}
+        self.functions: set[Key] = set()
+        for it in prog.items:
+            if isinstance(it, A.Decl) and it.params is not None:
+                self.decls.setdefault((it.name, len(it.params)), it)
+                if it.kind == "fun":
+                    self.functions.add((it.name, len(it.params)))
+            elif isinstance(it, A.FunRule):
+                self.functions.add(key_of(it.head))
+        self._seen: set[tuple[int, int, str]] = set()
+
+    def report(self, code: d.ErrorCode, span: Span, msg: str) -> None:
+        key = (span.line, span.column, code.code)
+        if key not in self._seen:
+            self._seen.add(key)
+            self.diags.append(Diagnostic.error(code, span, msg, self.file))
+
+
+def _head_inputs(head: A.Call | A.Atom, decl: A.Decl | None) -> set[str]:
+    args = head.args if isinstance(head, A.Call) else ()
+    if decl is None or decl.params is None:
+        return set()
+    return {v.name for a, p in zip(args, decl.params) if p.mode == "!" for v in variables(a)}
+
+
+def check_modes(prog: A.Program, file: str) -> list[Diagnostic]:
+    m = _Modes(prog, file)
+    for it in prog.items:
+        if isinstance(it, A.RelRule):
+            name = f"{it.head.name}/{len(it.head.args) if isinstance(it.head, A.Call) else 0}"
+            f = _Flow(m, _head_inputs(it.head, m.decls.get(key_of(it.head))),
+                      f"in a clause of {name}")
+            for c in (it.commit, it.body):
+                if c is not None:
+                    f.cond(c)
+        elif isinstance(it, A.FunRule):
+            f = _Flow(m, {v.name for v in variables(it.head)}, f"in {it.head.name}")
+            if it.guard is not None:
+                f.cond(it.guard)
+            f.evaluated(it.result)
+            free = f.unbound(it.result)
+            if free:
+                m.report(d.UNBOUND_INPUT, free[0].span,
+                         f"`{free[0].name}` in the result of {it.head.name} may be unbound")
+        elif isinstance(it, A.ActRule):
+            f = _Flow(m, {v.name for v in variables(it.head)}, f"in action rule {it.head.name}")
+            if it.guard is not None:
+                f.cond(it.guard)
+            f.qulog(it.actions, f"action rule {it.head.name}")
+        elif isinstance(it, A.Procedure):
+            params = {v.name for v in variables(it.head)}
+            for i, rule in enumerate(it.rules, start=1):
+                label = f"rule {i} of {it.head.name}"
+                f = _Flow(m, params, label)
+                f.cond(rule.guard)
+                for inh in (rule.while_, rule.until, rule.commit_while):
+                    if inh is not None and inh.cond is not None:
+                        _Flow(m, f.bound, f"{label}'s inhibition").cond(inh.cond)
+                rhs = rule.rhs
+                if isinstance(rhs, A.Actions):
+                    f.actions(rhs.items, label)
+                elif isinstance(rhs, A.TimedSeq):
+                    for step in rhs.steps:
+                        f.actions(step.actions, label)
+                        if step.time is not None:
+                            f.actions([step.time], label)
+                else:
+                    f.actions(rhs.actions, label)
+                    f.actions([rhs.wait, rhs.repeat], label)
+                f.qulog(rule.aux, label)
+    return m.diags

@@ -1,0 +1,167 @@
+"""Multi-task constraints (LANGUAGE.md section 6): what makes the arbiter's guarantees hold.
+
+* The resources of a ``task_atomic`` procedure are its parameters of resource type.  Every
+  resource argument of every robot action, and of every nested task-atomic call, reachable
+  from it (through calls of ordinary procedures, following each argument from caller to
+  callee, and through ``X = Param`` equalities of guards) must be one of those parameters:
+  otherwise the task would use a resource it did not acquire (``resource-escape``).
+* Between a ``task_start`` procedure and the first task-atomic call of any call chain there
+  is no robot action or timed sequence (``action-outside-atomic``): everything a task does
+  with the robot happens inside an atomic call.
+* A resource declaration or a ``task_atomic`` procedure without any ``task_start``
+  procedure is an error (``missing-task-start``).
+* The first rule of a task-atomic procedure should be its goal with ``()``
+  (``atomic-without-goal``, a warning): the agent decides entry by that goal.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from teleor import diagnostics as d
+from teleor.check.types import Types, expr_text, key_of
+from teleor.diagnostics import Diagnostic
+from teleor.lang import ast as A
+
+Key = tuple[str, int]
+
+
+def _rhs_items(rule: A.TRRule) -> list[Any]:
+    rhs = rule.rhs
+    if isinstance(rhs, A.Actions):
+        return list(rhs.items)
+    if isinstance(rhs, A.TimedSeq):
+        return [a for s in rhs.steps for a in s.actions]
+    return list(rhs.actions)
+
+
+def _aliases(cond: Any, allowed: set[str]) -> set[str]:
+    """Variables a guard makes equal to an allowed one (``X = Arm``)."""
+    out = set(allowed)
+    changed = True
+    atoms = [x for x in A.condition_atoms(cond) if isinstance(x, A.Compare) and x.op == "="]
+    while changed:
+        changed = False
+        for x in atoms:
+            if isinstance(x.left, A.Var) and isinstance(x.right, A.Var):
+                for a, b in ((x.left.name, x.right.name), (x.right.name, x.left.name)):
+                    if a in out and b not in out:
+                        out.add(b)
+                        changed = True
+    return out
+
+
+def check_resources(prog: A.Program, file: str) -> list[Diagnostic]:
+    types = Types.of(prog)
+    diags: list[Diagnostic] = []
+    procs: dict[Key, A.Procedure] = {key_of(p.head): p for p in prog.items
+                                     if isinstance(p, A.Procedure)}
+    decls = {k: v for k, v in types.decls.items()}
+    atomic = {k for k, v in decls.items() if v.kind == "tel_atomic"}
+    starts = {k for k, v in decls.items() if v.kind == "tel_start"}
+    robot = {k for k, v in decls.items() if v.kind in ("durative", "discrete")}
+    resource_def = next((it for it in prog.items if isinstance(it, A.TypeDef)
+                         and it.name == "resource"), None)
+
+    if (atomic or resource_def is not None) and not starts:
+        where = resource_def.span if resource_def is not None else decls[sorted(atomic)[0]].span
+        what = "a resource declaration" if resource_def is not None else "task_atomic procedures"
+        diags.append(Diagnostic.error(
+            d.MISSING_TASK_START, where,
+            f"the program has {what} but no task_start procedure: tasks are started by "
+            "calls of task_start procedures, and only they take part in resource arbitration",
+            file))
+
+    for key in sorted(atomic):
+        p = procs.get(key)
+        if p is None or not p.rules:
+            continue
+        first = p.rules[0]
+        if not (isinstance(first.rhs, A.Actions) and not first.rhs.items):
+            diags.append(Diagnostic.warning(
+                d.ATOMIC_WITHOUT_GOAL, first.span,
+                f"the first rule of task-atomic `{key[0]}` should be its goal, with action "
+                "`()`: the agent enters the call only while that goal does not hold", file))
+
+    # -- robot actions between task_start and the first atomic call
+    if atomic or resource_def is not None:
+        for start in sorted(starts):
+            seen: set[Key] = set()
+            stack: list[tuple[Key, list[str]]] = [(start, [start[0]])]
+            while stack:
+                k, path = stack.pop()
+                if k in seen or k not in procs:
+                    continue
+                seen.add(k)
+                for rule in procs[k].rules:
+                    for x in _rhs_items(rule):
+                        if not isinstance(x, (A.Call, A.Atom)):
+                            continue
+                        xk = key_of(x)
+                        if xk in robot:
+                            via = " > ".join(path)
+                            diags.append(Diagnostic.error(
+                                d.ACTION_OUTSIDE_ATOMIC, x.span,
+                                f"robot action `{expr_text(x)}` runs outside any task-atomic "
+                                f"call: task_start `{start[0]}` reaches it through {via} "
+                                "without entering one, so no resource guards it", file))
+                        elif xk in procs and xk not in atomic:
+                            stack.append((xk, path + [xk[0]]))
+                    if isinstance(rule.rhs, A.TimedSeq) and not any(
+                            isinstance(a, (A.Call, A.Atom)) and key_of(a) in robot
+                            for a in _rhs_items(rule)):
+                        diags.append(Diagnostic.error(
+                            d.ACTION_OUTSIDE_ATOMIC, rule.rhs.span,
+                            f"a timed sequence runs outside any task-atomic call (reached "
+                            f"from task_start `{start[0]}` through {' > '.join(path)})", file))
+
+    # -- resources used inside atomic calls
+    for key in sorted(atomic):
+        decl = decls[key]
+        p = procs.get(key)
+        if p is None or decl.params is None or not isinstance(p.head, A.Call):
+            continue
+        allowed0 = {a.name for a, t in zip(p.head.args, decl.params)
+                    if isinstance(a, A.Var) and types.is_resource(t.type)}
+        names = ", ".join(sorted(allowed0)) or "none"
+        seen2: set[tuple[Key, frozenset[str]]] = set()
+        work: list[tuple[A.Procedure, frozenset[str], list[str]]] = [
+            (p, frozenset(allowed0), [key[0]])]
+        while work:
+            proc, allowed, path = work.pop()
+            pk = key_of(proc.head)
+            if (pk, allowed) in seen2:
+                continue
+            seen2.add((pk, allowed))
+            for rule in proc.rules:
+                ok = _aliases(rule.guard, set(allowed))
+                for x in _rhs_items(rule):
+                    if not isinstance(x, A.Call):
+                        continue
+                    xk = key_of(x)
+                    xdecl = decls.get(xk)
+                    if xdecl is None or xdecl.params is None:
+                        continue
+                    if xk in robot or (xk in atomic and xk != pk):
+                        for i, (a, t) in enumerate(zip(x.args, xdecl.params)):
+                            if not types.is_resource(t.type):
+                                continue
+                            if isinstance(a, A.Var) and a.name in ok:
+                                continue
+                            what = "robot action" if xk in robot else "task-atomic call"
+                            via = "" if len(path) == 1 else f" (reached through {' > '.join(path)})"
+                            diags.append(Diagnostic.error(
+                                d.RESOURCE_ESCAPE, a.span,
+                                f"`{expr_text(a)}`, argument {i + 1} of {what} "
+                                f"`{expr_text(x)}`, is a resource that task-atomic "
+                                f"`{key[0]}` did not acquire: its resources are its "
+                                f"parameters {names}{via}", file))
+                    elif xk in procs:
+                        callee = procs[xk]
+                        if isinstance(callee.head, A.Call):
+                            passed = frozenset(
+                                h.name for h, a in zip(callee.head.args, x.args)
+                                if isinstance(h, A.Var) and isinstance(a, A.Var)
+                                and a.name in ok)
+                            work.append((callee, passed, path + [xk[0]]))
+    return diags

@@ -1,0 +1,444 @@
+"""Types: the type lattice of LANGUAGE.md sections 2-3, and every argument checked.
+
+A type denotes a set of values, kept as a set of *shapes*: single values (``('i', 3)``,
+``('a', 'arm1')``, ``('s', "text")``), integer ranges, the base kinds ``nat`` < ``int`` <
+``num`` (ints and floats), ``atom``, ``string``, lists of a type, constructor terms and
+tuples of types, and ``term`` (anything).  Enumerations and unions are unions of shapes,
+so ``loc ::= table | block`` is the table atoms and the range ``1..10``.  Two types are
+compatible when their meet (the intersection) is not empty.
+
+Each rule is checked on its own: a variable starts with the type of the procedure or
+relation head position it fills, and every use narrows it -- each argument of a percept,
+relation, function, robot action, procedure call, belief update or ``type(X, T)`` test.
+A use whose type has nothing in common with what the variable already is, or a constant
+that is not of the type its position asks for, is a ``type-mismatch`` naming both.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Iterable
+
+from teleor import diagnostics as d
+from teleor.diagnostics import Diagnostic, Span
+from teleor.check.symbols import BUILTIN_FUNCTIONS
+from teleor.lang import ast as A
+
+Shape = tuple[Any, ...]
+Shapes = frozenset[Shape]
+
+ANY: Shape = ("any",)
+INT: Shape = ("int",)
+NAT: Shape = ("nat",)
+FLOAT: Shape = ("float",)
+ATOM: Shape = ("atom",)
+STRING: Shape = ("string",)
+NUM: Shapes = frozenset({INT, FLOAT})
+TOP: Shapes = frozenset({ANY})
+EMPTY: Shapes = frozenset()
+
+Key = tuple[str, int]
+
+
+def _int_in(n: int, s: Shape) -> bool:
+    if s == INT:
+        return True
+    if s == NAT:
+        return n >= 0
+    if s[0] == "range":
+        return bool(s[1] <= n <= s[2])
+    return s == ("i", n)
+
+
+def _meet1(x: Shape, y: Shape) -> Shapes:
+    if x == ANY:
+        return frozenset({y})
+    if y == ANY or x == y:
+        return frozenset({x})
+    kx, ky = x[0], y[0]
+    if kx == "i":
+        return frozenset({x}) if _int_in(x[1], y) else EMPTY
+    if ky == "i":
+        return frozenset({y}) if _int_in(y[1], x) else EMPTY
+    ints = {"int": (-10**18, 10**18), "nat": (0, 10**18)}
+    if kx in ("int", "nat", "range") and ky in ("int", "nat", "range"):
+        lo1, hi1 = ints[kx] if kx in ints else (x[1], x[2])
+        lo2, hi2 = ints[ky] if ky in ints else (y[1], y[2])
+        lo, hi = max(lo1, lo2), min(hi1, hi2)
+        if lo > hi:
+            return EMPTY
+        if (lo, hi) == (-10**18, 10**18):
+            return frozenset({INT})
+        if (lo, hi) == (0, 10**18):
+            return frozenset({NAT})
+        return frozenset({("range", lo, hi)})
+    if kx == "a" and y == ATOM or ky == "a" and x == ATOM:
+        return frozenset({x if kx == "a" else y})
+    if kx == "s" and y == STRING or ky == "s" and x == STRING:
+        return frozenset({x if kx == "s" else y})
+    if kx == ky == "list":
+        return frozenset({("list", meet(x[1], y[1]))})
+    if kx == ky == "struct" and x[1] == y[1] and len(x[2]) == len(y[2]):
+        parts = tuple(meet(a, b) for a, b in zip(x[2], y[2]))
+        return EMPTY if any(not p for p in parts) else frozenset({("struct", x[1], parts)})
+    if kx == ky == "tuple" and len(x[1]) == len(y[1]):
+        parts = tuple(meet(a, b) for a, b in zip(x[1], y[1]))
+        return EMPTY if any(not p for p in parts) else frozenset({("tuple", parts)})
+    return EMPTY
+
+
+def meet(a: Shapes, b: Shapes) -> Shapes:
+    if a == TOP:
+        return b
+    if b == TOP:
+        return a
+    out: set[Shape] = set()
+    for x in a:
+        for y in b:
+            out |= _meet1(x, y)
+    return frozenset(out)
+
+
+@dataclass
+class Types:
+    """The program's types: definitions, declarations, and the resource types."""
+
+    defs: dict[str, A.TypeDef] = field(default_factory=dict)
+    decls: dict[Key, A.Decl] = field(default_factory=dict)
+    resource_types: set[str] = field(default_factory=set)
+    _cache: dict[str, Shapes] = field(default_factory=dict)
+
+    @staticmethod
+    def of(prog: A.Program) -> "Types":
+        t = Types()
+        for it in prog.items:
+            if isinstance(it, A.TypeDef):
+                if it.name == "resource" and isinstance(it.body, A.Alternatives):
+                    t.resource_types |= {x.name for x in it.body.items
+                                         if isinstance(x, A.TypeName)}
+                else:
+                    t.defs[it.name] = it
+            elif isinstance(it, A.Decl) and it.params is not None:
+                t.decls.setdefault((it.name, len(it.params)), it)
+        return t
+
+    def expand(self, t: A.TypeExpr, depth: int = 0) -> Shapes:
+        if depth > 40:
+            return TOP
+        if isinstance(t, A.TypeName):
+            return self.named(t.name, depth)
+        if isinstance(t, A.TypeApp):
+            if t.name == "list" and len(t.args) == 1:
+                return frozenset({("list", self.expand(t.args[0], depth + 1))})
+            return frozenset({("struct", t.name, tuple(self.expand(a, depth + 1)
+                                                       for a in t.args))})
+        if isinstance(t, A.TupleType):
+            return frozenset({("tuple", tuple(self.expand(a, depth + 1) for a in t.items))})
+        return TOP
+
+    def named(self, name: str, depth: int = 0) -> Shapes:
+        if name in self._cache:
+            return self._cache[name]
+        if name == "resource":
+            return self._resources(depth)
+        base = {"nat": frozenset({NAT}), "int": frozenset({INT}), "num": NUM,
+                "atom": frozenset({ATOM}), "string": frozenset({STRING}),
+                "bool": frozenset({("a", "true"), ("a", "false")}),
+                "list": frozenset({("list", TOP)})}
+        if name in base:
+            return base[name]
+        td = self.defs.get(name)
+        if td is None:
+            # term, trcall, handles, ...: anything; in an enumeration, an atom constant
+            return TOP if name in ("term", "trcall", "tel_term", "pedro_handle",
+                                   "agent_handle") else frozenset({("a", name)})
+        self._cache[name] = TOP          # a cycle reads as anything
+        if isinstance(td.body, A.Range):
+            out: Shapes = frozenset({("range", td.body.lo, td.body.hi)})
+        else:
+            acc: set[Shape] = set()
+            for alt in td.body.items:
+                acc |= self.expand(alt, depth + 1)
+            out = frozenset(acc)
+        self._cache[name] = out
+        return out
+
+    def _resources(self, depth: int) -> Shapes:
+        acc: set[Shape] = set()
+        for r in self.resource_types:
+            acc |= self.named(r, depth + 1)
+        return frozenset(acc) if acc else TOP
+
+    def is_resource(self, t: A.TypeExpr) -> bool:
+        """Is every value of ``t`` a resource (``t`` a resource type or a subtype of one)?"""
+        if not self.resource_types:
+            return False
+        s = self.expand(t)
+        res = self._resources(0)
+        return s != TOP and bool(s) and meet(s, res) == s
+
+
+def art(text: str) -> str:
+    """``a block``, ``an arm``."""
+    return ("an " if text[:1] in "aeiou" else "a ") + text
+
+
+def type_text(t: A.TypeExpr) -> str:
+    if isinstance(t, A.TypeName):
+        return t.name
+    if isinstance(t, A.TypeApp):
+        if t.name == "list" and len(t.args) == 1:
+            return f"[{type_text(t.args[0])}]"
+        return f"{t.name}({', '.join(type_text(a) for a in t.args)})"
+    if isinstance(t, A.TupleType):
+        return "(" + ", ".join(type_text(a) for a in t.items) + ")"
+    return "?"
+
+
+def expr_text(e: Any) -> str:
+    if isinstance(e, A.Var):
+        return e.name
+    if isinstance(e, A.Atom):
+        return e.name
+    if isinstance(e, A.Num):
+        return str(e.value)
+    if isinstance(e, A.Str):
+        return repr(e.value)
+    if isinstance(e, A.Call):
+        return f"{e.name}({', '.join(expr_text(a) for a in e.args)})"
+    if isinstance(e, A.ListExpr):
+        inner = ", ".join(expr_text(a) for a in e.items)
+        return f"[{inner}{', ..' + expr_text(e.tail) if e.tail is not None else ''}]"
+    return "..."
+
+
+def key_of(node: A.Call | A.Atom) -> Key:
+    return (node.name, len(node.args)) if isinstance(node, A.Call) else (node.name, 0)
+
+
+def args_of(node: Any) -> tuple[Any, ...]:
+    return node.args if isinstance(node, A.Call) else ()
+
+
+class _Rule:
+    """The variable types of one rule, narrowed use by use."""
+
+    def __init__(self, checker: "_Checker", where: str) -> None:
+        self.c = checker
+        self.where = where
+        self.env: dict[str, Shapes] = {}
+        self.first: dict[str, str] = {}
+
+    def arg(self, e: Any, t: Shapes, what: str, span: Span) -> None:
+        """Expression ``e`` fills a position of type ``t`` (described by ``what``)."""
+        if t == TOP:
+            self.walk(e)
+            return
+        if isinstance(e, A.Var):
+            if e.name == "_":
+                return
+            old = self.env.get(e.name, TOP)
+            new = meet(old, t)
+            if not new:
+                self.c.error(e.span, f"`{e.name}` cannot be {what}: it is "
+                             f"{self.first.get(e.name, 'something else')}, and no value is both")
+                return
+            self.env[e.name] = new
+            self.first.setdefault(e.name, what)
+            return
+        if isinstance(e, (A.Num, A.Atom, A.Str)):
+            v: Shape = (("i", e.value) if isinstance(e, A.Num) and isinstance(e.value, int)
+                        else FLOAT if isinstance(e, A.Num) else ("a", e.name)
+                        if isinstance(e, A.Atom) else ("s", e.value))
+            if not meet(frozenset({v}), t):
+                self.c.error(e.span, f"`{expr_text(e)}` is not {what}")
+            return
+        if isinstance(e, A.ListExpr):
+            inner = [s[1] for s in t if s[0] == "list"] + ([TOP] if ANY in t else [])
+            if not inner:
+                self.c.error(e.span, f"a list cannot be {what}")
+                return
+            elem: Shapes = frozenset().union(*inner)
+            for item in e.items:
+                self.arg(item, elem, f"an element of {what}", span)
+            if e.tail is not None:
+                self.arg(e.tail, frozenset({("list", elem)}), what, span)
+            return
+        if isinstance(e, (A.BinOp, A.Neg)):
+            if not meet(NUM, t):
+                self.c.error(e.span, f"`{expr_text(e)}` is a number, not {what}")
+            for x in ((e.left, e.right) if isinstance(e, A.BinOp) else (e.operand,)):
+                self.arg(x, NUM, "a number (an arithmetic operand)", span)
+            return
+        if isinstance(e, A.Call) and key_of(e) in BUILTIN_FUNCTIONS and \
+                key_of(e) not in self.c.types.decls:
+            if not meet(NUM, t):
+                self.c.error(e.span, f"`{e.name}` returns a number, not {what}")
+            for a in e.args:
+                self.arg(a, NUM, f"a number (an argument of {e.name})", span)
+            return
+        if isinstance(e, A.Call):
+            fdecl = self.c.types.decls.get(key_of(e))
+            if fdecl is not None and fdecl.kind == "fun" and fdecl.result is not None:
+                res = self.c.types.expand(fdecl.result)
+                if not meet(res, t):
+                    self.c.error(e.span, f"`{e.name}` returns {type_text(fdecl.result)}, "
+                                 f"not {what}")
+                self.call_args(e, fdecl)
+                return
+            structs = [s for s in t if s[0] == "struct" and s[1] == e.name
+                       and len(s[2]) == len(e.args)]
+            if structs:
+                for i, a in enumerate(e.args):
+                    part: Shapes = frozenset().union(*(s[2][i] for s in structs))
+                    self.arg(a, part, f"argument {i + 1} of constructor {e.name}", span)
+                return
+            if ANY not in t:
+                self.c.error(e.span, f"`{expr_text(e)}` is not {what}")
+            self.walk(e)
+            return
+        if isinstance(e, A.TupleExpr):
+            tuples = [s for s in t if s[0] == "tuple" and len(s[1]) == len(e.items)]
+            if not tuples and ANY not in t:
+                self.c.error(e.span, f"a tuple of {len(e.items)} cannot be {what}")
+                return
+            for i, a in enumerate(e.items):
+                part = (frozenset().union(*(s[1][i] for s in tuples)) if tuples else TOP)
+                self.arg(a, part, f"item {i + 1} of a tuple", span)
+            return
+        self.walk(e)
+
+    def walk(self, e: Any) -> None:
+        """Check the typed calls inside an untyped position."""
+        if isinstance(e, A.Call):
+            decl = self.c.types.decls.get(key_of(e))
+            if decl is not None and decl.kind == "fun":
+                self.call_args(e, decl)
+            else:
+                for a in e.args:
+                    self.walk(a)
+        elif isinstance(e, A.ListExpr):
+            for a in e.items:
+                self.walk(a)
+            if e.tail is not None:
+                self.walk(e.tail)
+        elif isinstance(e, (A.BinOp, A.Neg)):
+            self.arg(e, NUM, "a number", e.span)
+
+    def call_args(self, node: A.Call | A.Atom, decl: A.Decl | None) -> None:
+        args = args_of(node)
+        if decl is None or decl.params is None or len(decl.params) != len(args):
+            for a in args:
+                self.walk(a)
+            return
+        for i, (a, p) in enumerate(zip(args, decl.params)):
+            self.arg(a, self.c.types.expand(p.type), f"{art(type_text(p.type))} (argument "
+                     f"{i + 1} of {node.name}/{len(args)})", node.span)
+
+    def cond(self, cond: Any) -> None:
+        for x in A.condition_atoms(cond):
+            if isinstance(x, A.Compare):
+                if x.op in ("=", "==", "\\=", "\\=="):
+                    if isinstance(x.left, A.Var) and x.left.name in self.env:
+                        self.arg(x.right, self.env[x.left.name], f"what `{x.left.name}` is",
+                                 x.span)
+                    elif isinstance(x.right, A.Var) and x.right.name in self.env:
+                        self.arg(x.left, self.env[x.right.name], f"what `{x.right.name}` is",
+                                 x.span)
+                    else:
+                        self.walk(x.left)
+                        self.walk(x.right)
+                elif x.op in ("<", ">", "=<", ">=", "<=", "=:=", "=\\="):
+                    for side in (x.left, x.right):
+                        self.arg(side, NUM, f"a number (compared with {x.op})", x.span)
+                else:
+                    self.walk(x.left)
+                    self.walk(x.right)
+            elif isinstance(x, A.Call) and x.name == "type" and len(x.args) == 2 \
+                    and isinstance(x.args[1], A.Atom) and (
+                        x.args[1].name in self.c.types.defs or x.args[1].name in (
+                            "nat", "int", "num", "atom", "string")):
+                self.arg(x.args[0], self.c.types.named(x.args[1].name),
+                         f"{art(x.args[1].name)} (type/2)", x.span)
+            elif isinstance(x, (A.Call, A.Atom)):
+                self.call_args(x, self.c.types.decls.get(key_of(x)))
+
+    def head(self, head: A.Call | A.Atom, decl: A.Decl | None) -> None:
+        self.call_args(head, decl)
+
+
+class _Checker:
+    def __init__(self, prog: A.Program, file: str) -> None:
+        self.types = Types.of(prog)
+        self.file = file
+        self.diags: list[Diagnostic] = []
+
+    def error(self, span: Span, msg: str) -> None:
+        self.diags.append(Diagnostic.error(d.TYPE_MISMATCH, span, msg, self.file))
+
+    def actions(self, r: _Rule, items: Iterable[Any]) -> None:
+        for x in items:
+            if isinstance(x, (A.Call, A.Atom)):
+                r.call_args(x, self.types.decls.get(key_of(x)))
+
+    def qulog(self, r: _Rule, acts: Iterable[Any]) -> None:
+        for a in acts:
+            if isinstance(a, A.Call) and a.name in ("remember", "forget") and len(a.args) == 1 \
+                    and isinstance(a.args[0], A.ListExpr):
+                for fact in a.args[0].items:
+                    if isinstance(fact, (A.Call, A.Atom)):
+                        r.call_args(fact, self.types.decls.get(key_of(fact)))
+            elif isinstance(a, A.GlobalUpdate):
+                r.arg(a.value, NUM, f"a number (the new value of ${a.name})", a.span)
+            elif isinstance(a, A.ForallAct):
+                r.cond(a.cond)
+                self.qulog(r, a.actions)
+            elif isinstance(a, A.Send):
+                r.walk(a.message)
+            elif isinstance(a, (A.Call, A.Atom)):
+                r.call_args(a, self.types.decls.get(key_of(a)))
+
+
+def check_types(prog: A.Program, file: str) -> list[Diagnostic]:
+    c = _Checker(prog, file)
+    for it in prog.items:
+        if isinstance(it, A.RelRule):
+            r = _Rule(c, "clause")
+            r.head(it.head, c.types.decls.get(key_of(it.head)))
+            for cond in (it.commit, it.body):
+                if cond is not None:
+                    r.cond(cond)
+        elif isinstance(it, A.FunRule):
+            r = _Rule(c, "function")
+            decl = c.types.decls.get(key_of(it.head))
+            r.head(it.head, decl)
+            if it.guard is not None:
+                r.cond(it.guard)
+            if decl is not None and decl.result is not None:
+                r.arg(it.result, c.types.expand(decl.result),
+                      f"{art(type_text(decl.result))} (the result of {it.head.name})", it.span)
+        elif isinstance(it, A.ActRule):
+            r = _Rule(c, "action rule")
+            r.head(it.head, c.types.decls.get(key_of(it.head)))
+            if it.guard is not None:
+                r.cond(it.guard)
+            c.qulog(r, it.actions)
+        elif isinstance(it, A.Procedure):
+            decl = c.types.decls.get(key_of(it.head))
+            for rule in it.rules:
+                r = _Rule(c, "rule")
+                r.head(it.head, decl)
+                r.cond(rule.guard)
+                for inh in (rule.while_, rule.until, rule.commit_while):
+                    if inh is not None and inh.cond is not None:
+                        r.cond(inh.cond)
+                rhs = rule.rhs
+                if isinstance(rhs, A.Actions):
+                    c.actions(r, rhs.items)
+                elif isinstance(rhs, A.TimedSeq):
+                    for step in rhs.steps:
+                        c.actions(r, step.actions)
+                else:
+                    c.actions(r, rhs.actions)
+                c.qulog(r, rule.aux)
+    return c.diags
