@@ -282,27 +282,48 @@ def cmd_conform(args: argparse.Namespace) -> int:
 
 
 def cmd_check(args: argparse.Namespace) -> int:
-    from teleor.check.symbols import check_names
+    import time
+
+    from teleor.check import check_program
 
     status = 0
     report = []
     for path in args.files:
+        t0 = time.perf_counter()
         result = parser.parse_file(path)
         diags = list(result.diagnostics)
+        checked = None
         if result.ok:
-            diags += check_names(result.program, path)
+            checked = check_program(result.program, path, z3=not args.no_z3,
+                                    timeout_ms=args.z3_timeout)
+            diags += checked.diagnostics
         errors = [x for x in diags if x.is_error]
         warnings = [x for x in diags if not x.is_error]
         if errors or (args.strict and warnings):
             status = 1
+        guards = checked.guards if checked is not None else None
         if args.format == "json":
-            report.append({"file": path, "errors": len(errors), "warnings": len(warnings),
-                           "diagnostics": [x.to_json() for x in diags]})
+            entry: dict[str, object] = {
+                "file": path, "errors": len(errors), "warnings": len(warnings),
+                "diagnostics": [x.to_json() for x in diags]}
+            if guards is not None:
+                entry["guards"] = {"analysed": guards.analysed,
+                                   "skipped": guards.skipped,
+                                   "queries": guards.queries}
+            report.append(entry)
             continue
         _emit(diags, result.source, sys.stdout)
+        if guards is not None:
+            g = guards
+            print(f"{path}: guards of {len(g.analysed)} procedure"
+                  f"{'s' if len(g.analysed) != 1 else ''} analysed with Z3 ({g.queries} queries)")
+            for name, why in g.skipped.items():
+                print(f"{path}: guards of {name} not analysed: {why}")
+        elif checked is not None and checked.z3_skipped:
+            print(f"{path}: guards not analysed ({checked.z3_skipped})")
         print(f"{path}  {'ok' if not errors else 'failed'}  {len(errors)} error"
               f"{'s' if len(errors) != 1 else ''}, {len(warnings)} warning"
-              f"{'s' if len(warnings) != 1 else ''}")
+              f"{'s' if len(warnings) != 1 else ''}  ({time.perf_counter() - t0:.1f} s)")
     if args.format == "json":
         print(json.dumps(report, indent=2))
     return status
@@ -335,15 +356,22 @@ def build_parser() -> argparse.ArgumentParser:
                    help="exit 1 if any file is not in canonical form; change nothing")
     f.set_defaults(func=cmd_fmt)
 
-    c = sub.add_parser("check", help="check programs: names so far (types, modes, resources "
-                                     "and guard analysis are to come)",
-                       description="Check each FILE: every relation, action, procedure and "
-                                   "type a program uses must exist with that arity; "
-                                   "procedures need declarations; singleton variables are "
-                                   "warnings.  Exit 1 on errors (or warnings with --strict).")
+    c = sub.add_parser("check", help="check programs: names, types, modes, resources, and "
+                                     "the guards with Z3",
+                       description="Check each FILE: names and arities, types, modes (every "
+                                   "fired action ground), the task-atomic resource "
+                                   "constraints, unused definitions, and with Z3 whether "
+                                   "some rule of each procedure always fires, whether a rule "
+                                   "can never fire, and whether each called procedure's goal "
+                                   "brings about an earlier rule of its caller.  Exit 1 on "
+                                   "errors (or warnings with --strict), 0 otherwise.")
     c.add_argument("files", nargs="+", metavar="FILE")
     c.add_argument("--format", choices=("text", "json"), default="text")
     c.add_argument("--strict", action="store_true", help="warnings count as errors")
+    c.add_argument("--no-z3", action="store_true", help="skip the Z3 analysis of guards")
+    c.add_argument("--z3-timeout", type=int, default=2000, metavar="MS",
+                   help="time limit of each Z3 query (default 2000 ms); a query that runs "
+                        "out of it is reported as inconclusive")
     c.set_defaults(func=cmd_check)
 
     q = sub.add_parser("query", help="ask a question of a program's relations",

@@ -111,12 +111,13 @@ def test_check_reports_names_and_exit_codes(tmp_path: Path,
     code, out, _ = run(capsys, "check", str(bad))
     assert code == 1
     assert f"{bad}:2:9: error: `on` takes 2 arguments, not 1  [arity-mismatch]" in out
-    assert "[singleton-variable]" in out and out.rstrip().endswith("1 error, 1 warning")
+    assert "[singleton-variable]" in out and "failed  1 error, 1 warning  (" in out
     warn = tmp_path / "warn.tr"
     warn.write_text("percept on: (num, num)\nr(X, Y) <= on(X, _)\n")
     assert run(capsys, "check", str(warn))[0] == 0
     assert run(capsys, "check", "--strict", str(warn))[0] == 1
     code, out, _ = run(capsys, "check", "--format", "json", str(warn))
-    assert json.loads(out)[0]["warnings"] == 1
-    code, out, _ = run(capsys, "check", *map(str, EXAMPLES))
+    assert sorted(d["code"] for d in json.loads(out)[0]["diagnostics"]) == [
+        "singleton-variable", "unused-definition"]
+    code, out, _ = run(capsys, "check", "--no-z3", *map(str, EXAMPLES))
     assert code == 0 and out.count("ok  0 errors, 0 warnings") == len(EXAMPLES)

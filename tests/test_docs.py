@@ -5,6 +5,7 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
+from teleor.check import check_program
 from teleor.diagnostics import REGISTRY
 from teleor.lang.parser import parse_text
 
@@ -26,6 +27,10 @@ def test_every_documented_example_gives_its_code() -> None:
     for code, text in sections().items():
         for example in EXAMPLE.findall(text):
             result = parse_text(example, "example.tr")
-            assert code in [d.code.code for d in result.diagnostics], (code, example)
+            codes = [d.code.code for d in result.diagnostics]
+            if result.ok:
+                codes += [d.code.code for d in check_program(result.program,
+                                                             "example.tr").diagnostics]
+            assert code in codes, (code, example)
             checked += 1
-    assert checked >= 14
+    assert checked >= 33

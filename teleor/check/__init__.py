@@ -1,3 +1,52 @@
-"""``teleor check``: static checks of a parsed program (diagnostics only; the AST is
-never changed).  So far: names (symbols.py).  Types, modes, resource constraints and the
-Z3 analysis of guards are still to come."""
+"""teleor check: names, types, modes, multi-task resource constraints, unused definitions,
+and the Z3 analysis of guards (universality, dead rules, regression)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+from teleor.diagnostics import Diagnostic
+from teleor.lang import ast as A
+
+if TYPE_CHECKING:
+    from teleor.check.analysis import Report
+
+
+@dataclass
+class CheckResult:
+    diagnostics: list[Diagnostic] = field(default_factory=list)
+    guards: "Report | None" = None       # the guard analysis, when Z3 ran
+    z3_skipped: str | None = None        # why the guard analysis did not run
+
+    @property
+    def errors(self) -> list[Diagnostic]:
+        return [x for x in self.diagnostics if x.is_error]
+
+
+def check_program(prog: A.Program, file: str, z3: bool = True,
+                  timeout_ms: int = 2000) -> CheckResult:
+    """Every check, in order; later passes run only when the earlier ones found no error
+    (a type check of an undefined relation would only repeat the name error)."""
+    from teleor.check.modes import check_modes
+    from teleor.check.resources import check_resources
+    from teleor.check.symbols import check_names, check_unused
+    from teleor.check.types import check_types
+
+    out = CheckResult(check_names(prog, file))
+    if not out.errors:
+        out.diagnostics += check_unused(prog, file)
+        out.diagnostics += check_types(prog, file)
+        out.diagnostics += check_modes(prog, file)
+        out.diagnostics += check_resources(prog, file)
+    if not z3:
+        out.z3_skipped = "--no-z3"
+    elif out.errors:
+        out.z3_skipped = "the program has errors"
+    else:
+        from teleor.check.analysis import analyse
+        report = analyse(prog, file, timeout_ms)
+        out.guards = report
+        out.diagnostics += report.diagnostics
+    out.diagnostics.sort(key=lambda x: (x.span.line, x.span.column))
+    return out

@@ -69,9 +69,8 @@ class _Flow:
                 free = self.unbound(x)
                 if free:
                     self.c.report(d.UNBOUND_INPUT, free[0].span,
-                                  f"`{expr_text(x) if not isinstance(x, A.BinOp) else 'the arithmetic'}`"
-                                  f" is evaluated here, but `{free[0].name}` may be unbound "
-                                  f"({self.where})")
+                                  f"`{expr_text(x)}` is evaluated here, but `{free[0].name}` "
+                                  f"may be unbound ({self.where})")
                 continue
             if isinstance(x, A.Call):
                 stack.extend(x.args)
@@ -161,7 +160,6 @@ class _Flow:
 
     def actions(self, items: Iterable[Any], rule: str) -> None:
         for x in items:
-            self.evaluated(x)
             free = self.unbound(x)
             if free:
                 v = free[0]

@@ -206,6 +206,10 @@ def expr_text(e: Any) -> str:
         return repr(e.value)
     if isinstance(e, A.Call):
         return f"{e.name}({', '.join(expr_text(a) for a in e.args)})"
+    if isinstance(e, A.BinOp):
+        return f"{expr_text(e.left)} {e.op} {expr_text(e.right)}"
+    if isinstance(e, A.Neg):
+        return f"-{expr_text(e.operand)}"
     if isinstance(e, A.ListExpr):
         inner = ", ".join(expr_text(a) for a in e.items)
         return f"[{inner}{', ..' + expr_text(e.tail) if e.tail is not None else ''}]"

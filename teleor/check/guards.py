@@ -1,0 +1,541 @@
+"""Guards as Z3 formulas over the program's finite domains.
+
+Values: every atom and integer of the program's finite types is one Z3 integer (integers
+stand for themselves, atoms get codes of their own), ``num`` positions are Z3 reals.
+A belief state is an interpretation of the percept and dynamic relations: each is an
+uninterpreted Z3 function, so a model is a belief state, and the declared types bound
+what it may hold.
+
+Defined relations are unfolded.  A relation whose arguments all have finite scalar types
+becomes a Z3 function too, defined for every tuple of its domain by the disjunction of its
+clauses; a recursive one is defined as the *least* fixpoint, by a rank that must decrease
+along each recursive step (so a cycle of ``on`` facts supports nothing).  A relation over
+lists is unfolded clause by clause on the concrete list shapes the analysis uses (a list
+parameter is analysed at each length up to a bound); unfolding deeper than
+:data:`MAX_UNFOLD` is taken to be false.  A local variable is a fresh constant of its type
+where the condition holds positively and is expanded over its domain where it is negated.
+
+Anything outside this fragment (an infinite domain in a negated position, constructors,
+strings, arithmetic on atoms) raises :class:`Unsupported`; the analysis of that procedure
+is skipped, and says so.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass, field
+from typing import Any, Iterator, Union
+
+import z3
+
+from teleor.check.types import INT, NAT, NUM, Shapes, Types, key_of
+from teleor.lang import ast as A
+
+Key = tuple[str, int]
+MAX_UNFOLD = 12             # structural unfoldings of list relations, per call chain
+MAX_GROUND = 4000           # tuples of a relation's domain that are defined one by one
+MAX_EXPAND = 3000           # assignments of the locals of a negated condition
+ATOM_BASE = 1_000_000
+
+
+class Unsupported(Exception):
+    """The guard uses something the encoding does not cover."""
+
+
+@dataclass
+class SList:
+    items: list["Sym"]
+    tail: "Sym | None" = None      # None: a closed list
+
+
+Sym = Union[z3.ArithRef, SList]
+
+
+@dataclass
+class Dom:
+    """A finite scalar domain (its value codes), or a real (``num``) position."""
+    values: list[int] | None          # None: the reals
+    names: dict[int, str] = field(default_factory=dict)
+    set: frozenset[int] | None = field(init=False, default=None)
+
+    def __post_init__(self) -> None:
+        self.set = None if self.values is None else frozenset(self.values)
+
+    @property
+    def finite(self) -> bool:
+        return self.values is not None
+
+
+class Encoder:
+    def __init__(self, prog: A.Program, types: Types | None = None) -> None:
+        self.types = types or Types.of(prog)
+        self.atoms: dict[str, int] = {}
+        self.names: dict[int, str] = {}
+        self.clauses: dict[Key, list[A.RelRule]] = {}
+        for it in prog.items:
+            if isinstance(it, A.RelRule):
+                self.clauses.setdefault(key_of(it.head), []).append(it)
+        self.facts: dict[Key, A.Decl] = {k: dcl for k, dcl in self.types.decls.items()
+                                         if dcl.kind in ("percept", "dyn")}
+        self.funcs: dict[Key, z3.FuncDeclRef] = {}
+        self.axioms: list[z3.BoolRef] = []
+        self.recursive = self._recursive()
+        self._fresh = itertools.count()
+        self._defining: set[Key] = set()
+
+    # ---- values and domains
+    def code(self, name: str) -> int:
+        c = self.atoms.get(name)
+        if c is None:
+            c = self.atoms[name] = ATOM_BASE + len(self.atoms)
+            self.names[c] = name
+        return c
+
+    def value_text(self, v: int) -> str:
+        return self.names.get(v, str(v))
+
+    def dom(self, shapes: Shapes) -> Dom:
+        vals: set[int] = set()
+        real = False
+        for s in shapes:
+            if s[0] == "a":
+                vals.add(self.code(s[1]))
+            elif s[0] == "i":
+                vals.add(s[1])
+            elif s[0] == "range" and s[2] - s[1] < 10_000:
+                vals |= set(range(s[1], s[2] + 1))
+            elif s in (INT, NAT) or s == ("float",):
+                real = True
+            else:
+                raise Unsupported(f"a value of type {s[0]} in a guard")
+        if real:
+            if vals or shapes != NUM and not shapes <= NUM | {NAT}:
+                raise Unsupported("a position that mixes numbers and atoms")
+            return Dom(None)
+        return Dom(sorted(vals))
+
+    def dom_of(self, t: A.TypeExpr) -> Dom:
+        return self.dom(self.types.expand(t))
+
+    def fresh(self, name: str, dom: Dom) -> tuple[z3.ArithRef, z3.BoolRef]:
+        n = f"{name}#{next(self._fresh)}"
+        if dom.values is None:
+            return z3.Real(n), z3.BoolVal(True)
+        v = z3.Int(n)
+        return v, z3.Or([v == c for c in dom.values]) if dom.values else z3.BoolVal(False)
+
+    # ---- relations as functions
+    def _recursive(self) -> set[Key]:
+        graph: dict[Key, set[Key]] = {}
+        for k, cls in self.clauses.items():
+            out: set[Key] = set()
+            for c in cls:
+                for atom in A.condition_atoms(c.body) if c.body is not None else []:
+                    if isinstance(atom, (A.Call, A.Atom)):
+                        out.add(key_of(atom))
+            graph[k] = out
+        rec: set[Key] = set()
+        for k in graph:
+            seen: set[Key] = set()
+            stack: list[Key] = list(graph[k])
+            while stack:
+                x = stack.pop()
+                if x == k:
+                    rec.add(k)
+                    break
+                if x in seen or x not in graph:
+                    continue
+                seen.add(x)
+                stack.extend(graph[x])
+        return rec
+
+    def _sort(self, dom: Dom) -> z3.SortRef:
+        return z3.IntSort() if dom.finite else z3.RealSort()
+
+    def fact_func(self, key: Key) -> z3.FuncDeclRef:
+        f = self.funcs.get(key)
+        if f is None:
+            decl = self.facts[key]
+            assert decl.params is not None
+            sorts = [self._sort(self.dom_of(p.type)) for p in decl.params]
+            f = self.funcs[key] = z3.Function(f"{key[0]}/{key[1]}", *sorts, z3.BoolSort())
+        return f
+
+    def scalar_relation(self, key: Key) -> list[Dom] | None:
+        """The finite scalar domains of a defined relation's arguments, if it has them."""
+        decl = self.types.decls.get(key)
+        if decl is None or decl.params is None or key not in self.clauses:
+            return None
+        try:
+            doms = [self.dom_of(p.type) for p in decl.params]
+        except Unsupported:
+            return None
+        if not all(dm.finite for dm in doms):
+            return None
+        size = 1
+        for dm in doms:
+            size *= len(dm.values or [])
+        return doms if size <= MAX_GROUND else None
+
+    def rel_func(self, key: Key, doms: list[Dom]) -> z3.FuncDeclRef:
+        f = self.funcs.get(key)
+        if f is not None:
+            return f
+        f = self.funcs[key] = z3.Function(f"{key[0]}/{key[1]}", *[z3.IntSort()] * key[1],
+                                          z3.BoolSort())
+        rank = (z3.Function(f"rank:{key[0]}/{key[1]}", *[z3.IntSort()] * key[1], z3.IntSort())
+                if key in self.recursive else None)
+        self._defining.add(key)
+        for tup in itertools.product(*[dm.values or [] for dm in doms]):
+            args = [z3.IntVal(v) for v in tup]
+            if rank is None:
+                self.axioms.append(f(*args) == self._unfold_exact(key, args, None, 0))
+            else:
+                # the least fixpoint: closed under the clauses, and every fact that holds
+                # has a support whose recursive steps go down in rank
+                self.axioms.append(z3.Implies(self._unfold_exact(key, args, None, 0), f(*args)))
+                self.axioms.append(z3.Implies(f(*args), self._unfold_exact(key, args, rank, 0)))
+        self._defining.discard(key)
+        return f
+
+    def _unfold_exact(self, key: Key, args: list[Sym], rank: Any, depth: int) -> z3.BoolRef:
+        out = []
+        for cl in self.clauses[key]:
+            env: dict[str, Sym] = {}
+            head_args = cl.head.args if isinstance(cl.head, A.Call) else ()
+            conds = [self.unify(self.term(h, env, None), a, env) if self._bound_term(h, env)
+                     else self.bind(h, a, env) for h, a in zip(head_args, args)]
+            if any(z3.is_false(z3.simplify(x)) for x in conds):
+                continue
+            body = (self.cond(cl.body, env, -1, depth, (key, rank, args))
+                    if cl.body is not None else z3.BoolVal(True))
+            out.append(z3.And(*conds, body))
+        return z3.Or(out) if out else z3.BoolVal(False)
+
+    # ---- terms
+    def _bound_term(self, e: Any, env: dict[str, Sym]) -> bool:
+        return not any(isinstance(v, A.Var) and (v.name == "_" or v.name not in env)
+                       for v in _vars(e))
+
+    def term(self, e: Any, env: dict[str, Sym], dom: Dom | None) -> Sym:
+        if isinstance(e, A.Var):
+            if e.name in env:
+                return env[e.name]
+            raise Unsupported(f"`{e.name}` is used before anything binds it")
+        if isinstance(e, A.Atom):
+            return z3.IntVal(self.code(e.name))
+        if isinstance(e, A.Num):
+            return z3.IntVal(e.value) if isinstance(e.value, int) else z3.RealVal(e.value)
+        if isinstance(e, A.ListExpr):
+            items = [self.term(x, env, None) for x in e.items]
+            tail = self.term(e.tail, env, None) if e.tail is not None else None
+            if isinstance(tail, SList):
+                return SList(items + tail.items, tail.tail)
+            return SList(items, tail)
+        if isinstance(e, A.BinOp) and e.op in ("+", "-", "*", "/"):
+            a, b = self.term(e.left, env, None), self.term(e.right, env, None)
+            if isinstance(a, SList) or isinstance(b, SList):
+                raise Unsupported("arithmetic on a list")
+            return {"+": a + b, "-": a - b, "*": a * b, "/": a / b}[e.op]
+        if isinstance(e, A.Neg):
+            a = self.term(e.operand, env, None)
+            if isinstance(a, SList):
+                raise Unsupported("arithmetic on a list")
+            return -a
+        raise Unsupported(f"a {type(e).__name__} term in a guard")
+
+    def bind(self, e: Any, value: Sym, env: dict[str, Sym]) -> z3.BoolRef:
+        """Match pattern ``e`` (which may hold unbound variables) against ``value``."""
+        if isinstance(e, A.Var):
+            if e.name == "_":
+                return z3.BoolVal(True)
+            if e.name in env:
+                return self.unify(env[e.name], value, env)
+            env[e.name] = value
+            return z3.BoolVal(True)
+        if isinstance(e, A.ListExpr):
+            if not isinstance(value, SList):
+                return z3.BoolVal(False)
+            n = len(e.items)
+            if len(value.items) < n:
+                if value.tail is None:
+                    return z3.BoolVal(False)
+                raise Unsupported("a list of unknown length")
+            conds = [self.bind(x, v, env) for x, v in zip(e.items, value.items)]
+            rest = SList(value.items[n:], value.tail)
+            if e.tail is None:
+                if rest.items or rest.tail is not None:
+                    return z3.BoolVal(False)
+            else:
+                conds.append(self.bind(e.tail, rest, env))
+            return z3.And(conds) if conds else z3.BoolVal(True)
+        return self.unify(self.term(e, env, None), value, env)
+
+    def unify(self, a: Sym, b: Sym, env: dict[str, Sym]) -> z3.BoolRef:
+        if isinstance(a, SList) or isinstance(b, SList):
+            if not (isinstance(a, SList) and isinstance(b, SList)):
+                return z3.BoolVal(False)
+            if a.tail is not None or b.tail is not None:
+                raise Unsupported("a list of unknown length")
+            if len(a.items) != len(b.items):
+                return z3.BoolVal(False)
+            return z3.And([self.unify(x, y, env) for x, y in zip(a.items, b.items)]) \
+                if a.items else z3.BoolVal(True)
+        if a.sort() != b.sort():
+            a, b = z3.ToReal(a) if a.is_int() else a, z3.ToReal(b) if b.is_int() else b
+        return a == b
+
+    # ---- conditions
+    def cond(self, c: Any, env: dict[str, Sym], pol: int, depth: int = 0,
+             rec: Any = None) -> z3.BoolRef:
+        """``c`` under ``env``; ``pol`` > 0 where the condition holds positively (its
+        locals may be fresh constants), < 0 where it may be negated (locals expanded)."""
+        items = list(c.items) if isinstance(c, A.Conj) else [c]
+        return self._conj(items, env, pol, depth, rec)
+
+    def _conj(self, items: list[Any], env: dict[str, Sym], pol: int, depth: int,
+              rec: Any) -> z3.BoolRef:
+        if not items:
+            return z3.BoolVal(True)
+        first, rest = items[0], items[1:]
+        negated = isinstance(first, A.Not) or (isinstance(first, A.Call) and
+                                               first.name == "not" and len(first.args) == 1)
+        free = [] if negated else [v for v in _vars(first) if v.name != "_"
+                                   and v.name not in env and not self._binds(first, env)]
+        if free and pol < 0:
+            # locals that the first condition needs bound: expand them over their domains
+            v = free[0]
+            dom = self._dom_of_var(v.name, items)
+            if dom is None or not dom.finite:
+                raise Unsupported(f"`{v.name}` ranges over an infinite domain under a negation")
+            if len(dom.values or []) > MAX_EXPAND:
+                raise Unsupported(f"`{v.name}` has too many values to expand")
+            out = []
+            for val in dom.values or []:
+                e2 = dict(env)
+                e2[v.name] = z3.IntVal(val)
+                out.append(self._conj(items, e2, pol, depth, rec))
+            return z3.Or(out) if out else z3.BoolVal(False)
+        f = self.atom(first, env, pol, depth, rec, items)
+        return z3.And(f, self._conj(rest, env, pol, depth, rec))
+
+    def _binds(self, c: Any, env: dict[str, Sym]) -> bool:
+        """Does condition ``c`` bind its unbound variables functionally (``X = T`` with
+        ``T`` bound), so that no choice of values is made?"""
+        return isinstance(c, A.Compare) and c.op == "=" and (
+            self._bound_term(c.left, env) or self._bound_term(c.right, env))
+
+    def _dom_of_var(self, name: str, items: list[Any]) -> Dom | None:
+        for c in items:
+            for x in A.condition_atoms(c) if not isinstance(c, (A.Call, A.Atom)) else [c]:
+                if isinstance(x, A.Call):
+                    key = key_of(x)
+                    decl = self.types.decls.get(key)
+                    if key == ("type", 2) and isinstance(x.args[0], A.Var) and \
+                            x.args[0].name == name and isinstance(x.args[1], A.Atom):
+                        return self.dom(self.types.named(x.args[1].name))
+                    if decl is not None and decl.params is not None:
+                        for a, p in zip(x.args, decl.params):
+                            if isinstance(a, A.Var) and a.name == name:
+                                return self.dom_of(p.type)
+                            if isinstance(a, A.ListExpr) and any(
+                                    isinstance(i, A.Var) and i.name == name for i in a.items) \
+                                    and isinstance(p.type, A.TypeApp) and p.type.args:
+                                return self.dom_of(p.type.args[0])
+        return None
+
+    def arg_dom(self, key: Key, i: int) -> Dom | None:
+        decl = self.types.decls.get(key)
+        if decl is None or decl.params is None:
+            return None
+        return self.dom_of(decl.params[i].type)
+
+    def atom(self, c: Any, env: dict[str, Sym], pol: int, depth: int, rec: Any,
+             context: list[Any]) -> z3.BoolRef:
+        if isinstance(c, A.Not) or (isinstance(c, A.Call) and c.name == "not"
+                                    and len(c.args) == 1):
+            inner = c.cond if isinstance(c, A.Not) else c.args[0]
+            return z3.Not(self.cond(inner, dict(env), -1, depth, rec))
+        if isinstance(c, A.Once) or (isinstance(c, A.Call) and c.name == "once"):
+            inner = c.cond if isinstance(c, A.Once) else c.args[0]
+            return self.cond(inner, env, pol, depth, rec)
+        if isinstance(c, A.Conj):
+            return self.cond(c, env, pol, depth, rec)
+        if isinstance(c, A.Compare):
+            return self.compare(c, env, pol, context)
+        if isinstance(c, A.Atom) and c.name in ("true", "false"):
+            return z3.BoolVal(c.name == "true")
+        if isinstance(c, (A.Call, A.Atom)):
+            return self.call(c, env, pol, depth, rec, context)
+        raise Unsupported(f"a {type(c).__name__} condition")
+
+    def compare(self, c: A.Compare, env: dict[str, Sym], pol: int,
+                context: list[Any]) -> z3.BoolRef:
+        if c.op == "=":
+            if self._bound_term(c.left, env):
+                return self.bind(c.right, self.term(c.left, env, None), env)
+            if self._bound_term(c.right, env):
+                return self.bind(c.left, self.term(c.right, env, None), env)
+            raise Unsupported("`=` between two unbound terms")
+        a, b = self.term(c.left, env, None), self.term(c.right, env, None)
+        if c.op in ("\\=", "\\=="):
+            return z3.Not(self.unify(a, b, env))
+        if c.op == "==":
+            return self.unify(a, b, env)
+        if isinstance(a, SList) or isinstance(b, SList):
+            raise Unsupported("a list compared with `<`")
+        ops = {"<": lambda x, y: x < y, ">": lambda x, y: x > y, "=<": lambda x, y: x <= y,
+               "<=": lambda x, y: x <= y, ">=": lambda x, y: x >= y,
+               "=:=": lambda x, y: x == y, "=\\=": lambda x, y: x != y}
+        if c.op not in ops:
+            raise Unsupported(f"comparison `{c.op}`")
+        return ops[c.op](a, b)
+
+    def _args(self, c: A.Call | A.Atom, env: dict[str, Sym], key: Key,
+              pol: int) -> tuple[list[Sym], list[z3.BoolRef]]:
+        """The call's arguments; unbound variables become fresh constants of the position's
+        type (only where ``pol`` > 0; negated positions have been expanded)."""
+        args = c.args if isinstance(c, A.Call) else ()
+        out: list[Sym] = []
+        side: list[z3.BoolRef] = []
+        for i, a in enumerate(args):
+            if isinstance(a, A.Var) and (a.name == "_" or a.name not in env):
+                dom = self.arg_dom(key, i)
+                if dom is None:
+                    raise Unsupported(f"`{a.name}` at an untyped position of {key[0]}")
+                if pol < 0 and a.name == "_":
+                    raise _Anon(i, dom)
+                v, ok = self.fresh(a.name, dom)
+                side.append(ok)
+                if a.name != "_":
+                    env[a.name] = v
+                out.append(v)
+            else:
+                out.append(self.term(a, env, None))
+        return out, side
+
+    def call(self, c: A.Call | A.Atom, env: dict[str, Sym], pol: int, depth: int, rec: Any,
+             context: list[Any]) -> z3.BoolRef:
+        key = key_of(c)
+        args = c.args if isinstance(c, A.Call) else ()
+        if key == ("type", 2) and isinstance(args[1], A.Atom):
+            dom = self.dom(self.types.named(args[1].name))
+            if isinstance(args[0], A.Var) and args[0].name not in env:
+                v, ok = self.fresh(args[0].name, dom)
+                env[args[0].name] = v
+                return ok
+            x = self.term(args[0], env, None)
+            if isinstance(x, SList):
+                return z3.BoolVal(False)
+            if dom.values is None:
+                return z3.BoolVal(True)
+            return z3.Or([x == v for v in dom.values]) if dom.values else z3.BoolVal(False)
+        if key in self.facts:
+            try:
+                vals, side = self._args(c, env, key, pol)
+            except _Anon as an:
+                return self._expand_anon(c, env, pol, depth, rec, context, an)
+            if any(isinstance(v, SList) for v in vals):
+                return z3.BoolVal(False)
+            f = self.fact_func(key)
+            decl = self.facts[key]
+            assert decl.params is not None
+            doms = [self.dom_of(p.type) for p in decl.params]
+            fin = [(v, dm) for v, dm in zip(vals, doms) if dm.finite]
+            inside = self._inside([v for v, _ in fin], [dm for _, dm in fin])
+            if z3.is_false(inside):
+                return inside             # a fact outside its declared types never holds
+            return z3.And(*side, inside, f(*vals))
+        if key in self.clauses:
+            sdoms = self.scalar_relation(key)
+            if sdoms is not None:
+                doms = sdoms
+                try:
+                    vals, side = self._args(c, env, key, pol)
+                except _Anon as an:
+                    return self._expand_anon(c, env, pol, depth, rec, context, an)
+                if any(isinstance(v, SList) for v in vals):
+                    return z3.BoolVal(False)
+                inside = self._inside(vals, doms)
+                if z3.is_false(inside):
+                    return inside
+                if rec is not None and rec[1] is not None and key == rec[0]:
+                    # a recursive step inside the definition: the rank decreases
+                    f = self.funcs[key]
+                    return z3.And(*side, inside, f(*vals), rec[1](*rec[2]) > rec[1](*vals))
+                if key in self._defining:
+                    f = self.funcs[key]
+                else:
+                    f = self.rel_func(key, doms)
+                return z3.And(*side, inside, f(*vals))
+            return self.unfold(c, env, pol, depth)
+        raise Unsupported(f"`{key[0]}/{key[1]}` in a guard")
+
+    def _inside(self, vals: list[Sym], doms: list[Dom]) -> z3.BoolRef:
+        """Each value lies in its domain (decided here for constants)."""
+        parts = []
+        for v, dm in zip(vals, doms):
+            assert not isinstance(v, SList)
+            if z3.is_int_value(v):
+                if v.as_long() not in (dm.set or set()):
+                    return z3.BoolVal(False)
+                continue
+            parts.append(z3.Or([v == x for x in dm.values or []]))
+        return z3.And(parts) if parts else z3.BoolVal(True)
+
+    def _expand_anon(self, c: Any, env: dict[str, Sym], pol: int, depth: int, rec: Any,
+                     context: list[Any], an: "_Anon") -> z3.BoolRef:
+        """``p(X, _)`` under a negation: one disjunct per value of the ``_``."""
+        assert isinstance(c, A.Call)
+        if an.dom.values is None or len(an.dom.values) > MAX_EXPAND:
+            raise Unsupported("`_` over an infinite domain under a negation")
+        out = []
+        for val in an.dom.values:
+            args = list(c.args)
+            args[an.index] = A.Num(val) if val < ATOM_BASE else A.Atom(self.names[val])
+            out.append(self.call(A.Call(c.name, tuple(args)), dict(env), pol, depth, rec,
+                                 context))
+        return z3.Or(out) if out else z3.BoolVal(False)
+
+    def unfold(self, c: A.Call | A.Atom, env: dict[str, Sym], pol: int,
+               depth: int) -> z3.BoolRef:
+        """A relation over lists: its clauses on the call's (concrete) arguments."""
+        if depth >= MAX_UNFOLD:
+            return z3.BoolVal(False)
+        key = key_of(c)
+        args = c.args if isinstance(c, A.Call) else ()
+        vals = []
+        for a in args:
+            if isinstance(a, A.Var) and (a.name == "_" or a.name not in env):
+                raise Unsupported(f"an unbound argument of list relation {key[0]}")
+            vals.append(self.term(a, env, None))
+        out = []
+        for cl in self.clauses[key]:
+            local: dict[str, Sym] = {}
+            head_args = cl.head.args if isinstance(cl.head, A.Call) else ()
+            conds = [self.bind(h, v, local) for h, v in zip(head_args, vals)]
+            if any(z3.is_false(x) for x in conds):
+                continue                  # the clause's head does not fit this call
+            body = (self.cond(cl.body, local, pol, depth + 1)
+                    if cl.body is not None else z3.BoolVal(True))
+            out.append(z3.And(*conds, body))
+        return z3.Or(out) if out else z3.BoolVal(False)
+
+
+class _Anon(Exception):
+    def __init__(self, index: int, dom: Dom) -> None:
+        self.index = index
+        self.dom = dom
+
+
+def _vars(e: Any) -> Iterator[A.Var]:
+    stack = [e]
+    while stack:
+        x = stack.pop()
+        if isinstance(x, A.Var):
+            yield x
+        elif isinstance(x, (tuple, list)):
+            stack.extend(x)
+        elif hasattr(x, "__dataclass_fields__"):
+            stack.extend(getattr(x, f) for f in x.__dataclass_fields__ if f != "span")
+

@@ -1,0 +1,74 @@
+"""The Z3 guard analysis finds defects seeded into the paper's two-arm program, reports
+counterexample states, and says "inconclusive" rather than hang."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from teleor.check.analysis import analyse
+from teleor.cli import main
+from teleor.lang.parser import parse_text
+from tests.conftest import ROOT
+
+TOWERS = (ROOT / "examples" / "towers_two_arm.tr").read_text()
+
+
+def codes_at(text: str, proc: str) -> list[tuple[str, str]]:
+    result = parse_text(text, "seeded.tr")
+    assert result.ok, [d.message for d in result.diagnostics]
+    report = analyse(result.program, "seeded.tr")
+    lines = text.splitlines()
+    return [(x.code.code, x.message) for x in report.diagnostics
+            if f"`{proc}`" in x.message or lines[x.span.line].startswith(proc)]
+
+
+def test_the_unseeded_make_tower_has_no_guard_warnings() -> None:
+    assert codes_at(TOWERS, "makeTower") == []
+
+
+def test_a_missing_catch_all_rule_is_not_universal() -> None:
+    seeded = TOWERS.replace("  true ~> makeTower(Arm, Blks, TowerTab)\n", "")
+    found = codes_at(seeded, "makeTower")
+    assert [c for c, _ in found] == ["not-universal"]
+    assert "no rule of `makeTower` fires for makeTower(" in found[0][1]
+
+
+def test_a_rule_shadowed_by_an_earlier_one_is_dead() -> None:
+    seeded = TOWERS.replace(
+        "  Blks = [] ~> moveAcrossToLoc(Arm, Blk, TowerTab, TowerTab)\n",
+        "  Blks = [] ~> moveAcrossToLoc(Arm, Blk, TowerTab, TowerTab)\n"
+        "  Blks = [] & on(Blk, TowerTab) ~> makeClear(Arm, Blk, TowerTab)\n")
+    found = codes_at(seeded, "makeTower")
+    assert ("dead-rule", "rule 4 of `makeTower` never fires: wherever its guard holds, an "
+            "earlier rule's guard holds too") in found
+
+
+def test_a_move_to_the_wrong_place_does_not_regress() -> None:
+    # rule 4 puts Blk on the table instead of on top of the tower built so far
+    seeded = TOWERS.replace("~> moveAcrossToLoc(Arm, Blk, TopBlk, TowerTab)",
+                            "~> moveAcrossToLoc(Arm, Blk, TowerTab, TowerTab)")
+    found = codes_at(seeded, "makeTower")
+    assert [c for c, _ in found] == ["no-regression"]
+    assert "when `moveAcrossToLoc(Arm, Blk, TowerTab, TowerTab)` achieves its goal" in found[0][1]
+
+
+def test_a_query_out_of_time_is_inconclusive_not_a_hang() -> None:
+    result = parse_text(TOWERS, "towers.tr")
+    report = analyse(result.program, "towers.tr", timeout_ms=1)
+    assert any(x.code.code == "inconclusive" and "within 1 ms (inconclusive)" in x.message
+               for x in report.diagnostics)
+
+
+def test_check_cli_no_z3_and_json(capsys: pytest.CaptureFixture[str]) -> None:
+    path = str(ROOT / "examples" / "towers_two_arm.tr")
+    assert main(["check", path, "--no-z3"]) == 0
+    out = capsys.readouterr().out
+    assert "guards not analysed (--no-z3)" in out and "0 errors, 0 warnings" in out
+    assert main(["check", path, "--format", "json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report[0]["errors"] == 0 and report[0]["warnings"] == 4
+    assert sorted(report[0]["guards"]["analysed"]) == [
+        "makeClear/3", "makeTower/3", "moveAcrossToLoc/4", "moveToLoc/5"]
+    assert main(["check", path, "--strict"]) == 1      # the warnings count with --strict
