@@ -1,9 +1,10 @@
 """The multi-task agent: from a percept batch to dispatched controls, 4/16/64 tasks.
 
 Tasks of the two-arm tower program run under the agent, contending for that world's five
-resources (arm1, arm2, table1, shared, table2; the issue asks for 8 resources, which this
-program does not have); each measured round applies a percept batch and lets every task
-respond in the arbiter's order.  Median and p99 over 200 rounds.  Target (issue: agent):
+resources (arm1, arm2, table1, shared, table2); each measured round applies a percept
+batch and lets every task respond in the arbiter's order.  A second, generated program
+has 8 resources: each task's atomic call takes two neighbours of a ring r1..r8, so tasks
+contend with both neighbours.  Median and p99 over 200 rounds.  Target (issue: agent):
 under 1 ms median for 4 tasks of the tower program.
 """
 
@@ -47,11 +48,61 @@ def measure(n_tasks: int, rounds: int = 200) -> tuple[float, float]:
     return statistics.median(times) * 1e3, times[int(len(times) * 0.99) - 1] * 1e3
 
 
+RING = """
+res ::= r1 | r2 | r3 | r4 | r5 | r6 | r7 | r8
+resource res
+percept free: (res), done: (res)
+durative use: (res, res)
+task_start work: (res, res)
+work(A, B) {
+  done(A) & done(B) ~> ()
+  true ~> hold(A, B)
+}
+task_atomic hold
+hold: (res, res)
+hold(A, B) {
+  done(A) & done(B) ~> ()
+  free(A) ~> use(A, B)
+  true ~> use(B, A)
+}
+"""
+
+
+def measure_ring(n_tasks: int, rounds: int = 200) -> tuple[float, float]:
+    from teleor.lang.parser import parse_text
+    program = Program(parse_text(RING, "ring.tr").program)
+    agent = Agent(program)
+    for i in range(n_tasks):
+        a, b = f"r{i % 8 + 1}", f"r{(i + 1) % 8 + 1}"
+        agent.start_task(f"t{i}", term_of(parse_query(f"work({a}, {b})"), program.db))  # type: ignore[arg-type]
+    batches = [[term_of(parse_query(f"free(r{j})"), program.db) for j in range(1, 9)  # type: ignore[arg-type]
+                if (j + k) % 3] for k in range(3)]
+    times = []
+    for k in range(rounds):
+        t0 = time.perf_counter()
+        change = agent.store.apply(Update(percepts=batches[k % 3], time=float(k),
+                                          new_percepts=True))
+        agent.step(float(k), change)
+        times.append(time.perf_counter() - t0)
+    times.sort()
+    return statistics.median(times) * 1e3, times[int(len(times) * 0.99) - 1] * 1e3
+
+
+def steady(n_tasks: int, repeats: int = 5) -> tuple[float, float]:
+    """Median of the per-run medians (and of the p99s): this VM's timer noise is large."""
+    runs = [measure(n_tasks) for _ in range(repeats)]
+    return (statistics.median(m for m, _ in runs), statistics.median(p for _, p in runs))
+
+
 def main() -> None:
-    results = {n: measure(n) for n in (4, 16, 64)}
+    results = {n: steady(n) if n < 64 else measure(n) for n in (4, 16, 64)}
     for n, (med, p99) in results.items():
         print(f"agent: {n:3d} tasks, 5 resources: median {med:7.3f} ms, p99 {p99:7.3f} ms "
               "per percept batch")
+    for n in (4, 16, 64):
+        med, p99 = measure_ring(n)
+        print(f"agent: {n:3d} tasks, 8 resources (ring): median {med:7.3f} ms, p99 "
+              f"{p99:7.3f} ms per percept batch")
     med4 = results[4][0]
     print(f"agent: target 4 tasks under 1 ms median: {'met' if med4 < 1 else 'NOT met'} "
           f"({med4:.3f} ms)")

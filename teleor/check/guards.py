@@ -431,12 +431,10 @@ class Encoder:
                 return z3.BoolVal(True)
             return z3.Or([x == v for v in dom.values]) if dom.values else z3.BoolVal(False)
         if key in self.facts:
-            try:
-                vals, side = self._args(c, env, key, pol)
-            except _Anon as an:
-                return self._expand_anon(c, env, pol, depth, rec, context, an)
-            if any(isinstance(v, SList) for v in vals):
-                return z3.BoolVal(False)
+            got = self._scalar_args(c, env, key, pol, depth, rec, context)
+            if not isinstance(got, tuple):
+                return got
+            vals, side = got
             f = self.fact_func(key)
             decl = self.facts[key]
             assert decl.params is not None
@@ -450,12 +448,10 @@ class Encoder:
             sdoms = self.scalar_relation(key)
             if sdoms is not None:
                 doms = sdoms
-                try:
-                    vals, side = self._args(c, env, key, pol)
-                except _Anon as an:
-                    return self._expand_anon(c, env, pol, depth, rec, context, an)
-                if any(isinstance(v, SList) for v in vals):
-                    return z3.BoolVal(False)
+                got = self._scalar_args(c, env, key, pol, depth, rec, context)
+                if not isinstance(got, tuple):
+                    return got
+                vals, side = got
                 inside = self._inside(vals, doms)
                 if z3.is_false(inside):
                     return inside
@@ -470,6 +466,19 @@ class Encoder:
                 return z3.And(*side, inside, f(*vals))
             return self.unfold(c, env, pol, depth)
         raise Unsupported(f"`{key[0]}/{key[1]}` in a guard")
+
+    def _scalar_args(self, c: A.Call | A.Atom, env: dict[str, Sym], key: Key, pol: int,
+                     depth: int, rec: Any, context: list[Any]
+                     ) -> tuple[list[Sym], list[z3.BoolRef]] | z3.BoolRef:
+        """The arguments of a call of a scalar relation, or the call's whole formula when
+        a `_` under a negation expands it, or false when a list fills a scalar position."""
+        try:
+            vals, side = self._args(c, env, key, pol)
+        except _Anon as an:
+            return self._expand_anon(c, env, pol, depth, rec, context, an)
+        if any(isinstance(v, SList) for v in vals):
+            return z3.BoolVal(False)
+        return vals, side
 
     def _inside(self, vals: list[Sym], doms: list[Dom]) -> z3.BoolRef:
         """Each value lies in its domain (decided here for constants)."""

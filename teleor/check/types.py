@@ -23,6 +23,7 @@ from teleor import diagnostics as d
 from teleor.diagnostics import Diagnostic, Span
 from teleor.check.symbols import BUILTIN_FUNCTIONS
 from teleor.lang import ast as A
+from teleor.lang.printer import print_expr
 
 Shape = tuple[Any, ...]
 Shapes = frozenset[Shape]
@@ -196,24 +197,11 @@ def type_text(t: A.TypeExpr) -> str:
 
 
 def expr_text(e: Any) -> str:
-    if isinstance(e, A.Var):
-        return e.name
-    if isinstance(e, A.Atom):
-        return e.name
-    if isinstance(e, A.Num):
-        return str(e.value)
-    if isinstance(e, A.Str):
-        return repr(e.value)
-    if isinstance(e, A.Call):
-        return f"{e.name}({', '.join(expr_text(a) for a in e.args)})"
-    if isinstance(e, A.BinOp):
-        return f"{expr_text(e.left)} {e.op} {expr_text(e.right)}"
-    if isinstance(e, A.Neg):
-        return f"-{expr_text(e.operand)}"
-    if isinstance(e, A.ListExpr):
-        inner = ", ".join(expr_text(a) for a in e.items)
-        return f"[{inner}{', ..' + expr_text(e.tail) if e.tail is not None else ''}]"
-    return "..."
+    """An expression as the program would write it (for messages)."""
+    try:
+        return print_expr(e)
+    except (TypeError, ValueError, AttributeError):
+        return "..."
 
 
 def key_of(node: A.Call | A.Atom) -> Key:

@@ -360,6 +360,14 @@ class TypeTable:
                             zip(value.args, alt.args)))
         return self.member(value, alt, depth)
 
+    def finite_set(self, name: str) -> frozenset[Term] | None:
+        """The values of the finite type ``name`` as a set (memoised), or None."""
+        memo = self.__dict__.setdefault("_sets", {})
+        if name not in memo:
+            vals = self.values(A.TypeName(name))
+            memo[name] = None if vals is None or len(vals) > 100_000 else frozenset(vals)
+        return memo[name]  # type: ignore[no-any-return]
+
     def values(self, t: A.TypeExpr, depth: int = 0) -> list[Term] | None:
         """Every value of a finite type, in declaration order, or ``None`` if infinite."""
         if depth > 50:
@@ -410,6 +418,12 @@ def rel_type(types: TypeTable, args: Sequence[Term], trail: list[Var],
     if isinstance(t, A.TypeName) and not types.is_type(t.name):
         raise EvalError(f"type(_, {t.name}): `{t.name}` is not a declared type", span)
     v = deref(value)
+    if type(v) in (Atom, int) and isinstance(t, A.TypeName):
+        fs = types.finite_set(t.name)
+        if fs is not None:                 # the common case: a scalar of a finite type
+            if v in fs:
+                yield
+            return
     if is_ground(v):
         if types.member(v, t):
             yield

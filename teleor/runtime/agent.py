@@ -110,9 +110,12 @@ class Agent:
         return out
 
     def _resources(self) -> object:
+        """Who holds and waits for what (compared before and after a round), or None when
+        the program has no resources_hook to tell."""
+        if ("resources_hook", 0) not in self.program.act_rules:
+            return None
         arb = self.arbiter
-        return sorted((str(t), arb.status[t], sorted(map(str, arb.holds[t])),
-                       sorted(map(str, arb.need[t]))) for t in arb.tasks)
+        return [(t, arb.status[t], arb.holds[t], arb.need[t]) for t in arb.tasks]
 
     # -- a round
     def step(self, now: float, change: ChangeSet | None) -> AgentRound:
