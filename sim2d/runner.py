@@ -66,7 +66,7 @@ def table(run: SimRun) -> Any:
     for name, _call in run.tasks:
         s = st.get(name)
         r = run.replay.last.get(name)
-        fired = " > ".join(c.split("(")[0] + f"#{rule + 1}" for c, rule, _ in
+        fired = " > ".join(c.split("(")[0] + f"#{rule}" for c, rule, _ in
                            describe_stack(r.stack)) if r is not None else ""
         status = ("failed" if name in run.replay.failed else "done" if goals.get(name)
                   else str(s["status"]) if s else "")

@@ -3,8 +3,10 @@
 * The resources of a ``task_atomic`` procedure are its parameters of resource type.  Every
   resource argument of every robot action, and of every nested task-atomic call, reachable
   from it (through calls of ordinary procedures, following each argument from caller to
-  callee, and through ``X = Param`` equalities of guards) must be one of those parameters:
-  otherwise the task would use a resource it did not acquire (``resource-escape``).
+  callee, and through ``X = Param`` equalities of guards; where that is not syntactic,
+  Z3 decides whether the guard makes the argument equal to a parameter in every state)
+  must be one of those parameters: otherwise the task would use a resource it did not
+  acquire (``resource-escape``).
 * Between a ``task_start`` procedure and the first task-atomic call of any call chain there
   is no robot action or timed sequence (``action-outside-atomic``): everything a task does
   with the robot happens inside an atomic call.
@@ -51,8 +53,43 @@ def _aliases(cond: Any, allowed: set[str]) -> set[str]:
     return out
 
 
+def guard_equal(prog: A.Program, types: Types, cache: dict[str, Any], proc: A.Procedure,
+                rule: A.TRRule, arg: Any, allowed: frozenset[str]) -> bool:
+    """Does the rule's guard make ``arg`` equal to one of the ``allowed`` parameters in
+    every belief state and call (Z3, over the declared finite types)?  False when it
+    does not, or when the question is outside what the encoding covers."""
+    import z3
+
+    from teleor.check.guards import Encoder, Sym, Unsupported
+    decl = types.decls.get(key_of(proc.head))
+    if decl is None or decl.params is None or not isinstance(proc.head, A.Call):
+        return False
+    try:
+        enc = cache.get("enc")
+        if enc is None:
+            enc = cache["enc"] = Encoder(prog, types)
+        env: dict[str, Sym] = {}
+        doms = []
+        for h, p in zip(proc.head.args, decl.params):
+            if not isinstance(h, A.Var):
+                return False
+            v, ok = enc.fresh(h.name, enc.dom_of(p.type))
+            env[h.name] = v
+            doms.append(ok)
+        g = enc.cond(rule.guard, env, +1)
+        value = enc.term(arg, env, None)
+        others = [env[n] for n in sorted(allowed) if n in env]
+        s = z3.Solver()
+        s.set("timeout", 2000)
+        s.add(*enc.axioms, *doms, g, *[value != o for o in others])
+        return bool(s.check() == z3.unsat)
+    except (Unsupported, z3.Z3Exception):
+        return False
+
+
 def check_resources(prog: A.Program, file: str) -> list[Diagnostic]:
     types = Types.of(prog)
+    z3cache: dict[str, Any] = {}
     diags: list[Diagnostic] = []
     procs: dict[Key, A.Procedure] = {key_of(p.head): p for p in prog.items
                                      if isinstance(p, A.Procedure)}
@@ -147,6 +184,9 @@ def check_resources(prog: A.Program, file: str) -> list[Diagnostic]:
                             if not types.is_resource(t.type):
                                 continue
                             if isinstance(a, A.Var) and a.name in ok:
+                                continue
+                            if allowed and guard_equal(prog, types, z3cache, proc, rule, a,
+                                                       allowed):
                                 continue
                             what = "robot action" if xk in robot else "task-atomic call"
                             via = "" if len(path) == 1 else f" (reached through {' > '.join(path)})"

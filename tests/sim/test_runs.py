@@ -146,3 +146,24 @@ def test_the_same_seed_gives_the_same_trace() -> None:
     _, a, _ = simulate(PAPER, seed=7, noise=0.2)
     _, b, _ = simulate(PAPER, seed=7, noise=0.2)
     assert json.dumps(a) == json.dumps(b)
+
+
+def test_the_live_status_shows_tasks_fired_procedures_resources_and_stacks() -> None:
+    import io
+
+    from rich.console import Console
+
+    from sim2d.runner import table
+    tasks = [(f"task{i}", term_of(parse_query(c), PAPER_PROGRAM.db))  # type: ignore[arg-type]
+             for i, c in enumerate(DEMO.tasks, start=1)]
+    world = World(DEMO.layout)
+    run = SimRun(PAPER_PROGRAM, tasks, world, Sensor(world), ListSink())
+    run.run(1.0, until_done=False)
+    out = io.StringIO()
+    Console(file=out, width=200).print(table(run))
+    rows = {line.split("│")[1].strip(): [c.strip() for c in line.split("│")[2:-1]]
+            for line in out.getvalue().splitlines() if line.startswith("│")}
+    assert rows["task1"] == ["running", "makeTower#4 > moveAcrossToLoc#3 > moveToLoc#4",
+                             "arm2, shared, table2", ""]
+    assert rows["task2"][0] == "waiting" and rows["task2"][3] == "arm1, shared, table1"
+    assert "stacks (top first): table1: [2, 3] [7]" in out.getvalue()
