@@ -104,3 +104,23 @@ def test_conform_accepts_a_run_and_rejects_a_corrupted_trace(
     bad.write_text("\n".join(lines) + "\n")
     assert main(["conform", str(bad)]) == 1
     assert "rejected: update" in capsys.readouterr().out
+
+
+def test_view_opens_a_window_when_pygame_is_installed(
+        monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> None:
+    pytest.importorskip("pygame")          # the optional `view` extra
+    monkeypatch.setenv("SDL_VIDEODRIVER", "dummy")
+    t0 = __import__("time").perf_counter()
+    assert main(["run", TOWERS, "--scenario", "paper", "--view", "--quiet",
+                 "--max-sim-time", "1"]) == 1
+    assert __import__("time").perf_counter() - t0 >= 0.9      # paced to real time
+    assert "result: not done" in capsys.readouterr().out
+
+
+def test_view_without_pygame_says_how_to_get_it(
+        monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> None:
+    import sys
+    monkeypatch.setitem(sys.modules, "pygame", None)      # as if it were not installed
+    monkeypatch.delitem(sys.modules, "sim2d.window", raising=False)
+    assert main(["run", TOWERS, "--view", "--max-sim-time", "1"]) == 2
+    assert "--view needs pygame: pip install 'teleor[view]'" in capsys.readouterr().err
