@@ -49,6 +49,16 @@ class Report:
 
 
 @dataclass
+class _Session:
+    """What the procedures of one program share: the encoder, one incremental solver that
+    holds the definition axioms made so far, and the procedures by name."""
+    enc: Encoder
+    procs: dict[tuple[str, int], A.Procedure]
+    solver: z3.Solver = field(default_factory=z3.Solver)
+    added: int = 0
+
+
+@dataclass
 class _Param:
     name: str
     dom: Dom | None          # scalar
@@ -56,9 +66,11 @@ class _Param:
 
 
 class _Proc:
-    def __init__(self, enc: Encoder, proc: A.Procedure, decl: A.Decl, file: str,
+    def __init__(self, session: _Session, proc: A.Procedure, decl: A.Decl, file: str,
                  report: Report, timeout_ms: int) -> None:
-        self.enc = enc
+        self.session = session
+        self.enc = session.enc
+        self.procs = session.procs
         self.proc = proc
         self.decl = decl
         self.file = file
@@ -67,16 +79,13 @@ class _Proc:
         self.name = key_of(proc.head)[0]
 
     # ---- solving
-    solver: z3.Solver
-    added = 0
-
     def _sync(self) -> z3.Solver:
         """The shared solver, with every definition axiom made so far."""
-        ax = self.enc.axioms
-        if _Proc.added < len(ax):
-            _Proc.solver.add(*ax[_Proc.added:])
-            _Proc.added = len(ax)
-        return _Proc.solver
+        ax, ses = self.enc.axioms, self.session
+        if ses.added < len(ax):
+            ses.solver.add(*ax[ses.added:])
+            ses.added = len(ax)
+        return ses.solver
 
     def solve(self, formulas: list[z3.BoolRef]) -> tuple[str, z3.ModelRef | None]:
         s = self._sync()
@@ -265,8 +274,6 @@ class _Proc:
                 return x
         return None
 
-    procs: dict[tuple[str, int], A.Procedure] = {}
-
     def _callee_goal(self, call: A.Call | A.Atom, env: dict[str, Sym]) -> z3.BoolRef | None:
         callee = self.procs[key_of(call)]
         if not callee.rules:
@@ -287,10 +294,8 @@ def analyse(prog: A.Program, file: str, timeout_ms: int = TIMEOUT_MS) -> Report:
     types = Types.of(prog)
     enc = Encoder(prog, types)
     procs = {key_of(p.head): p for p in prog.items if isinstance(p, A.Procedure)}
-    _Proc.procs = procs
-    _Proc.solver = z3.Solver()
-    _Proc.solver.set("timeout", timeout_ms)
-    _Proc.added = 0
+    session = _Session(enc, procs)
+    session.solver.set("timeout", timeout_ms)
     for key, proc in procs.items():
         decl = types.decls.get(key)
         name = f"{key[0]}/{key[1]}"
@@ -298,7 +303,7 @@ def analyse(prog: A.Program, file: str, timeout_ms: int = TIMEOUT_MS) -> Report:
             report.skipped[name] = "it has no type declaration"
             continue
         try:
-            _Proc(enc, proc, decl, file, report, timeout_ms).run()
+            _Proc(session, proc, decl, file, report, timeout_ms).run()
             report.analysed.append(name)
         except Unsupported as err:
             report.skipped[name] = str(err)

@@ -55,7 +55,6 @@ Sym = Union[z3.ArithRef, SList]
 class Dom:
     """A finite scalar domain (its value codes), or a real (``num``) position."""
     values: list[int] | None          # None: the reals
-    names: dict[int, str] = field(default_factory=dict)
     set: frozenset[int] | None = field(init=False, default=None)
 
     def __post_init__(self) -> None:
