@@ -11,8 +11,9 @@ the declared types allow:
 * **dead rules** -- a rule whose guard holds only where an earlier one does never fires:
   ``dead-rule``.
 * **regression** -- for a rule whose action is a procedure call, when the callee's goal
-  (its first guard, for the call's arguments) holds together with the rule's guard, an
-  earlier rule of the caller should hold: that is how the caller moves on.  A state
+  (its first guard, for the call's arguments, if that rule is a goal ``G ~> ()``) holds
+  together with the rule's guard, an earlier rule of the caller should hold: that is how
+  the caller moves on.  A state
   where none does is a ``no-regression`` warning showing it.
 
 Every query has a time limit; a query that runs out of it is reported as
@@ -276,8 +277,8 @@ class _Proc:
 
     def _callee_goal(self, call: A.Call | A.Atom, env: dict[str, Sym]) -> z3.BoolRef | None:
         callee = self.procs[key_of(call)]
-        if not callee.rules:
-            return None
+        if not callee.rules or not _is_goal_rule(callee.rules[0]):
+            return None               # no goal rule (`G ~> ()`): nothing to achieve
         args = call.args if isinstance(call, A.Call) else ()
         vals = [self.enc.term(a, env, None) for a in args]
         cenv: dict[str, Sym] = {}
@@ -286,6 +287,10 @@ class _Proc:
         if z3.is_false(z3.simplify(match)):
             return None               # the callee has no rule for this call
         return z3.And(match, self.enc.cond(callee.rules[0].guard, cenv, +1))
+
+
+def _is_goal_rule(r: A.TRRule) -> bool:
+    return isinstance(r.rhs, A.Actions) and not r.rhs.items
 
 
 def analyse(prog: A.Program, file: str, timeout_ms: int = TIMEOUT_MS) -> Report:

@@ -15,7 +15,8 @@ parameter is analysed at each length up to a bound); unfolding deeper than
 :data:`MAX_UNFOLD` is taken to be false.  A local variable is a fresh constant of its type
 where the condition holds positively and is expanded over its domain where it is negated.
 
-Anything outside this fragment (an infinite domain in a negated position, constructors,
+A number local to a negated condition is a quantified real (Z3 decides it; a time-out
+is inconclusive).  Anything outside this fragment (``term`` positions, constructors,
 strings, arithmetic on atoms) raises :class:`Unsupported`; the analysis of that procedure
 is skipped, and says so.
 """
@@ -105,6 +106,8 @@ class Encoder:
                 vals |= set(range(s[1], s[2] + 1))
             elif s in (INT, NAT) or s == ("float",):
                 real = True
+            elif s[0] == "any":
+                raise Unsupported("a position of type term (there is nothing to enumerate)")
             else:
                 raise Unsupported(f"a value of type {s[0]} in a guard")
         if real:
@@ -305,8 +308,14 @@ class Encoder:
             # locals that the first condition needs bound: expand them over their domains
             v = free[0]
             dom = self._dom_of_var(v.name, items)
-            if dom is None or not dom.finite:
-                raise Unsupported(f"`{v.name}` ranges over an infinite domain under a negation")
+            if dom is None:
+                raise Unsupported(f"`{v.name}` has no declared type to range over")
+            if not dom.finite:
+                # a number: a quantified real (Z3 decides; a time-out is inconclusive)
+                x = z3.Real(f"{v.name}#{next(self._fresh)}")
+                e2 = dict(env)
+                e2[v.name] = x
+                return z3.Exists([x], self._conj(items, e2, pol, depth, rec))
             if len(dom.values or []) > MAX_EXPAND:
                 raise Unsupported(f"`{v.name}` has too many values to expand")
             out = []
@@ -495,8 +504,18 @@ class Encoder:
                      context: list[Any], an: "_Anon") -> z3.BoolRef:
         """``p(X, _)`` under a negation: one disjunct per value of the ``_``."""
         assert isinstance(c, A.Call)
-        if an.dom.values is None or len(an.dom.values) > MAX_EXPAND:
-            raise Unsupported("`_` over an infinite domain under a negation")
+        if an.dom.values is None:
+            # a number: one quantified real stands for the `_`
+            name = f"_#{next(self._fresh)}"
+            x = z3.Real(name)
+            args = list(c.args)
+            args[an.index] = A.Var(name)
+            e2 = dict(env)
+            e2[name] = x
+            return z3.Exists([x], self.call(A.Call(c.name, tuple(args)), e2, pol, depth, rec,
+                                            context))
+        if len(an.dom.values) > MAX_EXPAND:
+            raise Unsupported("`_` has too many values to expand under a negation")
         out = []
         for val in an.dom.values:
             args = list(c.args)

@@ -63,7 +63,8 @@ def test_the_examples_have_no_errors_and_only_the_known_warnings() -> None:
     for name in ("towers_two_arm.tr", "towers_two_arm.qlg", "towers_one_arm.tr",
                  "towers_one_arm.qlg"):
         assert seen[name] == ["no-regression", "not-universal"], (name, seen[name])
-    assert seen["bottle.tr"] == [] and seen["task_wrapper.tr"] == []
+    # approach/1 has no rule for a bottle out of sight: collect calls it only in sight
+    assert seen["bottle.tr"] == ["not-universal"] and seen["task_wrapper.tr"] == []
 
 
 def test_the_papers_make_tower_regresses_and_always_has_a_rule() -> None:
