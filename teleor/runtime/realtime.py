@@ -194,6 +194,7 @@ class RealTimeAgent:
                 else:
                     agent.start_task(item.name, item.call)
                     self.replay.names[item.name] = term_text(item.call)
+                    self._tasks_changed(now, item.name, "Add")
             elif item.kind == "kill":
                 if item.name not in agent.tasks:
                     self.errors.append(f"kill_task: no task named {item.name}")
@@ -201,6 +202,17 @@ class RealTimeAgent:
                     from teleor.runtime.controls import send
                     assert self.replay.robot is not None
                     send(self.replay.robot, agent.kill_task(item.name))
+                    self._tasks_changed(now, item.name, "Remove")
+
+    def _tasks_changed(self, now: float, name: str, what: str) -> None:
+        """A task started or killed between rounds: an arbiter event saying so, so that a
+        trace check knows where the spec's fixed task set ends."""
+        self.replay.sink.emit({"event": "arbiter",
+                               "update": self.replay.agent.store.snapshot().update,
+                               "time": round(now, 6),
+                               "tasks": self.replay.agent.state(), "steps": {},
+                               "sequence": [[name, what, None]],
+                               "failed": dict(sorted(self.replay.failed.items()))})
 
     def _feed(self, line: ScriptLine) -> None:
         self.replay.feed(line)

@@ -131,3 +131,24 @@ def test_a_robot_fault_is_reported_and_the_agent_carries_on() -> None:
         assert agent.errors[-1] == "kill_task: no task named nobody"
     finally:
         agent.stop()
+
+
+def test_a_real_time_trace_conforms_up_to_a_kill() -> None:
+    from teleor.runtime.tracecheck import replay_arbiter
+    sink = ListSink()
+    agent = RealTimeAgent(ONE_ARM, Recorder(), [("a", t(ONE_ARM, "makeTower([2, 1])")),
+                                                ("b", t(ONE_ARM, "makeTower([4, 3])"))],
+                          sink).start()
+    try:
+        agent.percepts([t(ONE_ARM, f) for f in TABLE])
+        agent.wait_idle()
+        agent.update(add=[t(ONE_ARM, "holding(arm1, 2)")], remove=[t(ONE_ARM, "on(2, table1)")])
+        agent.wait_idle()
+        agent.kill_task("a")
+        agent.wait_idle()
+        agent.percepts([t(ONE_ARM, f) for f in TABLE])
+        agent.wait_idle()
+    finally:
+        agent.stop()
+    r = replay_arbiter([e for e in sink.events if e["event"] == "arbiter"])
+    assert r.updates == 2 and r.stopped_at is not None     # checked up to the kill
