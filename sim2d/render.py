@@ -13,7 +13,7 @@ from typing import Any
 from PIL import Image, ImageDraw, ImageFont
 
 from sim2d.arm import FINGER, HALF_W
-from sim2d.world import BASE, BLOCK, FLOOR_Y, TABLE_THICK, TABLES, World
+from sim2d.world import BASE, FLOOR_Y, TABLE_THICK, TABLES, World
 
 TASK_COLOURS = [(214, 39, 40), (31, 119, 180), (44, 160, 44), (148, 103, 189),
                 (255, 127, 14), (140, 86, 75)]

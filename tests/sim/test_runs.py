@@ -4,7 +4,6 @@ recovery from disturbances, no clash, conformance of the arbiter trace, both pro
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import pytest
 
