@@ -18,6 +18,7 @@ from teleor.facts import term_of
 from teleor.lang.parser import parse_file, parse_query
 from teleor.runtime.agent import Agent
 from teleor.runtime.beliefs import Update
+from teleor.logic.terms import Term
 from teleor.runtime.evaluator import Program
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -37,10 +38,15 @@ def measure(n_tasks: int, rounds: int = 200) -> tuple[float, float]:
          "on(6, table1)", "on(7, table1)", "holding(arm1, 8)"],
     ]
     batches = [[term_of(parse_query(f), program.db) for f in w] for w in worlds]  # type: ignore[arg-type]
+    return time_rounds(agent, batches, rounds)
+
+
+def time_rounds(agent: Agent, batches: list[list[Term]], rounds: int) -> tuple[float, float]:
+    """Median and p99 (ms) of a percept batch to dispatched controls, the batches in turn."""
     times = []
     for k in range(rounds):
         t0 = time.perf_counter()
-        change = agent.store.apply(Update(percepts=batches[k % 2], time=float(k),
+        change = agent.store.apply(Update(percepts=batches[k % len(batches)], time=float(k),
                                           new_percepts=True))
         agent.step(float(k), change)
         times.append(time.perf_counter() - t0)
@@ -77,15 +83,7 @@ def measure_ring(n_tasks: int, rounds: int = 200) -> tuple[float, float]:
         agent.start_task(f"t{i}", term_of(parse_query(f"work({a}, {b})"), program.db))  # type: ignore[arg-type]
     batches = [[term_of(parse_query(f"free(r{j})"), program.db) for j in range(1, 9)  # type: ignore[arg-type]
                 if (j + k) % 3] for k in range(3)]
-    times = []
-    for k in range(rounds):
-        t0 = time.perf_counter()
-        change = agent.store.apply(Update(percepts=batches[k % 3], time=float(k),
-                                          new_percepts=True))
-        agent.step(float(k), change)
-        times.append(time.perf_counter() - t0)
-    times.sort()
-    return statistics.median(times) * 1e3, times[int(len(times) * 0.99) - 1] * 1e3
+    return time_rounds(agent, batches, rounds)
 
 
 def steady(n_tasks: int, repeats: int = 5) -> tuple[float, float]:

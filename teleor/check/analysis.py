@@ -32,7 +32,8 @@ import z3
 
 from teleor import diagnostics as d
 from teleor.check.guards import Dom, Encoder, SList, Sym, Unsupported
-from teleor.check.types import Types, expr_text, key_of
+from teleor.check.symbols import key_of
+from teleor.check.types import Types, expr_text
 from teleor.diagnostics import Diagnostic
 from teleor.lang import ast as A
 

@@ -25,11 +25,12 @@ from __future__ import annotations
 
 import itertools
 from dataclasses import dataclass, field
-from typing import Any, Iterator, Union
+from typing import Any, Union
 
 import z3
 
-from teleor.check.types import INT, NAT, NUM, Shapes, Types, key_of
+from teleor.check.symbols import key_of
+from teleor.check.types import INT, NAT, NUM, Shapes, Types
 from teleor.lang import ast as A
 
 Key = tuple[str, int]
@@ -217,7 +218,7 @@ class Encoder:
     # ---- terms
     def _bound_term(self, e: Any, env: dict[str, Sym]) -> bool:
         return not any(isinstance(v, A.Var) and (v.name == "_" or v.name not in env)
-                       for v in _vars(e))
+                       for v in A.variables(e))
 
     def term(self, e: Any, env: dict[str, Sym], dom: Dom | None) -> Sym:
         if isinstance(e, A.Var):
@@ -302,7 +303,7 @@ class Encoder:
         first, rest = items[0], items[1:]
         negated = isinstance(first, A.Not) or (isinstance(first, A.Call) and
                                                first.name == "not" and len(first.args) == 1)
-        free = [] if negated else [v for v in _vars(first) if v.name != "_"
+        free = [] if negated else [v for v in A.variables(first) if v.name != "_"
                                    and v.name not in env and not self._binds(first, env)]
         if free and pol < 0:
             # locals that the first condition needs bound: expand them over their domains
@@ -553,16 +554,3 @@ class _Anon(Exception):
     def __init__(self, index: int, dom: Dom) -> None:
         self.index = index
         self.dom = dom
-
-
-def _vars(e: Any) -> Iterator[A.Var]:
-    stack = [e]
-    while stack:
-        x = stack.pop()
-        if isinstance(x, A.Var):
-            yield x
-        elif isinstance(x, (tuple, list)):
-            stack.extend(x)
-        elif hasattr(x, "__dataclass_fields__"):
-            stack.extend(getattr(x, f) for f in x.__dataclass_fields__ if f != "span")
-

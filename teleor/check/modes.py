@@ -16,8 +16,8 @@ from __future__ import annotations
 from typing import Any, Iterable
 
 from teleor import diagnostics as d
-from teleor.check.symbols import BUILTIN_FUNCTIONS
-from teleor.check.types import expr_text, key_of
+from teleor.check.symbols import BUILTIN_FUNCTIONS, key_of
+from teleor.check.types import expr_text
 from teleor.diagnostics import Diagnostic, Span
 from teleor.lang import ast as A
 
@@ -33,21 +33,9 @@ BUILTIN_MODES: dict[Key, tuple[tuple[int, ...], tuple[int, ...]]] = {
 EVALUATED = (A.BinOp, A.Neg, A.GlobalRef)
 
 
-def variables(e: Any, out: list[A.Var] | None = None) -> list[A.Var]:
-    out = [] if out is None else out
-    stack = [e]
-    while stack:
-        x = stack.pop()
-        if isinstance(x, A.Var):
-            if x.name != "_":
-                out.append(x)
-        elif isinstance(x, A.Comprehension):
-            continue                     # its variables are its own
-        elif isinstance(x, (tuple, list)):
-            stack.extend(x)
-        elif hasattr(x, "__dataclass_fields__"):
-            stack.extend(getattr(x, f) for f in x.__dataclass_fields__ if f != "span")
-    return out
+def variables(e: Any) -> list[A.Var]:
+    """The named variables of ``e`` (not ``_``; a comprehension's are its own)."""
+    return [v for v in A.variables(e, own_scopes=True) if v.name != "_"]
 
 
 class _Flow:

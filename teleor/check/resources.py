@@ -21,7 +21,8 @@ from __future__ import annotations
 from typing import Any
 
 from teleor import diagnostics as d
-from teleor.check.types import Types, expr_text, key_of
+from teleor.check.symbols import key_of
+from teleor.check.types import Types, expr_text
 from teleor.diagnostics import Diagnostic
 from teleor.lang import ast as A
 

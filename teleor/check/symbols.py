@@ -56,7 +56,7 @@ class Symbols:
         return sorted(k[1] for k in table if k[0] == name)
 
 
-def _key(head: A.Call | A.Atom) -> Key:
+def key_of(head: A.Call | A.Atom) -> Key:
     return (head.name, len(head.args)) if isinstance(head, A.Call) else (head.name, 0)
 
 
@@ -93,13 +93,13 @@ def collect(prog: A.Program, file: str) -> tuple[Symbols, list[Diagnostic]]:
             if it.result is not None:
                 diags.extend(_check_type(it.result, sym, file))
         elif isinstance(it, A.RelRule):
-            sym.relations.setdefault(_key(it.head), it.span)
+            sym.relations.setdefault(key_of(it.head), it.span)
         elif isinstance(it, A.FunRule):
-            sym.functions.setdefault(_key(it.head), it.span)
+            sym.functions.setdefault(key_of(it.head), it.span)
         elif isinstance(it, A.ActRule):
-            sym.actions.setdefault(_key(it.head), it.span)
+            sym.actions.setdefault(key_of(it.head), it.span)
         elif isinstance(it, A.Procedure):
-            key = _key(it.head)
+            key = key_of(it.head)
             if key in sym.procedures:
                 diags.append(Diagnostic.error(
                     d.DUPLICATE_DECLARATION, it.head.span,
@@ -133,7 +133,7 @@ class _Uses:
 
     def unknown(self, code: d.ErrorCode, what: str, node: A.Call | A.Atom,
                 tables: Iterable[dict[Key, Span]]) -> None:
-        key = _key(node)
+        key = key_of(node)
         arities = sorted({a for t in tables for a in self.sym.names(t, key[0])})
         if arities:
             took = " or ".join(str(a) for a in arities)
@@ -152,7 +152,7 @@ class _Uses:
                 self.term(x.left)
                 self.term(x.right)
             elif isinstance(x, (A.Call, A.Atom)):
-                key = _key(x)
+                key = key_of(x)
                 if key not in self.sym.relations and key not in BUILTIN_RELATIONS:
                     self.unknown(d.UNDEFINED_RELATION, "relation", x, [self.sym.relations])
                 if isinstance(x, A.Call):
@@ -183,7 +183,7 @@ class _Uses:
     def robot_or_call(self, items: tuple[A.Expr, ...]) -> None:
         for x in items:
             if isinstance(x, (A.Call, A.Atom)):
-                key = _key(x)
+                key = key_of(x)
                 if key in self.sym.procedures:
                     if len(items) > 1:
                         self.diags.append(Diagnostic.error(
@@ -206,7 +206,7 @@ class _Uses:
                 self.cond(a.cond)
                 self.qulog_actions(a.actions)
             elif isinstance(a, (A.Call, A.Atom)):
-                key = _key(a)
+                key = key_of(a)
                 if key not in self.sym.actions and key not in BUILTIN_ACTIONS:
                     self.unknown(d.UNDEFINED_ACTION, "action", a, [self.sym.actions])
                 if isinstance(a, A.Call):
@@ -236,15 +236,7 @@ def _singletons(node: Any, file: str, exclude: frozenset[str] = frozenset()
 
 
 def _var_names(node: Any, out: set[str]) -> None:
-    stack = [node]
-    while stack:
-        x = stack.pop()
-        if isinstance(x, A.Var):
-            out.add(x.name)
-        elif isinstance(x, (tuple, list)):
-            stack.extend(x)
-        elif hasattr(x, "__dataclass_fields__"):
-            stack.extend(getattr(x, f) for f in x.__dataclass_fields__ if f != "span")
+    out.update(v.name for v in A.variables(node))
 
 
 def check_names(prog: A.Program, file: str) -> list[Diagnostic]:
@@ -270,7 +262,7 @@ def check_names(prog: A.Program, file: str) -> list[Diagnostic]:
         elif isinstance(it, A.Directive):
             uses.qulog_actions(it.actions)
         elif isinstance(it, A.Procedure):
-            key = _key(it.head)
+            key = key_of(it.head)
             if key not in sym.proc_decls:
                 diags.append(Diagnostic.error(
                     d.MISSING_DECLARATION, it.head.span,
@@ -340,7 +332,7 @@ def check_unused(prog: A.Program, file: str) -> list[Diagnostic]:
             if it.kind in ("rel", "fun", "act", "tel", "tel_atomic"):
                 defined.setdefault(key, (it.kind, it.span))
         elif isinstance(it, (A.RelRule, A.FunRule, A.ActRule, A.Procedure)):
-            key = _key(it.head)
+            key = key_of(it.head)
             kind = {A.RelRule: "rel", A.FunRule: "fun", A.ActRule: "act"}.get(type(it), "tel")
             defined.setdefault(key, (kind, it.head.span))
             body: set[Key] = set()

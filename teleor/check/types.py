@@ -21,7 +21,7 @@ from typing import Any, Iterable
 
 from teleor import diagnostics as d
 from teleor.diagnostics import Diagnostic, Span
-from teleor.check.symbols import BUILTIN_FUNCTIONS
+from teleor.check.symbols import BUILTIN_FUNCTIONS, key_of
 from teleor.lang import ast as A
 from teleor.lang.printer import print_expr
 
@@ -202,10 +202,6 @@ def expr_text(e: Any) -> str:
         return print_expr(e)
     except (TypeError, ValueError, AttributeError):
         return "..."
-
-
-def key_of(node: A.Call | A.Atom) -> Key:
-    return (node.name, len(node.args)) if isinstance(node, A.Call) else (node.name, 0)
 
 
 def args_of(node: Any) -> tuple[Any, ...]:

@@ -8,7 +8,7 @@ Later passes never mutate nodes; they keep their results in side tables.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Union
+from typing import Iterator, Union
 
 from teleor.diagnostics import NO_SPAN, Span
 
@@ -177,6 +177,23 @@ def condition_atoms(cond: "Cond") -> "list[Compare | Call | Atom | Var]":
         elif isinstance(x, (Compare, Call, Atom, Var)):
             out.append(x)
     return out
+
+
+def variables(node: object, own_scopes: bool = False) -> "Iterator[Var]":
+    """Every variable occurrence inside ``node`` (any AST node, or tuples and lists of
+    them), ``_`` included.  With ``own_scopes``, comprehensions are not entered: their
+    variables are their own."""
+    stack: list[object] = [node]
+    while stack:
+        x = stack.pop()
+        if isinstance(x, Var):
+            yield x
+        elif own_scopes and isinstance(x, Comprehension):
+            continue
+        elif isinstance(x, (tuple, list)):
+            stack.extend(x)
+        elif hasattr(x, "__dataclass_fields__"):
+            stack.extend(getattr(x, f) for f in x.__dataclass_fields__ if f != "span")
 
 
 # ---------------------------------------------------------------- types

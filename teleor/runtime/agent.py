@@ -213,8 +213,4 @@ class Agent:
 
     def state(self) -> dict[str, dict[str, object]]:
         """The arbiter state, per task, for traces and tests."""
-        arb = self.arbiter
-        return {str(t): {"status": arb.status[t],
-                         "holds": sorted(term_text(cast(Term, r)) for r in arb.holds[t]),
-                         "need": sorted(term_text(cast(Term, r)) for r in arb.need[t]),
-                         "order": arb.order[t]} for t in arb.tasks}
+        return self.arbiter.describe(lambda r: term_text(cast(Term, r)))

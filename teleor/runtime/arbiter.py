@@ -16,7 +16,7 @@ reachable state graph with the model checker's.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Hashable, Iterable, Iterator, Mapping
+from typing import Callable, Hashable, Iterable, Iterator, Mapping
 
 Task = Hashable
 Resource = Hashable
@@ -302,6 +302,14 @@ class Arbiter:
         if ranks != list(range(1, len(ranks) + 1)):
             bad.append(f"WaitOrderOK: ranks {ranks}")
         return bad
+
+    def describe(self, text: Callable[[Resource], str] = str) -> dict[str, dict[str, object]]:
+        """Every task's status, held and awaited resources (as sorted texts) and place in
+        the wait order: the form of the trace's ``arbiter`` events."""
+        return {str(t): {"status": self.status[t],
+                         "holds": sorted(text(r) for r in self.holds[t]),
+                         "need": sorted(text(r) for r in self.need[t]),
+                         "order": self.order[t]} for t in self.tasks}
 
     def freeze(self) -> Frozen:
         rows = tuple((t, self.status[t], self.need[t], self.holds[t], self.order[t],

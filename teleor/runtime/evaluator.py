@@ -139,18 +139,7 @@ def _has_meta_call(node: Any) -> bool:
 
 
 def _vars_in(node: Any, out: set[str]) -> None:
-    stack = [node]
-    while stack:
-        x = stack.pop()
-        if isinstance(x, A.Var):
-            if x.name != "_":
-                out.add(x.name)
-        elif isinstance(x, (tuple, list)):
-            stack.extend(x)
-        elif hasattr(x, "__dataclass_fields__"):
-            for f in x.__dataclass_fields__:
-                if f != "span":
-                    stack.append(getattr(x, f))
+    out.update(v.name for v in A.variables(node) if v.name != "_")
 
 
 class Program:

@@ -25,7 +25,7 @@ from teleor.runtime.beliefs import BeliefStore, ChangeSet, Update
 if TYPE_CHECKING:
     from teleor.runtime.agent import AgentRound
 from teleor.runtime.controls import RobotInterface, send
-from teleor.runtime.evaluator import Evaluator, Program, Round, TaskError
+from teleor.runtime.evaluator import Evaluator, Program, Round, TaskError, run_action
 from teleor.runtime.messages import InProcessRouter, Router
 from teleor.runtime.timers import SimClock
 from teleor.runtime.trace import TraceSink, round_event
@@ -202,11 +202,10 @@ class Replay:
             event["note"] = "ignored: the program defines no handle_message action rule"
             self.sink.emit(event)
             return
-        out = Round([], [], [])
+        snap = self.store.snapshot()
         try:
-            self.task._call_action(Struct("handle_message", (msg, sender)),
-                                   self.task._ctx(self.store.snapshot(), {}), out,
-                                   dict(self.store.snapshot().globals), 0)
+            out = run_action(self.program, Struct("handle_message", (msg, sender)), snap,
+                             snap.globals)
         except (TaskError, EvalError) as err:
             event["note"] = f"handle_message failed: {err}"
             self.sink.emit(event)

@@ -72,12 +72,6 @@ def arbiter_events(lines: Iterable[str]) -> list[dict[str, Any]]:
     return out
 
 
-def _state_of(arb: Arbiter) -> dict[str, dict[str, object]]:
-    return {str(t): {"status": arb.status[t], "holds": sorted(map(str, arb.holds[t])),
-                     "need": sorted(map(str, arb.need[t])), "order": arb.order[t]}
-            for t in arb.tasks}
-
-
 def replay_arbiter(events: list[dict[str, Any]]) -> Replayed:
     """Re-enact the arbiter events against the spec's actions; TraceRejected if the
     trace is not a behaviour of the spec."""
@@ -136,10 +130,10 @@ def replay_arbiter(events: list[dict[str, Any]]) -> Replayed:
         bad = arb.check_invariants()
         if bad:
             raise TraceRejected(upd, "; ".join(bad))
-        if ev.get("tasks") != _state_of(arb):
+        if ev.get("tasks") != arb.describe():
             raise TraceRejected(upd, f"the recorded state {json.dumps(ev.get('tasks'))} is not "
                                      f"the state its actions lead to "
-                                     f"{json.dumps(_state_of(arb))}")
+                                     f"{json.dumps(arb.describe())}")
         out.updates += 1
     return out
 
