@@ -14,6 +14,7 @@ import sys
 import time as wall
 from typing import IO, Any
 
+from teleor.diagnostics import DiagnosticError, render_text
 from teleor.logic.terms import Term
 from teleor.runtime.evaluator import Program
 from teleor.runtime.trace import JsonlSink, NullSink, TraceSink
@@ -121,6 +122,16 @@ def run_command(args: argparse.Namespace, program: Program,
         layout = load_layout(args.layout) if args.layout else scenario.layout
         disturbances: list[Disturbance] = [parse_disturbance(x) for x in args.disturb]
         world = World(layout, seed=args.seed, miss_rate=args.miss_rate)
+    except DiagnosticError as err:
+        source = None
+        if args.layout:
+            try:
+                source = open(args.layout, encoding="utf-8").read()
+            except (OSError, UnicodeDecodeError):
+                pass
+        for diag in err.diagnostics:
+            print(render_text(diag, source), file=sys.stderr)
+        return 2
     except (LayoutError, ValueError) as err:
         return _fail(str(err))
     for name, value in (("--rate", args.rate), ("--max-sim-time", args.max_sim_time)):

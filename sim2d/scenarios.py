@@ -10,6 +10,9 @@ import json
 import random
 from dataclasses import dataclass
 
+from teleor import diagnostics as d
+from teleor.diagnostics import Diagnostic, DiagnosticError, Span
+
 from sim2d.options import SCENARIO_NAMES
 from sim2d.world import TABLES, LayoutError
 
@@ -95,16 +98,46 @@ def check_layout(obj: object) -> Layout:
     return out
 
 
+def _span_of(text: str, needle: str) -> Span:
+    """Where ``needle`` first stands in ``text`` (the file's start if nowhere)."""
+    at = text.find(needle)
+    if at < 0:
+        return Span(0, 0, 0, 1)
+    line = text.count("\n", 0, at)
+    col = at - (text.rfind("\n", 0, at) + 1)
+    return Span(line, col, line, col + len(needle))
+
+
 def load_layout(path: str) -> Layout:
+    """A layout file, or a DiagnosticError (code ``bad-layout``) pointing at
+    what is wrong: unreadable, not JSON, an unknown table, a bad or repeated block, or
+    more stacks than a table holds."""
+    def fail(span: Span, msg: str) -> DiagnosticError:
+        return DiagnosticError([Diagnostic.error(d.BAD_LAYOUT, span, msg, path)])
     try:
         text = open(path, encoding="utf-8").read()
     except (OSError, UnicodeDecodeError) as err:
-        raise LayoutError(f"cannot read `{path}`: {err}") from None
+        raise fail(Span(0, 0, 0, 1), f"cannot read `{path}`: {err}") from None
     try:
         obj = json.loads(text)
     except json.JSONDecodeError as err:
-        raise LayoutError(f"{path}:{err.lineno}:{err.colno}: not JSON: {err.msg}") from None
+        raise fail(Span.point(err.lineno - 1, err.colno - 1), f"not JSON: {err.msg}") from None
     try:
-        return check_layout(obj)
+        layout = check_layout(obj)
     except LayoutError as err:
-        raise LayoutError(f"{path}: {err}") from None
+        keys = list(obj) if isinstance(obj, dict) else []
+        table = next((t for t in keys if t not in TABLES), "") or next(
+            (t for t in keys if str(err).startswith(f"{t}:")), "")
+        raise fail(_span_of(text, f'"{table}"') if table else Span(0, 0, 0, 1),
+                   str(err)) from None
+    seen: set[int] = set()
+    for table, stacks in layout.items():
+        if len(stacks) > len(TABLES[table].slots()):
+            raise fail(_span_of(text, f'"{table}"'), f"{table} holds at most "
+                       f"{len(TABLES[table].slots())} stacks, not {len(stacks)}")
+        for block in (b for st in stacks for b in st):
+            if block in seen:
+                raise fail(_span_of(text, f'"{table}"'),
+                           f"block {block} appears twice in the layout")
+            seen.add(block)
+    return layout

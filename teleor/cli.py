@@ -236,27 +236,43 @@ def cmd_run(args: argparse.Namespace) -> int:
     return run_command(args, program, tasks)
 
 
+def _is_json(raw: str) -> bool:
+    try:
+        json.loads(raw)
+        return True
+    except json.JSONDecodeError:
+        return False
+
+
 def cmd_conform(args: argparse.Namespace) -> int:
     from teleor.runtime.tracecheck import (TraceRejected, arbiter_events, replay_arbiter,
                                            run_tlatools, tlatools_job)
 
+    from teleor import diagnostics as d
+    from teleor.diagnostics import Span
+
+    def bad(span: Span, msg: str, source: str | None) -> int:
+        _emit([Diagnostic.error(d.BAD_TRACE, span, msg, args.trace)], source, sys.stderr)
+        return 2
     try:
-        events = arbiter_events(open(args.trace, encoding="utf-8"))
+        text = open(args.trace, encoding="utf-8").read()
     except (OSError, UnicodeDecodeError) as err:
-        print(f"teleor conform: error: cannot read `{args.trace}`: {err}", file=sys.stderr)
-        return 2
+        return bad(Span(0, 0, 0, 1), f"cannot read `{args.trace}`: {err}", None)
+    lines = text.splitlines()
+    try:
+        events = arbiter_events(lines)
     except json.JSONDecodeError as err:
-        print(f"{args.trace}:{err.lineno}:{err.colno}: error: not JSON: {err.msg}",
-              file=sys.stderr)
-        return 2
+        # arbiter_events reads line by line: find the line that is not JSON
+        n = next(i for i, raw in enumerate(lines) if raw.strip() and not _is_json(raw))
+        return bad(Span.point(n, err.colno - 1), f"not JSON: {err.msg}", text)
     try:
         r = replay_arbiter(events)
     except TraceRejected as err:
         print(f"{args.trace}: rejected: {err}")
         return 1
-    except (KeyError, TypeError, ValueError) as err:
-        print(f"{args.trace}: error: not a trace of arbiter events ({err})", file=sys.stderr)
-        return 2
+    except (KeyError, TypeError, ValueError, AttributeError) as err:
+        return bad(Span(0, 0, 0, 1), f"not a trace of arbiter events ({type(err).__name__}: "
+                                     f"{err})", text)
     scope = (f", up to update {r.stopped_at} (tasks start or end there; the spec's task "
              f"set is fixed)" if r.stopped_at is not None else "")
     print(f"{args.trace}: {r.updates} updates, {r.steps} arbiter steps, {len(r.states)} "

@@ -91,6 +91,8 @@ EVAL_ERROR = register("eval-error", "A runtime fault while answering a query or 
 BAD_FACT = register("bad-fact", "A facts file line that is not a ground fact", "runtime")
 REJECTED_FACT = register("rejected-fact", "A percept or belief the BeliefStore refused", "runtime")
 BAD_SCRIPT = register("bad-script", "A percept script line that cannot be read", "runtime")
+BAD_LAYOUT = register("bad-layout", "A simulator layout file that cannot be used", "runtime")
+BAD_TRACE = register("bad-trace", "A trace file that is not a JSONL trace of arbiter events", "runtime")
 UNKNOWN_RELATION = register("unknown-relation", "A query calls a relation nothing defines", "runtime")
 
 # ---- names (teleor check) ----------------------------------------------------------

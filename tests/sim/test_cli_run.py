@@ -80,6 +80,23 @@ def test_a_bad_layout_file_names_the_problem(tmp_path: Path,
     layout.write_text('{"table1": [[1, 2]')
     assert main(["run", TOWERS, "--layout", str(layout)]) == 2
     assert "not JSON" in capsys.readouterr().err
+    layout.write_text('{"table1": [[1, 2]],\n "table9": [[3]]}')
+    assert main(["run", TOWERS, "--layout", str(layout)]) == 2
+    err = capsys.readouterr().err
+    assert f"{layout}:2:2: error: unknown table `table9`" in err and "[bad-layout]" in err
+    assert ' "table9": [[3]]}' in err and "Traceback" not in err
+
+
+def test_conform_on_a_file_that_is_not_a_trace(tmp_path: Path,
+                                               capsys: pytest.CaptureFixture[str]) -> None:
+    trace = tmp_path / "t.jsonl"
+    trace.write_text('{"event": "arbiter"}\n{oops\n')
+    assert main(["conform", str(trace)]) == 2
+    err = capsys.readouterr().err
+    assert f"{trace}:2:2: error: not JSON" in err and "[bad-trace]" in err
+    trace.write_text('{"event": "arbiter", "update": 1}\n')
+    assert main(["conform", str(trace)]) == 2
+    assert "not a trace of arbiter events" in capsys.readouterr().err
 
 
 def test_conform_accepts_a_run_and_rejects_a_corrupted_trace(
