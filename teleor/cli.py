@@ -236,6 +236,11 @@ def cmd_run(args: argparse.Namespace) -> int:
     return run_command(args, program, tasks)
 
 
+def _cmd_agent(args: argparse.Namespace) -> int:
+    from teleor.net.process import cmd_agent
+    return cmd_agent(args)
+
+
 def _is_json(raw: str) -> bool:
     try:
         json.loads(raw)
@@ -444,6 +449,15 @@ def build_parser() -> argparse.ArgumentParser:
     from sim2d.options import add_arguments
     add_arguments(r)
     r.set_defaults(func=cmd_run)
+
+    a = sub.add_parser("agent", help="run an agent as a process on an MQTT broker",
+                       description="Run PROGRAM's tasks as agent NAME@HOST on the broker: "
+                                   "messages to and from other agents, a robot link, a "
+                                   "trace; stops cleanly on SIGINT/SIGTERM "
+                                   "(docs/messaging.md).  Exit 2 on bad input.")
+    from teleor.net.options import add_arguments as agent_arguments
+    agent_arguments(a)
+    a.set_defaults(func=_cmd_agent)
     return ap
 
 

@@ -312,6 +312,14 @@ class AgentReplay:
         forget: list[Term] = []
         globals_: dict[str, int | float] = {}
         self._hook_outputs(out, now, remember, forget, globals_)
+        if self.robot is not None:      # tasks the handler killed: their actions stop
+            for stops in out.killed.values():
+                send(self.robot, stops)
+        if out.sequence:                # tasks the handler started or killed
+            self.sink.emit({"event": "arbiter", "update": self.agent.store.snapshot().update,
+                            "time": round(now, 6), "tasks": self.agent.state(), "steps": {},
+                            "sequence": [[t, a, r] for t, a, r in out.sequence],
+                            "failed": dict(sorted(self.agent.failed.items()))})
         change = self.agent.store.apply(Update(remember=remember, forget=forget,
                                                globals=globals_, time=now))
         self._round("message", change)

@@ -1,0 +1,70 @@
+"""A robot on the broker: :class:`MqttRobot` is the agent's RobotInterface whose controls
+go out on ``teleor/robot/ROBOT/controls`` and whose percept batches come in on
+``teleor/robot/ROBOT/percepts`` (the percept-script shapes, docs/percepts.md).  The robot
+side (``python -m sim2d.serve`` or a real robot's bridge) reads the same JSON."""
+
+from __future__ import annotations
+
+from typing import Callable
+
+from teleor.logic.terms import Term, term_text
+from teleor.net.address import Address, Topics
+from teleor.net.mqtt import Link
+from teleor.net.wire import PerceptBatch, WireError, decode_percepts, encode_control
+
+
+class MqttRobot:
+    def __init__(self, link: Link, me: Address, robot: str, topics: Topics,
+                 on_batch: Callable[[PerceptBatch], None],
+                 on_error: Callable[[str, WireError], None]) -> None:
+        self.link = link
+        self.me = me
+        self.robot = robot
+        self.topic = topics.robot(robot, "controls")
+        self.sent = 0
+        self.on_batch = on_batch
+        self.on_error = on_error
+        link.subscribe(topics.robot(robot, "percepts"), self._percepts)
+
+    def _percepts(self, topic: str, payload: bytes) -> None:
+        try:
+            batch = decode_percepts(payload)
+        except WireError as err:
+            self.on_error(topic, err)
+            return
+        self.on_batch(batch)
+
+    def _send(self, text: str) -> None:
+        self.sent += 1
+        self.link.publish(self.topic, encode_control(self.me, text))
+
+    def start(self, action: Term) -> None:
+        self._send(f"start({term_text(action)})")
+
+    def stop(self, action: Term) -> None:
+        self._send(f"stop({term_text(action)})")
+
+    def modify(self, old: Term, new: Term) -> None:
+        self._send(f"modify({term_text(old)}, {term_text(new)})")
+
+    def do(self, action: Term) -> None:
+        self._send(f"do({term_text(action)})")
+
+
+class NoRobot:
+    """An agent without a robot link: its controls are counted (and traced), not sent."""
+
+    def __init__(self) -> None:
+        self.sent = 0
+
+    def start(self, action: Term) -> None:
+        self.sent += 1
+
+    def stop(self, action: Term) -> None:
+        self.sent += 1
+
+    def modify(self, old: Term, new: Term) -> None:
+        self.sent += 1
+
+    def do(self, action: Term) -> None:
+        self.sent += 1

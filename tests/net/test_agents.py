@@ -1,0 +1,173 @@
+"""Agent processes on a real broker: messages, presence, send_failed, subscriptions, the
+allow-list, and bad input from the network (each a diagnostic; the agent carries on)."""
+
+from __future__ import annotations
+
+import json
+import signal
+import time
+from pathlib import Path
+
+from tests.net.broker import BrokerProc, Peer, agent, trace_events, wait_until
+
+P = "tests/net/programs"
+
+
+def pongs(peer: Peer) -> list[str]:
+    return [m["msg"] for m in peer.payloads("/inbox")]
+
+
+def test_message_round_trip_and_presence(broker: BrokerProc, tmp_path: Path) -> None:
+    watcher = Peer(broker)
+    watcher.subscribe("teleor/agent/lab/echo1/presence")
+    peer = Peer(broker, address="t1@test")
+    a = agent(broker, f"{P}/echo.tr", "echo1", trace=tmp_path / "t.jsonl")
+    try:
+        assert watcher.wait(lambda: any(p.get("online") for p in watcher.payloads("presence")))
+        peer.send("echo1@lab", "ping(7)")
+        assert peer.wait(lambda: "pong(7)" in pongs(peer)), a.err()
+        m = peer.payloads("/inbox")[0]
+        assert m["from"] == "echo1@lab" and m["to"] == "t1@test" and m["id"] and m["sent"] > 0
+    finally:
+        assert a.stop() == 0
+    ev = trace_events(tmp_path / "t.jsonl")
+    kinds = {e["event"] for e in ev}
+    assert {"received", "sent", "hook", "arbiter"} <= kinds
+    hook = next(e for e in ev if e["event"] == "hook")
+    assert hook["remember"] == ["got(7)"]
+    # a clean shutdown publishes the retained offline record itself
+    assert watcher.wait(lambda: any(p.get("online") is False and p.get("reason") == "shut down"
+                                    for p in watcher.payloads("presence")))
+    peer.close()
+    watcher.close()
+
+
+def test_last_will_when_the_process_dies(broker: BrokerProc) -> None:
+    watcher = Peer(broker)
+    watcher.subscribe("teleor/agent/lab/doomed/presence")
+    a = agent(broker, f"{P}/echo.tr", "doomed")
+    a.stop(signal.SIGKILL)
+    assert watcher.wait(lambda: any(p.get("online") is False and
+                                    p.get("reason") == "connection lost"
+                                    for p in watcher.payloads("presence")), 20)
+    watcher.close()
+
+
+def test_send_to_an_absent_agent_is_a_send_failed_belief(broker: BrokerProc,
+                                                        tmp_path: Path) -> None:
+    a = agent(broker, f"{P}/notify.tr", "notifier", "--task", "notify(ghost@nowhere)",
+              trace=tmp_path / "t.jsonl")
+    try:
+        assert wait_until(lambda: any("beep(ghost@nowhere)" in e["actions"] for e in
+                                      trace_events(tmp_path / "t.jsonl", "round")))
+    finally:
+        a.stop()
+    beliefs = trace_events(tmp_path / "t.jsonl", "beliefs")
+    assert beliefs[0]["remember"] == ["send_failed(hello, ghost@nowhere)"]
+    assert "[net-send-failed]" in a.err() and "ghost@nowhere" in a.err()
+    assert not trace_events(tmp_path / "t.jsonl", "sent")
+
+
+def test_bad_input_is_a_diagnostic_and_the_agent_carries_on(broker: BrokerProc,
+                                                           tmp_path: Path) -> None:
+    peer = Peer(broker, address="t2@test")
+    a = agent(broker, f"{P}/echo.tr", "sturdy", "--max-message-bytes", "2000",
+              trace=tmp_path / "t.jsonl")
+    inbox = "teleor/agent/lab/sturdy/inbox"
+    ok = {"from": "t2@test", "to": "sturdy@lab", "id": "x", "sent": time.time()}
+    cases = {
+        "net-bad-json": b"{not json",
+        "net-oversized": json.dumps({**ok, "msg": "note(" + "a" * 3000 + ")"}).encode(),
+        "net-bad-field": json.dumps({"from": "t2@test", "to": "sturdy@lab"}).encode(),
+        "net-wrong-addressee": json.dumps({**ok, "to": "other@lab", "msg": "ping(1)"}).encode(),
+        "net-unparsable": json.dumps({**ok, "id": "u", "msg": "ping(1"}).encode(),
+        "net-ill-typed": json.dumps({**ok, "id": "i", "msg": "ping(seven)"}).encode(),
+    }
+    try:
+        for code, payload in cases.items():
+            peer.publish(inbox, payload)
+        peer.publish(inbox, b"\xff\xfe")
+        peer.publish(inbox, json.dumps([1, 2]).encode())
+        peer.send("sturdy@lab", "ping(X)")          # not ground
+        mid = peer.send("sturdy@lab", "ping(1)")
+        peer.send("sturdy@lab", "ping(1)", mid)      # a redelivery: dropped by its id
+        peer.send("sturdy@lab", "ping(2)")
+        assert peer.wait(lambda: "pong(2)" in pongs(peer)), a.err()
+        time.sleep(0.3)
+    finally:
+        a.stop()
+    err = a.err()
+    for code in cases:
+        assert f"[{code}]" in err, (code, err)
+    assert err.count("[net-bad-json]") == 2 and err.count("[net-bad-field]") == 2
+    assert "has variables" in err
+    assert pongs(peer) == ["pong(1)", "pong(2)"]     # each once, nothing else
+    diags = trace_events(tmp_path / "t.jsonl", "diagnostic")
+    assert len(diags) == len(cases) + 3
+    assert len(trace_events(tmp_path / "t.jsonl", "duplicate")) == 1
+    peer.close()
+
+
+def test_allow_list_refuses_a_task_start_from_a_stranger(broker: BrokerProc,
+                                                         tmp_path: Path) -> None:
+    boss = Peer(broker, address="boss@lab")
+    stranger = Peer(broker, address="stranger@elsewhere")
+    robot = Peer(broker)
+    robot.subscribe("teleor/robot/lamp/controls")
+    a = agent(broker, f"{P}/tasks.tr", "worker", "--allow", "boss@*", "--robot", "mqtt:lamp",
+              trace=tmp_path / "t.jsonl")
+    try:
+        stranger.send("worker@lab", "begin(red)")
+        stranger.send("worker@lab", "chat(hi)")        # no task change: delivered
+        assert wait_until(lambda: any(e["remember"] == ["heard(hi)"] for e in
+                                      trace_events(tmp_path / "t.jsonl", "hook")))
+        boss.send("worker@lab", "begin(blue)")
+        assert wait_until(lambda: any("glow(blue)" in e["actions"] for e in
+                                      trace_events(tmp_path / "t.jsonl", "round")))
+        boss.send("worker@lab", "end(blue)")
+        assert wait_until(lambda: any(["blue", "Remove", None] in e["sequence"] for e in
+                                      trace_events(tmp_path / "t.jsonl", "arbiter")))
+    finally:
+        a.stop()
+    ev = trace_events(tmp_path / "t.jsonl")
+    assert not any(e.get("task_name") == "red" for e in ev)
+    assert "[net-refused]" in a.err() and "stranger@elsewhere" in a.err()
+    refused = [e for e in ev if e["event"] == "diagnostic"]
+    assert [e["code"] for e in refused] == ["net-refused"]
+    # the task a message killed had its action stopped; the refused one never ran
+    controls = [c["control"] for c in robot.payloads("controls")]
+    assert controls == ["start(glow(blue))", "stop(glow(blue))"]
+    boss.close()
+    stranger.close()
+    robot.close()
+
+
+def test_pedro_style_subscription(broker: BrokerProc, tmp_path: Path) -> None:
+    pub = Peer(broker)
+    a = agent(broker, f"{P}/news.tr", "reader", "--subscribe", "news(weather, _)",
+              trace=tmp_path / "t.jsonl")
+    try:
+        for topic, n in (("weather", 1), ("sport", 2), ("weather", 3)):
+            pub.publish("teleor/pub/news/2", json.dumps(
+                {"from": "press@agency", "to": "pedro", "msg": f"news({topic}, {n})",
+                 "id": f"n{n}", "sent": time.time()}))
+        assert wait_until(lambda: len(trace_events(tmp_path / "t.jsonl", "hook")) >= 2)
+        time.sleep(0.3)
+    finally:
+        a.stop()
+    seen = [e["remember"] for e in trace_events(tmp_path / "t.jsonl", "hook")]
+    assert seen == [["seen(weather, 1)"], ["seen(weather, 3)"]]
+    pub.close()
+
+
+def test_bad_options_are_errors_not_tracebacks(broker: BrokerProc) -> None:
+    from tests.net.broker import PY, Proc
+    for extra, text in ((["--broker", "http://x"], "mqtt://HOST:PORT"),
+                        (["--name", "Bad"], "must start with a lower-case"),
+                        (["--robot", "arms"], "mqtt:ROBOT"),
+                        (["--broker", "mqtt://127.0.0.1:1"], "no answer from the broker")):
+        args = [PY, "-m", "teleor", "agent", f"{P}/echo.tr", "--name", "ok", "--host", "lab",
+                "--broker", broker.url, *extra]
+        p = Proc(args, ready=None)
+        assert p.wait(30) == 2
+        assert text in p.err() and "Traceback" not in p.err(), p.err()
