@@ -332,14 +332,17 @@ class AgentProcess:
         self._stop.set()
 
     def goals_hold(self) -> bool:
-        """Every task (there is one at least) is in its goal rule, and none failed."""
+        """Every task (there is one at least) is done, and none failed: the innermost
+        call of its fired stack fires its first rule (its goal) and no robot action runs
+        (so a wrapper such as task_wrapper is done when the wrapped call is)."""
         with self.agent._lock:
             last = dict(self.agent.replay.last)
             names = list(self.agent.replay.agent.tasks)
         if not names or self.agent.failed:
             return False
         return all(n in last and last[n].error is None and bool(last[n].stack)
-                   and last[n].stack[0].firing.rule == 0 for n in names)
+                   and last[n].stack[-1].firing.rule == 0 and not last[n].actions
+                   for n in names)
 
     def report_errors(self) -> None:
         errs = self.agent.errors

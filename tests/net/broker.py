@@ -59,7 +59,9 @@ class BrokerProc:
         log = open(self.dir / "broker.log", "ab")
         if self.kind == "mosquitto":
             conf = self.dir / "mosquitto.conf"
+            import getpass
             conf.write_text(f"listener {self.port} 127.0.0.1\nallow_anonymous true\n"
+                            f"user {getpass.getuser()}\n"
                             f"persistence true\npersistence_location {self.dir}/\n"
                             f"autosave_interval 1\n{self.extra}")
             exe = shutil.which("mosquitto") or "/usr/sbin/mosquitto"
