@@ -10,8 +10,9 @@ safety record, updated twice a simulated second and at exit.
 
 **Fail-safe**: the robot follows the presence records of the agents that control it (those
 given with ``--agent``, otherwise every agent that has sent it a control); when one goes
-offline (its last will: the process died or lost the network, or a clean shutdown) every
-arm's action is stopped at once.  With ``--agent``, controls from any other sender are
+offline (its last will: the process died or lost the network, or a clean shutdown) the
+action of every arm whose last control came from that agent is stopped at once (two agents
+may drive one arm each).  With ``--agent``, controls from any other sender are
 refused.  docs/messaging.md describes the topics.
 """
 
@@ -26,6 +27,7 @@ import threading
 import time
 from typing import Any
 
+from teleor.logic.terms import Atom, Struct, deref
 from teleor.net.address import Address, AddressError, Topics, robot_name
 from teleor.net.mqtt import Broker, BrokerError, Link, Presence, presence_record
 from teleor.net.wire import (Seen, WireControl, WireError, bare_parser, decode_control,
@@ -53,6 +55,7 @@ class Served:
         self.log = log
         self.fixed = agents is not None
         self.controllers: set[str] = set(agents or [])
+        self.owner: dict[str, str] = {}     # arm -> the agent whose control it obeys
         self.parse = bare_parser()
         self.seen = Seen()
         self.controls: queue.Queue[WireControl | str] = queue.Queue()
@@ -91,11 +94,13 @@ class Served:
     def _apply(self, item: WireControl | str) -> None:
         w = self.world
         if isinstance(item, str):
-            if item in self.controllers and any(a.action is not None or a.moving
-                                                for a in w.arms.values()):
-                for arm in w.arms.values():
-                    arm.stop()
-                why = f"fail-safe: agent {item} went offline; every arm's action stopped"
+            arms = sorted(a for a, owner in self.owner.items() if owner == item)
+            if item in self.controllers and any(w.arms[a].action is not None or w.arms[a].moving
+                                                for a in arms):
+                for a in arms:
+                    w.arms[a].stop()
+                why = (f"fail-safe: agent {item} went offline; every action of "
+                       f"{', '.join(arms)} stopped")
                 w.note(why)
                 self.failsafes.append(why)
                 self.say(why)
@@ -110,6 +115,11 @@ class Served:
             return
         self.controllers.add(sender)
         self.applied += 1
+        act = deref(item.action)
+        if type(act) is Struct and act.args and type(deref(act.args[0])) is Atom:
+            arm = deref(act.args[0]).name      # type: ignore[union-attr]
+            if arm in w.arms:
+                self.owner[arm] = sender
         if item.kind == "start":
             self.sim.start(item.action)
         elif item.kind == "stop":

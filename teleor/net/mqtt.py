@@ -186,9 +186,11 @@ class Link:
 
     def start(self, timeout: float = 10.0) -> "Link":
         try:
-            self.client.connect_async(self.broker.host, self.broker.port, keepalive=10)
+            self.client.connect(self.broker.host, self.broker.port, keepalive=10)
         except (OSError, ValueError) as err:
-            raise BrokerError(f"cannot connect to {self.broker.url()}: {err}") from None
+            raise BrokerError(f"cannot connect to the broker at {self.broker.url()}: "
+                              f"{err.strerror if isinstance(err, OSError) and err.strerror else err}"
+                              f" (is it running?)") from None
         self.client.loop_start()
         if not self._connected.wait(timeout):
             self.client.loop_stop()

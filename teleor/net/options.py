@@ -25,6 +25,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--allow", action="append", metavar="ADDRESS",
                    help="a sender whose messages may start or kill tasks (* wildcards, e.g. "
                         "\"*@lab\"); repeatable; without it every sender may")
+    p.add_argument("--wait-for", action="append", default=[], metavar="ADDRESS",
+                   help="start the tasks only once the agent ADDRESS is online (its presence "
+                        "record); repeatable")
     p.add_argument("--trace", metavar="FILE.jsonl", help="write the JSONL trace")
     p.add_argument("--username", help="the broker user name")
     p.add_argument("--password", help="the broker password (or TELEOR_MQTT_PASSWORD)")

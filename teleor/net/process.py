@@ -321,12 +321,23 @@ class AgentProcess:
             self.agent.update(terms(batch.facts), terms(batch.remove))
 
     # -- life
-    def start(self, timeout: float = 10.0) -> None:
+    def start(self, timeout: float = 10.0, wait_for: list[str] = (),  # type: ignore[assignment]
+              wait_timeout: float | None = None) -> bool:
+        """Connect, then (once every agent of ``wait_for`` is online) start the tasks;
+        False if ``wait_timeout`` or a stop request came first."""
         self.link.start(timeout)
         self.link.wait_subscribed(timeout)
         time.sleep(0.1)     # retained presence records follow the subscription's ack
+        end = None if wait_timeout is None else time.monotonic() + wait_timeout
+        absent = [a for a in wait_for if self.presence.online(a) is not True]
+        if absent:
+            self._say(f"waiting for {', '.join(absent)}")
+        while any(self.presence.online(a) is not True for a in wait_for):
+            if self._stop.wait(0.02) or (end is not None and time.monotonic() > end):
+                return False
         self.agent.start()
         self.agent.update()   # a first round: every task responds to what it knows
+        return True
 
     def request_stop(self, *_: object) -> None:
         self._stop.set()
@@ -406,12 +417,20 @@ def agent_command(args: argparse.Namespace, program: Program,
                                 max_bytes=args.max_message_bytes, monitor=args.debug)
         except ValueError as err:
             return _fail(str(err))
-        try:
-            proc.start()
-        except BrokerError as err:
-            return _fail(str(err))
         signal.signal(signal.SIGTERM, proc.request_stop)
         signal.signal(signal.SIGINT, proc.request_stop)
+        try:
+            waits = [str(Address.parse(a)) for a in args.wait_for]
+        except AddressError as err:
+            return _fail(f"--wait-for: {err}")
+        try:
+            started = proc.start(wait_for=waits, wait_timeout=args.max_time)
+        except BrokerError as err:
+            return _fail(str(err))
+        if not started:
+            proc.link.stop(last=(proc.topics.presence(me),
+                                 presence_record(str(me), False, "shut down")))
+            return _fail(f"stopped while waiting for {', '.join(waits)}")
         print(f"teleor agent {me}: online at {broker.url()}"
               + (f", robot {robot}" if robot else "")
               + f", {len(tasks)} task{'s' if len(tasks) != 1 else ''}", flush=True)

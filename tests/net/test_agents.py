@@ -165,7 +165,7 @@ def test_bad_options_are_errors_not_tracebacks(broker: BrokerProc) -> None:
     for extra, text in ((["--broker", "http://x"], "mqtt://HOST:PORT"),
                         (["--name", "Bad"], "must start with a lower-case"),
                         (["--robot", "arms"], "mqtt:ROBOT"),
-                        (["--broker", "mqtt://127.0.0.1:1"], "no answer from the broker")):
+                        (["--broker", "mqtt://127.0.0.1:1"], "cannot connect to the broker")):
         args = [PY, "-m", "teleor", "agent", f"{P}/echo.tr", "--name", "ok", "--host", "lab",
                 "--broker", broker.url, *extra]
         p = Proc(args, ready=None)

@@ -101,7 +101,7 @@ def test_simulator_fail_safe_when_its_agent_dies(broker: BrokerProc, tmp_path: P
                                           state(watch)["arms"].values()), 5)
     finally:
         sim.stop()
-    assert "fragile@lab went offline; every arm's action stopped" in state(watch)["failsafes"][0]
+    assert "fragile@lab went offline; every action of arm" in state(watch)["failsafes"][0]
     assert "fail-safe" in sim.err()
     watch.close()
 
@@ -155,3 +155,36 @@ def test_broker_restart_loses_and_duplicates_nothing(own_broker: BrokerProc,
     assert [c["what"] for c in conns].count("connected") >= 2
     assert "broker lost" in a.err()
     peer.close()
+
+
+def test_two_agents_one_per_arm_hand_blocks_over_by_messages(broker: BrokerProc,
+                                                             tmp_path: Path) -> None:
+    """examples/handover.tr: each agent drives one arm; each tower needs a block from the
+    other arm's table; they coordinate only by messages (want, token_please, token)."""
+    watch = Peer(broker)
+    watch.subscribe("teleor/robot/hand/state")
+    sim = serve(broker, "hand", "--speed", "4", "--layout", "examples/handover_layout.json")
+    common = ["--robot", "mqtt:hand", "--max-time", "90"]
+    two = agent(broker, "examples/handover.tr", "two", *common, "--wait-for", "one@lab",
+                "--task", "work(arm2, [5, 4], table2, one@lab, second)",
+                trace=tmp_path / "two.jsonl", ready=False)
+    one = agent(broker, "examples/handover.tr", "one", *common, "--wait-for", "two@lab",
+                "--task", "work(arm1, [1, 2, 3], table1, two@lab, first)",
+                trace=tmp_path / "one.jsonl")
+
+    def built() -> bool:
+        t = state(watch).get("towers", {})
+        return t.get("table1") == [[1, 2, 3]] and t.get("table2") == [[5, 4]]
+    try:
+        assert watch.wait(built, 80), (state(watch), one.err(), two.err())
+    finally:
+        assert one.stop() == 0 and two.stop() == 0
+        sim.stop()
+    s = state(watch)
+    assert s["safety"] == [], s["safety"]
+    # they coordinated by messages: each asked the other for a block, the token went round
+    sent = {name: [e["message"] for e in trace_events(tmp_path / f"{name}.jsonl", "sent")]
+            for name in ("one", "two")}
+    assert "want(1)" in sent["one"] and "want(5)" in sent["two"]
+    assert "token" in sent["one"] and "token" in sent["two"]
+    watch.close()
