@@ -41,13 +41,15 @@ def which_broker() -> str | None:
 
 
 class BrokerProc:
-    def __init__(self, workdir: Path, extra: str = "", port: int | None = None) -> None:
+    def __init__(self, workdir: Path, extra: str = "", port: int | None = None,
+                 anonymous: bool = True) -> None:
         kind = which_broker()
         assert kind is not None
         self.kind = kind
         self.dir = workdir
         self.port = port or free_port()
         self.extra = extra
+        self.anonymous = anonymous
         self.proc: subprocess.Popen[bytes] | None = None
 
     @property
@@ -60,7 +62,9 @@ class BrokerProc:
         if self.kind == "mosquitto":
             conf = self.dir / "mosquitto.conf"
             import getpass
-            conf.write_text(f"listener {self.port} 127.0.0.1\nallow_anonymous true\n"
+            conf.write_text(f"per_listener_settings false\n"
+                            f"allow_anonymous {'true' if self.anonymous else 'false'}\n"
+                            f"listener {self.port} 127.0.0.1\n"
                             f"user {getpass.getuser()}\n"
                             f"persistence true\npersistence_location {self.dir}/\n"
                             f"autosave_interval 1\n{self.extra}")
@@ -188,12 +192,14 @@ class Peer:
     """A test's own MQTT client: publishes raw payloads, records what arrives."""
 
     def __init__(self, broker: BrokerProc, client_id: str = "", address: str | None = None,
-                 root: str = "teleor") -> None:
+                 root: str = "teleor", user: tuple[str, str] | None = None) -> None:
         self.got: list[tuple[str, bytes]] = []
         self._cv = threading.Condition()
         self.c = paho.Client(CallbackAPIVersion.VERSION2, client_id=client_id,
                              clean_session=not client_id)
         self.c.on_message = self._on
+        if user is not None:
+            self.c.username_pw_set(*user)
         self.address = address
         self.root = root
         self.c.connect("127.0.0.1", broker.port)
