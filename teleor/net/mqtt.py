@@ -119,6 +119,7 @@ class Link:
                 c.tls_insecure_set(True)
         if self.will is not None:
             c.will_set(self.will[0], self.will[1], qos=1, retain=True)
+        c.on_socket_open = self._on_socket_open
         c.on_connect = self._on_connect
         c.on_disconnect = self._on_disconnect
         c.on_subscribe = self._on_subscribe
@@ -126,6 +127,15 @@ class Link:
         self.client = c
 
     # -- paho callbacks (paho's network thread)
+    @staticmethod
+    def _on_socket_open(client: paho.Client, userdata: Any, sock: Any) -> None:
+        """No Nagle delay: a message is a small packet that should leave at once (with
+        Nagle and delayed ACKs a reply after an acknowledgement waits ~40 ms)."""
+        import socket
+        try:
+            sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+        except (OSError, AttributeError):   # not a TCP socket (a Unix socket, a TLS wrapper)
+            pass
     def _on_connect(self, client: paho.Client, userdata: Any, flags: Any, rc: Any,
                     props: Any = None) -> None:
         if rc.is_failure:

@@ -67,7 +67,7 @@ class BrokerProc:
                             f"listener {self.port} 127.0.0.1\n"
                             f"user {getpass.getuser()}\n"
                             f"persistence true\npersistence_location {self.dir}/\n"
-                            f"autosave_interval 1\n{self.extra}")
+                            f"autosave_interval 1\nset_tcp_nodelay true\n{self.extra}")
             exe = shutil.which("mosquitto") or "/usr/sbin/mosquitto"
             cmd = [exe, "-c", str(conf)]
         else:

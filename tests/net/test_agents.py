@@ -171,3 +171,19 @@ def test_bad_options_are_errors_not_tracebacks(broker: BrokerProc) -> None:
         p = Proc(args, ready=None)
         assert p.wait(30) == 2
         assert text in p.err() and "Traceback" not in p.err(), p.err()
+
+
+def test_two_agent_processes_ping_pong(broker: BrokerProc, tmp_path: Path) -> None:
+    echo = agent(broker, f"{P}/echo.tr", "echo2")
+    pinger = agent(broker, f"{P}/pinger.tr", "pinger", "--task", "go(echo2@lab, 20)",
+                   trace=tmp_path / "p.jsonl")
+    try:
+        assert wait_until(lambda: any(e["message"] == "pong(20)" for e in
+                                      trace_events(tmp_path / "p.jsonl", "received")))
+    finally:
+        pinger.stop()
+        echo.stop()
+    got = [e["message"] for e in trace_events(tmp_path / "p.jsonl", "received")]
+    assert got == [f"pong({i})" for i in range(21)]
+    sent = [e["message"] for e in trace_events(tmp_path / "p.jsonl", "sent")]
+    assert sent == [f"ping({i})" for i in range(21)]
