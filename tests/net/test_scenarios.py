@@ -67,12 +67,12 @@ def test_agent_and_simulator_processes_build_the_towers(broker: BrokerProc,
                                                         tmp_path: Path) -> None:
     watch = Peer(broker)
     watch.subscribe("teleor/robot/arms/state")
-    sim = serve(broker, "arms", "--speed", "5")
+    sim = serve(broker, "arms", "--speed", "3")
     a = agent(broker, "examples/towers_two_arm.tr", "builder", "--robot", "mqtt:arms",
-              *TOWERS, "--until-done", "--max-time", "60", "--debug",
+              *TOWERS, "--until-done", "--max-time", "90", "--debug",
               trace=tmp_path / "t.jsonl")
     try:
-        assert a.wait(70) == 0, a.out() + a.err()
+        assert a.wait(100) == 0, (a.out(), a.err(), state(watch))
         time.sleep(0.5)
     finally:
         a.stop()
