@@ -30,14 +30,22 @@ def free_port() -> int:
         return int(s.getsockname()[1])
 
 
-def which_broker() -> str | None:
-    if shutil.which("mosquitto") or Path("/usr/sbin/mosquitto").exists():
-        return "mosquitto"
+def _amqtt() -> list[str] | None:
+    """The embedded broker's command: amqtt importable here, or an `amqtt` on PATH."""
     try:
         import amqtt  # noqa: F401
-        return "amqtt"
+        return [PY, "-m", "amqtt.scripts.broker_script"]
     except ImportError:
-        return None
+        exe = shutil.which("amqtt")
+        return [exe] if exe else None
+
+
+def which_broker() -> str | None:
+    """mosquitto if installed, else amqtt; TELEOR_TEST_BROKER=amqtt forces the fallback."""
+    want = os.environ.get("TELEOR_TEST_BROKER")
+    if want != "amqtt" and (shutil.which("mosquitto") or Path("/usr/sbin/mosquitto").exists()):
+        return "mosquitto"
+    return "amqtt" if _amqtt() is not None else None
 
 
 class BrokerProc:
@@ -73,8 +81,9 @@ class BrokerProc:
         else:
             conf = self.dir / "amqtt.yaml"
             conf.write_text(f"listeners:\n  default:\n    type: tcp\n    bind: "
-                            f"127.0.0.1:{self.port}\nauth:\n  allow-anonymous: true\n")
-            cmd = [PY, "-m", "amqtt.scripts.broker_script", "-c", str(conf)]
+                            f"127.0.0.1:{self.port}\nplugins:\n  amqtt.plugins.authentication."
+                            f"AnonymousAuthPlugin:\n    allow_anonymous: true\n")
+            cmd = [*(_amqtt() or []), "-c", str(conf)]
         self.proc = subprocess.Popen(cmd, stdout=log, stderr=log)
         end = time.monotonic() + 10
         while time.monotonic() < end:

@@ -32,3 +32,21 @@ def own_broker(tmp_path: Path) -> Iterator[BrokerProc]:
     b = BrokerProc(tmp_path / "broker").start()
     yield b
     b.stop()
+
+
+_ran: list[str] = []
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _which(request: pytest.FixtureRequest) -> None:
+    kind = which_broker()
+    _ran.append(kind or "none")
+
+
+def pytest_terminal_summary(terminalreporter: pytest.TerminalReporter) -> None:
+    if _ran:
+        kind = _ran[0]
+        terminalreporter.write_line(
+            "tests/net: MQTT broker: " + (kind if kind != "none" else
+                                           "none found (tests skipped)")
+            + (" (the embedded fallback)" if kind == "amqtt" else ""))

@@ -8,7 +8,9 @@ import signal
 import time
 from pathlib import Path
 
-from tests.net.broker import BrokerProc, Peer, agent, serve, trace_events, wait_until
+import pytest
+
+from tests.net.broker import BrokerProc, Peer, agent, serve, trace_events, which_broker
 
 P = "tests/net/programs"
 TOWERS = ["--task", "makeTower(arm1, [1, 2, 3], table1)",
@@ -124,6 +126,8 @@ def test_shutdown_stops_robot_actions_before_going_offline(broker: BrokerProc) -
     robot.close()
 
 
+@pytest.mark.skipif(which_broker() != "mosquitto",
+                    reason="a restart that keeps sessions needs mosquitto's persistence")
 def test_broker_restart_loses_and_duplicates_nothing(own_broker: BrokerProc,
                                                      tmp_path: Path) -> None:
     peer = Peer(own_broker, client_id="peer-restart", address="steady@test")

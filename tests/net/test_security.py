@@ -10,10 +10,13 @@ from typing import Iterator
 
 import pytest
 
-from tests.net.broker import PY, ROOT, BrokerProc, Peer, Proc, agent, free_port, trace_events
+from tests.net.broker import (PY, ROOT, BrokerProc, Peer, Proc, agent, free_port, trace_events,
+                              which_broker)
 
-pytestmark = pytest.mark.skipif(shutil.which("mosquitto_passwd") is None,
-                                reason="needs mosquitto (mosquitto_passwd) for the password file")
+pytestmark = pytest.mark.skipif(shutil.which("mosquitto_passwd") is None or
+                                which_broker() != "mosquitto",
+                                reason="needs mosquitto (its password file, ACL and TLS "
+                                       "listener configuration)")
 
 
 @pytest.fixture
