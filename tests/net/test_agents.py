@@ -187,3 +187,56 @@ def test_two_agent_processes_ping_pong(broker: BrokerProc, tmp_path: Path) -> No
     assert got == [f"pong({i})" for i in range(21)]
     sent = [e["message"] for e in trace_events(tmp_path / "p.jsonl", "sent")]
     assert sent == [f"ping({i})" for i in range(21)]
+
+
+def test_robot_link_percepts_in_bad_facts_reported(broker: BrokerProc, tmp_path: Path) -> None:
+    robot = Peer(broker)
+    robot.subscribe("teleor/robot/lamp3/controls")
+    a = agent(broker, f"{P}/tasks.tr", "lit", "--robot", "mqtt:lamp3", "--task", "shine(red)",
+              trace=tmp_path / "t.jsonl")
+    try:
+        assert robot.wait(lambda: robot.payloads("controls"))
+        robot.publish("teleor/robot/lamp3/percepts", b"{bad")
+        robot.publish("teleor/robot/lamp3/percepts",
+                      json.dumps({"t": 1, "percepts": ["light(", "light(X)", "light(red)"]}))
+        assert robot.wait(lambda: len(robot.payloads("controls")) == 2)
+    finally:
+        a.stop()
+    assert [c["control"] for c in robot.payloads("controls")] == \
+        ["start(glow(red))", "stop(glow(red))"]
+    assert "[net-bad-json]" in a.err() and a.err().count("[net-bad-percept]") == 2
+    rounds = trace_events(tmp_path / "t.jsonl", "round")
+    assert rounds[-1]["stack"][0]["rule"] == 1      # the goal: light(red) is perceived
+
+
+def test_bad_program_or_task_is_exit_2(broker: BrokerProc, tmp_path: Path) -> None:
+    from tests.net.broker import PY, Proc
+    bad = tmp_path / "bad.tr"
+    bad.write_text("foo(X) { true ~> \n")
+    for args, text in (([str(bad)], "bad.tr:"),
+                       ([f"{P}/tasks.tr", "--task", "shine(X)"], "not a ground call")):
+        p = Proc([PY, "-m", "teleor", "agent", *args, "--name", "x", "--host", "lab",
+                  "--broker", broker.url], ready=None)
+        assert p.wait(30) == 2
+        assert text in p.err() and "Traceback" not in p.err(), p.err()
+
+
+def test_status_table_shows_tasks_and_counts() -> None:
+    import io
+
+    from rich.console import Console
+
+    from teleor.lang.parser import parse_file
+    from teleor.logic.terms import Atom, Struct
+    from teleor.net.address import Address, Topics
+    from teleor.net.mqtt import Broker
+    from teleor.net.process import AgentProcess, status_table
+    from teleor.runtime.evaluator import Program
+    prog = Program(parse_file(f"{P}/tasks.tr").program)
+    p = AgentProcess(prog, [("shine_red", Struct("shine", (Atom("red"),)))],
+                     Address("s", "lab"), Broker.parse("mqtt://127.0.0.1:1"), Topics())
+    out = io.StringIO()
+    Console(file=out, width=100).print(status_table(p))
+    text = out.getvalue()
+    assert "s@lab" in text and "RECONNECTING" in text and "shine_red" in text
+    assert "sent 0" in text and "received 0" in text

@@ -192,3 +192,26 @@ def test_two_agents_one_per_arm_hand_blocks_over_by_messages(broker: BrokerProc,
     assert "want(1)" in sent["one"] and "want(5)" in sent["two"]
     assert "token" in sent["one"] and "token" in sent["two"]
     watch.close()
+
+
+def test_simulator_reports_bad_controls_and_carries_on(broker: BrokerProc) -> None:
+    watch = Peer(broker)
+    watch.subscribe("teleor/robot/tough/state")
+    sim = serve(broker, "tough", "--agent", "boss@lab")
+    try:
+        topic = "teleor/robot/tough/controls"
+        watch.publish(topic, b"not json")
+        watch.publish(topic, json.dumps({"from": "boss@lab", "id": "1", "sent": 0,
+                                         "control": "go(arm1)"}))
+        watch.publish(topic, json.dumps({"from": "thief@lab", "id": "2", "sent": 0,
+                                         "control": "start(pickup(arm1, 2, table1))"}))
+        watch.publish(topic, json.dumps({"from": "boss@lab", "id": "3", "sent": 0,
+                                         "control": "start(pickup(arm1, 2, table1))"}))
+        assert watch.wait(lambda: state(watch).get("controls") == 1
+                          and state(watch).get("refused") == 1, 10), state(watch)
+        assert state(watch)["arms"]["arm1"]["action"] is not None
+    finally:
+        sim.stop()
+    assert "[net-bad-json]" in sim.err() and "[net-bad-control]" in sim.err()
+    assert "thief@lab refused" in sim.err()
+    watch.close()
