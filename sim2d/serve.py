@@ -5,7 +5,9 @@ real time), publishes percept batches (``{"t": ..., "percepts": [...]}``, the pe
 script shape) on ``teleor/robot/ROBOT/percepts`` at the sensor's rate, and obeys the
 controls (``start(A)``, ``stop(A)``, ``modify(Old, New)``, ``do(A)``) that arrive on
 ``teleor/robot/ROBOT/controls`` through the same :class:`~sim2d.interface.SimRobot` that
-``teleor run`` uses.  Its retained ``state`` topic carries the stacks, the arms and the
+``teleor run`` uses.  With ``--lockstep`` (and ``--agent``) it waits, after each batch,
+for every agent's answer (its controls, then an ``ack``), so the run is ``teleor run``'s
+run, step for step, as fast as the agents answer.  Its retained ``state`` topic carries the stacks, the arms and the
 safety record, updated twice a simulated second and at exit.
 
 **Fail-safe**: the robot follows the presence records of the agents that control it (those
@@ -45,7 +47,8 @@ class Served:
 
     def __init__(self, world: World, sensor: Sensor, robot: str, link_broker: Broker,
                  topics: Topics, agents: list[str] | None = None, speed: float = 1.0,
-                 log: Any = sys.stderr) -> None:
+                 log: Any = sys.stderr, lockstep: bool = False,
+                 lockstep_timeout: float = 5.0) -> None:
         self.world = world
         self.sensor = sensor
         self.sim = SimRobot(world, sensor.profile)
@@ -56,6 +59,11 @@ class Served:
         self.fixed = agents is not None
         self.controllers: set[str] = set(agents or [])
         self.owner: dict[str, str] = {}     # arm -> the agent whose control it obeys
+        self.lockstep = lockstep
+        self.lockstep_timeout = lockstep_timeout
+        self._awaiting: set[str] = set()
+        self._await_t = 0.0
+        self.late = 0
         self.parse = bare_parser()
         self.seen = Seen()
         self.controls: queue.Queue[WireControl | str] = queue.Queue()
@@ -108,6 +116,10 @@ class Served:
                 self.failsafes.append(f"fail-safe: agent {item} went offline (arms idle)")
             return
         sender = str(item.sender)
+        if item.kind == "ack":
+            if item.t is not None and item.t >= self._await_t - 1e-9:
+                self._awaiting.discard(sender)
+            return
         if self.fixed and sender not in self.controllers:
             self.refused += 1
             self.say(f"warning: control from {sender} refused: it is not one of --agent "
@@ -144,31 +156,68 @@ class Served:
         self.link.publish(self.topics.robot(self.name, "state"),
                           json.dumps(self.state()).encode(), retain=True)
 
+    def _await_answers(self) -> None:
+        """Lockstep: wait until every agent of --agent has acknowledged the batch just
+        published (its controls arrive before its ack), applying what arrives."""
+        self._awaiting = {a for a in self.controllers if self.presence.online(a) is True}
+        self._await_t = round(self.world.time, 6)     # as the batch says it
+        end = time.monotonic() + self.lockstep_timeout
+        while self._awaiting and not self.stop.is_set():
+            left = end - time.monotonic()
+            if left <= 0:
+                self.late += 1
+                if self.late <= 3:
+                    self.say(f"warning: no answer from {', '.join(sorted(self._awaiting))} "
+                             f"to the batch of t={self._await_t:.2f} s within "
+                             f"{self.lockstep_timeout:g} s; going on")
+                self._awaiting.clear()
+                break
+            try:
+                self._apply(self.controls.get(timeout=min(left, 0.05)))
+            except queue.Empty:
+                pass
+
+    def _step(self) -> None:
+        while True:
+            try:
+                self._apply(self.controls.get_nowait())
+            except queue.Empty:
+                break
+        w = self.world
+        w.step()
+        batch = self.sensor.poll()
+        if batch is not None:
+            self.link.publish(self.topics.robot(self.name, "percepts"),
+                              encode_percepts(w.time, batch))
+            if self.lockstep:
+                self._await_answers()
+
     def run(self, max_sim_time: float | None = None) -> None:
+        """Real time times --speed; or, in lockstep, as fast as the agents answer."""
+        if self.lockstep:
+            waiting = sorted(self.controllers)
+            self.say(f"lockstep: waiting for {', '.join(waiting)} to be online")
+            while not self.stop.is_set() and any(self.presence.online(a) is not True
+                                                 for a in waiting):
+                self.stop.wait(0.02)
         t0 = time.monotonic()
         next_state = 0.0
         w = self.world
         while not self.stop.is_set():
-            target = (time.monotonic() - t0) * self.speed
             if max_sim_time is not None and w.time >= max_sim_time:
                 break
-            while w.time + DT <= target and not self.stop.is_set():
-                while True:
-                    try:
-                        self._apply(self.controls.get_nowait())
-                    except queue.Empty:
-                        break
-                w.step()
-                batch = self.sensor.poll()
-                if batch is not None:
-                    self.link.publish(self.topics.robot(self.name, "percepts"),
-                                      encode_percepts(w.time, batch))
+            target = float("inf") if self.lockstep else (time.monotonic() - t0) * self.speed
+            n = 0
+            while w.time + DT <= target and not self.stop.is_set() and n < 240:
+                self._step()
+                n += 1
                 if w.time >= next_state:
                     self.publish_state()
                     next_state = w.time + 0.5
-            ahead = (w.time + DT - (time.monotonic() - t0) * self.speed) / self.speed
-            if ahead > 0:
-                self.stop.wait(min(ahead, 0.02))
+            if not self.lockstep:
+                ahead = (w.time + DT - (time.monotonic() - t0) * self.speed) / self.speed
+                if ahead > 0:
+                    self.stop.wait(min(ahead, 0.02))
         self.publish_state()
 
 
@@ -187,6 +236,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--agent", action="append", metavar="NAME@HOST",
                    help="the agent(s) allowed to control this robot (default: any; each "
                         "one that sends a control is watched for the fail-safe)")
+    p.add_argument("--lockstep", action="store_true",
+                   help="after each percept batch, wait until every --agent has answered it "
+                        "(its controls, then an ack) before the world steps on: the run is "
+                        "then the same as `teleor run`'s, as fast as the agents answer")
+    p.add_argument("--lockstep-timeout", type=float, default=5.0, metavar="S",
+                   help="in lockstep, go on after S wall seconds without an answer")
     p.add_argument("--max-sim-time", type=float, metavar="S")
     p.add_argument("--topic-root", default="teleor")
     p.add_argument("--username")
@@ -225,16 +280,20 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     if args.speed <= 0 or args.rate <= 0:
         return fail("--speed and --rate must be positive")
+    if args.lockstep and not agents:
+        return fail("--lockstep needs --agent: the agents whose answers to wait for")
     sensor = Sensor(world, args.profile, rate=args.rate, seed=args.seed)
-    served = Served(world, sensor, name, broker, Topics(args.topic_root), agents, args.speed)
+    served = Served(world, sensor, name, broker, Topics(args.topic_root), agents, args.speed,
+                    lockstep=args.lockstep, lockstep_timeout=args.lockstep_timeout)
     try:
         served.link.start()
     except BrokerError as err:
         return fail(str(err))
     signal.signal(signal.SIGTERM, lambda *_: served.stop.set())
     signal.signal(signal.SIGINT, lambda *_: served.stop.set())
-    print(f"sim2d serve {name}: online at {broker.url()} ({args.profile} profile, speed "
-          f"{args.speed:g})", flush=True)
+    print(f"sim2d serve {name}: online at {broker.url()} ({args.profile} profile, "
+          + ("lockstep with " + ", ".join(agents or []) if args.lockstep else
+             f"speed {args.speed:g}") + ")", flush=True)
     served.run(args.max_sim_time)
     st = served.state()
     served.link.stop(last=(Topics(args.topic_root).robot(name, "presence"),

@@ -144,8 +144,6 @@ class Link:
             return
         self._refused = None
         self.connects += 1
-        if self.online is not None:
-            client.publish(self.online[0], self.online[1], qos=1, retain=True)
         with self._lock:
             topics = list(self._handlers)
             self._subscribed.clear()
@@ -156,6 +154,7 @@ class Link:
                     self._pending_subs.add(mid)
             else:
                 self._subscribed.set()
+                self._announce()
         self._connected.set()
         if self.on_event is not None:
             self.on_event("connected", f"{self.broker.url()} (connection {self.connects})")
@@ -166,12 +165,19 @@ class Link:
         if self.on_event is not None and rc.is_failure:
             self.on_event("lost", f"{rc}; reconnecting")
 
+    def _announce(self) -> None:
+        """The online record goes out once the subscriptions hold: "online" means that
+        what is sent to this process now reaches it."""
+        if self.online is not None:
+            self.client.publish(self.online[0], self.online[1], qos=1, retain=True)
+
     def _on_subscribe(self, client: paho.Client, userdata: Any, mid: int, rcs: Any,
                       props: Any = None) -> None:
         with self._lock:
             self._pending_subs.discard(mid)
-            if not self._pending_subs:
+            if not self._pending_subs and not self._subscribed.is_set():
                 self._subscribed.set()
+                self._announce()
 
     def _on_message(self, client: paho.Client, userdata: Any, msg: paho.MQTTMessage) -> None:
         with self._lock:

@@ -35,7 +35,7 @@ import signal
 import sys
 import threading
 import time
-from typing import IO, Any
+from typing import IO, Any, Sequence
 
 from teleor.lang import ast as A
 from teleor.logic.builtins import EvalError
@@ -76,6 +76,7 @@ class NetAgent(RealTimeAgent):
         super().__init__(*args, **kw)
         self.allow = allow
         self.on_refused: Any = None
+        self.on_batch_done: Any = None
 
     def tell(self, facts: list[Term]) -> None:
         """Add beliefs (remembered facts) as one update, then a round of every task."""
@@ -118,6 +119,9 @@ class NetAgent(RealTimeAgent):
                 rest.append(item)
         if rest or not items:
             super()._handle_locked(rest, now)
+        if self.on_batch_done is not None and any(i.kind in ("percepts", "delta")
+                                                  for i in rest):
+            self.on_batch_done()
 
     def _remember(self, facts: list[Term], now: float) -> None:
         rp = self.replay
@@ -155,7 +159,7 @@ class AgentProcess:
 
     def __init__(self, program: Program, tasks: list[tuple[str, Term]], me: Address,
                  broker: Broker, topics: Topics, robot: str | None = None,
-                 subscribe: list[str] = (), allow: list[str] | None = None,  # type: ignore[assignment]
+                 subscribe: Sequence[str] = (), allow: list[str] | None = None,
                  trace: IO[str] | None = None, log: IO[str] = sys.stderr,
                  max_bytes: int = MAX_BYTES, monitor: bool = False,
                  reconnect_max: float = 5.0) -> None:
@@ -192,6 +196,8 @@ class AgentProcess:
                               allow=allow)
         self.agent.replay.router = self.router
         self.agent.on_refused = self._refused
+        if isinstance(self.robot, MqttRobot):
+            self.agent.on_batch_done = self.robot.ack
         self.link.subscribe(topics.all_presence(), self.presence.on_record)
         self.link.subscribe(topics.inbox(me), self._inbox)
         for functor, arity in sorted({self._key(p) for p in self.patterns}):
@@ -321,7 +327,7 @@ class AgentProcess:
             self.agent.update(terms(batch.facts), terms(batch.remove))
 
     # -- life
-    def start(self, timeout: float = 10.0, wait_for: list[str] = (),  # type: ignore[assignment]
+    def start(self, timeout: float = 10.0, wait_for: Sequence[str] = (),
               wait_timeout: float | None = None) -> bool:
         """Connect, then (once every agent of ``wait_for`` is online) start the tasks;
         False if ``wait_timeout`` or a stop request came first."""

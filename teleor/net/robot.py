@@ -10,7 +10,7 @@ from typing import Callable
 from teleor.logic.terms import Term, term_text
 from teleor.net.address import Address, Topics
 from teleor.net.mqtt import Link
-from teleor.net.wire import PerceptBatch, WireError, decode_percepts, encode_control
+from teleor.net.wire import PerceptBatch, WireError, decode_percepts, encode_ack, encode_control
 
 
 class MqttRobot:
@@ -24,6 +24,7 @@ class MqttRobot:
         self.sent = 0
         self.on_batch = on_batch
         self.on_error = on_error
+        self.last_t: float | None = None
         link.subscribe(topics.robot(robot, "percepts"), self._percepts)
 
     def _percepts(self, topic: str, payload: bytes) -> None:
@@ -32,7 +33,14 @@ class MqttRobot:
         except WireError as err:
             self.on_error(topic, err)
             return
+        self.last_t = batch.t
         self.on_batch(batch)
+
+    def ack(self) -> None:
+        """After the round that took the latest batch: its controls are out (a simulator
+        in lockstep waits for this before it steps on)."""
+        if self.last_t is not None:
+            self.link.publish(self.topic, encode_ack(self.me, self.last_t))
 
     def _send(self, text: str) -> None:
         self.sent += 1

@@ -9,9 +9,10 @@ a percept batch (the percept-script shapes, docs/percepts.md)::
     {"t": 3.2, "percepts": ["on(1, table1)", ...]}
     {"t": 3.3, "add": [...], "remove": [...]}
 
-a control (the trace's control text)::
+a control (the trace's control text), and an agent's acknowledgement of a percept batch::
 
     {"from": "a@h", "id": "<unique>", "sent": 1.5e9, "control": "start(pickup(arm1, 2, table1))"}
+    {"from": "a@h", "id": "<unique>", "sent": 1.5e9, "ack": 3.2}
 
 Everything read from the broker goes through :func:`decode_message`,
 :func:`decode_percepts` or :func:`decode_control`; anything wrong is a :class:`WireError`
@@ -206,9 +207,10 @@ class WireControl:
     sender: Address
     id: str
     sent: float
-    kind: str                   # start, stop, modify, do
+    kind: str                   # start, stop, modify, do; or "ack"
     action: Term
     old: Term | None
+    t: float | None = None      # an ack: the time of the percept batch answered
 
 
 def encode_control(sender: Address, text: str) -> bytes:
@@ -216,15 +218,24 @@ def encode_control(sender: Address, text: str) -> bytes:
                        "control": text}).encode()
 
 
+def encode_ack(sender: Address, t: float) -> bytes:
+    """The agent has answered the percept batch of time ``t`` (its controls went before)."""
+    return json.dumps({"from": str(sender), "id": new_id(str(sender)), "sent": time.time(),
+                       "ack": t}).encode()
+
+
 def decode_control(payload: bytes, parse: TermParser, limit: int = MAX_BYTES) -> WireControl:
     obj = _load(payload, limit)
-    unknown = set(obj) - {"from", "id", "sent", "control"}
+    unknown = set(obj) - {"from", "id", "sent", "control", "ack"}
     if unknown:
         raise WireError(BAD_FIELD, f"unknown field(s) {', '.join(sorted(unknown))}")
     try:
         sender = Address.parse(_str_field(obj, "from"))
     except AddressError as err:
         raise WireError(BAD_FIELD, str(err)) from None
+    if "ack" in obj and "control" not in obj:
+        return WireControl(sender, _str_field(obj, "id"), _time_field(obj, "sent"), "ack",
+                           Atom("ack"), None, _time_field(obj, "ack"))
     text = _str_field(obj, "control")
     try:
         c = deref(parse(text))

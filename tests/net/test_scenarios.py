@@ -28,7 +28,7 @@ def test_call_for_help(broker: BrokerProc, tmp_path: Path) -> None:
     retry(Action) reaches the robot agent's handler; the task resumes and reaches its goal."""
     gripper = Peer(broker)
     gripper.subscribe("teleor/robot/gripper/controls")
-    bill = agent(broker, "examples/helper.tr", "bill", host="phone.home",
+    bill = agent(broker, "examples/net/helper.tr", "bill", host="phone.home",
                  trace=tmp_path / "bill.jsonl")
     rob = agent(broker, "examples/task_wrapper.tr", "rob", "--robot", "mqtt:gripper",
                 "--task", "task_wrapper(collect_bottle(), bill@phone.home)", "--until-done",
@@ -67,9 +67,17 @@ def test_call_for_help(broker: BrokerProc, tmp_path: Path) -> None:
 
 def test_agent_and_simulator_processes_build_the_towers(broker: BrokerProc,
                                                         tmp_path: Path) -> None:
+    """In lockstep the two processes make `teleor run`'s run: the same controls in the same
+    order, the same towers."""
+    import subprocess
+    from tests.net.broker import PY, ROOT
+    ref = tmp_path / "run.jsonl"
+    subprocess.run([PY, "-m", "teleor", "run", "examples/towers_two_arm.tr", "--quiet",
+                    "--until-done", "--trace", str(ref)], cwd=ROOT, check=True,
+                   capture_output=True)
     watch = Peer(broker)
     watch.subscribe("teleor/robot/arms/state")
-    sim = serve(broker, "arms", "--speed", "3")
+    sim = serve(broker, "arms", "--lockstep", "--agent", "builder@lab")
     a = agent(broker, "examples/towers_two_arm.tr", "builder", "--robot", "mqtt:arms",
               *TOWERS, "--until-done", "--max-time", "90", "--debug",
               trace=tmp_path / "t.jsonl")
@@ -83,9 +91,35 @@ def test_agent_and_simulator_processes_build_the_towers(broker: BrokerProc,
     assert s["towers"]["table1"] == [[1, 2, 3], [8, 9]] and s["towers"]["table2"] == \
         [[7, 4, 5, 6]], s
     assert s["safety"] == [] and s["controls"] > 10
-    # the agent's trace is an ordinary trace: arbiter events with every task
+    assert "no answer" not in sim.err(), sim.err()
+
+    def controls(path: Path) -> list[tuple[str, str]]:
+        return [(e["task_name"], c) for e in trace_events(path, "round") for c in e["controls"]]
+    assert controls(tmp_path / "t.jsonl") == controls(ref)
     arb = trace_events(tmp_path / "t.jsonl", "arbiter")
     assert {"task1", "task2", "task3"} <= set(arb[1]["tasks"])
+    watch.close()
+
+
+def test_agent_and_simulator_in_real_time(broker: BrokerProc, tmp_path: Path) -> None:
+    """Without lockstep: the simulator runs on its own clock (here 3 times real time) and
+    the agent keeps up with the percepts it gets."""
+    watch = Peer(broker)
+    watch.subscribe("teleor/robot/rt/state")
+    sim = serve(broker, "rt", "--speed", "3", "--layout", "examples/net/handover_layout.json")
+    a = agent(broker, "examples/towers_two_arm.tr", "rtb", "--robot", "mqtt:rt",
+              "--task", "makeTower(arm1, [2, 3], table1)", "--task",
+              "makeTower(arm2, [1, 4], table2)", "--until-done", "--max-time", "60",
+              trace=tmp_path / "t.jsonl")
+    try:
+        assert a.wait(70) == 0, (a.out(), a.err(), state(watch))
+        time.sleep(0.5)
+    finally:
+        a.stop()
+        sim.stop()
+    s = state(watch)
+    assert [2, 3] in s["towers"]["table1"] and [1, 4] in s["towers"]["table2"], s
+    assert s["safety"] == []
     watch.close()
 
 
@@ -163,16 +197,17 @@ def test_broker_restart_loses_and_duplicates_nothing(own_broker: BrokerProc,
 
 def test_two_agents_one_per_arm_hand_blocks_over_by_messages(broker: BrokerProc,
                                                              tmp_path: Path) -> None:
-    """examples/handover.tr: each agent drives one arm; each tower needs a block from the
+    """examples/net/handover.tr: each agent drives one arm; each tower needs a block from the
     other arm's table; they coordinate only by messages (want, token_please, token)."""
     watch = Peer(broker)
     watch.subscribe("teleor/robot/hand/state")
-    sim = serve(broker, "hand", "--speed", "4", "--layout", "examples/handover_layout.json")
+    sim = serve(broker, "hand", "--lockstep", "--agent", "one@lab", "--agent", "two@lab",
+                "--layout", "examples/net/handover_layout.json")
     common = ["--robot", "mqtt:hand", "--max-time", "90"]
-    two = agent(broker, "examples/handover.tr", "two", *common, "--wait-for", "one@lab",
+    two = agent(broker, "examples/net/handover.tr", "two", *common, "--wait-for", "one@lab",
                 "--task", "work(arm2, [5, 4], table2, one@lab, second)",
                 trace=tmp_path / "two.jsonl", ready=False)
-    one = agent(broker, "examples/handover.tr", "one", *common, "--wait-for", "two@lab",
+    one = agent(broker, "examples/net/handover.tr", "one", *common, "--wait-for", "two@lab",
                 "--task", "work(arm1, [1, 2, 3], table1, two@lab, first)",
                 trace=tmp_path / "one.jsonl")
 

@@ -32,7 +32,7 @@ def secured(tmp_path: Path) -> Iterator[BrokerProc]:
 
 
 def test_wrong_password_is_refused(secured: BrokerProc) -> None:
-    p = Proc([PY, "-m", "teleor", "agent", "examples/helper.tr", "--name", "bill", "--host",
+    p = Proc([PY, "-m", "teleor", "agent", "examples/net/helper.tr", "--name", "bill", "--host",
               "phone.home", "--broker", secured.url, "--username", "bill",
               "--password", "wrong"], ready=None)
     assert p.wait(30) == 2
@@ -40,7 +40,7 @@ def test_wrong_password_is_refused(secured: BrokerProc) -> None:
 
 
 def test_acl_confines_each_agent_to_its_topics(secured: BrokerProc, tmp_path: Path) -> None:
-    bill = agent(secured, "examples/helper.tr", "bill", host="phone.home",
+    bill = agent(secured, "examples/net/helper.tr", "bill", host="phone.home",
                  trace=tmp_path / "bill.jsonl",
                  *["--broker", f"mqtt://bill:bill-secret@127.0.0.1:{secured.port}"])
     rob = Peer(secured, address="rob@lab", user=("rob", "rob-secret"))
