@@ -244,6 +244,13 @@ class Peer:
         with self._cv:
             return [json.loads(p) for t, p in self.got if topic_part in t]
 
+    def controls(self) -> list[str]:
+        """The controls received on robot topics, in order (an agent's acks left out)."""
+        return [p["control"] for p in self.payloads("/controls") if "control" in p]
+
+    def acks(self) -> list[float]:
+        return [p["ack"] for p in self.payloads("/controls") if "ack" in p]
+
     def wait(self, pred: Any, timeout: float = 10.0) -> bool:
         end = time.monotonic() + timeout
         with self._cv:

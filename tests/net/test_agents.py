@@ -135,7 +135,7 @@ def test_allow_list_refuses_a_task_start_from_a_stranger(broker: BrokerProc,
     refused = [e for e in ev if e["event"] == "diagnostic"]
     assert [e["code"] for e in refused] == ["net-refused"]
     # the task a message killed had its action stopped; the refused one never ran
-    controls = [c["control"] for c in robot.payloads("controls")]
+    controls = robot.controls()
     assert controls == ["start(glow(blue))", "stop(glow(blue))"]
     boss.close()
     stranger.close()
@@ -195,14 +195,14 @@ def test_robot_link_percepts_in_bad_facts_reported(broker: BrokerProc, tmp_path:
     a = agent(broker, f"{P}/tasks.tr", "lit", "--robot", "mqtt:lamp3", "--task", "shine(red)",
               trace=tmp_path / "t.jsonl")
     try:
-        assert robot.wait(lambda: robot.payloads("controls"))
+        assert robot.wait(lambda: robot.controls())
         robot.publish("teleor/robot/lamp3/percepts", b"{bad")
         robot.publish("teleor/robot/lamp3/percepts",
                       json.dumps({"t": 1, "percepts": ["light(", "light(X)", "light(red)"]}))
-        assert robot.wait(lambda: len(robot.payloads("controls")) == 2)
+        assert robot.wait(lambda: len(robot.controls()) == 2)
     finally:
         a.stop()
-    assert [c["control"] for c in robot.payloads("controls")] == \
+    assert robot.controls() == \
         ["start(glow(red))", "stop(glow(red))"]
     assert "[net-bad-json]" in a.err() and a.err().count("[net-bad-percept]") == 2
     rounds = trace_events(tmp_path / "t.jsonl", "round")

@@ -35,7 +35,7 @@ def test_call_for_help(broker: BrokerProc, tmp_path: Path) -> None:
                 "--settle", "0.3", "--max-time", "40", trace=tmp_path / "rob.jsonl")
 
     def closes() -> int:
-        return sum(c["control"] == "do(close_gripper())" for c in gripper.payloads("controls"))
+        return gripper.controls().count("do(close_gripper())")
     try:
         gripper.publish("teleor/robot/gripper/percepts",
                         json.dumps({"t": 0.0, "percepts": ["see(bottle, centre, 0.05)"]}))
@@ -103,14 +103,14 @@ def test_agent_and_simulator_processes_build_the_towers(broker: BrokerProc,
 
 def test_agent_and_simulator_in_real_time(broker: BrokerProc, tmp_path: Path) -> None:
     """Without lockstep: the simulator runs on its own clock (here 3 times real time) and
-    the agent keeps up with the percepts it gets."""
+    the agent acts on the percepts as they come (examples/net/handover.tr's builder, which
+    needs no hand-over here)."""
     watch = Peer(broker)
     watch.subscribe("teleor/robot/rt/state")
     sim = serve(broker, "rt", "--speed", "3", "--layout", "examples/net/handover_layout.json")
-    a = agent(broker, "examples/towers_two_arm.tr", "rtb", "--robot", "mqtt:rt",
-              "--task", "makeTower(arm1, [2, 3], table1)", "--task",
-              "makeTower(arm2, [1, 4], table2)", "--until-done", "--max-time", "60",
-              trace=tmp_path / "t.jsonl")
+    a = agent(broker, "examples/net/handover.tr", "rtb", "--robot", "mqtt:rt",
+              "--task", "work(arm2, [1, 4], table2, nobody@lab, first)", "--until-done",
+              "--max-time", "60", trace=tmp_path / "t.jsonl")
     try:
         assert a.wait(70) == 0, (a.out(), a.err(), state(watch))
         time.sleep(0.5)
@@ -118,7 +118,7 @@ def test_agent_and_simulator_in_real_time(broker: BrokerProc, tmp_path: Path) ->
         a.stop()
         sim.stop()
     s = state(watch)
-    assert [2, 3] in s["towers"]["table1"] and [1, 4] in s["towers"]["table2"], s
+    assert s["towers"]["table2"] == [[1, 4]] and s["towers"]["table1"] == [[2, 3], [5]], s
     assert s["safety"] == []
     watch.close()
 
@@ -148,10 +148,10 @@ def test_shutdown_stops_robot_actions_before_going_offline(broker: BrokerProc) -
     robot.subscribe("teleor/agent/lab/lamplighter/presence")
     a = agent(broker, f"{P}/tasks.tr", "lamplighter", "--robot", "mqtt:lamp2",
               "--task", "shine(green)")
-    assert robot.wait(lambda: robot.payloads("controls"))
+    assert robot.wait(lambda: robot.controls())
     assert a.stop(signal.SIGINT) == 0
     order = [(t, json.loads(p)) for t, p in robot.got]
-    controls = [p["control"] for t, p in order if t.endswith("controls")]
+    controls = [p["control"] for t, p in order if t.endswith("controls") and "control" in p]
     assert controls == ["start(glow(green))", "stop(glow(green))"]
     last_control = max(i for i, (t, _) in enumerate(order) if t.endswith("controls"))
     offline = [i for i, (t, p) in enumerate(order) if t.endswith("presence")
