@@ -189,7 +189,8 @@ class AgentProcess:
                                  self._sent)
         self.robot: MqttRobot | NoRobot
         if robot is not None:
-            self.robot = MqttRobot(self.link, me, robot, topics, self._batch, self._wire_error)
+            self.robot = MqttRobot(self.link, me, robot, topics, self._batch, self._wire_error,
+                                   self._robot_presence)
         else:
             self.robot = NoRobot()
         self.agent = NetAgent(program, self.robot, tasks, self.sink, monitor=monitor,
@@ -231,6 +232,15 @@ class AgentProcess:
     def _presence_changed(self, address: str, online: bool, reason: str) -> None:
         self.sink.emit({"event": "presence", "time": round(self.now(), 6),
                         "address": address, "online": online, "reason": reason})
+
+    def _robot_presence(self, online: bool, reason: str) -> None:
+        assert isinstance(self.robot, MqttRobot)
+        self.sink.emit({"event": "presence", "time": round(self.now(), 6),
+                        "address": f"robot:{self.robot.robot}", "online": online,
+                        "reason": reason})
+        if not online:
+            self._say(f"robot {self.robot.robot} is offline"
+                      + (f" ({reason})" if reason else "") + "; its percepts have stopped")
 
     # -- subscriptions
     def _pattern(self, text: str) -> Term:

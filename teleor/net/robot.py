@@ -16,7 +16,8 @@ from teleor.net.wire import PerceptBatch, WireError, decode_percepts, encode_ack
 class MqttRobot:
     def __init__(self, link: Link, me: Address, robot: str, topics: Topics,
                  on_batch: Callable[[PerceptBatch], None],
-                 on_error: Callable[[str, WireError], None]) -> None:
+                 on_error: Callable[[str, WireError], None],
+                 on_presence: Callable[[bool, str], None] | None = None) -> None:
         self.link = link
         self.me = me
         self.robot = robot
@@ -25,7 +26,23 @@ class MqttRobot:
         self.on_batch = on_batch
         self.on_error = on_error
         self.last_t: float | None = None
+        self.online: bool | None = None
+        self.on_presence = on_presence
         link.subscribe(topics.robot(robot, "percepts"), self._percepts)
+        link.subscribe(topics.robot(robot, "presence"), self._presence)
+
+    def _presence(self, topic: str, payload: bytes) -> None:
+        import json
+        try:
+            rec = json.loads(payload) if payload else {}
+        except (ValueError, UnicodeDecodeError):
+            rec = {}
+        online = bool(rec.get("online")) if isinstance(rec, dict) else False
+        reason = str(rec.get("reason", "")) if isinstance(rec, dict) else ""
+        if online != self.online:
+            self.online = online
+            if self.on_presence is not None:
+                self.on_presence(online, reason)
 
     def _percepts(self, topic: str, payload: bytes) -> None:
         try:

@@ -98,6 +98,10 @@ def test_agent_and_simulator_processes_build_the_towers(broker: BrokerProc,
     assert controls(tmp_path / "t.jsonl") == controls(ref)
     arb = trace_events(tmp_path / "t.jsonl", "arbiter")
     assert {"task1", "task2", "task3"} <= set(arb[1]["tasks"])
+    # the agent process's trace is checked against the spec like any other
+    from teleor.runtime.tracecheck import arbiter_events, replay_arbiter
+    r = replay_arbiter(arbiter_events((tmp_path / "t.jsonl").read_text().splitlines()))
+    assert r.updates > 100 and r.steps > 300
     watch.close()
 
 
@@ -250,3 +254,17 @@ def test_simulator_reports_bad_controls_and_carries_on(broker: BrokerProc) -> No
     assert "[net-bad-json]" in sim.err() and "[net-bad-control]" in sim.err()
     assert "thief@lab refused" in sim.err()
     watch.close()
+
+
+def test_agent_follows_its_robots_presence(broker: BrokerProc, tmp_path: Path) -> None:
+    sim = serve(broker, "gone")
+    a = agent(broker, f"{P}/tasks.tr", "watcher", "--robot", "mqtt:gone",
+              trace=tmp_path / "t.jsonl")
+    try:
+        sim.stop()
+        a.wait_for("robot gone is offline (shut down)", 10, stream="err")
+    finally:
+        a.stop()
+    ev = [(e["address"], e["online"]) for e in trace_events(tmp_path / "t.jsonl", "presence")
+          if e["address"].startswith("robot:")]
+    assert ev == [("robot:gone", True), ("robot:gone", False)]
