@@ -103,6 +103,7 @@ class NetAgent(RealTimeAgent):
 
     def _handle_locked(self, items: list[_Item], now: float) -> None:
         rest: list[_Item] = []
+        batch = any(i.kind in ("percepts", "delta") for i in items)
         for item in items:
             if item.kind == "remember":
                 if rest:
@@ -119,8 +120,7 @@ class NetAgent(RealTimeAgent):
                 rest.append(item)
         if rest or not items:
             super()._handle_locked(rest, now)
-        if self.on_batch_done is not None and any(i.kind in ("percepts", "delta")
-                                                  for i in rest):
+        if batch and self.on_batch_done is not None:
             self.on_batch_done()
 
     def _remember(self, facts: list[Term], now: float) -> None:
