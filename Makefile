@@ -13,51 +13,60 @@ TLC_VERSION := 1.7.4
 TLC_SHA256  := 936a262061c914694dfd669a543be24573c45d5aa0ff20a8b96b23d01e050e88
 TLC_URL     := https://github.com/tlaplus/tlaplus/releases/download/v$(TLC_VERSION)/tla2tools.jar
 
-.PHONY: setup test test-slow demo bench check tlc clean
+.PHONY: setup checkers test test-slow demo bench check tlc clean
 
 # Idempotent: (re)creates .venv and installs the pinned dependencies when pyproject.toml
-# changes; installs the TLA+ checkers (tla-checker, tlatools) into .tools/ with cargo.
-setup: $(STAMP) $(TLA_BIN) $(TLATOOLS_BIN)
+# changes (`make demo` needs only this); `checkers` builds the two TLA+ checkers
+# (tla-checker, tlatools) into .tools/ with cargo, once (`make check` and `make test` need them).
+setup: $(STAMP) checkers
 
-$(TLA_BIN):
-	@command -v cargo >/dev/null || { echo "setup: cargo not found: install Rust (rustup) for make check"; exit 1; }
-	cargo install tla-checker --version $(TLA_CHECKER_VERSION) --locked --root $(TOOLS) --quiet
+# The command that asked for the checkers (named when cargo is missing).
+NEEDS_CHECKERS = make $(or $(firstword $(filter check test test-slow setup checkers,$(MAKECMDGOALS))),setup)
 
-$(TLATOOLS_BIN):
-	@command -v cargo >/dev/null || { echo "setup: cargo not found: install Rust (rustup) for make check"; exit 1; }
-	cargo install tlatools --version $(TLATOOLS_VERSION) --locked --root $(TOOLS) --quiet
+# Builds whichever checker is missing, saying so first, with cargo's progress visible.
+checkers:
+	@if [ -x $(TLA_BIN) ] && [ -x $(TLATOOLS_BIN) ]; then exit 0; fi; \
+	command -v cargo >/dev/null || { echo "$(NEEDS_CHECKERS): cargo not found: \`$(NEEDS_CHECKERS)\` needs the TLA+ checkers (tla-checker, tlatools), which are built with Rust's cargo; install Rust (https://rustup.rs) and run it again.  (\`make demo\` does not need them.)" >&2; exit 1; }; \
+	echo "building the TLA+ checkers, once, a few minutes (cargo install tla-checker $(TLA_CHECKER_VERSION), tlatools $(TLATOOLS_VERSION) into $(TOOLS)/)"; \
+	set -e; \
+	[ -x $(TLA_BIN) ] || cargo install tla-checker --version $(TLA_CHECKER_VERSION) --locked --root $(TOOLS); \
+	[ -x $(TLATOOLS_BIN) ] || cargo install tlatools --version $(TLATOOLS_VERSION) --locked --root $(TOOLS)
 
 $(STAMP): pyproject.toml
 	@$(PYTHON) -c 'import sys; sys.exit(0 if sys.version_info >= (3, 11) else "teleor needs Python 3.11 or newer")'
+	@echo "setting up $(VENV): the pinned Python dependencies (about a minute, once)"
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
-	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[dev]'
+	@$(BIN)/python -m pip install --quiet --upgrade pip
+	@$(BIN)/python -m pip install --quiet -e '.[dev]'
 	@touch $@
 
 # Type-check (mypy, strict on teleor/ and sim2d/) and run the test suite (slow suites excluded).
-test: setup
+test: $(STAMP) checkers
 	$(BIN)/mypy
 	$(BIN)/pytest
 
 # The slow suites (.ci/run runs them too).
-test-slow: setup
+test-slow: $(STAMP) checkers
 	$(BIN)/pytest -m slow
 
 # The main job: check the two-arm tower program, run its three tower tasks in the sim2d
 # world (blocks start on the other arm's table, so they cross through shared), write
 # demo/towers.gif and demo/trace.jsonl, print the summary, and check the run's arbiter
-# steps against the TLA+ spec.
-demo: setup
+# steps against the TLA+ spec (with tlatools once `make check` has built it; until then the
+# project's own replay of the spec's actions, saying so), and draw demo/timeline.png.
+# Needs only the venv: never waits for the model checkers.
+demo: $(STAMP)
 	$(BIN)/teleor check examples/towers_two_arm.tr
 	@mkdir -p demo
 	$(BIN)/teleor run examples/towers_two_arm.tr --world two-arm --scenario demo --until-done \
 		--record demo/towers.gif --trace demo/trace.jsonl
 	$(BIN)/teleor conform demo/trace.jsonl
+	$(BIN)/teleor plot demo/trace.jsonl -o demo/timeline.png
 
 # Model-check spec/ (every model, the reachability checks, every mutant) and run the Z3
 # proofs; prints a table and exits 1 if anything is not as expected.  Uses TLC when
 # TLA2TOOLS_JAR is set or tools/tla2tools.jar exists (see `make tlc`), else tla-checker.
-check: setup
+check: $(STAMP) checkers
 	$(BIN)/python spec/check.py
 
 # Fetch the pinned TLC release and verify its SHA-256 (needs internet).
