@@ -25,6 +25,9 @@ repeat for to not once exists forall in mod
 BUILTIN_TYPES = frozenset(
     "nat int num atom string term bool list trcall tel_term pedro_handle agent_handle".split())
 
+MAX_WIDTH = 100
+"""A procedure's rule longer than this is broken after its arrow."""
+
 _PLAIN_ATOM = re.compile(r"[a-z][A-Za-z0-9_]*\Z")
 
 # precedence levels (higher binds tighter)
@@ -208,6 +211,20 @@ class Printer:
         raise TypeError(f"not a rule action: {r!r}")
 
     def tr_rule(self, r: A.TRRule) -> str:
+        return " ".join(self.tr_rule_parts(r))
+
+    def tr_rule_lines(self, r: A.TRRule, indent: str = "  ") -> str:
+        """A rule as it appears in a procedure: on one line, or, when that line would be
+        longer than ``MAX_WIDTH``, broken after ``~>`` with the action indented further."""
+        lhs, rest = self.tr_rule_parts(r)
+        one = f"{indent}{lhs} {rest}"
+        if len(one) <= MAX_WIDTH:
+            return one
+        arrow, _, action = rest.partition(" ")
+        return f"{indent}{lhs} {arrow}\n{indent}  {action}"
+
+    def tr_rule_parts(self, r: A.TRRule) -> tuple[str, str]:
+        """The left-hand side and the rest (from the arrow on) of a rule."""
         guard = self.expr(r.guard)
         if guard.startswith("-"):   # else it reads as a subtraction from the rule above
             guard = f"({guard})"
@@ -223,13 +240,13 @@ class Printer:
         empty = isinstance(r.rhs, A.Actions) and not r.rhs.items
         if empty and r.aux:
             if not self.paper:
-                return f"{lhs} ~+> {self.act_seq(r.aux)}"
+                return lhs, f"~+> {self.act_seq(r.aux)}"
             if all(isinstance(a, A.Send) for a in r.aux):
-                return f"{lhs} ~> {', '.join(self.action(a) for a in r.aux)}"
-        text = f"{lhs} ~> {self.rhs(r.rhs)}"
+                return lhs, f"~> {', '.join(self.action(a) for a in r.aux)}"
+        text = f"~> {self.rhs(r.rhs)}"
         if r.aux:
             text += f" ++ {self.act_seq(r.aux)}"
-        return text
+        return lhs, text
 
     def inhibit(self, word: str, minw: str, inh: A.Inhibit) -> str:
         text = word
@@ -302,7 +319,7 @@ class Printer:
         if isinstance(it, A.Directive):
             return [f"?- {self.act_seq(it.actions)}"]
         if isinstance(it, A.Procedure):
-            return ([f"{self.expr(it.head)} {{"] + ["  " + self.tr_rule(r) for r in it.rules]
+            return ([f"{self.expr(it.head)} {{"] + [self.tr_rule_lines(r) for r in it.rules]
                     + ["}"])
         raise TypeError(f"not a program item: {it!r}")
 
@@ -312,13 +329,25 @@ class Printer:
         ci = 0
         out: list[str] = []
         prev_end = -1
-        prev_proc = False
+        prev: A.Item | None = None
+
+        def blank() -> None:
+            if out and out[-1] != "":
+                out.append("")
 
         def leading(before_line: int) -> None:
+            """The comments above an item, keeping one blank line wherever the source had
+            at least one (after a file's header comment, between comment blocks)."""
             nonlocal ci
+            last: int | None = None
             while ci < len(comments) and comments[ci].line < before_line:
+                if last is not None and comments[ci].line - last > 1:
+                    blank()
                 out.append(comments[ci].text)
+                last = comments[ci].line
                 ci += 1
+            if last is not None and before_line - last > 1:
+                blank()
 
         def trailing(upto_line: int) -> str:
             nonlocal ci
@@ -331,9 +360,17 @@ class Printer:
         for it in prog.items:
             span = it.span
             is_proc = isinstance(it, A.Procedure)
-            if out and (is_proc or prev_proc or (comments and span.line - prev_end > 1)):
-                if out[-1] != "":
-                    out.append("")
+            first = (comments[ci].line if ci < len(comments) and comments[ci].line < span.line
+                     else span.line)
+            # a procedure's declaration stays on the line above it; everything else around
+            # a procedure is set off by a blank line, and with comments the source's
+            # blank lines between items are kept
+            signature = (is_proc and isinstance(prev, A.Decl) and first == span.line
+                         and prev.name == _head_name(it))
+            prev_proc = isinstance(prev, A.Procedure)
+            if out and not signature and (is_proc or prev_proc
+                                          or (comments and first - prev_end > 1)):
+                blank()
             leading(span.line)
             if isinstance(it, A.Procedure) and comments:
                 out.append(f"{self.expr(it.head)} {{" + trailing(it.rules[0].span.line - 1
@@ -342,7 +379,7 @@ class Printer:
                     while ci < len(comments) and comments[ci].line < r.span.line:
                         out.append("  " + comments[ci].text)
                         ci += 1
-                    out.append("  " + self.tr_rule(r) + trailing(r.span.end_line))
+                    out.append(self.tr_rule_lines(r) + trailing(r.span.end_line))
                 leading(span.end_line)
                 out.append("}" + trailing(span.end_line))
             else:
@@ -350,11 +387,16 @@ class Printer:
                 lines[-1] += trailing(span.end_line) if comments else ""
                 out.extend(lines)
             prev_end = span.end_line
-            prev_proc = is_proc
+            prev = it
         while ci < len(comments):
             out.append(comments[ci].text)
             ci += 1
         return "\n".join(out) + "\n" if out else ""
+
+
+def _head_name(proc: A.Item) -> str | None:
+    head = getattr(proc, "head", None)
+    return head.name if isinstance(head, (A.Call, A.Atom)) else None
 
 
 def type_names_of(prog: A.Program) -> set[str]:
