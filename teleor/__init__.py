@@ -4,11 +4,14 @@ The public API (imported on first use, so ``import teleor`` stays light)::
 
     import teleor
     program = teleor.load("examples/towers_two_arm.tr")     # parse and check names
-    agent = teleor.Agent(program)                             # deterministic stepping
+    agent = teleor.Agent(program, robot, tasks)               # simulated clock, stepped by hand
     rt = teleor.RealTimeAgent(program, robot, tasks)          # threads, wall clock
 
-``RobotInterface`` is what a robot must accept (start, stop, modify, do); ``SimClock``
-and ``WallClock`` are the two clocks.
+Percepts, task calls and messages may be program text (``"on(1, table1)"``) or terms; a
+bad one raises ValueError naming it and the reason.  ``Robot`` is what a robot must accept
+(start, stop, modify, do), each with ``Action`` objects (``.name``, ``.args``, ``str()``);
+``Agent`` returns the controls it sent as ``Command``s.  ``SimClock`` and ``WallClock`` are
+the two clocks.  The facade is :mod:`teleor.api`; the engine behind it :mod:`teleor.runtime`.
 """
 
 from __future__ import annotations
@@ -18,16 +21,19 @@ from typing import TYPE_CHECKING, Any
 __version__ = "0.1.0"
 
 if TYPE_CHECKING:
-    from teleor.runtime.agent import Agent
-    from teleor.runtime.controls import RobotInterface
+    from teleor.api import Action, Agent, Command, Compound, RealTimeAgent, Robot
+    from teleor.api import Robot as RobotInterface
     from teleor.runtime.evaluator import Program
-    from teleor.runtime.realtime import RealTimeAgent
     from teleor.runtime.timers import SimClock, WallClock
 
 _LAZY = {
-    "Agent": ("teleor.runtime.agent", "Agent"),
-    "RealTimeAgent": ("teleor.runtime.realtime", "RealTimeAgent"),
-    "RobotInterface": ("teleor.runtime.controls", "RobotInterface"),
+    "Agent": ("teleor.api", "Agent"),
+    "RealTimeAgent": ("teleor.api", "RealTimeAgent"),
+    "Robot": ("teleor.api", "Robot"),
+    "RobotInterface": ("teleor.api", "Robot"),
+    "Action": ("teleor.api", "Action"),
+    "Compound": ("teleor.api", "Compound"),
+    "Command": ("teleor.api", "Command"),
     "Program": ("teleor.runtime.evaluator", "Program"),
     "SimClock": ("teleor.runtime.timers", "SimClock"),
     "WallClock": ("teleor.runtime.timers", "WallClock"),
