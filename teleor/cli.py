@@ -445,6 +445,9 @@ def build_parser() -> argparse.ArgumentParser:
     from sim2d.options import add_arguments
     add_arguments(r)
     r.set_defaults(func=cmd_run)
+
+    from teleor.plot import add_arguments as add_plot
+    add_plot(sub)
     return ap
 
 
