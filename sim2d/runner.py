@@ -56,26 +56,10 @@ class Status:
 
 
 def table(run: SimRun) -> Any:
-    from rich.table import Table as RichTable
-
-    from teleor.runtime.evaluator import describe_stack
-    st = run.replay.agent.state()
-    goals = run.goals()
-    t = RichTable(title=f"t = {run.world.time:6.1f} s (simulated)", expand=False)
-    for col in ("task", "status", "fired", "holds", "waits for"):
-        t.add_column(col)
-    for name, _call in run.tasks:
-        s = st.get(name)
-        r = run.replay.last.get(name)
-        fired = " > ".join(c.split("(")[0] + f"#{rule}" for c, rule, _ in
-                           describe_stack(r.stack)) if r is not None else ""
-        status = ("failed" if name in run.replay.failed else "done" if goals.get(name)
-                  else str(s["status"]) if s else "")
-        t.add_row(name, status, fired, ", ".join(s["holds"]) if s else "",  # type: ignore[arg-type]
-                  ", ".join(s["need"]) if s and s["status"] == "waiting" else "")  # type: ignore[arg-type]
-    from sim2d.interface import towers
-    t.caption = "stacks (top first): " + stacks_text(towers(run.world))
-    return t
+    """The live status table (sim2d/status.py): each task's status, call, goal, fired
+    procedures, held and awaited resources, in columns of fixed width."""
+    from sim2d.status import table as status_table
+    return status_table(run)
 
 
 def stacks_text(towers: dict[str, list[list[int]]]) -> str:

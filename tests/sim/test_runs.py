@@ -162,7 +162,9 @@ def test_the_live_status_shows_tasks_fired_procedures_resources_and_stacks() -> 
     Console(file=out, width=200).print(table(run))
     rows = {line.split("│")[1].strip(): [c.strip() for c in line.split("│")[2:-1]]
             for line in out.getvalue().splitlines() if line.startswith("│")}
-    assert rows["task1"] == ["running", "makeTower#4 > moveAcrossToLoc#3 > moveToLoc#4",
+    assert rows["task1"] == ["running", "makeTower(arm1, [1, 2, 3], table1)",
+                             "tower([1, 2, 3], table1)",
+                             "makeTower#4 > moveAcrossToLoc#3 > moveToLoc#4",
                              "arm2, shared, table2", ""]
-    assert rows["task2"][0] == "waiting" and rows["task2"][3] == "arm1, shared, table1"
+    assert rows["task2"][0] == "waiting #1" and rows["task2"][5] == "arm1, shared, table1"
     assert "stacks (top first): table1: [2, 3] [7]" in out.getvalue()

@@ -1,0 +1,185 @@
+"""The live status of ``teleor run`` (rich): one row per task, columns of fixed width.
+
+Each row: the task, its status (``running``, ``waiting #2`` with its place in the wait
+order, ``idle``, ``done`` once its goal holds, ``failed``), its start call, its goal (the
+first rule of the call's procedure, with the call's arguments in place), the procedures
+it has fired (``makeTower#4 > moveToLoc#2``), and the resources it holds and waits for.
+The column widths are fixed when the run starts (from the tasks' calls and goals and the
+program's resources), so the table does not jump as its contents change; a cell longer
+than its column ends in an ellipsis (a fired stack starts with one, keeping its deepest
+calls).  The caption gives the stacks on each table and the
+latest disturbance, world fault, safety event or task failure.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+from teleor.lang import ast as A
+from teleor.lang.printer import Printer
+from teleor.logic.terms import CONS, Struct, Term, deref, list_items, term_text
+
+if TYPE_CHECKING:
+    from sim2d.interface import SimRun
+
+FIRED_WIDTH = 48
+"""The widest the ``fired`` column gets: a longer stack keeps its deepest calls and starts
+with an ellipsis."""
+
+
+class _Bound(Printer):
+    """Prints an expression with the variables of ``bindings`` replaced by their values
+    (a list pattern ``[B, ..Bs]`` with ``Bs`` bound to a list prints as one list)."""
+
+    def __init__(self, bindings: dict[str, Term]) -> None:
+        super().__init__("paper")
+        self.bindings = bindings
+
+    def expr(self, e: object) -> str:
+        if isinstance(e, A.Var) and e.name in self.bindings:
+            return term_text(self.bindings[e.name])
+        if isinstance(e, A.ListExpr) and isinstance(e.tail, A.Var) and \
+                e.tail.name in self.bindings:
+            rest = list_items(self.bindings[e.tail.name])
+            if rest is not None:
+                return "[" + ", ".join([self.expr(i) for i in e.items]
+                                       + [term_text(x) for x in rest]) + "]"
+        return super().expr(e)
+
+
+def _bind(pattern: object, value: Term, out: dict[str, Term]) -> None:
+    """The variables of a procedure head's argument pattern, matched against a call's."""
+    v = deref(value)
+    if isinstance(pattern, A.Var):
+        if pattern.name != "_":
+            out.setdefault(pattern.name, v)
+    elif isinstance(pattern, A.Call) and type(v) is Struct and v.name == pattern.name \
+            and len(v.args) == len(pattern.args):
+        for p, a in zip(pattern.args, v.args):
+            _bind(p, a, out)
+    elif isinstance(pattern, A.ListExpr):
+        cur: Term = v
+        for item in pattern.items:
+            c = deref(cur)
+            if type(c) is not Struct or c.name != CONS or len(c.args) != 2:
+                return
+            _bind(item, c.args[0], out)
+            cur = c.args[1]
+        if pattern.tail is not None:
+            _bind(pattern.tail, cur, out)
+    elif isinstance(pattern, A.TupleExpr) and type(v) is Struct and \
+            len(v.args) == len(pattern.items):
+        for p, a in zip(pattern.items, v.args):
+            _bind(p, a, out)
+
+
+def goal_text(program: A.Program, call: Term) -> str:
+    """The goal of a task: its procedure's first rule's guard, the call's arguments in
+    place of the head's variables (``tower([1, 2, 3], table1)``); "" without one."""
+    c = deref(call)
+    name, args = (c.name, c.args) if type(c) is Struct else (term_text(c), ())
+    for it in program.items:
+        if isinstance(it, A.Procedure) and it.rules:
+            head = it.head
+            hname, hargs = (head.name, head.args) if isinstance(head, A.Call) else (
+                getattr(head, "name", ""), ())
+            if hname == name and len(hargs) == len(args):
+                bindings: dict[str, Term] = {}
+                for p, a in zip(hargs, args):
+                    _bind(p, a, bindings)
+                return _Bound(bindings).expr(it.rules[0].guard)
+    return ""
+
+
+class StatusView:
+    """Builds the status table of a run; the widths are fixed on the first call."""
+
+    COLUMNS = ("task", "status", "call", "goal", "fired", "holds", "waits for")
+
+    def __init__(self, run: SimRun) -> None:
+        self.goals = {name: goal_text(run.program.ast, call) for name, call in run.tasks}
+        self.calls = {name: term_text(call) for name, call in run.tasks}
+        names = sorted(_resources(run), key=len)
+        most = max([0, *map(len, run.program.atomic.values())])  # resources of one atomic call
+        every = len(", ".join(names[-most:])) if most and names else 10
+        self.widths = {
+            "task": max([4, *map(len, self.calls)]),
+            "status": len("waiting #") + len(str(max(1, len(run.tasks)))),
+            "call": min(60, max([4, *map(len, self.calls.values())])),
+            "goal": min(48, max([4, *map(len, self.goals.values())])),
+            "fired": FIRED_WIDTH,
+            "holds": min(40, max(len("holds"), every)),
+            "waits for": min(40, max(len("waits for"), every)),
+        }
+
+    def table(self, run: SimRun) -> Any:
+        from rich.markup import escape
+        from rich.table import Table as RichTable
+
+        from teleor.runtime.evaluator import describe_stack
+        st = run.replay.agent.state()
+        goals = run.goals()
+        t = RichTable(title=f"t = {run.world.time:7.1f} s simulated", expand=False)
+        for col in self.COLUMNS:
+            t.add_column(col, width=self.widths[col], no_wrap=True, overflow="ellipsis")
+        for name, _call in run.tasks:
+            s = st.get(name)
+            r = run.replay.last.get(name)
+            fired = " > ".join(c.split("(")[0] + f"#{rule}" for c, rule, _ in
+                               describe_stack(r.stack)) if r is not None else ""
+            if len(fired) > FIRED_WIDTH:
+                fired = "…" + fired[len(fired) - FIRED_WIDTH + 1:]
+            if name in run.replay.failed:
+                status = "failed"
+            elif goals.get(name):
+                status = "done"
+            elif s is None:
+                status = ""
+            elif s["status"] == "waiting":
+                status = f"waiting #{s['order']}"
+            else:
+                status = str(s["status"])
+            holds = ", ".join(s["holds"]) if s else ""  # type: ignore[arg-type]
+            need = ", ".join(s["need"]) if s and s["status"] == "waiting" else ""  # type: ignore[arg-type]
+            t.add_row(*(escape(c) for c in (name, status, self.calls[name], self.goals[name],
+                                             fired, holds, need)))
+        from sim2d.interface import towers
+        from sim2d.runner import stacks_text
+        caption = "stacks (top first): " + stacks_text(towers(run.world))
+        latest = latest_event(run)
+        caption += "\n" + (f"latest: {latest}" if latest else "latest: no disturbance or failure")
+        t.caption = escape(caption)
+        return t
+
+
+def _resources(run: SimRun) -> set[str]:
+    """Every resource a task of the run may hold: the world's arms and tables."""
+    from sim2d.world import ARM_NAMES, TABLE_NAMES
+    return set(ARM_NAMES) | set(TABLE_NAMES)
+
+
+def latest_event(run: SimRun) -> str:
+    """The latest disturbance, world fault or safety event, and every task failure."""
+    w = run.world
+    happened: list[tuple[float, str]] = []
+    for d in run.disturbances:
+        if d.time <= w.time + 1e-9:
+            happened.append((d.time, f"disturbance {d.text()}"))
+    for t, note in w.notes:
+        happened.append((t, f"fault: {note}"))
+    for ev in w.safety_events:
+        happened.append((ev.time, f"SAFETY {ev.kind}: {ev.detail}"))
+    parts = []
+    if happened:
+        t, text = max(happened, key=lambda x: x[0])
+        parts.append(f"t={t:.1f}s {text}")
+    for name, why in sorted(run.replay.failed.items()):
+        parts.append(f"{name} FAILED {why}")
+    return "; ".join(parts)
+
+
+def table(run: SimRun) -> Any:
+    """The status table of ``run``.  Its column widths depend only on what the run
+    starts with (tasks, calls, goals, the world's resources), so every call for one run
+    gives the same widths."""
+    return StatusView(run).table(run)
