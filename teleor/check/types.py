@@ -282,7 +282,10 @@ class _Rule:
                     self.arg(a, part, f"argument {i + 1} of constructor {e.name}", span)
                 return
             if ANY not in t:
-                self.c.error(e.span, f"`{expr_text(e)}` is not {what}")
+                if meet(NUM, t) and not any(s[0] == "struct" for s in t):
+                    self.c.undeclared_function(e, what)   # a number from a call: a function
+                else:
+                    self.c.error(e.span, f"`{expr_text(e)}` is not {what}")
             self.walk(e)
             return
         if isinstance(e, A.TupleExpr):
@@ -360,9 +363,22 @@ class _Checker:
         self.types = Types.of(prog)
         self.file = file
         self.diags: list[Diagnostic] = []
+        self.fun_rules = {key_of(it.head) for it in prog.items if isinstance(it, A.FunRule)}
 
     def error(self, span: Span, msg: str) -> None:
         self.diags.append(Diagnostic.error(d.TYPE_MISMATCH, span, msg, self.file))
+
+    def undeclared_function(self, e: A.Call, what: str) -> None:
+        """A call used as a number that is no declared function (nor built-in one)."""
+        name, n = e.name, len(e.args)
+        params = ", ".join(["num"] * n)
+        has_rules = (name, n) in self.fun_rules
+        msg = (f"function `{name}/{n}` is not declared: it has rules, but a function needs "
+               f"a type declaration, e.g. `fun {name}({params}) -> num`" if has_rules else
+               f"`{name}/{n}` is not declared: `{expr_text(e)}` is used as {what}, so it "
+               f"must be a function, declared (e.g. `fun {name}({params}) -> num`) and "
+               f"defined by rules (`{name}(...) -> ...`)")
+        self.diags.append(Diagnostic.error(d.UNDECLARED_FUNCTION, e.span, msg, self.file))
 
     def actions(self, r: _Rule, items: Iterable[Any]) -> None:
         for x in items:
