@@ -149,10 +149,9 @@ class Reader:
         if isinstance(given, Compound):
             return given.term
         if isinstance(given, str):
-            from teleor.facts import term_of
-            from teleor.lang.parser import parse_query
+            from teleor.facts import parse_term, term_of
             try:
-                return term_of(parse_query(given, "<" + what + ">"), self.program.db)  # type: ignore[arg-type]
+                return term_of(parse_term(given, "<" + what + ">"), self.program.db)
             except DiagnosticError as err:
                 raise ValueError(f"{what} `{given}` does not parse: "
                                  f"{err.diagnostics[0].message}") from None

@@ -29,6 +29,24 @@ def term_of(expr: A.Expr, db: Database) -> Term:
     return resolve(build(tmpl, frame, Context({})))
 
 
+def parse_term(text: str, file: str = "<term>") -> A.Expr:
+    """Parse ``text`` as one term (a fact, a message, an agent address such as
+    ``bill@phone.home``), not as a condition; raise DiagnosticError if it is not one."""
+    from teleor.diagnostics import DiagnosticError
+    if "\n" in text or "\r" in text:
+        raise DiagnosticError([Diagnostic.error(d.BAD_TERM, Span(0, 0, 0, 1),
+                                                "a term is written on one line", file)])
+    try:
+        wrapped = parser.parse_query(f"term_({text})", file)
+    except DiagnosticError:
+        parser.parse_query(text, file)   # the same fault, at the user's own columns
+        raise
+    if not isinstance(wrapped, A.Call) or wrapped.name != "term_" or len(wrapped.args) != 1:
+        raise DiagnosticError([Diagnostic.error(d.BAD_TERM, Span(0, 0, 0, 1),
+                                                "not one term", file)])
+    return wrapped.args[0]
+
+
 def ground_fact(expr: A.Expr, db: Database) -> Term | None:
     """The ground term an expression denotes (arithmetic evaluated), or ``None``."""
     value = term_of(expr, db)

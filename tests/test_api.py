@@ -194,3 +194,42 @@ def test_load_reports_every_error_as_diagnostics(tmp_path: Path) -> None:
     with pytest.raises(AttributeError):
         teleor.no_such_thing  # noqa: B018
     assert teleor.SimClock and teleor.WallClock and teleor.RobotInterface is teleor.Robot
+
+
+def test_messages_and_agent_addresses_as_text_and_timers_by_advance() -> None:
+    program = teleor.load(str(ROOT / "examples" / "task_wrapper.tr"))
+    sink_events: list[dict[str, Any]] = []
+
+    class Sink:
+        def emit(self, event: dict[str, Any]) -> None:
+            sink_events.append(event)
+    agent = teleor.Agent(program, tasks=[("t", "task_wrapper(collect_bottle(), bill@phone.home)")],
+                         trace=Sink())
+    assert [str(c) for c in agent.percepts(["see(bottle, centre, 0.05)"], time=0.0)] == \
+        ["do(close_gripper())"]
+    assert agent.wakeup == 2.0
+    assert [str(c) for c in agent.advance(10.0)] == ["do(close_gripper())"] * 3  # 3 repeats
+    sent = [m for e in sink_events if e["event"] == "round" for m in e["messages"]]
+    assert sent == [{"message": "help(close_gripper(), wait(2, repeat(3)))",
+                     "to": "bill@phone.home"}]
+    # Bill's agent answers; handle_message forgets the error and collecting starts again
+    again = agent.message("retry(close_gripper())", "bill@phone.home", time=11.0)
+    assert [str(c) for c in again] == ["do(close_gripper())"]
+    with pytest.raises(ValueError, match="message `retry\\(` does not parse"):
+        agent.message("retry(", "bill@phone.home")
+    with pytest.raises(ValueError, match="not ground"):
+        agent.message("retry(X)", "bill@phone.home")
+
+
+def test_a_percept_script_message_from_an_agent_address(tmp_path: Path,
+                                                        capsys: pytest.CaptureFixture[str]) -> None:
+    from teleor.cli import main
+    script = tmp_path / "s.jsonl"
+    script.write_text('{"t": 0.0, "percepts": []}\n'
+                      '{"t": 1.0, "message": "retry(close_gripper())", "from": "bill@phone.home"}\n'
+                      '{"t": 2.0, "percepts": ["on(1, table1) & on(2, table1)"]}\n')
+    status = main(["trace", str(ROOT / "examples" / "task_wrapper.tr"), "--task",
+                   "task_wrapper(collect_bottle(), bill@phone.home)", "--percepts", str(script)])
+    err = capsys.readouterr().err
+    assert status == 2 and "s.jsonl:3:1" in err and "conjunction (`&`) cannot be used as a term" in err
+    assert "s.jsonl:2" not in err   # the address after "from" reads as a term

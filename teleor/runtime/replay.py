@@ -17,8 +17,7 @@ from typing import TYPE_CHECKING, Any
 
 from teleor import diagnostics as d
 from teleor.diagnostics import Diagnostic, DiagnosticError, Span
-from teleor.facts import term_of
-from teleor.lang.parser import parse_query
+from teleor.facts import parse_term, term_of
 from teleor.logic.builtins import EvalError
 from teleor.logic.terms import Struct, Term, is_ground, term_text
 from teleor.runtime.beliefs import BeliefStore, ChangeSet, Update
@@ -90,7 +89,7 @@ def read_script(path: str, program: Program) -> list[ScriptLine]:
             terms = []
             for item in items:
                 try:
-                    term = term_of(parse_query(item), program.db)  # type: ignore[arg-type]
+                    term = term_of(parse_term(item), program.db)
                 except DiagnosticError as err:
                     bad(f"`{item}`: {err.diagnostics[0].message}")
                     continue
