@@ -325,6 +325,24 @@ class Agent:
         """When the next timer falls due (``min`` times, timed steps, ``wait``), or None."""
         return self._replay.wakeup
 
+    @property
+    def runtime(self) -> Any:
+        """The :class:`teleor.runtime.agent.Agent` behind this boundary (its arbiter, its
+        BeliefStore), for tools that need the engine itself."""
+        return self._replay.agent
+
+    @property
+    def store(self) -> Any:
+        """The agent's BeliefStore (read its ``snapshot()``)."""
+        return self._replay.agent.store
+
+    def step(self, now: float, change: Any = None) -> Any:
+        """One bare round of every task at ``now`` after a BeliefStore update made by the
+        caller (``agent.store.apply(...)``): the engine's own step, returning its
+        :class:`~teleor.runtime.agent.AgentRound`; no timers, no trace, nothing sent to
+        the robot.  :meth:`percepts` and the other methods do all of that."""
+        return self._replay.agent.step(now, change)
+
     # -- what it does
     def start_task(self, name: str, call: Fact) -> None:
         term = self._reader.call(call)

@@ -233,3 +233,13 @@ def test_a_percept_script_message_from_an_agent_address(tmp_path: Path,
     err = capsys.readouterr().err
     assert status == 2 and "s.jsonl:3:1" in err and "conjunction (`&`) cannot be used as a term" in err
     assert "s.jsonl:2" not in err   # the address after "from" reads as a term
+
+
+def test_the_engines_own_round_is_still_reachable(towers: teleor.Program) -> None:
+    from teleor.runtime.beliefs import Update
+    agent = teleor.Agent(towers)
+    agent.start_task("a", term_of(parse_query("makeTower(arm1, [2, 1], table1)"), towers.db))  # type: ignore[arg-type]
+    facts = [term_of(parse_query(f), towers.db) for f in ("on(1, table1)", "on(2, table1)")]  # type: ignore[arg-type]
+    r = agent.step(0.0, agent.store.apply(Update(percepts=facts, time=0.0, new_percepts=True)))
+    assert [c.text() for c in r.rounds["a"].controls] == ["start(pickup(arm1, 2, table1))"]
+    assert agent.runtime.arbiter.status["a"] == "running"
