@@ -115,8 +115,21 @@ def _proc(call: str) -> str:
 
 
 def timeline(events: Iterable[dict[str, Any]]) -> Timeline:
-    """The timeline of a trace's events (in trace order)."""
+    """The timeline of a trace's events (in trace order); TraceError naming the line of an
+    event whose fields are not as docs/trace.md gives them."""
     evs = list(events)
+    at: dict[str, Any] = {}          # the event being read, for the message
+    try:
+        return _timeline(evs, at)
+    except TraceError:
+        raise
+    except (TypeError, AttributeError, KeyError, ValueError) as err:
+        raise TraceError(f"this `{at.get('kind', '?')}` event's fields are not as "
+                         f"docs/trace.md gives them ({type(err).__name__}: {err})",
+                         at.get("line")) from None
+
+
+def _timeline(evs: list[dict[str, Any]], at: dict[str, Any]) -> Timeline:
     tl = Timeline()
     times = [float(e["time"]) for e in evs]
     tl.start, tl.end = min(times), max(times)
@@ -137,6 +150,7 @@ def timeline(events: Iterable[dict[str, Any]]) -> Timeline:
     acting: dict[str, bool] = {}                # whether a task's last round asked for actions
     for e in evs:
         kind, t = e["event"], float(e["time"])
+        at.update(line=e.get("_line"), kind=kind)
         if kind == "round":
             name = str(e.get("task_name") or e.get("task"))
             task(name, e.get("task"))
@@ -180,7 +194,7 @@ def timeline(events: Iterable[dict[str, Any]]) -> Timeline:
                     task(str(name))
                     tl.marks.append(Mark(t, "failure", f"{name}: {e['failed'][name]}", name))
     if tl.multi_task:
-        _arbiter_lanes(tl, arbiter)
+        _arbiter_lanes(tl, arbiter, at)
     else:
         for i, (t, name, status) in enumerate(single):
             nxt = next((u for u, n, _ in single[i + 1:] if n == name), tl.end)
@@ -192,10 +206,11 @@ def timeline(events: Iterable[dict[str, Any]]) -> Timeline:
     return tl
 
 
-def _arbiter_lanes(tl: Timeline, arbiter: list[dict[str, Any]]) -> None:
+def _arbiter_lanes(tl: Timeline, arbiter: list[dict[str, Any]], at: dict[str, Any]) -> None:
     """Resource and task lanes from the arbiter events: each state holds from its event
     to the next one (the last to the end of the trace)."""
     for i, e in enumerate(arbiter):
+        at.update(line=e.get("_line"), kind="arbiter")
         t0 = float(e["time"])
         t1 = float(arbiter[i + 1]["time"]) if i + 1 < len(arbiter) else tl.end
         if i + 1 == len(arbiter) and t1 <= t0:

@@ -165,3 +165,18 @@ def test_a_simulator_run_with_a_disturbance(tmp_path: Path, capsys: pytest.Captu
     out = tmp_path / "timeline.png"
     assert main(["plot", str(trace), "-o", str(out)]) == 0
     assert "1 disturbances" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("event", [
+    '{"event": "arbiter", "time": 1, "tasks": {"a": {"status": "waiting"}}, "failed": ["a"]}',
+    '{"event": "arbiter", "time": 1, "tasks": {"a": 3}}',
+    '{"event": "percepts", "time": 1, "rejected": 3}',
+    '{"event": "arbiter", "time": 1, "tasks": [1]}',
+])
+def test_malformed_events_are_diagnostics_at_their_line(tmp_path: Path, event: str,
+                                                        capsys: pytest.CaptureFixture[str]) -> None:
+    path = tmp_path / "t.jsonl"
+    path.write_text('{"event": "percepts", "time": 0, "facts": [], "rejected": []}\n' + event + "\n")
+    assert main(["plot", str(path), "-o", str(tmp_path / "t.png")]) == 2
+    err = capsys.readouterr().err
+    assert f"{path}:2:1: error:" in err and "[bad-trace]" in err and "Traceback" not in err
