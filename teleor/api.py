@@ -209,9 +209,13 @@ class Reader:
         if isinstance(facts, (str, Compound, Atom, Struct)):
             raise ValueError(f"percepts come as a list of facts, not one fact "
                              f"(`{_text(facts)}`): write [{_text(facts)!r}]")
+        try:
+            items = list(facts)
+        except TypeError:
+            raise ValueError(f"percepts come as a list of facts, not {facts!r}") from None
         out: list[Term] = []
         rejected = 0
-        for f in facts:
+        for f in items:
             try:
                 out.append(self.pattern(f) if pattern else self.percept(f))
             except ValueError as err:
