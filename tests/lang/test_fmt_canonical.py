@@ -73,3 +73,26 @@ def test_a_long_rule_is_broken_after_its_arrow_and_reads_back_the_same() -> None
     for dialect in printer.DIALECTS:  # the same in the other spelling, with or without comments
         again = fmt(out, dialect)
         assert parser.parse_text(again).program == parser.parse_text(text).program
+
+
+@pytest.mark.parametrize("path", EXAMPLES, ids=lambda p: p.name)
+def test_fmt_is_idempotent_and_keeps_the_program_whatever_the_blank_lines(path: Path) -> None:
+    import random
+    src = path.read_text()
+    original = parser.parse_text(src).program
+    lines = src.splitlines()
+    for seed in range(5):
+        rnd = random.Random(seed)
+        out: list[str] = []
+        for line in lines:              # blank lines added or removed between items
+            if line and not line[0].isspace() and line[0] != "}" and rnd.random() < 0.4:
+                out.extend([""] * rnd.randint(1, 3))
+            if line == "" and rnd.random() < 0.5:
+                continue
+            out.append(line)
+        text = "\n".join(out) + "\n"
+        dialect = "teleor1" if path.suffix == ".qlg" else "paper"
+        once = fmt(text, dialect)
+        assert parser.parse_text(once).program == original
+        assert fmt(once, dialect) == once
+        assert "\n\n\n" not in once
