@@ -140,23 +140,35 @@ class Command:
 class Reader:
     """Reads facts, calls and messages given as text or terms against one program."""
 
+    CACHE = 4096
+    """Texts of ground terms remembered (a sensor sends the same facts again and again)."""
+
     def __init__(self, program: Program) -> None:
         self.program = program
         self.store = BeliefStore(program.ast)   # only its declarations are used: checking
+        self._read: dict[str, Term] = {}
 
     def term(self, given: Fact, what: str) -> Term:
         """``given`` as a term; ValueError naming it if it does not parse or evaluate."""
         if isinstance(given, Compound):
             return given.term
         if isinstance(given, str):
+            known = self._read.get(given)
+            if known is not None:
+                return known
             from teleor.facts import parse_term, term_of
             try:
-                return term_of(parse_term(given, "<" + what + ">"), self.program.db)
+                term = term_of(parse_term(given, "<" + what + ">"), self.program.db)
             except DiagnosticError as err:
                 raise ValueError(f"{what} `{given}` does not parse: "
                                  f"{err.diagnostics[0].message}") from None
             except EvalError as err:
                 raise ValueError(f"{what} `{given}` cannot be evaluated: {err.message}") from None
+            if is_ground(term):                  # a ground term is never bound: share it
+                if len(self._read) >= self.CACHE:
+                    self._read.clear()
+                self._read[given] = term
+            return term
         if isinstance(given, (Atom, Struct, Var, int, float)) and not isinstance(given, bool):
             return given
         raise ValueError(f"{what} {given!r} is neither program text nor a term "

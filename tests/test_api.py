@@ -243,3 +243,15 @@ def test_the_engines_own_round_is_still_reachable(towers: teleor.Program) -> Non
     r = agent.step(0.0, agent.store.apply(Update(percepts=facts, time=0.0, new_percepts=True)))
     assert [c.text() for c in r.rounds["a"].controls] == ["start(pickup(arm1, 2, table1))"]
     assert agent.runtime.arbiter.status["a"] == "running"
+
+
+def test_texts_read_before_are_checked_again_every_time(towers: teleor.Program) -> None:
+    from teleor.api import Reader
+    reader = Reader(towers)
+    first = reader.percept("on(1, table1)")
+    assert reader.percept("on(1, table1)") is first        # read once, shared (ground)
+    for _ in range(2):
+        with pytest.raises(ValueError, match="not of type `loc`"):
+            reader.percept("on(1, table9)")
+    pattern = reader.pattern("on(X, _)")
+    assert reader.pattern("on(X, _)") is not pattern       # variables are never shared
