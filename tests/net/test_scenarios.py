@@ -146,6 +146,9 @@ def test_simulator_fail_safe_when_its_agent_dies(broker: BrokerProc, tmp_path: P
     watch.close()
 
 
+@pytest.mark.skipif(which_broker() != "mosquitto",
+                    reason="amqtt may forward the retained offline record ahead of the stops "
+                           "it acknowledged earlier (MQTT orders messages per topic only)")
 def test_shutdown_stops_robot_actions_before_going_offline(broker: BrokerProc) -> None:
     robot = Peer(broker)
     robot.subscribe("teleor/robot/lamp2/controls")
