@@ -240,3 +240,18 @@ def test_status_table_shows_tasks_and_counts() -> None:
     text = out.getvalue()
     assert "s@lab" in text and "RECONNECTING" in text and "shine_red" in text
     assert "sent 0" in text and "received 0" in text
+
+
+def test_a_message_no_handler_rule_accepts_goes_to_handle_invalid_message(
+        broker: BrokerProc, tmp_path: Path) -> None:
+    peer = Peer(broker, address="gossip@test")
+    a = agent(broker, f"{P}/news.tr", "picky", trace=tmp_path / "t.jsonl")
+    try:
+        peer.send("picky@lab", "rumour(42)")
+        assert wait_until(lambda: trace_events(tmp_path / "t.jsonl", "hook"))
+    finally:
+        a.stop()
+        peer.close()
+    hooks = trace_events(tmp_path / "t.jsonl", "hook")
+    assert [(h["hook"], h["remember"]) for h in hooks] == \
+        [("handle_invalid_message", ["odd(rumour(42), gossip@test)"])]
