@@ -12,8 +12,14 @@
   with the robot happens inside an atomic call.
 * A resource declaration or a ``task_atomic`` procedure without any ``task_start``
   procedure is an error (``missing-task-start``).
-* The first rule of a task-atomic procedure should be its goal with ``()``
-  (``atomic-without-goal``, a warning): the agent decides entry by that goal.
+* The first rule of a task-atomic procedure must be its goal with ``()``
+  (``atomic-without-goal``, an error, as in TeleoR 1.0): the agent decides entry by that goal.
+
+What "is a resource" means is decided here once, by :func:`resource_positions`, for the
+checker and the runtime alike: a parameter is a resource when its declared type lies inside
+the resource types (a resource type, or a subtype of one: with ``resource arm | table`` and
+``table ::= table1 | table2 | shared``, a parameter of type ``side ::= table1 | table2`` is a
+resource).
 """
 
 from __future__ import annotations
@@ -27,6 +33,20 @@ from teleor.diagnostics import Diagnostic
 from teleor.lang import ast as A
 
 Key = tuple[str, int]
+
+
+def is_resource_param(types: Types, param: A.ArgType) -> bool:
+    """Is a declared parameter a resource: does its type lie inside the resource types?"""
+    return types.is_resource(param.type)
+
+
+def resource_positions(prog: A.Program, types: Types | None = None) -> dict[Key, tuple[int, ...]]:
+    """For every declaration with parameters (task-atomic procedures, robot actions, ...):
+    the positions (from 0) of its parameters that are resources.  The one definition the
+    checker and the runtime share."""
+    types = types if types is not None else Types.of(prog)
+    return {key: tuple(i for i, p in enumerate(decl.params) if is_resource_param(types, p))
+            for key, decl in types.decls.items() if decl.params is not None}
 
 
 def _rhs_items(rule: A.TRRule) -> list[Any]:
@@ -116,10 +136,11 @@ def check_resources(prog: A.Program, file: str) -> list[Diagnostic]:
             continue
         first = p.rules[0]
         if not (isinstance(first.rhs, A.Actions) and not first.rhs.items):
-            diags.append(Diagnostic.warning(
+            diags.append(Diagnostic.error(
                 d.ATOMIC_WITHOUT_GOAL, first.span,
-                f"the first rule of task-atomic `{key[0]}` should be its goal, with action "
-                "`()`: the agent enters the call only while that goal does not hold", file))
+                f"the first rule of task-atomic `{key[0]}` must be its goal, with action "
+                "`()`: the agent enters the call only while that goal does not hold, and "
+                "releases its resources when that rule fires", file))
 
     # -- robot actions between task_start and the first atomic call
     if atomic or resource_def is not None:
@@ -160,7 +181,7 @@ def check_resources(prog: A.Program, file: str) -> list[Diagnostic]:
         if p is None or decl.params is None or not isinstance(p.head, A.Call):
             continue
         allowed0 = {a.name for a, t in zip(p.head.args, decl.params)
-                    if isinstance(a, A.Var) and types.is_resource(t.type)}
+                    if isinstance(a, A.Var) and is_resource_param(types, t)}
         names = ", ".join(sorted(allowed0)) or "none"
         seen2: set[tuple[Key, frozenset[str]]] = set()
         work: list[tuple[A.Procedure, frozenset[str], list[str]]] = [
@@ -182,7 +203,7 @@ def check_resources(prog: A.Program, file: str) -> list[Diagnostic]:
                         continue
                     if xk in robot or (xk in atomic and xk != pk):
                         for i, (a, t) in enumerate(zip(x.args, xdecl.params)):
-                            if not types.is_resource(t.type):
+                            if not is_resource_param(types, t):
                                 continue
                             if isinstance(a, A.Var) and a.name in ok:
                                 continue

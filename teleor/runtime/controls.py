@@ -2,9 +2,13 @@
 
 LANGUAGE.md section 6: actions no longer present are *stopped*, new ones *started*; a
 durative action whose name and resource arguments are unchanged but whose other arguments
-changed (``move(4.5)`` to ``move(4.0)``) is *modified*; a discrete action is *done* once per
-new firing of the rule that asks for it.  Stops come first (an actuator is freed before it
-is given new work), then modifications, starts and discrete actions, each in tuple order.
+changed (``move(4.5)`` to ``move(4.0)``) is *modified*; a change of a resource argument
+(``pickup(arm1, b)`` to ``pickup(arm2, b)``) is another action: a *stop* and a *start*; a
+discrete action is *done* once per new firing of the rule that asks for it (and when a
+timed sequence's element that holds it starts).  ``A wait T repeat N`` sends a durative
+``A`` again with a *redo* control.  Stops come first (an actuator is freed before it is
+given new work), then modifications, starts, re-dos and discrete actions, each in tuple
+order.
 """
 
 from __future__ import annotations
@@ -19,7 +23,7 @@ Key = tuple[str, int]
 
 @dataclass(frozen=True)
 class Control:
-    """``start``/``stop``/``do`` an action, or ``modify`` ``old`` into ``action``."""
+    """``start``/``stop``/``do``/``redo`` an action, or ``modify`` ``old`` into ``action``."""
 
     kind: str
     action: Term
@@ -43,6 +47,9 @@ class RobotInterface(Protocol):
 
     def do(self, action: Term) -> None: ...
 
+    # optional: ``redo(action)``, a running durative action sent again (``wait``/``repeat``).
+    # A robot without it gets ``stop(action)`` then ``start(action)`` (see :func:`send`).
+
 
 def action_key(action: Term) -> Key:
     a = deref(action)
@@ -65,13 +72,15 @@ def _identity(action: Term, resource_args: Mapping[Key, tuple[int, ...]]) -> tup
 def compute_controls(last: Sequence[Term], new: Sequence[Term], *,
                      discrete: frozenset[Key] = frozenset(),
                      resource_args: Mapping[Key, tuple[int, ...]] | None = None,
-                     new_discrete: Sequence[Term] = ()) -> list[Control]:
+                     new_discrete: Sequence[Term] = (),
+                     redo: Sequence[Term] = ()) -> list[Control]:
     """Controls that turn the durative actions ``last`` into ``new``.
 
     ``discrete`` names the discrete actions: they are never started, stopped or modified;
     those in ``new_discrete`` (the discrete actions of rule firings that are new in this
     round) are done once.  ``resource_args[key]`` lists the argument positions of an
-    action that are resources (its identity together with its name)."""
+    action that are resources (its identity together with its name).  The durative
+    actions in ``redo`` that keep running are sent again (``redo``)."""
     res = resource_args or {}
     old_dur = [a for a in last if action_key(a) not in discrete]
     new_dur = [a for a in new if action_key(a) not in discrete]
@@ -88,8 +97,11 @@ def compute_controls(last: Sequence[Term], new: Sequence[Term], *,
             starts.append(Control("start", a))
         elif old != a:
             modifies.append(Control("modify", a, old))
+    started = {_identity(c.action, res) for c in starts}
+    redos = [Control("redo", a) for a in redo if action_key(a) not in discrete
+             and _identity(a, res) in new_ids and _identity(a, res) not in started]
     dos = [Control("do", a) for a in new_discrete if action_key(a) in discrete]
-    return stops + modifies + starts + dos
+    return stops + modifies + starts + redos + dos
 
 
 def send(robot: RobotInterface, controls: Sequence[Control]) -> None:
@@ -103,5 +115,12 @@ def send(robot: RobotInterface, controls: Sequence[Control]) -> None:
             robot.modify(c.old, c.action)
         elif c.kind == "do":
             robot.do(c.action)
+        elif c.kind == "redo":
+            redo = getattr(robot, "redo", None)
+            if callable(redo):
+                redo(c.action)
+            else:  # the default: the running action stopped and started again
+                robot.stop(c.action)
+                robot.start(c.action)
         else:
             raise ValueError(f"unknown control {c.kind!r}")

@@ -28,7 +28,8 @@ from typing import Any, Callable, Mapping, Sequence
 
 from teleor.lang import ast as A
 from teleor.logic.builtins import EvalError
-from teleor.logic.compile import (ArgsFn, Context, Database, Goal, Scope, args_matcher, build)
+from teleor.logic.compile import (ArgsFn, Context, Database, Goal, Scope, SEval, SFun,
+                                  args_matcher, build)
 from teleor.logic.terms import Atom, Struct, Term, Var, deref, is_ground, list_items, resolve, \
     term_text, undo
 from teleor.runtime.controls import Control, action_key, compute_controls
@@ -70,9 +71,15 @@ class RuleC:
     while_: Inhib | None
     until: Inhib | None
     commit: Inhib | None
-    theta_slots: tuple[int, ...]  # the slots of the variables the rule's actions use
+    theta_slots: tuple[int, ...]  # the slots of the variables of the rule's instance
     scope: Scope
     span: Any
+    computed: list[Any] = field(default_factory=list)  # action templates with function calls
+
+    @property
+    def is_goal(self) -> bool:
+        """Is this rule a goal rule, ``Goal ~> ()`` (no robot action, no call)?"""
+        return self.kind == "actions" and not self.actions
 
 
 @dataclass
@@ -90,6 +97,8 @@ class Firing:
     started: float
     sends: int = 0
     error_added: bool = False
+    aux_done: bool = False              # its ++ actions have run (once, with its actions)
+    step: tuple[int, int] | None = None  # a timed sequence's (cycle, element) last sent
 
     def same(self, other: "Firing") -> bool:
         return self.rule == other.rule and self.theta == other.theta
@@ -118,6 +127,9 @@ class Round:
     waiting: frozenset[Term] | None = None  # the resources the task waits for, if it waits
     tasks: list[tuple[str, Term | None, Term | None]] = field(default_factory=list)
     # ("start", Call, Name or None) and ("kill", None, Name): for the multi-task agent
+    running: list[Term] = field(default_factory=list)
+    # the robot actions running for the task after the round: its durative actions, and
+    # the discrete actions done in it (what the safety monitor checks against the holds)
 
 
 def _has_meta_call(node: Any) -> bool:
@@ -140,6 +152,19 @@ def _has_meta_call(node: Any) -> bool:
 
 def _vars_in(node: Any, out: set[str]) -> None:
     out.update(v.name for v in A.variables(node) if v.name != "_")
+
+
+def _computes(tmpl: Any) -> bool:
+    """Does an action template evaluate something when built (a function call,
+    arithmetic, a global)?"""
+    stack = [tmpl]
+    while stack:
+        t = stack.pop()
+        if type(t) is SEval:
+            return True
+        if type(t) is SFun:
+            stack.extend(t.args)
+    return False
 
 
 class Program:
@@ -172,27 +197,37 @@ class Program:
 
     # -- multi-tasking: atomic procedures and their resource parameters
     def _resources(self, prog: A.Program) -> None:
-        """``atomic[key]``: the argument positions of a task_atomic procedure whose declared
-        type is a resource type (LANGUAGE.md section 6).  With task_atomic procedures but
-        no resource type, the whole agent is one implicit resource."""
-        types = {it.name: it for it in prog.items if isinstance(it, A.TypeDef)}
-        res_def = types.get("resource")
-        resource_types: set[str] = set()
-        if res_def is not None and isinstance(res_def.body, A.Alternatives):
-            todo = [a for a in res_def.body.items if isinstance(a, A.TypeName)]
-            while todo:
-                t = todo.pop()
-                if t.name in resource_types:
-                    continue
-                resource_types.add(t.name)
-        self.resource_types = frozenset(resource_types)
+        """``atomic[key]``: the argument positions of a task_atomic procedure that are
+        resources; ``action_resources[key]``: those of a robot action (its identity with its
+        name, and what the safety monitor checks).  "Is a resource" is the checker's one
+        definition (:func:`teleor.check.resources.resource_positions`: the parameter's type
+        lies inside the resource types).  With task_atomic procedures but no resource type,
+        the whole agent is one implicit resource."""
+        from teleor.check.resources import resource_positions
+        from teleor.check.types import Types
+        types = Types.of(prog)
+        positions = resource_positions(prog, types)
+        self.resource_types = frozenset(types.resource_types)
         self.atomic: dict[tuple[str, int], tuple[int, ...]] = {}
         for it in prog.items:
             if isinstance(it, A.Decl) and it.kind == "tel_atomic" and it.params is not None:
-                pos = tuple(i for i, p in enumerate(it.params)
-                            if isinstance(p.type, A.TypeName) and p.type.name in resource_types)
-                self.atomic[(it.name, len(it.params))] = pos
-        self.implicit_resource = bool(self.atomic) and not resource_types
+                key = (it.name, len(it.params))
+                self.atomic[key] = positions.get(key, ())
+        self.action_resources: dict[tuple[str, int], tuple[int, ...]] = {
+            k: positions[k] for k in self.discrete | self.durative if positions.get(k)}
+        self.implicit_resource = bool(self.atomic) and not self.resource_types
+        self.arbitrated = bool(self.atomic) or bool(self.resource_types)
+
+    def resources_used(self, action: Term) -> frozenset[Term]:
+        """The resources a robot action uses: its resource-typed arguments (the implicit
+        agent resource for every robot action when there is no resource type)."""
+        a = deref(action)
+        if self.implicit_resource:
+            return frozenset({Atom("$agent")})
+        if type(a) is not Struct:
+            return frozenset()
+        pos = self.action_resources.get((a.name, len(a.args)), ())
+        return frozenset(resolve(a.args[i]) for i in pos)
 
     def resources_of(self, call: Term) -> frozenset[Term]:
         """The resources an atomic call needs: its resource-typed arguments."""
@@ -303,13 +338,21 @@ class Program:
                 actions = [db.term(a, scope) for a in r.rhs.actions]
                 wait = db.term(r.rhs.wait, scope)
                 repeat = db.term(r.rhs.repeat, scope)
+            # the instance: the guard's variables that occur in the action, the ++ part and
+            # the while/until (or_while/commit_while) conditions, and the values of the
+            # function calls the action evaluates
             names: set[str] = set()
             _vars_in((r.rhs, r.aux), names)
+            for inh_ast in (r.while_, r.until, r.commit_while):
+                if inh_ast is not None:
+                    _vars_in((inh_ast.cond, inh_ast.min_time), names)
             for n in names:
                 scope.slot(n)
             theta = tuple(sorted(scope.slots[n] for n in names))
+            every = actions + [a for acts, _ in steps for a in acts]
             rules.append(RuleC(i, 0, args_matcher(head), guard, kind, actions, steps, wait,
-                               repeat, list(r.aux), while_, until, commit, theta, scope, r.span))
+                               repeat, list(r.aux), while_, until, commit, theta, scope, r.span,
+                               [a for a in every if _computes(a)]))
         for rc in rules:
             rc.nvars = rc.scope.size
         self.procs[key] = ProcC(key, rules)
@@ -334,7 +377,8 @@ class Evaluator:
         self.root = call
         self.stack: list[Entry] = []
         self.last_actions: list[Term] = []
-        self.resource_args = dict(resource_args or {})
+        self.resource_args = dict(resource_args if resource_args is not None
+                                  else program.action_resources)
         self.failed: TaskError | None = None
         self.step7 = step7
         self.skipped = 0     # calls kept by step 7 without evaluating their guards
@@ -372,6 +416,8 @@ class Evaluator:
             undo(trail, 0)
             ctx.depth = 0
             theta = tuple(snap[i] for i in rule.theta_slots)
+            if rule.computed:  # function values in the action are part of the instance
+                theta += tuple(resolve(build(t, list(snap), ctx)) for t in rule.computed)
             return Firing(rule.index, snap, theta, now)
         undo(trail, 0)
         return None
@@ -401,23 +447,27 @@ class Evaluator:
                         u.cond is None or not self._holds(u.cond, prev.frame, ctx)):
                     return prev
         for rule in proc.rules:
+            # while / or_while W: at the rule's own position, before its guard is solved
+            # afresh, the old instance continues while its min time runs or W holds with
+            # the old bindings (earlier rules still win: they were tried first)
+            if prev is not None and rule.index == prev.rule and rule.while_ is not None \
+                    and self._inhib_holds(rule.while_, prev, ctx, now):
+                return prev
             f = self._try_rule(rule, args, ctx, now)
             if f is not None:
                 if prev is not None and f.same(prev):
                     return prev
                 return f
-            if prev is not None and rule.index == prev.rule and rule.while_ is not None \
-                    and self._inhib_holds(rule.while_, prev, ctx, now):
-                return prev
         raise TaskError("no-fireable-rule",
                         f"no rule of {proc.key[0]}/{proc.key[1]} can fire for "
                         f"`{term_text(call)}`", call)
 
     # -- what a firing asks for now
     def _current(self, proc: ProcC, f: Firing, ctx: Context, now: float
-                 ) -> tuple[list[Term], float | None]:
-        """The (instantiated) actions the firing asks for at ``now``, and when that may
-        next change of its own accord (a timed step ends)."""
+                 ) -> tuple[list[Term], float | None, tuple[int, int] | None]:
+        """The (instantiated) actions the firing asks for at ``now``, when that may next
+        change of its own accord (a timed step ends), and, for a timed sequence, which
+        element runs: (cycle, element)."""
         rule = proc.rules[f.rule]
         frame = list(f.frame)
         if rule.kind == "timed":
@@ -426,6 +476,7 @@ class Evaluator:
             elapsed = now - f.started
             cycle = sum(t for t in times if t is not None)
             untimed_last = times[-1] is None
+            n = 0
             if not untimed_last and cycle > 0:
                 n = int(elapsed // cycle)
                 elapsed -= n * cycle
@@ -436,11 +487,12 @@ class Evaluator:
             for i, t in enumerate(times):
                 if t is None or elapsed < acc + t:
                     nxt = None if t is None else base + acc + t
-                    return [resolve(build(a, frame, ctx)) for a in rule.steps[i][0]], nxt
+                    return ([resolve(build(a, frame, ctx)) for a in rule.steps[i][0]], nxt,
+                            (n, i))
                 acc += t
             i = len(times) - 1
-            return [resolve(build(a, frame, ctx)) for a in rule.steps[i][0]], None
-        return [resolve(build(a, frame, ctx)) for a in rule.actions], None
+            return [resolve(build(a, frame, ctx)) for a in rule.steps[i][0]], None, (n, i)
+        return [resolve(build(a, frame, ctx)) for a in rule.actions], None, None
 
     # -- the round
     def step(self, facts: Mapping[Any, Any], now: float,
@@ -486,6 +538,36 @@ class Evaluator:
         reads = self.program.reads.get(proc.key)
         return reads is not None and not (reads & changed)
 
+    def _fire(self, proc: ProcC, call: Term, prev: Firing | None, ctx: Context, now: float,
+              changed_keys: frozenset[tuple[str, int]] | None) -> Firing:
+        """The call's firing this round: ``prev`` kept by step 7 when nothing it can read
+        changed, else chosen by re-evaluation (``prev`` itself when it continues)."""
+        if prev is not None and changed_keys is not None and \
+                self._unaffected(proc, prev, changed_keys):
+            self.skipped += 1
+            return prev
+        self.evaluated += 1
+        return self._choose(proc, call, prev, ctx, now)
+
+    def _entry(self, proc: ProcC, call: Term, prev: Firing | None, ctx: Context, now: float,
+               changed_keys: frozenset[tuple[str, int]] | None
+               ) -> tuple[frozenset[Term] | None, Firing | None]:
+        """The entry rule of the task's outermost task-atomic call: what it wants from the
+        arbiter (its resources, or ``None``) and, when already decided, its firing.
+
+        A call the task is not inside yet (no firing of it on the stack) is entered when
+        its goal (first rule) does not hold.  A call the task is inside stays entered, and
+        keeps its resources, for as long as its firing is not the goal rule's: an until /
+        commit_while firing kept ahead of a goal that holds still acts."""
+        rules = proc.rules
+        if prev is None:
+            args = tuple(deref(call).args) if type(deref(call)) is Struct else ()  # type: ignore[union-attr]
+            goal = rules[0].is_goal and self._try_rule(rules[0], args, ctx, now) is not None
+            return (None if goal else self.program.resources_of(call)), None
+        firing = self._fire(proc, call, prev, ctx, now, changed_keys)
+        done = firing.rule == 0 and rules[0].is_goal
+        return (None if done else self.program.resources_of(call)), firing
+
     def _step(self, ctx: Context, now: float, globals_: dict[str, int | float],
               changed_keys: frozenset[tuple[str, int]] | None = None,
               gate: Callable[[frozenset[Term] | None], bool] | None = None) -> Round:
@@ -496,6 +578,7 @@ class Evaluator:
         changed = False
         wakeups: list[float] = []
         asked = gate is None
+        step_id: tuple[int, int] | None = None
         while True:
             if depth >= MAX_CALL_DEPTH:
                 raise TaskError("call-depth-reached",
@@ -510,30 +593,24 @@ class Evaluator:
             if proc is None:
                 raise TaskError("eval-error", f"`{term_text(call)}` is not a procedure call",
                                 call)
-            if not asked and proc.key in prog.atomic:
-                asked = True
-                args = tuple(c.args) if isinstance(c, Struct) else ()
-                goal_holds = self._try_rule(proc.rules[0], args, ctx, now) is not None
-                wants = None if goal_holds else prog.resources_of(call)
-                assert gate is not None
-                if not gate(wants) and wants is not None:
-                    return self._wait(new_stack, wants, now, wakeups)
             prev = None
             if not changed and depth < len(self.stack) and self.stack[depth].call == call:
                 prev = self.stack[depth].firing
-            if prev is not None and changed_keys is not None and \
-                    self._unaffected(proc, prev, changed_keys):
-                firing = prev
-                self.skipped += 1
-            else:
-                firing = self._choose(proc, call, prev, ctx, now)
-                self.evaluated += 1
+            firing: Firing | None = None
+            if not asked and proc.key in prog.atomic:
+                asked = True
+                wants, firing = self._entry(proc, call, prev, ctx, now, changed_keys)
+                assert gate is not None
+                if not gate(wants) and wants is not None:
+                    return self._wait(new_stack, wants, now, wakeups)
+            if firing is None:
+                firing = self._fire(proc, call, prev, ctx, now, changed_keys)
             is_new = firing is not prev
             if is_new:
                 changed = True
             new_stack.append(Entry(call, proc, firing, is_new))
             wakeups.extend(self._deadlines(proc, firing, ctx, now))
-            actions, next_change = self._current(proc, firing, ctx, now)
+            actions, next_change, step_id = self._current(proc, firing, ctx, now)
             if next_change is not None:
                 wakeups.append(next_change)
             if len(actions) == 1 and prog.is_procedure_call(actions[0]):
@@ -553,28 +630,40 @@ class Evaluator:
                                 call)
         top = new_stack[-1]
         rule = top.proc.rules[top.firing.rule]
+        discrete = frozenset(prog.discrete)
         new_discrete: list[Term] = []
+        redo: list[Term] = []
         remember: list[Term] = []
         if rule.kind == "wait":
-            new_discrete, remember = self._wait_repeat(top, rule, actions, ctx, now, wakeups)
-        elif top.new:
-            new_discrete = [a for a in actions if action_key(a) in prog.discrete]
-        controls = compute_controls(self.last_actions, actions,
-                                    discrete=frozenset(prog.discrete),
+            resend, remember = self._wait_repeat(top, rule, actions, ctx, now, wakeups)
+            new_discrete = [a for a in resend if action_key(a) in discrete]
+            redo = [a for a in resend if action_key(a) not in discrete]
+        elif top.new or (rule.kind == "timed" and top.firing.step != step_id):
+            # a new firing, or a timed sequence's next element: its discrete actions now
+            new_discrete = [a for a in actions if action_key(a) in discrete]
+        top.firing.step = step_id
+        controls = compute_controls(self.last_actions, actions, discrete=discrete,
                                     resource_args=self.resource_args,
-                                    new_discrete=new_discrete)
-        self.last_actions = [a for a in actions if action_key(a) not in prog.discrete]
+                                    new_discrete=new_discrete, redo=redo)
+        self.last_actions = [a for a in actions if action_key(a) not in discrete]
         self.stack = new_stack
         out = Round(actions, controls, new_stack, remember=remember,
-                    wakeup=min((w for w in wakeups if w > now), default=None))
+                    wakeup=min((w for w in wakeups if w > now), default=None),
+                    running=self.last_actions + new_discrete)
+        # ++ actions run once per firing, when the robot actions that firing (eventually)
+        # determines are executed: now, for every firing on the stack whose ++ has not run
+        # (a firing above an atomic call that had to wait runs its ++ only now)
         for e in new_stack:
-            if e.new and e.proc.rules[e.firing.rule].aux:
-                self._run_aux(e, ctx, out, globals_)
+            if not e.firing.aux_done:
+                e.firing.aux_done = True
+                if e.proc.rules[e.firing.rule].aux:
+                    self._run_aux(e, ctx, out, globals_)
         return out
 
     def _wait(self, stack: list[Entry], wants: frozenset[Term], now: float,
               wakeups: list[float]) -> Round:
-        """The task may not enter its atomic call: it waits, its robot actions stopped."""
+        """The task may not enter its atomic call: it waits, its robot actions stopped.
+        The firings above the call keep their ++ actions for when they act."""
         controls = compute_controls(self.last_actions, [], discrete=frozenset(self.program.discrete),
                                     resource_args=self.resource_args)
         self.last_actions = []
@@ -592,6 +681,10 @@ class Evaluator:
 
     def _wait_repeat(self, top: Entry, rule: RuleC, actions: list[Term], ctx: Context,
                      now: float, wakeups: list[float]) -> tuple[list[Term], list[Term]]:
+        """``A wait T repeat N``: what to send again now, and the error belief when due.
+        A new firing sends A as any firing does (its discrete actions done, its durative
+        ones started); at T, 2T, ... NT after it the whole of A is sent again (discrete
+        actions done, durative ones re-done); at (N+1)T the error belief is added."""
         f = top.firing
         t = self._number(rule.wait, f.frame, ctx, "a wait time")
         n = int(self._number(rule.repeat, f.frame, ctx, "a repeat count"))
@@ -599,7 +692,7 @@ class Evaluator:
         remember: list[Term] = []
         if top.new:
             f.sends = 1
-            sends = list(actions)
+            sends = [a for a in actions if action_key(a) in self.program.discrete]
         else:
             while f.sends <= n and now >= f.started + f.sends * t:
                 f.sends += 1
