@@ -17,6 +17,7 @@ ARGS = ["trace", str(ROOT / "examples" / "towers_two_arm.tr"),
 
 def test_debug_runs_check_the_invariants_and_report_a_violation(
         monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> None:
+    monkeypatch.delenv("TELEOR_MONITOR")    # the tests' always-on monitor: off for this one
     assert main(ARGS + ["--debug"]) == 0
     capsys.readouterr()
     monkeypatch.setattr(Arbiter, "check_invariants",

@@ -7,8 +7,15 @@ task responds in the arbiter's order: running and idle tasks first, then waiting
 wait order.  A task's response is decided where its evaluation reaches its outermost
 task_atomic call: with that call's resource arguments when the call's goal does not hold
 (enter, or wait with its robot actions stopped), with none otherwise (any resources it held
-are released).  After the round the arbiter's MutualExclusion and NoHoldAndWait are
-checked, and the coordination facts ``seen_``, ``resources_`` and ``running_`` are updated.
+are released) -- but a call that still has a firing on the stack (an until/commit_while
+firing kept ahead of its goal) is still entered and keeps them.  After the round the run-time
+monitor checks the arbiter's MutualExclusion, NoHoldAndWait and WaitOrderOK and the safety
+invariant: no robot action with a resource argument runs for a task that does not hold that
+resource.  Then the coordination facts ``seen_``, ``resources_`` and ``running_`` are
+updated; what they change counts as changed for step 7 in the next round.
+
+The monitor is on when the agent is made with ``monitor=True`` (``--debug``), and always
+when the environment variable ``TELEOR_MONITOR`` is ``1`` (the test suite sets it).
 
 Tasks start and end through the API (:meth:`Agent.start_task`, :meth:`Agent.kill_task`) or
 the ``start_task``/``start_named_task``/``kill_task`` actions of rules; a task's failure is
@@ -26,6 +33,7 @@ real-time mode is :class:`teleor.runtime.realtime.RealTimeAgent`.
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field
 from typing import cast
 
@@ -41,6 +49,11 @@ class MonitorError(AssertionError):
     """The arbiter's safety invariants failed after a round (a bug, never a user error)."""
 
 
+def monitor_forced() -> bool:
+    """Is the run-time monitor on for every agent (``TELEOR_MONITOR=1``, as in the tests)?"""
+    return os.environ.get("TELEOR_MONITOR", "") == "1"
+
+
 @dataclass
 class AgentRound:
     time: float
@@ -52,6 +65,9 @@ class AgentRound:
     killed: dict[str, list[Control]] = field(default_factory=dict)
     hooks: list[tuple[str, Round]] = field(default_factory=list)   # hook calls that ran
     notes: list[str] = field(default_factory=list)     # hook faults, ignored messages
+    # after the round, per task: the robot actions running for it, and the resources they use
+    acting: dict[str, list[Term]] = field(default_factory=dict)
+    uses: dict[str, frozenset[Term]] = field(default_factory=dict)
 
 
 class Agent:
@@ -61,8 +77,10 @@ class Agent:
         self.arbiter = Arbiter([])
         self.tasks: dict[str, Evaluator] = {}
         self.step7 = step7
-        self.monitor = monitor
+        self.monitor = monitor or monitor_forced()
         self.failed: dict[str, str] = {}
+        # what the last coordination update changed: changed for the next round's step 7
+        self._coord_changed: frozenset[tuple[str, int]] = frozenset()
 
     # -- tasks
     def start_task(self, name: str, call: Term) -> None:
@@ -123,7 +141,8 @@ class Agent:
         before = self._resources()
         self.arbiter.percept_update()
         snap = self.store.snapshot()
-        changed = None if change is None else change.changed
+        changed = None if change is None else change.changed | self._coord_changed
+        self._coord_changed = frozenset()
         for name in [str(n) for n in self.arbiter.response_order()]:
             ev = self.tasks[name]
 
@@ -142,14 +161,43 @@ class Agent:
             if not self.arbiter.responded(name):  # the task never reached a decision point
                 self._record(out, name, self.arbiter.respond(name, None))
         self._task_requests(out)
+        self._acting(out)
         if self.monitor:
-            bad = self.arbiter.check_invariants()
+            bad = self.arbiter.check_invariants() + self.unsafe(out)
             if bad:
                 raise MonitorError("; ".join(bad))
         self._coordination()
         if self._resources() != before and self._hook(out, "resources_hook", ()):
             self._task_requests(out, [r for _, r in out.hooks])
         return out
+
+    def _acting(self, out: AgentRound) -> None:
+        """Every task's running robot actions after the round (its durative actions and the
+        discrete ones it did in this round), and the resources they use."""
+        for name, ev in self.tasks.items():
+            r = out.rounds.get(name)
+            running = list(r.running) if r is not None and r.error is None else list(ev.last_actions)
+            out.acting[name] = running
+            used: frozenset[Term] = frozenset()
+            for a in running:
+                used |= self.program.resources_used(a)
+            out.uses[name] = used
+
+    def unsafe(self, out: AgentRound) -> list[str]:
+        """The safety invariant: no robot action with a resource argument runs for a task
+        that does not hold that resource.  The violations."""
+        if not self.program.arbitrated:
+            return []
+        bad = []
+        for name, used in out.uses.items():
+            held = self.arbiter.holds.get(name, frozenset())
+            missing = sorted(term_text(r) for r in used if r not in held)
+            if missing:
+                acts = ", ".join(term_text(a) for a in out.acting.get(name, [])
+                                 if self.program.resources_used(a) - held)
+                bad.append(f"ResourceSafety: {name} runs {acts} without holding "
+                           f"{', '.join(missing)}")
+        return bad
 
     @staticmethod
     def _record(out: AgentRound, name: str, step: Step) -> None:
@@ -171,12 +219,12 @@ class Agent:
             return sorted_list(arb.need[t])
         running = [t for t in arb.tasks if arb.status[t] == RUNNING]
         waiting = [t for t in arb.tasks if arb.status[t] == WAITING]
-        active: set[object] = set()
-        for t in running:
-            active |= arb.holds[t]
-        awaited: set[object] = set()
-        for t in waiting:
-            awaited |= arb.need[t]
+        # TeleoR 1.0's shapes: [res(Task, [Resource, ...]), ...], running tasks in task
+        # order, waiting tasks in wait order
+        active = make_list([Struct("res", (Atom(str(t)), sorted_list(arb.holds[t])))
+                            for t in running])
+        awaited = make_list([Struct("res", (Atom(str(t)), sorted_list(arb.need[t])))
+                             for t in arb.wait_order()])
         upd = Update(coordination={
             ("seen_", 2): [(Atom(str(t)), arb.seen_[t]) for t in arb.tasks],
             ("running_", 1): [(Atom(str(t)),) for t in running],
@@ -185,10 +233,10 @@ class Agent:
             ("task", 2): [(Atom(n), ev.root) for n, ev in self.tasks.items()],
             ("running", 1): [(Atom(str(t)),) for t in running],
             ("waiting", 1): [(Atom(str(t)),) for t in arb.wait_order()],
-            ("get_active_resources", 1): [(sorted_list(active),)],
-            ("get_waiting_resources", 1): [(sorted_list(awaited),)],
+            ("get_active_resources", 1): [(active,)],
+            ("get_waiting_resources", 1): [(awaited,)],
         })
-        self.store.apply(upd)
+        self._coord_changed = self.store.apply(upd).changed
 
     def _task_requests(self, out: AgentRound, rounds: list[Round] | None = None) -> None:
         """start_task / start_named_task / kill_task asked for by the round's actions."""

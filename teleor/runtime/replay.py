@@ -277,7 +277,11 @@ class AgentReplay:
             self.sink.emit({"event": "arbiter", "update": snap.update, "time": round(now, 6),
                             "tasks": self.agent.state(), "steps": dict(sorted(out.steps.items())),
                             "sequence": [[t, a, r] for t, a, r in out.sequence],
-                            "failed": dict(sorted(self.agent.failed.items()))})
+                            "failed": dict(sorted(self.agent.failed.items())),
+                            "acting": {t: [term_text(x) for x in acts]
+                                       for t, acts in out.acting.items()},
+                            "uses": {t: sorted(term_text(x) for x in used)
+                                     for t, used in out.uses.items()}})
             if not (remember or forget or globals_):
                 return
             change = self.agent.store.apply(Update(remember=remember, forget=forget,

@@ -130,12 +130,29 @@ def replay_arbiter(events: list[dict[str, Any]]) -> Replayed:
         bad = arb.check_invariants()
         if bad:
             raise TraceRejected(upd, "; ".join(bad))
+        unsafe = _unsafe(ev, arb)
+        if unsafe:
+            raise TraceRejected(upd, unsafe)
         if ev.get("tasks") != arb.describe():
             raise TraceRejected(upd, f"the recorded state {json.dumps(ev.get('tasks'))} is not "
                                      f"the state its actions lead to "
                                      f"{json.dumps(arb.describe())}")
         out.updates += 1
     return out
+
+
+def _unsafe(ev: dict[str, Any], arb: Arbiter) -> str | None:
+    """The safety invariant on a recorded event (its ``uses``: the resources each task's
+    running robot actions use): no robot action with a resource argument runs for a task
+    that does not hold that resource.  Events without ``uses`` are not checked."""
+    for t, used in sorted((ev.get("uses") or {}).items()):
+        held = arb.holds.get(t, frozenset())
+        missing = sorted(set(used) - set(held))
+        if missing:
+            acts = ", ".join(ev.get("acting", {}).get(t, []))
+            return (f"ResourceSafety: {t} runs {acts or 'robot actions'} without holding "
+                    f"{', '.join(missing)}")
+    return None
 
 
 # ---- tlatools
