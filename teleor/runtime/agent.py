@@ -70,6 +70,99 @@ class AgentRound:
     uses: dict[str, frozenset[Term]] = field(default_factory=dict)
 
 
+def run_hook(program: Program, store: BeliefStore, out: AgentRound, name: str,
+             args: tuple[Term, ...]) -> bool:
+    """Run the action rule ``name(args)`` if the program has one, against the store's
+    current beliefs; what it did goes into ``out.hooks`` (a fault into ``out.notes``).
+    False if no rule of it applies (or it does not exist)."""
+    if (name, len(args)) not in program.act_rules:
+        return False
+    call: Term = Struct(name, args) if args else Atom(name)
+    snap = store.snapshot()
+    try:
+        out.hooks.append((name, run_action(program, call, snap, snap.globals)))
+    except NoRuleApplies:
+        return False
+    except (TaskError, EvalError) as err:
+        out.notes.append(f"{term_text(call)} failed: {err}")
+    return True
+
+
+IGNORED_HOOKS = {
+    ("init_message_handler", 0): "messages go to handle_message(Msg, From) directly",
+    ("init_percept_handler", 0): "percept batches come from the robot interface or script",
+    ("handle_template_message", 2): "messages go to handle_message / handle_invalid_message",
+    ("control_device", 2): "controls go to the robot interface (RobotInterface)",
+    ("handle_robotic_actions", 0): "controls go to the robot interface (RobotInterface)",
+    ("poll_sensors", 1): "percept batches come from the robot interface or script",
+}
+"""TeleoR 1.0 hooks (user-defined actions its runtime calls) that this runtime does not call,
+and what it does instead."""
+
+
+def ignored_hooks(program: Program) -> list[str]:
+    """A warning for each TeleoR 1.0 hook the program defines that this runtime ignores."""
+    return [f"the program defines {name}/{n}, a TeleoR 1.0 hook this runtime never calls: "
+            f"{why}" for (name, n), why in IGNORED_HOOKS.items()
+            if (name, n) in program.act_rules]
+
+
+COORDINATION = frozenset({
+    ("time_", 1), ("seen_", 2), ("running_", 1), ("resources_", 3), ("task", 2),
+    ("running", 1), ("waiting", 1), ("get_active_resources", 1), ("get_waiting_resources", 1)})
+
+
+def percept_batch(program: Program, store: BeliefStore, upd: Update,
+                  now: float) -> tuple[ChangeSet, AgentRound]:
+    """Apply a percept batch; then, if the program defines it, TeleoR 1.0's
+    ``post_process_percepts(Forgotten, Remembered)`` runs with the percepts the batch
+    removed and added, and its belief updates join the same update before any task
+    evaluates it (refman 7.8: "part of the atomic update of the Belief Store").  The change
+    set covers both; the returned round holds the hook's run (its messages, its notes)."""
+    out = AgentRound(now)
+    if ("post_process_percepts", 2) not in program.act_rules:
+        return store.apply(upd), out
+    before = store.snapshot()
+    change = store.apply(upd)
+    after = store.snapshot()
+    decls = store.percept_decls
+    forgotten: list[Term] = []
+    remembered: list[Term] = []
+    for key in sorted(change.changed):
+        if key in COORDINATION or key[0].startswith("$") or (decls and key not in decls):
+            continue
+        old, new = before.facts(key), after.facts(key)
+        old_set, new_set = set(old), set(new)
+        forgotten += [f for f in old if f not in new_set]
+        remembered += [f for f in new if f not in old_set]
+    run_hook(program, store, out, "post_process_percepts",
+             (make_list(forgotten), make_list(remembered)))
+    remember = [f for _, r in out.hooks for f in r.remember]
+    forget = [f for _, r in out.hooks for f in r.forget]
+    globals_ = {k: v for _, r in out.hooks for k, v in r.globals.items()}
+    if remember or forget or globals_:
+        more = store.apply(Update(remember=remember, forget=forget, globals=globals_, time=now))
+        change = ChangeSet(change.update, change.time, change.changed | more.changed,
+                           change.rejected + more.rejected)
+    return change, out
+
+
+def deliver(program: Program, store: BeliefStore, now: float, msg: Term,
+            sender: Term) -> AgentRound:
+    """A message arrives (single- and multi-task alike): ``handle_message(Msg, From)``
+    decides; a message no rule of it accepts goes to ``handle_invalid_message(Msg, From)``;
+    without either it is a note, never dropped silently.  The hooks' belief updates,
+    messages and task requests are in the returned round, for the caller to carry out."""
+    out = AgentRound(now)
+    if run_hook(program, store, out, "handle_message", (msg, sender)) or \
+            run_hook(program, store, out, "handle_invalid_message", (msg, sender)):
+        return out
+    what = ("no rule of handle_message accepts it" if ("handle_message", 2)
+            in program.act_rules else "the program defines no handle_message")
+    out.notes.append(f"message {term_text(msg)} from {term_text(sender)} ignored: {what}")
+    return out
+
+
 class Agent:
     def __init__(self, program: Program, step7: bool = True, monitor: bool = True) -> None:
         self.program = program
@@ -99,32 +192,14 @@ class Agent:
 
     # -- hooks and messages
     def _hook(self, out: AgentRound, name: str, args: tuple[Term, ...]) -> bool:
-        """Run the action rule ``name(args)`` if the program has one; False if no rule of
-        it applies (or it does not exist)."""
-        if (name, len(args)) not in self.program.act_rules:
-            return False
-        call: Term = Struct(name, args) if args else Atom(name)
-        snap = self.store.snapshot()
-        try:
-            out.hooks.append((name, run_action(self.program, call, snap, snap.globals)))
-        except NoRuleApplies:
-            return False
-        except (TaskError, EvalError) as err:
-            out.notes.append(f"{term_text(call)} failed: {err}")
-        return True
+        return run_hook(self.program, self.store, out, name, args)
 
     def message(self, now: float, msg: Term, sender: Term) -> AgentRound:
         """A message arrives: ``handle_message(Msg, From)`` decides what it means.  The
         returned round holds the hook's belief updates (for the caller to apply as the next
         update) and its messages."""
-        out = AgentRound(now)
-        if self._hook(out, "handle_message", (msg, sender)) or \
-                self._hook(out, "handle_invalid_message", (msg, sender)):
-            self._task_requests(out, [r for _, r in out.hooks])
-            return out
-        what = ("no rule of handle_message accepts it" if ("handle_message", 2)
-                in self.program.act_rules else "the program defines no handle_message")
-        out.notes.append(f"message {term_text(msg)} from {term_text(sender)} ignored: {what}")
+        out = deliver(self.program, self.store, now, msg, sender)
+        self._task_requests(out, [r for _, r in out.hooks])
         return out
 
     def _resources(self) -> object:
@@ -219,11 +294,12 @@ class Agent:
             return sorted_list(arb.need[t])
         running = [t for t in arb.tasks if arb.status[t] == RUNNING]
         waiting = [t for t in arb.tasks if arb.status[t] == WAITING]
-        # TeleoR 1.0's shapes: [res(Task, [Resource, ...]), ...], running tasks in task
-        # order, waiting tasks in wait order
-        active = make_list([Struct("res", (Atom(str(t)), sorted_list(arb.holds[t])))
+        # TeleoR 1.0's shapes (its type resource_info_ ::= res_(atom, list(resource))):
+        # [res_(Task, [Resource, ...]), ...], running tasks in task order, waiting tasks in
+        # wait order; without declared resources the one resource is all__
+        active = make_list([Struct("res_", (Atom(str(t)), sorted_list(arb.holds[t])))
                             for t in running])
-        awaited = make_list([Struct("res", (Atom(str(t)), sorted_list(arb.need[t])))
+        awaited = make_list([Struct("res_", (Atom(str(t)), sorted_list(arb.need[t])))
                              for t in arb.wait_order()])
         upd = Update(coordination={
             ("seen_", 2): [(Atom(str(t)), arb.seen_[t]) for t in arb.tasks],

@@ -220,10 +220,11 @@ class Program:
 
     def resources_used(self, action: Term) -> frozenset[Term]:
         """The resources a robot action uses: its resource-typed arguments (the implicit
-        agent resource for every robot action when there is no resource type)."""
+        agent resource ``all__``, TeleoR 1.0's name for it, for every robot action when there
+        is no resource type)."""
         a = deref(action)
         if self.implicit_resource:
-            return frozenset({Atom("$agent")})
+            return frozenset({Atom("all__")})
         if type(a) is not Struct:
             return frozenset()
         pos = self.action_resources.get((a.name, len(a.args)), ())
@@ -233,7 +234,7 @@ class Program:
         """The resources an atomic call needs: its resource-typed arguments."""
         c = deref(call)
         if self.implicit_resource:
-            return frozenset({Atom("$agent")})
+            return frozenset({Atom("all__")})
         if not isinstance(c, Struct):
             return frozenset()
         pos = self.atomic.get((c.name, len(c.args)), ())

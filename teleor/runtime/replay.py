@@ -18,9 +18,10 @@ from typing import TYPE_CHECKING, Any
 from teleor import diagnostics as d
 from teleor.diagnostics import Diagnostic, DiagnosticError, Span
 from teleor.facts import term_of
+from teleor.lang import ast as A
 from teleor.lang.parser import parse_query
 from teleor.logic.builtins import EvalError
-from teleor.logic.terms import Struct, Term, is_ground, term_text
+from teleor.logic.terms import Struct, Term, deref, is_ground, term_text
 from teleor.runtime.beliefs import BeliefStore, ChangeSet, Update
 if TYPE_CHECKING:
     from teleor.runtime.agent import AgentRound
@@ -107,20 +108,61 @@ def read_script(path: str, program: Program) -> list[ScriptLine]:
         elif "add" in obj or "remove" in obj:
             out.append(ScriptLine(n + 1, t, "delta", facts_of("add"), facts_of("remove", False)))
         elif "message" in obj:
-            msgs = facts_of("message") if isinstance(obj["message"], list) else None
-            if msgs is None:
-                obj["message"] = [obj["message"]]
-                msgs = facts_of("message")
-            sender_text = obj.get("from", "unknown")
-            obj["from"] = [sender_text] if isinstance(sender_text, str) else sender_text
-            senders = facts_of("from")
-            if msgs and senders:
-                out.append(ScriptLine(n + 1, t, "message", message=msgs[0], sender=senders[0]))
+            terms: list[Term] = []
+            for key, default in (("message", None), ("from", "unknown")):
+                given: Any = obj.get(key, default)
+                if isinstance(given, list) and len(given) == 1:
+                    given = given[0]
+                if not isinstance(given, str):
+                    bad(f'"{key}" must be a term written as a string')
+                    break
+                try:
+                    term = _term_of_text(given, program)
+                except DiagnosticError as err:
+                    bad(f"`{given}`: {err.diagnostics[0].message}")
+                    break
+                except EvalError as err:
+                    bad(f"`{given}`: {err.message}")
+                    break
+                if not is_ground(term):
+                    bad(f"`{given}` is not ground")
+                    break
+                terms.append(term)
+            if len(terms) == 2:
+                out.append(ScriptLine(n + 1, t, "message", message=terms[0], sender=terms[1]))
         else:
             out.append(ScriptLine(n + 1, t, "time"))
     if diags:
         raise DiagnosticError(diags)
     return out
+
+
+def _warn_ignored_hooks(program: Program, sink: TraceSink) -> None:
+    from teleor.runtime.agent import ignored_hooks
+    for message in ignored_hooks(program):
+        sink.emit({"event": "warning", "time": 0.0, "task": None, "message": message})
+
+
+def _pred(fact: Term) -> tuple[str, int]:
+    f = deref(fact)
+    return (f.name, len(f.args)) if isinstance(f, Struct) else (term_text(f), 0)
+
+
+def hook_event(now: float, name: str, r: Round) -> dict[str, Any]:
+    """The trace event of a hook that ran (handle_message, post_process_percepts, ...)."""
+    return {"event": "hook", "time": round(now, 6), "hook": name,
+            "remember": [term_text(f) for f in r.remember],
+            "forget": [term_text(f) for f in r.forget],
+            "messages": [{"message": term_text(m), "to": term_text(t)} for m, t in r.messages]}
+
+
+def _term_of_text(text: str, program: Program) -> Term:
+    """A term written in program syntax (a message, an ``agent@host`` address)."""
+    expr = parse_query(f"term_({text})")
+    if not isinstance(expr, A.Call) or len(expr.args) != 1:
+        raise DiagnosticError([Diagnostic.error(d.BAD_SCRIPT, Span(0, 0, 0, 1),
+                                                f"`{text}` is not one term")])
+    return term_of(expr.args[0], program.db)
 
 
 def percept_update(line: ScriptLine, now: float) -> Update:
@@ -145,6 +187,7 @@ class Replay:
         self.sink = sink
         self.wakeup: float | None = None
         self.rounds: list[Round] = []
+        _warn_ignored_hooks(program, sink)
 
     def _round(self, cause: str, change: ChangeSet | None) -> None:
         now = self.clock.now()
@@ -179,14 +222,17 @@ class Replay:
         self.clock.set(max(line.t, self.clock.now()))
         now = self.clock.now()
         if line.kind in ("percepts", "delta"):
-            change = self.store.apply(percept_update(line, now))
-            facts = [term_text(f) for f in self.store.snapshot().all_facts()
+            from teleor.runtime.agent import percept_batch
+            change, hooks = percept_batch(self.program, self.store, percept_update(line, now), now)
+            # the facts in a fixed order (predicate, then as stored): not the hash seed's
+            facts = [term_text(f) for f in sorted(self.store.snapshot().all_facts(), key=_pred)
                      if not term_text(f).startswith("time_(")]
             self.sink.emit({"event": "percepts", "update": change.update, "time": now,
                             "facts": facts if line.kind == "percepts" else
                             [term_text(f) for f in line.facts],
                             "rejected": [{"fact": r.fact, "reason": r.reason}
                                          for r in change.rejected]})
+            self._hooks_ran(hooks, now)
             self._round("percepts", change)
         elif line.kind == "message":
             assert line.message is not None and line.sender is not None
@@ -195,25 +241,37 @@ class Replay:
             self._round("time", ChangeSet(self.store.snapshot().update, now, frozenset()))
 
     def _message(self, msg: Term, sender: Term) -> None:
+        """As in multi-task mode (:func:`teleor.runtime.agent.deliver`): handle_message,
+        else handle_invalid_message, else a note; the hooks' messages are sent and their
+        belief updates form the next update."""
+        from teleor.runtime.agent import deliver
         now = self.clock.now()
-        event: dict[str, Any] = {"event": "message", "time": now, "message": term_text(msg),
-                                 "from": term_text(sender)}
-        if ("handle_message", 2) not in self.program.act_rules:
-            event["note"] = "ignored: the program defines no handle_message action rule"
-            self.sink.emit(event)
-            return
-        snap = self.store.snapshot()
-        try:
-            out = run_action(self.program, Struct("handle_message", (msg, sender)), snap,
-                             snap.globals)
-        except (TaskError, EvalError) as err:
-            event["note"] = f"handle_message failed: {err}"
-            self.sink.emit(event)
-            return
-        self.sink.emit(event)
-        change = self.store.apply(Update(remember=out.remember, forget=out.forget,
-                                         globals=out.globals, time=now))
+        self.sink.emit({"event": "message", "time": round(now, 6), "message": term_text(msg),
+                        "from": term_text(sender)})
+        out = deliver(self.program, self.store, now, msg, sender)
+        remember: list[Term] = []
+        forget: list[Term] = []
+        globals_: dict[str, int | float] = {}
+        for name, r in out.hooks:
+            remember += r.remember
+            forget += r.forget
+            globals_.update(r.globals)
+        self._hooks_ran(out, now)
+        change = self.store.apply(Update(remember=remember, forget=forget, globals=globals_,
+                                         time=now))
         self._round("message", change)
+
+    def _hooks_ran(self, out: "AgentRound", now: float) -> None:
+        """Trace the hooks that ran and send their messages; their notes become events."""
+        for name, r in out.hooks:
+            self.sink.emit(hook_event(now, name, r))
+            for m, to in r.messages:
+                self.router.send(m, to, self.me)
+            for kind, _call, task in r.tasks:
+                out.notes.append(f"{name}: {kind}_task{'' if task is None else ' ' + term_text(task)}"
+                                 " ignored: a single-task run cannot start or kill tasks")
+        for note in out.notes:
+            self.sink.emit({"event": "note", "time": round(now, 6), "note": note})
 
     def finish(self, until: float | None = None) -> None:
         if until is not None:
@@ -241,6 +299,7 @@ class AgentReplay:
         self.sink = sink
         self.clock = SimClock()
         self.wakeup: float | None = None
+        _warn_ignored_hooks(program, sink)
 
     @property
     def failed(self) -> dict[str, str]:
@@ -293,11 +352,7 @@ class AgentReplay:
         """The belief updates and messages of the hooks that ran (handle_message,
         resources_hook); notes (hook faults, ignored messages) become trace events."""
         for name, r in out.hooks:
-            self.sink.emit({"event": "hook", "time": round(now, 6), "hook": name,
-                            "remember": [term_text(f) for f in r.remember],
-                            "forget": [term_text(f) for f in r.forget],
-                            "messages": [{"message": term_text(m), "to": term_text(t)}
-                                         for m, t in r.messages]})
+            self.sink.emit(hook_event(now, name, r))
             remember += r.remember
             forget += r.forget
             globals_.update(r.globals)
@@ -328,11 +383,14 @@ class AgentReplay:
         self.clock.set(max(line.t, self.clock.now()))
         now = self.clock.now()
         if line.kind in ("percepts", "delta"):
-            change = self.agent.store.apply(percept_update(line, now))
+            from teleor.runtime.agent import percept_batch
+            change, hooks = percept_batch(self.program, self.agent.store,
+                                          percept_update(line, now), now)
             self.sink.emit({"event": "percepts", "update": change.update, "time": now,
                             "facts": [term_text(f) for f in line.facts],
                             "rejected": [{"fact": r.fact, "reason": r.reason}
                                          for r in change.rejected]})
+            self._hook_outputs(hooks, now, [], [], {})   # its updates are applied already
             self._round("percepts", change)
         elif line.kind == "message":
             assert line.message is not None and line.sender is not None

@@ -97,4 +97,17 @@ def text_line(event: dict[str, Any]) -> str:
     if event["event"] == "message":
         return f"{event['time']:8.2f}s  message {event['message']} from {event['from']}" + (
             f"  ({event['note']})" if event.get("note") else "")
+    if event["event"] == "hook":
+        parts = [f"{event['time']:8.2f}s  hook {event['hook']}"]
+        for m in event["messages"]:
+            parts.append(f"  send {m['message']} to {m['to']}")
+        if event["remember"]:
+            parts.append("  remember " + ", ".join(event["remember"]))
+        if event["forget"]:
+            parts.append("  forget " + ", ".join(event["forget"]))
+        return "".join(parts)
+    if event["event"] == "warning":
+        return f"{event['time']:8.2f}s  warning: {event['message']}"
+    if event["event"] == "note":
+        return f"{event['time']:8.2f}s  note: {event['note']}"
     return json.dumps(event)

@@ -87,8 +87,8 @@ def test_coordination_built_ins_can_be_queried() -> None:
     def ask(q: str) -> list[str]:
         return [a.text() for a in Query(program.db, parse_query(q)).answers(snap)]
     assert ask("running(N)") == ["N = a"] and ask("waiting(N)") == ["N = b"]
-    assert ask("get_active_resources(L)") == ["L = [res(a, [arm1])]"]   # TeleoR 1.0 shapes
-    assert ask("get_waiting_resources(L)") == ["L = [res(b, [arm1])]"]
+    assert ask("get_active_resources(L)") == ["L = [res_(a, [arm1])]"]   # TeleoR 1.0 shapes
+    assert ask("get_waiting_resources(L)") == ["L = [res_(b, [arm1])]"]
     assert ask("task(b, C)") == ["C = makeTower([4, 3])"]
 
 

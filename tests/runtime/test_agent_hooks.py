@@ -19,7 +19,7 @@ act handle_invalid_message(term, agent_handle)
 act resources_hook()
 handle_message(tell(F), _From) ~> remember([told(F)])
 handle_invalid_message(M, From) ~> remember([journal(bad(M, From))])
-resources_hook() :: get_active_resources([res(T, L)]) ~> remember([journal(active(T, L))])
+resources_hook() :: get_active_resources([res_(T, L)]) ~> remember([journal(active(T, L))])
 """
 
 
@@ -84,7 +84,7 @@ def test_resources_hook_runs_after_each_change_of_who_holds_what() -> None:
 
 def test_a_faulty_hook_is_a_note_and_the_tasks_carry_on() -> None:
     p = program(HOOKS.replace("remember([journal(active(T, L))])", "remember(L)").replace(
-        "get_active_resources([res(T, L)])", "L = 3"))
+        "get_active_resources([res_(T, L)])", "L = 3"))
     sink = ListSink()
     r = AgentReplay(p, [("a", t(p, "makeTower([2, 1])"))], sink)
     r.feed(ScriptLine(1, 0.0, "percepts", [t(p, "on(1, table1)"), t(p, "on(2, table1)")]))
