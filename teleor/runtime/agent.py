@@ -37,6 +37,7 @@ import os
 from dataclasses import dataclass, field
 from typing import cast
 
+from teleor.lang import ast as A
 from teleor.logic.builtins import EvalError
 from teleor.logic.terms import Atom, Struct, Term, make_list, term_text
 from teleor.runtime.arbiter import RUNNING, WAITING, Arbiter, Step
@@ -102,9 +103,15 @@ and what it does instead."""
 
 def ignored_hooks(program: Program) -> list[str]:
     """A warning for each TeleoR 1.0 hook the program defines that this runtime ignores."""
-    return [f"the program defines {name}/{n}, a TeleoR 1.0 hook this runtime never calls: "
-            f"{why}" for (name, n), why in IGNORED_HOOKS.items()
-            if (name, n) in program.act_rules]
+    out = [f"the program defines {name}/{n}, a TeleoR 1.0 hook this runtime never calls: "
+           f"{why}" for (name, n), why in IGNORED_HOOKS.items()
+           if (name, n) in program.act_rules]
+    if any(isinstance(it, A.RelRule) and isinstance(it.head, A.Call)
+           and (it.head.name, len(it.head.args)) == ("overlapping_resources", 2)
+           for it in program.ast.items):
+        out.append("the program defines overlapping_resources/2, which this runtime does not "
+                   "consult: two resources clash only when they are the same resource")
+    return out
 
 
 COORDINATION = frozenset({
