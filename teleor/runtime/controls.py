@@ -104,6 +104,17 @@ def compute_controls(last: Sequence[Term], new: Sequence[Term], *,
     return stops + modifies + starts + redos + dos
 
 
+def redo(robot: RobotInterface, action: Term) -> None:
+    """Send a running durative action again (``wait ... repeat``): the robot's own
+    ``redo(action)`` if it has one, else ``stop(action)`` then ``start(action)``."""
+    own = getattr(robot, "redo", None)
+    if callable(own):
+        own(action)
+    else:
+        robot.stop(action)
+        robot.start(action)
+
+
 def send(robot: RobotInterface, controls: Sequence[Control]) -> None:
     for c in controls:
         if c.kind == "start":
@@ -116,11 +127,6 @@ def send(robot: RobotInterface, controls: Sequence[Control]) -> None:
         elif c.kind == "do":
             robot.do(c.action)
         elif c.kind == "redo":
-            redo = getattr(robot, "redo", None)
-            if callable(redo):
-                redo(c.action)
-            else:  # the default: the running action stopped and started again
-                robot.stop(c.action)
-                robot.start(c.action)
+            redo(robot, c.action)
         else:
             raise ValueError(f"unknown control {c.kind!r}")

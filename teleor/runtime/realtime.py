@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 from typing import Any, Iterable
 
 from teleor.logic.terms import Term, term_text
-from teleor.runtime.controls import RobotInterface
+from teleor.runtime.controls import RobotInterface, redo
 from teleor.runtime.evaluator import Program
 from teleor.runtime.replay import AgentReplay, ScriptLine
 from teleor.runtime.timers import Clock, WallClock
@@ -57,6 +57,9 @@ class _GuardedRobot:
 
     def do(self, action: Term) -> None:
         self._call("do", self.robot.do, action)
+
+    def redo(self, action: Term) -> None:
+        self._call("redo", lambda a: redo(self.robot, a), action)
 
 
 @dataclass
