@@ -145,9 +145,16 @@ def test_case(case: Case, tmp_path: Path) -> None:
 
 
 def test_cases_are_well_formed() -> None:
+    """Every case has its sections, and every program of a run case passes
+    ``teleor check`` without errors (the cases are programs a user could write)."""
     for case in CASES:
         if "check" in case.sections:
             continue
+        for dialect, source in case.programs.items():
+            result = parse_text(textwrap.dedent(source), "case.tr")
+            assert result.ok, (case.name, dialect)
+            errors = check_program(result.program, "case.tr", z3=False).errors
+            assert not errors, (case.name, dialect, [d.message for d in errors])
         for key in ("tasks", "script", "expect"):
             assert key in case.sections, (case.name, key)
         for line in case.sections["script"].splitlines():
