@@ -7,13 +7,17 @@ again); the first call that fires a different rule, or the same rule with differ
 bindings, gets a *new firing*, and the stack above it is discarded and rebuilt down to a
 rule with robot actions.  The new action tuple is compared with the last to give controls.
 
-Inhibitions (LANGUAGE.md section 6): a rule fired with bindings theta continues, when its
-guard fails, while ``while W`` holds with theta (rules before it still win); ahead of every
-rule while ``commit_while C`` holds with theta; ``until U`` is ``commit_while (G & not U)``;
-``min T`` / ``min_time T`` add "or less than T seconds since it first fired".  Timed
-sequences step with the time since the firing started (cycling, or staying on an untimed
-last step); ``A wait T repeat N`` re-sends A every T seconds, N times, and then adds the
-belief ``error(A, wait(T, repeat(N)))``.
+The definition is docs/semantics.md.  A firing's *instance* is the values of the guard
+variables occurring in its action, ``++`` part and while/until conditions, and of the
+function calls its action evaluates.  Inhibitions: a rule fired with instance theta
+continues, at its own position and before its guard is solved afresh, while ``while W``
+holds with theta (rules before it still win); ahead of every rule while ``commit_while C``
+holds with theta; ``until U`` is ``commit_while (G & not U)``; ``min T`` / ``min_time T``
+add "or less than T seconds since it first fired".  Timed sequences step with the time
+since the firing started (cycling, or staying on an untimed last step), each element's
+discrete actions done when it starts; ``A wait T repeat N`` re-sends A every T seconds, N
+times (``do`` / ``redo``), and then adds the belief ``error(A, wait(T, repeat(N)))``.
+``++`` actions run once per firing, when the robot actions it determines are executed.
 
 Step 7: at load time :class:`Program` finds, for each procedure, the BeliefStore
 predicates its rules can read (through relation and function definitions); given an
@@ -506,10 +510,12 @@ class Evaluator:
         changed and that has no live timer.
 
         ``gate`` (the multi-task agent's) is asked once per round: with the resources of
-        the task's outermost task_atomic call when that call's goal does not hold, or with
-        ``None`` when the task needs no atomic call; it answers whether the task may go on
-        into the call.  If not, the task waits: the stack stops above the call and its
-        robot actions are stopped."""
+        the task's outermost task_atomic call when the task needs them (see
+        :meth:`_entry`: the call's goal does not hold, or the task is inside the call and
+        its firing there is not the goal rule's), or with ``None`` when the task needs no
+        atomic call; it answers whether the task may go on into the call.  If not, the
+        task waits: the stack stops above the call and its robot actions are stopped (the
+        ``++`` actions of the firings above it wait for it)."""
         g = dict(globals_ if globals_ is not None else getattr(facts, "globals", {}) or {})
         ctx = self._ctx(facts, g)
         try:
