@@ -199,6 +199,10 @@ class Replay:
             self.sink.emit(round_event(snap.update, now, self.name, cause, r))
             for msg, to in r.messages:
                 self.router.send(msg, to, self.me)
+            for kind, _call, task in r.tasks:   # said, never dropped silently
+                self.sink.emit({"event": "note", "time": round(now, 6), "note":
+                                f"{kind}_task{'' if task is None else ' ' + term_text(task)} "
+                                "ignored: a single-task run cannot start or kill tasks"})
             self.wakeup = r.wakeup
             if r.error is not None or not (r.remember or r.forget or r.globals):
                 return
