@@ -28,6 +28,7 @@ def check_program(prog: A.Program, file: str, z3: bool = True,
                   timeout_ms: int = 2000) -> CheckResult:
     """Every check, in order; later passes run only when the earlier ones found no error
     (a type check of an undefined relation would only repeat the name error)."""
+    from teleor.check.hooks import check_hooks
     from teleor.check.modes import check_modes
     from teleor.check.resources import check_resources
     from teleor.check.symbols import check_names, check_unused
@@ -39,6 +40,7 @@ def check_program(prog: A.Program, file: str, z3: bool = True,
         out.diagnostics += check_types(prog, file)
         out.diagnostics += check_modes(prog, file)
         out.diagnostics += check_resources(prog, file)
+        out.diagnostics += check_hooks(prog, file)
     if not z3:
         out.z3_skipped = "--no-z3"
     elif out.errors:

@@ -37,7 +37,6 @@ import os
 from dataclasses import dataclass, field
 from typing import cast
 
-from teleor.lang import ast as A
 from teleor.logic.builtins import EvalError
 from teleor.logic.terms import Atom, Struct, Term, make_list, term_text
 from teleor.runtime.arbiter import RUNNING, WAITING, Arbiter, Step
@@ -89,29 +88,11 @@ def run_hook(program: Program, store: BeliefStore, out: AgentRound, name: str,
     return True
 
 
-IGNORED_HOOKS = {
-    ("init_message_handler", 0): "messages go to handle_message(Msg, From) directly",
-    ("init_percept_handler", 0): "percept batches come from the robot interface or script",
-    ("handle_template_message", 2): "messages go to handle_message / handle_invalid_message",
-    ("control_device", 2): "controls go to the robot interface (RobotInterface)",
-    ("handle_robotic_actions", 0): "controls go to the robot interface (RobotInterface)",
-    ("poll_sensors", 1): "percept batches come from the robot interface or script",
-}
-"""TeleoR 1.0 hooks (user-defined actions its runtime calls) that this runtime does not call,
-and what it does instead."""
-
-
 def ignored_hooks(program: Program) -> list[str]:
-    """A warning for each TeleoR 1.0 hook the program defines that this runtime ignores."""
-    out = [f"the program defines {name}/{n}, a TeleoR 1.0 hook this runtime never calls: "
-           f"{why}" for (name, n), why in IGNORED_HOOKS.items()
-           if (name, n) in program.act_rules]
-    if any(isinstance(it, A.RelRule) and isinstance(it.head, A.Call)
-           and (it.head.name, len(it.head.args)) == ("overlapping_resources", 2)
-           for it in program.ast.items):
-        out.append("the program defines overlapping_resources/2, which this runtime does not "
-                   "consult: two resources clash only when they are the same resource")
-    return out
+    """A warning for each TeleoR 1.0 hook the program defines that this runtime ignores
+    (the list: :data:`teleor.check.hooks.IGNORED_HOOKS`)."""
+    from teleor.check.hooks import defined_ignored_hooks, hook_message
+    return [hook_message(key) for key, _ in defined_ignored_hooks(program.ast)]
 
 
 COORDINATION = frozenset({

@@ -1,0 +1,54 @@
+"""TeleoR 1.0 hooks this implementation never calls (``ignored-hook``, a warning).
+
+TeleoR 1.0's runtime calls some user-defined actions and relations itself.  teleor calls
+``handle_message``, ``handle_invalid_message``, ``resources_hook`` and
+``post_process_percepts`` (docs/semantics.md section 8); the others below have no place in
+this runtime, so a program that defines one is told so -- by ``teleor check`` and by a
+``warning`` trace event when it runs -- instead of the definition being silently unused.
+:data:`IGNORED_HOOKS` is the one list both use.
+"""
+
+from __future__ import annotations
+
+from teleor import diagnostics as d
+from teleor.diagnostics import Diagnostic
+from teleor.lang import ast as A
+
+Key = tuple[str, int]
+
+IGNORED_HOOKS: dict[Key, str] = {
+    ("init_message_handler", 0): "messages go to handle_message(Msg, From) directly",
+    ("init_percept_handler", 0): "percept batches come from the robot interface or script",
+    ("handle_template_message", 2): "messages go to handle_message / handle_invalid_message",
+    ("control_device", 2): "controls go to the robot interface (RobotInterface)",
+    ("handle_robotic_actions", 0): "controls go to the robot interface (RobotInterface)",
+    ("poll_sensors", 1): "percept batches come from the robot interface or script",
+    ("overlapping_resources", 2): "two resources clash only when they are the same resource",
+}
+"""A TeleoR 1.0 hook (name, arity) this runtime never calls, and what it does instead."""
+
+
+def _key(head: A.Call | A.Atom) -> Key:
+    return (head.name, len(head.args)) if isinstance(head, A.Call) else (head.name, 0)
+
+
+def defined_ignored_hooks(prog: A.Program) -> list[tuple[Key, A.Item]]:
+    """The ignored hooks the program defines (action or relation rules), each with its
+    first definition, in program order."""
+    seen: dict[Key, A.Item] = {}
+    for it in prog.items:
+        if isinstance(it, (A.ActRule, A.RelRule)):
+            key = _key(it.head)
+            if key in IGNORED_HOOKS and key not in seen:
+                seen[key] = it
+    return list(seen.items())
+
+
+def hook_message(key: Key) -> str:
+    return (f"the program defines {key[0]}/{key[1]}, a TeleoR 1.0 hook this runtime never "
+            f"calls: {IGNORED_HOOKS[key]}")
+
+
+def check_hooks(prog: A.Program, file: str) -> list[Diagnostic]:
+    return [Diagnostic.warning(d.IGNORED_HOOK, it.span, hook_message(key), file)
+            for key, it in defined_ignored_hooks(prog)]
