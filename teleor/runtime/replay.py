@@ -350,6 +350,9 @@ class AgentReplay:
             change = self.agent.store.apply(Update(remember=remember, forget=forget,
                                                    globals=globals_, time=now))
             cause = "beliefs"
+        self.sink.emit({"event": "warning", "time": round(now, 6), "task": None,
+                        "message": f"belief updates kept triggering rounds at t={now}; stopped "
+                                   f"after {MAX_CHAINED}"})
 
     def _hook_outputs(self, out: AgentRound, now: float, remember: list[Term],
                       forget: list[Term], globals_: dict[str, int | float]) -> None:
