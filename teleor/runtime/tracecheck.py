@@ -5,8 +5,9 @@ round took (``sequence``: task, action, resource set) and the state after the ro
 :func:`replay_arbiter` re-enacts them from ``Init``: a ``PerceptUpdate`` per event, then
 each action through the transcription in :mod:`teleor.runtime.arbiter`, whose enabling
 conditions are the spec's.  It rejects the trace at the first action the spec does not
-enable, and at any event whose recorded state differs from the state the actions lead
-to.  The result is the sequence of spec states visited and the steps between them.
+enable, at any event whose recorded state differs from the state the actions lead
+to, and at any event whose ``uses`` (the resources each task's running robot actions use)
+are not all held by that task (ResourceSafety).  The result is the sequence of spec states visited and the steps between them.
 
 :func:`tlatools_job` turns that result into a ``tlatools check`` job (crate ``tlatools``):
 the spec's own text, the constants (the tasks, their resources, and as ``Needs`` the
