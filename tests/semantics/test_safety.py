@@ -129,3 +129,8 @@ def test_the_trace_check_catches_the_old_entry_rule(monkeypatch: pytest.MonkeyPa
     with pytest.raises(TraceRejected, match=r"update 2: ResourceSafety: a runs wipe\(arm1\) "
                                             r"without holding arm1"):
         replay_arbiter(events[True])
+
+
+def test_the_monitor_is_on_for_every_agent_in_the_tests() -> None:
+    program = Program(parse(textwrap.dedent(SRC)))
+    assert Agent(program, monitor=False).monitor    # TELEOR_MONITOR=1, from tests/conftest.py
