@@ -17,9 +17,7 @@ from typing import TYPE_CHECKING, Any
 
 from teleor import diagnostics as d
 from teleor.diagnostics import Diagnostic, DiagnosticError, Span
-from teleor.facts import term_of
-from teleor.lang import ast as A
-from teleor.lang.parser import parse_query
+from teleor.facts import parse_term, term_of
 from teleor.logic.builtins import EvalError
 from teleor.logic.terms import Struct, Term, deref, is_ground, term_text
 from teleor.runtime.beliefs import BeliefStore, ChangeSet, Update
@@ -91,7 +89,7 @@ def read_script(path: str, program: Program) -> list[ScriptLine]:
             terms = []
             for item in items:
                 try:
-                    term = term_of(parse_query(item), program.db)  # type: ignore[arg-type]
+                    term = term_of(parse_term(item), program.db)
                 except DiagnosticError as err:
                     bad(f"`{item}`: {err.diagnostics[0].message}")
                     continue
@@ -117,7 +115,7 @@ def read_script(path: str, program: Program) -> list[ScriptLine]:
                     bad(f'"{key}" must be a term written as a string')
                     break
                 try:
-                    term = _term_of_text(given, program)
+                    term = term_of(parse_term(given), program.db)
                 except DiagnosticError as err:
                     bad(f"`{given}`: {err.diagnostics[0].message}")
                     break
@@ -154,15 +152,6 @@ def hook_event(now: float, name: str, r: Round) -> dict[str, Any]:
             "remember": [term_text(f) for f in r.remember],
             "forget": [term_text(f) for f in r.forget],
             "messages": [{"message": term_text(m), "to": term_text(t)} for m, t in r.messages]}
-
-
-def _term_of_text(text: str, program: Program) -> Term:
-    """A term written in program syntax (a message, an ``agent@host`` address)."""
-    expr = parse_query(f"term_({text})")
-    if not isinstance(expr, A.Call) or len(expr.args) != 1:
-        raise DiagnosticError([Diagnostic.error(d.BAD_SCRIPT, Span(0, 0, 0, 1),
-                                                f"`{text}` is not one term")])
-    return term_of(expr.args[0], program.db)
 
 
 def percept_update(line: ScriptLine, now: float) -> Update:
