@@ -111,7 +111,8 @@ class Robot(Protocol):
 
 
 class Command:
-    """One control sent to the robot: ``kind`` (``start``, ``stop``, ``modify``, ``do``),
+    """One control sent to the robot: ``kind`` (``start``, ``stop``, ``modify``, ``do``,
+    ``redo``),
     ``action`` (for ``modify`` the new action) and ``old`` (for ``modify``, else None);
     ``str()`` as the trace writes it (``modify(move(0.8), move(0.4))``)."""
 
@@ -275,6 +276,17 @@ class _ActionRobot:
     def do(self, action: Term) -> None:
         self._note("do", action)
         self.robot.do(Action(action))
+
+    def redo(self, action: Term) -> None:
+        """A running action sent again (``wait ... repeat``): the robot's own ``redo`` if
+        it has one, else ``stop`` then ``start``."""
+        self._note("redo", action)
+        own = getattr(self.robot, "redo", None)
+        if callable(own):
+            own(Action(action))
+        else:
+            self.robot.stop(Action(action))
+            self.robot.start(Action(action))
 
 
 class _NoRobot:

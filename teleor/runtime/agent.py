@@ -7,8 +7,15 @@ task responds in the arbiter's order: running and idle tasks first, then waiting
 wait order.  A task's response is decided where its evaluation reaches its outermost
 task_atomic call: with that call's resource arguments when the call's goal does not hold
 (enter, or wait with its robot actions stopped), with none otherwise (any resources it held
-are released).  After the round the arbiter's MutualExclusion and NoHoldAndWait are
-checked, and the coordination facts ``seen_``, ``resources_`` and ``running_`` are updated.
+are released) -- but a call that still has a firing on the stack (an until/commit_while
+firing kept ahead of its goal) is still entered and keeps them.  After the round the run-time
+monitor checks the arbiter's MutualExclusion, NoHoldAndWait and WaitOrderOK and the safety
+invariant: no robot action with a resource argument runs for a task that does not hold that
+resource.  Then the coordination facts ``seen_``, ``resources_`` and ``running_`` are
+updated; what they change counts as changed for step 7 in the next round.
+
+The monitor is on when the agent is made with ``monitor=True`` (``--debug``), and always
+when the environment variable ``TELEOR_MONITOR`` is ``1`` (the test suite sets it).
 
 Tasks start and end through the API (:meth:`Agent.start_task`, :meth:`Agent.kill_task`) or
 the ``start_task``/``start_named_task``/``kill_task`` actions of rules; a task's failure is
@@ -26,6 +33,7 @@ real-time mode is :class:`teleor.runtime.realtime.RealTimeAgent`.
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field
 from typing import cast
 
@@ -41,6 +49,11 @@ class MonitorError(AssertionError):
     """The arbiter's safety invariants failed after a round (a bug, never a user error)."""
 
 
+def monitor_forced() -> bool:
+    """Is the run-time monitor on for every agent (``TELEOR_MONITOR=1``, as in the tests)?"""
+    return os.environ.get("TELEOR_MONITOR", "") == "1"
+
+
 @dataclass
 class AgentRound:
     time: float
@@ -52,6 +65,90 @@ class AgentRound:
     killed: dict[str, list[Control]] = field(default_factory=dict)
     hooks: list[tuple[str, Round]] = field(default_factory=list)   # hook calls that ran
     notes: list[str] = field(default_factory=list)     # hook faults, ignored messages
+    # after the round, per task: the robot actions running for it, and the resources they use
+    acting: dict[str, list[Term]] = field(default_factory=dict)
+    uses: dict[str, frozenset[Term]] = field(default_factory=dict)
+
+
+def run_hook(program: Program, store: BeliefStore, out: AgentRound, name: str,
+             args: tuple[Term, ...]) -> bool:
+    """Run the action rule ``name(args)`` if the program has one, against the store's
+    current beliefs; what it did goes into ``out.hooks`` (a fault into ``out.notes``).
+    False if no rule of it applies (or it does not exist)."""
+    if (name, len(args)) not in program.act_rules:
+        return False
+    call: Term = Struct(name, args) if args else Atom(name)
+    snap = store.snapshot()
+    try:
+        out.hooks.append((name, run_action(program, call, snap, snap.globals)))
+    except NoRuleApplies:
+        return False
+    except (TaskError, EvalError) as err:
+        out.notes.append(f"{term_text(call)} failed: {err}")
+    return True
+
+
+def ignored_hooks(program: Program) -> list[str]:
+    """A warning for each TeleoR 1.0 hook the program defines that this runtime ignores
+    (the list: :data:`teleor.check.hooks.IGNORED_HOOKS`)."""
+    from teleor.check.hooks import defined_ignored_hooks, hook_message
+    return [hook_message(key) for key, _ in defined_ignored_hooks(program.ast)]
+
+
+COORDINATION = frozenset({
+    ("time_", 1), ("seen_", 2), ("running_", 1), ("resources_", 3), ("task", 2),
+    ("running", 1), ("waiting", 1), ("get_active_resources", 1), ("get_waiting_resources", 1)})
+
+
+def percept_batch(program: Program, store: BeliefStore, upd: Update,
+                  now: float) -> tuple[ChangeSet, AgentRound]:
+    """Apply a percept batch; then, if the program defines it, TeleoR 1.0's
+    ``post_process_percepts(Forgotten, Remembered)`` runs with the percepts the batch
+    removed and added, and its belief updates join the same update before any task
+    evaluates it (refman 7.8: "part of the atomic update of the Belief Store").  The change
+    set covers both; the returned round holds the hook's run (its messages, its notes)."""
+    out = AgentRound(now)
+    if ("post_process_percepts", 2) not in program.act_rules:
+        return store.apply(upd), out
+    before = store.snapshot()
+    change = store.apply(upd)
+    after = store.snapshot()
+    decls = store.percept_decls
+    forgotten: list[Term] = []
+    remembered: list[Term] = []
+    for key in sorted(change.changed):
+        if key in COORDINATION or key[0].startswith("$") or (decls and key not in decls):
+            continue
+        old, new = before.facts(key), after.facts(key)
+        old_set, new_set = set(old), set(new)
+        forgotten += [f for f in old if f not in new_set]
+        remembered += [f for f in new if f not in old_set]
+    run_hook(program, store, out, "post_process_percepts",
+             (make_list(forgotten), make_list(remembered)))
+    remember = [f for _, r in out.hooks for f in r.remember]
+    forget = [f for _, r in out.hooks for f in r.forget]
+    globals_ = {k: v for _, r in out.hooks for k, v in r.globals.items()}
+    if remember or forget or globals_:
+        more = store.apply(Update(remember=remember, forget=forget, globals=globals_, time=now))
+        change = ChangeSet(change.update, change.time, change.changed | more.changed,
+                           change.rejected + more.rejected)
+    return change, out
+
+
+def deliver(program: Program, store: BeliefStore, now: float, msg: Term,
+            sender: Term) -> AgentRound:
+    """A message arrives (single- and multi-task alike): ``handle_message(Msg, From)``
+    decides; a message no rule of it accepts goes to ``handle_invalid_message(Msg, From)``;
+    without either it is a note, never dropped silently.  The hooks' belief updates,
+    messages and task requests are in the returned round, for the caller to carry out."""
+    out = AgentRound(now)
+    if run_hook(program, store, out, "handle_message", (msg, sender)) or \
+            run_hook(program, store, out, "handle_invalid_message", (msg, sender)):
+        return out
+    what = ("no rule of handle_message accepts it" if ("handle_message", 2)
+            in program.act_rules else "the program defines no handle_message")
+    out.notes.append(f"message {term_text(msg)} from {term_text(sender)} ignored: {what}")
+    return out
 
 
 class Agent:
@@ -61,8 +158,10 @@ class Agent:
         self.arbiter = Arbiter([])
         self.tasks: dict[str, Evaluator] = {}
         self.step7 = step7
-        self.monitor = monitor
+        self.monitor = monitor or monitor_forced()
         self.failed: dict[str, str] = {}
+        # what the last coordination update changed: changed for the next round's step 7
+        self._coord_changed: frozenset[tuple[str, int]] = frozenset()
 
     # -- tasks
     def start_task(self, name: str, call: Term) -> None:
@@ -81,32 +180,14 @@ class Agent:
 
     # -- hooks and messages
     def _hook(self, out: AgentRound, name: str, args: tuple[Term, ...]) -> bool:
-        """Run the action rule ``name(args)`` if the program has one; False if no rule of
-        it applies (or it does not exist)."""
-        if (name, len(args)) not in self.program.act_rules:
-            return False
-        call: Term = Struct(name, args) if args else Atom(name)
-        snap = self.store.snapshot()
-        try:
-            out.hooks.append((name, run_action(self.program, call, snap, snap.globals)))
-        except NoRuleApplies:
-            return False
-        except (TaskError, EvalError) as err:
-            out.notes.append(f"{term_text(call)} failed: {err}")
-        return True
+        return run_hook(self.program, self.store, out, name, args)
 
     def message(self, now: float, msg: Term, sender: Term) -> AgentRound:
         """A message arrives: ``handle_message(Msg, From)`` decides what it means.  The
         returned round holds the hook's belief updates (for the caller to apply as the next
         update) and its messages."""
-        out = AgentRound(now)
-        if self._hook(out, "handle_message", (msg, sender)) or \
-                self._hook(out, "handle_invalid_message", (msg, sender)):
-            self._task_requests(out, [r for _, r in out.hooks])
-            return out
-        what = ("no rule of handle_message accepts it" if ("handle_message", 2)
-                in self.program.act_rules else "the program defines no handle_message")
-        out.notes.append(f"message {term_text(msg)} from {term_text(sender)} ignored: {what}")
+        out = deliver(self.program, self.store, now, msg, sender)
+        self._task_requests(out, [r for _, r in out.hooks])
         return out
 
     def _resources(self) -> object:
@@ -123,7 +204,8 @@ class Agent:
         before = self._resources()
         self.arbiter.percept_update()
         snap = self.store.snapshot()
-        changed = None if change is None else change.changed
+        changed = None if change is None else change.changed | self._coord_changed
+        self._coord_changed = frozenset()
         for name in [str(n) for n in self.arbiter.response_order()]:
             ev = self.tasks[name]
 
@@ -142,14 +224,43 @@ class Agent:
             if not self.arbiter.responded(name):  # the task never reached a decision point
                 self._record(out, name, self.arbiter.respond(name, None))
         self._task_requests(out)
+        self._acting(out)
         if self.monitor:
-            bad = self.arbiter.check_invariants()
+            bad = self.arbiter.check_invariants() + self.unsafe(out)
             if bad:
                 raise MonitorError("; ".join(bad))
         self._coordination()
         if self._resources() != before and self._hook(out, "resources_hook", ()):
             self._task_requests(out, [r for _, r in out.hooks])
         return out
+
+    def _acting(self, out: AgentRound) -> None:
+        """Every task's running robot actions after the round (its durative actions and the
+        discrete ones it did in this round), and the resources they use."""
+        for name, ev in self.tasks.items():
+            r = out.rounds.get(name)
+            running = list(r.running) if r is not None and r.error is None else list(ev.last_actions)
+            out.acting[name] = running
+            used: frozenset[Term] = frozenset()
+            for a in running:
+                used |= self.program.resources_used(a)
+            out.uses[name] = used
+
+    def unsafe(self, out: AgentRound) -> list[str]:
+        """The safety invariant: no robot action with a resource argument runs for a task
+        that does not hold that resource.  The violations."""
+        if not self.program.arbitrated:
+            return []
+        bad = []
+        for name, used in out.uses.items():
+            held = self.arbiter.holds.get(name, frozenset())
+            missing = sorted(term_text(r) for r in used if r not in held)
+            if missing:
+                acts = ", ".join(term_text(a) for a in out.acting.get(name, [])
+                                 if self.program.resources_used(a) - held)
+                bad.append(f"ResourceSafety: {name} runs {acts} without holding "
+                           f"{', '.join(missing)}")
+        return bad
 
     @staticmethod
     def _record(out: AgentRound, name: str, step: Step) -> None:
@@ -171,12 +282,13 @@ class Agent:
             return sorted_list(arb.need[t])
         running = [t for t in arb.tasks if arb.status[t] == RUNNING]
         waiting = [t for t in arb.tasks if arb.status[t] == WAITING]
-        active: set[object] = set()
-        for t in running:
-            active |= arb.holds[t]
-        awaited: set[object] = set()
-        for t in waiting:
-            awaited |= arb.need[t]
+        # TeleoR 1.0's shapes (its type resource_info_ ::= res_(atom, list(resource))):
+        # [res_(Task, [Resource, ...]), ...], running tasks in task order, waiting tasks in
+        # wait order; without declared resources the one resource is all__
+        active = make_list([Struct("res_", (Atom(str(t)), sorted_list(arb.holds[t])))
+                            for t in running])
+        awaited = make_list([Struct("res_", (Atom(str(t)), sorted_list(arb.need[t])))
+                             for t in arb.wait_order()])
         upd = Update(coordination={
             ("seen_", 2): [(Atom(str(t)), arb.seen_[t]) for t in arb.tasks],
             ("running_", 1): [(Atom(str(t)),) for t in running],
@@ -185,10 +297,10 @@ class Agent:
             ("task", 2): [(Atom(n), ev.root) for n, ev in self.tasks.items()],
             ("running", 1): [(Atom(str(t)),) for t in running],
             ("waiting", 1): [(Atom(str(t)),) for t in arb.wait_order()],
-            ("get_active_resources", 1): [(sorted_list(active),)],
-            ("get_waiting_resources", 1): [(sorted_list(awaited),)],
+            ("get_active_resources", 1): [(active,)],
+            ("get_waiting_resources", 1): [(awaited,)],
         })
-        self.store.apply(upd)
+        self._coord_changed = self.store.apply(upd).changed
 
     def _task_requests(self, out: AgentRound, rounds: list[Round] | None = None) -> None:
         """start_task / start_named_task / kill_task asked for by the round's actions."""
