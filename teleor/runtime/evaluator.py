@@ -79,6 +79,7 @@ class RuleC:
     scope: Scope
     span: Any
     computed: list[Any] = field(default_factory=list)  # action templates with function calls
+    keep: tuple[int, ...] = ()    # the slots of the instance and of the head's variables
 
     @property
     def is_goal(self) -> bool:
@@ -355,9 +356,13 @@ class Program:
                 scope.slot(n)
             theta = tuple(sorted(scope.slots[n] for n in names))
             every = actions + [a for acts, _ in steps for a in acts]
+            head_names: set[str] = set()
+            _vars_in(tuple(head_args), head_names)
+            keep = tuple(sorted(set(theta) | {scope.slots[n] for n in head_names
+                                              if n in scope.slots}))
             rules.append(RuleC(i, 0, args_matcher(head), guard, kind, actions, steps, wait,
                                repeat, list(r.aux), while_, until, commit, theta, scope, r.span,
-                               [a for a in every if _computes(a)]))
+                               [a for a in every if _computes(a)], keep))
         for rc in rules:
             rc.nvars = rc.scope.size
         self.procs[key] = ProcC(key, rules)
@@ -427,20 +432,33 @@ class Evaluator:
         undo(trail, 0)
         return None
 
-    def _inhib_holds(self, inh: Inhib, prev: Firing, ctx: Context, now: float) -> bool:
+    @staticmethod
+    def _instance_frame(rule: RuleC, prev: Firing) -> list[Any]:
+        """The firing's bindings restricted to its instance (and the call's arguments): the
+        guard's other variables (``_``, a variable used only in the guard) are free again, so
+        "holds with the same instance" does not ask for their old values."""
+        frame: list[Any] = [None] * len(prev.frame)
+        for i in rule.keep:
+            if i < len(frame):
+                frame[i] = prev.frame[i]
+        return frame
+
+    def _inhib_holds(self, inh: Inhib, prev: Firing, ctx: Context, now: float,
+                     rule: RuleC | None = None) -> bool:
         """Does a while/commit_while part keep ``prev`` going: its min time has not run out,
-        or its condition holds with the firing's bindings?"""
+        or its condition holds with the firing's instance?"""
         if inh.min_time is not None:
             if now - prev.started < self._number(inh.min_time, prev.frame, ctx, "a min time"):
                 return True
-        return inh.cond is not None and self._holds(inh.cond, prev.frame, ctx)
+        frame = prev.frame if rule is None else self._instance_frame(rule, prev)
+        return inh.cond is not None and self._holds(inh.cond, frame, ctx)
 
     def _choose(self, proc: ProcC, call: Term, prev: Firing | None, ctx: Context,
                 now: float) -> Firing:
         args = tuple(deref(call).args) if type(deref(call)) is Struct else ()  # type: ignore[union-attr]
         if prev is not None:
             pr = proc.rules[prev.rule]
-            if pr.commit is not None and self._inhib_holds(pr.commit, prev, ctx, now):
+            if pr.commit is not None and self._inhib_holds(pr.commit, prev, ctx, now, pr):
                 return prev
             if pr.until is not None:
                 # until U == commit_while (Guard & not U), with its min time
@@ -448,15 +466,18 @@ class Evaluator:
                 if u.min_time is not None and now - prev.started < self._number(
                         u.min_time, prev.frame, ctx, "a min time"):
                     return prev
-                if self._holds(pr.guard, prev.frame, ctx) and (
-                        u.cond is None or not self._holds(u.cond, prev.frame, ctx)):
+                # the guard and U with the firing's instance (not the guard's other
+                # variables: `see(_, D) until U` goes on while some see(_, D) holds)
+                frame = self._instance_frame(pr, prev)
+                if self._holds(pr.guard, frame, ctx) and (
+                        u.cond is None or not self._holds(u.cond, frame, ctx)):
                     return prev
         for rule in proc.rules:
             # while / or_while W: at the rule's own position, before its guard is solved
             # afresh, the old instance continues while its min time runs or W holds with
             # the old bindings (earlier rules still win: they were tried first)
             if prev is not None and rule.index == prev.rule and rule.while_ is not None \
-                    and self._inhib_holds(rule.while_, prev, ctx, now):
+                    and self._inhib_holds(rule.while_, prev, ctx, now, rule):
                 return prev
             f = self._try_rule(rule, args, ctx, now)
             if f is not None:
