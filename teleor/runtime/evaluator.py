@@ -41,6 +41,10 @@ from teleor.runtime.controls import Control, action_key, compute_controls
 MAX_CALL_DEPTH = 100
 """The paper's MaxDp: more nested procedure calls than this is a call-depth-reached error."""
 
+EPS = 1e-9
+"""Seconds: a deadline (a min time, a timed-sequence step, a wait) computed as a sum of floats
+may land an ulp either side of the timer round it causes; within EPS it has passed."""
+
 
 class TaskError(Exception):
     """A task's evaluation failed: ``no-fireable-rule``, ``call-depth-reached`` or a
@@ -448,7 +452,8 @@ class Evaluator:
         """Does a while/commit_while part keep ``prev`` going: its min time has not run out,
         or its condition holds with the firing's instance?"""
         if inh.min_time is not None:
-            if now - prev.started < self._number(inh.min_time, prev.frame, ctx, "a min time"):
+            if now + EPS < prev.started + self._number(inh.min_time, prev.frame, ctx,
+                                                       "a min time"):
                 return True
         frame = prev.frame if rule is None else self._instance_frame(rule, prev)
         return inh.cond is not None and self._holds(inh.cond, frame, ctx)
@@ -463,7 +468,7 @@ class Evaluator:
             if pr.until is not None:
                 # until U == commit_while (Guard & not U), with its min time
                 u = pr.until
-                if u.min_time is not None and now - prev.started < self._number(
+                if u.min_time is not None and now + EPS < prev.started + self._number(
                         u.min_time, prev.frame, ctx, "a min time"):
                     return prev
                 # the guard and U with the firing's instance (not the guard's other
@@ -504,14 +509,14 @@ class Evaluator:
             untimed_last = times[-1] is None
             n = 0
             if not untimed_last and cycle > 0:
-                n = int(elapsed // cycle)
+                n = int((elapsed + EPS) // cycle)
                 elapsed -= n * cycle
                 base = f.started + n * cycle
             else:
                 base = f.started
             acc = 0.0
             for i, t in enumerate(times):
-                if t is None or elapsed < acc + t:
+                if t is None or elapsed + EPS < acc + t:
                     nxt = None if t is None else base + acc + t
                     return ([resolve(build(a, frame, ctx)) for a in rule.steps[i][0]], nxt,
                             (n, i))
@@ -676,7 +681,7 @@ class Evaluator:
         self.last_actions = [a for a in actions if action_key(a) not in discrete]
         self.stack = new_stack
         out = Round(actions, controls, new_stack, remember=remember,
-                    wakeup=min((w for w in wakeups if w > now), default=None),
+                    wakeup=min((w for w in wakeups if w > now + EPS), default=None),
                     running=self.last_actions + new_discrete)
         # ++ actions run once per firing, when the robot actions that firing (eventually)
         # determines are executed: now, for every firing on the stack whose ++ has not run
@@ -697,7 +702,7 @@ class Evaluator:
         self.last_actions = []
         self.stack = stack
         return Round([], controls, stack, waiting=wants,
-                     wakeup=min((w for w in wakeups if w > now), default=None))
+                     wakeup=min((w for w in wakeups if w > now + EPS), default=None))
 
     def _deadlines(self, proc: ProcC, f: Firing, ctx: Context, now: float) -> list[float]:
         rule = proc.rules[f.rule]
@@ -722,10 +727,10 @@ class Evaluator:
             f.sends = 1
             sends = [a for a in actions if action_key(a) in self.program.discrete]
         else:
-            while f.sends <= n and now >= f.started + f.sends * t:
+            while f.sends <= n and now + EPS >= f.started + f.sends * t:
                 f.sends += 1
                 sends = list(actions)
-        if f.sends > n and not f.error_added and now >= f.started + (n + 1) * t:
+        if f.sends > n and not f.error_added and now + EPS >= f.started + (n + 1) * t:
             f.error_added = True
             act = actions[0] if len(actions) == 1 else Struct("()", tuple(actions))
             secs: int | float = int(t) if float(t).is_integer() else t
