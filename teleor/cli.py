@@ -204,6 +204,7 @@ def cmd_trace(args: argparse.Namespace) -> int:
         multi = AgentReplay(program, tasks, sink, step7=not args.no_step7, monitor=args.debug)
         for line in script:
             multi.feed(line)
+        multi.finish(args.until)
         failed = multi.failed
     if args.format == "text":
         for event in events.events:

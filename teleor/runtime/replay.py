@@ -371,11 +371,20 @@ class AgentReplay:
                                                globals=globals_, time=now))
         self._round("message", change)
 
-    def feed(self, line: ScriptLine) -> None:
-        while self.wakeup is not None and self.wakeup < line.t:
+    def _timers_until(self, t: float) -> None:
+        while self.wakeup is not None and self.wakeup < t:
             self.clock.set(self.wakeup)
             self._round("timer", ChangeSet(self.agent.store.snapshot().update, self.wakeup,
                                            frozenset()))
+
+    def finish(self, until: float | None = None) -> None:
+        """After the script: run the timers the tasks ask for (min times, timed steps,
+        waits) up to ``until``, as :meth:`Replay.finish` does for one task."""
+        if until is not None:
+            self._timers_until(until + 1e-9)
+
+    def feed(self, line: ScriptLine) -> None:
+        self._timers_until(line.t)
         self.clock.set(max(line.t, self.clock.now()))
         now = self.clock.now()
         if line.kind in ("percepts", "delta"):

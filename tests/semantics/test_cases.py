@@ -100,6 +100,7 @@ def run(case: Case, source: str, dialect: str, tmp: Path, step7: bool) -> list[s
         multi = AgentReplay(program, tasks, sink, step7=step7, monitor=True)
         for line in lines:
             multi.feed(line)
+        multi.finish(until)
     return [norm(text_line(e)) for e in sink.events if e["event"] != "percepts"]
 
 
