@@ -108,6 +108,9 @@ class Firing:
     error_added: bool = False
     aux_done: bool = False              # its ++ actions have run (once, with its actions)
     step: tuple[int, int] | None = None  # a timed sequence's (cycle, element) last sent
+    values: tuple[Term, ...] = ()       # the built actions of the rule's ``computed``
+    # templates (function calls, arithmetic) when it fired: part of the instance, so a
+    # continued firing keeps them
 
     def same(self, other: "Firing") -> bool:
         return self.rule == other.rule and self.theta == other.theta
@@ -430,9 +433,11 @@ class Evaluator:
             undo(trail, 0)
             ctx.depth = 0
             theta = tuple(snap[i] for i in rule.theta_slots)
+            values: tuple[Term, ...] = ()
             if rule.computed:  # function values in the action are part of the instance
-                theta += tuple(resolve(build(t, list(snap), ctx)) for t in rule.computed)
-            return Firing(rule.index, snap, theta, now)
+                values = tuple(resolve(build(t, list(snap), ctx)) for t in rule.computed)
+                theta += values
+            return Firing(rule.index, snap, theta, now, values=values)
         undo(trail, 0)
         return None
 
@@ -518,12 +523,23 @@ class Evaluator:
             for i, t in enumerate(times):
                 if t is None or elapsed + EPS < acc + t:
                     nxt = None if t is None else base + acc + t
-                    return ([resolve(build(a, frame, ctx)) for a in rule.steps[i][0]], nxt,
-                            (n, i))
+                    return ([self._action(rule, f, a, frame, ctx) for a in rule.steps[i][0]],
+                            nxt, (n, i))
                 acc += t
             i = len(times) - 1
-            return [resolve(build(a, frame, ctx)) for a in rule.steps[i][0]], None, (n, i)
-        return [resolve(build(a, frame, ctx)) for a in rule.actions], None, None
+            return ([self._action(rule, f, a, frame, ctx) for a in rule.steps[i][0]], None,
+                    (n, i))
+        return [self._action(rule, f, a, frame, ctx) for a in rule.actions], None, None
+
+    @staticmethod
+    def _action(rule: RuleC, f: Firing, tmpl: Any, frame: list[Any], ctx: Context) -> Term:
+        """An action of the firing: a template that evaluates something (a function call)
+        has the value it had when the rule fired (part of the instance), others are built
+        from the firing's bindings."""
+        for i, t in enumerate(rule.computed):
+            if t is tmpl and i < len(f.values):
+                return f.values[i]
+        return resolve(build(tmpl, frame, ctx))
 
     # -- the round
     def step(self, facts: Mapping[Any, Any], now: float,
