@@ -484,10 +484,13 @@ class Evaluator:
                     return prev
         for rule in proc.rules:
             # while / or_while W: at the rule's own position, before its guard is solved
-            # afresh, the old instance continues while its min time runs or W holds with
-            # the old bindings (earlier rules still win: they were tried first)
+            # afresh, the old instance continues while its min time runs, or W or the guard
+            # holds with the old instance (refman 6.4: "continued if either Guard or Or
+            # remains true (with the same instantiation of variables)"); earlier rules still
+            # win: they were tried first
             if prev is not None and rule.index == prev.rule and rule.while_ is not None \
-                    and self._inhib_holds(rule.while_, prev, ctx, now, rule):
+                    and (self._inhib_holds(rule.while_, prev, ctx, now, rule)
+                         or self._holds(rule.guard, self._instance_frame(rule, prev), ctx)):
                 return prev
             f = self._try_rule(rule, args, ctx, now)
             if f is not None:
