@@ -311,7 +311,9 @@ def cmd_check(args: argparse.Namespace) -> int:
         checked = None
         if result.ok:
             checked = check_program(result.program, path, z3=not args.no_z3,
-                                    timeout_ms=args.z3_timeout)
+                                    timeout_ms=args.z3_timeout,
+                                    constraints=getattr(args, "constraints", None),
+                                    scope=getattr(args, "z3_scope", None))
             diags += checked.diagnostics
         errors = [x for x in diags if x.is_error]
         warnings = [x for x in diags if not x.is_error]
@@ -323,18 +325,18 @@ def cmd_check(args: argparse.Namespace) -> int:
                 "file": path, "errors": len(errors), "warnings": len(warnings),
                 "diagnostics": [x.to_json() for x in diags]}
             if guards is not None:
-                entry["guards"] = {"analysed": guards.analysed,
-                                   "skipped": guards.skipped,
-                                   "queries": guards.queries}
+                entry["guards"] = guards.to_json()
+            if checked is not None and checked.world is not None:
+                entry["constraints"] = checked.world.path
             report.append(entry)
             continue
-        _emit(diags, result.source, sys.stdout)
+        world = checked.world if checked is not None else None
+        for diag in diags:
+            src = world.source if world is not None and diag.file == world.path \
+                else result.source
+            print(render_text(diag, src))
         if guards is not None:
-            g = guards
-            print(f"{path}: guards of {len(g.analysed)} procedure"
-                  f"{'s' if len(g.analysed) != 1 else ''} analysed with Z3 ({g.queries} queries)")
-            for name, why in g.skipped.items():
-                print(f"{path}: guards of {name} not analysed: {why}")
+            print(f"{path}: {guards.summary()}")
         elif checked is not None and checked.z3_skipped:
             print(f"{path}: guards not analysed ({checked.z3_skipped})")
         print(f"{path}  {'ok' if not errors else 'failed'}  {len(errors)} error"
@@ -385,6 +387,12 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--format", choices=("text", "json"), default="text")
     c.add_argument("--strict", action="store_true", help="warnings count as errors")
     c.add_argument("--no-z3", action="store_true", help="skip the Z3 analysis of guards")
+    c.add_argument("--z3-scope", type=int, metavar="N",
+                   help="values of an integer range the guard analysis ranges over: the "
+                        "first N and those the program names (default 5)")
+    c.add_argument("--constraints", metavar="FILE",
+                   help="the world constraints the guard analysis assumes (default: the "
+                        "program's side file PROG.constraints, if there is one)")
     c.add_argument("--z3-timeout", type=int, default=2000, metavar="MS",
                    help="time limit of each Z3 query (default 2000 ms); a query that runs "
                         "out of it is reported as inconclusive")

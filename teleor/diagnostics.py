@@ -116,6 +116,8 @@ NOT_UNIVERSAL = register("not-universal", "A belief state in which no rule of a 
 DEAD_RULE = register("dead-rule", "A rule whose guard implies an earlier rule's guard: it never fires", "guards")
 NO_REGRESSION = register("no-regression", "A called procedure's goal does not bring about an earlier rule of its caller", "guards")
 INCONCLUSIVE = register("inconclusive", "A guard analysis query that ran out of time", "guards")
+BAD_CONSTRAINT = register("bad-constraint", "A world-constraints file item that is not a `never` constraint or a helper relation", "constraints")
+CONTRADICTORY_CONSTRAINT = register("contradictory-constraint", "World constraints that no belief state satisfies, with the program's facts", "constraints")
 
 
 @dataclass(frozen=True, slots=True)

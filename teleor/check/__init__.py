@@ -11,6 +11,7 @@ from teleor.lang import ast as A
 
 if TYPE_CHECKING:
     from teleor.check.analysis import Report
+    from teleor.check.world import World
 
 
 @dataclass
@@ -18,6 +19,7 @@ class CheckResult:
     diagnostics: list[Diagnostic] = field(default_factory=list)
     guards: "Report | None" = None       # the guard analysis, when Z3 ran
     z3_skipped: str | None = None        # why the guard analysis did not run
+    world: "World | None" = None         # the world constraints (a side file), if any
 
     @property
     def errors(self) -> list[Diagnostic]:
@@ -25,9 +27,15 @@ class CheckResult:
 
 
 def check_program(prog: A.Program, file: str, z3: bool = True,
-                  timeout_ms: int = 2000) -> CheckResult:
+                  timeout_ms: int = 2000, constraints: str | None = None,
+                  scope: int | None = None) -> CheckResult:
     """Every check, in order; later passes run only when the earlier ones found no error
-    (a type check of an undefined relation would only repeat the name error)."""
+    (a type check of an undefined relation would only repeat the name error).
+
+    The world constraints come from ``constraints`` (a file), or else from the program's
+    side file (``prog.tr.constraints`` or ``prog.constraints``, :mod:`teleor.check.world`);
+    the guard analysis assumes them."""
+    from teleor.check import world as w
     from teleor.check.modes import check_modes
     from teleor.check.resources import check_resources
     from teleor.check.symbols import check_names, check_unused
@@ -39,14 +47,20 @@ def check_program(prog: A.Program, file: str, z3: bool = True,
         out.diagnostics += check_types(prog, file)
         out.diagnostics += check_modes(prog, file)
         out.diagnostics += check_resources(prog, file)
+    path = constraints if constraints is not None else w.side_file(file)
+    if path is not None and not out.errors:
+        out.world = w.load(path, prog)
+        out.diagnostics += out.world.diagnostics
     if not z3:
         out.z3_skipped = "--no-z3"
     elif out.errors:
-        out.z3_skipped = "the program has errors"
+        out.z3_skipped = ("the world constraints have errors" if out.world is not None
+                          and not out.world.ok else "the program has errors")
     else:
         from teleor.check.analysis import analyse
-        report = analyse(prog, file, timeout_ms)
+        report = (analyse(prog, file, timeout_ms, out.world) if scope is None else
+                  analyse(prog, file, timeout_ms, out.world, scope))
         out.guards = report
         out.diagnostics += report.diagnostics
-    out.diagnostics.sort(key=lambda x: (x.span.line, x.span.column))
+    out.diagnostics.sort(key=lambda x: (x.file != file, x.file, x.span.line, x.span.column))
     return out

@@ -31,14 +31,17 @@ from typing import Any
 import z3
 
 from teleor import diagnostics as d
-from teleor.check.guards import Dom, Encoder, SList, Sym, Unsupported
+from teleor.check.guards import ATOM_BASE, SCOPE, Dom, Encoder, SList, Sym, Unsupported
 from teleor.check.symbols import key_of
 from teleor.check.types import Types, expr_text
+from teleor.check.world import World
 from teleor.diagnostics import Diagnostic
 from teleor.lang import ast as A
 
 MAX_LIST = 3
 TIMEOUT_MS = 2000
+MIN_RLIMIT = 4_000_000      # Z3 resource limit of the search for a small counterexample
+                            # (a count of steps, not a time: the same on every machine)
 
 
 @dataclass
@@ -48,6 +51,29 @@ class Report:
     skipped: dict[str, str] = field(default_factory=dict)
     queries: int = 0
     seconds: float = 0.0
+    constraints: int = 0                 # world constraints assumed
+
+    scope: list[str] = field(default_factory=list)   # ranges analysed in part
+
+    def summary(self) -> str:
+        """One line: procedures analysed and skipped (why), queries, what was assumed."""
+        n = len(self.analysed) + len(self.skipped)
+        extra = [f"{self.queries} quer{'ies' if self.queries != 1 else 'y'}"]
+        if self.constraints:
+            extra.append(f"{self.constraints} world constraint"
+                         f"{'s' if self.constraints != 1 else ''} assumed")
+        extra += self.scope
+        line = (f"guards of {len(self.analysed)} of {n} procedure{'s' if n != 1 else ''} "
+                f"analysed with Z3 ({', '.join(extra)})")
+        if self.skipped:
+            line += f"; {len(self.skipped)} not analysed: " + "; ".join(
+                f"{name}, as {why}" for name, why in self.skipped.items())
+        return line
+
+    def to_json(self) -> dict[str, object]:
+        return {"analysed": self.analysed, "skipped": self.skipped, "queries": self.queries,
+                "constraints": self.constraints, "scope": self.scope,
+                "seconds": round(self.seconds, 3)}
 
 
 @dataclass
@@ -58,6 +84,10 @@ class _Session:
     procs: dict[tuple[str, int], A.Procedure]
     solver: z3.Solver = field(default_factory=z3.Solver)
     added: int = 0
+    callers: dict[tuple[str, int], list[tuple[A.Procedure, int, A.Call | A.Atom]]] = \
+        field(default_factory=dict)
+    free: set[tuple[str, int]] = field(default_factory=set)   # callable from outside
+    computing: set[tuple[str, int]] = field(default_factory=set)
 
 
 @dataclass
@@ -102,24 +132,40 @@ class _Proc:
         finally:
             s.pop()
 
-    def small_model(self, formulas: list[z3.BoolRef], model: z3.ModelRef) -> z3.ModelRef:
-        """A model of ``formulas`` with fewer percept facts: the facts false in ``model``
-        stay false, and as many of the true ones as Z3 can drop in the time limit go."""
-        atoms = self._ground_atoms()
-        true = [a for a in atoms if z3.is_true(model.eval(a, model_completion=True))]
-        if len(true) <= 1:
-            return model
+    def small_model(self, formulas: list[z3.BoolRef], model: z3.ModelRef,
+                    params: list[tuple[str, Sym]]) -> z3.ModelRef:
+        """The counterexample to show: among the models of ``formulas``, one whose list
+        arguments repeat no element (where that is possible), with the fewest percept and
+        belief facts, then the smallest values (in the order the types list them), for
+        the parameters first.  The search has a step limit rather than a time limit, so
+        the same program gives the same counterexample on every run and machine."""
         o = z3.Optimize()
-        o.set("timeout", max(200, self.timeout // 2))
+        o.set("rlimit", MIN_RLIMIT)
+        o.set("timeout", max(500, self.timeout))
         o.add(*self.enc.axioms)
         o.add(*formulas)
-        o.add(*[z3.Not(a) for a in atoms if not z3.is_true(model.eval(a, model_completion=True))])
-        for a in true:
-            o.add_soft(z3.Not(a))
+        for _, v in params:
+            if isinstance(v, SList) and len(v.items) > 1:
+                o.add_soft(z3.Distinct(*v.items), 1, "distinct")
+        for atom, rank in self._ground_atoms():
+            o.add_soft(z3.Not(atom), 1000 + rank, "facts")
+        for _, v in params:
+            for x in (v.items if isinstance(v, SList) else [v]):
+                if isinstance(x, z3.ArithRef) and x.is_int() and not z3.is_int_value(x):
+                    o.minimize(self._rank(x))
         self.report.queries += 1
-        return o.model() if o.check() == z3.sat else model
+        if o.check() == z3.sat:
+            return o.model()
+        return model
 
-    def _ground_atoms(self) -> list[z3.BoolRef]:
+    def _rank(self, v: z3.ArithRef) -> z3.ArithRef:
+        """A value's place among the values of the program's types (atoms in the order
+        the type definitions list them, after the integers)."""
+        return z3.If(v >= ATOM_BASE, v - ATOM_BASE + 100_000, v)  # type: ignore[no-any-return]
+
+    def _ground_atoms(self) -> list[tuple[z3.BoolRef, int]]:
+        """Every percept or belief fact over finite types, with the sum of the places of
+        its arguments among their type's values (small values first)."""
         out = []
         for key, decl in sorted(self.enc.facts.items()):
             if key not in self.enc.funcs or decl.params is None:
@@ -127,8 +173,9 @@ class _Proc:
             doms = [self.enc.dom_of(p.type) for p in decl.params]
             if all(dm.finite for dm in doms):
                 f = self.enc.funcs[key]
-                out += [f(*[z3.IntVal(v) for v in tup])
-                        for tup in itertools.product(*[dm.values or [] for dm in doms])]
+                for tup in itertools.product(*[dm.values or [] for dm in doms]):
+                    rank = sum((dm.values or []).index(v) for v, dm in zip(tup, doms))
+                    out.append((f(*[z3.IntVal(v) for v in tup]), rank))
         return out
 
     def state_text(self, model: z3.ModelRef, params: list[tuple[str, Sym]]) -> str:
@@ -161,44 +208,67 @@ class _Proc:
 
     # ---- the checks
     def params(self) -> list[_Param]:
-        assert self.decl.params is not None
-        out = []
-        for p, a in zip(self.decl.params, self.proc.head.args
-                        if isinstance(self.proc.head, A.Call) else ()):
-            t = p.type
-            name = a.name if isinstance(a, A.Var) else expr_text(a)
-            if isinstance(t, A.TypeApp) and t.name == "list" and len(t.args) == 1:
-                elem = self.enc.dom_of(t.args[0])
-                if not elem.finite:
-                    raise Unsupported(f"parameter {name} is a list of numbers")
-                out.append(_Param(name, None, elem))
-            else:
-                out.append(_Param(name, self.enc.dom_of(t)))
-        return out
+        return _params(self.enc, self.proc, self.decl)
 
     def shapes(self, params: list[_Param]) -> list[tuple[list[tuple[str, Sym]], list[z3.BoolRef]]]:
-        """Symbolic parameter values, one set per combination of list lengths."""
-        lists = [p for p in params if p.elem is not None]
-        out = []
-        for lengths in itertools.product(range(MAX_LIST + 1), repeat=len(lists)):
-            vals: list[tuple[str, Sym]] = []
-            doms: list[z3.BoolRef] = []
-            it = iter(lengths)
-            for p in params:
-                if p.elem is not None:
-                    items: list[Sym] = []
-                    for k in range(next(it)):
-                        v, ok = self.enc.fresh(f"{p.name}{k}", p.elem)
-                        items.append(v)
-                        doms.append(ok)
-                    vals.append((p.name, SList(items)))
-                else:
-                    assert p.dom is not None
-                    v, ok = self.enc.fresh(p.name, p.dom)
-                    vals.append((p.name, v))
-                    doms.append(ok)
-            out.append((vals, doms))
-        return out
+        return _shapes(self.enc, params)
+
+    # ---- the calls a procedure's callers make
+    def context(self, key: tuple[str, int], vals: list[Sym]) -> z3.BoolRef:
+        """Where procedure ``key`` runs with arguments ``vals``: some rule that calls it
+        is active (its guard holds, or its while condition keeps it firing, and no
+        earlier rule of the caller holds) and passes these arguments, in a state where
+        that caller runs too.  A task_start procedure, and one called from outside (a
+        ``trcall`` argument, ``start_task``), runs for any arguments."""
+        ses = self.session
+        if key in ses.free or key in ses.computing or key not in ses.callers:
+            return z3.BoolVal(True)
+        ses.computing.add(key)
+        try:
+            out = []
+            for q, i, call in ses.callers[key]:
+                try:
+                    out.append(self._site(q, i, call, vals))
+                except (Unsupported, _Unbounded):
+                    return z3.BoolVal(True)
+            return z3.Or(out) if out else z3.BoolVal(False)
+        finally:
+            ses.computing.discard(key)
+
+    def _site(self, q: A.Procedure, i: int, call: A.Call | A.Atom,
+              vals: list[Sym]) -> z3.BoolRef:
+        enc = self.enc
+        qkey = key_of(q.head)
+        qdecl = enc.types.decls.get(qkey)
+        if qdecl is None or qdecl.params is None:
+            raise _Unbounded()
+        r = q.rules[i]
+        if r.commit_while is not None:
+            raise _Unbounded()            # earlier rules do not pre-empt it
+        heads = q.head.args if isinstance(q.head, A.Call) else ()
+        alts = []
+        for qvals, qdoms in _shapes(enc, _params(enc, q, qdecl)):
+            env: dict[str, Sym] = {}
+            head_ok = z3.And([enc.bind(h, v, env) for h, (_, v) in zip(heads, qvals)])
+            if z3.is_false(z3.simplify(head_ok)):
+                continue
+            earlier = [z3.Not(enc.cond(q.rules[j].guard, dict(env), -1)) for j in range(i)]
+            renv = dict(env)
+            parts = [enc.cond(r.guard, renv, +1)]
+            for inh in (r.while_, r.until):
+                if inh is None:
+                    continue
+                if inh.min_time is not None:
+                    parts.append(z3.BoolVal(True))   # it keeps firing for a while, whatever
+                elif inh is r.while_ and inh.cond is not None:
+                    parts.append(enc.cond(inh.cond, renv, +1))
+                elif inh.cond is not None:
+                    parts.append(z3.Not(enc.cond(inh.cond, dict(renv), -1)))
+            args = call.args if isinstance(call, A.Call) else ()
+            eq = [enc.unify(enc.term(a, renv, None), v, renv) for a, v in zip(args, vals)]
+            alts.append(z3.And(*qdoms, head_ok, *earlier, z3.Or(parts), *eq,
+                               self.context(qkey, [v for _, v in qvals])))
+        return z3.Or(alts) if alts else z3.BoolVal(False)
 
     def warn(self, code: d.ErrorCode, span: Any, msg: str) -> None:
         self.report.diagnostics.append(Diagnostic.warning(code, span, msg, self.file))
@@ -217,12 +287,13 @@ class _Proc:
             head_ok = z3.And([enc.bind(h, v, env) for h, (_, v) in zip(head_args, vals)])
             if z3.is_false(z3.simplify(head_ok)):
                 continue                 # no rule is meant for calls of this shape
-            base = [*doms, head_ok]
+            plain = [*doms, head_ok]
+            base = plain + [self.context(key_of(self.proc.head), [v for _, v in vals])]
             neg = [z3.Not(enc.cond(r.guard, dict(env), -1)) for r in rules]
             if not universal_done:
                 res, model = self.solve(base + neg)
                 if res == "sat" and model is not None:
-                    model = self.small_model(base + neg, model)
+                    model = self.small_model(base + neg, model, vals)
                     universal_done = True
                     self.warn(d.NOT_UNIVERSAL, self.proc.head.span,
                               f"no rule of `{self.name}` fires for "
@@ -234,7 +305,7 @@ class _Proc:
                 pos_env = dict(env)
                 g = enc.cond(r.guard, pos_env, +1)
                 if not live[i]:
-                    res, _ = self.solve(base + [g] + neg[:i])
+                    res, _ = self.solve(plain + [g] + neg[:i])
                     if res == "sat":
                         live[i] = True
                     elif res == "unknown":
@@ -249,7 +320,7 @@ class _Proc:
                     continue
                 res, model = self.solve(base + [g, goal] + neg[:i])
                 if res == "sat" and model is not None:
-                    model = self.small_model(base + [g, goal] + neg[:i], model)
+                    model = self.small_model(base + [g, goal] + neg[:i], model, vals)
                     regress_done.add(i)
                     self.warn(d.NO_REGRESSION, r.span,
                               f"when `{expr_text(call)}` achieves its goal, no earlier rule "
@@ -290,30 +361,187 @@ class _Proc:
         return z3.And(match, self.enc.cond(callee.rules[0].guard, cenv, +1))
 
 
+class _Unbounded(Exception):
+    """A call site that constrains nothing about its callee's arguments."""
+
+
+def _params(enc: Encoder, proc: A.Procedure, decl: A.Decl) -> list[_Param]:
+    assert decl.params is not None
+    out = []
+    for p, a in zip(decl.params, proc.head.args if isinstance(proc.head, A.Call) else ()):
+        t = p.type
+        name = a.name if isinstance(a, A.Var) else expr_text(a)
+        if isinstance(t, A.TypeApp) and t.name == "list" and len(t.args) == 1:
+            elem = enc.dom_of(t.args[0])
+            if not elem.finite:
+                raise Unsupported(f"parameter {name} is a list of numbers")
+            out.append(_Param(name, None, elem))
+        else:
+            out.append(_Param(name, enc.dom_of(t)))
+    return out
+
+
+def _shapes(enc: Encoder, params: list[_Param]
+            ) -> list[tuple[list[tuple[str, Sym]], list[z3.BoolRef]]]:
+    """Symbolic parameter values, one set per combination of list lengths."""
+    lists = [p for p in params if p.elem is not None]
+    out = []
+    for lengths in itertools.product(range(MAX_LIST + 1), repeat=len(lists)):
+        vals: list[tuple[str, Sym]] = []
+        doms: list[z3.BoolRef] = []
+        it = iter(lengths)
+        for p in params:
+            if p.elem is not None:
+                items: list[Sym] = []
+                for k in range(next(it)):
+                    v, ok = enc.fresh(f"{p.name}{k}", p.elem)
+                    items.append(v)
+                    doms.append(ok)
+                vals.append((p.name, SList(items)))
+            else:
+                assert p.dom is not None
+                v, ok = enc.fresh(p.name, p.dom)
+                vals.append((p.name, v))
+                doms.append(ok)
+        out.append((vals, doms))
+    return out
+
+
+def _rhs_items(r: A.TRRule) -> list[Any]:
+    rhs = r.rhs
+    if isinstance(rhs, A.Actions):
+        return list(rhs.items)
+    if isinstance(rhs, A.TimedSeq):
+        return [a for step in rhs.steps for a in step.actions]
+    return list(rhs.actions)
+
+
+def _call_graph(session: _Session, types: Types, prog: A.Program) -> None:
+    """Who calls each procedure, and which procedures run for any arguments."""
+    meta = False
+    for key, proc in session.procs.items():
+        for i, r in enumerate(proc.rules):
+            for x in _rhs_items(r):
+                if isinstance(x, A.Var):
+                    meta = True           # a rule that calls whatever it is given
+                elif isinstance(x, (A.Call, A.Atom)) and key_of(x) in session.procs:
+                    session.callers.setdefault(key_of(x), []).append((proc, i, x))
+    stack: list[Any] = list(prog.items)
+    while stack and not meta:
+        x = stack.pop()
+        if isinstance(x, A.Call) and x.name in ("start_task", "start_named_task"):
+            meta = True
+        elif isinstance(x, (tuple, list)):
+            stack.extend(x)
+        elif hasattr(x, "__dataclass_fields__") and not isinstance(x, A.Decl):
+            stack.extend(getattr(x, f) for f in x.__dataclass_fields__ if f != "span")
+    for key in session.procs:
+        decl = types.decls.get(key)
+        if meta or decl is None or decl.kind == "tel_start":
+            session.free.add(key)
+        elif decl.params is not None and any(
+                isinstance(p.type, A.TypeName) and p.type.name in ("trcall", "tel_term")
+                for d2 in types.decls.values() if d2.kind == "tel_start" and d2.params
+                for p in d2.params):
+            session.free.add(key)
+
+
 def _is_goal_rule(r: A.TRRule) -> bool:
     return isinstance(r.rhs, A.Actions) and not r.rhs.items
 
 
-def analyse(prog: A.Program, file: str, timeout_ms: int = TIMEOUT_MS) -> Report:
+def analyse(prog: A.Program, file: str, timeout_ms: int = TIMEOUT_MS,
+            world: World | None = None, scope: int = SCOPE) -> Report:
+    """Analyse every procedure's guards, assuming the world constraints ``world``; an
+    integer range of more than ``scope`` values ranges over its first ``scope`` values
+    and those the program names (the summary says so)."""
     t0 = time.perf_counter()
     report = Report()
+    if world is not None and world.helpers:
+        prog = A.Program(tuple(prog.items) + tuple(world.helpers), prog.comments, prog.path)
     types = Types.of(prog)
-    enc = Encoder(prog, types)
+    enc = Encoder(prog, types, scope)
     procs = {key_of(p.head): p for p in prog.items if isinstance(p, A.Procedure)}
     session = _Session(enc, procs)
     session.solver.set("timeout", timeout_ms)
+    _call_graph(session, types, prog)
+    if world is not None and world.constraints:
+        if not _assume(enc, world, report, timeout_ms):
+            for key in procs:
+                report.skipped[f"{key[0]}/{key[1]}"] = ("the world constraints contradict "
+                                                        "each other")
+            report.seconds = time.perf_counter() - t0
+            return report
     for key, proc in procs.items():
         decl = types.decls.get(key)
         name = f"{key[0]}/{key[1]}"
         if decl is None or decl.params is None:
             report.skipped[name] = "it has no type declaration"
             continue
+        found = Report()
         try:
-            _Proc(session, proc, decl, file, report, timeout_ms).run()
+            _Proc(session, proc, decl, file, found, timeout_ms).run()
             report.analysed.append(name)
+            report.diagnostics += found.diagnostics
         except Unsupported as err:
             report.skipped[name] = str(err)
         except z3.Z3Exception as err:
-            report.skipped[name] = f"Z3: {err}"
+            report.skipped[name] = f"Z3 could not take it ({err})"
+        report.queries += found.queries
+    for (lo, hi), vals in sorted(enc.cut.items()):
+        names = [n for n, td in types.defs.items() if isinstance(td.body, A.Range)
+                 and (td.body.lo, td.body.hi) == (lo, hi)]
+        report.scope.append(f"{' and '.join(names) or f'{lo}..{hi}'} over {_ints(vals)} of "
+                            f"{lo}..{hi}")
     report.seconds = time.perf_counter() - t0
     return report
+
+
+def _ints(vals: list[int]) -> str:
+    """``1..5`` or ``1..5 and 8``."""
+    runs: list[list[int]] = []
+    for v in vals:
+        if runs and runs[-1][1] == v - 1:
+            runs[-1][1] = v
+        else:
+            runs.append([v, v])
+    return " and ".join(f"{a}..{b}" if b > a else str(a) for a, b in runs)
+
+
+def _assume(enc: Encoder, world: World, report: Report, timeout_ms: int) -> bool:
+    """Add the world constraints to the axioms every query assumes; ``False`` (and an
+    error at the constraints at fault) when no belief state satisfies them all."""
+    file = world.path or "<constraints>"
+    lits: list[tuple[z3.BoolRef, Any]] = []
+    for k, c in enumerate(world.constraints):
+        try:
+            f = z3.Not(enc.cond(c.cond, {}, -1))
+        except Unsupported as err:
+            report.diagnostics.append(Diagnostic.warning(
+                d.BAD_CONSTRAINT, c.span, f"the guard analysis cannot use this constraint: "
+                f"{err}", file))
+            continue
+        lits.append((z3.Bool(f"constraint#{k}"), (c, f)))
+    s = z3.Solver()
+    s.set("timeout", max(timeout_ms, 2000))
+    s.add(*enc.axioms)
+    for lit, (_, f) in lits:
+        s.add(z3.Implies(lit, f))
+    report.queries += 1
+    res = s.check(*[lit for lit, _ in lits])
+    if res == z3.unsat:
+        core = {str(x) for x in s.unsat_core()}
+        bad = [c for lit, (c, _) in lits if str(lit) in core]
+        last = bad[-1]
+        others = [f"line {c.span.line + 1}" for c in bad[:-1]]
+        why = (f"together with the constraint{'s' if len(others) > 1 else ''} at "
+               f"{', '.join(others)}" if others else "on its own")
+        report.diagnostics.append(Diagnostic.error(
+            d.CONTRADICTORY_CONSTRAINT, last.span,
+            f"no belief state satisfies `{last.text}` {why}, given the program's types and "
+            "facts: the constraints contradict each other", file))
+        return False
+    for _, (_, f) in lits:
+        enc.axioms.append(f)
+    report.constraints = len(lits)
+    return True

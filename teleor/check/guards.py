@@ -38,6 +38,8 @@ MAX_UNFOLD = 12             # structural unfoldings of list relations, per call 
 MAX_GROUND = 4000           # tuples of a relation's domain that are defined one by one
 MAX_EXPAND = 3000           # assignments of the locals of a negated condition
 ATOM_BASE = 1_000_000
+SCOPE = 5                   # values of an integer range the analysis ranges over (the
+                            # first ones, and every one the program names)
 
 
 class Unsupported(Exception):
@@ -68,10 +70,30 @@ class Dom:
 
 
 class Encoder:
-    def __init__(self, prog: A.Program, types: Types | None = None) -> None:
+    def __init__(self, prog: A.Program, types: Types | None = None,
+                 scope: int = SCOPE) -> None:
         self.types = types or Types.of(prog)
         self.atoms: dict[str, int] = {}
         self.names: dict[int, str] = {}
+        self.scope = scope
+        self.cut: dict[tuple[int, int], list[int]] = {}   # ranges analysed in part
+        self.named_ints: set[int] = set()
+        stack: list[Any] = list(prog.items)
+        while stack:
+            x = stack.pop()
+            if isinstance(x, A.Num) and isinstance(x.value, int):
+                self.named_ints.add(x.value)
+            elif isinstance(x, (tuple, list)):
+                stack.extend(x)
+            elif hasattr(x, "__dataclass_fields__") and not isinstance(x, (A.TypeDef, A.Decl)):
+                stack.extend(getattr(x, f) for f in x.__dataclass_fields__ if f != "span")
+        # atoms get their codes in the order the type definitions list them, so that the
+        # same program gives the same values (and counterexamples) on every run
+        for it in prog.items:
+            if isinstance(it, A.TypeDef) and isinstance(it.body, A.Alternatives):
+                for alt in it.body.items:
+                    if isinstance(alt, A.TypeName) and alt.name not in self.types.defs:
+                        self.code(alt.name)
         self.clauses: dict[Key, list[A.RelRule]] = {}
         for it in prog.items:
             if isinstance(it, A.RelRule):
@@ -98,13 +120,13 @@ class Encoder:
     def dom(self, shapes: Shapes) -> Dom:
         vals: set[int] = set()
         real = False
-        for s in shapes:
+        for s in sorted(shapes, key=repr):
             if s[0] == "a":
                 vals.add(self.code(s[1]))
             elif s[0] == "i":
                 vals.add(s[1])
             elif s[0] == "range" and s[2] - s[1] < 10_000:
-                vals |= set(range(s[1], s[2] + 1))
+                vals |= set(self.scoped(s[1], s[2]))
             elif s in (INT, NAT) or s == ("float",):
                 real = True
             elif s[0] == "any":
@@ -116,6 +138,16 @@ class Encoder:
                 raise Unsupported("a position that mixes numbers and atoms")
             return Dom(None)
         return Dom(sorted(vals))
+
+    def scoped(self, lo: int, hi: int) -> list[int]:
+        """The values of range ``lo..hi`` the analysis ranges over: all of them when there
+        are at most :attr:`scope`, else the first ones and those the program names."""
+        if hi - lo < self.scope:
+            return list(range(lo, hi + 1))
+        out = sorted(set(range(lo, lo + self.scope)) |
+                     {n for n in self.named_ints if lo <= n <= hi})
+        self.cut[(lo, hi)] = out
+        return out
 
     def dom_of(self, t: A.TypeExpr) -> Dom:
         return self.dom(self.types.expand(t))

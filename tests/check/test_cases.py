@@ -51,20 +51,26 @@ def test_case(stem: str, case: Case) -> None:
         assert words in gmsg, gmsg
 
 
-def test_the_examples_have_no_errors_and_only_the_known_warnings() -> None:
-    seen = {}
+def test_the_examples_check_with_no_errors_and_no_warnings() -> None:
     for path in EXAMPLES:
         result = parse_text(path.read_text(), str(path))
         checked = check_program(result.program, str(path))
-        assert checked.errors == [], (path.name, [x.message for x in checked.errors])
-        seen[path.name] = sorted({x.code.code for x in checked.diagnostics})
-    # makeClear and moveToLoc hold in no rule for some belief states (a block on itself),
-    # and makeClear's moves do not regress when a moved block is perceived in two places
+        assert [x.message for x in checked.diagnostics] == [], path.name
+        assert checked.guards is not None and not checked.guards.skipped or \
+            path.name == "task_wrapper.tr", (path.name, checked.guards)
+
+
+def test_the_tower_examples_declare_world_constraints_and_need_them() -> None:
+    """Without their side files the tower programs get warnings about states the world
+    cannot be in (a block on itself, blocks stacked in a cycle)."""
     for name in ("towers_two_arm.tr", "towers_two_arm.qlg", "towers_one_arm.tr",
                  "towers_one_arm.qlg"):
-        assert seen[name] == ["no-regression", "not-universal"], (name, seen[name])
-    # approach/1 has no rule for a bottle out of sight: collect calls it only in sight
-    assert seen["bottle.tr"] == ["not-universal"] and seen["task_wrapper.tr"] == []
+        path = next(p for p in EXAMPLES if p.name == name)
+        result = parse_text(path.read_text(), str(path))
+        checked = check_program(result.program, str(path))
+        assert checked.world is not None and checked.world.constraints, name
+        bare = analyse(result.program, name)
+        assert "not-universal" in {x.code.code for x in bare.diagnostics}, name
 
 
 def test_the_papers_make_tower_regresses_and_always_has_a_rule() -> None:

@@ -68,7 +68,24 @@ def test_check_cli_no_z3_and_json(capsys: pytest.CaptureFixture[str]) -> None:
     assert "guards not analysed (--no-z3)" in out and "0 errors, 0 warnings" in out
     assert main(["check", path, "--format", "json"]) == 0
     report = json.loads(capsys.readouterr().out)
-    assert report[0]["errors"] == 0 and report[0]["warnings"] == 4
+    assert report[0]["errors"] == 0 and report[0]["warnings"] == 0
     assert sorted(report[0]["guards"]["analysed"]) == [
         "makeClear/3", "makeTower/3", "moveAcrossToLoc/4", "moveToLoc/5"]
-    assert main(["check", path, "--strict"]) == 1      # the warnings count with --strict
+    assert report[0]["guards"]["constraints"] == 7
+    assert report[0]["constraints"].endswith("towers_two_arm.constraints")
+    assert main(["check", path, "--strict"]) == 0      # no warnings, with the constraints
+    empty = capsys.readouterr()
+    del empty
+
+
+def test_check_cli_summary_without_constraints(capsys: pytest.CaptureFixture[str],
+                                               tmp_path: pytest.TempPathFactory) -> None:
+    prog = tmp_path / "towers.tr"                      # type: ignore[operator]
+    prog.write_text(TOWERS)
+    assert main(["check", str(prog), "--strict"]) == 1      # the warnings count
+    out = capsys.readouterr().out
+    assert "guards of 4 of 4 procedures analysed with Z3 (" in out
+    assert "block over 1..5 of 1..10" in out and "world constraint" not in out
+    assert main(["check", str(prog), "--strict", "--constraints",
+                 str(ROOT / "examples" / "towers_two_arm.constraints")]) == 0
+    assert "7 world constraints assumed" in capsys.readouterr().out
