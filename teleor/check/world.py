@@ -116,8 +116,13 @@ def parse_world(text: str, path: str, prog: A.Program) -> World:
                 if isinstance(it, A.Decl) and it.params is not None}
     defined = declared | {(it.head.name, len(it.head.args) if isinstance(it.head, A.Call)
                            else 0) for it in prog.items if isinstance(it, A.RelRule)}
+    starts = sorted((it.line, it.column) for it in lay.items)
     for item in parsed.program.items:
         span = _shift_span(getattr(item, "span", Span(off, 0, off, 1)), off)
+        # point at the item's first character (a declaration's span starts at its name)
+        first = max([p for p in starts if p <= (span.line, span.column)], default=None)
+        if first is not None:
+            span = Span(first[0], first[1], first[0], first[1] + 1)
         if isinstance(item, A.Decl) and item.kind == "rel" and item.params is not None:
             world.helpers.append(item)
         elif isinstance(item, A.RelRule):
@@ -136,7 +141,9 @@ def parse_world(text: str, path: str, prog: A.Program) -> World:
     for it in nevers:
         start = it.start + len("never")
         body = text[start:it.end]
-        if not body.strip():
+        last = it.last
+        if not body.strip() or (last is not None and last.line == it.line
+                                and last.end_column <= it.column + len("never")):
             world.diagnostics.append(Diagnostic.error(
                 BAD_CONSTRAINT, Span(it.line, it.column, it.line, it.column + 5),
                 "`never` needs a condition: `never C` says the world is never in a state "
