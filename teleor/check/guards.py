@@ -95,9 +95,13 @@ class Encoder:
                     if isinstance(alt, A.TypeName) and alt.name not in self.types.defs:
                         self.code(alt.name)
         self.clauses: dict[Key, list[A.RelRule]] = {}
+        self.fun_rules: dict[Key, list[A.FunRule]] = {}
+        self._calling: set[Key] = set()
         for it in prog.items:
             if isinstance(it, A.RelRule):
                 self.clauses.setdefault(key_of(it.head), []).append(it)
+            elif isinstance(it, A.FunRule):
+                self.fun_rules.setdefault(key_of(it.head), []).append(it)
         self.facts: dict[Key, A.Decl] = {k: dcl for k, dcl in self.types.decls.items()
                                          if dcl.kind in ("percept", "dyn")}
         self.funcs: dict[Key, z3.FuncDeclRef] = {}
@@ -277,7 +281,61 @@ class Encoder:
             if isinstance(a, SList):
                 raise Unsupported("arithmetic on a list")
             return -a
-        raise Unsupported(f"a {type(e).__name__} term in a guard")
+        if isinstance(e, A.Str):
+            return z3.IntVal(self.code(f'"{e.value}'))     # strings: compared for equality
+        if isinstance(e, A.Call):
+            return self.fun_call(e, env)
+        raise Unsupported(f"{_TERM_WORDS.get(type(e).__name__, 'a term of this kind')} "
+                          "in a guard")
+
+    def fun_call(self, e: A.Call, env: dict[str, Sym]) -> Sym:
+        """A function call: a built-in (abs, min, max) or the program's own function, its
+        rules tried in order (the first whose head matches and guard holds gives the
+        result; where none does, the value is left open)."""
+        key = key_of(e)
+        if key in self.fun_rules:
+            if key in self._calling:
+                raise Unsupported(f"function {e.name} calls itself (recursion is not unfolded "
+                                  "in guards)")
+            decl = self.types.decls.get(key)
+            args = [self.term(a, env, None) for a in e.args]
+            res_dom = self.dom_of(decl.result) if decl is not None and decl.result else None
+            if res_dom is None:
+                raise Unsupported(f"function {e.name} has no declared result type")
+            out, ok = self.fresh(f"{e.name}()", res_dom)
+            self._calling.add(key)
+            try:
+                for fr in reversed(self.fun_rules[key]):
+                    local: dict[str, Sym] = {}
+                    heads = fr.head.args if isinstance(fr.head, A.Call) else ()
+                    conds = [self.bind(h, v, local) for h, v in zip(heads, args)]
+                    if fr.guard is not None:
+                        conds.append(self.cond(fr.guard, local, -1))
+                    val = self.term(fr.result, local, None)
+                    if isinstance(val, SList) or isinstance(out, SList):
+                        raise Unsupported(f"function {e.name} returns a list")
+                    if val.sort() != out.sort():
+                        val = z3.ToReal(val) if val.is_int() else val
+                        out = z3.ToReal(out) if out.is_int() else out
+                    out = z3.If(z3.And(*conds), val, out)
+            finally:
+                self._calling.discard(key)
+            if not z3.is_true(ok):
+                self.axioms.append(ok)
+            return out
+        args2 = [self.term(a, env, None) for a in e.args]
+        if any(isinstance(a, SList) for a in args2):
+            raise Unsupported(f"{e.name} of a list in a guard")
+        xs = [a for a in args2 if not isinstance(a, SList)]
+        if key == ("abs", 1):
+            return z3.If(xs[0] >= 0, xs[0], -xs[0])
+        if key in (("min", 2), ("max", 2)):
+            a, b = xs
+            if a.sort() != b.sort():
+                a, b = (z3.ToReal(a) if a.is_int() else a), (z3.ToReal(b) if b.is_int() else b)
+            return z3.If(a <= b, a, b) if e.name == "min" else z3.If(a >= b, a, b)
+        raise Unsupported(f"the function {e.name}/{len(e.args)} in a guard (Z3 has no exact "
+                          "form of it here)")
 
     def bind(self, e: Any, value: Sym, env: dict[str, Sym]) -> z3.BoolRef:
         """Match pattern ``e`` (which may hold unbound variables) against ``value``."""
@@ -358,6 +416,8 @@ class Encoder:
                 out.append(self._conj(items, e2, pol, depth, rec))
             return z3.Or(out) if out else z3.BoolVal(False)
         f = self.atom(first, env, pol, depth, rec, items)
+        if z3.is_false(f):
+            return f          # (a pattern that does not match binds nothing after it)
         return z3.And(f, self._conj(rest, env, pol, depth, rec))
 
     def _binds(self, c: Any, env: dict[str, Sym]) -> bool:
@@ -367,22 +427,56 @@ class Encoder:
             self._bound_term(c.left, env) or self._bound_term(c.right, env))
 
     def _dom_of_var(self, name: str, items: list[Any]) -> Dom | None:
+        """The values a local variable ranges over, from its uses: a typed position of a
+        percept, belief, relation or function call (or an element of a typed list
+        there), ``type(X, T)``, and arithmetic comparisons (a number)."""
+        numeric = False
         for c in items:
             for x in A.condition_atoms(c) if not isinstance(c, (A.Call, A.Atom)) else [c]:
+                if isinstance(x, A.Compare):
+                    found = self._dom_in_terms(name, (x.left, x.right))
+                    if found is not None:
+                        return found
+                    if x.op in ("<", ">", "=<", "<=", ">=", "=:=", "=\\=") and any(
+                            v.name == name for v in A.variables((x.left, x.right))):
+                        numeric = True
+                    continue
                 if isinstance(x, A.Call):
                     key = key_of(x)
-                    decl = self.types.decls.get(key)
                     if key == ("type", 2) and isinstance(x.args[0], A.Var) and \
                             x.args[0].name == name and isinstance(x.args[1], A.Atom):
                         return self.dom(self.types.named(x.args[1].name))
-                    if decl is not None and decl.params is not None:
-                        for a, p in zip(x.args, decl.params):
-                            if isinstance(a, A.Var) and a.name == name:
-                                return self.dom_of(p.type)
-                            if isinstance(a, A.ListExpr) and any(
-                                    isinstance(i, A.Var) and i.name == name for i in a.items) \
-                                    and isinstance(p.type, A.TypeApp) and p.type.args:
-                                return self.dom_of(p.type.args[0])
+                    found = self._dom_at(name, x)
+                    if found is not None:
+                        return found
+        return Dom(None) if numeric else None
+
+    def _dom_at(self, name: str, x: A.Call) -> Dom | None:
+        decl = self.types.decls.get(key_of(x))
+        if decl is not None and decl.params is not None:
+            for a, p in zip(x.args, decl.params):
+                if isinstance(a, A.Var) and a.name == name:
+                    return self.dom_of(p.type)
+                if isinstance(a, A.ListExpr) and any(
+                        isinstance(i, A.Var) and i.name == name for i in a.items) \
+                        and isinstance(p.type, A.TypeApp) and p.type.args:
+                    return self.dom_of(p.type.args[0])
+        return self._dom_in_terms(name, x.args)
+
+    def _dom_in_terms(self, name: str, terms: Any) -> Dom | None:
+        """The type of ``name`` as an argument of a typed function call inside terms."""
+        stack = list(terms)
+        while stack:
+            t = stack.pop()
+            if isinstance(t, A.Call):
+                decl = self.types.decls.get(key_of(t))
+                if decl is not None and decl.kind == "fun" and decl.params is not None:
+                    for a, p in zip(t.args, decl.params):
+                        if isinstance(a, A.Var) and a.name == name:
+                            return self.dom_of(p.type)
+                stack.extend(t.args)
+            elif isinstance(t, (A.BinOp, A.Neg)):
+                stack.extend([t.left, t.right] if isinstance(t, A.BinOp) else [t.operand])
         return None
 
     def arg_dom(self, key: Key, i: int) -> Dom | None:
@@ -471,6 +565,8 @@ class Encoder:
             if dom.values is None:
                 return z3.BoolVal(True)
             return z3.Or([x == v for v in dom.values]) if dom.values else z3.BoolVal(False)
+        if key in (("member", 2), ("length", 2)):
+            return self.list_builtin(c, env)
         if key in self.facts:
             got = self._scalar_args(c, env, key, pol, depth, rec, context)
             if not isinstance(got, tuple):
@@ -507,6 +603,30 @@ class Encoder:
                 return z3.And(*side, inside, f(*vals))
             return self.unfold(c, env, pol, depth)
         raise Unsupported(f"`{key[0]}/{key[1]}` in a guard")
+
+    def list_builtin(self, c: A.Call | A.Atom, env: dict[str, Sym]) -> z3.BoolRef:
+        """``member(X, L)`` and ``length(L, N)`` on a list of known length."""
+        assert isinstance(c, A.Call)
+        lst = self.term(c.args[1] if c.name == "member" else c.args[0], env, None)
+        if not isinstance(lst, SList) or lst.tail is not None:
+            raise Unsupported(f"{c.name} of a list of unknown length")
+        if c.name == "length":
+            return self.bind(c.args[1], z3.IntVal(len(lst.items)), env)
+        x = c.args[0]
+        if isinstance(x, A.Var) and (x.name == "_" or x.name not in env):
+            if not lst.items:
+                return z3.BoolVal(False)
+            first = lst.items[0]
+            if isinstance(first, SList):
+                raise Unsupported("member of a list of lists")
+            v = z3.Int(f"{x.name}#{next(self._fresh)}") if first.is_int() else \
+                z3.Real(f"{x.name}#{next(self._fresh)}")
+            if x.name != "_":
+                env[x.name] = v
+            return z3.Or([self.unify(v, it, env) for it in lst.items])
+        val = self.term(x, env, None)
+        return z3.Or([self.unify(val, it, env) for it in lst.items]) if lst.items \
+            else z3.BoolVal(False)
 
     def _scalar_args(self, c: A.Call | A.Atom, env: dict[str, Sym], key: Key, pol: int,
                      depth: int, rec: Any, context: list[Any]
@@ -580,6 +700,12 @@ class Encoder:
                     if cl.body is not None else z3.BoolVal(True))
             out.append(z3.And(*conds, body))
         return z3.Or(out) if out else z3.BoolVal(False)
+
+
+_TERM_WORDS = {
+    "TupleExpr": "a tuple", "GlobalRef": "a $global", "Handle": "an agent address",
+    "Comprehension": "a list comprehension", "BinOp": "a list or string operation",
+}
 
 
 class _Anon(Exception):
