@@ -1,7 +1,8 @@
 """teleor check on the two-arm tower program, with the Z3 guard analysis on.
 
 Wall time of the whole check (parse, names, types, modes, resources, unused definitions
-and the Z3 analysis of every procedure), median of 5 runs in this process, and the same
+and the Z3 analysis of every procedure, assuming the world constraints of
+examples/towers_two_arm.constraints), median of 5 runs in this process, and the same
 with --no-z3 for comparison.  Target (issue: teleor check): under 5 s with Z3 on.
 """
 
@@ -22,6 +23,7 @@ def once(z3: bool) -> tuple[float, int]:
     result = parse_file(str(PATH))
     checked = check_program(result.program, str(PATH), z3=z3)
     queries = checked.guards.queries if checked.guards is not None else 0
+    assert checked.world is not None, "the example's world constraints were not found"
     return time.perf_counter() - t0, queries
 
 

@@ -89,3 +89,37 @@ def test_check_cli_summary_without_constraints(capsys: pytest.CaptureFixture[str
     assert main(["check", str(prog), "--strict", "--constraints",
                  str(ROOT / "examples" / "towers_two_arm.constraints")]) == 0
     assert "7 world constraints assumed" in capsys.readouterr().out
+
+
+def test_every_procedure_of_the_guard_cases_is_analysed() -> None:
+    """No case passes by being skipped: each procedure's guards are encoded."""
+    from pathlib import Path
+
+    from tests.lang.test_errors import load_cases
+    for case in load_cases(Path(__file__).with_name("data") / "guards.test"):
+        result = parse_text(case.text, "case.tr")
+        report = analyse(result.program, "case.tr")
+        assert report.skipped == {}, (case.name, report.skipped)
+        assert report.analysed, case.name
+
+
+def test_counterexamples_are_the_same_on_every_run(tmp_path: pytest.TempPathFactory) -> None:
+    """Different hash seeds (the order Python iterates sets in), same output: the
+    smallest distinct values, here a two-block list without a repeated block."""
+    import os
+    import subprocess
+    import sys
+    prog = tmp_path / "towers.tr"                      # type: ignore[operator]
+    prog.write_text(TOWERS.replace("~> moveAcrossToLoc(Arm, Blk, TopBlk, TowerTab)",
+                                   "~> moveAcrossToLoc(Arm, Blk, TowerTab, TowerTab)"))
+    (tmp_path / "towers.constraints").write_text(     # type: ignore[operator]
+        (ROOT / "examples" / "towers_two_arm.constraints").read_text())
+    outs = []
+    for seed in ("1", "2", "3"):
+        env = dict(os.environ, PYTHONHASHSEED=seed)
+        run = subprocess.run([sys.executable, "-m", "teleor.cli", "check", str(prog)],
+                             capture_output=True, text=True, env=env, timeout=120)
+        outs.append([line for line in run.stdout.splitlines() if "warning:" in line])
+    assert outs[0] == outs[1] == outs[2]
+    assert any("makeTower(arm1, [1, 2], table1) with on(1, table1), on(2, table1)" in line
+               for line in outs[0]), outs[0]
