@@ -36,6 +36,7 @@ def check_program(prog: A.Program, file: str, z3: bool = True,
     side file (``prog.tr.constraints`` or ``prog.constraints``, :mod:`teleor.check.world`);
     the guard analysis assumes them."""
     from teleor.check import world as w
+    from teleor.check.messages import check_messages
     from teleor.check.modes import check_modes
     from teleor.check.resources import check_resources
     from teleor.check.symbols import check_names, check_unused
@@ -47,6 +48,7 @@ def check_program(prog: A.Program, file: str, z3: bool = True,
         out.diagnostics += check_types(prog, file)
         out.diagnostics += check_modes(prog, file)
         out.diagnostics += check_resources(prog, file)
+        out.diagnostics += check_messages(prog, file)
     path = constraints if constraints is not None else w.side_file(file)
     if path is not None and not out.errors:
         out.world = w.load(path, prog)

@@ -11,6 +11,7 @@ import pytest
 
 from teleor.check import check_program
 from teleor.check.analysis import analyse
+from teleor.check.messages import check_messages
 from teleor.check.modes import check_modes
 from teleor.check.resources import check_resources
 from teleor.check.symbols import check_names, check_unused
@@ -27,6 +28,7 @@ PASSES: dict[str, Callable[[A.Program, str], list[Diagnostic]]] = {
     "types": check_types,
     "modes": check_modes,
     "resources": check_resources,
+    "messages": check_messages,
     "guards": lambda prog, file: analyse(prog, file).diagnostics,
 }
 CASES = [(f.stem, c) for f in sorted(Path(__file__).with_name("data").glob("*.test"))

@@ -1,0 +1,137 @@
+"""Messages checked against the program's declared message type.
+
+A program that defines the type ``message`` (``message ::= help(term, nat) | retry(term)``,
+TeleoR 1.0's ``def message ::= ...``), or declares the type of ``handle_message``'s first
+argument, says what its agents send each other.  Then every message a rule sends
+(``Msg to Agent``, in a rule's actions, after ``++`` or in an action rule) must be a value
+of that type, and so must every pattern of a ``handle_message`` rule (when
+``handle_message`` has no declaration of its own; a declared one is checked with the
+other declarations, :mod:`teleor.check.types`).  A message that cannot be one is a
+``message-type`` error naming the constructor or argument at fault.  Variables fit
+anything here: what they hold is checked where they are bound.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from teleor import diagnostics as d
+from teleor.check.types import ANY, FLOAT, TOP, Shapes, Types, expr_text, meet
+from teleor.diagnostics import Diagnostic
+from teleor.lang import ast as A
+
+
+def message_type(types: Types) -> tuple[Shapes, str] | None:
+    """The shapes of the program's messages and how to name them, if it declares them."""
+    if "message" in types.defs:
+        return types.named("message"), "the program's message type"
+    decl = types.decls.get(("handle_message", 2))
+    if decl is not None and decl.params is not None:
+        shapes = types.expand(decl.params[0].type)
+        if shapes != TOP:
+            return shapes, "the type of handle_message's message argument"
+    return None
+
+
+def _alternatives(shapes: Shapes) -> str:
+    names = sorted({f"{s[1]}/{len(s[2])}" for s in shapes if s[0] == "struct"} |
+                   {str(s[1]) for s in shapes if s[0] == "a"})
+    return ", ".join(names[:8]) + (", ..." if len(names) > 8 else "")
+
+
+def _shapes_text(shapes: Shapes) -> str:
+    words = []
+    for s in sorted(shapes, key=repr):
+        if s[0] in ("nat", "int", "float", "atom", "string"):
+            words.append({"nat": "a nat", "int": "an int", "float": "a number",
+                          "atom": "an atom", "string": "a string"}[s[0]])
+        elif s[0] == "range":
+            words.append(f"in {s[1]}..{s[2]}")
+        elif s[0] in ("a", "i"):
+            words.append(f"`{s[1]}`")
+        elif s[0] == "s":
+            words.append(f'"{s[1]}"')
+        elif s[0] == "struct":
+            words.append(f"{s[1]}/{len(s[2])}")
+        elif s[0] == "list":
+            words.append("a list")
+    return " or ".join(words[:6]) + (" or ..." if len(words) > 6 else "") or "of its type"
+
+
+def fits(e: Any, shapes: Shapes) -> str | None:
+    """Why term ``e`` cannot be a value of ``shapes`` (``None``: it can)."""
+    if shapes == TOP or ANY in shapes or isinstance(e, A.Var):
+        return None
+    if isinstance(e, A.Neg) and isinstance(e.operand, A.Num):
+        e = A.Num(-e.operand.value, e.span)
+    if isinstance(e, (A.Atom, A.Num, A.Str)):
+        v = (("a", e.name) if isinstance(e, A.Atom) else ("s", e.value)
+             if isinstance(e, A.Str) else ("i", e.value) if isinstance(e.value, int) else FLOAT)
+        return None if meet(frozenset({v}), shapes) else \
+            f"`{expr_text(e)}` is not {_shapes_text(shapes)}"
+    if isinstance(e, A.Call):
+        structs = [s for s in shapes if s[0] == "struct" and s[1] == e.name
+                   and len(s[2]) == len(e.args)]
+        if not structs:
+            return f"`{expr_text(e)}` is none of {_alternatives(shapes)}"
+        for i, a in enumerate(e.args):
+            part: Shapes = frozenset().union(*(s[2][i] for s in structs))
+            why = fits(a, part)
+            if why is not None:
+                return f"argument {i + 1} of {e.name}: {why}"
+        return None
+    if isinstance(e, A.ListExpr):
+        inner = [s[1] for s in shapes if s[0] == "list"]
+        if not inner:
+            return "a list is not one"
+        elem: Shapes = frozenset().union(*inner)
+        for x in e.items:
+            why = fits(x, elem)
+            if why is not None:
+                return f"an element: {why}"
+        return None
+    if isinstance(e, A.TupleExpr):
+        tuples = [s for s in shapes if s[0] == "tuple" and len(s[1]) == len(e.items)]
+        return None if tuples else f"a tuple of {len(e.items)} is not one"
+    return None
+
+
+def _sends(node: Any) -> list[A.Send]:
+    out = []
+    stack = [node]
+    while stack:
+        x = stack.pop()
+        if isinstance(x, A.Send):
+            out.append(x)
+        elif isinstance(x, (tuple, list)):
+            stack.extend(x)
+        elif hasattr(x, "__dataclass_fields__") and not isinstance(x, (A.Decl, A.TypeDef)):
+            stack.extend(getattr(x, f) for f in x.__dataclass_fields__ if f != "span")
+    return sorted(out, key=lambda s: (s.span.line, s.span.column))
+
+
+def check_messages(prog: A.Program, file: str) -> list[Diagnostic]:
+    types = Types.of(prog)
+    got = message_type(types)
+    if got is None:
+        return []
+    shapes, what = got
+    out = []
+    for send in _sends(prog.items):
+        why = fits(send.message, shapes)
+        if why is not None:
+            out.append(Diagnostic.error(
+                d.MESSAGE_TYPE, getattr(send.message, "span", send.span),
+                f"`{expr_text(send.message)}` is not a message of {what}: {why}", file))
+    if ("handle_message", 2) not in types.decls:
+        for it in prog.items:
+            if isinstance(it, A.ActRule) and isinstance(it.head, A.Call) and \
+                    it.head.name == "handle_message" and len(it.head.args) == 2:
+                pat = it.head.args[0]
+                why = fits(pat, shapes)
+                if why is not None:
+                    out.append(Diagnostic.error(
+                        d.MESSAGE_TYPE, getattr(pat, "span", it.span),
+                        f"handle_message never receives `{expr_text(pat)}`: it is not a "
+                        f"message of {what}: {why}", file))
+    return out
