@@ -161,7 +161,7 @@ class _Proc:
     def _rank(self, v: z3.ArithRef) -> z3.ArithRef:
         """A value's place among the values of the program's types (atoms in the order
         the type definitions list them, after the integers)."""
-        return z3.If(v >= ATOM_BASE, v - ATOM_BASE + 100_000, v)  # type: ignore[no-any-return]
+        return z3.If(v >= ATOM_BASE, v - ATOM_BASE + 100_000, v)
 
     def _ground_atoms(self) -> list[tuple[z3.BoolRef, int]]:
         """Every percept or belief fact over finite types, with the sum of the places of
@@ -374,7 +374,7 @@ def _params(enc: Encoder, proc: A.Procedure, decl: A.Decl) -> list[_Param]:
         if isinstance(t, A.TypeApp) and t.name == "list" and len(t.args) == 1:
             elem = enc.dom_of(t.args[0])
             if not elem.finite:
-                raise Unsupported(f"parameter {name} is a list of numbers")
+                raise Unsupported(f"its parameter {name} is a list of numbers (list parameters are analysed element by element over listed values)")
             out.append(_Param(name, None, elem))
         else:
             out.append(_Param(name, enc.dom_of(t)))

@@ -134,12 +134,12 @@ class Encoder:
             elif s in (INT, NAT) or s == ("float",):
                 real = True
             elif s[0] == "any":
-                raise Unsupported("a position of type term (there is nothing to enumerate)")
+                raise Unsupported("it uses an argument of type `term`, whose values cannot be listed")
             else:
-                raise Unsupported(f"a value of type {s[0]} in a guard")
+                raise Unsupported(f"it uses a {s[0]} value where the analysis needs values it can list")
         if real:
             if vals or shapes != NUM and not shapes <= NUM | {NAT}:
-                raise Unsupported("a position that mixes numbers and atoms")
+                raise Unsupported("an argument of its guards may be a number or an atom")
             return Dom(None)
         return Dom(sorted(vals))
 
@@ -260,7 +260,7 @@ class Encoder:
         if isinstance(e, A.Var):
             if e.name in env:
                 return env[e.name]
-            raise Unsupported(f"`{e.name}` is used before anything binds it")
+            raise Unsupported(f"its guards use `{e.name}` before anything gives it a value")
         if isinstance(e, A.Atom):
             return z3.IntVal(self.code(e.name))
         if isinstance(e, A.Num):
@@ -274,19 +274,19 @@ class Encoder:
         if isinstance(e, A.BinOp) and e.op in ("+", "-", "*", "/"):
             a, b = self.term(e.left, env, None), self.term(e.right, env, None)
             if isinstance(a, SList) or isinstance(b, SList):
-                raise Unsupported("arithmetic on a list")
+                raise Unsupported("its guards do arithmetic on a list")
             return {"+": a + b, "-": a - b, "*": a * b, "/": a / b}[e.op]
         if isinstance(e, A.Neg):
             a = self.term(e.operand, env, None)
             if isinstance(a, SList):
-                raise Unsupported("arithmetic on a list")
+                raise Unsupported("its guards do arithmetic on a list")
             return -a
         if isinstance(e, A.Str):
             return z3.IntVal(self.code(f'"{e.value}'))     # strings: compared for equality
         if isinstance(e, A.Call):
             return self.fun_call(e, env)
-        raise Unsupported(f"{_TERM_WORDS.get(type(e).__name__, 'a term of this kind')} "
-                          "in a guard")
+        raise Unsupported(f"its guards use {_TERM_WORDS.get(type(e).__name__, 'a kind of term')}, "
+                          "which the analysis does not model")
 
     def fun_call(self, e: A.Call, env: dict[str, Sym]) -> Sym:
         """A function call: a built-in (abs, min, max) or the program's own function, its
@@ -295,8 +295,8 @@ class Encoder:
         key = key_of(e)
         if key in self.fun_rules:
             if key in self._calling:
-                raise Unsupported(f"function {e.name} calls itself (recursion is not unfolded "
-                                  "in guards)")
+                raise Unsupported(f"function {e.name} calls itself (the analysis does not unfold "
+                                  "recursive functions)")
             decl = self.types.decls.get(key)
             args = [self.term(a, env, None) for a in e.args]
             res_dom = self.dom_of(decl.result) if decl is not None and decl.result else None
@@ -325,7 +325,7 @@ class Encoder:
             return out
         args2 = [self.term(a, env, None) for a in e.args]
         if any(isinstance(a, SList) for a in args2):
-            raise Unsupported(f"{e.name} of a list in a guard")
+            raise Unsupported(f"its guards apply {e.name} to a list")
         xs = [a for a in args2 if not isinstance(a, SList)]
         if key == ("abs", 1):
             return z3.If(xs[0] >= 0, xs[0], -xs[0])
@@ -353,7 +353,7 @@ class Encoder:
             if len(value.items) < n:
                 if value.tail is None:
                     return z3.BoolVal(False)
-                raise Unsupported("a list of unknown length")
+                raise Unsupported("its guards take apart a list whose length is not known")
             conds = [self.bind(x, v, env) for x, v in zip(e.items, value.items)]
             rest = SList(value.items[n:], value.tail)
             if e.tail is None:
@@ -369,7 +369,7 @@ class Encoder:
             if not (isinstance(a, SList) and isinstance(b, SList)):
                 return z3.BoolVal(False)
             if a.tail is not None or b.tail is not None:
-                raise Unsupported("a list of unknown length")
+                raise Unsupported("its guards take apart a list whose length is not known")
             if len(a.items) != len(b.items):
                 return z3.BoolVal(False)
             return z3.And([self.unify(x, y, env) for x, y in zip(a.items, b.items)]) \
@@ -391,7 +391,8 @@ class Encoder:
         if not items:
             return z3.BoolVal(True)
         first, rest = items[0], items[1:]
-        negated = isinstance(first, A.Not) or (isinstance(first, A.Call) and
+        negated = isinstance(first, (A.Not, A.NotExists, A.Forall)) or (
+            isinstance(first, A.Call) and
                                                first.name == "not" and len(first.args) == 1)
         free = [] if negated else [v for v in A.variables(first) if v.name != "_"
                                    and v.name not in env and not self._binds(first, env)]
@@ -400,7 +401,8 @@ class Encoder:
             v = free[0]
             dom = self._dom_of_var(v.name, items)
             if dom is None:
-                raise Unsupported(f"`{v.name}` has no declared type to range over")
+                raise Unsupported(f"nothing says what `{v.name}` ranges over (no typed argument "
+                                  "position or `type(X, T)` test gives it a type)")
             if not dom.finite:
                 # a number: a quantified real (Z3 decides; a time-out is inconclusive)
                 x = z3.Real(f"{v.name}#{next(self._fresh)}")
@@ -408,7 +410,7 @@ class Encoder:
                 e2[v.name] = x
                 return z3.Exists([x], self._conj(items, e2, pol, depth, rec))
             if len(dom.values or []) > MAX_EXPAND:
-                raise Unsupported(f"`{v.name}` has too many values to expand")
+                raise Unsupported(f"`{v.name}` has too many values to try one by one")
             out = []
             for val in dom.values or []:
                 e2 = dict(env)
@@ -496,13 +498,26 @@ class Encoder:
             return self.cond(inner, env, pol, depth, rec)
         if isinstance(c, A.Conj):
             return self.cond(c, env, pol, depth, rec)
+        if isinstance(c, (A.NotExists, A.Forall)) or type(c).__name__ == "Exists":
+            # variables local to the condition: a scope of their own
+            own = {v.name for v in c.vars}
+            inner = {k: v for k, v in env.items() if k not in own}
+            if isinstance(c, A.NotExists):
+                return z3.Not(self.cond(c.cond, inner, -1, depth, rec))
+            if isinstance(c, A.Forall):          # no X with C1 and not C2
+                return z3.Not(self.cond(A.Conj((c.cond, A.Not(c.then, c.span)), c.span),
+                                        inner, -1, depth, rec))
+            return self.cond(c.cond, inner, pol, depth, rec)
+        if isinstance(c, A.Compare) and c.op == "in":
+            return self.list_builtin(A.Call("member", (c.left, c.right), c.span), env)
         if isinstance(c, A.Compare):
             return self.compare(c, env, pol, context)
         if isinstance(c, A.Atom) and c.name in ("true", "false"):
             return z3.BoolVal(c.name == "true")
         if isinstance(c, (A.Call, A.Atom)):
             return self.call(c, env, pol, depth, rec, context)
-        raise Unsupported(f"a {type(c).__name__} condition")
+        raise Unsupported(f"its guards use {_COND_WORDS.get(type(c).__name__, 'a kind of condition')}, "
+                          "which the analysis does not model")
 
     def compare(self, c: A.Compare, env: dict[str, Sym], pol: int,
                 context: list[Any]) -> z3.BoolRef:
@@ -511,19 +526,20 @@ class Encoder:
                 return self.bind(c.right, self.term(c.left, env, None), env)
             if self._bound_term(c.right, env):
                 return self.bind(c.left, self.term(c.right, env, None), env)
-            raise Unsupported("`=` between two unbound terms")
+            raise Unsupported("its guards compare two terms with `=` before either has a value")
         a, b = self.term(c.left, env, None), self.term(c.right, env, None)
         if c.op in ("\\=", "\\=="):
             return z3.Not(self.unify(a, b, env))
         if c.op == "==":
             return self.unify(a, b, env)
         if isinstance(a, SList) or isinstance(b, SList):
-            raise Unsupported("a list compared with `<`")
+            raise Unsupported("its guards compare a list with `<`")
         ops = {"<": lambda x, y: x < y, ">": lambda x, y: x > y, "=<": lambda x, y: x <= y,
                "<=": lambda x, y: x <= y, ">=": lambda x, y: x >= y,
                "=:=": lambda x, y: x == y, "=\\=": lambda x, y: x != y}
         if c.op not in ops:
-            raise Unsupported(f"comparison `{c.op}`")
+            raise Unsupported(f"its guards use the comparison `{c.op}`, which the analysis does not "
+                              "model")
         return ops[c.op](a, b)
 
     def _args(self, c: A.Call | A.Atom, env: dict[str, Sym], key: Key,
@@ -537,7 +553,7 @@ class Encoder:
             if isinstance(a, A.Var) and (a.name == "_" or a.name not in env):
                 dom = self.arg_dom(key, i)
                 if dom is None:
-                    raise Unsupported(f"`{a.name}` at an untyped position of {key[0]}")
+                    raise Unsupported(f"`{a.name}` fills an argument of {key[0]} that has no declared type")
                 if pol < 0 and a.name == "_":
                     raise _Anon(i, dom)
                 v, ok = self.fresh(a.name, dom)
@@ -602,14 +618,15 @@ class Encoder:
                     f = self.rel_func(key, doms)
                 return z3.And(*side, inside, f(*vals))
             return self.unfold(c, env, pol, depth)
-        raise Unsupported(f"`{key[0]}/{key[1]}` in a guard")
+        raise Unsupported(f"its guards call `{key[0]}/{key[1]}`, which the analysis does not "
+                          "model")
 
     def list_builtin(self, c: A.Call | A.Atom, env: dict[str, Sym]) -> z3.BoolRef:
         """``member(X, L)`` and ``length(L, N)`` on a list of known length."""
         assert isinstance(c, A.Call)
         lst = self.term(c.args[1] if c.name == "member" else c.args[0], env, None)
         if not isinstance(lst, SList) or lst.tail is not None:
-            raise Unsupported(f"{c.name} of a list of unknown length")
+            raise Unsupported(f"its guards apply {c.name} to a list whose length is not known")
         if c.name == "length":
             return self.bind(c.args[1], z3.IntVal(len(lst.items)), env)
         x = c.args[0]
@@ -618,7 +635,7 @@ class Encoder:
                 return z3.BoolVal(False)
             first = lst.items[0]
             if isinstance(first, SList):
-                raise Unsupported("member of a list of lists")
+                raise Unsupported("its guards look for a member of a list of lists")
             v = z3.Int(f"{x.name}#{next(self._fresh)}") if first.is_int() else \
                 z3.Real(f"{x.name}#{next(self._fresh)}")
             if x.name != "_":
@@ -668,7 +685,7 @@ class Encoder:
             return z3.Exists([x], self.call(A.Call(c.name, tuple(args)), e2, pol, depth, rec,
                                             context))
         if len(an.dom.values) > MAX_EXPAND:
-            raise Unsupported("`_` has too many values to expand under a negation")
+            raise Unsupported("a `_` under `not` has too many values to try one by one")
         out = []
         for val in an.dom.values:
             args = list(c.args)
@@ -687,7 +704,9 @@ class Encoder:
         vals = []
         for a in args:
             if isinstance(a, A.Var) and (a.name == "_" or a.name not in env):
-                raise Unsupported(f"an unbound argument of list relation {key[0]}")
+                raise Unsupported(f"its guards call the list relation {key[0]} with an argument nothing "
+                                  "has given a value yet (list relations are unfolded "
+                                  "on lists of known length)")
             vals.append(self.term(a, env, None))
         out = []
         for cl in self.clauses[key]:
@@ -702,9 +721,16 @@ class Encoder:
         return z3.Or(out) if out else z3.BoolVal(False)
 
 
+_COND_WORDS = {
+    "Exists": "an `exists` condition", "PatternMatch": "a `=?` pattern match",
+    "QueryAt": "a query of another agent (`query_at`)", "Apply": "a call of a variable",
+    "Var": "a variable as a condition", "Comprehension": "a list comprehension",
+}
 _TERM_WORDS = {
     "TupleExpr": "a tuple", "GlobalRef": "a $global", "Handle": "an agent address",
     "Comprehension": "a list comprehension", "BinOp": "a list or string operation",
+    "SetExpr": "a set", "SetComprehension": "a set comprehension",
+    "UnOp": "`#` or another prefix operator", "Apply": "a call of a variable",
 }
 
 
