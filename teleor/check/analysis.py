@@ -487,6 +487,11 @@ def analyse(prog: A.Program, file: str, timeout_ms: int = TIMEOUT_MS,
             report.skipped[name] = str(err)
         except z3.Z3Exception as err:
             report.skipped[name] = f"Z3 could not take it ({err})"
+        except (RecursionError, ValueError, TypeError, AttributeError, KeyError,
+                IndexError, AssertionError) as err:
+            # a fault of the analysis, not of the program: said, never a traceback
+            report.skipped[name] = (f"the analysis failed on it ({type(err).__name__}: "
+                                    f"{err}); please report this")
         report.queries += found.queries
     for (lo, hi), vals in sorted(enc.cut.items()):
         names = [n for n, td in types.defs.items() if isinstance(td.body, A.Range)
@@ -516,10 +521,11 @@ def _assume(enc: Encoder, world: World, report: Report, timeout_ms: int) -> bool
     for k, c in enumerate(world.constraints):
         try:
             f = z3.Not(enc.cond(c.cond, {}, -1))
-        except Unsupported as err:
+        except (Unsupported, z3.Z3Exception, RecursionError, ValueError, TypeError,
+                AttributeError, KeyError, IndexError, AssertionError) as err:
             report.diagnostics.append(Diagnostic.warning(
                 d.BAD_CONSTRAINT, c.span, f"the guard analysis cannot use this constraint: "
-                f"{err}", file))
+                f"{str(err).replace('its guards ', 'it ')}", file))
             continue
         lits.append((z3.Bool(f"constraint#{k}"), (c, f)))
     s = z3.Solver()

@@ -283,6 +283,8 @@ class Encoder:
             return -a
         if isinstance(e, A.Str):
             return z3.IntVal(self.code(f'"{e.value}'))     # strings: compared for equality
+        if isinstance(e, A.GlobalRef):
+            return z3.Real(f"${e.name}")                   # a global number: any value
         if isinstance(e, A.Call):
             return self.fun_call(e, env)
         raise Unsupported(f"its guards use {_TERM_WORDS.get(type(e).__name__, 'a kind of term')}, "
@@ -540,7 +542,12 @@ class Encoder:
         if c.op not in ops:
             raise Unsupported(f"its guards use the comparison `{c.op}`, which the analysis does not "
                               "model")
-        return ops[c.op](a, b)
+        # an order compares numbers only: an atom (a code at or above ATOM_BASE) is not
+        # less or greater than anything
+        nums = [x < ATOM_BASE for x in (a, b) if x.is_int() and not z3.is_int_value(x)]
+        nums += [z3.BoolVal(False) for x in (a, b) if z3.is_int_value(x)
+                 and x.as_long() >= ATOM_BASE]
+        return z3.And(*nums, ops[c.op](a, b)) if nums else ops[c.op](a, b)
 
     def _args(self, c: A.Call | A.Atom, env: dict[str, Sym], key: Key,
               pol: int) -> tuple[list[Sym], list[z3.BoolRef]]:
