@@ -189,22 +189,64 @@ class _Proc:
             if key not in enc.funcs or decl.params is None:
                 continue
             doms = [enc.dom_of(p.type) for p in decl.params]
-            if not all(dm.finite for dm in doms):
-                continue
             f = enc.funcs[key]
+            if not all(dm.finite for dm in doms):
+                facts += self._open_facts(model, key, f)
+                continue
             for tup in itertools.product(*[dm.values or [] for dm in doms]):
                 if z3.is_true(model.eval(f(*[z3.IntVal(v) for v in tup]), model_completion=True)):
                     facts.append(f"{key[0]}({', '.join(enc.value_text(v) for v in tup)})")
         head = f"{self.name}({', '.join(call)})"
         return f"{head} with {', '.join(facts) if facts else 'no percept facts at all'}"
 
+    def _open_facts(self, model: z3.ModelRef, key: tuple[str, int],
+                    f: z3.FuncDeclRef) -> list[str]:
+        """The facts of a relation over numbers or terms that hold in a model."""
+        interp = model[f]
+        if interp is None or not isinstance(interp, z3.FuncInterp):
+            return []
+        out = []
+        entries = interp.as_list()
+        for e in entries[:-1]:
+            if isinstance(e, list) and z3.is_true(e[-1]):
+                out.append(f"{key[0]}({', '.join(self._shown(x) for x in e[:-1])})")
+        rest = entries[-1] if entries else None
+        if rest is not None and not z3.is_false(rest):
+            # a set of facts given by a formula (over numbers): one of them, and say so
+            # when there are more
+            xs = [z3.Const(f"x{i}", f.domain(i)) for i in range(f.arity())]
+            cond = rest if z3.is_true(rest) else z3.substitute_vars(rest, *xs)
+            s = z3.Solver()
+            s.set("timeout", 500)
+            s.add(cond)
+            for x in xs:
+                if x.is_real():
+                    s.add(x >= 0)          # a plain number, where one will do
+            if s.check() == z3.sat:
+                m = s.model()
+                vals = [m.eval(x, model_completion=True) for x in xs]
+                text = f"{key[0]}({', '.join(self._shown(v) for v in vals)})"
+                s.add(z3.Or([x != v for x, v in zip(xs, vals)]))
+                if s.check() != z3.unsat:
+                    text += f" (and other {key[0]} facts like it)"
+                out.append(text)
+        return out
+
+    def _shown(self, val: Any) -> str:
+        if z3.is_int_value(val):
+            return self.enc.value_text(val.as_long())
+        if z3.is_rational_value(val):
+            return str(val.as_decimal(3)).rstrip("?")
+        if z3.is_algebraic_value(val):
+            return str(val.as_decimal(3)).rstrip("?")
+        if self.enc.is_term(val):
+            return self.enc.term_text(val)
+        return str(val)
+
     def _value(self, model: z3.ModelRef, v: Sym) -> str:
         if isinstance(v, SList):
             return "[" + ", ".join(self._value(model, x) for x in v.items) + "]"
-        val = model.eval(v, model_completion=True)
-        if z3.is_int_value(val):
-            return self.enc.value_text(val.as_long())
-        return str(val)
+        return self._shown(model.eval(v, model_completion=True))
 
     # ---- the checks
     def params(self) -> list[_Param]:
@@ -457,6 +499,7 @@ def analyse(prog: A.Program, file: str, timeout_ms: int = TIMEOUT_MS,
     and those the program names (the summary says so)."""
     t0 = time.perf_counter()
     report = Report()
+    z3.set_param("warning", False)     # (Z3 would print to the terminal on its own)
     if world is not None and world.helpers:
         prog = A.Program(tuple(prog.items) + tuple(world.helpers), prog.comments, prog.path)
     types = Types.of(prog)

@@ -57,8 +57,11 @@ Sym = Union[z3.ArithRef, SList]
 
 @dataclass
 class Dom:
-    """A finite scalar domain (its value codes), or a real (``num``) position."""
-    values: list[int] | None          # None: the reals
+    """A finite scalar domain (its value codes), a real (``num``) position, or (``term``)
+    a position that may hold any term: atoms, numbers, lists and constructor terms, as
+    values of one Z3 datatype."""
+    values: list[int] | None          # None: the reals, or terms
+    term: bool = False
     set: frozenset[int] | None = field(init=False, default=None)
 
     def __post_init__(self) -> None:
@@ -76,6 +79,9 @@ class Encoder:
         self.atoms: dict[str, int] = {}
         self.names: dict[int, str] = {}
         self.scope = scope
+        self._tsort: Any = None
+        self._quantified: list[Any] = []
+        self.functors: set[tuple[str, int]] = set()
         self.cut: dict[tuple[int, int], list[int]] = {}   # ranges analysed in part
         self.named_ints: set[int] = set()
         stack: list[Any] = list(prog.items)
@@ -83,6 +89,9 @@ class Encoder:
             x = stack.pop()
             if isinstance(x, A.Num) and isinstance(x.value, int):
                 self.named_ints.add(x.value)
+            elif isinstance(x, A.Call):
+                self.functors.add((x.name, len(x.args)))
+                stack.extend(x.args)
             elif isinstance(x, (tuple, list)):
                 stack.extend(x)
             elif hasattr(x, "__dataclass_fields__") and not isinstance(x, (A.TypeDef, A.Decl)):
@@ -133,13 +142,15 @@ class Encoder:
                 vals |= set(self.scoped(s[1], s[2]))
             elif s in (INT, NAT) or s == ("float",):
                 real = True
-            elif s[0] == "any":
-                raise Unsupported("it uses an argument of type `term`, whose values cannot be listed")
+            elif s[0] == "s":
+                vals.add(self.code(f'"{s[1]}'))
             else:
-                raise Unsupported(f"it uses a {s[0]} value where the analysis needs values it can list")
+                # term, constructor terms, lists, strings: any term (a superset of the
+                # type's values: the analysis then also considers terms outside it)
+                return Dom(None, term=True)
         if real:
             if vals or shapes != NUM and not shapes <= NUM | {NAT}:
-                raise Unsupported("an argument of its guards may be a number or an atom")
+                return Dom(None, term=True)      # numbers and atoms: terms
             return Dom(None)
         return Dom(sorted(vals))
 
@@ -156,8 +167,10 @@ class Encoder:
     def dom_of(self, t: A.TypeExpr) -> Dom:
         return self.dom(self.types.expand(t))
 
-    def fresh(self, name: str, dom: Dom) -> tuple[z3.ArithRef, z3.BoolRef]:
+    def fresh(self, name: str, dom: Dom) -> tuple[Any, z3.BoolRef]:
         n = f"{name}#{next(self._fresh)}"
+        if dom.term:
+            return z3.Const(n, self.tsort()), z3.BoolVal(True)
         if dom.values is None:
             return z3.Real(n), z3.BoolVal(True)
         v = z3.Int(n)
@@ -189,7 +202,73 @@ class Encoder:
         return rec
 
     def _sort(self, dom: Dom) -> z3.SortRef:
-        return z3.IntSort() if dom.finite else z3.RealSort()
+        return z3.IntSort() if dom.finite else self.tsort() if dom.term else z3.RealSort()
+
+    # ---- terms as values of one datatype
+    def tsort(self) -> Any:
+        """The datatype of terms: atoms (by code), numbers, lists and a constructor for
+        every name/arity the program uses as a term."""
+        if self._tsort is None:
+            t = z3.Datatype("Term")
+            t.declare("atom", ("code", z3.IntSort()))
+            t.declare("num", ("val", z3.RealSort()))
+            t.declare("nil")
+            t.declare("cons", ("hd", t), ("tl", t))
+            for name, n in sorted(self.functors):
+                t.declare(f"{name}/{n}", *[(f"{name}/{n}#{i}", t) for i in range(n)])
+            self._tsort = t.create()
+        return self._tsort
+
+    def is_term(self, v: Any) -> bool:
+        return not isinstance(v, SList) and self._tsort is not None and \
+            v.sort() == self._tsort
+
+    def to_term(self, v: Any) -> Any:
+        """A value of any sort as a term."""
+        T = self.tsort()
+        if isinstance(v, SList):
+            out = T.nil if v.tail is None else self.to_term(v.tail)
+            for x in reversed(v.items):
+                out = T.cons(self.to_term(x), out)
+            return out
+        if v.sort() == T:
+            return v
+        if v.is_int():
+            if z3.is_int_value(v):
+                c = v.as_long()
+                return T.atom(c) if c >= ATOM_BASE else T.num(z3.RealVal(c))
+            return z3.If(v >= ATOM_BASE, T.atom(v), T.num(z3.ToReal(v)))
+        return T.num(v)
+
+    def constructor(self, name: str, n: int) -> Any:
+        T = self.tsort()
+        for i in range(T.num_constructors()):
+            if T.constructor(i).name() == f"{name}/{n}":
+                return T.constructor(i), T.recognizer(i), [T.accessor(i, k) for k in range(n)]
+        return None
+
+    def term_text(self, v: Any) -> str:
+        """A term value of a model as the program would write it."""
+        T = self.tsort()
+        d = v.decl().name()
+        if d == "atom":
+            c = v.arg(0)
+            return self.value_text(c.as_long()) if z3.is_int_value(c) else "_"
+        if d == "num":
+            return str(v.arg(0))
+        if d in ("nil", "cons"):
+            items: list[str] = []
+            while v.decl().name() == "cons" and len(items) < 50:
+                items.append(self.term_text(v.arg(0)))
+                v = v.arg(1)
+            tail = "" if v.decl().name() == "nil" else f", ..{self.term_text(v)}"
+            return "[" + ", ".join(items) + tail + "]"
+        if "/" in d and v.num_args() == int(d.rsplit("/", 1)[1]):
+            name = d.rsplit("/", 1)[0]
+            args = ", ".join(self.term_text(v.arg(i)) for i in range(v.num_args()))
+            return f"{name}({args})" if v.num_args() else name
+        del T
+        return "_"
 
     def fact_func(self, key: Key) -> z3.FuncDeclRef:
         f = self.funcs.get(key)
@@ -286,7 +365,11 @@ class Encoder:
         if isinstance(e, A.GlobalRef):
             return z3.Real(f"${e.name}")                   # a global number: any value
         if isinstance(e, A.Call):
-            return self.fun_call(e, env)
+            if key_of(e) in self.fun_rules or key_of(e) in _FUNCTIONS:
+                return self.fun_call(e, env)
+            got = self.constructor(e.name, len(e.args))
+            assert got is not None
+            return got[0](*[self.to_term(self.term(a, env, None)) for a in e.args])
         raise Unsupported(f"its guards use {_TERM_WORDS.get(type(e).__name__, 'a kind of term')}, "
                           "which the analysis does not model")
 
@@ -348,6 +431,9 @@ class Encoder:
                 return self.unify(env[e.name], value, env)
             env[e.name] = value
             return z3.BoolVal(True)
+        if self.is_term(value) and isinstance(e, (A.ListExpr, A.Call)) and \
+                not self._bound_term(e, env):
+            return self._bind_term(e, value, env)
         if isinstance(e, A.ListExpr):
             if not isinstance(value, SList):
                 return z3.BoolVal(False)
@@ -366,7 +452,32 @@ class Encoder:
             return z3.And(conds) if conds else z3.BoolVal(True)
         return self.unify(self.term(e, env, None), value, env)
 
+    def _bind_term(self, e: A.ListExpr | A.Call, value: Any, env: dict[str, Sym]
+                   ) -> z3.BoolRef:
+        """Match a list or constructor pattern against a term value."""
+        T = self.tsort()
+        conds: list[z3.BoolRef] = []
+        if isinstance(e, A.ListExpr):
+            cur = value
+            for item in e.items:
+                conds.append(T.is_cons(cur))
+                conds.append(self.bind(item, T.hd(cur), env))
+                cur = T.tl(cur)
+            conds.append(T.is_nil(cur) if e.tail is None else self.bind(e.tail, cur, env))
+            return z3.And(conds)
+        if key_of(e) in self.fun_rules or key_of(e) in _FUNCTIONS:
+            raise Unsupported(f"its guards match a term against a call of function {e.name}")
+        got = self.constructor(e.name, len(e.args))
+        assert got is not None
+        _, test, parts = got
+        conds.append(test(value))
+        for a, acc in zip(e.args, parts):
+            conds.append(self.bind(a, acc(value), env))
+        return z3.And(conds)
+
     def unify(self, a: Sym, b: Sym, env: dict[str, Sym]) -> z3.BoolRef:
+        if self.is_term(a) or self.is_term(b):
+            return self.to_term(a) == self.to_term(b)
         if isinstance(a, SList) or isinstance(b, SList):
             if not (isinstance(a, SList) and isinstance(b, SList)):
                 return z3.BoolVal(False)
@@ -406,8 +517,8 @@ class Encoder:
                 raise Unsupported(f"nothing says what `{v.name}` ranges over (no typed argument "
                                   "position or `type(X, T)` test gives it a type)")
             if not dom.finite:
-                # a number: a quantified real (Z3 decides; a time-out is inconclusive)
-                x = z3.Real(f"{v.name}#{next(self._fresh)}")
+                # a number or a term: quantified (Z3 decides; a time-out is inconclusive)
+                x = z3.Const(f"{v.name}#{next(self._fresh)}", self._sort(dom))
                 e2 = dict(env)
                 e2[v.name] = x
                 return z3.Exists([x], self._conj(items, e2, pol, depth, rec))
@@ -465,6 +576,10 @@ class Encoder:
                         isinstance(i, A.Var) and i.name == name for i in a.items) \
                         and isinstance(p.type, A.TypeApp) and p.type.args:
                     return self.dom_of(p.type.args[0])
+                if not isinstance(a, A.Var) and any(v.name == name for v in A.variables(a)):
+                    dm = self.dom_of(p.type)
+                    if dm.term:
+                        return dm         # inside a pattern at a position of terms
         return self._dom_in_terms(name, x.args)
 
     def _dom_in_terms(self, name: str, terms: Any) -> Dom | None:
@@ -503,13 +618,13 @@ class Encoder:
         if isinstance(c, (A.NotExists, A.Forall)) or type(c).__name__ == "Exists":
             # variables local to the condition: a scope of their own
             own = {v.name for v in c.vars}
-            inner = {k: v for k, v in env.items() if k not in own}
+            scope: dict[str, Sym] = {k: v for k, v in env.items() if k not in own}
             if isinstance(c, A.NotExists):
-                return z3.Not(self.cond(c.cond, inner, -1, depth, rec))
+                return z3.Not(self.cond(c.cond, scope, -1, depth, rec))
             if isinstance(c, A.Forall):          # no X with C1 and not C2
                 return z3.Not(self.cond(A.Conj((c.cond, A.Not(c.then, c.span)), c.span),
-                                        inner, -1, depth, rec))
-            return self.cond(c.cond, inner, pol, depth, rec)
+                                        scope, -1, depth, rec))
+            return self.cond(c.cond, scope, pol, depth, rec)
         if isinstance(c, A.Compare) and c.op == "in":
             return self.list_builtin(A.Call("member", (c.left, c.right), c.span), env)
         if isinstance(c, A.Compare):
@@ -568,6 +683,18 @@ class Encoder:
                 if a.name != "_":
                     env[a.name] = v
                 out.append(v)
+            elif not self._bound_term(a, env):
+                # a pattern with unbound parts (`error(A, wait(T, _))`): a value of the
+                # position's type that matches it (quantified where it may be negated)
+                dom = self.arg_dom(key, i)
+                if dom is None or not dom.term:
+                    raise Unsupported(f"its guards match a pattern at an argument of "
+                                      f"{key[0]} that holds no terms")
+                v = z3.Const(f"arg#{next(self._fresh)}", self.tsort())
+                if pol < 0:
+                    self._quantified.append(v)
+                side.append(self.bind(a, v, env))
+                out.append(v)
             else:
                 out.append(self.term(a, env, None))
         return out, side
@@ -599,11 +726,16 @@ class Encoder:
             decl = self.facts[key]
             assert decl.params is not None
             doms = [self.dom_of(p.type) for p in decl.params]
+            if any(isinstance(v, SList) or self.is_term(v)
+                   for v, dm in zip(vals, doms) if not dm.term):
+                return z3.BoolVal(False)  # a list or term where a scalar goes
+            vals = [self.to_term(v) if dm.term else v for v, dm in zip(vals, doms)]
             fin = [(v, dm) for v, dm in zip(vals, doms) if dm.finite]
             inside = self._inside([v for v, _ in fin], [dm for _, dm in fin])
             if z3.is_false(inside):
                 return inside             # a fact outside its declared types never holds
-            return z3.And(*side, inside, f(*vals))
+            out = z3.And(*side, inside, f(*vals))
+            return z3.Exists(self._quantified, out) if self._quantified else out
         if key in self.clauses:
             sdoms = self.scalar_relation(key)
             if sdoms is not None:
@@ -657,11 +789,14 @@ class Encoder:
                      ) -> tuple[list[Sym], list[z3.BoolRef]] | z3.BoolRef:
         """The arguments of a call of a scalar relation, or the call's whole formula when
         a `_` under a negation expands it, or false when a list fills a scalar position."""
+        self._quantified = []
         try:
             vals, side = self._args(c, env, key, pol)
         except _Anon as an:
+            self._quantified = []
             return self._expand_anon(c, env, pol, depth, rec, context, an)
-        if any(isinstance(v, SList) for v in vals):
+        if key not in self.facts and any(isinstance(v, SList) or self.is_term(v)
+                                         for v in vals):
             return z3.BoolVal(False)
         return vals, side
 
@@ -684,7 +819,7 @@ class Encoder:
         if an.dom.values is None:
             # a number: one quantified real stands for the `_`
             name = f"_#{next(self._fresh)}"
-            x = z3.Real(name)
+            x = z3.Const(name, self._sort(an.dom))
             args = list(c.args)
             args[an.index] = A.Var(name)
             e2 = dict(env)
@@ -739,6 +874,11 @@ _TERM_WORDS = {
     "SetExpr": "a set", "SetComprehension": "a set comprehension",
     "UnOp": "`#` or another prefix operator", "Apply": "a call of a variable",
 }
+
+
+_FUNCTIONS = {("abs", 1), ("min", 2), ("max", 2), ("sqrt", 1), ("exp", 1), ("log", 1),
+              ("sin", 1), ("cos", 1), ("tan", 1), ("atan2", 2), ("round", 1), ("floor", 1),
+              ("ceiling", 1), ("truncate", 1), ("float", 1)}
 
 
 class _Anon(Exception):
