@@ -58,8 +58,9 @@ def test_the_examples_check_with_no_errors_and_no_warnings() -> None:
         result = parse_text(path.read_text(), str(path))
         checked = check_program(result.program, str(path))
         assert [x.message for x in checked.diagnostics] == [], path.name
-        assert checked.guards is not None and not checked.guards.skipped or \
-            path.name == "task_wrapper.tr", (path.name, checked.guards)
+        # every procedure of every example is analysed (none skipped)
+        assert checked.guards is not None and not checked.guards.skipped, \
+            (path.name, checked.guards.skipped if checked.guards else None)
 
 
 def test_the_tower_examples_declare_world_constraints_and_need_them() -> None:
