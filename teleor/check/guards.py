@@ -35,6 +35,7 @@ from teleor.lang import ast as A
 
 Key = tuple[str, int]
 MAX_UNFOLD = 12             # structural unfoldings of list relations, per call chain
+MAX_OPEN_LIST = 3           # lengths of a list a relation gives back (an output argument)
 MAX_GROUND = 4000           # tuples of a relation's domain that are defined one by one
 MAX_EXPAND = 3000           # assignments of the locals of a negated condition
 ATOM_BASE = 1_000_000
@@ -507,6 +508,10 @@ class Encoder:
         negated = isinstance(first, (A.Not, A.NotExists, A.Forall)) or (
             isinstance(first, A.Call) and
                                                first.name == "not" and len(first.args) == 1)
+        if not negated and isinstance(first, A.Call):
+            got = self._open_list(first, items, env, pol, depth, rec)
+            if got is not None:
+                return got
         free = [] if negated else [v for v in A.variables(first) if v.name != "_"
                                    and v.name not in env and not self._binds(first, env)]
         if free and pol < 0:
@@ -534,6 +539,44 @@ class Encoder:
         if z3.is_false(f):
             return f          # (a pattern that does not match binds nothing after it)
         return z3.And(f, self._conj(rest, env, pol, depth, rec))
+
+    def _open_list(self, first: A.Call, items: list[Any], env: dict[str, Sym], pol: int,
+                   depth: int, rec: Any) -> z3.BoolRef | None:
+        """A list relation called with a list argument nothing has bound yet (an output,
+        ``tower(L)``): the list at each length up to :data:`MAX_OPEN_LIST`, its elements
+        quantified over the position's element type."""
+        key = key_of(first)
+        if key not in self.clauses or self.scalar_relation(key) is not None:
+            return None
+        decl = self.types.decls.get(key)
+        if decl is None or decl.params is None:
+            return None
+        for i, (a, p) in enumerate(zip(first.args, decl.params)):
+            if not (isinstance(a, A.Var) and (a.name == "_" or a.name not in env)):
+                continue
+            t = p.type
+            if not (isinstance(t, A.TypeApp) and t.name == "list" and len(t.args) == 1):
+                continue
+            elem = self.dom_of(t.args[0])
+            name = a.name if a.name != "_" else f"_list#{next(self._fresh)}"
+            call = first
+            if a.name == "_":
+                args = list(first.args)
+                args[i] = A.Var(name)
+                call = A.Call(first.name, tuple(args), first.span)
+            todo = [call, *items[1:]]
+            out = []
+            for k in range(MAX_OPEN_LIST + 1):
+                xs = [z3.Const(f"{name}[{j}]#{next(self._fresh)}", self._sort(elem))
+                      for j in range(k)]
+                e2 = dict(env)
+                e2[name] = SList(list(xs))
+                inside = [z3.Or([x == v for v in elem.values]) if elem.values else
+                          z3.BoolVal(False) for x in xs] if elem.finite else []
+                body = z3.And(*inside, self._conj(todo, e2, pol, depth, rec))
+                out.append(z3.Exists(xs, body) if xs else body)
+            return z3.Or(out)
+        return None
 
     def _binds(self, c: Any, env: dict[str, Sym]) -> bool:
         """Does condition ``c`` bind its unbound variables functionally (``X = T`` with
@@ -844,12 +887,45 @@ class Encoder:
         key = key_of(c)
         args = c.args if isinstance(c, A.Call) else ()
         vals = []
-        for a in args:
+        decl = self.types.decls.get(key)
+        quantified: list[Any] = []
+        side: list[z3.BoolRef] = []
+        for i, a in enumerate(args):
             if isinstance(a, A.Var) and (a.name == "_" or a.name not in env):
-                raise Unsupported(f"its guards call the list relation {key[0]} with an argument nothing "
-                                  "has given a value yet (list relations are unfolded "
-                                  "on lists of known length)")
+                raise Unsupported(f"its guards call the list relation {key[0]} with an "
+                                  "argument nothing has given a value yet, at a position "
+                                  "that is not a list")
+            if isinstance(a, A.ListExpr) and not self._bound_term(a, env) and decl is not None \
+                    and decl.params is not None and isinstance(decl.params[i].type, A.TypeApp) \
+                    and decl.params[i].type.args:
+                # a list pattern with unbound elements (`tower([_, _, B])`): each one a
+                # value of the element type
+                elem = self.dom_of(decl.params[i].type.args[0])
+                items: list[Sym] = []
+                for x in a.items:
+                    if isinstance(x, A.Var) and (x.name == "_" or x.name not in env):
+                        v, ok = self.fresh(x.name, elem)
+                        side.append(ok)
+                        if x.name == "_":
+                            quantified.append(v)
+                        if x.name != "_":
+                            env[x.name] = v
+                        items.append(v)
+                    else:
+                        items.append(self.term(x, env, None))
+                if a.tail is not None:
+                    raise Unsupported(f"its guards call the list relation {key[0]} with a "
+                                      "list whose length is not known")
+                vals.append(SList(items))
+                continue
             vals.append(self.term(a, env, None))
+        if quantified or side:
+            inner = z3.And(*side, self._unfold_clauses(key, vals, pol, depth))
+            return z3.Exists(quantified, inner) if quantified else inner
+        return self._unfold_clauses(key, vals, pol, depth)
+
+    def _unfold_clauses(self, key: Key, vals: list[Sym], pol: int,
+                        depth: int) -> z3.BoolRef:
         out = []
         for cl in self.clauses[key]:
             local: dict[str, Sym] = {}

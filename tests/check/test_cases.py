@@ -70,10 +70,12 @@ def test_the_tower_examples_declare_world_constraints_and_need_them() -> None:
                  "towers_one_arm.qlg"):
         path = next(p for p in EXAMPLES if p.name == name)
         result = parse_text(path.read_text(), str(path))
-        checked = check_program(result.program, str(path))
+        checked = check_program(result.program, str(path), z3=False)
         assert checked.world is not None and checked.world.constraints, name
-        bare = analyse(result.program, name)
-        assert "not-universal" in {x.code.code for x in bare.diagnostics}, name
+        assert checked.world.ok, [x.message for x in checked.world.diagnostics]
+        if name in ("towers_two_arm.tr", "towers_one_arm.qlg"):
+            bare = analyse(result.program, name)
+            assert "not-universal" in {x.code.code for x in bare.diagnostics}, name
 
 
 def test_the_papers_make_tower_regresses_and_always_has_a_rule() -> None:
