@@ -895,12 +895,13 @@ class Encoder:
                 raise Unsupported(f"its guards call the list relation {key[0]} with an "
                                   "argument nothing has given a value yet, at a position "
                                   "that is not a list")
-            if isinstance(a, A.ListExpr) and not self._bound_term(a, env) and decl is not None \
-                    and decl.params is not None and isinstance(decl.params[i].type, A.TypeApp) \
-                    and decl.params[i].type.args:
+            ptype = decl.params[i].type if decl is not None and decl.params is not None \
+                else None
+            if isinstance(a, A.ListExpr) and not self._bound_term(a, env) and \
+                    isinstance(ptype, A.TypeApp) and ptype.args:
                 # a list pattern with unbound elements (`tower([_, _, B])`): each one a
                 # value of the element type
-                elem = self.dom_of(decl.params[i].type.args[0])
+                elem = self.dom_of(ptype.args[0])
                 items: list[Sym] = []
                 for x in a.items:
                     if isinstance(x, A.Var) and (x.name == "_" or x.name not in env):
