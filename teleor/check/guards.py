@@ -155,6 +155,19 @@ class Encoder:
             return Dom(None)
         return Dom(sorted(vals))
 
+    def member(self, v: Any, dom: Dom) -> z3.BoolRef:
+        """``v`` is one of the domain's values (as ranges of consecutive codes)."""
+        vals = dom.values or []
+        if not vals:
+            return z3.BoolVal(False)
+        runs: list[list[int]] = []
+        for x in vals:
+            if runs and runs[-1][1] == x - 1:
+                runs[-1][1] = x
+            else:
+                runs.append([x, x])
+        return z3.Or([v == a if a == b else z3.And(v >= a, v <= b) for a, b in runs])
+
     def scoped(self, lo: int, hi: int) -> list[int]:
         """The values of range ``lo..hi`` the analysis ranges over: all of them when there
         are at most :attr:`scope`, else the first ones and those the program names."""
@@ -175,7 +188,7 @@ class Encoder:
         if dom.values is None:
             return z3.Real(n), z3.BoolVal(True)
         v = z3.Int(n)
-        return v, z3.Or([v == c for c in dom.values]) if dom.values else z3.BoolVal(False)
+        return v, self.member(v, dom)
 
     # ---- relations as functions
     def _recursive(self) -> set[Key]:
@@ -571,8 +584,7 @@ class Encoder:
                       for j in range(k)]
                 e2 = dict(env)
                 e2[name] = SList(list(xs))
-                inside = [z3.Or([x == v for v in elem.values]) if elem.values else
-                          z3.BoolVal(False) for x in xs] if elem.finite else []
+                inside = [self.member(x, elem) for x in xs] if elem.finite else []
                 body = z3.And(*inside, self._conj(todo, e2, pol, depth, rec))
                 out.append(z3.Exists(xs, body) if xs else body)
             return z3.Or(out)
@@ -757,7 +769,7 @@ class Encoder:
                 return z3.BoolVal(False)
             if dom.values is None:
                 return z3.BoolVal(True)
-            return z3.Or([x == v for v in dom.values]) if dom.values else z3.BoolVal(False)
+            return self.member(x, dom)
         if key in (("member", 2), ("length", 2)):
             return self.list_builtin(c, env)
         if key in self.facts:
@@ -852,7 +864,7 @@ class Encoder:
                 if v.as_long() not in (dm.set or set()):
                     return z3.BoolVal(False)
                 continue
-            parts.append(z3.Or([v == x for x in dm.values or []]))
+            parts.append(self.member(v, dm))
         return z3.And(parts) if parts else z3.BoolVal(True)
 
     def _expand_anon(self, c: Any, env: dict[str, Sym], pol: int, depth: int, rec: Any,
