@@ -109,6 +109,7 @@ class _Proc:
         self.report = report
         self.timeout = timeout_ms
         self.name = key_of(proc.head)[0]
+        self._callers: list[tuple[str, z3.BoolRef]] = []
 
     # ---- solving
     def _sync(self) -> z3.Solver:
@@ -256,7 +257,8 @@ class _Proc:
         return _shapes(self.enc, params)
 
     # ---- the calls a procedure's callers make
-    def context(self, key: tuple[str, int], vals: list[Sym]) -> z3.BoolRef:
+    def context(self, key: tuple[str, int], vals: list[Sym],
+                record: list[tuple[str, z3.BoolRef]] | None = None) -> z3.BoolRef:
         """Where procedure ``key`` runs with arguments ``vals``: some rule that calls it
         is active (its guard holds, or its while condition keeps it firing, and no
         earlier rule of the caller holds) and passes these arguments, in a state where
@@ -271,11 +273,21 @@ class _Proc:
             for q, i, call in ses.callers[key]:
                 try:
                     out.append(self._site(q, i, call, vals))
+                    if record is not None:
+                        record.append((f"rule {i + 1} of `{key_of(q.head)[0]}`", out[-1]))
                 except (Unsupported, _Unbounded):
                     return z3.BoolVal(True)
             return z3.Or(out) if out else z3.BoolVal(False)
         finally:
             ses.computing.discard(key)
+
+    def _called_from(self, model: z3.ModelRef) -> str:
+        """Which calling rule makes the call of a counterexample (for a procedure that
+        only other procedures call)."""
+        for what, f in self._callers:
+            if z3.is_true(model.eval(f, model_completion=True)):
+                return f", as {what} calls it"
+        return ""
 
     def _site(self, q: A.Procedure, i: int, call: A.Call | A.Atom,
               vals: list[Sym]) -> z3.BoolRef:
@@ -330,7 +342,9 @@ class _Proc:
             if z3.is_false(z3.simplify(head_ok)):
                 continue                 # no rule is meant for calls of this shape
             plain = [*doms, head_ok]
-            base = plain + [self.context(key_of(self.proc.head), [v for _, v in vals])]
+            self._callers = []
+            base = plain + [self.context(key_of(self.proc.head), [v for _, v in vals],
+                                         self._callers)]
             neg = [z3.Not(enc.cond(r.guard, dict(env), -1)) for r in rules]
             if not universal_done:
                 res, model = self.solve(base + neg)
@@ -339,7 +353,7 @@ class _Proc:
                     universal_done = True
                     self.warn(d.NOT_UNIVERSAL, self.proc.head.span,
                               f"no rule of `{self.name}` fires for "
-                              f"{self.state_text(model, vals)}")
+                              f"{self.state_text(model, vals)}{self._called_from(model)}")
                 elif res == "unknown":
                     universal_done = True
                     self.inconclusive(self.proc.head.span, "universality")
@@ -366,7 +380,8 @@ class _Proc:
                     regress_done.add(i)
                     self.warn(d.NO_REGRESSION, r.span,
                               f"when `{expr_text(call)}` achieves its goal, no earlier rule "
-                              f"of `{self.name}` holds, e.g. {self.state_text(model, vals)}")
+                              f"of `{self.name}` holds, e.g. {self.state_text(model, vals)}"
+                              f"{self._called_from(model)}")
                 elif res == "unknown":
                     regress_done.add(i)
                     self.inconclusive(r.span, f"regression of rule {i + 1}")
