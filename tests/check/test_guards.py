@@ -20,8 +20,10 @@ def codes_at(text: str, proc: str) -> list[tuple[str, str]]:
     assert result.ok, [d.message for d in result.diagnostics]
     report = analyse(result.program, "seeded.tr")
     lines = text.splitlines()
+    # (a callee's counterexample may name its caller: "..., as rule 2 of `p` calls it")
     return [(x.code.code, x.message) for x in report.diagnostics
-            if f"`{proc}`" in x.message or lines[x.span.line].startswith(proc)]
+            if f"`{proc}`" in x.message.split(", as rule ")[0]
+            or lines[x.span.line].startswith(proc)]
 
 
 def test_the_unseeded_make_tower_has_no_guard_warnings() -> None:
