@@ -187,7 +187,8 @@ def _check_together(prog: A.Program, world: World, off: int) -> list[Diagnostic]
     rules: list[A.Item] = []
     for k, c in enumerate(world.constraints):
         span = Span(c.span.line + off, c.span.column, c.span.end_line + off, c.span.end_column)
-        rules.append(A.RelRule(A.Atom(f"never#{k + 1}", span), None, c.cond, span))
+        rules.append(A.RelRule(head=A.Atom(f"never#{k + 1}", span), commit=None, body=c.cond,
+                               span=span))
     both = A.Program(tuple(prog.items) + tuple(world.helpers) + tuple(rules), (), prog.path)
     file = world.path or "<constraints>"
     out: list[Diagnostic] = []
