@@ -5,8 +5,9 @@ round took (``sequence``: task, action, resource set) and the state after the ro
 :func:`replay_arbiter` re-enacts them from ``Init``: a ``PerceptUpdate`` per event, then
 each action through the transcription in :mod:`teleor.runtime.arbiter`, whose enabling
 conditions are the spec's.  It rejects the trace at the first action the spec does not
-enable, and at any event whose recorded state differs from the state the actions lead
-to.  The result is the sequence of spec states visited and the steps between them.
+enable, at any event whose recorded state differs from the state the actions lead
+to, and at any event whose ``uses`` (the resources each task's running robot actions use)
+are not all held by that task (ResourceSafety).  The result is the sequence of spec states visited and the steps between them.
 
 :func:`tlatools_job` turns that result into a ``tlatools check`` job (crate ``tlatools``):
 the spec's own text, the constants (the tasks, their resources, and as ``Needs`` the
@@ -130,12 +131,29 @@ def replay_arbiter(events: list[dict[str, Any]]) -> Replayed:
         bad = arb.check_invariants()
         if bad:
             raise TraceRejected(upd, "; ".join(bad))
+        unsafe = _unsafe(ev, arb)
+        if unsafe:
+            raise TraceRejected(upd, unsafe)
         if ev.get("tasks") != arb.describe():
             raise TraceRejected(upd, f"the recorded state {json.dumps(ev.get('tasks'))} is not "
                                      f"the state its actions lead to "
                                      f"{json.dumps(arb.describe())}")
         out.updates += 1
     return out
+
+
+def _unsafe(ev: dict[str, Any], arb: Arbiter) -> str | None:
+    """The safety invariant on a recorded event (its ``uses``: the resources each task's
+    running robot actions use): no robot action with a resource argument runs for a task
+    that does not hold that resource.  Events without ``uses`` are not checked."""
+    for t, used in sorted((ev.get("uses") or {}).items()):
+        held = arb.holds.get(t, frozenset())
+        missing = sorted(set(used) - set(held))
+        if missing:
+            acts = ", ".join(ev.get("acting", {}).get(t, []))
+            return (f"ResourceSafety: {t} runs {acts or 'robot actions'} without holding "
+                    f"{', '.join(missing)}")
+    return None
 
 
 # ---- tlatools
