@@ -433,8 +433,8 @@ class Encoder:
             if a.sort() != b.sort():
                 a, b = (z3.ToReal(a) if a.is_int() else a), (z3.ToReal(b) if b.is_int() else b)
             return z3.If(a <= b, a, b) if e.name == "min" else z3.If(a >= b, a, b)
-        raise Unsupported(f"the function {e.name}/{len(e.args)} in a guard (Z3 has no exact "
-                          "form of it here)")
+        raise Unsupported(f"its guards use the function {e.name}/{len(e.args)}, which the "
+                          "analysis does not model")
 
     def bind(self, e: Any, value: Sym, env: dict[str, Sym]) -> z3.BoolRef:
         """Match pattern ``e`` (which may hold unbound variables) against ``value``."""

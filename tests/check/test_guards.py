@@ -125,3 +125,27 @@ def test_counterexamples_are_the_same_on_every_run(tmp_path: pytest.TempPathFact
     assert outs[0] == outs[1] == outs[2]
     assert any("makeTower(arm1, [1, 2], table1) with on(1, table1), on(2, table1)" in line
                for line in outs[0]), outs[0]
+
+
+def test_the_summary_never_contradicts_the_warnings(capsys: pytest.CaptureFixture[str],
+                                                    tmp_path: pytest.TempPathFactory) -> None:
+    """A procedure given up on part-way (here at lists of two, after a state with no rule
+    was found at the empty list) has no warnings: it is counted as not analysed, with
+    the reason in a user's words."""
+    prog = tmp_path / "p.tr"                            # type: ignore[operator]
+    prog.write_text("block ::= 1..3\n"
+                    "durative wait: (), go: ()\n"
+                    "task_start p: ([block])\n"
+                    "p(L) {\n"
+                    "  L = [_] ~> wait()\n"
+                    "  L = [X, Y, .._] & sqrt(X) > Y ~> go()\n"
+                    "}\n")
+    assert main(["check", str(prog)]) == 0
+    out = capsys.readouterr().out
+    assert "warning:" not in out and "0 errors, 0 warnings" in out
+    assert (f"{prog}: guards of 0 of 1 procedure analysed with Z3 (" in out and
+            "1 not analysed: p/1, as its guards use the function sqrt/1" in out), out
+    assert main(["check", str(prog), "--format", "json"]) == 0
+    report = json.loads(capsys.readouterr().out)[0]
+    assert report["warnings"] == 0 and report["guards"]["analysed"] == []
+    assert "sqrt/1" in report["guards"]["skipped"]["p/1"]
