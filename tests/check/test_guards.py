@@ -149,3 +149,11 @@ def test_the_summary_never_contradicts_the_warnings(capsys: pytest.CaptureFixtur
     report = json.loads(capsys.readouterr().out)[0]
     assert report["warnings"] == 0 and report["guards"]["analysed"] == []
     assert "sqrt/1" in report["guards"]["skipped"]["p/1"]
+
+
+def test_the_scope_of_a_range_is_stated_and_can_be_set(
+        capsys: pytest.CaptureFixture[str]) -> None:
+    path = str(ROOT / "examples" / "towers_one_arm.tr")
+    assert main(["check", path, "--z3-scope", "3"]) == 0
+    out = capsys.readouterr().out
+    assert "block over 1..3 of 1..10" in out and "0 errors, 0 warnings" in out
