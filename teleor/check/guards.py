@@ -234,8 +234,9 @@ class Encoder:
         return self._tsort
 
     def is_term(self, v: Any) -> bool:
+        # (the datatype of terms is the only datatype the encoding makes)
         return not isinstance(v, SList) and self._tsort is not None and \
-            v.sort() == self._tsort
+            v.sort_kind() == z3.Z3_DATATYPE_SORT
 
     def to_term(self, v: Any) -> Any:
         """A value of any sort as a term."""
@@ -245,7 +246,7 @@ class Encoder:
             for x in reversed(v.items):
                 out = T.cons(self.to_term(x), out)
             return out
-        if v.sort() == T:
+        if v.sort_kind() == z3.Z3_DATATYPE_SORT:
             return v
         if v.is_int():
             if z3.is_int_value(v):
@@ -413,7 +414,7 @@ class Encoder:
                     val = self.term(fr.result, local, None)
                     if isinstance(val, SList) or isinstance(out, SList):
                         raise Unsupported(f"function {e.name} returns a list")
-                    if val.sort() != out.sort():
+                    if val.sort_kind() != out.sort_kind():
                         val = z3.ToReal(val) if val.is_int() else val
                         out = z3.ToReal(out) if out.is_int() else out
                     out = z3.If(z3.And(*conds), val, out)
@@ -430,7 +431,7 @@ class Encoder:
             return z3.If(xs[0] >= 0, xs[0], -xs[0])
         if key in (("min", 2), ("max", 2)):
             a, b = xs
-            if a.sort() != b.sort():
+            if a.sort_kind() != b.sort_kind():
                 a, b = (z3.ToReal(a) if a.is_int() else a), (z3.ToReal(b) if b.is_int() else b)
             return z3.If(a <= b, a, b) if e.name == "min" else z3.If(a >= b, a, b)
         raise Unsupported(f"its guards use the function {e.name}/{len(e.args)}, which the "
@@ -501,7 +502,7 @@ class Encoder:
                 return z3.BoolVal(False)
             return z3.And([self.unify(x, y, env) for x, y in zip(a.items, b.items)]) \
                 if a.items else z3.BoolVal(True)
-        if a.sort() != b.sort():
+        if a.sort_kind() != b.sort_kind():
             a, b = z3.ToReal(a) if a.is_int() else a, z3.ToReal(b) if b.is_int() else b
         return a == b
 
