@@ -104,8 +104,40 @@ class Comprehension:
     span: Span = _span()
 
 
+@dataclass(frozen=True, slots=True)
+class SetExpr:
+    """``{a, b}``: a set term (``{}`` is the empty set)."""
+    items: tuple["Expr", ...]
+    span: Span = _span()
+
+
+@dataclass(frozen=True, slots=True)
+class SetComprehension:
+    """``{Template :: Cond}``: the set of Template for every answer of Cond."""
+    template: "Expr"
+    cond: "Cond"
+    span: Span = _span()
+
+
+@dataclass(frozen=True, slots=True)
+class UnOp:
+    """``#X`` (the size of a list, set or string) and ``\\X`` (bitwise complement)."""
+    op: str
+    operand: "Expr"
+    span: Span = _span()
+
+
+@dataclass(frozen=True, slots=True)
+class Apply:
+    """A call through a term: ``R(X, Y)`` (``R`` bound to a relation or function name, or
+    a partial call) and the curried ``f(X)(Y)``."""
+    fn: "Expr"
+    args: tuple["Expr", ...]
+    span: Span = _span()
+
+
 Expr = Union[Var, Atom, Num, Str, Call, ListExpr, TupleExpr, BinOp, Neg, GlobalRef, Handle,
-             Comprehension]
+             Comprehension, SetExpr, SetComprehension, UnOp, Apply]
 
 
 # ---------------------------------------------------------------- conditions
@@ -143,7 +175,47 @@ class Forall:
     span: Span = _span()
 
 
-COMPARISON_OPS = ("=", "\\=", "==", "\\==", "<", "=<", ">", ">=", "in")
+COMPARISON_OPS = ("=", "\\=", "==", "\\==", "<", "=<", ">", ">=", "in", "=@", "@<", "@=<",
+                  "@>", "@>=", "=:=", "=\\=")
+
+
+@dataclass(frozen=True, slots=True)
+class Exists:
+    """``exists X, Y Cond``: Cond with X, Y local to it."""
+    vars: tuple[Var, ...]
+    cond: "Cond"
+    span: Span = _span()
+
+
+@dataclass(frozen=True, slots=True)
+class PatSeg:
+    """One segment of a ``=?`` pattern: a list (or string) pattern, for strings an optional
+    regular expression (``W/"[a-z]*"``), and an optional test (``Seg :: Cond``)."""
+    term: "Expr"
+    regex: "Expr | None" = None
+    test: "Cond | None" = None
+    span: Span = _span()
+
+
+@dataclass(frozen=True, slots=True)
+class PatternMatch:
+    """``Term =? P1 <> P2 <> ...`` (lists) or ``Term =? P1 ++ P2 ++ ...`` (strings): every
+    way of splitting the ground value of Term into consecutive segments that match."""
+    subject: "Expr"
+    op: str              # "<>" or "++"
+    segments: tuple[PatSeg, ...]
+    span: Span = _span()
+
+
+@dataclass(frozen=True, slots=True)
+class QueryAt:
+    """``Cond query_at Handle`` / ``(Vars :: Cond) query_at Handle`` /
+    ``(N of Vars :: Cond) query_at Handle``: a query answered by another agent."""
+    cond: "Cond"
+    to: "Expr"
+    vars: tuple[tuple[Var, "TypeExpr"], ...] = ()
+    count: "Expr | None" = None
+    span: Span = _span()
 
 
 @dataclass(frozen=True, slots=True)
@@ -156,25 +228,30 @@ class Compare:
 
 
 # A call, an atom (``true``, ``false``, a 0-ary relation) or a variable bound to a query.
-Cond = Union[Conj, Not, Once, NotExists, Forall, Compare, Call, Atom, Var]
+Cond = Union[Conj, Not, Once, NotExists, Forall, Compare, Call, Atom, Var, Exists,
+             PatternMatch, QueryAt, Apply]
 
 
-def condition_atoms(cond: "Cond") -> "list[Compare | Call | Atom | Var]":
+def condition_atoms(cond: "Cond") -> "list[Compare | Call | Atom | Var | PatternMatch | Apply]":
     """The atomic conditions inside a condition (through ``&``, ``not``, ``once``,
-    ``not exists`` and ``forall``; also inside ``not(C)``/``once(C)`` written as calls)."""
-    out: list[Compare | Call | Atom | Var] = []
+    ``exists``, ``not exists`` and ``forall``; also inside ``not(C)``/``once(C)`` written as
+    calls).  A ``=?`` match is one atomic condition; the tests of its segments follow it."""
+    out: list[Compare | Call | Atom | Var | PatternMatch | Apply] = []
     stack: list[object] = [cond]
     while stack:
         x = stack.pop()
         if isinstance(x, Conj):
             stack.extend(reversed(x.items))
-        elif isinstance(x, (Not, Once, NotExists)):
+        elif isinstance(x, (Not, Once, NotExists, Exists, QueryAt)):
             stack.append(x.cond)
+        elif isinstance(x, PatternMatch):
+            out.append(x)
+            stack.extend(reversed([s.test for s in x.segments if s.test is not None]))
         elif isinstance(x, Forall):
             stack.extend([x.then, x.cond])
         elif isinstance(x, Call) and x.name in ("not", "once") and len(x.args) == 1:
             stack.append(x.args[0])
-        elif isinstance(x, (Compare, Call, Atom, Var)):
+        elif isinstance(x, (Compare, Call, Atom, Var, Apply)):
             out.append(x)
     return out
 
@@ -188,7 +265,7 @@ def variables(node: object, own_scopes: bool = False) -> "Iterator[Var]":
         x = stack.pop()
         if isinstance(x, Var):
             yield x
-        elif own_scopes and isinstance(x, Comprehension):
+        elif own_scopes and isinstance(x, (Comprehension, SetComprehension)):
             continue
         elif isinstance(x, (tuple, list)):
             stack.extend(x)
@@ -205,9 +282,11 @@ class TypeName:
 
 @dataclass(frozen=True, slots=True)
 class TypeApp:
-    """``list(T)`` (also spelt ``[T]``), or a constructor alternative ``newTower(list(block))``."""
+    """``list(T)`` (also spelt ``[T]``), or a constructor alternative ``newTower(list(block))``.
+    ``arg_modes`` keeps nested mode annotations (``!list(?T)``), ``""`` where none was given."""
     name: str
     args: tuple["TypeExpr", ...]
+    arg_modes: tuple[str, ...] = ()
     span: Span = _span()
 
 
@@ -217,7 +296,31 @@ class TupleType:
     span: Span = _span()
 
 
-TypeExpr = Union[TypeName, TypeApp, TupleType]
+@dataclass(frozen=True, slots=True)
+class TypeVar:
+    """A type variable of a polymorphic type: ``list(T)``, ``def tree(T) ::= ...``."""
+    name: str
+    span: Span = _span()
+
+
+@dataclass(frozen=True, slots=True)
+class TypeConst:
+    """A string or number in an enumeration: ``def digit ::= "1" | "2"``, ``0.5 | 1.5``."""
+    value: str | int | float
+    span: Span = _span()
+
+
+@dataclass(frozen=True, slots=True)
+class CodeType:
+    """A higher-order type: ``rel(!T, ?T)``, ``dyn(T)``, ``act(!T)``, ``tel(T)`` and
+    ``fun(T1) -> T2``."""
+    kind: str                      # rel | dyn | act | tel | fun
+    params: tuple["ArgType", ...]
+    result: "TypeExpr | None" = None
+    span: Span = _span()
+
+
+TypeExpr = Union[TypeName, TypeApp, TupleType, TypeVar, TypeConst, CodeType]
 
 MODES = ("!", "?", "??")
 
@@ -228,6 +331,8 @@ class ArgType:
     type: TypeExpr
     mode: str = "!"
     explicit_mode: bool = False
+    name: str | None = None              # ``Name : type`` (a documenting parameter name)
+    default: "Expr | None" = None        # ``type default Term``
     span: Span = _span()
 
 
@@ -251,6 +356,8 @@ class TypeDef:
     """``def name ::= body`` / ``name ::= body``; ``resource a | b`` is ``TypeDef('resource', ...)``."""
     name: str
     body: Range | Alternatives
+    params: tuple[str, ...] = ()         # ``def tree(T) ::= ...``: the type variables
+    doc: str | None = None
     span: Span = _span()
 
 
@@ -266,6 +373,8 @@ class Decl:
     name: str
     params: tuple[ArgType, ...] | None
     result: TypeExpr | None = None
+    memo: bool = False                   # ``mrel`` / ``mfun``: answers are memoised
+    doc: str | None = None               # the documentation string after the declaration
     span: Span = _span()
 
 
@@ -299,9 +408,10 @@ class FunRule:
 # ---------------------------------------------------------------- actions
 @dataclass(frozen=True, slots=True)
 class Send:
-    """``Msg to Handle``."""
+    """``Msg to Handle`` (``thread``: ``Msg to_thread Thread``)."""
     message: Expr
     to: Expr
+    thread: bool = False
     span: Span = _span()
 
 
@@ -318,15 +428,97 @@ class GlobalUpdate:
 
 @dataclass(frozen=True, slots=True)
 class ForallAct:
-    """``forall X {Cond ~> Acts}``: do Acts for every answer of Cond."""
+    """``forall X {Cond ~> Acts}``: do Acts for every answer of Cond (``exists Y C`` in the
+    condition is ``C`` with ``Y`` local)."""
     vars: tuple[Var, ...]
     cond: Cond
     actions: tuple["Action", ...]
     span: Span = _span()
 
 
+@dataclass(frozen=True, slots=True)
+class Block:
+    """``{}`` / ``{A1; A2}``: a sequence of actions as one action."""
+    actions: tuple["Action", ...]
+    span: Span = _span()
+
+
+@dataclass(frozen=True, slots=True)
+class CaseAlt:
+    """``Cond ~> Acts`` in ``case``/``wait_case``; in ``receive``/``except`` ``cond`` is the
+    message (or exception) pattern, ``sender`` its address pattern, ``test`` the ``::``."""
+    cond: "Cond | Expr"
+    actions: tuple["Action", ...]
+    sender: "Expr | None" = None
+    thread: bool = False                 # ``from_thread`` rather than ``from``
+    query: bool = False                  # ``query Q from_thread T``
+    test: "Cond | None" = None
+    span: Span = _span()
+
+
+@dataclass(frozen=True, slots=True)
+class Case:
+    """``case {C1 ~> A1 ...}``: the actions of the first alternative whose condition holds
+    (``wait_case``: wait until one holds, with an optional ``timeout T ~> A``);
+    ``receive {M from H ~> A ...}``: take the first matching message."""
+    kind: str                            # case | wait_case | receive
+    alts: tuple[CaseAlt, ...]
+    timeout: "Expr | None" = None
+    timeout_actions: tuple["Action", ...] = ()
+    span: Span = _span()
+
+
+@dataclass(frozen=True, slots=True)
+class WaitCond:
+    """``wait(Cond)``: continue once Cond holds."""
+    cond: "Cond"
+    span: Span = _span()
+
+
+@dataclass(frozen=True, slots=True)
+class Try:
+    """``try A except {Pattern :: Test ~> Acts ...}``."""
+    action: "Action"
+    handlers: tuple[CaseAlt, ...]
+    span: Span = _span()
+
+
+@dataclass(frozen=True, slots=True)
+class Repeat:
+    """``repeat A until Cond`` (no ``until``: forever -- bounded here)."""
+    action: "Action"
+    until: "Cond | None" = None
+    span: Span = _span()
+
+
+@dataclass(frozen=True, slots=True)
+class AtomicAction:
+    """``atomic_action A``: A runs without other threads' belief updates in between."""
+    action: "Action"
+    span: Span = _span()
+
+
+@dataclass(frozen=True, slots=True)
+class QueryAct:
+    """``?(Cond)``: a test action, binding Cond's variables by its first answer."""
+    cond: "Cond"
+    span: Span = _span()
+
+
+@dataclass(frozen=True, slots=True)
+class ReceiveOne:
+    """``Msg from Addr :: Test`` (or ``from_thread``) as an action: take the next message
+    that matches."""
+    message: Expr
+    sender: Expr
+    thread: bool = False
+    test: "Cond | None" = None
+    span: Span = _span()
+
+
 # A call of an action rule or built-in action, or a robot action / procedure call term.
-Action = Union[Send, GlobalUpdate, ForallAct, Call, Atom, Var]
+Action = Union[Send, GlobalUpdate, ForallAct, Call, Atom, Var, Block, Case, WaitCond, Try,
+               Repeat, AtomicAction, QueryAct, ReceiveOne, Apply]
 
 
 @dataclass(frozen=True, slots=True)
@@ -410,7 +602,15 @@ class Directive:
     span: Span = _span()
 
 
-Item = Union[TypeDef, Decl, GlobalDecl, RelRule, FunRule, ActRule, Procedure, Directive]
+@dataclass(frozen=True, slots=True)
+class Consult:
+    """``?- [file]``, ``?- consult file`` / ``pconsult file``: load another program file."""
+    path: str
+    kind: str = "consult"                # consult | pconsult
+    span: Span = _span()
+
+
+Item = Union[TypeDef, Decl, GlobalDecl, RelRule, FunRule, ActRule, Procedure, Directive, Consult]
 
 
 @dataclass(frozen=True, slots=True)

@@ -13,7 +13,6 @@ the repeat count).  ``tests/lang/test_grammar.py`` pins that list.
 
 from __future__ import annotations
 
-import ast as pyast
 import threading
 from pathlib import Path
 from typing import Any, Callable, Sequence
@@ -26,6 +25,10 @@ from teleor import diagnostics as d
 from teleor.diagnostics import Diagnostic, DiagnosticError, Span
 from teleor.lang import ast as A
 from teleor.lang import layout
+from teleor.lang.build_actions import ActionBuilders
+from teleor.lang.build_base import describe, unquote
+from teleor.lang.build_decls import DeclBuilders
+from teleor.lang.build_terms import TermBuilders
 
 GRAMMAR_PATH = Path(__file__).with_name("grammar.lark")
 MAX_TREE_DEPTH = 400
@@ -66,85 +69,23 @@ TERMINAL_TEXT: dict[str, str] = {
     "TEL_PERCEPT": "tel_percept", "TEL_ACTION": "tel_action", "TEL": "tel",
     "TEL_START": "tel_start", "TEL_ATOMIC": "tel_atomic", "TASK_START": "task_start",
     "TASK_ATOMIC": "task_atomic", "REL": "rel", "FUN": "fun", "ACT": "act", "DYN": "dyn",
+    "MREL": "mrel", "MFUN": "mfun", "DEFAULT": "default", "OF": "of", "QUERY_AT": "query_at",
+    "TO_THREAD": "to_thread", "FROM": "from", "FROM_THREAD": "from_thread", "CASE": "case",
+    "WAIT_CASE": "wait_case", "RECEIVE": "receive", "TIMEOUT": "timeout", "TRY": "try",
+    "EXCEPT": "except", "ATOMIC_ACTION": "atomic_action", "UNION": "union", "DIFF": "diff",
+    "INTER": "inter", "REM": "rem", "LISTOF": "listof", "QEQ": "=?", "PATAPP": "<>?",
+    "PATCAT": "++?", "ONEEQ": "=@", "SLT": "@<", "SLE": "@=<", "SGT": "@>", "SGE": "@>=",
+    "NUMEQ": "=:=", "NUMNE": "=\\=", "POW": "**", "IDIV": "//", "SHL": "<<", "SHR": ">>",
+    "BAND": "/\\", "BOR": "\\/", "BACKSLASH": "\\", "HASH": "#", "CURRY": ")(",
+    "VFUNCTOR": "a call through a variable",
     "$END": "the end of the item",
 }
 
-DECL_KIND = {
-    "percept": "percept", "tel_percept": "percept", "durative": "durative",
-    "tel_action": "durative", "discrete": "discrete", "tel": "tel", "tel_start": "tel_start",
-    "task_start": "tel_start", "tel_atomic": "tel_atomic", "task_atomic": "tel_atomic",
-    "rel": "rel", "fun": "fun", "act": "act", "dyn": "dyn",
-}
 
-_CONDS = (A.Conj, A.Not, A.Once, A.NotExists, A.Forall, A.Compare)
-_NOT_CONDS = (A.Num, A.Str, A.BinOp, A.Neg, A.ListExpr, A.TupleExpr, A.GlobalRef, A.Handle,
-              A.Comprehension)
-
-
-def describe(node: object) -> str:
-    """A short name for a node, for messages."""
-    names = {
-        A.Num: "a number", A.Str: "a string", A.BinOp: "an arithmetic expression",
-        A.Neg: "a negated number", A.ListExpr: "a list", A.TupleExpr: "a tuple",
-        A.GlobalRef: "a $global", A.Handle: "an agent address", A.Comprehension: "a list comprehension",
-        A.Conj: "a conjunction (`&`)", A.Not: "a `not` condition", A.Once: "a `once` condition",
-        A.NotExists: "a `not exists` condition", A.Forall: "a `forall` condition",
-        A.Compare: "a comparison",
-    }
-    return names.get(type(node), "this")
-
-
-class _Build:
-    """Tree-to-AST callbacks.  ``line0``/``col0`` place the item in the file."""
-
-    def __init__(self, file: str, line0: int, col0: int) -> None:
-        self.file = file
-        self.line0 = line0
-        self.col0 = col0
-        self.last_span = Span(line0, col0, line0, col0 + 1)
-        self.chunk = ""
-
-    # ---- positions
-    def tspan(self, tok: Token) -> Span:
-        line = (tok.line or 1) - 1
-        end_line = (tok.end_line or tok.line or 1) - 1
-        col = (tok.column or 1) - 1 + (self.col0 if line == 0 else 0)
-        end_col = (tok.end_column or tok.column or 1) - 1 + (self.col0 if end_line == 0 else 0)
-        return Span(line + self.line0, col, end_line + self.line0, end_col)
-
-    def mspan(self, meta: Any) -> Span:
-        if getattr(meta, "empty", True):
-            return Span(self.line0, self.col0, self.line0, self.col0)
-        line = meta.line - 1
-        end_line = meta.end_line - 1
-        col = meta.column - 1 + (self.col0 if line == 0 else 0)
-        end_col = meta.end_column - 1 + (self.col0 if end_line == 0 else 0)
-        return Span(line + self.line0, col, end_line + self.line0, end_col)
-
-    def fail(self, code: d.ErrorCode, span: Span, message: str) -> DiagnosticError:
-        return DiagnosticError([Diagnostic.error(code, span, message, self.file)])
-
-    # ---- checks between conditions and terms
-    def term(self, x: Any) -> A.Expr:
-        if isinstance(x, _CONDS):
-            raise self.fail(d.BAD_TERM, x.span,
-                            f"{describe(x)} cannot be used as a term here; "
-                            "conditions belong in guards and rule bodies")
-        return x  # type: ignore[no-any-return]
-
-    def cond(self, x: Any) -> A.Cond:
-        if isinstance(x, A.Call) and x.name in ("not", "once") and len(x.args) == 1:
-            inner = self.cond(x.args[0])
-            return A.Not(inner, x.span) if x.name == "not" else A.Once(inner, x.span)
-        if isinstance(x, _NOT_CONDS):
-            raise self.fail(d.BAD_CONDITION, x.span,
-                            f"{describe(x)} is not a condition; a guard or body needs a "
-                            "call, a comparison or `true`")
-        return x  # type: ignore[no-any-return]
-
-    @staticmethod
-    def toks(kids: Sequence[Any]) -> list[Any]:
-        return [k for k in kids if not isinstance(k, Token)]
+class _Build(TermBuilders, DeclBuilders, ActionBuilders):
+    """Tree-to-AST callbacks.  ``line0``/``col0`` place the item in the file.  The
+    builders of the later constructs live in ``build_terms``, ``build_decls`` and
+    ``build_actions``."""
 
     # ---- top level
     def start(self, meta: Any, kids: list[Any]) -> Any:
@@ -176,37 +117,24 @@ class _Build:
     def type_alts(self, meta: Any, kids: list[Any]) -> A.Alternatives:
         return A.Alternatives(tuple(self.toks(kids)), self.mspan(meta))
 
-    def typedef_kw(self, meta: Any, kids: list[Any]) -> A.TypeDef:
-        name = kids[1]
-        body = kids[3]
-        return A.TypeDef(name, body, self.mspan(meta))
-
     def typedef_paper(self, meta: Any, kids: list[Any]) -> A.TypeDef:
-        return A.TypeDef(str(kids[0]), kids[2], self.mspan(meta))
+        return A.TypeDef(str(kids[0]), kids[2], span=self.mspan(meta))
 
     def resource_paper(self, meta: Any, kids: list[Any]) -> A.TypeDef:
-        return A.TypeDef("resource", kids[1], self.mspan(meta))
+        return A.TypeDef("resource", kids[1], span=self.mspan(meta))
 
     # ---- types
     def type_name(self, meta: Any, kids: list[Any]) -> A.TypeName:
         return A.TypeName(str(kids[0]), self.mspan(meta))
 
-    def type_app(self, meta: Any, kids: list[Any]) -> A.TypeApp:
-        return A.TypeApp(str(kids[0]), tuple(kids[2]), self.mspan(meta))
-
     def type_list_paper(self, meta: Any, kids: list[Any]) -> A.TypeApp:
-        return A.TypeApp("list", (kids[1],), self.mspan(meta))
+        return A.TypeApp("list", (kids[1],), (), self.mspan(meta))
 
     def type_tuple(self, meta: Any, kids: list[Any]) -> A.TupleType:
         return A.TupleType((kids[1], *kids[3]), self.mspan(meta))
 
     def type_list(self, meta: Any, kids: list[Any]) -> list[Any]:
         return self.toks(kids)
-
-    def arg_type(self, meta: Any, kids: list[Any]) -> A.ArgType:
-        if len(kids) == 2:
-            return A.ArgType(kids[1], str(kids[0]), True, self.mspan(meta))
-        return A.ArgType(kids[0], "!", False, self.mspan(meta))
 
     def mode(self, meta: Any, kids: list[Any]) -> Token:
         return kids[0]  # type: ignore[no-any-return]
@@ -216,9 +144,6 @@ class _Build:
 
     def arg_types(self, meta: Any, kids: list[Any]) -> list[Any]:
         return self.toks(kids)
-
-    def declkw(self, meta: Any, kids: list[Any]) -> str:
-        return DECL_KIND[str(kids[0])]
 
     def _sig(self, meta: Any, name: Token, params: list[Any] | None, rest: list[Any]) -> Any:
         result = None
@@ -243,35 +168,15 @@ class _Build:
     def sig_bare(self, meta: Any, kids: list[Any]) -> Any:
         return (str(kids[0]), None, None, self.mspan(meta))
 
-    def decl(self, meta: Any, kids: list[Any]) -> list[A.Decl]:
-        kind = kids[0]
-        out = []
-        sigs = self.toks(kids[1:])
-        for i, (name, params, result, span) in enumerate(sigs):
-            if result is not None and kind != "fun":
-                raise self.fail(d.BAD_TYPE, span, "only a `fun` declaration has a result type (`-> T`)")
-            if params is None and i > 0 and sigs[i - 1][1] is not None:
-                prev = sigs[i - 1][0]
-                raise self.fail(d.BAD_TYPE, span,
-                                f"`{name}` has no argument types; if it is a second argument "
-                                f"type of `{prev}`, put them all in brackets: `{prev}: (..., {name})`")
-            if params is None and kind not in ("tel_atomic", "tel_start"):
-                raise self.fail(d.BAD_TYPE, span,
-                                f"`{name}` needs its argument types, e.g. `{name}(t1, t2)`")
-            if kind == "fun" and result is None:
-                raise self.fail(d.BAD_TYPE, span, f"function `{name}` needs a result type: `-> T`")
-            out.append(A.Decl(kind, name, params, result, span))
-        return out
-
     def type_line_paren(self, meta: Any, kids: list[Any]) -> A.Decl:
         name, params, result, span = self.sig_paper(meta, kids)
         if result is not None:
             raise self.fail(d.BAD_TYPE, span, "a procedure type line has no result type; "
                             "declare a function with `fun`")
-        return A.Decl("tel", name, params, None, span)
+        return A.Decl("tel", name, params, None, span=span)
 
     def type_line_bare(self, meta: Any, kids: list[Any]) -> A.Decl:
-        return A.Decl("tel", str(kids[0]), tuple(self.toks(kids[2:])), None, self.mspan(meta))
+        return A.Decl("tel", str(kids[0]), tuple(self.toks(kids[2:])), None, span=self.mspan(meta))
 
     def global_decl(self, meta: Any, kids: list[Any]) -> A.GlobalDecl:
         if str(kids[2]) != ":=":
@@ -289,7 +194,7 @@ class _Build:
         tok = kids[0]
         if tok.type == "FUNCTOR":
             args = kids[2] if len(kids) == 4 else []
-            return A.Call(str(tok), tuple(args), span)
+            return A.Call(str(tok), tuple(self.term(a) for a in args), span)
         if tok.type == "QATOM":
             return A.Atom(_unquote(str(tok)), span)
         return A.Atom(str(tok), span)
@@ -323,8 +228,15 @@ class _Build:
             return A.FunRule(head, commit, value, span)
         return A.ActRule(head, commit, tuple(value), span)
 
-    def directive(self, meta: Any, kids: list[Any]) -> A.Directive:
-        return A.Directive(tuple(kids[1]), self.mspan(meta))
+    def directive(self, meta: Any, kids: list[Any]) -> A.Directive | A.Consult:
+        acts = kids[1]
+        if len(acts) == 1 and isinstance(acts[0], A.Call) and acts[0].name in (
+                "consult", "pconsult") and len(acts[0].args) == 1 and isinstance(
+                    acts[0].args[0], (A.Atom, A.Str)):
+            arg = acts[0].args[0]
+            path = arg.name if isinstance(arg, A.Atom) else arg.value
+            return A.Consult(path, acts[0].name, self.mspan(meta))
+        return A.Directive(tuple(acts), self.mspan(meta))
 
     # ---- procedures
     def procedure(self, meta: Any, kids: list[Any]) -> A.Procedure:
@@ -453,9 +365,12 @@ class _Build:
         return self.toks(kids)
 
     def send(self, meta: Any, kids: list[Any]) -> A.Send:
-        return A.Send(kids[0], kids[2], self.mspan(meta))
+        return A.Send(kids[0], kids[2], False, self.mspan(meta))
 
-    def a_call(self, meta: Any, kids: list[Any]) -> A.Call:
+    def a_call(self, meta: Any, kids: list[Any]) -> A.Call | A.WaitCond:
+        args = kids[2] if len(kids) == 4 else []
+        if str(kids[0]) == "wait" and len(args) == 1 and not isinstance(args[0], A.Num):
+            return A.WaitCond(self.cond(args[0]), self.mspan(meta))
         return self.call(meta, kids)
 
     def a_atom(self, meta: Any, kids: list[Any]) -> A.Atom:
@@ -492,14 +407,8 @@ class _Build:
                 items.append(c)
         return A.Conj(tuple(items), self.mspan(meta))
 
-    def not_(self, meta: Any, kids: list[Any]) -> A.Not:
-        return A.Not(self.cond(kids[1]), self.mspan(meta))
-
     def once(self, meta: Any, kids: list[Any]) -> A.Once:
         return A.Once(self.cond(kids[1]), self.mspan(meta))
-
-    def not_exists(self, meta: Any, kids: list[Any]) -> A.NotExists:
-        return A.NotExists(tuple(kids[2]), self.cond(kids[4]), self.mspan(meta))
 
     def forall(self, meta: Any, kids: list[Any]) -> A.Forall:
         return A.Forall(tuple(kids[1]), self.cond(kids[3]), self.cond(kids[5]), self.mspan(meta))
@@ -551,13 +460,14 @@ class _Build:
 
     def call(self, meta: Any, kids: list[Any]) -> A.Call:
         args = kids[2] if len(kids) == 4 else []
-        return A.Call(str(kids[0]), tuple(args), self.mspan(meta))
+        return A.Call(str(kids[0]), tuple(self.term(a) for a in args), self.mspan(meta))
 
     def paren(self, meta: Any, kids: list[Any]) -> Any:
         return kids[1]
 
     def tuple(self, meta: Any, kids: list[Any]) -> A.TupleExpr:
-        return A.TupleExpr((self.term(kids[1]), *kids[3]), self.mspan(meta))
+        return A.TupleExpr((self.term(kids[1]), *(self.term(a) for a in kids[3])),
+                           self.mspan(meta))
 
     def list_empty(self, meta: Any, kids: list[Any]) -> A.ListExpr:
         return A.ListExpr((), None, self.mspan(meta))
@@ -598,7 +508,8 @@ class _Build:
         return A.Call("wait", (self.term(kids[1]), A.Call("repeat", (n,), n.span)), span)
 
     def args(self, meta: Any, kids: list[Any]) -> list[Any]:
-        return [self.term(k) for k in self.toks(kids)]
+        # raw: each user checks its arguments are terms (``wait(Cond)`` takes a condition)
+        return self.toks(kids)
 
     def var_list(self, meta: Any, kids: list[Any]) -> list[A.Var]:
         return [A.Var(str(t), self.tspan(t)) for t in kids if t.type == "VAR"]
@@ -609,17 +520,7 @@ def _acts_span(acts: Sequence[Any]) -> Span | None:
     return spans[0].to(spans[-1]) if spans else None
 
 
-def _unquote(text: str) -> str:
-    """The value of a quoted atom or string, with backslash escapes decoded."""
-    quote = text[0]
-    body = text[1:-1]
-    if "\\" not in body:
-        return body
-    try:
-        value = pyast.literal_eval(quote + body + quote)
-    except (ValueError, SyntaxError):
-        return body
-    return str(value)
+_unquote = unquote
 
 
 class _Meta:
@@ -889,7 +790,7 @@ def _merge_atomic_markers(items: list[A.Item], file: str) -> tuple[list[A.Item],
             if k < len(tlines):
                 tl = items[tlines[k]]
                 assert isinstance(tl, A.Decl)
-                out[j] = A.Decl(marker.kind, name, tl.params, None, tl.span)
+                out[j] = A.Decl(marker.kind, name, tl.params, None, span=tl.span)
                 out[tlines[k]] = None
                 continue
             word = "task_atomic" if marker.kind == "tel_atomic" else "task_start"

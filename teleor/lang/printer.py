@@ -19,7 +19,8 @@ DIALECTS = ("paper", "teleor1")
 KEYWORDS = frozenset("""
 def resource percept durative discrete tel_percept tel_action tel tel_start tel_atomic
 task_start task_atomic rel fun act dyn while or_while until commit_while min min_time wait
-repeat for to not once exists forall in mod
+repeat for to not once exists forall in mod mrel mfun default of query_at to_thread from
+from_thread case wait_case receive timeout try except atomic_action union diff inter rem
 """.split())
 
 BUILTIN_TYPES = frozenset(
@@ -28,9 +29,11 @@ BUILTIN_TYPES = frozenset(
 _PLAIN_ATOM = re.compile(r"[a-z][A-Za-z0-9_]*\Z")
 
 # precedence levels (higher binds tighter)
-P_CONJ, P_NOT, P_CMP, P_SUM, P_PROD, P_UNARY, P_PRIMARY = 1, 2, 3, 4, 5, 6, 7
-_OP_PREC = {"+": P_SUM, "-": P_SUM, "<>": P_SUM, "++": P_SUM, "*": P_PROD, "/": P_PROD,
-            "mod": P_PROD}
+P_CONJ, P_NOT, P_CMP, P_SUM, P_PROD, P_POW, P_UNARY, P_PRIMARY = 1, 2, 3, 4, 5, 6, 7, 8
+_OP_PREC = {"+": P_SUM, "-": P_SUM, "<>": P_SUM, "++": P_SUM, "/\\": P_SUM, "\\/": P_SUM,
+            "union": P_SUM, "diff": P_SUM, "*": P_PROD, "/": P_PROD, "mod": P_PROD,
+            "//": P_PROD, "rem": P_PROD, "inter": P_PROD, "<<": P_PROD, ">>": P_PROD,
+            "**": P_POW}
 
 
 def _escape(text: str, quote: str) -> str:
@@ -82,13 +85,13 @@ class Printer:
     def prec(self, e: object) -> int:
         if isinstance(e, A.Conj):
             return P_CONJ
-        if isinstance(e, (A.Not, A.Once, A.NotExists, A.Forall)):
+        if isinstance(e, (A.Not, A.Once, A.NotExists, A.Forall, A.Exists, A.QueryAt)):
             return P_NOT
-        if isinstance(e, A.Compare):
+        if isinstance(e, (A.Compare, A.PatternMatch)):
             return P_CMP
         if isinstance(e, A.BinOp):
             return _OP_PREC[e.op]
-        if isinstance(e, A.Neg) or (isinstance(e, A.Num) and e.value < 0):
+        if isinstance(e, (A.Neg, A.UnOp)) or (isinstance(e, A.Num) and e.value < 0):
             return P_UNARY
         return P_PRIMARY
 
@@ -118,7 +121,29 @@ class Printer:
             return f"({self.args(e.items)})"
         if isinstance(e, A.BinOp):
             p = _OP_PREC[e.op]
+            if e.op == "**":   # non-associative; `-X ** 2` reads as `-(X ** 2)`
+                left = self.sub(e.left, P_PRIMARY if self.prec(e.left) == P_UNARY else p + 1)
+                return f"{left} ** {self.sub(e.right, p + 1)}"
             return f"{self.sub(e.left, p)} {e.op} {self.sub(e.right, p + 1)}"
+        if isinstance(e, A.UnOp):
+            return f"{e.op}{self.sub(e.operand, P_PRIMARY if e.op == '#' else P_UNARY)}"
+        if isinstance(e, A.SetExpr):
+            return f"{{{self.args(e.items)}}}"
+        if isinstance(e, A.SetComprehension):
+            return f"{{{self.expr(e.template)} :: {self.expr(e.cond)}}}"
+        if isinstance(e, A.Apply):
+            return f"{self.expr(e.fn)}({self.args(e.args)})"
+        if isinstance(e, A.Exists):
+            return f"exists {self.vars(e.vars)} {self.sub(e.cond, P_NOT)}"
+        if isinstance(e, A.PatternMatch):
+            segs = f" {e.op} ".join(self.pat_seg(s) for s in e.segments)
+            return f"{self.sub(e.subject, P_SUM)} =? {segs}"
+        if isinstance(e, A.QueryAt):
+            if not e.vars:
+                return f"{self.sub(e.cond, P_CMP)} query_at {self.sub(e.to, P_PRIMARY)}"
+            vs = ", ".join(f"{v.name}: {self.type(t)}" for v, t in e.vars)
+            count = "" if e.count is None else f"{self.expr(e.count)} of "
+            return f"({count}{vs} :: {self.expr(e.cond)}) query_at {self.sub(e.to, P_PRIMARY)}"
         if isinstance(e, A.Neg):
             inner = self.expr(e.operand)
             if self.prec(e.operand) < P_PRIMARY:
@@ -145,6 +170,15 @@ class Printer:
             return f"{self.sub(e.left, P_SUM)} {e.op} {self.sub(e.right, P_SUM)}"
         raise TypeError(f"not an expression: {e!r}")
 
+    def pat_seg(self, s: A.PatSeg) -> str:
+        text = self.sub(s.term, P_POW)
+        if s.regex is not None:
+            text += "/" + self.sub(s.regex, P_POW)
+        if s.test is not None:
+            test = self.expr(s.test)
+            text += " :: " + (test if isinstance(s.test, (A.Call, A.Atom)) else f"({test})")
+        return text
+
     def args(self, items: Sequence[object]) -> str:
         return ", ".join(self.expr(a) for a in items)
 
@@ -161,15 +195,29 @@ class Printer:
         if isinstance(t, A.TypeName):
             return t.name
         if isinstance(t, A.TypeApp):
-            if t.name == "list" and len(t.args) == 1 and self.paper:
+            if t.name == "list" and len(t.args) == 1 and self.paper and not t.arg_modes:
                 return f"[{self.type(t.args[0])}]"
-            return f"{t.name}({', '.join(self.type(a) for a in t.args)})"
+            modes = t.arg_modes or ("",) * len(t.args)
+            return f"{t.name}({', '.join(m + self.type(a) for m, a in zip(modes, t.args))})"
         if isinstance(t, A.TupleType):
             return f"({', '.join(self.type(a) for a in t.items)})"
+        if isinstance(t, A.TypeVar):
+            return t.name
+        if isinstance(t, A.TypeConst):
+            return (_escape(t.value, '"') if isinstance(t.value, str)
+                    else number_text(t.value))
+        if isinstance(t, A.CodeType):
+            text = f"{t.kind}({self.params(t.params)})"
+            return text + (f" -> {self.type(t.result)}" if t.result is not None else "")
         raise TypeError(f"not a type: {t!r}")
 
     def arg_type(self, t: A.ArgType) -> str:
-        return (t.mode if t.explicit_mode else "") + self.type(t.type)
+        text = (t.mode if t.explicit_mode else "") + self.type(t.type)
+        if t.name is not None:
+            text = f"{t.name}: {text}"
+        if t.default is not None:
+            text += f" default {self.sub(t.default, P_UNARY)}"
+        return text
 
     def params(self, ps: Sequence[A.ArgType]) -> str:
         return ", ".join(self.arg_type(p) for p in ps)
@@ -177,13 +225,63 @@ class Printer:
     # ---------------------------------------------------------------- actions
     def action(self, a: object) -> str:
         if isinstance(a, A.Send):
-            return f"{self.expr(a.message)} to {self.expr(a.to)}"
+            word = "to_thread" if a.thread else "to"
+            return f"{self.expr(a.message)} {word} {self.expr(a.to)}"
+        if isinstance(a, (A.Block, A.Case, A.WaitCond, A.Try, A.Repeat, A.AtomicAction,
+                          A.QueryAct, A.ReceiveOne)):
+            return self.qulog_action(a)
         if isinstance(a, A.GlobalUpdate):
             return f"{a.name} {a.op} {self.expr(a.value)}"
         if isinstance(a, A.ForallAct):
             return (f"forall {self.vars(a.vars)} {{{self.expr(a.cond)} ~> "
                     f"{self.act_seq(a.actions)}}}")
         return self.expr(a)
+
+    def qulog_action(self, a: object) -> str:
+        if isinstance(a, A.Block):
+            return "{" + self.act_seq(a.actions) + "}"
+        if isinstance(a, A.WaitCond):
+            return f"wait({self.expr(a.cond)})"
+        if isinstance(a, A.AtomicAction):
+            return f"atomic_action {self.action(a.action)}"
+        if isinstance(a, A.QueryAct):
+            return f"?({self.expr(a.cond)})"
+        if isinstance(a, A.Repeat):
+            text = f"repeat {self.action(a.action)}"
+            return text + (f" until {self.sub(a.until, P_NOT)}" if a.until is not None else "")
+        if isinstance(a, A.Try):
+            return (f"try {self.action(a.action)} except {{"
+                    + " ".join(self.alt(h, "except") for h in a.handlers) + "}")
+        if isinstance(a, A.ReceiveOne):
+            word = "from_thread" if a.thread else "from"
+            text = f"{self.expr(a.message)} {word} {self.expr(a.sender)}"
+            return text + (f" :: {self.test(a.test)}" if a.test is not None else "")
+        if isinstance(a, A.Case):
+            alts = [self.alt(x, a.kind) for x in a.alts]
+            if a.timeout is not None:
+                alts.append(f"timeout {self.time(a.timeout)} ~> {self.act_seq(a.timeout_actions)}")
+            return f"{a.kind} {{" + " ".join(alts) + "}"
+        raise TypeError(f"not an action: {a!r}")
+
+    def test(self, c: object) -> str:
+        """A ``::`` test after a message or exception pattern: one call or a bracketed
+        condition."""
+        text = self.expr(c)
+        return text if isinstance(c, (A.Call, A.Atom)) else f"({text})"
+
+    def alt(self, x: A.CaseAlt, kind: str) -> str:
+        if kind in ("case", "wait_case"):
+            guard = self.expr(x.cond)
+            if guard.startswith(("-", "(")):
+                guard = f"({guard})"
+            return f"{guard} ~> {self.act_seq(x.actions)}"
+        text = self.expr(x.cond)
+        if x.sender is not None:
+            text = ("query " if x.query else "") + text + (
+                " from_thread " if x.thread else " from ") + self.expr(x.sender)
+        if x.test is not None:
+            text += f" :: {self.test(x.test)}"
+        return f"{text} ~> {self.act_seq(x.actions)}"
 
     def act_seq(self, acts: Sequence[object]) -> str:
         return " ; ".join(self.action(a) for a in acts)
@@ -250,30 +348,43 @@ class Printer:
             text += f" -> {self.type(d.result)}"
         return text
 
+    def doc(self, doc: str | None) -> str:
+        return "" if doc is None else " " + _escape(doc, '"')
+
     def decl(self, d: A.Decl) -> str:
         if self.paper:
             word = {"percept": "percept", "durative": "durative", "discrete": "discrete",
                     "tel": "", "tel_start": "task_start", "tel_atomic": "task_atomic"}.get(d.kind, d.kind)
         else:
             word = {"percept": "tel_percept", "durative": "tel_action"}.get(d.kind, d.kind)
-        return f"{word} {self.sig(d)}" if word else self.sig(d)
+        if d.memo:
+            word = "m" + d.kind
+        if d.doc is not None and not word:
+            word = "tel"
+        text = f"{word} {self.sig(d)}" if word else self.sig(d)
+        return text + self.doc(d.doc)
 
     def typedef(self, t: A.TypeDef) -> str:
+        return self._typedef(t) + self.doc(t.doc)
+
+    def _typedef(self, t: A.TypeDef) -> str:
+        plain = not t.params and t.doc is None
+        name = f"{t.name}({', '.join(t.params)})" if t.params else t.name
         if isinstance(t.body, A.Range):
             body = f"{t.body.lo}..{t.body.hi}"
-            if self.paper and t.name != "resource":
+            if self.paper and t.name != "resource" and plain:
                 return f"{t.name} ::= {body}"
-            return f"def {t.name} ::= {body}"
+            return f"def {name} ::= {body}"
         alts = t.body.items
-        if self.paper:
+        if self.paper and (plain or t.name == "resource"):
             body = " | ".join(self.type(a) for a in alts)
             return f"resource {body}" if t.name == "resource" else f"{t.name} ::= {body}"
         union = t.name == "resource" or any(
             isinstance(a, A.TypeName) and a.name in self.type_names for a in alts) or any(
             isinstance(a, A.TypeApp) and a.name == "list" for a in alts)
         if union:
-            return f"def {t.name} == " + " || ".join(self.type(a) for a in alts)
-        return f"def {t.name} ::= " + " | ".join(self.type(a) for a in alts)
+            return f"def {name} == " + " || ".join(self.type(a) for a in alts)
+        return f"def {name} ::= " + " | ".join(self.type(a) for a in alts)
 
     def item_lines(self, it: A.Item) -> list[str]:
         if isinstance(it, A.TypeDef):
@@ -301,6 +412,10 @@ class Printer:
             return [text + f" ~> {self.act_seq(it.actions)}"]
         if isinstance(it, A.Directive):
             return [f"?- {self.act_seq(it.actions)}"]
+        if isinstance(it, A.Consult):
+            if it.kind == "consult":
+                return [f"?- [{atom_text(it.path)}]"]
+            return [f"?- {it.kind} {atom_text(it.path)}"]
         if isinstance(it, A.Procedure):
             return ([f"{self.expr(it.head)} {{"] + ["  " + self.tr_rule(r) for r in it.rules]
                     + ["}"])

@@ -12,7 +12,21 @@ EXPECTED = {  # rule that would reduce -> how many terminals it conflicts on
     "<cmp : sum>": 1, "<cmp : sum EQ sum>": 1, "<cmp : sum EQEQ sum>": 1,
     "<cmp : sum GE sum>": 1, "<cmp : sum GT sum>": 1, "<cmp : sum IN sum>": 1,
     "<cmp : sum LE sum>": 1, "<cmp : sum LT sum>": 1, "<cmp : sum NEQ sum>": 1,
-    "<cmp : sum NEQ2 sum>": 1, "<primary : WAIT prod REPEAT prod>": 3, "<rhs_body : acts>": 1,
+    "<cmp : sum NEQ2 sum>": 1, "<rhs_body : acts>": 1,
+    # the TeleoR 1.0 comparisons: the same `x = 1 - 2` reading as the others
+    "<cmp : sum ONEEQ sum>": 1, "<cmp : sum SLT sum>": 1, "<cmp : sum SLE sum>": 1,
+    "<cmp : sum SGT sum>": 1, "<cmp : sum SGE sum>": 1, "<cmp : sum NUMEQ sum>": 1,
+    "<cmp : sum NUMNE sum>": 1,
+    # `wait T repeat N op M`: the whole product is the repeat count
+    "<primary : WAIT prod REPEAT prod>": 8,
+    # `[L =? A <> B :: C]`: a `::` after a pattern segment is the segment's test
+    "<pat_seg : prod>": 1,
+    # `-X ** 2` is `-(X ** 2)`
+    "<power : unary>": 1,
+    # `f: g(int) -> int`: `g(int) -> int` is read as a function type
+    "<simple_type : FUNCTOR LPAR arg_types RPAR>": 1,
+    # `repeat repeat A until C`: the `until` belongs to the inner repeat
+    "<qact : REPEAT qact>": 1,
 }
 
 
