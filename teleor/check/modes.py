@@ -16,6 +16,7 @@ from __future__ import annotations
 from typing import Any, Iterable
 
 from teleor import diagnostics as d
+from teleor.check.builtin_sigs import builtin_decls
 from teleor.check.symbols import BUILTIN_FUNCTIONS, key_of
 from teleor.check.types import expr_text
 from teleor.diagnostics import Diagnostic, Span
@@ -85,8 +86,20 @@ class _Flow:
         elif isinstance(c, (A.Not, A.NotExists)):
             inner = _Flow(self.c, self.bound, self.where)
             inner.cond(c.cond)
-        elif isinstance(c, A.Once):
+        elif isinstance(c, (A.Once, A.Exists, A.QueryAt)):
             self.cond(c.cond)
+        elif isinstance(c, A.PatternMatch):
+            self.evaluated(c.subject)
+            self.need(c.subject, "`=?` splits a ground list or string")
+            for seg in c.segments:
+                if seg.regex is not None:
+                    self.need(seg.regex, "a pattern's regular expression must be ground")
+                self.bind(seg.term)
+                if seg.test is not None:
+                    self.cond(seg.test)
+        elif isinstance(c, A.Apply):
+            self.need(c.fn, "a call through a variable needs it bound to a relation")
+            self.bind(c.args)
         elif isinstance(c, A.Forall):
             inner = _Flow(self.c, self.bound, self.where)
             inner.cond(c.cond)
@@ -113,6 +126,13 @@ class _Flow:
                 self.bind(c.left)
             # two unbound sides: they are made equal, and neither is ground yet
             return
+        if c.op in ("in", "=@"):
+            # `X in L` generates the members of a ground L; `X =@ T` matches X to ground T
+            self.need(c.right, f"`{c.op}` needs its right side ground")
+            self.bind(c.left)
+            return
+        if c.op in ("@<", "@=<", "@>", "@>="):
+            return                       # the standard order compares any terms
         self.need(c.left, f"`{c.op}` compares ground values")
         self.need(c.right, f"`{c.op}` compares ground values")
 
@@ -122,6 +142,12 @@ class _Flow:
             self.evaluated(a)
         key = key_of(c)
         decl = self.c.decls.get(key)
+        if key[0] == "call" and decl is None:
+            self.need(args[0] if args else c, "`call` needs the relation to call")
+            self.bind(args)
+            return
+        if decl is None and key not in BUILTIN_MODES:
+            decl = builtin_decls().get(key)
         if key in BUILTIN_MODES and decl is None:
             ins, outs = BUILTIN_MODES[key]
             if key == ("append", 3):
@@ -165,10 +191,60 @@ class _Flow:
                 self.actions([a.message, a.to], rule)
             elif isinstance(a, A.GlobalUpdate):
                 self.actions([a.value], rule)
-            elif isinstance(a, A.Call) and a.name == "start_task" and len(a.args) == 3:
-                self.actions([a.args[0], a.args[2]], rule)   # the name may be an output
+            elif isinstance(a, (A.Block, A.AtomicAction)):
+                self.qulog(a.actions if isinstance(a, A.Block) else [a.action], rule)
+            elif isinstance(a, (A.WaitCond, A.QueryAct)):
+                self.cond(a.cond)                   # binds by the condition's answer
+            elif isinstance(a, A.ReceiveOne):
+                self.bind([a.message, a.sender])
+                if a.test is not None:
+                    self.cond(a.test)
+            elif isinstance(a, A.Repeat):
+                inner = _Flow(self.c, self.bound, self.where)
+                inner.qulog([a.action], rule)
+                if a.until is not None:
+                    inner.cond(a.until)
+            elif isinstance(a, A.Try):
+                _Flow(self.c, self.bound, self.where).qulog([a.action], rule)
+                for h in a.handlers:
+                    inner = _Flow(self.c, self.bound, self.where)
+                    inner.bind(h.cond)
+                    if h.test is not None:
+                        inner.cond(h.test)
+                    inner.qulog(h.actions, rule)
+            elif isinstance(a, A.Case):
+                for alt in a.alts:
+                    inner = _Flow(self.c, self.bound, self.where)
+                    if a.kind == "receive":
+                        inner.bind([alt.cond, alt.sender])
+                    else:
+                        inner.cond(alt.cond)
+                    if alt.test is not None:
+                        inner.cond(alt.test)
+                    inner.qulog(alt.actions, rule)
+                if a.timeout is not None:
+                    self.actions([a.timeout], rule)
+                self.qulog(a.timeout_actions, rule)
+            elif isinstance(a, (A.Call, A.Atom)) and self._moded_action(a, rule):
+                continue
             else:
                 self.actions([a], rule)
+
+    def _moded_action(self, a: A.Call | A.Atom, rule: str) -> bool:
+        """An action with declared modes: its `!` arguments ground, its `?` arguments
+        bound afterwards (``start_task(Call, T, Root)`` binds the task name T)."""
+        key = key_of(a)
+        decl = self.c.decls.get(key) or builtin_decls().get(key)
+        if decl is None or decl.kind != "act" or decl.params is None:
+            return False
+        args = a.args if isinstance(a, A.Call) else ()
+        for x, p in zip(args, decl.params):
+            if p.mode == "!":
+                self.actions([x], rule)
+        for x, p in zip(args, decl.params):
+            if p.mode != "!":
+                self.bind(x)
+        return True
 
 
 class _Modes:
@@ -184,6 +260,9 @@ class _Modes:
                     self.functions.add((it.name, len(it.params)))
             elif isinstance(it, A.FunRule):
                 self.functions.add(key_of(it.head))
+            elif isinstance(it, A.GlobalDecl):
+                self.decls.setdefault((it.name, 1), A.Decl(
+                    "dyn", it.name, (A.ArgType(A.TypeName(it.type), "?", True),), span=it.span))
         self._seen: set[tuple[int, int, str]] = set()
 
     def report(self, code: d.ErrorCode, span: Span, msg: str) -> None:

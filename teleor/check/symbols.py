@@ -16,6 +16,7 @@ from typing import Any, Iterable
 
 from teleor import diagnostics as d
 from teleor.diagnostics import Diagnostic, Span
+from teleor.check import builtin_sigs
 from teleor.lang import ast as A
 
 Key = tuple[str, int]
@@ -29,17 +30,22 @@ BUILTIN_RELATIONS: frozenset[Key] = frozenset({
     ("get_waiting_resources", 1), ("time_", 1), ("seen_", 2), ("resources_", 3),
     ("running_", 1),
 })
-BUILTIN_FUNCTIONS: frozenset[Key] = frozenset({
+BUILTIN_RELATIONS |= builtin_sigs.keys_of("rel") | {("call", n) for n in range(1, 8)}
+NUMERIC_FUNCTIONS: frozenset[Key] = frozenset({
     ("abs", 1), ("min", 2), ("max", 2), ("sqrt", 1), ("exp", 1), ("log", 1), ("sin", 1),
     ("cos", 1), ("tan", 1), ("atan2", 2), ("round", 1), ("floor", 1), ("ceiling", 1),
     ("truncate", 1), ("float", 1),
 })
+"""Built-in functions from numbers to numbers (the others have declared signatures)."""
+BUILTIN_FUNCTIONS: frozenset[Key] = NUMERIC_FUNCTIONS | builtin_sigs.keys_of("fun")
 BUILTIN_ACTIONS: frozenset[Key] = frozenset({
     ("remember", 1), ("forget", 1), ("start_task", 3), ("start_task", 2),
     ("start_named_task", 2), ("kill_task", 1), ("start_agent", 2),
-})
+}) | builtin_sigs.keys_of("act")
 BUILTIN_TYPES = frozenset("nat int num atom string term bool list trcall tel_term "
-                          "pedro_handle agent_handle resource".split())
+                          "pedro_handle agent_handle resource set atomic exception message "
+                          "handle thread_handle stream_type tel_action_term tel_percept_term "
+                          "dyn_term rel_term act_term".split())
 
 
 @dataclass
@@ -67,6 +73,9 @@ def collect(prog: A.Program, file: str) -> tuple[Symbols, list[Diagnostic]]:
     for it in prog.items:
         if isinstance(it, A.TypeDef):
             sym.types.add(it.name)
+        elif isinstance(it, A.GlobalDecl):
+            # a global reads as a dynamic relation with one fact: `count(C)`
+            sym.relations.setdefault((it.name, 1), it.span)
     for it in prog.items:
         if isinstance(it, A.Decl) and it.params is not None:
             key = (it.name, len(it.params))
@@ -120,8 +129,12 @@ def _check_type(t: A.TypeExpr, sym: Symbols, file: str) -> list[Diagnostic]:
                                             f"type `{x.name}` is not defined", file))
         elif isinstance(x, A.TypeApp):
             stack.extend(x.args)
-        else:
+        elif isinstance(x, A.TupleType):
             stack.extend(x.items)
+        elif isinstance(x, A.CodeType):
+            stack.extend(p.type for p in x.params)
+            if x.result is not None:
+                stack.append(x.result)
     return out
 
 
@@ -158,6 +171,14 @@ class _Uses:
                 if isinstance(x, A.Call):
                     for a in x.args:
                         self.term(a)
+            elif isinstance(x, A.PatternMatch):
+                self.term(x.subject)
+                for s in x.segments:
+                    self.term(s.term)
+                    if s.regex is not None:
+                        self.term(s.regex)
+            elif isinstance(x, A.Apply):
+                self.term(x)
 
     def term(self, e: Any) -> None:
         stack = [e]
@@ -176,8 +197,16 @@ class _Uses:
                 stack.extend(x.items)
             elif isinstance(x, A.BinOp):
                 stack.extend([x.left, x.right])
-            elif isinstance(x, A.Neg):
+            elif isinstance(x, (A.Neg, A.UnOp)):
                 stack.append(x.operand)
+            elif isinstance(x, A.SetExpr):
+                stack.extend(x.items)
+            elif isinstance(x, A.SetComprehension):
+                self.cond(x.cond)
+                stack.append(x.template)
+            elif isinstance(x, A.Apply):
+                stack.append(x.fn)
+                stack.extend(x.args)
 
     # -- actions
     def robot_or_call(self, items: tuple[A.Expr, ...]) -> None:
@@ -205,6 +234,42 @@ class _Uses:
             elif isinstance(a, A.ForallAct):
                 self.cond(a.cond)
                 self.qulog_actions(a.actions)
+            elif isinstance(a, A.Block):
+                self.qulog_actions(a.actions)
+            elif isinstance(a, (A.AtomicAction, A.Repeat, A.Try)):
+                self.qulog_actions([a.action])
+                if isinstance(a, A.Repeat) and a.until is not None:
+                    self.cond(a.until)
+                if isinstance(a, A.Try):
+                    for h in a.handlers:
+                        self.term(h.cond)
+                        if h.test is not None:
+                            self.cond(h.test)
+                        self.qulog_actions(h.actions)
+            elif isinstance(a, (A.WaitCond, A.QueryAct)):
+                self.cond(a.cond)
+            elif isinstance(a, A.ReceiveOne):
+                self.term(a.message)
+                if a.test is not None:
+                    self.cond(a.test)
+            elif isinstance(a, A.Case):
+                for alt in a.alts:
+                    if a.kind == "receive":
+                        self.term(alt.cond)
+                    else:
+                        self.cond(alt.cond)
+                    if alt.test is not None:
+                        self.cond(alt.test)
+                    self.qulog_actions(alt.actions)
+                if a.timeout is not None:
+                    self.term(a.timeout)
+                self.qulog_actions(a.timeout_actions)
+            elif isinstance(a, A.Apply):
+                self.term(a)
+            elif isinstance(a, A.Str):
+                self.diags.append(Diagnostic.error(
+                    d.BAD_ACTION, a.span, "a string is not an action; send it with "
+                    "`\"...\" to Agent`", self.file))
             elif isinstance(a, (A.Call, A.Atom)):
                 key = key_of(a)
                 if key not in self.sym.actions and key not in BUILTIN_ACTIONS:
@@ -296,7 +361,11 @@ def check_names(prog: A.Program, file: str) -> list[Diagnostic]:
 
 HOOKS: frozenset[Key] = frozenset({
     ("handle_message", 2), ("handle_invalid_message", 2), ("resources_hook", 0),
-    ("post_process_percepts", 2), ("overlapping_resources", 2)})
+    ("post_process_percepts", 2), ("overlapping_resources", 2),
+    # entry points and the other system hooks of TeleoR 1.0
+    ("go", 0), ("main", 0), ("qmain", 1), ("handle_template_message", 2),
+    ("init_message_handler", 0), ("init_percept_handler", 0), ("handle_robotic_actions", 0),
+    ("control_device", 2), ("poll_sensors", 1)})
 
 
 def _calls(node: Any, out: set[Key]) -> None:
@@ -346,9 +415,13 @@ def check_unused(prog: A.Program, file: str) -> list[Diagnostic]:
             _calls(it.actions, used)
     words = {"rel": "relation", "fun": "function", "act": "action", "tel": "procedure",
              "tel_atomic": "procedure"}
+    # a name passed as a value (`filter(even, L)`, `R = q & R(X)`) may be called through it
+    named = {k[0] for k in used if k[1] == 0}
     out = []
     for key, (kind, span) in sorted(defined.items(), key=lambda kv: (kv[1][1].line, kv[0])):
         if key in used or key in HOOKS or (meta_start and kind in ("tel", "tel_atomic")):
+            continue
+        if key[1] > 0 and key[0] in named:
             continue
         out.append(Diagnostic.warning(
             d.UNUSED_DEFINITION, span,

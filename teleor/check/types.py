@@ -21,7 +21,9 @@ from typing import Any, Iterable
 
 from teleor import diagnostics as d
 from teleor.diagnostics import Diagnostic, Span
-from teleor.check.symbols import BUILTIN_FUNCTIONS, key_of
+from teleor.check.builtin_sigs import builtin_decls
+from teleor.check.symbols import NUMERIC_FUNCTIONS as BUILTIN_FUNCTIONS
+from teleor.check.symbols import key_of
 from teleor.lang import ast as A
 from teleor.lang.printer import print_expr
 
@@ -39,6 +41,11 @@ TOP: Shapes = frozenset({ANY})
 EMPTY: Shapes = frozenset()
 
 Key = tuple[str, int]
+
+OPEN_TYPES = frozenset("term trcall tel_term pedro_handle agent_handle set atomic exception "
+                       "message handle thread_handle stream_type tel_action_term "
+                       "tel_percept_term dyn_term rel_term act_term".split())
+"""Built-in types checked as "anything" (their values are not enumerated here)."""
 
 
 def _int_in(n: int, s: Shape) -> bool:
@@ -121,16 +128,35 @@ class Types:
                     t.defs[it.name] = it
             elif isinstance(it, A.Decl) and it.params is not None:
                 t.decls.setdefault((it.name, len(it.params)), it)
+            elif isinstance(it, A.GlobalDecl):
+                t.decls.setdefault((it.name, 1), A.Decl(
+                    "dyn", it.name, (A.ArgType(A.TypeName(it.type), "?", True),), span=it.span))
         return t
+
+    def lookup(self, key: Key) -> A.Decl | None:
+        """The program's declaration of ``key``, else the built-in one."""
+        decl = self.decls.get(key)
+        if decl is None and key not in BUILTIN_FUNCTIONS:
+            decl = builtin_decls().get(key)
+        return decl
 
     def expand(self, t: A.TypeExpr, depth: int = 0) -> Shapes:
         if depth > 40:
             return TOP
         if isinstance(t, A.TypeName):
             return self.named(t.name, depth)
+        if isinstance(t, (A.TypeVar, A.CodeType)):
+            return TOP
+        if isinstance(t, A.TypeConst):
+            v = t.value
+            return frozenset({("s", v) if isinstance(v, str) else ("i", v)
+                              if isinstance(v, int) else FLOAT})
         if isinstance(t, A.TypeApp):
             if t.name == "list" and len(t.args) == 1:
                 return frozenset({("list", self.expand(t.args[0], depth + 1))})
+            if t.name == "set" or (t.name in self.defs and self.defs[t.name].params):
+                # sets, and instances of polymorphic types (their parameters: anything)
+                return TOP if t.name == "set" else self.named(t.name, depth)
             return frozenset({("struct", t.name, tuple(self.expand(a, depth + 1)
                                                        for a in t.args))})
         if isinstance(t, A.TupleType):
@@ -151,8 +177,7 @@ class Types:
         td = self.defs.get(name)
         if td is None:
             # term, trcall, handles, ...: anything; in an enumeration, an atom constant
-            return TOP if name in ("term", "trcall", "tel_term", "pedro_handle",
-                                   "agent_handle") else frozenset({("a", name)})
+            return TOP if name in OPEN_TYPES else frozenset({("a", name)})
         self._cache[name] = TOP          # a cycle reads as anything
         if isinstance(td.body, A.Range):
             out: Shapes = frozenset({("range", td.body.lo, td.body.hi)})
@@ -252,6 +277,30 @@ class _Rule:
             if e.tail is not None:
                 self.arg(e.tail, frozenset({("list", elem)}), what, span)
             return
+        if isinstance(e, A.BinOp) and e.op in ("<>", "++", "union", "diff", "inter"):
+            kind = {"<>": "list", "++": "string"}.get(e.op, "set")
+            shapes: Shapes = (frozenset({("list", TOP)}) if kind == "list" else
+                              frozenset({STRING}) if kind == "string" else TOP)
+            lists = [x for x in t if x[0] == "list"]
+            if kind == "list" and lists:
+                shapes = frozenset(lists)
+            if kind == "string" and ANY not in t:
+                shapes = meet(t, shapes) or shapes
+            if ANY not in t and not meet(shapes, t) and kind != "set":
+                self.c.error(e.span, f"`{expr_text(e)}` is a {kind}, not {what}")
+                return
+            for x in (e.left, e.right):
+                self.arg(x, shapes, f"a {kind} (an operand of `{e.op}`)", span)
+            return
+        if isinstance(e, A.UnOp):
+            if not meet(NUM, t):
+                self.c.error(e.span, f"`{expr_text(e)}` is a number, not {what}")
+            self.walk(e.operand) if e.op == "#" else self.arg(
+                e.operand, frozenset({INT}), "an integer (the operand of `\\`)", span)
+            return
+        if isinstance(e, (A.SetExpr, A.SetComprehension, A.Apply)):
+            self.walk(e)
+            return
         if isinstance(e, (A.BinOp, A.Neg)):
             if not meet(NUM, t):
                 self.c.error(e.span, f"`{expr_text(e)}` is a number, not {what}")
@@ -266,7 +315,7 @@ class _Rule:
                 self.arg(a, NUM, f"a number (an argument of {e.name})", span)
             return
         if isinstance(e, A.Call):
-            fdecl = self.c.types.decls.get(key_of(e))
+            fdecl = self.c.types.lookup(key_of(e))
             if fdecl is not None and fdecl.kind == "fun" and fdecl.result is not None:
                 res = self.c.types.expand(fdecl.result)
                 if not meet(res, t):
@@ -299,7 +348,7 @@ class _Rule:
     def walk(self, e: Any) -> None:
         """Check the typed calls inside an untyped position."""
         if isinstance(e, A.Call):
-            decl = self.c.types.decls.get(key_of(e))
+            decl = self.c.types.lookup(key_of(e))
             if decl is not None and decl.kind == "fun":
                 self.call_args(e, decl)
             else:
@@ -310,8 +359,17 @@ class _Rule:
                 self.walk(a)
             if e.tail is not None:
                 self.walk(e.tail)
-        elif isinstance(e, (A.BinOp, A.Neg)):
+        elif isinstance(e, A.BinOp) and e.op in ("<>", "++", "union", "diff", "inter"):
+            self.arg(e, TOP if e.op not in ("<>", "++") else frozenset(
+                {("list", TOP)} if e.op == "<>" else {STRING}), "a value", e.span)
+        elif isinstance(e, (A.BinOp, A.Neg, A.UnOp)):
             self.arg(e, NUM, "a number", e.span)
+        elif isinstance(e, (A.SetExpr, A.TupleExpr)):
+            for a in e.items:
+                self.walk(a)
+        elif isinstance(e, A.Apply):
+            for a in e.args:
+                self.walk(a)
 
     def call_args(self, node: A.Call | A.Atom, decl: A.Decl | None) -> None:
         args = args_of(node)
@@ -339,6 +397,13 @@ class _Rule:
                 elif x.op in ("<", ">", "=<", ">=", "<=", "=:=", "=\\="):
                     for side in (x.left, x.right):
                         self.arg(side, NUM, f"a number (compared with {x.op})", x.span)
+                elif x.op == "in":
+                    self.walk(x.right)
+                    elem = self.element_type(x.right)
+                    if elem is not None:
+                        self.arg(x.left, elem, f"an element of `{expr_text(x.right)}`", x.span)
+                    else:
+                        self.walk(x.left)
                 else:
                     self.walk(x.left)
                     self.walk(x.right)
@@ -348,8 +413,34 @@ class _Rule:
                             "nat", "int", "num", "atom", "string")):
                 self.arg(x.args[0], self.c.types.named(x.args[1].name),
                          f"{art(x.args[1].name)} (type/2)", x.span)
+            elif isinstance(x, A.PatternMatch):
+                self.walk(x.subject)
+                whole = (self.element_type(x.subject, lists=True) if x.op == "<>"
+                         else frozenset({STRING}))
+                for seg in x.segments:
+                    if whole is not None:
+                        self.arg(seg.term, whole, "a part of the value split by `=?`", x.span)
+                    if seg.regex is not None:
+                        self.arg(seg.regex, frozenset({STRING}), "a regular expression "
+                                 "(a string)", x.span)
             elif isinstance(x, (A.Call, A.Atom)):
-                self.call_args(x, self.c.types.decls.get(key_of(x)))
+                self.call_args(x, self.c.types.lookup(key_of(x)))
+
+    def element_type(self, e: Any, lists: bool = False) -> Shapes | None:
+        """What the elements of list ``e`` are (``lists``: the type of its sublists)."""
+        known: Shapes | None = None
+        if isinstance(e, A.Var):
+            known = self.env.get(e.name)
+        elif isinstance(e, A.ListExpr) and not lists:
+            return None
+        if not known or known == TOP:
+            return None
+        elems = [x[1] for x in known if x[0] == "list"]
+        if not elems:
+            return None
+        if lists:
+            return frozenset({("list", frozenset().union(*elems))})
+        return frozenset().union(*elems)
 
     def head(self, head: A.Call | A.Atom, decl: A.Decl | None) -> None:
         self.call_args(head, decl)
@@ -367,7 +458,7 @@ class _Checker:
     def actions(self, r: _Rule, items: Iterable[Any]) -> None:
         for x in items:
             if isinstance(x, (A.Call, A.Atom)):
-                r.call_args(x, self.types.decls.get(key_of(x)))
+                r.call_args(x, self.types.lookup(key_of(x)))
 
     def qulog(self, r: _Rule, acts: Iterable[Any]) -> None:
         for a in acts:
@@ -375,16 +466,42 @@ class _Checker:
                     and isinstance(a.args[0], A.ListExpr):
                 for fact in a.args[0].items:
                     if isinstance(fact, (A.Call, A.Atom)):
-                        r.call_args(fact, self.types.decls.get(key_of(fact)))
+                        r.call_args(fact, self.types.lookup(key_of(fact)))
             elif isinstance(a, A.GlobalUpdate):
                 r.arg(a.value, NUM, f"a number (the new value of ${a.name})", a.span)
             elif isinstance(a, A.ForallAct):
                 r.cond(a.cond)
                 self.qulog(r, a.actions)
+            elif isinstance(a, A.Block):
+                self.qulog(r, a.actions)
+            elif isinstance(a, (A.AtomicAction, A.Repeat, A.Try)):
+                self.qulog(r, [a.action])
+                if isinstance(a, A.Repeat) and a.until is not None:
+                    r.cond(a.until)
+                if isinstance(a, A.Try):
+                    for h in a.handlers:
+                        if h.test is not None:
+                            r.cond(h.test)
+                        self.qulog(r, h.actions)
+            elif isinstance(a, (A.WaitCond, A.QueryAct)):
+                r.cond(a.cond)
+            elif isinstance(a, A.Case):
+                for alt in a.alts:
+                    if a.kind != "receive":
+                        r.cond(alt.cond)
+                    if alt.test is not None:
+                        r.cond(alt.test)
+                    self.qulog(r, alt.actions)
+                self.qulog(r, a.timeout_actions)
+            elif isinstance(a, A.ReceiveOne):
+                if a.test is not None:
+                    r.cond(a.test)
+            elif isinstance(a, A.Call) and a.name == "forget_remember" and len(a.args) == 2:
+                self.qulog(r, [A.Call("forget", (a.args[0],)), A.Call("remember", (a.args[1],))])
             elif isinstance(a, A.Send):
                 r.walk(a.message)
             elif isinstance(a, (A.Call, A.Atom)):
-                r.call_args(a, self.types.decls.get(key_of(a)))
+                r.call_args(a, self.types.lookup(key_of(a)))
 
 
 def check_types(prog: A.Program, file: str) -> list[Diagnostic]:

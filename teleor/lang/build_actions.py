@@ -19,7 +19,7 @@ class ActionBuilders(BuildBase):
         return A.Block(tuple(acts), self.mspan(meta))
 
     def atomic_action(self, meta: Any, kids: list[Any]) -> A.AtomicAction:
-        return A.AtomicAction(kids[1], self.mspan(meta))
+        return A.AtomicAction(self.qact(kids[1]), self.mspan(meta))
 
     def case_alt(self, meta: Any, kids: list[Any]) -> A.CaseAlt:
         return A.CaseAlt(self.cond(kids[0]), tuple(kids[2]), span=self.mspan(meta))
@@ -65,12 +65,12 @@ class ActionBuilders(BuildBase):
         return A.CaseAlt(kids[0], tuple(kids[-1]), test=test, span=self.mspan(meta))
 
     def try_(self, meta: Any, kids: list[Any]) -> A.Try:
-        return A.Try(kids[1], tuple(k for k in kids if isinstance(k, A.CaseAlt)),
+        return A.Try(self.qact(kids[1]), tuple(k for k in kids if isinstance(k, A.CaseAlt)),
                      self.mspan(meta))
 
     def repeat_(self, meta: Any, kids: list[Any]) -> A.Repeat:
         until = self.cond(kids[3]) if len(kids) == 4 else None
-        return A.Repeat(kids[1], until, self.mspan(meta))
+        return A.Repeat(self.qact(kids[1]), until, self.mspan(meta))
 
     def query_act(self, meta: Any, kids: list[Any]) -> A.QueryAct:
         return A.QueryAct(self.cond(kids[2]), self.mspan(meta))

@@ -83,6 +83,13 @@ class BuildBase:
                             "call, a comparison or `true`")
         return x  # type: ignore[no-any-return]
 
+    def qact(self, a: Any) -> Any:
+        """A QuLog action: there, ``wait(C)`` waits for condition C."""
+        if isinstance(a, A.Call) and a.name == "wait" and len(a.args) == 1 \
+                and isinstance(a.args[0], (A.Call, A.Atom, A.Var)):
+            return A.WaitCond(self.cond(a.args[0]), a.span)
+        return a
+
     @staticmethod
     def toks(kids: Sequence[Any]) -> list[Any]:
         return [k for k in kids if not isinstance(k, Token)]

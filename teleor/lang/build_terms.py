@@ -28,11 +28,16 @@ class TermBuilders(BuildBase):
         return kids[0]  # type: ignore[no-any-return]
 
     def pat_seg(self, meta: Any, kids: list[Any]) -> A.PatSeg:
+        # power (SLASH power)? (COMMIT unary)?
         term = self.term(kids[0])
-        test = self.cond(kids[2]) if len(kids) == 3 else None
         regex = None
-        if isinstance(term, A.BinOp) and term.op == "/":
-            term, regex = term.left, term.right
+        test = None
+        rest = kids[1:]
+        if rest and isinstance(rest[0], Token) and rest[0].type == "SLASH":
+            regex = self.term(rest[1])
+            rest = rest[2:]
+        if rest:
+            test = self.cond(rest[1])
         return A.PatSeg(term, regex, test, self.mspan(meta))
 
     def pattern_match(self, meta: Any, kids: list[Any]) -> A.PatternMatch:

@@ -26,7 +26,7 @@ from teleor.diagnostics import Diagnostic, DiagnosticError, Span
 from teleor.lang import ast as A
 from teleor.lang import layout
 from teleor.lang.build_actions import ActionBuilders
-from teleor.lang.build_base import describe, unquote
+from teleor.lang.build_base import _CONDS, describe, unquote
 from teleor.lang.build_decls import DeclBuilders
 from teleor.lang.build_terms import TermBuilders
 
@@ -300,6 +300,10 @@ class _Build(TermBuilders, DeclBuilders, ActionBuilders):
         return body, aux
 
     def _split_sends(self, acts: list[Any]) -> tuple[tuple[A.Expr, ...], list[A.Send]]:
+        for a in acts:
+            if isinstance(a, A.WaitCond):
+                raise self.fail(d.BAD_ACTION, a.span, "`wait(Cond)` is a QuLog action, not a "
+                                "robot action; put it after `++`")
         robot = tuple(a for a in acts if not isinstance(a, A.Send))
         sends = [a for a in acts if isinstance(a, A.Send)]
         return robot, sends
@@ -369,7 +373,7 @@ class _Build(TermBuilders, DeclBuilders, ActionBuilders):
 
     def a_call(self, meta: Any, kids: list[Any]) -> A.Call | A.WaitCond:
         args = kids[2] if len(kids) == 4 else []
-        if str(kids[0]) == "wait" and len(args) == 1 and not isinstance(args[0], A.Num):
+        if str(kids[0]) == "wait" and len(args) == 1 and isinstance(args[0], _CONDS):
             return A.WaitCond(self.cond(args[0]), self.mspan(meta))
         return self.call(meta, kids)
 
@@ -386,7 +390,8 @@ class _Build(TermBuilders, DeclBuilders, ActionBuilders):
         return self.handle(meta, kids)
 
     def act_seq(self, meta: Any, kids: list[Any]) -> list[Any]:
-        return self.toks(kids)
+        # in a QuLog action sequence `wait(C)` waits for condition C
+        return [self.qact(a) for a in self.toks(kids)]
 
     def global_update(self, meta: Any, kids: list[Any]) -> A.GlobalUpdate:
         name = str(kids[0]).lstrip("$")

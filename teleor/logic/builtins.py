@@ -48,8 +48,27 @@ def arith(op: str, a: Term, b: Term, span: Span | None) -> Term:
             raise EvalError(f"`<>` appends two lists, not `{term_text(a)}` and `{term_text(b)}`",
                             span)
         return make_list(la + lb)
+    if op in ("union", "diff", "inter"):
+        from teleor.logic.qulog import set_op
+        return set_op(op, a, b, span)
     x = num(a, "the left operand of `" + op + "`", span)
     y = num(b, "the right operand of `" + op + "`", span)
+    if op in _INT_OPS:
+        if type(x) is not int or type(y) is not int:
+            raise EvalError(f"`{op}` needs two integers, not `{term_text(a)} {op} "
+                            f"{term_text(b)}`", span)
+        if op in ("//", "rem") and y == 0:
+            raise EvalError(f"division by zero: `{term_text(a)} {op} 0`", span)
+        return _INT_OPS[op](x, y)
+    if op == "**":
+        try:
+            out = x ** y
+        except (OverflowError, ZeroDivisionError) as err:
+            raise EvalError(f"`{term_text(a)} ** {term_text(b)}` cannot be evaluated: {err}",
+                            span) from None
+        if type(out) is complex:
+            raise EvalError(f"`{term_text(a)} ** {term_text(b)}` is not a real number", span)
+        return out  # type: ignore[no-any-return]
     if op == "+":
         return x + y
     if op == "-":
@@ -71,6 +90,27 @@ def arith(op: str, a: Term, b: Term, span: Span | None) -> Term:
             raise EvalError(f"division by zero: `{term_text(a)} mod 0`", span)
         return x % y
     raise EvalError(f"unknown operator `{op}`", span)
+
+
+def _int_div(x: int, y: int) -> int:
+    q = abs(x) // abs(y)          # towards zero, as QuLog's `//`
+    return q if (x >= 0) == (y >= 0) else -q
+
+
+def _shift(x: int, y: int, left: bool) -> int:
+    if y < 0 or y > 4096:
+        raise EvalError(f"a shift by {y} bits is out of range")
+    return x << y if left else x >> y
+
+
+_INT_OPS: dict[str, Callable[[int, int], int]] = {
+    "//": _int_div,
+    "rem": lambda x, y: x - y * _int_div(x, y),
+    "<<": lambda x, y: _shift(x, y, True),
+    ">>": lambda x, y: _shift(x, y, False),
+    "/\\": lambda x, y: x & y,
+    "\\/": lambda x, y: x | y,
+}
 
 
 def _round(x: int | float) -> int:
@@ -124,7 +164,17 @@ def compare_values(op: str, a: Term, b: Term, span: Span | None) -> bool:
         return bool(x > y)
     if op == ">=":
         return bool(x >= y)
+    if op == "=:=":
+        return bool(x == y)
+    if op == "=\\=":
+        return bool(x != y)
     raise EvalError(f"unknown comparison `{op}`", span)
+
+
+def order_compare(op: str, a: Term, b: Term) -> bool:
+    """``@<``, ``@=<``, ``@>``, ``@>=``: the standard order of terms."""
+    x, y = _order_key(a), _order_key(b)
+    return {"@<": x < y, "@=<": x <= y, "@>": x > y, "@>=": x >= y}[op]
 
 
 def identical(a: Term, b: Term) -> bool:
@@ -287,6 +337,9 @@ LIST_RELATIONS: dict[tuple[str, int], BuiltinRel] = {
 
 # ---------------------------------------------------------------- types
 BUILTIN_TYPES = ("nat", "int", "num", "atom", "string", "term", "bool", "list")
+OPEN_TYPES = frozenset("trcall tel_term pedro_handle agent_handle set atomic exception message "
+                       "handle thread_handle stream_type tel_action_term tel_percept_term "
+                       "dyn_term rel_term act_term".split())
 
 
 class TypeTable:
@@ -300,8 +353,7 @@ class TypeTable:
         return TypeTable({it.name: it for it in prog.items if isinstance(it, A.TypeDef)})
 
     def is_type(self, name: str) -> bool:
-        return name in self.defs or name in BUILTIN_TYPES or name in (
-            "trcall", "tel_term", "pedro_handle", "agent_handle")
+        return name in self.defs or name in BUILTIN_TYPES or name in OPEN_TYPES
 
     def member(self, value: Term, t: A.TypeExpr, depth: int = 0) -> bool:
         """Is the ground term ``value`` of type ``t``?"""
@@ -310,7 +362,7 @@ class TypeTable:
         value = deref(value)
         if isinstance(t, A.TypeName):
             n = t.name
-            if n == "term" or n in ("trcall", "tel_term"):
+            if n == "term" or n in OPEN_TYPES and n not in ("pedro_handle", "agent_handle"):
                 return True
             if n == "nat":
                 return type(value) is int and value >= 0
@@ -334,10 +386,20 @@ class TypeTable:
             if isinstance(td.body, A.Range):
                 return type(value) is int and td.body.lo <= value <= td.body.hi
             return any(self._alt_member(value, alt, depth + 1) for alt in td.body.items)
+        if isinstance(t, A.TypeConst):
+            return type(value) is type(t.value) and value == t.value
+        if isinstance(t, (A.TypeVar, A.CodeType)):
+            return True                   # a type parameter, or a relation / function value
         if isinstance(t, A.TypeApp):
             if t.name == "list" and len(t.args) == 1:
                 items = list_items(value)
                 return items is not None and all(self.member(i, t.args[0], depth + 1) for i in items)
+            if t.name == "set" and len(t.args) == 1:
+                return type(value) is Struct and value.name == "{}" and all(
+                    self.member(i, t.args[0], depth + 1) for i in value.args)
+            td = self.defs.get(t.name)
+            if td is not None and td.params:      # an instance of a polymorphic type
+                return self.member(value, A.TypeName(t.name), depth + 1)
             return (type(value) is Struct and value.name == t.name
                     and len(value.args) == len(t.args)
                     and all(self.member(v, a, depth + 1)
@@ -384,6 +446,9 @@ class TypeTable:
             for alt in td.body.items:
                 if isinstance(alt, A.TypeName) and not self.is_type(alt.name):
                     out.append(Atom(alt.name))
+                    continue
+                if isinstance(alt, A.TypeConst):
+                    out.append(alt.value)
                     continue
                 vs = self.values(alt, depth + 1)
                 if vs is None:
@@ -439,3 +504,13 @@ def rel_type(types: TypeTable, args: Sequence[Term], trail: list[Var],
         undo(trail, mark)
 
 
+
+
+def _register_qulog() -> None:
+    """The string, term and set built-ins of the TeleoR 1.0 listing (teleor.logic.qulog)
+    join the registry of built-in relations."""
+    from teleor.logic.qulog import QULOG_RELATIONS
+    LIST_RELATIONS.update(QULOG_RELATIONS)
+
+
+_register_qulog()

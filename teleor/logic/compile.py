@@ -22,12 +22,14 @@
 from __future__ import annotations
 
 import sys
+import time
 from dataclasses import dataclass, field
 from typing import Any, Callable, Iterable, Iterator, Mapping
 
 from teleor.diagnostics import Span
 from teleor.lang import ast as A
 from teleor.logic import builtins as B
+from teleor.logic import qulog as Q
 from teleor.logic.builtins import EvalError
 from teleor.logic.terms import (CONS, NIL, TUPLE, Atom, Struct, Term, Var, deref, is_ground,
                                 make_list, resolve, term_text, undo, unify)
@@ -429,14 +431,19 @@ FactSource = Mapping[Key, FactTable]
 class Context:
     """One inference: the trail, the facts to query, the global numbers."""
 
-    __slots__ = ("facts", "globals", "trail", "depth")
+    __slots__ = ("facts", "globals", "trail", "depth", "clock", "start")
 
-    def __init__(self, facts: FactSource, globals: Mapping[str, int | float] | None = None
-                 ) -> None:
+    def __init__(self, facts: FactSource, globals: Mapping[str, int | float] | None = None,
+                 clock: Callable[[], float] | None = None) -> None:
         self.facts = facts
         self.globals = globals if globals is not None else {}
         self.trail: list[Var] = []
         self.depth = 0
+        self.clock = clock          # the agent's clock for now(); wall time when not given
+        self.start = 0.0
+
+    def now(self) -> float:
+        return self.clock() if self.clock is not None else time.time()
 
 
 # ---------------------------------------------------------------- predicates and functions
@@ -732,6 +739,7 @@ class Database:
         self.fun_names: set[Key] = set()
         self.dynamic: set[Key] = set()
         self.declared: dict[Key, A.Decl] = {}
+        self.global_keys: set[Key] = set()   # `int count := 0` reads as the relation count/1
         self._gen_counter = 0
 
     # -- loading
@@ -754,6 +762,7 @@ class Database:
                     db.fun_names.add(key)
         for fr in fun_rules:
             db.fun_names.add(_head_key(fr.head))
+        db.global_keys = {(it.name, 1) for it in prog.items if isinstance(it, A.GlobalDecl)}
         for key in db.fun_names:
             db.funs[key] = Fun(key)
         for rr in rel_rules:
@@ -847,7 +856,8 @@ class Database:
                 nargs = neg.args if isinstance(neg, A.Call) else ()
                 nkey = (neg.name, len(nargs))
                 if nkey not in B.LIST_RELATIONS and nkey not in CONTROL_RELATIONS \
-                        and nkey != ("type", 2):
+                        and nkey != ("type", 2) and nkey not in self.global_keys \
+                        and nkey not in _META_CALLS:
                     argtext = ", ".join(expr(self.term(a, scope)) for a in nargs)
                     argtext += "," if len(nargs) == 1 else ""
                     counter[0] += 1
@@ -882,7 +892,8 @@ class Database:
                     ind += "    "
                     continue
                 if key not in self.preds and key not in B.LIST_RELATIONS \
-                        and key not in CONTROL_RELATIONS and key != ("type", 2):
+                        and key not in CONTROL_RELATIONS and key != ("type", 2) \
+                        and key not in self.global_keys and key not in _META_CALLS:
                     tmpls = [self.term(a, scope) for a in args]
                     argexprs = [expr(t) for t in tmpls]
                     counter[0] += 1
@@ -950,7 +961,25 @@ class Database:
 
     # -- terms
     def is_function(self, name: str, arity: int) -> bool:
-        return (name, arity) in self.fun_names or (name, arity) in B.BUILTIN_FUNCTIONS
+        key = (name, arity)
+        return (key in self.fun_names or key in B.BUILTIN_FUNCTIONS or key in Q.TERM_FUNCTIONS
+                or key in Q.CONTEXT_FUNCTIONS)
+
+    def call_function(self, name: str, args: tuple[Term, ...], ctx: Context,
+                      span: Span | None) -> Term:
+        """The value of function ``name`` on ready-made arguments; a name that is not a
+        function gives the term ``name(args)``."""
+        key = (name, len(args))
+        if key in self.fun_names:
+            return self.funs[key].call(args, ctx, span)
+        if key in B.BUILTIN_FUNCTIONS:
+            vals = [B.num(a, f"an argument of `{name}`", span) for a in args]
+            return B.BUILTIN_FUNCTIONS[key](*vals)
+        if key in Q.TERM_FUNCTIONS:
+            return Q.TERM_FUNCTIONS[key](*[resolve(a) for a in args])
+        if key in Q.CONTEXT_FUNCTIONS:
+            return Q.context_function(self, key, args, ctx, span)
+        return Struct(name, args) if args else Atom(name)
 
     def term(self, e: A.Expr, scope: Scope) -> Any:
         """A template for expression ``e`` (ground parts built now)."""
@@ -977,7 +1006,8 @@ class Database:
             return tail
         if isinstance(e, A.TupleExpr):
             return _struct(TUPLE, [self.term(a, scope) for a in e.items])
-        if isinstance(e, (A.BinOp, A.Neg, A.GlobalRef, A.Comprehension)):
+        if isinstance(e, (A.BinOp, A.Neg, A.GlobalRef, A.Comprehension, A.SetExpr,
+                          A.SetComprehension, A.UnOp, A.Apply)):
             return SEval(self.evaluator(e, scope), e.span)
         raise EvalError(f"`{type(e).__name__}` cannot be used as a term", getattr(e, "span", None))
 
@@ -1018,9 +1048,16 @@ class Database:
                 out = [resolve(build(tmpl, frame, ctx)) for _ in cond(frame, ctx)]
                 return make_list(out)
             return collect
+        if isinstance(e, (A.SetExpr, A.SetComprehension, A.UnOp, A.Apply)):
+            return self._qulog_value(e, scope)
         if isinstance(e, A.Call):
             key = (e.name, len(e.args))
             args = [self.term(a, scope) for a in e.args]
+            if key not in self.fun_names and (key in Q.TERM_FUNCTIONS
+                                              or key in Q.CONTEXT_FUNCTIONS):
+                fname = e.name
+                return lambda frame, ctx: self._checked_call(
+                    fname, tuple(build(a, frame, ctx) for a in args), ctx, span)
             if key in self.fun_names:
                 fun = self.funs[key]
                 return lambda frame, ctx: fun.call(tuple(build(a, frame, ctx) for a in args),
@@ -1039,6 +1076,35 @@ class Database:
                 return builtin
         tmpl = self.term(e, scope)
         return lambda frame, ctx: build(tmpl, frame, ctx)
+
+    def _checked_call(self, name: str, args: tuple[Term, ...], ctx: Context,
+                      span: Span | None) -> Term:
+        try:
+            return self.call_function(name, args, ctx, span)
+        except EvalError as err:
+            raise EvalError(err.message, err.span or span) from None
+        except (ValueError, TypeError, OverflowError, ZeroDivisionError) as err:
+            raise EvalError(f"`{name}` cannot be evaluated here: {err}", span) from None
+
+    def _qulog_value(self, e: A.Expr, scope: Scope) -> Callable[[list[Any], Context], Term]:
+        span = e.span
+        if isinstance(e, A.SetExpr):
+            items = [self.term(a, scope) for a in e.items]
+            return lambda frame, ctx: Q.make_set([build(a, frame, ctx) for a in items], span)
+        if isinstance(e, A.SetComprehension):
+            tmpl = self.term(e.template, scope)
+            cond = self.goal(e.cond, scope)
+            return lambda frame, ctx: Q.make_set(
+                [resolve(build(tmpl, frame, ctx)) for _ in cond(frame, ctx)], span)
+        if isinstance(e, A.UnOp):
+            inner = self.term(e.operand, scope)
+            op = e.op
+            return lambda frame, ctx: Q.unop(op, build(inner, frame, ctx), span)
+        assert isinstance(e, A.Apply)
+        fn = self.term(e.fn, scope)
+        args = [self.term(a, scope) for a in e.args]
+        return lambda frame, ctx: Q.apply_fun(
+            self, build(fn, frame, ctx), [build(a, frame, ctx) for a in args], ctx, span)
 
     def _operand(self, e: A.Expr, scope: Scope) -> Callable[[list[Any], Context], Term]:
         if isinstance(e, A.Num):
@@ -1065,6 +1131,27 @@ class Database:
             return _negate(self.goal(c.cond, scope))
         if isinstance(c, A.NotExists):
             return _negate(self.goal(c.cond, scope))
+        if isinstance(c, A.Exists):
+            return self.goal(c.cond, scope)
+        if isinstance(c, A.PatternMatch):
+            return Q.pattern_goal(self, c, scope)
+        if isinstance(c, A.Apply):
+            fn = self.term(c.fn, scope)
+            extra = [self.term(a, scope) for a in c.args]
+            span = c.span
+
+            def through(frame: list[Any], ctx: Context) -> Iterable[None]:
+                name, args = Q._callable(build(fn, frame, ctx),
+                                         [build(a, frame, ctx) for a in extra], span)
+                return self.call_term(name, args, ctx, span)
+            return through
+        if isinstance(c, A.QueryAt):
+            qspan = c.span
+
+            def remote(frame: list[Any], ctx: Context) -> Iterable[None]:
+                raise EvalError("`query_at` asks another agent; this agent has no connection "
+                                "to one (remote queries need the messaging transport)", qspan)
+            return remote
         if isinstance(c, A.Once):
             return _once(self.goal(c.cond, scope))
         if isinstance(c, A.Forall):
@@ -1087,6 +1174,19 @@ class Database:
 
     def _compare(self, c: A.Compare, scope: Scope) -> Goal:
         op, span = c.op, c.span
+        if op in ("@<", "@=<", "@>", "@>="):
+            lt_, rt_ = self.term(c.left, scope), self.term(c.right, scope)
+            return lambda frame, ctx: (_ONE if B.order_compare(
+                op, build(lt_, frame, ctx), build(rt_, frame, ctx)) else _NONE)
+        if op == "=@":
+            la, ra = self.term(c.left, scope), self.term(c.right, scope)
+
+            def one_sided(frame: list[Any], ctx: Context) -> Iterator[None]:
+                mark = len(ctx.trail)
+                if Q.one_sided(build(la, frame, ctx), build(ra, frame, ctx), ctx.trail):
+                    yield
+                undo(ctx.trail, mark)
+            return one_sided
         if op in ("=", "\\=", "==", "\\==", "in"):
             left = self.term(c.left, scope)
             right = self.term(c.right, scope)
@@ -1107,7 +1207,7 @@ class Database:
                     return _NONE if ok else _ONE
                 return neq
             if op == "in":
-                return lambda frame, ctx: B.rel_member(
+                return lambda frame, ctx: Q.rel_in(
                     (build(left, frame, ctx), build(right, frame, ctx)), ctx.trail, span)
             same = op == "=="
             return lambda frame, ctx: (
@@ -1133,6 +1233,22 @@ class Database:
             inner = self.goal(args[0], scope)  # type: ignore[arg-type]
             return _negate(inner) if name == "not" else _once(inner)
         tmpls = [self.term(a, scope) for a in args]
+        if key in self.global_keys and key not in self.preds:
+            gname = name
+            g0 = tmpls[0]
+
+            def global_fact(frame: list[Any], ctx: Context) -> Iterator[None]:
+                value = ctx.globals.get(gname)
+                if value is None:
+                    return
+                mark = len(ctx.trail)
+                if unify(build(g0, frame, ctx), value, ctx.trail):
+                    yield
+                undo(ctx.trail, mark)
+            return global_fact
+        if key in _META_CALLS:
+            return lambda frame, ctx: self._meta_apply([build(t, frame, ctx) for t in tmpls],
+                                                        ctx, span)
         if key == ("type", 2):
             types = self.types
             return lambda frame, ctx: B.rel_type(
@@ -1182,10 +1298,20 @@ class Database:
             return self.call_term(name, tuple(args), ctx, span)
         return meta
 
+    def _meta_apply(self, terms: list[Term], ctx: Context, span: Span | None) -> Iterable[None]:
+        """``call(C)`` / ``call(R, A1, ...)``: call the relation C (extended by A1, ...)."""
+        name, args = Q._callable(terms[0], terms[1:], span)
+        return self.call_term(name, args, ctx, span)
+
     def call_term(self, name: str, args: tuple[Term, ...], ctx: Context,
                   span: Span | None = None) -> Iterable[None]:
         """Call relation ``name`` on ready-made argument terms."""
         key = (name, len(args))
+        if key in self.global_keys and key not in self.preds:
+            value = ctx.globals.get(name)
+            return _NONE if value is None else B._unify_once(args[0], value, ctx.trail)
+        if key in _META_CALLS:
+            return self._meta_apply(list(args), ctx, span)
         if key == ("true", 0):
             return _ONE
         if key == ("false", 0):
@@ -1204,7 +1330,11 @@ class Database:
     def knows(self, key: Key) -> bool:
         """Is ``key`` a relation this program defines, declares or has built in?"""
         return (key in self.preds or key in self.declared or key in B.LIST_RELATIONS
+                or key in self.global_keys or key in _META_CALLS
                 or key in (("type", 2), ("true", 0), ("false", 0), ("not", 1), ("once", 1)))
+
+
+_META_CALLS = {("call", n) for n in range(1, 8)}
 
 
 def _fresh(frame: list[Any], i: int, name: str) -> Var:

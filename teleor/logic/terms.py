@@ -315,13 +315,13 @@ def term_text(t: Term, names: dict[int, str] | None = None, limit: int = 100_000
             else:
                 # a functor is read as a call even when it is a keyword (`wait(...)`)
                 fname = s.name if _PLAIN.match(s.name) else _atom_text(s.name)
-                head = "(" if s.name == TUPLE else fname + "("
+                head = "(" if s.name == TUPLE else "{" if s.name == "{}" else fname + "("
                 seq = [_Lit(head)]
                 for i, a in enumerate(s.args):
                     if i:
                         seq.append(_Lit(", "))
                     seq.append(a)
-                seq.append(_Lit(")"))
+                seq.append(_Lit("}" if s.name == "{}" else ")"))
                 stack.extend(reversed(seq))
         else:
             out.append(repr(x))

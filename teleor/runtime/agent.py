@@ -204,6 +204,10 @@ class Agent:
                     if n in self.tasks:
                         out.killed[n] = self.kill_task(n)
                         out.sequence.append((n, "Remove", None))
+                elif kind == "kill_agent":      # kill_agent(): every task ends
+                    for n in list(self.tasks):
+                        out.killed[n] = self.kill_task(n)
+                        out.sequence.append((n, "Remove", None))
 
     def _fresh_name(self) -> str:
         i = len(self.tasks) + 1

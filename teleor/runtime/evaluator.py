@@ -31,6 +31,7 @@ from teleor.logic.builtins import EvalError
 from teleor.logic.compile import (ArgsFn, Context, Database, Goal, Scope, args_matcher, build)
 from teleor.logic.terms import Atom, Struct, Term, Var, deref, is_ground, list_items, resolve, \
     term_text, undo
+from teleor.runtime import actions as qulog_actions
 from teleor.runtime.controls import Control, action_key, compute_controls
 
 MAX_CALL_DEPTH = 100
@@ -117,6 +118,7 @@ class Round:
     error: TaskError | None = None
     waiting: frozenset[Term] | None = None  # the resources the task waits for, if it waits
     tasks: list[tuple[str, Term | None, Term | None]] = field(default_factory=list)
+    output: list[str] = field(default_factory=list)   # text written by write_list etc.
     # ("start", Call, Name or None) and ("kill", None, Name): for the multi-task agent
 
 
@@ -339,6 +341,7 @@ class Evaluator:
         self.step7 = step7
         self.skipped = 0     # calls kept by step 7 without evaluating their guards
         self.evaluated = 0   # calls whose guards were evaluated
+        self.mailbox: list[tuple[Term, Term]] = []   # messages a `receive` may take
 
     # -- rule testing
     def _ctx(self, facts: Mapping[Any, Any], globals_: Mapping[str, int | float]) -> Context:
@@ -646,6 +649,12 @@ class Evaluator:
                                                     else old - value)  # type: ignore[operator]
                 globals_[act.name] = new  # type: ignore[assignment]
                 out.globals[act.name] = new  # type: ignore[assignment]
+            elif isinstance(act, qulog_actions.QULOG_NODES):
+                frame = qulog_actions.run(self, act, scope, frame, ctx, out, globals_, depth)
+            elif isinstance(act, A.Call) and act.name == "start_task" and len(act.args) >= 2 \
+                    and isinstance(act.args[1], A.Var) and act.args[1].name != "_":
+                self._call_action(value_of(act), ctx, out, globals_, depth)
+                frame[scope.slot(act.args[1].name).i] = out.tasks[-1][2]   # the name: an output
             elif isinstance(act, A.ForallAct):
                 goal = db.goal(act.cond, scope)
                 work = list(frame) + [None] * max(0, scope.size - len(frame))
@@ -666,8 +675,8 @@ class Evaluator:
         if (name, len(args)) in (("start_task", 3), ("start_task", 2),
                                  ("start_named_task", 2)):
             call, task_name = args[0], (args[1] if name == "start_named_task" else None)
-            if name == "start_task" and type(deref(args[1])) is not Var:
-                task_name = args[1]
+            if name == "start_task":
+                task_name = qulog_actions.start_task_name(args, ctx, out)
             if not is_ground(call):
                 raise TaskError("eval-error", f"{name} needs a ground call, not "
                                 f"`{term_text(call)}`", term)
@@ -684,6 +693,9 @@ class Evaluator:
             (out.remember if name == "remember" else out.forget).extend(items)
             return
         rules = self.program.act_rules.get((name, len(args))) if name else None
+        if not rules and name is not None and qulog_actions.builtin_action(self, name, args,
+                                                                            ctx, out):
+            return
         if not rules:
             raise TaskError("eval-error", f"`{term_text(term)}` is not an action this agent "
                             "can do", term)

@@ -41,6 +41,12 @@ def _terms(children: st.SearchStrategy[A.Expr]) -> st.SearchStrategy[A.Expr]:
         st.builds(A.BinOp, st.sampled_from(["+", "-", "*", "/", "mod", "<>", "++"]), children,
                   children),
         st.builds(A.Neg, st.one_of(vars_, st.builds(A.Call, functor_names, small))),
+        st.builds(A.BinOp, st.sampled_from(["**", "//", "rem", "<<", ">>", "/\\", "\\/",
+                                            "union", "diff", "inter"]), children, children),
+        st.builds(A.UnOp, st.sampled_from(["#", "\\"]), children),
+        st.builds(A.SetExpr, small),
+        st.builds(A.Apply, st.one_of(st.builds(A.Var, plain_var_names),
+                                     st.builds(A.Call, functor_names, small)), small),
     )
 
 
@@ -60,17 +66,22 @@ def _conds(children: st.SearchStrategy[A.Cond]) -> st.SearchStrategy[A.Cond]:
     var_tuple = st.lists(st.builds(A.Var, plain_var_names), min_size=1, max_size=2).map(tuple)
     return st.one_of(
         st.builds(A.Conj, st.lists(not_conj, min_size=2, max_size=3).map(tuple)),
-        st.builds(A.Not, children),
+        # `not exists X C` is NotExists (the parser never builds Not(Exists(...)))
+        st.builds(A.Not, children.filter(lambda c: not isinstance(c, A.Exists))),
         st.builds(A.Once, children),
         st.builds(A.NotExists, var_tuple, children),
         st.builds(A.Forall, var_tuple, children, children),
+        st.builds(A.Exists, var_tuple, children),
+        st.builds(A.PatternMatch, terms, st.sampled_from(["<>", "++"]), st.lists(
+            st.builds(A.PatSeg, terms, st.none(), st.one_of(st.none(), children)),
+            min_size=2, max_size=3).map(tuple)),
     )
 
 
 conds: st.SearchStrategy[A.Cond] = st.recursive(simple_conds, _conds, max_leaves=5)
 
 with_comprehension = st.builds(A.Comprehension, terms, conds)
-terms_all = st.one_of(terms, with_comprehension,
+terms_all = st.one_of(terms, with_comprehension, st.builds(A.SetComprehension, terms, conds),
                       st.builds(A.Call, functor_names, st.tuples(with_comprehension)))
 
 # ---- types
@@ -109,14 +120,27 @@ global_decls = st.builds(A.GlobalDecl, st.sampled_from(["int", "nat", "num"]), n
 # ---- actions
 act_terms = st.one_of(st.builds(A.Call, functor_names, st.lists(terms, max_size=3).map(tuple)),
                       st.builds(A.Atom, names), st.builds(A.Atom, text), vars_, handles)
-sends = st.builds(A.Send, act_terms, act_terms)
+sends = st.builds(A.Send, act_terms, act_terms, st.booleans())
+# in a QuLog action sequence `wait(C)` is the wait-for-a-condition action
+qulog_act_terms = act_terms.filter(lambda a: not (isinstance(a, A.Call) and a.name == "wait"
+                                                  and len(a.args) == 1))
 simple_actions = st.one_of(
-    act_terms, sends,
-    st.builds(A.GlobalUpdate, names, st.sampled_from(A.GLOBAL_OPS), terms))
+    qulog_act_terms, sends,
+    st.builds(A.GlobalUpdate, names, st.sampled_from(A.GLOBAL_OPS), terms),
+    st.builds(A.WaitCond, conds), st.builds(A.QueryAct, conds))
+_plain_vars = st.lists(st.builds(A.Var, plain_var_names), min_size=1, max_size=2).map(tuple)
+_seq = st.lists(simple_actions, min_size=1, max_size=2).map(tuple)
 actions = st.one_of(
     simple_actions,
-    st.builds(A.ForallAct, st.lists(st.builds(A.Var, plain_var_names), min_size=1, max_size=2)
-              .map(tuple), conds, st.lists(simple_actions, min_size=1, max_size=2).map(tuple)))
+    st.builds(A.ForallAct, _plain_vars, conds, _seq),
+    st.builds(A.Block, st.lists(simple_actions, max_size=2).map(tuple)),
+    st.builds(A.Case, st.sampled_from(["case", "wait_case"]),
+              st.lists(st.builds(A.CaseAlt, conds, _seq), min_size=1, max_size=2).map(tuple)),
+    st.builds(A.Repeat, simple_actions, st.one_of(st.none(), conds)),
+    st.builds(A.AtomicAction, simple_actions),
+    st.builds(A.Try, simple_actions, st.lists(
+        st.builds(A.CaseAlt, qulog_act_terms.filter(lambda a: not isinstance(a, A.Handle)),
+                  _seq), min_size=1, max_size=2).map(tuple)))
 act_seqs = st.lists(actions, min_size=1, max_size=3).map(tuple)
 
 times = st.one_of(st.builds(A.Num, st.integers(0, 10)), st.builds(A.Num, st.floats(0, 10)),

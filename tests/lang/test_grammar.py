@@ -20,7 +20,7 @@ EXPECTED = {  # rule that would reduce -> how many terminals it conflicts on
     # `wait T repeat N op M`: the whole product is the repeat count
     "<primary : WAIT prod REPEAT prod>": 8,
     # `[L =? A <> B :: C]`: a `::` after a pattern segment is the segment's test
-    "<pat_seg : prod>": 1,
+    "<pat_seg : power>": 1, "<pat_seg : power SLASH power>": 1,
     # `-X ** 2` is `-(X ** 2)`
     "<power : unary>": 1,
     # `f: g(int) -> int`: `g(int) -> int` is read as a function type
