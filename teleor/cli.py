@@ -88,7 +88,8 @@ def cmd_fmt(args: argparse.Namespace) -> int:
 
 
 def _load_program(path: str) -> tuple[parser.ParseResult, bool]:
-    result = parser.parse_file(path)
+    from teleor.lang.consult import load_file
+    result = load_file(path)            # with the files it consults (`?- [file]`)
     errors = [x for x in result.diagnostics if x.is_error]
     if errors:
         _emit(result.diagnostics, result.source, sys.stderr)
@@ -306,7 +307,8 @@ def cmd_check(args: argparse.Namespace) -> int:
     report = []
     for path in args.files:
         t0 = time.perf_counter()
-        result = parser.parse_file(path)
+        from teleor.lang.consult import load_file
+        result = load_file(path)        # with the files it consults (`?- [file]`)
         diags = list(result.diagnostics)
         checked = None
         if result.ok:

@@ -70,6 +70,7 @@ def register(code: str, description: str, category: str) -> ErrorCode:
 FILE_UNREADABLE = register("file-unreadable", "The file cannot be read", "input")
 NOT_UTF8 = register("not-utf8", "The file is not valid UTF-8 text", "input")
 BINARY_FILE = register("binary-file", "The file contains NUL bytes: it is not a program", "input")
+CONSULT_FAILED = register("consult-failed", "A consulted file (`?- [file]`, `consult`, `pconsult`) cannot be loaded", "input")
 SYNTAX = register("syntax", "The text does not follow the grammar", "syntax")
 UNEXPECTED_CHAR = register("unexpected-char", "A character that cannot start any token", "syntax")
 UNTERMINATED_STRING = register("unterminated-string", "A string or quoted atom is not closed", "syntax")

@@ -417,6 +417,8 @@ def check_unused(prog: A.Program, file: str) -> list[Diagnostic]:
              "tel_atomic": "procedure"}
     # a name passed as a value (`filter(even, L)`, `R = q & R(X)`) may be called through it
     named = {k[0] for k in used if k[1] == 0}
+    from teleor.lang.defaults import shorter_keys
+    used |= shorter_keys(prog)      # made for `default` arguments: a call form, not a definition
     out = []
     for key, (kind, span) in sorted(defined.items(), key=lambda kv: (kv[1][1].line, kv[0])):
         if key in used or key in HOOKS or (meta_start and kind in ("tel", "tel_atomic")):

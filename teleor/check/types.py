@@ -359,9 +359,12 @@ class _Rule:
                 self.walk(a)
             if e.tail is not None:
                 self.walk(e.tail)
-        elif isinstance(e, A.BinOp) and e.op in ("<>", "++", "union", "diff", "inter"):
-            self.arg(e, TOP if e.op not in ("<>", "++") else frozenset(
-                {("list", TOP)} if e.op == "<>" else {STRING}), "a value", e.span)
+        elif isinstance(e, A.BinOp) and e.op in ("union", "diff", "inter"):
+            self.walk(e.left)
+            self.walk(e.right)
+        elif isinstance(e, A.BinOp) and e.op in ("<>", "++"):
+            self.arg(e, frozenset({("list", TOP)} if e.op == "<>" else {STRING}), "a value",
+                     e.span)
         elif isinstance(e, (A.BinOp, A.Neg, A.UnOp)):
             self.arg(e, NUM, "a number", e.span)
         elif isinstance(e, (A.SetExpr, A.TupleExpr)):
