@@ -9,6 +9,8 @@ expected answers to queries and the expected effects of actions.
     X = 1, Y = a
     ...                            ! (`false` for none)
 
+    @- procedure_call              ! a task's first round: `do: action` for each robot action
+
     !- action_call                 ! run an action rule against the facts
     write: text\\n                  ! what it wrote (escapes \\n), then its effects:
     remember: fact / forget: fact / send: msg to addr / task: start call name /
@@ -96,6 +98,20 @@ def _effects(prog: Program, call: str, facts: object, globals_: dict[str, int | 
     return lines
 
 
+def _first_round(prog: Program, call: str, facts: object) -> list[str]:
+    """The robot actions of a task's first round (``@- call`` blocks), its ``++`` writes."""
+    from teleor.facts import term_of
+    from teleor.runtime.evaluator import Evaluator
+    term = term_of(parser.parse_query(call), prog.db)  # type: ignore[arg-type]
+    out = Evaluator(prog, term).step(facts, 0.0)  # type: ignore[arg-type]
+    if out.error is not None:
+        return [f"error: {out.error.code}"]
+    lines = [f"do: {term_text(a)}" for a in out.actions]
+    if out.output:
+        lines.append("write: " + "".join(out.output).replace("\n", "\\n"))
+    return lines + [f"remember: {term_text(f)}" for f in out.remember]
+
+
 @pytest.mark.parametrize("expect", EXPECTS, ids=[p.stem for p in EXPECTS])
 def test_corpus_program_gives_the_expected_results(expect: Path) -> None:
     prog = load(expect.with_suffix(".qlg"))
@@ -113,6 +129,8 @@ def test_corpus_program_gives_the_expected_results(expect: Path) -> None:
         if head.startswith("?- "):
             got = [a.text() for a in engine.query(head[3:]).answers(snap, snap.globals)]
             assert got == (want if want != ["false"] else []), head
+        elif head.startswith("@- "):
+            assert _first_round(program, head[3:], snap) == want, head
         else:
             assert head.startswith("!- "), head
             assert _effects(program, head[3:], snap, dict(snap.globals)) == want, head
