@@ -733,12 +733,15 @@ class NoRuleApplies(TaskError):
 
 
 def run_action(program: Program, term: Term, facts: Mapping[Any, Any],
-               globals_: Mapping[str, int | float]) -> Round:
+               globals_: Mapping[str, int | float],
+               mailbox: list[tuple[Term, Term]] | None = None) -> Round:
     """Run the action rule call ``term`` (a hook: ``handle_message(M, F)``,
     ``resources_hook()``, ...) against the beliefs ``facts``; the belief updates, messages
     and task requests it makes are in the returned round.  Raises :class:`NoRuleApplies`
     when no rule of the action matches, TaskError or EvalError on a fault."""
     ev = Evaluator(program, term)
+    if mailbox is not None:
+        ev.mailbox = mailbox        # messages a `receive` in the action may take
     out = Round([], [], [])
     g = dict(globals_)
     try:

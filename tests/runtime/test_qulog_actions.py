@@ -1,0 +1,77 @@
+"""The QuLog action language at run time: receive from the mailbox, blocking actions as
+errors, exceptions, and query_at without a transport."""
+
+from __future__ import annotations
+
+import pytest
+
+from teleor.lang import parser
+from teleor.logic.builtins import EvalError
+from teleor.logic.solve import Engine
+from teleor.logic.terms import Atom, Struct, Term, term_text
+from teleor.runtime.evaluator import Program, Round, TaskError, run_action
+
+PROG = """
+act take()
+take() ~>
+    receive {
+      job(N) from A :: N > 1 ~> write_list(["job ", N, " from ", A, nl_])
+      stop() from _ ~> write_list(["stop", nl_])
+    } ;
+    M from _ ;
+    reply(M) to boss@h
+act block()
+block() ~> wait(ready())
+act fail_case()
+fail_case() ~> case { false ~> {} }
+act guarded()
+guarded() ~> try fail_case() except { action_failure(Why) ~> write_list(["caught: ", Why]) }
+act rethrow()
+rethrow() ~> try raise(bad(1)) except { other(_) ~> {} }
+"""
+
+
+def run(call: Struct, mailbox: list[tuple[Term, Term]] | None = None) -> Round:
+    prog = Program(parser.parse(PROG))
+    return run_action(prog, call, {}, {}, mailbox)
+
+
+def test_receive_takes_the_first_matching_message_and_leaves_the_rest() -> None:
+    box = [(Struct("job", (1,)), Atom("a@h")), (Struct("job", (2,)), Atom("b@h")),
+           (Atom("hello"), Atom("c@h"))]
+    out = run(Struct("take", ()), box)
+    assert "".join(out.output) == "job 2 from b@h\n"
+    # the action's `M from _` took the next message; job(1) (it failed the test) stays
+    assert [(term_text(m), term_text(t)) for m, t in out.messages] == [
+        ("reply(job(1))", "boss@h")]
+    assert [term_text(m) for m, _ in box] == ["hello"]
+
+
+def test_receive_with_nothing_waiting_is_a_would_block_error() -> None:
+    with pytest.raises(TaskError) as err:
+        run(Struct("take", ()), [])
+    assert err.value.code == "would-block"
+
+
+def test_wait_for_a_condition_that_does_not_hold_is_a_would_block_error() -> None:
+    with pytest.raises(TaskError) as err:
+        run(Struct("block", ()))
+    assert err.value.code == "would-block" and "wait" in err.value.message
+
+
+def test_a_failed_case_is_an_action_failure_that_try_catches() -> None:
+    out = run(Struct("guarded", ()))
+    assert "".join(out.output).startswith("caught: ")
+
+
+def test_an_exception_no_handler_matches_goes_on_up() -> None:
+    with pytest.raises(TaskError) as err:
+        run(Struct("rethrow", ()))
+    assert "bad(1)" in err.value.message
+
+
+def test_query_at_without_a_transport_is_a_clear_error() -> None:
+    engine = Engine(parser.parse("rel far(?int)\nfar(X) <= here(X) query_at base@lab\n"))
+    with pytest.raises(EvalError) as err:
+        list(engine.query("far(X)").answers({}))
+    assert "query_at" in err.value.message and "messaging" in err.value.message
