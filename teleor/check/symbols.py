@@ -34,7 +34,7 @@ BUILTIN_RELATIONS |= builtin_sigs.keys_of("rel") | {("call", n) for n in range(1
 NUMERIC_FUNCTIONS: frozenset[Key] = frozenset({
     ("abs", 1), ("min", 2), ("max", 2), ("sqrt", 1), ("exp", 1), ("log", 1), ("sin", 1),
     ("cos", 1), ("tan", 1), ("atan2", 2), ("round", 1), ("floor", 1), ("ceiling", 1),
-    ("truncate", 1), ("float", 1),
+    ("truncate", 1), ("float", 1), ("asin", 1), ("acos", 1), ("atan", 1),
 })
 """Built-in functions from numbers to numbers (the others have declared signatures)."""
 BUILTIN_FUNCTIONS: frozenset[Key] = NUMERIC_FUNCTIONS | builtin_sigs.keys_of("fun")
