@@ -143,7 +143,8 @@ class _Flow:
         key = key_of(c)
         decl = self.c.decls.get(key)
         if key[0] == "call" and decl is None:
-            self.need(args[0] if args else c, "`call` needs the relation to call")
+            if args and isinstance(args[0], A.Var):
+                self.need(args[0], "`call` needs the relation to call")
             self.bind(args)
             return
         if decl is None and key not in BUILTIN_MODES:
