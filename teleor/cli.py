@@ -446,6 +446,16 @@ def build_parser() -> argparse.ArgumentParser:
     from sim2d.options import add_arguments
     add_arguments(r)
     r.set_defaults(func=cmd_run)
+    sh = sub.add_parser("shell", help="an interactive session: queries, actions, tasks, "
+                        "beliefs (TeleoR 1.0's interpreter)",
+                        description="Load FILE (optional) and read commands: conditions "
+                        "(answers one at a time), `do Actions`, `start Call`, `kill Name`, "
+                        "`step`, `tasks`, `bs`, `show Name`, `consult File`; `help` lists "
+                        "them.")
+    sh.add_argument("file", nargs="?", metavar="FILE")
+    sh.add_argument("--facts", help="facts to load, one per line in program syntax")
+    sh.set_defaults(func=lambda a: __import__("teleor.shell", fromlist=["main"]).main(
+        a.file, a.facts))
     return ap
 
 
