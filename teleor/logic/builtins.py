@@ -68,7 +68,7 @@ def arith(op: str, a: Term, b: Term, span: Span | None) -> Term:
                             span) from None
         if type(out) is complex:
             raise EvalError(f"`{term_text(a)} ** {term_text(b)}` is not a real number", span)
-        return out  # type: ignore[no-any-return]
+        return out
     if op == "+":
         return x + y
     if op == "-":

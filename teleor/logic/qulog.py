@@ -69,7 +69,7 @@ def set_op(op: str, a: Term, b: Term, span: Span | None) -> Term:
 def size(t: Term, span: Span | None) -> int:
     t = deref(t)
     if type(t) is str:
-        return len(t)  # type: ignore[arg-type]
+        return len(t)
     return len(collection(t, "`#`", span))
 
 
@@ -79,26 +79,26 @@ def unop(op: str, t: Term, span: Span | None) -> Term:
     x = deref(t)
     if type(x) is not int:
         raise EvalError(f"`\\` (bitwise complement) needs an integer, not `{term_text(x)}`", span)
-    return ~x  # type: ignore[operator]
+    return ~x
 
 
 # ---------------------------------------------------------------- functions on terms
 def _str(t: Term) -> str:
     t = deref(t)
-    return t if type(t) is str else term_text(t)  # type: ignore[return-value]
+    return t if type(t) is str else term_text(t)
 
 
 def _tolist(t: Term) -> Term:
     t = deref(t)
     if type(t) is str:
-        return make_list(list(t))  # type: ignore[arg-type]
+        return make_list(list(t))
     return make_list(collection(t, "tolist", None))
 
 
 def _toset(t: Term) -> Term:
     t = deref(t)
     if type(t) is str:
-        return make_set(list(t))  # type: ignore[arg-type]
+        return make_set(list(t))
     return make_set(collection(t, "toset", None))
 
 
@@ -205,7 +205,7 @@ def _string(t: Term, who: str, span: Span | None) -> str:
     t = deref(t)
     if type(t) is not str:
         raise EvalError(f"{who} needs a string, not `{term_text(t)}`", span)
-    return t  # type: ignore[return-value]
+    return t
 
 
 def rel_sub_string(args: Sequence[Term], trail: list[Var], span: Span | None) -> Iterator[None]:
@@ -215,13 +215,13 @@ def rel_sub_string(args: Sequence[Term], trail: list[Var], span: Span | None) ->
     n = len(s)
     sub = deref(args[4])
     if type(sub) is str:
-        k = len(sub)  # type: ignore[arg-type]
-        starts: Iterable[int] = [i for i in range(n - k + 1) if s.startswith(sub, i)]  # type: ignore[arg-type]
+        k = len(sub)
+        starts: Iterable[int] = [i for i in range(n - k + 1) if s.startswith(sub, i)]
         pairs: Iterable[tuple[int, int]] = ((i, k) for i in starts)
     else:
         b, ln = deref(args[1]), deref(args[2])
         if type(b) is int and type(ln) is int:
-            pairs = [(b, ln)] if 0 <= b and 0 <= ln and b + ln <= n else []  # type: ignore[operator]
+            pairs = [(b, ln)] if 0 <= b and 0 <= ln and b + ln <= n else []
         else:
             pairs = ((i, k) for i in range(n + 1) for k in range(n - i + 1))
     for i, k in pairs:
@@ -361,7 +361,7 @@ def rel_in(args: Sequence[Term], trail: list[Var], span: Span | None) -> Iterato
     """``X in L``: members of a list, a set, or (singleton strings) of a string."""
     coll = deref(args[1])
     if type(coll) is str:
-        for ch in coll:  # type: ignore[union-attr]
+        for ch in coll:
             yield from _unify_once(args[0], ch, trail)
         return
     items = set_items(coll)

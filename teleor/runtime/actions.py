@@ -138,7 +138,7 @@ def run(ev: "Evaluator", act: Any, scope: Scope, frame: list[Any], ctx: Context,
             globals_.clear()
             globals_.update(marks[6])
             for h in act.handlers:
-                found = _match(ev, h.cond, exc, scope, frame, ctx, h.test)
+                found = _match(ev, h.cond, exc, scope, frame, ctx, h.test)  # type: ignore[arg-type]
                 if found is not None:
                     do(h.actions, scope, found, ctx, out, globals_, depth + 1)
                     return frame
