@@ -137,7 +137,20 @@ def _has_meta_call(node: Any) -> bool:
                       if inh is not None and inh.cond is not None]
         elif x is not None:
             conds.append(x)
-    return any(isinstance(a, A.Var) for c in conds for a in A.condition_atoms(c))
+    if any(isinstance(a, A.Var) for c in conds for a in A.condition_atoms(c)):
+        return True
+    # a call through a term (`R(X)`, `f(X)(Y)`, `call(C)` of a variable) may read anything
+    stack = list(conds)
+    while stack:
+        x = stack.pop()
+        if isinstance(x, A.Apply) or (isinstance(x, A.Call) and x.name == "call"
+                                      and x.args and isinstance(x.args[0], A.Var)):
+            return True
+        if isinstance(x, (tuple, list)):
+            stack.extend(x)
+        elif hasattr(x, "__dataclass_fields__"):
+            stack.extend(getattr(x, f) for f in x.__dataclass_fields__ if f != "span")
+    return False
 
 
 def _vars_in(node: Any, out: set[str]) -> None:
@@ -229,6 +242,8 @@ class Program:
                 if isinstance(x, A.Call):
                     key = (x.name, len(x.args))
                     (uses if key in defs else reads).add(key)
+                    if len(x.args) == 1:
+                        reads.add(("$" + x.name, 0))   # `count(C)` may read a global
                     stack.extend(x.args)
                 elif isinstance(x, A.Atom):
                     reads.add((x.name, 0))
