@@ -86,8 +86,11 @@ class _Flow:
         elif isinstance(c, (A.Not, A.NotExists)):
             inner = _Flow(self.c, self.bound, self.where)
             inner.cond(c.cond)
-        elif isinstance(c, (A.Once, A.Exists, A.QueryAt)):
+        elif isinstance(c, (A.Once, A.Exists)):
             self.cond(c.cond)
+        elif isinstance(c, A.QueryAt):
+            self.need(c.to, "`query_at` needs the agent's address")
+            self.bind(c.cond)          # the other agent answers with ground bindings
         elif isinstance(c, A.PatternMatch):
             self.evaluated(c.subject)
             self.need(c.subject, "`=?` splits a ground list or string")

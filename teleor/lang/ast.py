@@ -232,18 +232,21 @@ Cond = Union[Conj, Not, Once, NotExists, Forall, Compare, Call, Atom, Var, Exist
              PatternMatch, QueryAt, Apply]
 
 
-def condition_atoms(cond: "Cond") -> "list[Compare | Call | Atom | Var | PatternMatch | Apply]":
+def condition_atoms(cond: "Cond") -> "list[Compare | Call | Atom | Var | PatternMatch | Apply | QueryAt]":
     """The atomic conditions inside a condition (through ``&``, ``not``, ``once``,
     ``exists``, ``not exists`` and ``forall``; also inside ``not(C)``/``once(C)`` written as
-    calls).  A ``=?`` match is one atomic condition; the tests of its segments follow it."""
-    out: list[Compare | Call | Atom | Var | PatternMatch | Apply] = []
+    calls).  A ``=?`` match is one atomic condition; the tests of its segments follow it.
+    A ``query_at`` is one atomic condition: another agent answers its condition."""
+    out: list[Compare | Call | Atom | Var | PatternMatch | Apply | QueryAt] = []
     stack: list[object] = [cond]
     while stack:
         x = stack.pop()
         if isinstance(x, Conj):
             stack.extend(reversed(x.items))
-        elif isinstance(x, (Not, Once, NotExists, Exists, QueryAt)):
+        elif isinstance(x, (Not, Once, NotExists, Exists)):
             stack.append(x.cond)
+        elif isinstance(x, QueryAt):
+            out.append(x)        # its condition is the other agent's to answer
         elif isinstance(x, PatternMatch):
             out.append(x)
             stack.extend(reversed([s.test for s in x.segments if s.test is not None]))

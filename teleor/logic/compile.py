@@ -1146,12 +1146,7 @@ class Database:
                 return self.call_term(name, args, ctx, span)
             return through
         if isinstance(c, A.QueryAt):
-            qspan = c.span
-
-            def remote(frame: list[Any], ctx: Context) -> Iterable[None]:
-                raise EvalError("`query_at` asks another agent; this agent has no connection "
-                                "to one (remote queries need the messaging transport)", qspan)
-            return remote
+            return Q.query_at_goal(self, c, scope)
         if isinstance(c, A.Once):
             return _once(self.goal(c.cond, scope))
         if isinstance(c, A.Forall):

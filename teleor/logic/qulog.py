@@ -531,3 +531,58 @@ def _vars(t: Term) -> list[Var]:
         elif type(x) is Struct:
             stack.extend(x.args)
     return out
+
+
+# ---------------------------------------------------------------- query_at, in process
+RemoteAnswers = Callable[[A.Cond, "int | None"], list[dict[str, Term]]]
+REMOTE_AGENTS: dict[str, RemoteAnswers] = {}
+"""Agents of this process that answer ``query_at``, by handle (``name@host``)."""
+
+
+def serve_queries(handle: str, db: "Database", facts: Callable[[], Any]) -> None:
+    """Let ``Cond query_at handle`` be answered by ``db`` against ``facts()`` (a snapshot
+    of that agent's beliefs, taken when the query comes)."""
+    from teleor.logic.solve import Query
+
+    def answer(cond: A.Cond, limit: int | None) -> list[dict[str, Term]]:
+        snap = facts()
+        q = Query(db, cond)
+        return [dict(a.bindings) for a in q.answers(snap, getattr(snap, "globals", None),
+                                                    limit=limit)]
+    REMOTE_AGENTS[handle] = answer
+
+
+def stop_serving(handle: str) -> None:
+    REMOTE_AGENTS.pop(handle, None)
+
+
+def query_at_goal(db: "Database", c: A.QueryAt, scope: "Scope") -> "Goal":
+    """``Cond query_at Agent``: the answers of Cond from another agent of this process
+    (one registered with :func:`serve_queries`); an agent elsewhere needs the messaging
+    transport, and asking one is an error naming it."""
+    from teleor.logic.compile import build
+    to = db.term(c.to, scope)
+    names = ([v.name for v, _ in c.vars] if c.vars else
+             sorted({v.name for v in A.variables(c.cond, own_scopes=True) if v.name != "_"}))
+    slots = [(n, scope.slot(n)) for n in names]
+    count = db.term(c.count, scope) if c.count is not None else None
+    span = c.span
+    cond = c.cond
+
+    def goal(frame: list[Any], ctx: "Context") -> Iterator[None]:
+        handle = term_text(resolve(build(to, frame, ctx)))
+        ask = REMOTE_AGENTS.get(handle)
+        if ask is None:
+            raise EvalError(f"`query_at {handle}`: no agent {handle} answers queries in this "
+                            "process, and remote queries need the messaging transport", span)
+        limit = None
+        if count is not None:
+            n = deref(build(count, frame, ctx))
+            limit = n if type(n) is int else None
+        for answer in ask(cond, limit):
+            mark = len(ctx.trail)
+            if all(n not in answer or unify(build(s, frame, ctx), answer[n], ctx.trail)
+                   for n, s in slots):
+                yield
+            undo(ctx.trail, mark)
+    return goal

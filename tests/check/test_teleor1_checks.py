@@ -142,3 +142,8 @@ def test_a_consulted_file_s_definitions_are_loaded(tmp_path: Path) -> None:
     assert check_program(result.program, str(f), z3=False).errors == []
     # without the consulted file, base/1 is undefined
     assert "undefined-relation" in codes(f.read_text())
+
+
+def test_a_query_at_condition_is_the_other_agent_s_to_define() -> None:
+    prog = "rel ask(?atom)\nask(I) <= have(I) query_at shop@lab\n"
+    assert errors(prog) == []

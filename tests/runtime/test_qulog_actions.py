@@ -75,3 +75,21 @@ def test_query_at_without_a_transport_is_a_clear_error() -> None:
     with pytest.raises(EvalError) as err:
         list(engine.query("far(X)").answers({}))
     assert "query_at" in err.value.message and "messaging" in err.value.message
+
+
+def test_query_at_is_answered_by_an_agent_of_this_process() -> None:
+    from teleor.logic import qulog
+    from teleor.runtime.beliefs import BeliefStore
+    server = parser.parse("dyn stock(atom, int)\nrel have(?atom)\nhave(I) <= stock(I, N) & N > 0\n")
+    store = BeliefStore(server)
+    store.remember([Struct("stock", (Atom("cup"), 2)), Struct("stock", (Atom("pen"), 0)),
+                    Struct("stock", (Atom("jar"), 5))])
+    qulog.serve_queries("shop@lab", Engine(server).db, store.snapshot)
+    try:
+        client = Engine(parser.parse(
+            "rel ask(?atom)\nask(I) <= have(I) query_at shop@lab\n"
+            "rel first(?atom)\nfirst(I) <= (1 of I: atom :: have(I)) query_at shop@lab\n"))
+        assert [a.text() for a in client.query("ask(I)").answers({})] == ["I = cup", "I = jar"]
+        assert [a.text() for a in client.query("first(I)").answers({})] == ["I = cup"]
+    finally:
+        qulog.stop_serving("shop@lab")
