@@ -53,22 +53,6 @@ def arith(op: str, a: Term, b: Term, span: Span | None) -> Term:
         return set_op(op, a, b, span)
     x = num(a, "the left operand of `" + op + "`", span)
     y = num(b, "the right operand of `" + op + "`", span)
-    if op in _INT_OPS:
-        if type(x) is not int or type(y) is not int:
-            raise EvalError(f"`{op}` needs two integers, not `{term_text(a)} {op} "
-                            f"{term_text(b)}`", span)
-        if op in ("//", "rem") and y == 0:
-            raise EvalError(f"division by zero: `{term_text(a)} {op} 0`", span)
-        return _INT_OPS[op](x, y)
-    if op == "**":
-        try:
-            out = x ** y
-        except (OverflowError, ZeroDivisionError) as err:
-            raise EvalError(f"`{term_text(a)} ** {term_text(b)}` cannot be evaluated: {err}",
-                            span) from None
-        if type(out) is complex:
-            raise EvalError(f"`{term_text(a)} ** {term_text(b)}` is not a real number", span)
-        return out
     if op == "+":
         return x + y
     if op == "-":
@@ -89,6 +73,24 @@ def arith(op: str, a: Term, b: Term, span: Span | None) -> Term:
         if y == 0:
             raise EvalError(f"division by zero: `{term_text(a)} mod 0`", span)
         return x % y
+    if op in _INT_OPS:
+        if type(x) is not int or type(y) is not int:
+            raise EvalError(f"`{op}` needs two integers, not `{term_text(a)} {op} "
+                            f"{term_text(b)}`", span)
+        if op in ("//", "rem") and y == 0:
+            raise EvalError(f"division by zero: `{term_text(a)} {op} 0`", span)
+        return _INT_OPS[op](x, y)
+    if op == "**":
+        if type(x) is int and type(y) is int and y > 0 and x.bit_length() * y > 4_000_000:
+            raise EvalError(f"`{term_text(a)} ** {term_text(b)}` is too large", span)
+        try:
+            out = x ** y
+        except (OverflowError, ZeroDivisionError) as err:
+            raise EvalError(f"`{term_text(a)} ** {term_text(b)}` cannot be evaluated: {err}",
+                            span) from None
+        if type(out) is complex:
+            raise EvalError(f"`{term_text(a)} ** {term_text(b)}` is not a real number", span)
+        return out
     raise EvalError(f"unknown operator `{op}`", span)
 
 
