@@ -409,7 +409,12 @@ class Printer:
             text = self.expr(it.head)
             if it.guard is not None:
                 text += f" :: {self.expr(it.guard)}"
-            return [text + f" ~> {self.act_seq(it.actions)}"]
+            one = text + f" ~> {self.act_seq(it.actions)}"
+            if len(it.actions) < 2 or len(one) <= 90:
+                return [one]
+            # a long sequence: one action a line, indented (continuation lines)
+            acts = [self.action(a) for a in it.actions]
+            return [text + " ~>"] + [f"    {a} ;" for a in acts[:-1]] + [f"    {acts[-1]}"]
         if isinstance(it, A.Directive):
             return [f"?- {self.act_seq(it.actions)}"]
         if isinstance(it, A.Consult):
