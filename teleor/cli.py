@@ -282,8 +282,9 @@ def cmd_conform(args: argparse.Namespace) -> int:
         Path(__file__).resolve().parent.parent / ".tools" / "bin" / "tlatools")
     spec = Path(__file__).resolve().parent.parent / "spec" / "TaskArbiter.tla"
     if not tool.exists() or not spec.exists():
-        print(f"  (tlatools not found at {tool}: `make setup` builds it; the steps were "
-              f"checked by the transcription only)")
+        print(f"  tlatools not used: it is not built yet at {tool} (`make check` builds it, "
+              f"once); the steps were checked by the project's own replay of the spec's "
+              f"actions only")
         return 0
     try:
         verdict = run_tlatools(tlatools_job(r, spec.read_text()), tool)
@@ -446,16 +447,11 @@ def build_parser() -> argparse.ArgumentParser:
     from sim2d.options import add_arguments
     add_arguments(r)
     r.set_defaults(func=cmd_run)
-    sh = sub.add_parser("shell", help="an interactive session: queries, actions, tasks, "
-                        "beliefs (TeleoR 1.0's interpreter)",
-                        description="Load FILE (optional) and read commands: conditions "
-                        "(answers one at a time), `do Actions`, `start Call`, `kill Name`, "
-                        "`step`, `tasks`, `bs`, `show Name`, `consult File`; `help` lists "
-                        "them.")
-    sh.add_argument("file", nargs="?", metavar="FILE")
-    sh.add_argument("--facts", help="facts to load, one per line in program syntax")
-    sh.set_defaults(func=lambda a: __import__("teleor.shell", fromlist=["main"]).main(
-        a.file, a.facts))
+
+    from teleor.plot import add_arguments as add_plot
+    add_plot(sub)
+    from teleor.shell import add_arguments as add_shell
+    add_shell(sub)
     return ap
 
 

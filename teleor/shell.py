@@ -15,6 +15,7 @@ typed, answered with why (see :data:`UNSUPPORTED`).
 
 from __future__ import annotations
 
+import argparse
 import os
 import re
 import sys
@@ -372,6 +373,19 @@ def _interactive_lines(prompt: str) -> Iterator[str]:
                 readline.write_history_file(history)
             except OSError:
                 pass
+
+
+def add_arguments(sub: "argparse._SubParsersAction[argparse.ArgumentParser]") -> None:
+    """The ``teleor shell`` command line."""
+    sh = sub.add_parser("shell", help="an interactive session: queries, actions, tasks, "
+                        "beliefs (TeleoR 1.0's interpreter)",
+                        description="Load FILE (optional) and read commands: conditions "
+                        "(answers one at a time), `do Actions`, `start Call`, `kill Name`, "
+                        "`step`, `tasks`, `bs`, `show Name`, `consult File`; `help` lists "
+                        "them.")
+    sh.add_argument("file", nargs="?", metavar="FILE")
+    sh.add_argument("--facts", help="facts to load, one per line in program syntax")
+    sh.set_defaults(func=lambda a: main(a.file, a.facts))
 
 
 def main(program: str | None, facts: str | None, stdin: TextIO = sys.stdin,
