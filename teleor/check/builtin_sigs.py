@@ -3,8 +3,10 @@ as QuLog declarations and read by teleor's own parser, so that the name, type an
 checks treat a built-in exactly like a declared definition.  An argument with a
 ``default`` may be left out: ``start_task(Call, Name)`` is ``start_task(Call, Name, task)``.
 
-A built-in listed here but not run by this implementation is named in
-``RUNTIME_UNSUPPORTED`` with the reason; the coverage table (docs/coverage.md) lists both.
+An action listed here but not run by this implementation is named in
+``RUNTIME_UNSUPPORTED`` and stops with a clear error when it is done; relations of the 1.0
+listing that cannot run here are not listed (so the checker reports a call of one), and the
+coverage table (docs/coverage.md) gives the reason for each.
 """
 
 from __future__ import annotations
@@ -23,20 +25,15 @@ rel copy_term(T: ??term, Copy: ??term)
 rel delete(X: ??term, Xs: !list(term), R: ?list(term))
 rel get_active_resources(?list(term))
 rel get_waiting_resources(?list(term))
-rel is_thread(Th: !atom)
-rel isa(??term, !term)
 rel last(!list(term), ?term)
 rel length(??list(term), ?int)
 rel member(??term, !list(term))
 rel msort(!list(term), ?list(term))
 rel nth(?int, !list(term), ?term)
-rel overlapping_resources(!term, !term)
 rel range(N: ?int, Start: !int, End: !int, Step: !int default 1)
 rel re_match(RE: !string, S: !string, Match: ?list((nat, nat)))
-rel resources(Task: ?atom, Resources: ?list(term))
 rel reverse(!list(term), ?list(term))
 rel running(Task: ?atom)
-rel same_agent_handle(!term, ?term)
 rel sort(!list(term), ?list(term))
 rel string2term(S: !string, T: ??term)
 rel sub_string(S: !string, Start: ?nat, Length: ?nat, After: ?nat, Sub: ?string)
@@ -44,9 +41,6 @@ rel sum(!list(num), ?num)
 rel task(?atom, ?term)
 rel term2list(??term, ??list(term))
 rel term2string(T: ??term, S: ?string)
-rel this_agent_name(?atom)
-rel this_task_name(?atom)
-rel this_thread_name(Name: ?atom)
 rel time_(?num)
 rel var(??term)
 rel waiting(Task: ?atom)
@@ -115,13 +109,9 @@ RUNTIME_UNSUPPORTED: dict[Key, str] = {
     ("fork", 3): "threads: an agent here runs its tasks in one evaluation loop",
     ("fork", 2): "threads: an agent here runs its tasks in one evaluation loop",
     ("fork_light", 2): "threads: an agent here runs its tasks in one evaluation loop",
-    ("is_thread", 1): "threads: an agent here runs its tasks in one evaluation loop",
-    ("this_thread_name", 1): "threads: an agent here runs its tasks in one evaluation loop",
     ("get_line", 1): "reading standard input would block the agent's evaluation loop",
     ("get_line", 2): "reading standard input would block the agent's evaluation loop",
     ("close", 1): "streams other than stdout/stderr are not provided",
-    ("isa", 2): "enumerating a type's values by name is not provided; use type(X, T)",
-    ("same_agent_handle", 2): "needs the messaging transport (issue #19)",
 }
 
 

@@ -30,7 +30,7 @@ BUILTIN_RELATIONS: frozenset[Key] = frozenset({
     ("get_waiting_resources", 1), ("time_", 1), ("seen_", 2), ("resources_", 3),
     ("running_", 1),
 })
-BUILTIN_RELATIONS |= builtin_sigs.keys_of("rel") | {("call", n) for n in range(1, 8)}
+BUILTIN_RELATIONS |= builtin_sigs.keys_of("rel") | {("call", n) for n in range(1, 4)}
 NUMERIC_FUNCTIONS: frozenset[Key] = frozenset({
     ("abs", 1), ("min", 2), ("max", 2), ("sqrt", 1), ("exp", 1), ("log", 1), ("sin", 1),
     ("cos", 1), ("tan", 1), ("atan2", 2), ("round", 1), ("floor", 1), ("ceiling", 1),

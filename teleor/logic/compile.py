@@ -1329,7 +1329,7 @@ class Database:
                 or key in (("type", 2), ("true", 0), ("false", 0), ("not", 1), ("once", 1)))
 
 
-_META_CALLS = {("call", n) for n in range(1, 8)}
+_META_CALLS = {("call", n) for n in range(1, 4)}
 
 
 def _fresh(frame: list[Any], i: int, name: str) -> Var:
