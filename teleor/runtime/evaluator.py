@@ -680,10 +680,19 @@ class Evaluator:
                 for ans in answers:
                     self._do_actions(act.actions, scope, ans, ctx, out, globals_, depth + 1)
             else:
-                self._call_action(value_of(act), ctx, out, globals_, depth)
+                outs = self._call_action(value_of(act), ctx, out, globals_, depth)
+                if outs is not None and isinstance(act, A.Call):
+                    # `?` arguments an action rule bound: the caller's variables get them
+                    for a, v in zip(act.args, outs):
+                        if isinstance(a, A.Var) and a.name != "_" and is_ground(v):
+                            i = scope.slot(a.name).i
+                            if frame[i] is None or type(deref(frame[i])) is Var:
+                                frame[i] = v
 
     def _call_action(self, term: Term, ctx: Context, out: Round,
-                     globals_: dict[str, int | float], depth: int) -> None:
+                     globals_: dict[str, int | float], depth: int) -> tuple[Term, ...] | None:
+        """Do the action ``term``; for an action rule, its head's arguments as the rule
+        left them (the values of its `?` arguments), else None."""
         t = deref(term)
         name, args = ((t.name, t.args) if type(t) is Struct else
                       (t.name, ()) if type(t) is Atom else (None, ()))
@@ -696,21 +705,21 @@ class Evaluator:
                 raise TaskError("eval-error", f"{name} needs a ground call, not "
                                 f"`{term_text(call)}`", term)
             out.tasks.append(("start", call, task_name))
-            return
+            return None
         if name == "kill_task" and len(args) == 1:
             out.tasks.append(("kill", None, args[0]))
-            return
+            return None
         if name in ("remember", "forget") and len(args) == 1:
             items = list_items(args[0])
             if items is None:
                 raise TaskError("eval-error", f"{name} needs a list of facts, not "
                                 f"`{term_text(args[0])}`")
             (out.remember if name == "remember" else out.forget).extend(items)
-            return
+            return None
         rules = self.program.act_rules.get((name, len(args))) if name else None
         if not rules and name is not None and qulog_actions.builtin_action(self, name, args,
                                                                             ctx, out):
-            return
+            return None
         if not rules:
             raise TaskError("eval-error", f"`{term_text(term)}` is not an action this agent "
                             "can do", term)
@@ -738,7 +747,9 @@ class Evaluator:
                 frame = [resolve(v) if v is not None else None for v in frame]
                 undo(ctx.trail, 0)
             self._do_actions(r.actions, scope, frame, ctx, out, globals_, depth + 1)
-            return
+            if len(frame) < scope.size:
+                frame.extend([None] * (scope.size - len(frame)))
+            return tuple(resolve(build(db.term(a, scope), frame, ctx)) for a in head_args)
         raise TaskError("eval-error", f"no rule of action {name}/{len(args)} applies to "
                         f"`{term_text(term)}`", term)
 

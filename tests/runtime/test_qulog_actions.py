@@ -93,3 +93,11 @@ def test_query_at_is_answered_by_an_agent_of_this_process() -> None:
         assert [a.text() for a in client.query("first(I)").answers({})] == ["I = cup"]
     finally:
         qulog.stop_serving("shop@lab")
+
+
+def test_an_action_rule_s_output_argument_reaches_the_caller() -> None:
+    prog = Program(parser.parse("act pick_one(?int)\npick_one(X) ~> ?(X = 3)\n"
+                                "act show(!int)\nshow(X) ~> write_list([X, nl_])\n"
+                                "act go()\ngo() ~> pick_one(Y) ; show(Y)\n"))
+    out = run_action(prog, Struct("go", ()), {}, {})
+    assert "".join(out.output) == "3\n"
