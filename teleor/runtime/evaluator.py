@@ -686,6 +686,8 @@ class Evaluator:
                     for a, v in zip(act.args, outs):
                         if isinstance(a, A.Var) and a.name != "_" and is_ground(v):
                             i = scope.slot(a.name).i
+                            if len(frame) <= i:
+                                frame.extend([None] * (i + 1 - len(frame)))
                             if frame[i] is None or type(deref(frame[i])) is Var:
                                 frame[i] = v
 
@@ -747,9 +749,10 @@ class Evaluator:
                 frame = [resolve(v) if v is not None else None for v in frame]
                 undo(ctx.trail, 0)
             self._do_actions(r.actions, scope, frame, ctx, out, globals_, depth + 1)
+            tmpls = [db.term(a, scope) for a in head_args]   # (`_` gets a slot of its own)
             if len(frame) < scope.size:
                 frame.extend([None] * (scope.size - len(frame)))
-            return tuple(resolve(build(db.term(a, scope), frame, ctx)) for a in head_args)
+            return tuple(resolve(build(t, frame, ctx)) for t in tmpls)
         raise TaskError("eval-error", f"no rule of action {name}/{len(args)} applies to "
                         f"`{term_text(term)}`", term)
 
