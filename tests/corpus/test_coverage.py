@@ -67,7 +67,7 @@ EVALUATOR = {"remember", "forget", "start_task", "start_named_task", "kill_task"
 
 # the hooks the agent calls (others are only accepted as definitions)
 CALLED_HOOKS = {("handle_message", 2), ("handle_invalid_message", 2), ("resources_hook", 0),
-                ("post_process_percepts", 2), ("overlapping_resources", 2)}
+                ("post_process_percepts", 2)}
 
 
 def rows(section: str) -> dict[str, list[str]]:
