@@ -35,9 +35,12 @@ from teleor.lang import ast as A
 
 Key = tuple[str, int]
 MAX_UNFOLD = 12             # structural unfoldings of list relations, per call chain
+MAX_OPEN_LIST = 3           # lengths of a list a relation gives back (an output argument)
 MAX_GROUND = 4000           # tuples of a relation's domain that are defined one by one
 MAX_EXPAND = 3000           # assignments of the locals of a negated condition
 ATOM_BASE = 1_000_000
+SCOPE = 5                   # values of an integer range the analysis ranges over (the
+                            # first ones, and every one the program names)
 
 
 class Unsupported(Exception):
@@ -55,8 +58,11 @@ Sym = Union[z3.ArithRef, SList]
 
 @dataclass
 class Dom:
-    """A finite scalar domain (its value codes), or a real (``num``) position."""
-    values: list[int] | None          # None: the reals
+    """A finite scalar domain (its value codes), a real (``num``) position, or (``term``)
+    a position that may hold any term: atoms, numbers, lists and constructor terms, as
+    values of one Z3 datatype."""
+    values: list[int] | None          # None: the reals, or terms
+    term: bool = False
     set: frozenset[int] | None = field(init=False, default=None)
 
     def __post_init__(self) -> None:
@@ -68,14 +74,44 @@ class Dom:
 
 
 class Encoder:
-    def __init__(self, prog: A.Program, types: Types | None = None) -> None:
+    def __init__(self, prog: A.Program, types: Types | None = None,
+                 scope: int = SCOPE) -> None:
         self.types = types or Types.of(prog)
         self.atoms: dict[str, int] = {}
         self.names: dict[int, str] = {}
+        self.scope = scope
+        self._tsort: Any = None
+        self._quantified: list[Any] = []
+        self.functors: set[tuple[str, int]] = set()
+        self.cut: dict[tuple[int, int], list[int]] = {}   # ranges analysed in part
+        self.named_ints: set[int] = set()
+        stack: list[Any] = list(prog.items)
+        while stack:
+            x = stack.pop()
+            if isinstance(x, A.Num) and isinstance(x.value, int):
+                self.named_ints.add(x.value)
+            elif isinstance(x, A.Call):
+                self.functors.add((x.name, len(x.args)))
+                stack.extend(x.args)
+            elif isinstance(x, (tuple, list)):
+                stack.extend(x)
+            elif hasattr(x, "__dataclass_fields__") and not isinstance(x, (A.TypeDef, A.Decl)):
+                stack.extend(getattr(x, f) for f in x.__dataclass_fields__ if f != "span")
+        # atoms get their codes in the order the type definitions list them, so that the
+        # same program gives the same values (and counterexamples) on every run
+        for it in prog.items:
+            if isinstance(it, A.TypeDef) and isinstance(it.body, A.Alternatives):
+                for alt in it.body.items:
+                    if isinstance(alt, A.TypeName) and alt.name not in self.types.defs:
+                        self.code(alt.name)
         self.clauses: dict[Key, list[A.RelRule]] = {}
+        self.fun_rules: dict[Key, list[A.FunRule]] = {}
+        self._calling: set[Key] = set()
         for it in prog.items:
             if isinstance(it, A.RelRule):
                 self.clauses.setdefault(key_of(it.head), []).append(it)
+            elif isinstance(it, A.FunRule):
+                self.fun_rules.setdefault(key_of(it.head), []).append(it)
         self.facts: dict[Key, A.Decl] = {k: dcl for k, dcl in self.types.decls.items()
                                          if dcl.kind in ("percept", "dyn")}
         self.funcs: dict[Key, z3.FuncDeclRef] = {}
@@ -98,34 +134,61 @@ class Encoder:
     def dom(self, shapes: Shapes) -> Dom:
         vals: set[int] = set()
         real = False
-        for s in shapes:
+        for s in sorted(shapes, key=repr):
             if s[0] == "a":
                 vals.add(self.code(s[1]))
             elif s[0] == "i":
                 vals.add(s[1])
             elif s[0] == "range" and s[2] - s[1] < 10_000:
-                vals |= set(range(s[1], s[2] + 1))
+                vals |= set(self.scoped(s[1], s[2]))
             elif s in (INT, NAT) or s == ("float",):
                 real = True
-            elif s[0] == "any":
-                raise Unsupported("a position of type term (there is nothing to enumerate)")
+            elif s[0] == "s":
+                vals.add(self.code(f'"{s[1]}'))
             else:
-                raise Unsupported(f"a value of type {s[0]} in a guard")
+                # term, constructor terms, lists, strings: any term (a superset of the
+                # type's values: the analysis then also considers terms outside it)
+                return Dom(None, term=True)
         if real:
             if vals or shapes != NUM and not shapes <= NUM | {NAT}:
-                raise Unsupported("a position that mixes numbers and atoms")
+                return Dom(None, term=True)      # numbers and atoms: terms
             return Dom(None)
         return Dom(sorted(vals))
+
+    def member(self, v: Any, dom: Dom) -> z3.BoolRef:
+        """``v`` is one of the domain's values (as ranges of consecutive codes)."""
+        vals = dom.values or []
+        if not vals:
+            return z3.BoolVal(False)
+        runs: list[list[int]] = []
+        for x in vals:
+            if runs and runs[-1][1] == x - 1:
+                runs[-1][1] = x
+            else:
+                runs.append([x, x])
+        return z3.Or([v == a if a == b else z3.And(v >= a, v <= b) for a, b in runs])
+
+    def scoped(self, lo: int, hi: int) -> list[int]:
+        """The values of range ``lo..hi`` the analysis ranges over: all of them when there
+        are at most :attr:`scope`, else the first ones and those the program names."""
+        if hi - lo < self.scope:
+            return list(range(lo, hi + 1))
+        out = sorted(set(range(lo, lo + self.scope)) |
+                     {n for n in self.named_ints if lo <= n <= hi})
+        self.cut[(lo, hi)] = out
+        return out
 
     def dom_of(self, t: A.TypeExpr) -> Dom:
         return self.dom(self.types.expand(t))
 
-    def fresh(self, name: str, dom: Dom) -> tuple[z3.ArithRef, z3.BoolRef]:
+    def fresh(self, name: str, dom: Dom) -> tuple[Any, z3.BoolRef]:
         n = f"{name}#{next(self._fresh)}"
+        if dom.term:
+            return z3.Const(n, self.tsort()), z3.BoolVal(True)
         if dom.values is None:
             return z3.Real(n), z3.BoolVal(True)
         v = z3.Int(n)
-        return v, z3.Or([v == c for c in dom.values]) if dom.values else z3.BoolVal(False)
+        return v, self.member(v, dom)
 
     # ---- relations as functions
     def _recursive(self) -> set[Key]:
@@ -153,7 +216,74 @@ class Encoder:
         return rec
 
     def _sort(self, dom: Dom) -> z3.SortRef:
-        return z3.IntSort() if dom.finite else z3.RealSort()
+        return z3.IntSort() if dom.finite else self.tsort() if dom.term else z3.RealSort()
+
+    # ---- terms as values of one datatype
+    def tsort(self) -> Any:
+        """The datatype of terms: atoms (by code), numbers, lists and a constructor for
+        every name/arity the program uses as a term."""
+        if self._tsort is None:
+            t = z3.Datatype("Term")
+            t.declare("atom", ("code", z3.IntSort()))
+            t.declare("num", ("val", z3.RealSort()))
+            t.declare("nil")
+            t.declare("cons", ("hd", t), ("tl", t))
+            for name, n in sorted(self.functors):
+                t.declare(f"{name}/{n}", *[(f"{name}/{n}#{i}", t) for i in range(n)])
+            self._tsort = t.create()
+        return self._tsort
+
+    def is_term(self, v: Any) -> bool:
+        # (the datatype of terms is the only datatype the encoding makes)
+        return not isinstance(v, SList) and self._tsort is not None and \
+            v.sort_kind() == z3.Z3_DATATYPE_SORT
+
+    def to_term(self, v: Any) -> Any:
+        """A value of any sort as a term."""
+        T = self.tsort()
+        if isinstance(v, SList):
+            out = T.nil if v.tail is None else self.to_term(v.tail)
+            for x in reversed(v.items):
+                out = T.cons(self.to_term(x), out)
+            return out
+        if v.sort_kind() == z3.Z3_DATATYPE_SORT:
+            return v
+        if v.is_int():
+            if z3.is_int_value(v):
+                c = v.as_long()
+                return T.atom(c) if c >= ATOM_BASE else T.num(z3.RealVal(c))
+            return z3.If(v >= ATOM_BASE, T.atom(v), T.num(z3.ToReal(v)))
+        return T.num(v)
+
+    def constructor(self, name: str, n: int) -> Any:
+        T = self.tsort()
+        for i in range(T.num_constructors()):
+            if T.constructor(i).name() == f"{name}/{n}":
+                return T.constructor(i), T.recognizer(i), [T.accessor(i, k) for k in range(n)]
+        return None
+
+    def term_text(self, v: Any) -> str:
+        """A term value of a model as the program would write it."""
+        T = self.tsort()
+        d = v.decl().name()
+        if d == "atom":
+            c = v.arg(0)
+            return self.value_text(c.as_long()) if z3.is_int_value(c) else "_"
+        if d == "num":
+            return str(v.arg(0))
+        if d in ("nil", "cons"):
+            items: list[str] = []
+            while v.decl().name() == "cons" and len(items) < 50:
+                items.append(self.term_text(v.arg(0)))
+                v = v.arg(1)
+            tail = "" if v.decl().name() == "nil" else f", ..{self.term_text(v)}"
+            return "[" + ", ".join(items) + tail + "]"
+        if "/" in d and v.num_args() == int(d.rsplit("/", 1)[1]):
+            name = d.rsplit("/", 1)[0]
+            args = ", ".join(self.term_text(v.arg(i)) for i in range(v.num_args()))
+            return f"{name}({args})" if v.num_args() else name
+        del T
+        return "_"
 
     def fact_func(self, key: Key) -> z3.FuncDeclRef:
         f = self.funcs.get(key)
@@ -224,7 +354,7 @@ class Encoder:
         if isinstance(e, A.Var):
             if e.name in env:
                 return env[e.name]
-            raise Unsupported(f"`{e.name}` is used before anything binds it")
+            raise Unsupported(f"its guards use `{e.name}` before anything gives it a value")
         if isinstance(e, A.Atom):
             return z3.IntVal(self.code(e.name))
         if isinstance(e, A.Num):
@@ -238,14 +368,74 @@ class Encoder:
         if isinstance(e, A.BinOp) and e.op in ("+", "-", "*", "/"):
             a, b = self.term(e.left, env, None), self.term(e.right, env, None)
             if isinstance(a, SList) or isinstance(b, SList):
-                raise Unsupported("arithmetic on a list")
+                raise Unsupported("its guards do arithmetic on a list")
             return {"+": a + b, "-": a - b, "*": a * b, "/": a / b}[e.op]
         if isinstance(e, A.Neg):
             a = self.term(e.operand, env, None)
             if isinstance(a, SList):
-                raise Unsupported("arithmetic on a list")
+                raise Unsupported("its guards do arithmetic on a list")
             return -a
-        raise Unsupported(f"a {type(e).__name__} term in a guard")
+        if isinstance(e, A.Str):
+            return z3.IntVal(self.code(f'"{e.value}'))     # strings: compared for equality
+        if isinstance(e, A.GlobalRef):
+            return z3.Real(f"${e.name}")                   # a global number: any value
+        if isinstance(e, A.Call):
+            if key_of(e) in self.fun_rules or key_of(e) in _FUNCTIONS:
+                return self.fun_call(e, env)
+            got = self.constructor(e.name, len(e.args))
+            assert got is not None
+            return got[0](*[self.to_term(self.term(a, env, None)) for a in e.args])
+        raise Unsupported(f"its guards use {_TERM_WORDS.get(type(e).__name__, 'a kind of term')}, "
+                          "which the analysis does not model")
+
+    def fun_call(self, e: A.Call, env: dict[str, Sym]) -> Sym:
+        """A function call: a built-in (abs, min, max) or the program's own function, its
+        rules tried in order (the first whose head matches and guard holds gives the
+        result; where none does, the value is left open)."""
+        key = key_of(e)
+        if key in self.fun_rules:
+            if key in self._calling:
+                raise Unsupported(f"function {e.name} calls itself (the analysis does not unfold "
+                                  "recursive functions)")
+            decl = self.types.decls.get(key)
+            args = [self.term(a, env, None) for a in e.args]
+            res_dom = self.dom_of(decl.result) if decl is not None and decl.result else None
+            if res_dom is None:
+                raise Unsupported(f"function {e.name} has no declared result type")
+            out, ok = self.fresh(f"{e.name}()", res_dom)
+            self._calling.add(key)
+            try:
+                for fr in reversed(self.fun_rules[key]):
+                    local: dict[str, Sym] = {}
+                    heads = fr.head.args if isinstance(fr.head, A.Call) else ()
+                    conds = [self.bind(h, v, local) for h, v in zip(heads, args)]
+                    if fr.guard is not None:
+                        conds.append(self.cond(fr.guard, local, -1))
+                    val = self.term(fr.result, local, None)
+                    if isinstance(val, SList) or isinstance(out, SList):
+                        raise Unsupported(f"function {e.name} returns a list")
+                    if val.sort_kind() != out.sort_kind():
+                        val = z3.ToReal(val) if val.is_int() else val
+                        out = z3.ToReal(out) if out.is_int() else out
+                    out = z3.If(z3.And(*conds), val, out)
+            finally:
+                self._calling.discard(key)
+            if not z3.is_true(ok):
+                self.axioms.append(ok)
+            return out
+        args2 = [self.term(a, env, None) for a in e.args]
+        if any(isinstance(a, SList) for a in args2):
+            raise Unsupported(f"its guards apply {e.name} to a list")
+        xs = [a for a in args2 if not isinstance(a, SList)]
+        if key == ("abs", 1):
+            return z3.If(xs[0] >= 0, xs[0], -xs[0])
+        if key in (("min", 2), ("max", 2)):
+            a, b = xs
+            if a.sort_kind() != b.sort_kind():
+                a, b = (z3.ToReal(a) if a.is_int() else a), (z3.ToReal(b) if b.is_int() else b)
+            return z3.If(a <= b, a, b) if e.name == "min" else z3.If(a >= b, a, b)
+        raise Unsupported(f"its guards use the function {e.name}/{len(e.args)}, which the "
+                          "analysis does not model")
 
     def bind(self, e: Any, value: Sym, env: dict[str, Sym]) -> z3.BoolRef:
         """Match pattern ``e`` (which may hold unbound variables) against ``value``."""
@@ -256,6 +446,9 @@ class Encoder:
                 return self.unify(env[e.name], value, env)
             env[e.name] = value
             return z3.BoolVal(True)
+        if self.is_term(value) and isinstance(e, (A.ListExpr, A.Call)) and \
+                not self._bound_term(e, env):
+            return self._bind_term(e, value, env)
         if isinstance(e, A.ListExpr):
             if not isinstance(value, SList):
                 return z3.BoolVal(False)
@@ -263,7 +456,7 @@ class Encoder:
             if len(value.items) < n:
                 if value.tail is None:
                     return z3.BoolVal(False)
-                raise Unsupported("a list of unknown length")
+                raise Unsupported("its guards take apart a list whose length is not known")
             conds = [self.bind(x, v, env) for x, v in zip(e.items, value.items)]
             rest = SList(value.items[n:], value.tail)
             if e.tail is None:
@@ -274,17 +467,42 @@ class Encoder:
             return z3.And(conds) if conds else z3.BoolVal(True)
         return self.unify(self.term(e, env, None), value, env)
 
+    def _bind_term(self, e: A.ListExpr | A.Call, value: Any, env: dict[str, Sym]
+                   ) -> z3.BoolRef:
+        """Match a list or constructor pattern against a term value."""
+        T = self.tsort()
+        conds: list[z3.BoolRef] = []
+        if isinstance(e, A.ListExpr):
+            cur = value
+            for item in e.items:
+                conds.append(T.is_cons(cur))
+                conds.append(self.bind(item, T.hd(cur), env))
+                cur = T.tl(cur)
+            conds.append(T.is_nil(cur) if e.tail is None else self.bind(e.tail, cur, env))
+            return z3.And(conds)
+        if key_of(e) in self.fun_rules or key_of(e) in _FUNCTIONS:
+            raise Unsupported(f"its guards match a term against a call of function {e.name}")
+        got = self.constructor(e.name, len(e.args))
+        assert got is not None
+        _, test, parts = got
+        conds.append(test(value))
+        for a, acc in zip(e.args, parts):
+            conds.append(self.bind(a, acc(value), env))
+        return z3.And(conds)
+
     def unify(self, a: Sym, b: Sym, env: dict[str, Sym]) -> z3.BoolRef:
+        if self.is_term(a) or self.is_term(b):
+            return self.to_term(a) == self.to_term(b)
         if isinstance(a, SList) or isinstance(b, SList):
             if not (isinstance(a, SList) and isinstance(b, SList)):
                 return z3.BoolVal(False)
             if a.tail is not None or b.tail is not None:
-                raise Unsupported("a list of unknown length")
+                raise Unsupported("its guards take apart a list whose length is not known")
             if len(a.items) != len(b.items):
                 return z3.BoolVal(False)
             return z3.And([self.unify(x, y, env) for x, y in zip(a.items, b.items)]) \
                 if a.items else z3.BoolVal(True)
-        if a.sort() != b.sort():
+        if a.sort_kind() != b.sort_kind():
             a, b = z3.ToReal(a) if a.is_int() else a, z3.ToReal(b) if b.is_int() else b
         return a == b
 
@@ -301,8 +519,13 @@ class Encoder:
         if not items:
             return z3.BoolVal(True)
         first, rest = items[0], items[1:]
-        negated = isinstance(first, A.Not) or (isinstance(first, A.Call) and
+        negated = isinstance(first, (A.Not, A.NotExists, A.Forall)) or (
+            isinstance(first, A.Call) and
                                                first.name == "not" and len(first.args) == 1)
+        if not negated and isinstance(first, A.Call):
+            got = self._open_list(first, items, env, pol, depth, rec)
+            if got is not None:
+                return got
         free = [] if negated else [v for v in A.variables(first) if v.name != "_"
                                    and v.name not in env and not self._binds(first, env)]
         if free and pol < 0:
@@ -310,15 +533,16 @@ class Encoder:
             v = free[0]
             dom = self._dom_of_var(v.name, items)
             if dom is None:
-                raise Unsupported(f"`{v.name}` has no declared type to range over")
+                raise Unsupported(f"nothing says what `{v.name}` ranges over (no typed argument "
+                                  "position or `type(X, T)` test gives it a type)")
             if not dom.finite:
-                # a number: a quantified real (Z3 decides; a time-out is inconclusive)
-                x = z3.Real(f"{v.name}#{next(self._fresh)}")
+                # a number or a term: quantified (Z3 decides; a time-out is inconclusive)
+                x = z3.Const(f"{v.name}#{next(self._fresh)}", self._sort(dom))
                 e2 = dict(env)
                 e2[v.name] = x
                 return z3.Exists([x], self._conj(items, e2, pol, depth, rec))
             if len(dom.values or []) > MAX_EXPAND:
-                raise Unsupported(f"`{v.name}` has too many values to expand")
+                raise Unsupported(f"`{v.name}` has too many values to try one by one")
             out = []
             for val in dom.values or []:
                 e2 = dict(env)
@@ -326,7 +550,46 @@ class Encoder:
                 out.append(self._conj(items, e2, pol, depth, rec))
             return z3.Or(out) if out else z3.BoolVal(False)
         f = self.atom(first, env, pol, depth, rec, items)
+        if z3.is_false(f):
+            return f          # (a pattern that does not match binds nothing after it)
         return z3.And(f, self._conj(rest, env, pol, depth, rec))
+
+    def _open_list(self, first: A.Call, items: list[Any], env: dict[str, Sym], pol: int,
+                   depth: int, rec: Any) -> z3.BoolRef | None:
+        """A list relation called with a list argument nothing has bound yet (an output,
+        ``tower(L)``): the list at each length up to :data:`MAX_OPEN_LIST`, its elements
+        quantified over the position's element type."""
+        key = key_of(first)
+        if key not in self.clauses or self.scalar_relation(key) is not None:
+            return None
+        decl = self.types.decls.get(key)
+        if decl is None or decl.params is None:
+            return None
+        for i, (a, p) in enumerate(zip(first.args, decl.params)):
+            if not (isinstance(a, A.Var) and (a.name == "_" or a.name not in env)):
+                continue
+            t = p.type
+            if not (isinstance(t, A.TypeApp) and t.name == "list" and len(t.args) == 1):
+                continue
+            elem = self.dom_of(t.args[0])
+            name = a.name if a.name != "_" else f"_list#{next(self._fresh)}"
+            call = first
+            if a.name == "_":
+                args = list(first.args)
+                args[i] = A.Var(name)
+                call = A.Call(first.name, tuple(args), first.span)
+            todo = [call, *items[1:]]
+            out = []
+            for k in range(MAX_OPEN_LIST + 1):
+                xs = [z3.Const(f"{name}[{j}]#{next(self._fresh)}", self._sort(elem))
+                      for j in range(k)]
+                e2 = dict(env)
+                e2[name] = SList(list(xs))
+                inside = [self.member(x, elem) for x in xs] if elem.finite else []
+                body = z3.And(*inside, self._conj(todo, e2, pol, depth, rec))
+                out.append(z3.Exists(xs, body) if xs else body)
+            return z3.Or(out)
+        return None
 
     def _binds(self, c: Any, env: dict[str, Sym]) -> bool:
         """Does condition ``c`` bind its unbound variables functionally (``X = T`` with
@@ -335,22 +598,60 @@ class Encoder:
             self._bound_term(c.left, env) or self._bound_term(c.right, env))
 
     def _dom_of_var(self, name: str, items: list[Any]) -> Dom | None:
+        """The values a local variable ranges over, from its uses: a typed position of a
+        percept, belief, relation or function call (or an element of a typed list
+        there), ``type(X, T)``, and arithmetic comparisons (a number)."""
+        numeric = False
         for c in items:
             for x in A.condition_atoms(c) if not isinstance(c, (A.Call, A.Atom)) else [c]:
+                if isinstance(x, A.Compare):
+                    found = self._dom_in_terms(name, (x.left, x.right))
+                    if found is not None:
+                        return found
+                    if x.op in ("<", ">", "=<", "<=", ">=", "=:=", "=\\=") and any(
+                            v.name == name for v in A.variables((x.left, x.right))):
+                        numeric = True
+                    continue
                 if isinstance(x, A.Call):
                     key = key_of(x)
-                    decl = self.types.decls.get(key)
                     if key == ("type", 2) and isinstance(x.args[0], A.Var) and \
                             x.args[0].name == name and isinstance(x.args[1], A.Atom):
                         return self.dom(self.types.named(x.args[1].name))
-                    if decl is not None and decl.params is not None:
-                        for a, p in zip(x.args, decl.params):
-                            if isinstance(a, A.Var) and a.name == name:
-                                return self.dom_of(p.type)
-                            if isinstance(a, A.ListExpr) and any(
-                                    isinstance(i, A.Var) and i.name == name for i in a.items) \
-                                    and isinstance(p.type, A.TypeApp) and p.type.args:
-                                return self.dom_of(p.type.args[0])
+                    found = self._dom_at(name, x)
+                    if found is not None:
+                        return found
+        return Dom(None) if numeric else None
+
+    def _dom_at(self, name: str, x: A.Call) -> Dom | None:
+        decl = self.types.decls.get(key_of(x))
+        if decl is not None and decl.params is not None:
+            for a, p in zip(x.args, decl.params):
+                if isinstance(a, A.Var) and a.name == name:
+                    return self.dom_of(p.type)
+                if isinstance(a, A.ListExpr) and any(
+                        isinstance(i, A.Var) and i.name == name for i in a.items) \
+                        and isinstance(p.type, A.TypeApp) and p.type.args:
+                    return self.dom_of(p.type.args[0])
+                if not isinstance(a, A.Var) and any(v.name == name for v in A.variables(a)):
+                    dm = self.dom_of(p.type)
+                    if dm.term:
+                        return dm         # inside a pattern at a position of terms
+        return self._dom_in_terms(name, x.args)
+
+    def _dom_in_terms(self, name: str, terms: Any) -> Dom | None:
+        """The type of ``name`` as an argument of a typed function call inside terms."""
+        stack = list(terms)
+        while stack:
+            t = stack.pop()
+            if isinstance(t, A.Call):
+                decl = self.types.decls.get(key_of(t))
+                if decl is not None and decl.kind == "fun" and decl.params is not None:
+                    for a, p in zip(t.args, decl.params):
+                        if isinstance(a, A.Var) and a.name == name:
+                            return self.dom_of(p.type)
+                stack.extend(t.args)
+            elif isinstance(t, (A.BinOp, A.Neg)):
+                stack.extend([t.left, t.right] if isinstance(t, A.BinOp) else [t.operand])
         return None
 
     def arg_dom(self, key: Key, i: int) -> Dom | None:
@@ -370,13 +671,26 @@ class Encoder:
             return self.cond(inner, env, pol, depth, rec)
         if isinstance(c, A.Conj):
             return self.cond(c, env, pol, depth, rec)
+        if isinstance(c, (A.NotExists, A.Forall)) or type(c).__name__ == "Exists":
+            # variables local to the condition: a scope of their own
+            own = {v.name for v in c.vars}
+            scope: dict[str, Sym] = {k: v for k, v in env.items() if k not in own}
+            if isinstance(c, A.NotExists):
+                return z3.Not(self.cond(c.cond, scope, -1, depth, rec))
+            if isinstance(c, A.Forall):          # no X with C1 and not C2
+                return z3.Not(self.cond(A.Conj((c.cond, A.Not(c.then, c.span)), c.span),
+                                        scope, -1, depth, rec))
+            return self.cond(c.cond, scope, pol, depth, rec)
+        if isinstance(c, A.Compare) and c.op == "in":
+            return self.list_builtin(A.Call("member", (c.left, c.right), c.span), env)
         if isinstance(c, A.Compare):
             return self.compare(c, env, pol, context)
         if isinstance(c, A.Atom) and c.name in ("true", "false"):
             return z3.BoolVal(c.name == "true")
         if isinstance(c, (A.Call, A.Atom)):
             return self.call(c, env, pol, depth, rec, context)
-        raise Unsupported(f"a {type(c).__name__} condition")
+        raise Unsupported(f"its guards use {_COND_WORDS.get(type(c).__name__, 'a kind of condition')}, "
+                          "which the analysis does not model")
 
     def compare(self, c: A.Compare, env: dict[str, Sym], pol: int,
                 context: list[Any]) -> z3.BoolRef:
@@ -385,20 +699,26 @@ class Encoder:
                 return self.bind(c.right, self.term(c.left, env, None), env)
             if self._bound_term(c.right, env):
                 return self.bind(c.left, self.term(c.right, env, None), env)
-            raise Unsupported("`=` between two unbound terms")
+            raise Unsupported("its guards compare two terms with `=` before either has a value")
         a, b = self.term(c.left, env, None), self.term(c.right, env, None)
         if c.op in ("\\=", "\\=="):
             return z3.Not(self.unify(a, b, env))
         if c.op == "==":
             return self.unify(a, b, env)
         if isinstance(a, SList) or isinstance(b, SList):
-            raise Unsupported("a list compared with `<`")
+            raise Unsupported("its guards compare a list with `<`")
         ops = {"<": lambda x, y: x < y, ">": lambda x, y: x > y, "=<": lambda x, y: x <= y,
                "<=": lambda x, y: x <= y, ">=": lambda x, y: x >= y,
                "=:=": lambda x, y: x == y, "=\\=": lambda x, y: x != y}
         if c.op not in ops:
-            raise Unsupported(f"comparison `{c.op}`")
-        return ops[c.op](a, b)
+            raise Unsupported(f"its guards use the comparison `{c.op}`, which the analysis does not "
+                              "model")
+        # an order compares numbers only: an atom (a code at or above ATOM_BASE) is not
+        # less or greater than anything
+        nums = [x < ATOM_BASE for x in (a, b) if x.is_int() and not z3.is_int_value(x)]
+        nums += [z3.BoolVal(False) for x in (a, b) if z3.is_int_value(x)
+                 and x.as_long() >= ATOM_BASE]
+        return z3.And(*nums, ops[c.op](a, b)) if nums else ops[c.op](a, b)
 
     def _args(self, c: A.Call | A.Atom, env: dict[str, Sym], key: Key,
               pol: int) -> tuple[list[Sym], list[z3.BoolRef]]:
@@ -411,13 +731,25 @@ class Encoder:
             if isinstance(a, A.Var) and (a.name == "_" or a.name not in env):
                 dom = self.arg_dom(key, i)
                 if dom is None:
-                    raise Unsupported(f"`{a.name}` at an untyped position of {key[0]}")
+                    raise Unsupported(f"`{a.name}` fills an argument of {key[0]} that has no declared type")
                 if pol < 0 and a.name == "_":
                     raise _Anon(i, dom)
                 v, ok = self.fresh(a.name, dom)
                 side.append(ok)
                 if a.name != "_":
                     env[a.name] = v
+                out.append(v)
+            elif not self._bound_term(a, env):
+                # a pattern with unbound parts (`error(A, wait(T, _))`): a value of the
+                # position's type that matches it (quantified where it may be negated)
+                dom = self.arg_dom(key, i)
+                if dom is None or not dom.term:
+                    raise Unsupported(f"its guards match a pattern at an argument of "
+                                      f"{key[0]} that holds no terms")
+                v = z3.Const(f"arg#{next(self._fresh)}", self.tsort())
+                if pol < 0:
+                    self._quantified.append(v)
+                side.append(self.bind(a, v, env))
                 out.append(v)
             else:
                 out.append(self.term(a, env, None))
@@ -438,7 +770,9 @@ class Encoder:
                 return z3.BoolVal(False)
             if dom.values is None:
                 return z3.BoolVal(True)
-            return z3.Or([x == v for v in dom.values]) if dom.values else z3.BoolVal(False)
+            return self.member(x, dom)
+        if key in (("member", 2), ("length", 2)):
+            return self.list_builtin(c, env)
         if key in self.facts:
             got = self._scalar_args(c, env, key, pol, depth, rec, context)
             if not isinstance(got, tuple):
@@ -448,11 +782,16 @@ class Encoder:
             decl = self.facts[key]
             assert decl.params is not None
             doms = [self.dom_of(p.type) for p in decl.params]
+            if any(isinstance(v, SList) or self.is_term(v)
+                   for v, dm in zip(vals, doms) if not dm.term):
+                return z3.BoolVal(False)  # a list or term where a scalar goes
+            vals = [self.to_term(v) if dm.term else v for v, dm in zip(vals, doms)]
             fin = [(v, dm) for v, dm in zip(vals, doms) if dm.finite]
             inside = self._inside([v for v, _ in fin], [dm for _, dm in fin])
             if z3.is_false(inside):
                 return inside             # a fact outside its declared types never holds
-            return z3.And(*side, inside, f(*vals))
+            out = z3.And(*side, inside, f(*vals))
+            return z3.Exists(self._quantified, out) if self._quantified else out
         if key in self.clauses:
             sdoms = self.scalar_relation(key)
             if sdoms is not None:
@@ -474,18 +813,46 @@ class Encoder:
                     f = self.rel_func(key, doms)
                 return z3.And(*side, inside, f(*vals))
             return self.unfold(c, env, pol, depth)
-        raise Unsupported(f"`{key[0]}/{key[1]}` in a guard")
+        raise Unsupported(f"its guards call `{key[0]}/{key[1]}`, which the analysis does not "
+                          "model")
+
+    def list_builtin(self, c: A.Call | A.Atom, env: dict[str, Sym]) -> z3.BoolRef:
+        """``member(X, L)`` and ``length(L, N)`` on a list of known length."""
+        assert isinstance(c, A.Call)
+        lst = self.term(c.args[1] if c.name == "member" else c.args[0], env, None)
+        if not isinstance(lst, SList) or lst.tail is not None:
+            raise Unsupported(f"its guards apply {c.name} to a list whose length is not known")
+        if c.name == "length":
+            return self.bind(c.args[1], z3.IntVal(len(lst.items)), env)
+        x = c.args[0]
+        if isinstance(x, A.Var) and (x.name == "_" or x.name not in env):
+            if not lst.items:
+                return z3.BoolVal(False)
+            first = lst.items[0]
+            if isinstance(first, SList):
+                raise Unsupported("its guards look for a member of a list of lists")
+            v = z3.Int(f"{x.name}#{next(self._fresh)}") if first.is_int() else \
+                z3.Real(f"{x.name}#{next(self._fresh)}")
+            if x.name != "_":
+                env[x.name] = v
+            return z3.Or([self.unify(v, it, env) for it in lst.items])
+        val = self.term(x, env, None)
+        return z3.Or([self.unify(val, it, env) for it in lst.items]) if lst.items \
+            else z3.BoolVal(False)
 
     def _scalar_args(self, c: A.Call | A.Atom, env: dict[str, Sym], key: Key, pol: int,
                      depth: int, rec: Any, context: list[Any]
                      ) -> tuple[list[Sym], list[z3.BoolRef]] | z3.BoolRef:
         """The arguments of a call of a scalar relation, or the call's whole formula when
         a `_` under a negation expands it, or false when a list fills a scalar position."""
+        self._quantified = []
         try:
             vals, side = self._args(c, env, key, pol)
         except _Anon as an:
+            self._quantified = []
             return self._expand_anon(c, env, pol, depth, rec, context, an)
-        if any(isinstance(v, SList) for v in vals):
+        if key not in self.facts and any(isinstance(v, SList) or self.is_term(v)
+                                         for v in vals):
             return z3.BoolVal(False)
         return vals, side
 
@@ -498,7 +865,7 @@ class Encoder:
                 if v.as_long() not in (dm.set or set()):
                     return z3.BoolVal(False)
                 continue
-            parts.append(z3.Or([v == x for x in dm.values or []]))
+            parts.append(self.member(v, dm))
         return z3.And(parts) if parts else z3.BoolVal(True)
 
     def _expand_anon(self, c: Any, env: dict[str, Sym], pol: int, depth: int, rec: Any,
@@ -508,7 +875,7 @@ class Encoder:
         if an.dom.values is None:
             # a number: one quantified real stands for the `_`
             name = f"_#{next(self._fresh)}"
-            x = z3.Real(name)
+            x = z3.Const(name, self._sort(an.dom))
             args = list(c.args)
             args[an.index] = A.Var(name)
             e2 = dict(env)
@@ -516,7 +883,7 @@ class Encoder:
             return z3.Exists([x], self.call(A.Call(c.name, tuple(args)), e2, pol, depth, rec,
                                             context))
         if len(an.dom.values) > MAX_EXPAND:
-            raise Unsupported("`_` has too many values to expand under a negation")
+            raise Unsupported("a `_` under `not` has too many values to try one by one")
         out = []
         for val in an.dom.values:
             args = list(c.args)
@@ -533,10 +900,46 @@ class Encoder:
         key = key_of(c)
         args = c.args if isinstance(c, A.Call) else ()
         vals = []
-        for a in args:
+        decl = self.types.decls.get(key)
+        quantified: list[Any] = []
+        side: list[z3.BoolRef] = []
+        for i, a in enumerate(args):
             if isinstance(a, A.Var) and (a.name == "_" or a.name not in env):
-                raise Unsupported(f"an unbound argument of list relation {key[0]}")
+                raise Unsupported(f"its guards call the list relation {key[0]} with an "
+                                  "argument nothing has given a value yet, at a position "
+                                  "that is not a list")
+            ptype = decl.params[i].type if decl is not None and decl.params is not None \
+                else None
+            if isinstance(a, A.ListExpr) and not self._bound_term(a, env) and \
+                    isinstance(ptype, A.TypeApp) and ptype.args:
+                # a list pattern with unbound elements (`tower([_, _, B])`): each one a
+                # value of the element type
+                elem = self.dom_of(ptype.args[0])
+                items: list[Sym] = []
+                for x in a.items:
+                    if isinstance(x, A.Var) and (x.name == "_" or x.name not in env):
+                        v, ok = self.fresh(x.name, elem)
+                        side.append(ok)
+                        if x.name == "_":
+                            quantified.append(v)
+                        if x.name != "_":
+                            env[x.name] = v
+                        items.append(v)
+                    else:
+                        items.append(self.term(x, env, None))
+                if a.tail is not None:
+                    raise Unsupported(f"its guards call the list relation {key[0]} with a "
+                                      "list whose length is not known")
+                vals.append(SList(items))
+                continue
             vals.append(self.term(a, env, None))
+        if quantified or side:
+            inner = z3.And(*side, self._unfold_clauses(key, vals, pol, depth))
+            return z3.Exists(quantified, inner) if quantified else inner
+        return self._unfold_clauses(key, vals, pol, depth)
+
+    def _unfold_clauses(self, key: Key, vals: list[Sym], pol: int,
+                        depth: int) -> z3.BoolRef:
         out = []
         for cl in self.clauses[key]:
             local: dict[str, Sym] = {}
@@ -548,6 +951,24 @@ class Encoder:
                     if cl.body is not None else z3.BoolVal(True))
             out.append(z3.And(*conds, body))
         return z3.Or(out) if out else z3.BoolVal(False)
+
+
+_COND_WORDS = {
+    "Exists": "an `exists` condition", "PatternMatch": "a `=?` pattern match",
+    "QueryAt": "a query of another agent (`query_at`)", "Apply": "a call of a variable",
+    "Var": "a variable as a condition", "Comprehension": "a list comprehension",
+}
+_TERM_WORDS = {
+    "TupleExpr": "a tuple", "GlobalRef": "a $global", "Handle": "an agent address",
+    "Comprehension": "a list comprehension", "BinOp": "a list or string operation",
+    "SetExpr": "a set", "SetComprehension": "a set comprehension",
+    "UnOp": "`#` or another prefix operator", "Apply": "a call of a variable",
+}
+
+
+_FUNCTIONS = {("abs", 1), ("min", 2), ("max", 2), ("sqrt", 1), ("exp", 1), ("log", 1),
+              ("sin", 1), ("cos", 1), ("tan", 1), ("atan2", 2), ("round", 1), ("floor", 1),
+              ("ceiling", 1), ("truncate", 1), ("float", 1)}
 
 
 class _Anon(Exception):
