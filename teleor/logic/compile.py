@@ -30,7 +30,7 @@ from teleor.lang import ast as A
 from teleor.logic import builtins as B
 from teleor.logic.builtins import EvalError
 from teleor.logic.terms import (CONS, NIL, TUPLE, Atom, Struct, Term, Var, deref, is_ground,
-                                make_list, resolve, term_text, undo, unify)
+                                make_list, occurs, resolve, term_text, undo, unify)
 
 Goal = Callable[[list[Any], "Context"], Iterable[None]]
 Key = tuple[str, int]
@@ -106,8 +106,11 @@ def unify_head(t: Any, term: Term, frame: list[Any], trail: list[Var], ctx: "Con
     while type(term) is Var:
         r = term.ref
         if r is None:
+            value = build(t, frame, ctx)
+            if occurs(term, value):
+                return False
             trail.append(term)
-            term.ref = build(t, frame, ctx)
+            term.ref = value
             return True
         term = r
     if tt is SFun:
@@ -155,7 +158,10 @@ def head_matcher(t: Any, seen: set[int]) -> HeadFn:
                 while type(term) is Var:
                     r = term.ref
                     if r is None:
-                        term.ref = build(tmpl, frame, ctx)
+                        value = build(tmpl, frame, ctx)
+                        if occurs(term, value):
+                            return False
+                        term.ref = value
                         trail.append(term)
                         return True
                     term = r
@@ -169,7 +175,10 @@ def head_matcher(t: Any, seen: set[int]) -> HeadFn:
             while type(term) is Var:
                 r = term.ref
                 if r is None:
-                    term.ref = build(tmpl, frame, ctx)
+                    value = build(tmpl, frame, ctx)
+                    if occurs(term, value):
+                        return False
+                    term.ref = value
                     trail.append(term)
                     return True
                 term = r
@@ -231,14 +240,16 @@ def emit_head_match(templates: tuple[Any, ...], env: dict[str, Any], fail: str, 
     """Straight-line Python unifying head templates with ``args[i]``; ``fail`` is the
     statement run on a mismatch.  Fills ``seen`` with the slots it sets and, if given,
     ``shared`` with the local variable holding each compound subterm's value."""
-    lines: list[str] = []
+    out: list[str] = []
 
     def const(value: Any) -> str:
         n = names("k")
         env[n] = value
         return n
 
-    def emit(t: Any, src: str, ind: str) -> None:
+    def emit(t: Any, src: str, ind: str, lines: list[str]) -> tuple[str, list[Any]] | None:
+        """Lines matching template ``t`` against ``src``; for a compound, the local holding
+        its value and those of its compound subterms (``(name, [(j, child), ...])``)."""
         tt = type(t)
         if tt is Slot:
             if t.i not in seen:
@@ -246,33 +257,48 @@ def emit_head_match(templates: tuple[Any, ...], env: dict[str, Any], fail: str, 
                 lines.append(f"{ind}frame[{t.i}] = {src}")
             else:
                 lines.append(f"{ind}if not unify(frame[{t.i}], {src}, trail): {fail}")
-            return
+            return None
         if tt is SEval:
             lines.append(f"{ind}if not unify({const(t.fn)}(frame, ctx), {src}, trail): {fail}")
-            return
+            return None
         if tt is Struct:
             lines.append(f"{ind}if not unify({const(t)}, {src}, trail): {fail}")
-            return
+            return None
         x = names("x")
         lines.append(f"{ind}{x} = {src}")
         lines.append(f"{ind}while type({x}) is Var and {x}.ref is not None: {x} = {x}.ref")
         if tt is SFun:
             k = const(t)
+            a = names("a")
+            inner: list[str] = [f"{ind}    {a} = {x}.args"]
+            children: list[Any] = []
+            for j, sub in enumerate(t.args):
+                child = emit(sub, f"{a}[{j}]", ind + "    ", inner)
+                if child is not None:
+                    children.append((j, child))
+            b = names("b")
             lines.append(f"{ind}if type({x}) is Var:")
-            lines.append(f"{ind}    {x}.ref = build({k}, frame, ctx)")
+            lines.append(f"{ind}    {b} = build({k}, frame, ctx)")
+            lines.append(f"{ind}    if occurs({x}, {b}): {fail}")
+            lines.append(f"{ind}    {x}.ref = {b}")
             lines.append(f"{ind}    trail.append({x})")
-            lines.append(f"{ind}    {x} = {x}.ref")
+            lines.append(f"{ind}    {x} = {b}")
+            # the locals of the compound subterms hold their values on this path too (the
+            # body may reuse them: `s(f(_, g(B))) <= t(g(B))` called with `s(L)`, L unbound)
+
+            def assign(parent: str, kids: list[Any], ind2: str) -> None:
+                for j, (cname, ckids) in kids:
+                    lines.append(f"{ind2}{cname} = {parent}.args[{j}]")
+                    assign(cname, ckids, ind2)
+            assign(x, children, ind + "    ")
             lines.append(f"{ind}elif type({x}) is Struct and {x}.name == {t.name!r} "
                          f"and len({x}.args) == {len(t.args)}:")
-            a = names("a")
-            lines.append(f"{ind}    {a} = {x}.args")
-            for j, sub in enumerate(t.args):
-                emit(sub, f"{a}[{j}]", ind + "    ")
+            lines.extend(inner)
             lines.append(f"{ind}else:")
             lines.append(f"{ind}    {fail}")
             if shared is not None:
                 shared.setdefault(_tkey(t), x)
-            return
+            return (x, children)
         k = const(t)
         lines.append(f"{ind}if type({x}) is Var:")
         lines.append(f"{ind}    {x}.ref = {k}")
@@ -283,14 +309,16 @@ def emit_head_match(templates: tuple[Any, ...], env: dict[str, Any], fail: str, 
             tn = names("T")
             env[tn] = tt
             lines.append(f"{ind}elif type({x}) is not {tn} or {x} != {k}: {fail}")
+        return None
 
     for i, t in enumerate(templates):
-        emit(t, f"args[{i}]", ind)
-    return lines
+        emit(t, f"args[{i}]", ind, out)
+    return out
 
 
 def _generate_matcher(templates: tuple[Any, ...]) -> ArgsFn:
-    env: dict[str, Any] = {"Var": Var, "Struct": Struct, "unify": unify, "build": build}
+    env: dict[str, Any] = {"Var": Var, "Struct": Struct, "unify": unify, "build": build,
+                           "occurs": occurs}
     counter = [0]
 
     def names(prefix: str) -> str:
@@ -733,15 +761,19 @@ class Database:
         self.dynamic: set[Key] = set()
         self.declared: dict[Key, A.Decl] = {}
         self._gen_counter = 0
+        self.generated = True
 
     # -- loading
     @staticmethod
-    def load(prog: A.Program) -> "Database":
+    def load(prog: A.Program, generate: bool = True) -> "Database":
+        """Compile ``prog``.  ``generate=False`` keeps to the reference closures (no
+        generated Python source): the property tests compare the two."""
         # Search nests Python generators (a few frames per call level): make room for
         # about MAX_DEPTH levels; beyond that, callers turn RecursionError into too_deep().
         if sys.getrecursionlimit() < RECURSION_LIMIT:
             sys.setrecursionlimit(RECURSION_LIMIT)
         db = Database(B.TypeTable.from_program(prog))
+        db.generated = generate
         rel_rules = [it for it in prog.items if isinstance(it, A.RelRule)]
         fun_rules = [it for it in prog.items if isinstance(it, A.FunRule)]
         for it in prog.items:
@@ -764,14 +796,14 @@ class Database:
             db.preds[_head_key(rr.head)].add(db._compile_clause(rr))
         for fr in fun_rules:
             db.funs[_head_key(fr.head)].rules.append(db._compile_fun_rule(fr))
-        for pred in db.preds.values():
+        for pred in db.preds.values() if generate else ():
             pred.generate()
         return db
 
     def _compile_clause(self, rr: A.RelRule) -> Clause:
         scope = Scope()
         head = tuple(self.term(a, scope) for a in _head_args(rr.head))
-        if rr.commit is None:
+        if rr.commit is None and self.generated:
             body_goals: list[A.Cond] = ([] if rr.body is None else
                           list(rr.body.items) if isinstance(rr.body, A.Conj) else [rr.body])
             mark = scope.size, dict(scope.slots)
@@ -786,7 +818,10 @@ class Database:
             scope.size, scope.slots = mark[0], mark[1]
         commit = self.goal(rr.commit, scope) if rr.commit is not None else None
         body = self.goal(rr.body, scope) if rr.body is not None else None
-        return Clause(scope.size, head, commit, body, rr.span)
+        clause = Clause(scope.size, head, commit, body, rr.span)
+        if not self.generated:
+            clause.match = closure_matcher(head)
+        return clause
 
     def _generate_clause(self, head: tuple[Any, ...], goals: list[A.Cond],
                          scope: Scope) -> Callable[[tuple[Term, ...], Context], Iterator[None]]:
@@ -794,7 +829,7 @@ class Database:
         as nested loops (calls of relations and fact tables inline; other goals through
         their compiled closures), all in one frame."""
         env: dict[str, Any] = {"Var": Var, "Struct": Struct, "undo": undo, "_fresh": _fresh,
-                               "unify": unify, "is_ground": is_ground}
+                               "unify": unify, "is_ground": is_ground, "occurs": occurs}
         self._gen_counter += 1000
         counter = [self._gen_counter]
 
@@ -946,7 +981,10 @@ class Database:
         head = tuple(self.term(a, scope) for a in _head_args(fr.head))
         guard = self.goal(fr.guard, scope) if fr.guard is not None else None
         result = self.term(fr.result, scope)
-        return FunRuleC(scope.size, head, guard, result, fr.span)
+        rule = FunRuleC(scope.size, head, guard, result, fr.span)
+        if not self.generated:
+            rule.match = closure_matcher(head)
+        return rule
 
     # -- terms
     def is_function(self, name: str, arity: int) -> bool:

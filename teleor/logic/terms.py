@@ -11,7 +11,9 @@ Representation (chosen for speed in CPython):
   records the variable on a trail (a list); backtracking undoes back to a mark.
 
 Unification is iterative (an explicit stack), so deep terms never hit Python's recursion
-limit, and there is no occurs check (as in Prolog).
+limit, and it has the occurs check: a variable is never bound to a compound term that
+contains it, so ``X = f(X)`` fails rather than building a cyclic term (which no printer,
+copier or comparison could finish).  Every term is therefore a finite tree.
 """
 
 from __future__ import annotations
@@ -154,12 +156,16 @@ def unify(a: Term, b: Term, trail: list[Var]) -> bool:
         if a is b:
             continue
         ta = type(a)
+        tb = type(b)
         if ta is Var:
+            if tb is Struct and occurs(a, b):  # type: ignore[arg-type]
+                return False
             a.ref = b  # type: ignore[union-attr]
             trail.append(a)  # type: ignore[arg-type]
             continue
-        tb = type(b)
         if tb is Var:
+            if ta is Struct and occurs(b, a):  # type: ignore[arg-type]
+                return False
             b.ref = a  # type: ignore[union-attr]
             trail.append(b)  # type: ignore[arg-type]
             continue
@@ -171,6 +177,27 @@ def unify(a: Term, b: Term, trail: list[Var]) -> bool:
         if ta is not tb or a != b:
             return False
     return True
+
+
+def occurs(v: Var, t: Term) -> bool:
+    """Does the unbound variable ``v`` occur in ``t`` (the occurs check)?"""
+    if type(t) is not Struct:
+        return deref(t) is v
+    stack: list[Term] = [t]
+    pop = stack.pop
+    push = stack.extend
+    while stack:
+        x = pop()
+        while type(x) is Var:
+            if x is v:
+                return True
+            r = x.ref  # type: ignore[union-attr]
+            if r is None:
+                break
+            x = r
+        if type(x) is Struct:
+            push(x.args)  # type: ignore[union-attr]
+    return False
 
 
 # ---------------------------------------------------------------- lists and inspection
@@ -208,7 +235,8 @@ def resolve(t: Term) -> Term:
     t = deref(t)
     if type(t) is not Struct:
         return t
-    # post-order rebuild with an explicit stack
+    # post-order rebuild with an explicit stack; a subterm shared by several parents (the
+    # same object twice, as `X = g(1), Y = f(X, X)` makes) is rebuilt once and stays shared
     result: dict[int, Term] = {}
     stack: list[tuple[Struct, bool]] = [(t, False)]
     while stack:
@@ -217,8 +245,10 @@ def resolve(t: Term) -> Term:
             args = []
             for a in node.args:
                 a = deref(a)
-                args.append(result.pop(id(a)) if type(a) is Struct else a)
+                args.append(result[id(a)] if type(a) is Struct else a)
             result[id(node)] = Struct(node.name, tuple(args))
+            continue
+        if id(node) in result:
             continue
         stack.append((node, True))
         for a in node.args:
