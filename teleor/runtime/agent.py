@@ -35,6 +35,7 @@ from teleor.runtime.arbiter import RUNNING, WAITING, Arbiter, Step
 from teleor.runtime.beliefs import BeliefStore, ChangeSet, Update
 from teleor.runtime.controls import Control, compute_controls
 from teleor.runtime.evaluator import Evaluator, NoRuleApplies, Program, Round, TaskError, run_action
+from teleor.runtime.faults import fault_round
 
 
 class MonitorError(AssertionError):
@@ -73,6 +74,9 @@ class Agent:
 
     def kill_task(self, name: str) -> list[Control]:
         """End a task: its robot actions are stopped and its resources released."""
+        if name not in self.tasks:
+            raise ValueError(f"no task named {name}"
+                             f"{' (tasks: ' + ', '.join(self.tasks) + ')' if self.tasks else ''}")
         ev = self.tasks.pop(name)
         self.arbiter.remove_task(name)
         stops = compute_controls(ev.last_actions, [], discrete=frozenset(self.program.discrete))
@@ -93,6 +97,8 @@ class Agent:
             return False
         except (TaskError, EvalError) as err:
             out.notes.append(f"{term_text(call)} failed: {err}")
+        except Exception as err:  # an unexpected fault in a hook: reported, the round goes on
+            out.notes.append(f"{term_text(call)} failed: {type(err).__name__}: {err}")
         return True
 
     def message(self, now: float, msg: Term, sender: Term) -> AgentRound:
@@ -131,7 +137,10 @@ class Agent:
                 self._record(out, name, self.arbiter.respond(name, wants))
                 return self.arbiter.status[name] == RUNNING
 
-            r = ev.step(snap, now, snap.globals, changed=changed, gate=gate)
+            try:
+                r = ev.step(snap, now, snap.globals, changed=changed, gate=gate)
+            except Exception as err:  # an unexpected fault fails this task, not the round
+                r = fault_round(ev, err)
             out.rounds[name] = r
             if r.error is not None:
                 self.failed[name] = f"[{r.error.code}] {r.error.message}"

@@ -11,8 +11,13 @@ while a round runs are merged into one update (the latest full set, then the lat
 additions and removals), as the paper's percept handler does.  Timers (``min`` times, timed
 sequences, ``wait``) fire on time while the queue is quiet.
 
-A fault never stops the agent: a robot interface that raises, a hook that fails or a bad
-fact is recorded in :attr:`RealTimeAgent.errors` (and the trace), and the tasks carry on.
+A fault never stops the agent: a robot interface that raises (even ``KeyboardInterrupt`` or
+``SystemExit``), a hook that fails or a bad fact is recorded in
+:attr:`RealTimeAgent.errors` (and the trace), and the tasks carry on.  An unexpected
+exception in a task's round fails that task alone (``task-fault``, naming the task and the
+rule): its actions are stopped, its resources released, and the update completes for the
+others.  ``errors`` is an :class:`~teleor.runtime.faults.ErrorLog`: the most recent
+entries, with counts of all.
 """
 
 from __future__ import annotations
@@ -25,6 +30,7 @@ from typing import Any, Iterable
 from teleor.logic.terms import Term, term_text
 from teleor.runtime.controls import RobotInterface
 from teleor.runtime.evaluator import Program
+from teleor.runtime.faults import TASK_FAULT, ErrorLog
 from teleor.runtime.replay import AgentReplay, ScriptLine
 from teleor.runtime.timers import Clock, WallClock
 from teleor.runtime.trace import NullSink, TraceSink
@@ -33,7 +39,7 @@ from teleor.runtime.trace import NullSink, TraceSink
 class _GuardedRobot:
     """Passes controls on; a robot that raises is an error entry, not a dead agent."""
 
-    def __init__(self, robot: RobotInterface, errors: list[str], lock: threading.RLock) -> None:
+    def __init__(self, robot: RobotInterface, errors: ErrorLog, lock: threading.RLock) -> None:
         self.robot = robot
         self.errors = errors
         self.lock = lock
@@ -41,7 +47,9 @@ class _GuardedRobot:
     def _call(self, what: str, fn: Any, *args: Term) -> None:
         try:
             fn(*args)
-        except Exception as err:  # the robot's fault, reported, and the agent goes on
+        except (Exception, KeyboardInterrupt, SystemExit) as err:
+            # the robot's fault, reported, and the agent goes on (a KeyboardInterrupt or
+            # SystemExit out of a driver must not end the agent's thread either)
             with self.lock:
                 self.errors.append(f"robot interface: {what}({', '.join(map(term_text, args))}) "
                                    f"raised {type(err).__name__}: {err}")
@@ -74,7 +82,7 @@ class RealTimeAgent:
     def __init__(self, program: Program, robot: RobotInterface,
                  tasks: Iterable[tuple[str, Term]] = (), sink: TraceSink | None = None,
                  clock: Clock | None = None, step7: bool = True, monitor: bool = False) -> None:
-        self.errors: list[str] = []
+        self.errors = ErrorLog()
         self._lock = threading.RLock()
         self.clock = clock or WallClock()
         self.replay = AgentReplay(program, list(tasks), sink or NullSink(), step7=step7,
@@ -169,8 +177,31 @@ class RealTimeAgent:
         with self._lock:
             try:
                 self._handle_locked(items, now)
-            except Exception as err:  # a fault in a round: reported; the agent goes on
+            except (Exception, KeyboardInterrupt, SystemExit) as err:
+                # a fault in a round: reported; the agent goes on
                 self.errors.append(f"at {now:.3f}s: {type(err).__name__}: {err}")
+                self._recover(now)
+                wake = self.replay.wakeup
+                if wake is not None and wake <= now:  # not again at once, in a loop
+                    self.replay.wakeup = None
+
+    def _recover(self, now: float) -> None:
+        """After a fault outside any one task's evaluation: if the arbiter was left in the
+        middle of an update, every task that had not responded yet fails (its actions
+        stopped, its resources released), so that the next update can start."""
+        agent = self.replay.agent
+        arb = agent.arbiter
+        from teleor.runtime.controls import compute_controls, send
+        for name in [str(t) for t in arb.tasks if not arb.responded(t)]:
+            ev = agent.tasks.pop(name, None)
+            arb.remove_task(name)
+            agent.failed[name] = f"[{TASK_FAULT}] the round at {now:.3f}s broke off " \
+                                 f"before the task responded"
+            self.errors.append(f"task {name} failed: {agent.failed[name]}")
+            if ev is not None and self.replay.robot is not None:
+                send(self.replay.robot, compute_controls(
+                    ev.last_actions, [], discrete=frozenset(agent.program.discrete)))
+                ev.last_actions = []
 
     def _handle_locked(self, items: list[_Item], now: float) -> None:
         if not items:                       # a timer fell due
@@ -215,8 +246,14 @@ class RealTimeAgent:
                                "failed": dict(sorted(self.replay.failed.items()))})
 
     def _feed(self, line: ScriptLine) -> None:
-        self.replay.feed(line)
-        self.rounds += 1
+        before = set(self.replay.failed)
+        try:
+            self.replay.feed(line)
+        finally:
+            self.rounds += 1
+            for name, why in self.replay.failed.items():
+                if name not in before and why.startswith(f"[{TASK_FAULT}]"):
+                    self.errors.append(f"task {name} failed: {why}")
 
     def _next(self) -> int:
         self._line += 1

@@ -12,6 +12,7 @@ same time.  The same program and script give the same events, byte for byte.
 from __future__ import annotations
 
 import json
+from collections import deque
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -26,12 +27,16 @@ if TYPE_CHECKING:
     from teleor.runtime.agent import AgentRound
 from teleor.runtime.controls import RobotInterface, send
 from teleor.runtime.evaluator import Evaluator, Program, Round, TaskError, run_action
+from teleor.runtime.faults import fault_round
 from teleor.runtime.messages import InProcessRouter, Router
 from teleor.runtime.timers import SimClock
 from teleor.runtime.trace import TraceSink, round_event
 
 MAX_CHAINED = 20
 """Rounds whose own belief updates trigger another round, at one instant, at most."""
+
+ROUND_WINDOW = 1000
+"""The most recent rounds :class:`Replay` keeps (``round_count`` counts them all)."""
 
 
 @dataclass
@@ -144,15 +149,20 @@ class Replay:
         self.name = term_text(call)
         self.sink = sink
         self.wakeup: float | None = None
-        self.rounds: list[Round] = []
+        self.rounds: deque[Round] = deque(maxlen=ROUND_WINDOW)  # the most recent rounds
+        self.round_count = 0
 
     def _round(self, cause: str, change: ChangeSet | None) -> None:
         now = self.clock.now()
         changed = None if change is None else change.changed
         for _ in range(MAX_CHAINED):
             snap = self.store.snapshot()
-            r = self.task.step(snap, now, snap.globals, changed=changed)
+            try:
+                r = self.task.step(snap, now, snap.globals, changed=changed)
+            except Exception as err:  # an unexpected fault fails the task, reported
+                r = fault_round(self.task, err)
             self.rounds.append(r)
+            self.round_count += 1
             self.sink.emit(round_event(snap.update, now, self.name, cause, r))
             for msg, to in r.messages:
                 self.router.send(msg, to, self.me)
