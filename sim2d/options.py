@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import argparse
 
+from teleor.validate import positive, probability, seconds
+
 PROFILES = ("paper", "teleor1")
 WORLDS = ("two-arm",)
 SCENARIO_NAMES = ("demo", "paper")
@@ -27,23 +29,23 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help='a task, e.g. "makeTower(arm1, [1, 2, 3], table1)"; repeat for more')
     p.add_argument("--until-done", action="store_true",
                    help="stop as soon as every task's goal holds and the arms are still")
-    p.add_argument("--max-sim-time", type=float, default=600.0, metavar="S",
+    p.add_argument("--max-sim-time", type=seconds, default=600.0, metavar="S",
                    help="stop after S simulated seconds (default 600)")
     p.add_argument("--seed", type=int, default=0, help="seed for noise, misses and dropout")
-    p.add_argument("--rate", type=float, default=10.0, help="percept batches per second")
-    p.add_argument("--noise", type=float, default=0.0, metavar="CM",
+    p.add_argument("--rate", type=positive, default=10.0, help="percept batches per second")
+    p.add_argument("--noise", type=seconds, default=0.0, metavar="CM",
                    help="Gaussian noise on perceived positions (standard deviation, cm)")
-    p.add_argument("--latency", type=float, default=0.0, metavar="S",
+    p.add_argument("--latency", type=seconds, default=0.0, metavar="S",
                    help="percept batches arrive S seconds late")
-    p.add_argument("--dropout", type=float, default=0.0, metavar="P",
+    p.add_argument("--dropout", type=probability, default=0.0, metavar="P",
                    help="each percept fact is lost with probability P")
-    p.add_argument("--miss-rate", type=float, default=0.0, metavar="P",
+    p.add_argument("--miss-rate", type=probability, default=0.0, metavar="P",
                    help="each grasp misses with probability P")
     p.add_argument("--disturb", action="append", default=[], metavar='"T: move B to TABLE"',
                    help='a disturbance at simulated time T: "T: move B to TABLE" or '
                         '"T: knock B [left|right]"; repeatable')
     p.add_argument("--record", metavar="OUT.gif", help="write an animated GIF")
-    p.add_argument("--fps", type=float, default=5.0,
+    p.add_argument("--fps", type=positive, default=5.0,
                    help="GIF frames per simulated second (played at twice real time)")
     p.add_argument("--trace", metavar="OUT.jsonl", help="write the JSONL trace")
     p.add_argument("--view", action="store_true", help="watch in a window (needs pygame)")

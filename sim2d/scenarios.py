@@ -14,6 +14,7 @@ from teleor import diagnostics as d
 from teleor.diagnostics import Diagnostic, DiagnosticError, Span
 
 from sim2d.options import SCENARIO_NAMES
+from teleor.validate import JsonError, loads
 from sim2d.world import TABLES, LayoutError
 
 Layout = dict[str, list[list[int]]]
@@ -119,9 +120,16 @@ def load_layout(path: str) -> Layout:
     except (OSError, UnicodeDecodeError) as err:
         raise fail(Span(0, 0, 0, 1), f"cannot read `{path}`: {err}") from None
     try:
-        obj = json.loads(text)
-    except json.JSONDecodeError as err:
-        raise fail(Span.point(err.lineno - 1, err.colno - 1), f"not JSON: {err.msg}") from None
+        obj = loads(text)
+    except JsonError as err:
+        if err.key is not None:     # a repeated key: point at its second occurrence
+            needle = json.dumps(err.key)
+            first = text.find(needle)
+            second = text.find(needle, first + 1)
+            raise fail(_span_of(text[:second] + text[second:], needle) if second < 0 else
+                       _span_of(text[:second].replace(needle, " " * len(needle)) +
+                                text[second:], needle), err.message) from None
+        raise fail(Span.point(err.line - 1, err.column - 1), f"not JSON: {err.message}") from None
     try:
         layout = check_layout(obj)
     except LayoutError as err:

@@ -118,6 +118,8 @@ def cmd_query(args: argparse.Namespace) -> int:
         return 2
     for diag in factfiles.unknown_relations(query, engine.db, store.snapshot()):
         _emit([diag], args.query, sys.stderr)
+    for diag in factfiles.mode_warnings(query, result.program):
+        _emit([diag], args.query, sys.stderr)
     limit = None if args.all else (args.limit if args.limit is not None else 1)
     if args.limit is not None:
         limit = args.limit
@@ -163,6 +165,10 @@ def _parse_tasks(program: Program, specs: Sequence[str],
         if not is_ground(call) or not program.is_procedure_call(call):
             print(f"<task>: error: `{text}` is not a ground call of a procedure of "
                   f"{path}", file=sys.stderr)
+            return None
+        if any(name == other for other, _ in tasks):
+            print(f"<task>: error: two tasks are named `{name}`: give each --task its own "
+                  f"name", file=sys.stderr)
             return None
         tasks.append((name, call))
     return tasks
@@ -229,6 +235,13 @@ def cmd_run(args: argparse.Namespace) -> int:
     except ImportError as err:
         print(f"teleor run: error: the simulator cannot load: {err}", file=sys.stderr)
         return 2
+    from teleor.validate import unwritable
+    for option, path in (("--trace", args.trace), ("--record", args.record)):
+        why = unwritable(path) if path else None
+        if why is not None:
+            print(f"teleor run: error: argument {option}: cannot write `{path}`: {why}",
+                  file=sys.stderr)
+            return 2
     program = Program(result.program)
     tasks = _parse_tasks(program, args.task, args.file) if args.task else None
     if args.task and tasks is None:
@@ -236,17 +249,12 @@ def cmd_run(args: argparse.Namespace) -> int:
     return run_command(args, program, tasks)
 
 
-def _is_json(raw: str) -> bool:
-    try:
-        json.loads(raw)
-        return True
-    except json.JSONDecodeError:
-        return False
-
-
 def cmd_conform(args: argparse.Namespace) -> int:
-    from teleor.runtime.tracecheck import (TraceRejected, arbiter_events, replay_arbiter,
-                                           run_tlatools, tlatools_job)
+    import subprocess
+
+    from teleor.runtime.tracecheck import (TraceRejected, replay_arbiter, run_tlatools,
+                                           tlatools_job)
+    from teleor.validate import JsonError, loads
 
     from teleor import diagnostics as d
     from teleor.diagnostics import Span
@@ -258,26 +266,36 @@ def cmd_conform(args: argparse.Namespace) -> int:
         text = open(args.trace, encoding="utf-8").read()
     except (OSError, UnicodeDecodeError) as err:
         return bad(Span(0, 0, 0, 1), f"cannot read `{args.trace}`: {err}", None)
-    lines = text.splitlines()
-    try:
-        events = arbiter_events(lines)
-    except json.JSONDecodeError as err:
-        # arbiter_events reads line by line: find the line that is not JSON
-        n = next(i for i, raw in enumerate(lines) if raw.strip() and not _is_json(raw))
-        return bad(Span.point(n, err.colno - 1), f"not JSON: {err.msg}", text)
+    events = []
+    for n, raw in enumerate(text.splitlines()):
+        if not raw.strip():
+            continue
+        try:
+            ev = loads(raw)
+        except JsonError as err:
+            return bad(Span.point(n, err.column - 1), f"not JSON: {err.message}", text)
+        if not isinstance(ev, dict):
+            return bad(Span(n, 0, n, max(1, len(raw))), "each line of a trace is a JSON "
+                       'object (an event: {"event": "arbiter", ...})', text)
+        if ev.get("event") == "arbiter":
+            events.append(ev)
+    if not events:
+        print(f"teleor conform: error: {args.trace} has no arbiter events: give a trace of "
+              "`teleor trace --format jsonl` or `teleor run --trace`", file=sys.stderr)
+        return 2
     try:
         r = replay_arbiter(events)
     except TraceRejected as err:
         print(f"{args.trace}: rejected: {err}")
         return 1
-    except (KeyError, TypeError, ValueError, AttributeError) as err:
+    except (KeyError, TypeError, ValueError, AttributeError, IndexError) as err:
         return bad(Span(0, 0, 0, 1), f"not a trace of arbiter events ({type(err).__name__}: "
                                      f"{err})", text)
     scope = (f", up to update {r.stopped_at} (tasks start or end there; the spec's task "
              f"set is fixed)" if r.stopped_at is not None else "")
     print(f"{args.trace}: {r.updates} updates, {r.steps} arbiter steps, {len(r.states)} "
           f"distinct states: every step is an action of spec/TaskArbiter.tla{scope}")
-    tool = Path(args.tlatools) if args.tlatools else (
+    tool = Path(args.tlatools).absolute() if args.tlatools else (
         Path(__file__).resolve().parent.parent / ".tools" / "bin" / "tlatools")
     spec = Path(__file__).resolve().parent.parent / "spec" / "TaskArbiter.tla"
     if not tool.exists() or not spec.exists():
@@ -286,8 +304,18 @@ def cmd_conform(args: argparse.Namespace) -> int:
         return 0
     try:
         verdict = run_tlatools(tlatools_job(r, spec.read_text()), tool)
-    except (OSError, RuntimeError) as err:
+    except (OSError, RuntimeError, subprocess.SubprocessError, ValueError) as err:
         print(f"teleor conform: error: {err}", file=sys.stderr)
+        return 2
+    except AttributeError:       # its output was JSON, but not a report
+        print(f"teleor conform: error: {tool} did not answer with a report: is it a "
+              "working tlatools?", file=sys.stderr)
+        return 2
+    if not isinstance(verdict.report, dict) or "raw" in verdict.report:
+        # no report: the tool itself is broken, which says nothing about the trace
+        print(f"teleor conform: error: {tool} did not answer with a report "
+              f"({verdict.detail[:200] or 'no output'}): is it a working tlatools?",
+              file=sys.stderr)
         return 2
     if not verdict.ok:
         print(f"{args.trace}: rejected by tlatools: {verdict.detail}")
@@ -346,6 +374,7 @@ def cmd_check(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from teleor.validate import number, seconds
     ap = argparse.ArgumentParser(
         prog="teleor",
         description="TeleoR teleo-reactive programs: parse, format and check them.")
@@ -385,7 +414,7 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--format", choices=("text", "json"), default="text")
     c.add_argument("--strict", action="store_true", help="warnings count as errors")
     c.add_argument("--no-z3", action="store_true", help="skip the Z3 analysis of guards")
-    c.add_argument("--z3-timeout", type=int, default=2000, metavar="MS",
+    c.add_argument("--z3-timeout", type=number(1, integer=True), default=2000, metavar="MS",
                    help="time limit of each Z3 query (default 2000 ms); a query that runs "
                         "out of it is reported as inconclusive")
     c.set_defaults(func=cmd_check)
@@ -400,7 +429,8 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("--facts", metavar="FACTS",
                    help="facts, one per line in program syntax (percepts and beliefs)")
     q.add_argument("--all", action="store_true", help="print every answer, not just the first")
-    q.add_argument("--limit", type=int, metavar="N", help="print at most N answers")
+    q.add_argument("--limit", type=number(1, integer=True), metavar="N",
+                   help="print at most N answers (1 or more)")
     q.set_defaults(func=cmd_query)
 
     t = sub.add_parser("trace", help="replay a percept script against a task and print the trace",
@@ -416,7 +446,7 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--percepts", required=True, metavar="SCRIPT", help="a .jsonl percept script")
     t.add_argument("--format", choices=("text", "jsonl"), default="text",
                    help="text: one line a round; jsonl: the trace events (docs/trace.md)")
-    t.add_argument("--until", type=float, metavar="T",
+    t.add_argument("--until", type=seconds, metavar="T",
                    help="after the script, go on running timers up to time T")
     t.add_argument("--no-step7", action="store_true",
                    help="re-evaluate every call each round (switch off the step-7 skip)")

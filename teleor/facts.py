@@ -67,13 +67,25 @@ def load_facts_file(path: str, db: Database, store: BeliefStore) -> LoadedFacts:
                 d.BAD_FACT, item.span, "a fact must be ground: it has a variable", path))
             continue
         key = fact_key(fact)
+        if key not in store.percept_decls and key is not None and key not in db.declared \
+                and key not in db.preds:
+            arities = sorted(n for name, n in store.percept_decls if name == key[0])
+            if arities:   # a percept's name with the wrong number of arguments
+                out.diagnostics.append(Diagnostic.error(
+                    d.BAD_FACT, item.span, f"`{key[0]}` is a percept with "
+                    f"{' or '.join(map(str, arities))} argument"
+                    f"{'s' if arities != [1] else ''}, not {key[1]}", path))
+                continue
         (percepts if key in store.percept_decls else beliefs).append(fact)
         out.facts.append(fact)
     change = store.apply(Update(add=percepts, remember=beliefs, new_percepts=True))
+    spans: dict[str, Span] = {}
+    if change.rejected:     # where each refused fact is written (the first line of it)
+        for it in result.program.items:
+            if isinstance(it, A.RelRule):
+                spans.setdefault(_text_of(it, result.source), it.span)
     for rej in change.rejected:
-        span = next((it.span for it in result.program.items
-                     if isinstance(it, A.RelRule) and _text_of(it, result.source) == rej.fact),
-                    Span(0, 0, 0, 1))
+        span = spans.get(rej.fact, Span(0, 0, 0, 1))
         out.diagnostics.append(Diagnostic.warning(
             d.REJECTED_FACT, span, f"`{rej.fact}` not stored: {rej.reason}", path))
     return out
@@ -82,6 +94,20 @@ def load_facts_file(path: str, db: Database, store: BeliefStore) -> LoadedFacts:
 def _text_of(item: A.RelRule, source: str) -> str:
     from teleor.lang.printer import print_expr
     return print_expr(item.head)
+
+
+def mode_warnings(query: Query, program: A.Program) -> list[Diagnostic]:
+    """Warnings for calls in a query that break a declared relation's modes (a `!`
+    argument not ground where it is called): the relation is not written to answer such
+    a call, so its answers (or its `false`) cannot be trusted."""
+    from teleor.check.modes import _Flow, _Modes
+    cond = getattr(query, "cond", None)
+    if cond is None:
+        return []
+    checker = _Modes(program, "<query>")
+    _Flow(checker, set(), "in the query").cond(cond)
+    return [Diagnostic.warning(x.code, x.span, x.message + ": the answers may be wrong or "
+                               "missing", x.file) for x in checker.diags]
 
 
 def unknown_relations(query: Query, db: Database, facts: Any) -> list[Diagnostic]:

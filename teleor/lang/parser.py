@@ -14,6 +14,7 @@ the repeat count).  ``tests/lang/test_grammar.py`` pins that list.
 from __future__ import annotations
 
 import ast as pyast
+import sys
 import threading
 from pathlib import Path
 from typing import Any, Callable, Sequence
@@ -160,7 +161,7 @@ class _Build:
         return kids[0]
 
     def int_lit(self, meta: Any, kids: list[Any]) -> int:
-        value = int(kids[-1])
+        value = self._int(str(kids[-1]), self.mspan(meta))
         return -value if len(kids) == 2 else value
 
     def range(self, meta: Any, kids: list[Any]) -> A.Range:
@@ -529,8 +530,16 @@ class _Build:
     def string(self, meta: Any, kids: list[Any]) -> A.Str:
         return A.Str(_unquote(str(kids[0])), self.mspan(meta))
 
+    def _int(self, text: str, span: Span) -> int:
+        try:
+            return int(text)
+        except ValueError:  # over Python's digit limit for converting text to int
+            raise self.fail(d.SYNTAX, span, f"an integer of {len(text)} digits is too long "
+                            f"(at most {sys.get_int_max_str_digits() or len(text)} digits)"
+                            ) from None
+
     def int_(self, meta: Any, kids: list[Any]) -> A.Num:
-        return A.Num(int(kids[0]), self.mspan(meta))
+        return A.Num(self._int(str(kids[0]), self.mspan(meta)), self.mspan(meta))
 
     def float_(self, meta: Any, kids: list[Any]) -> A.Num:
         value = float(kids[0])

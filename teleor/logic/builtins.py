@@ -13,7 +13,8 @@ from typing import Any, Callable, Iterator, Mapping, Sequence
 from teleor.diagnostics import Span
 from teleor.lang import ast as A
 from teleor.logic.terms import (CONS, FALSE, TRUE, TUPLE, Atom, Struct, Term, Var, deref,
-                                is_ground, list_items, make_list, term_text, undo, unify)
+                                is_ground, list_items, make_list, term_text, terms_text, undo,
+                                unify)
 
 
 class EvalError(Exception):
@@ -195,7 +196,8 @@ def rel_length(args: Sequence[Term], trail: list[Var], span: Span | None) -> Ite
     count = deref(n)
     if type(count) is int and count >= 0:
         return _unify_once(lst, make_list([Var() for _ in range(count)]), trail)
-    raise EvalError(f"length({term_text(lst)}, {term_text(n)}) needs a list or a count", span)
+    shown = terms_text((lst, n))
+    raise EvalError(f"length({shown[0]}, {shown[1]}) needs a list or a count", span)
 
 
 def _ground_list(t: Term, who: str, span: Span | None) -> list[Term]:

@@ -290,7 +290,16 @@ def _str_text(s: str) -> str:
 
 def _num_text(n: int | float) -> str:
     if isinstance(n, int):
-        return str(n)
+        try:
+            return str(n)
+        except ValueError:  # over Python's digit limit: a computed number is printed whole
+            import sys
+            old = sys.get_int_max_str_digits()
+            sys.set_int_max_str_digits(0)
+            try:
+                return str(n)
+            finally:
+                sys.set_int_max_str_digits(old)
     text = repr(n)
     mantissa, e, exp = text.partition("e")
     if "." not in mantissa and mantissa not in ("inf", "-inf", "nan"):
@@ -356,6 +365,28 @@ def term_text(t: Term, names: dict[int, str] | None = None, limit: int = 100_000
         else:
             out.append(repr(x))
     return "".join(out)
+
+
+def terms_text(terms: Iterable[Term]) -> list[str]:
+    """Program syntax for several terms that share variables (for messages): one naming
+    across all of them, each variable by its source name where it has a distinct one."""
+    terms = list(terms)
+    names: dict[int, str] = {}
+    used: set[str] = set()
+    for t in terms:
+        for v in variables(t):
+            if v.name and v.name != "_" and not v.name.startswith("_") and v.name not in used:
+                names[id(v)] = v.name
+                used.add(v.name)
+    n = 0
+    for t in terms:
+        for v in variables(t):
+            if id(v) not in names:
+                while f"_G{n}" in used:
+                    n += 1
+                names[id(v)] = f"_G{n}"
+                used.add(f"_G{n}")
+    return [term_text(t, names) for t in terms]
 
 
 class _Lit:

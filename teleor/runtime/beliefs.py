@@ -121,6 +121,7 @@ class BeliefStore:
         self._lock = threading.Lock()
         self.types = TypeTable.from_program(program) if program is not None else TypeTable({})
         self.percept_decls: dict[Key, A.Decl] = {}
+        self._row_tests: dict[Key, tuple[object, ...]] = {}
         self.globals_decl: dict[str, str] = {}
         globals_: dict[str, int | float] = {}
         if program is not None:
@@ -161,6 +162,29 @@ class BeliefStore:
                             f"`{Printer('teleor1').type(p.type)}`")
         return None
 
+    def _percept_row_ok(self, key: Key, row: Row) -> bool:
+        """The fast test of a percept whose arguments are all numbers, atoms or strings:
+        True if it is certainly acceptable (else :meth:`check_percept` says why not)."""
+        if not self.percept_decls:
+            return True
+        tests = self._row_tests.get(key)
+        if tests is None:
+            decl = self.percept_decls.get(key)
+            if decl is None:
+                return False
+            assert decl.params is not None
+            tests = self._row_tests[key] = tuple(_SCALAR_TYPES.get(
+                p.type.name if isinstance(p.type, A.TypeName) else "", p.type)
+                for p in decl.params)
+        member = self.types.member
+        for arg, test in zip(row, tests):
+            if type(test) is frozenset:
+                if type(arg) not in test:
+                    return False
+            elif not member(arg, test):  # type: ignore[arg-type]
+                return False
+        return True
+
     def _check_belief(self, fact: Term) -> str | None:
         if fact_key(fact) is None:
             return "a belief must be an atom or a compound term"
@@ -177,7 +201,8 @@ class BeliefStore:
             percepts = self._percepts
             if upd.percepts is not None:
                 fresh: dict[Key, list[Row]] = {}
-                _add_checked(fresh, upd.percepts, self.check_percept, rejected, set())
+                _add_checked(fresh, upd.percepts, self.check_percept, rejected, set(),
+                             self._percept_row_ok)
                 changed.update(k for k in set(fresh) | set(percepts)
                                if fresh.get(k) != percepts.get(k))
                 percepts = fresh
@@ -190,7 +215,8 @@ class BeliefStore:
                         continue
                     if _remove_matching(percepts, key, f):
                         changed.add(key)
-                _add_checked(percepts, upd.add, self.check_percept, rejected, changed)
+                _add_checked(percepts, upd.add, self.check_percept, rejected, changed,
+                             self._percept_row_ok)
             beliefs = self._beliefs
             if upd.remember or upd.forget:
                 beliefs = {k: list(v) for k, v in beliefs.items()}
@@ -198,7 +224,8 @@ class BeliefStore:
                     key = fact_key(f)
                     if key is not None and _remove_matching(beliefs, key, f):
                         changed.add(key)
-                _add_checked(beliefs, upd.remember, self._check_belief, rejected, changed)
+                _add_checked(beliefs, upd.remember, self._check_belief, rejected, changed,
+                             _any_row)
             coord = self._coord
             update_no = self._update
             is_batch = upd.percepts is not None or bool(upd.add or upd.remove) or upd.new_percepts
@@ -253,21 +280,51 @@ class BeliefStore:
         return self.apply(Update(forget=patterns))
 
 
+_SCALARS = (int, float, str, Atom)
+_SCALAR_TYPES: dict[str, object] = {
+    "num": frozenset((int, float)), "int": frozenset((int,)), "atom": frozenset((Atom,)),
+    "string": frozenset((str,)), "term": frozenset(_SCALARS)}
+"""Built-in types whose scalar members are just the values of some Python types."""
+
+
+def _any_row(key: Key, row: Row) -> bool:
+    return True
+
+
 def _add_checked(store: dict[Key, list[Row]], facts: Sequence[Fact],
                  check: Callable[[Term], str | None], rejected: list[Rejected],
-                 changed: set[Key]) -> None:
+                 changed: set[Key], row_ok: Callable[[Key, Row], bool] = _any_row) -> None:
     """Add each fact that passes ``check`` (once: no duplicates), noting what changed and
-    what was refused and why."""
+    what was refused and why.  Duplicates are found with a set per predicate, so a batch
+    of n facts takes time linear in n (not a scan of the rows for each fact).  A fact
+    whose arguments are all scalars takes a fast path: its arguments are its row, and
+    ``row_ok`` (True: certainly acceptable) stands in for ``check``."""
+    present: dict[Key, set[Row]] = {}
     for f in facts:
-        why = check(f)
-        if why is not None:
-            rejected.append(Rejected(term_text(f), why))
-            continue
-        key = fact_key(f)
-        assert key is not None
+        key = None
+        if type(f) is Struct:
+            row = f.args
+            for a in row:
+                if type(a) not in _SCALARS:
+                    break
+            else:
+                key = (f.name, len(row))
+                if not row_ok(key, row):
+                    key = None
+        if key is None:
+            why = check(f)
+            if why is not None:
+                rejected.append(Rejected(term_text(f), why))
+                continue
+            key = fact_key(f)
+            assert key is not None
+            row = fact_row(f)
         rows = store.setdefault(key, [])
-        row = fact_row(f)
-        if row not in rows:
+        seen = present.get(key)
+        if seen is None:
+            seen = present[key] = set(rows)
+        if row not in seen:
+            seen.add(row)
             rows.append(row)
             changed.add(key)
 

@@ -265,8 +265,10 @@ def _merge(batch: _Item | None, item: _Item) -> _Item:
     if batch is None or item.kind == "percepts":
         return _Item(item.kind, list(item.facts), list(item.remove))
     if batch.kind == "percepts":
-        facts = [f for f in batch.facts if f not in item.remove] + list(item.facts)
+        gone = set(item.remove)
+        facts = [f for f in batch.facts if f not in gone] + list(item.facts)
         return _Item("percepts", facts)
     removed = set(map(term_text, item.remove))
     added = [f for f in batch.facts if term_text(f) not in removed] + list(item.facts)
-    return _Item("delta", added, [f for f in batch.remove if f not in item.facts] + item.remove)
+    new = set(item.facts)
+    return _Item("delta", added, [f for f in batch.remove if f not in new] + item.remove)

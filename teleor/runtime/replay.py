@@ -11,7 +11,7 @@ same time.  The same program and script give the same events, byte for byte.
 
 from __future__ import annotations
 
-import json
+import math
 from collections import deque
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
@@ -30,7 +30,8 @@ from teleor.runtime.evaluator import Evaluator, Program, Round, TaskError, run_a
 from teleor.runtime.faults import fault_round
 from teleor.runtime.messages import InProcessRouter, Router
 from teleor.runtime.timers import SimClock
-from teleor.runtime.trace import TraceSink, round_event
+from teleor.runtime.trace import NullSink, TraceSink, round_event
+from teleor.validate import JsonError, loads
 
 MAX_CHAINED = 20
 """Rounds whose own belief updates trigger another round, at one instant, at most."""
@@ -68,16 +69,22 @@ def read_script(path: str, program: Program) -> list[ScriptLine]:
         def bad(msg: str) -> None:
             diags.append(Diagnostic.error(d.BAD_SCRIPT, span, msg, path))
         try:
-            obj = json.loads(raw)
-        except json.JSONDecodeError as err:
-            diags.append(Diagnostic.error(d.BAD_SCRIPT, Span(n, err.colno - 1, n, err.colno),
-                                          f"not JSON: {err.msg}", path))
+            obj = loads(raw)
+        except JsonError as err:
+            diags.append(Diagnostic.error(d.BAD_SCRIPT, Span(n, err.column - 1, n, err.column),
+                                          f"not JSON: {err.message}", path))
             continue
         if not isinstance(obj, dict) or not isinstance(obj.get("t"), (int, float)) \
                 or isinstance(obj.get("t"), bool):
             bad('each line is an object with a time: {"t": 1.5, ...}')
             continue
-        t = float(obj["t"])
+        try:
+            t = float(obj["t"])
+        except OverflowError:
+            t = math.inf
+        if not math.isfinite(t) or t < 0:
+            bad(f"the time must be a finite number of seconds, 0 or more, not {obj['t']}")
+            continue
         if last_t is not None and t < last_t:
             bad(f"time goes back: {t} after {last_t}")
             continue
@@ -112,12 +119,18 @@ def read_script(path: str, program: Program) -> list[ScriptLine]:
         elif "add" in obj or "remove" in obj:
             out.append(ScriptLine(n + 1, t, "delta", facts_of("add"), facts_of("remove", False)))
         elif "message" in obj:
-            msgs = facts_of("message") if isinstance(obj["message"], list) else None
-            if msgs is None:
+            if not isinstance(obj["message"], list):
                 obj["message"] = [obj["message"]]
-                msgs = facts_of("message")
+            if len(obj["message"]) != 1:
+                bad(f'"message" must be one message (a string), not a list of '
+                    f'{len(obj["message"])}')
+                continue
+            msgs = facts_of("message")
             sender_text = obj.get("from", "unknown")
             obj["from"] = [sender_text] if isinstance(sender_text, str) else sender_text
+            if isinstance(obj["from"], list) and len(obj["from"]) != 1:
+                bad(f'"from" must be one sender (a string), not a list of {len(obj["from"])}')
+                continue
             senders = facts_of("from")
             if msgs and senders:
                 out.append(ScriptLine(n + 1, t, "message", message=msgs[0], sender=senders[0]))
@@ -335,10 +348,11 @@ class AgentReplay:
         now = self.clock.now()
         if line.kind in ("percepts", "delta"):
             change = self.agent.store.apply(percept_update(line, now))
-            self.sink.emit({"event": "percepts", "update": change.update, "time": now,
-                            "facts": [term_text(f) for f in line.facts],
-                            "rejected": [{"fact": r.fact, "reason": r.reason}
-                                         for r in change.rejected]})
+            if type(self.sink) is not NullSink:   # (the facts' text is not free)
+                self.sink.emit({"event": "percepts", "update": change.update, "time": now,
+                                "facts": [term_text(f) for f in line.facts],
+                                "rejected": [{"fact": r.fact, "reason": r.reason}
+                                             for r in change.rejected]})
             self._round("percepts", change)
         elif line.kind == "message":
             assert line.message is not None and line.sender is not None
