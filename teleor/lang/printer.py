@@ -121,6 +121,8 @@ class Printer:
             return f"{self.sub(e.left, p)} {e.op} {self.sub(e.right, p + 1)}"
         if isinstance(e, A.Neg):
             inner = self.expr(e.operand)
+            if self.prec(e.operand) == P_UNARY:
+                return f"- {inner}"  # `- -X`, not `-(-X)`: no bracket depth per minus
             if self.prec(e.operand) < P_PRIMARY:
                 inner = f"({inner})"
             return f"-{inner}"
