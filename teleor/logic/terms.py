@@ -191,12 +191,12 @@ def occurs(v: Var, t: Term) -> bool:
         while type(x) is Var:
             if x is v:
                 return True
-            r = x.ref  # type: ignore[union-attr]
+            r = x.ref
             if r is None:
                 break
             x = r
         if type(x) is Struct:
-            push(x.args)  # type: ignore[union-attr]
+            push(x.args)
     return False
 
 

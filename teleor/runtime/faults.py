@@ -38,10 +38,10 @@ def rule_at_fault(tb: TracebackType | None) -> str:
         rule = local.get("rule")
         proc = local.get("proc")
         if isinstance(getattr(proc, "key", None), tuple):
-            key = proc.key
+            key = getattr(proc, "key")
         if rule is not None and hasattr(rule, "index") and hasattr(rule, "span"):
-            span = getattr(rule, "span", None)
-            where = f" (line {span.line + 1})" if hasattr(span, "line") else ""
+            line = getattr(getattr(rule, "span", None), "line", None)
+            where = f" (line {line + 1})" if isinstance(line, int) else ""
             name = f" of {key[0]}/{key[1]}" if key else ""
             found = f"rule {rule.index + 1}{name}{where}"
         tb = tb.tb_next

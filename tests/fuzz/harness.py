@@ -254,7 +254,7 @@ def fuzz_case(seed: int, tmp: Path, corpus_: list[str]) -> list[Outcome]:
             lines = (ROOT / "examples" / script_name).read_text().splitlines()
             for _ in range(rng.randint(0, 2)):
                 i = rng.randrange(len(lines))
-                lines[i] = m.json_value(json.loads(lines[i])) if rng.random() < 0.5 else \
+                lines[i] = m.json_value(_json(lines[i])) if rng.random() < 0.5 else \
                     m.text(lines[i], 1)
             script.write_text("\n".join(lines) + "\n")
         argv = ["trace", str(prog), "--percepts", str(script), "--format",
@@ -269,6 +269,14 @@ def fuzz_case(seed: int, tmp: Path, corpus_: list[str]) -> list[Outcome]:
     else:
         outcomes.append(_conform_or_layout(rng, m, seed, tmp))
     return outcomes
+
+
+def _json(line: str) -> object:
+    """A line's JSON value (a line an earlier mutation broke: as a string)."""
+    try:
+        return json.loads(line)
+    except ValueError:
+        return line
 
 
 SCRIPTED = [("towers_one_arm.tr", "towers_percepts.jsonl",
@@ -295,12 +303,12 @@ def _conform_or_layout(rng: random.Random, m: Mutator, seed: int, tmp: Path) -> 
             i = rng.randrange(len(lines))
             op = rng.random()
             if op < 0.5:
-                lines[i] = m.json_value(json.loads(lines[i]))
+                lines[i] = m.json_value(_json(lines[i]))
             elif op < 0.7:
                 del lines[i]
             else:
-                ev = json.loads(lines[i])
-                if ev.get("event") == "arbiter":
+                ev = _json(lines[i])
+                if isinstance(ev, dict) and ev.get("event") == "arbiter":
                     key = rng.choice(list(ev))
                     ev[key] = rng.choice([None, [], {}, 5, "x", [[1, 2]], {"a": "b"}])
                 lines[i] = json.dumps(ev)
