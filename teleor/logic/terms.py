@@ -79,29 +79,36 @@ class Struct:
         return True
 
     def __hash__(self) -> int:
+        """Structural, and the same for equal terms however they were built: each
+        compound's hash is computed from its arguments' (and kept), bottom up, so a term
+        that shares subterms (a DAG) is hashed in time linear in its size."""
         h = self._hash
-        if h is None:
-            flat: list[object] = []
-            stack: list[object] = [self]
-            while stack:
-                x = stack.pop()
-                tx = type(x)
-                if tx is Struct:
-                    cached = x._hash  # type: ignore[attr-defined]
-                    if cached is not None and x is not self:
-                        flat.append(cached)
-                        continue
-                    flat.append(x.name)  # type: ignore[attr-defined]
-                    flat.append(len(x.args))  # type: ignore[attr-defined]
-                    stack.extend(x.args)  # type: ignore[attr-defined]
-                elif tx is Var:
-                    flat.append(id(x))
+        if h is not None:
+            return h
+        stack: list[tuple[Struct, bool]] = [(self, False)]
+        while stack:
+            node, ready = stack.pop()
+            if not ready:
+                if node._hash is None:
+                    stack.append((node, True))
+                    stack.extend((a, False) for a in node.args
+                                 if type(a) is Struct and a._hash is None)
+                continue
+            if node._hash is not None:
+                continue
+            parts: list[object] = [node.name, len(node.args)]
+            for a in node.args:
+                ta = type(a)
+                if ta is Struct:
+                    parts.append(a._hash)  # type: ignore[union-attr]
+                elif ta is Var:
+                    parts.append(id(a))
                 else:
-                    flat.append(tx)
-                    flat.append(x)
-            h = hash(tuple(flat))
-            self._hash = h
-        return h
+                    parts.append(ta)
+                    parts.append(a)
+            node._hash = hash(tuple(parts))
+        assert self._hash is not None
+        return self._hash
 
     def __repr__(self) -> str:
         return f"Struct({self.name!r}, {self.args!r})"
@@ -186,6 +193,8 @@ def occurs(v: Var, t: Term) -> bool:
     stack: list[Term] = [t]
     pop = stack.pop
     push = stack.extend
+    n = 0
+    seen: set[int] | None = None
     while stack:
         x = pop()
         while type(x) is Var:
@@ -196,7 +205,14 @@ def occurs(v: Var, t: Term) -> bool:
                 break
             x = r
         if type(x) is Struct:
-            push(x.args)
+            n += 1
+            if n > _DAG_AFTER:
+                if seen is None:
+                    seen = set()
+                if id(x) in seen:
+                    continue
+                seen.add(id(x))
+            push(x.args)  # type: ignore[union-attr]
     return False
 
 
@@ -218,14 +234,29 @@ def list_items(t: Term) -> list[Term] | None:
     return out if t is NIL else None
 
 
+_DAG_AFTER = 256
+"""Term walks visit this many compound terms before they start remembering the ones they
+have seen: a term that shares subterms (`X1 = f(X0, X0), X2 = f(X1, X1), ...`) is walked
+in time linear in its size, not exponential, and small terms pay nothing for it."""
+
+
 def is_ground(t: Term) -> bool:
     stack = [t]
+    n = 0
+    seen: set[int] | None = None
     while stack:
         x = deref(stack.pop())
         tx = type(x)
         if tx is Var:
             return False
         if tx is Struct:
+            n += 1
+            if n > _DAG_AFTER:
+                if seen is None:
+                    seen = set()
+                if id(x) in seen:
+                    continue
+                seen.add(id(x))
             stack.extend(x.args)  # type: ignore[union-attr]
     return True
 

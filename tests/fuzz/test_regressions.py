@@ -267,3 +267,17 @@ def test_a_big_batch_is_deduplicated_and_still_type_checked() -> None:
     assert [term_text(f) for f in store.snapshot().facts(("count", 1))] == ["count(1.5)",
                                                                            "count(1)"]
     assert sorted(r.fact for r in change.rejected) == ['count("x")', "on(11, table1)"]
+
+
+# ---------------------------------------------------------------- terms that share subterms
+def test_equal_terms_hash_alike_however_they_were_built() -> None:
+    inner = Struct("g", (1,))
+    hash(inner)                      # a subterm whose hash was taken before
+    a, b = Struct("f", (inner,)), Struct("f", (Struct("g", (1,)),))
+    assert a == b and hash(a) == hash(b) and b in {a}
+
+
+def test_a_query_over_a_term_sharing_subterms_ends(tmp_path: Path) -> None:
+    chain = " & ".join(f"X{i + 1} = f(X{i}, X{i})" for i in range(60))
+    o = ok_or_diagnostic(run(["query", ONE_ARM, chain + " & Z = g(X60) & on(X60, W)"]))
+    assert o.code == 1 and o.out.strip() == "false" and o.seconds < 10
