@@ -53,6 +53,10 @@ def fault_round(ev: Evaluator, err: BaseException) -> Round:
     stopped and it is marked failed with ``task-fault``."""
     from teleor.runtime.evaluator import TaskError
     where = rule_at_fault(err.__traceback__)
+    if not where and ev.stack:       # raised outside any rule: the rule it fired last
+        top = ev.stack[-1]
+        key = top.proc.key
+        where = f"{key[0]}/{key[1]}, whose rule {top.firing.rule + 1} fired last"
     msg = (f"internal fault{' in ' + where if where else ''}: "
            f"{type(err).__name__}: {err}")
     return ev._fail(TaskError(TASK_FAULT, msg, ev.root))

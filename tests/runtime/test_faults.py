@@ -133,3 +133,21 @@ def test_kill_task_of_an_unknown_name_says_so() -> None:
     agent.start_task("a", t(ONE_ARM, "makeTower([2, 1])"))
     with pytest.raises(ValueError, match="no task named nobody .tasks: a"):
         agent.kill_task("nobody")
+
+
+def test_a_fault_outside_any_rule_names_the_rule_that_fired_last(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    agent = Agent(ONE_ARM)
+    agent.start_task("a", t(ONE_ARM, "makeTower([2, 1])"))
+    agent.store.perceive([t(ONE_ARM, f) for f in TABLE])
+    agent.step(0.0, None)
+    ev = agent.tasks["a"]
+
+    def boom(*args: Any, **kwargs: Any) -> Any:
+        raise MemoryError("out of memory")
+    monkeypatch.setattr(ev, "step", boom)
+    out = agent.step(1.0, None)
+    assert [c.text() for c in out.rounds["a"].controls] == ["stop(pickup(arm1, 2, table1))"]
+    assert agent.failed["a"].startswith("[task-fault] internal fault in ")
+    assert "fired last: MemoryError: out of memory" in agent.failed["a"]
+    assert agent.arbiter.tasks == [] and agent.arbiter.check_invariants() == []
