@@ -80,7 +80,13 @@ def cmd_fmt(args: argparse.Namespace) -> int:
                 status = 1
         elif args.in_place:
             if text != result.source:
-                Path(path).write_text(text, encoding="utf-8")
+                try:
+                    Path(path).write_text(text, encoding="utf-8")
+                except OSError as err:
+                    print(f"{path}: error: cannot write the formatted text: {err}",
+                          file=sys.stderr)
+                    status = 2
+                    continue
                 print(f"{path}: reformatted ({dialect})", file=sys.stderr)
         else:
             sys.stdout.write(text)
