@@ -264,6 +264,8 @@ def fuzz_case(seed: int, tmp: Path, corpus_: list[str]) -> list[Outcome]:
         if rng.random() < 0.3:
             argv.append("--debug")
         if rng.random() < 0.2:
+            argv += ["--until", rng.choice(["20", "nan", "-1", "inf", "1e999"])]
+        if rng.random() < 0.2:
             argv += ["--until", rng.choice(["5", "nan", "-1", "inf", "1e9"])]
         outcomes.append(run(argv))
     else:
