@@ -36,6 +36,18 @@ from teleor.validate import JsonError, loads
 MAX_CHAINED = 20
 """Rounds whose own belief updates trigger another round, at one instant, at most."""
 
+MAX_TIMER_ROUNDS = 10_000
+"""Timer rounds in one stretch without script input (up to the next line, or to
+``--until``), at most: a periodic timer and a far-off time (``--until 1e9``) would
+otherwise run, and trace, without end.  Past it a ``warning`` event says so."""
+
+
+def _timers_cut(now: float, until: float, task: str) -> dict[str, Any]:
+    return {"event": "warning", "time": round(now, 6), "task": task,
+            "message": f"timers fell due {MAX_TIMER_ROUNDS} times on the way to t={until}; "
+                       f"stopped at t={round(now, 6)} (a periodic timer: ask for less time)"}
+
+
 ROUND_WINDOW = 1000
 """The most recent rounds :class:`Replay` keeps (``round_count`` counts them all)."""
 
@@ -190,7 +202,12 @@ class Replay:
                                    f"after {MAX_CHAINED}"})
 
     def _timers_until(self, t: float) -> None:
+        n = 0
         while self.wakeup is not None and self.wakeup < t and self.task.failed is None:
+            n += 1
+            if n > MAX_TIMER_ROUNDS:
+                self.sink.emit(_timers_cut(self.clock.now(), t, self.name))
+                return
             self.clock.set(self.wakeup)
             self._round("timer", ChangeSet(self.store.snapshot().update, self.wakeup,
                                            frozenset()))
@@ -340,7 +357,12 @@ class AgentReplay:
         self._round("message", change)
 
     def feed(self, line: ScriptLine) -> None:
+        n = 0
         while self.wakeup is not None and self.wakeup < line.t:
+            n += 1
+            if n > MAX_TIMER_ROUNDS:
+                self.sink.emit(_timers_cut(self.clock.now(), line.t, "agent"))
+                break
             self.clock.set(self.wakeup)
             self._round("timer", ChangeSet(self.agent.store.snapshot().update, self.wakeup,
                                            frozenset()))

@@ -281,3 +281,10 @@ def test_a_query_over_a_term_sharing_subterms_ends(tmp_path: Path) -> None:
     chain = " & ".join(f"X{i + 1} = f(X{i}, X{i})" for i in range(60))
     o = ok_or_diagnostic(run(["query", ONE_ARM, chain + " & Z = g(X60) & on(X60, W)"]))
     assert o.code == 1 and o.out.strip() == "false" and o.seconds < 10
+
+
+def test_a_periodic_timer_and_a_far_off_until_end_with_a_warning(tmp_path: Path) -> None:
+    script = write(tmp_path, "s.jsonl", '{"t": 0.0}\n')
+    o = ok_or_diagnostic(run(["trace", str(EX / "bottle.tr"), "--task", "collect()",
+                              "--percepts", script, "--until", "1e9", "--format", "jsonl"]))
+    assert o.code == 0 and "timers fell due 10000 times" in o.out.splitlines()[-1]
