@@ -152,12 +152,14 @@ def run(argv: list[str], stdin: str = "") -> Outcome:
                       file=err)
                 result.append(3)
     before = _rss_mb()
+    streams = sys.stdout, sys.stderr
     t0 = time.perf_counter()
     th = threading.Thread(target=target, name="fuzz-case", daemon=True)
     th.start()
     th.join(TIME_LIMIT_S * 3)
     seconds = time.perf_counter() - t0
-    if th.is_alive():
+    if th.is_alive():          # hung: its redirection of the streams must not outlive it
+        sys.stdout, sys.stderr = streams
         return Outcome(argv, -1, out.getvalue(), err.getvalue(), seconds)
     grown = _rss_mb() - before
     if grown > MEMORY_LIMIT_MB:
