@@ -212,7 +212,7 @@ def occurs(v: Var, t: Term) -> bool:
                 if id(x) in seen:
                     continue
                 seen.add(id(x))
-            push(x.args)  # type: ignore[union-attr]
+            push(x.args)
     return False
 
 

@@ -226,9 +226,9 @@ def test_duplicate_keys_in_a_layout(tmp_path: Path) -> None:
 
 
 @pytest.mark.parametrize("line,says", [
-    ('{"t": 1, "message": []}', '"message" must be one message'),
-    ('{"t": 1, "message": ["a", "b"]}', '"message" must be one message'),
-    ('{"t": 1, "message": "hi", "from": []}', '"from" must be one sender')])
+    ('{"t": 1, "message": []}', '"message" must be a term written as a string'),
+    ('{"t": 1, "message": ["a", "b"]}', '"message" must be a term written as a string'),
+    ('{"t": 1, "message": "hi", "from": []}', '"from" must be a term written as a string')])
 def test_an_empty_message_is_not_dropped_silently(line: str, says: str,
                                                   tmp_path: Path) -> None:
     script = write(tmp_path, "s.jsonl", line + "\n")
