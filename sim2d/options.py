@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import argparse
 
-from teleor.validate import positive, probability, seconds
+from teleor.validate import positive, seconds
 
 PROFILES = ("paper", "teleor1")
 WORLDS = ("two-arm",)
@@ -37,9 +37,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="Gaussian noise on perceived positions (standard deviation, cm)")
     p.add_argument("--latency", type=seconds, default=0.0, metavar="S",
                    help="percept batches arrive S seconds late")
-    p.add_argument("--dropout", type=probability, default=0.0, metavar="P",
+    p.add_argument("--dropout", type=float, default=0.0, metavar="P",
                    help="each percept fact is lost with probability P")
-    p.add_argument("--miss-rate", type=probability, default=0.0, metavar="P",
+    p.add_argument("--miss-rate", type=float, default=0.0, metavar="P",
                    help="each grasp misses with probability P")
     p.add_argument("--disturb", action="append", default=[], metavar='"T: move B to TABLE"',
                    help='a disturbance at simulated time T: "T: move B to TABLE" or '

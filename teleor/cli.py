@@ -124,8 +124,6 @@ def cmd_query(args: argparse.Namespace) -> int:
         return 2
     for diag in factfiles.unknown_relations(query, engine.db, store.snapshot()):
         _emit([diag], args.query, sys.stderr)
-    for diag in factfiles.mode_warnings(query, result.program):
-        _emit([diag], args.query, sys.stderr)
     limit = None if args.all else (args.limit if args.limit is not None else 1)
     if args.limit is not None:
         limit = args.limit
@@ -138,7 +136,9 @@ def cmd_query(args: argparse.Namespace) -> int:
     except EvalError as err:
         _emit([factfiles.eval_diagnostic(err, "<query>")], args.query, sys.stderr)
         return 2
-    if count == 0:
+    if count == 0:   # no answer: say if the query broke a relation's mode
+        for diag in factfiles.mode_warnings(query, result.program):
+            _emit([diag], args.query, sys.stderr)
         print("false")
         return 1
     return 0

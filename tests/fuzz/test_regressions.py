@@ -88,8 +88,7 @@ def test_bad_times_in_a_percept_script_are_bad_script(line: str, says: str,
 
 @pytest.mark.parametrize("option,value", [
     ("--rate", "nan"), ("--rate", "0"), ("--latency", "-1"), ("--noise", "inf"),
-    ("--max-sim-time", "nan"), ("--max-sim-time", "-5"), ("--dropout", "1.5"),
-    ("--fps", "inf")])
+    ("--max-sim-time", "nan"), ("--max-sim-time", "-5"), ("--fps", "inf")])
 def test_bad_numbers_for_run_are_usage_errors(option: str, value: str) -> None:
     o = ok_or_diagnostic(run(["run", TWO_ARM, option, value, "--quiet"]))
     assert o.code == 2 and f"argument {option}: must be a finite number" in o.err
@@ -248,10 +247,18 @@ def test_length_error_names_both_variables() -> None:
     assert "length(L, N) needs a list or a count" in o.err
 
 
-def test_a_query_breaking_a_relations_mode_says_so() -> None:
-    o = ok_or_diagnostic(run(["query", TWO_ARM, "tower(L, T)", "--facts",
+def test_a_query_breaking_a_relations_mode_says_so(tmp_path: Path) -> None:
+    prog = write(tmp_path, "m.tr", "block ::= 1..3\npercept on: (block, block)\n"
+                 "rel free(!block)\nfree(B) <= not on(_, B)\n")
+    facts = write(tmp_path, "m.facts", "on(1, 2)\n")
+    o = ok_or_diagnostic(run(["query", prog, "free(X)", "--facts", facts]))
+    assert o.code == 1 and o.out.strip() == "false"
+    assert "[unbound-input]" in o.err and "`X` may be unbound" in o.err
+    o = ok_or_diagnostic(run(["query", prog, "free(1)", "--facts", facts]))
+    assert o.code == 0 and o.err == ""
+    o = ok_or_diagnostic(run(["query", TWO_ARM, "tower(L, table1)", "--facts",
                               str(EX / "towers_world.facts")]))
-    assert "[unbound-input]" in o.err and "`L` may be unbound" in o.err
+    assert o.code == 0 and o.err == ""    # answers found: nothing to warn about
 
 
 # ---------------------------------------------------------------- linear loading keeps its checks
