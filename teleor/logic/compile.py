@@ -890,8 +890,11 @@ class Database:
                     if nkey in self.preds:
                         gen = f"{name(self.preds[nkey], 'P')}.solve(({argtext}), ctx)"
                     else:
+                        # the arguments are built whether or not the table exists: a slot
+                        # they mention first is created here, and later goals read it
+                        lines.append(f"{ind}na{c} = ({argtext})")
                         lines.append(f"{ind}nt{c} = ctx.facts.get({nkey!r})")
-                        gen = f"(nt{c}.solve(({argtext}), trail) if nt{c} is not None else ())"
+                        gen = f"(nt{c}.solve(na{c}, trail) if nt{c} is not None else ())"
                     lines.append(f"{ind}nm{c} = len(trail)")
                     lines.append(f"{ind}nd{c} = ctx.depth")
                     lines.append(f"{ind}found{c} = False")

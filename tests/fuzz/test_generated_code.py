@@ -81,3 +81,11 @@ def test_generated_code_agrees_with_the_closures(seed: int) -> None:
 def test_generated_code_agrees_with_the_closures_thousands() -> None:
     for seed in range(1000, 6000):
         check_seed(seed)
+
+
+def test_a_slot_first_met_in_a_negated_call_of_a_missing_table_exists_afterwards() -> None:
+    # found by the slow suite (seed 1292): `not u(.., X)` with no `u` facts left X unbuilt
+    prog = parse("pf(f([Z], (_, Y)))\nr1([])\nr1([H, ..T]) <= pf(H) & r1(T)\n"
+                 "s0(W) <= not u([c, ..Z], X) & r1(X)\n")
+    for db in (Database.load(prog), Database.load(prog, generate=False)):
+        assert outcome(db, "s0(Q)", {})[0][:2] == ["true", "true"]
