@@ -405,16 +405,25 @@ class AgentReplay:
                                                globals=globals_, time=now))
         self._round("message", change)
 
-    def feed(self, line: ScriptLine) -> None:
+    def _timers_until(self, t: float) -> None:
         n = 0
-        while self.wakeup is not None and self.wakeup < line.t:
+        while self.wakeup is not None and self.wakeup < t:
             n += 1
             if n > MAX_TIMER_ROUNDS:
-                self.sink.emit(_timers_cut(self.clock.now(), line.t, "agent"))
+                self.sink.emit(_timers_cut(self.clock.now(), t, "agent"))
                 break
             self.clock.set(self.wakeup)
             self._round("timer", ChangeSet(self.agent.store.snapshot().update, self.wakeup,
                                            frozenset()))
+
+    def finish(self, until: float | None = None) -> None:
+        """After the script: run the timers the tasks ask for (min times, timed steps,
+        waits) up to ``until``, as :meth:`Replay.finish` does for one task."""
+        if until is not None:
+            self._timers_until(until + 1e-9)
+
+    def feed(self, line: ScriptLine) -> None:
+        self._timers_until(line.t)
         self.clock.set(max(line.t, self.clock.now()))
         now = self.clock.now()
         if line.kind in ("percepts", "delta"):
