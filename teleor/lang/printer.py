@@ -149,6 +149,8 @@ class Printer:
             return f"({count}{vs} :: {self.expr(e.cond)}) query_at {self.sub(e.to, P_PRIMARY)}"
         if isinstance(e, A.Neg):
             inner = self.expr(e.operand)
+            if self.prec(e.operand) == P_UNARY:
+                return f"- {inner}"  # `- -X`, not `-(-X)`: no bracket depth per minus
             if self.prec(e.operand) < P_PRIMARY:
                 inner = f"({inner})"
             return f"-{inner}"

@@ -11,7 +11,8 @@ same time.  The same program and script give the same events, byte for byte.
 
 from __future__ import annotations
 
-import json
+import math
+from collections import deque
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -25,12 +26,29 @@ if TYPE_CHECKING:
     from teleor.runtime.agent import AgentRound
 from teleor.runtime.controls import RobotInterface, send
 from teleor.runtime.evaluator import Evaluator, Program, Round, TaskError, run_action
+from teleor.runtime.faults import fault_round
 from teleor.runtime.messages import InProcessRouter, Router
 from teleor.runtime.timers import SimClock
-from teleor.runtime.trace import TraceSink, round_event
+from teleor.runtime.trace import NullSink, TraceSink, round_event
+from teleor.validate import JsonError, loads
 
 MAX_CHAINED = 20
 """Rounds whose own belief updates trigger another round, at one instant, at most."""
+
+MAX_TIMER_ROUNDS = 10_000
+"""Timer rounds in one stretch without script input (up to the next line, or to
+``--until``), at most: a periodic timer and a far-off time (``--until 1e9``) would
+otherwise run, and trace, without end.  Past it a ``warning`` event says so."""
+
+
+def _timers_cut(now: float, until: float, task: str) -> dict[str, Any]:
+    return {"event": "warning", "time": round(now, 6), "task": task,
+            "message": f"timers fell due {MAX_TIMER_ROUNDS} times on the way to t={until}; "
+                       f"stopped at t={round(now, 6)} (a periodic timer: ask for less time)"}
+
+
+ROUND_WINDOW = 1000
+"""The most recent rounds :class:`Replay` keeps (``round_count`` counts them all)."""
 
 
 @dataclass
@@ -62,16 +80,22 @@ def read_script(path: str, program: Program) -> list[ScriptLine]:
         def bad(msg: str) -> None:
             diags.append(Diagnostic.error(d.BAD_SCRIPT, span, msg, path))
         try:
-            obj = json.loads(raw)
-        except json.JSONDecodeError as err:
-            diags.append(Diagnostic.error(d.BAD_SCRIPT, Span(n, err.colno - 1, n, err.colno),
-                                          f"not JSON: {err.msg}", path))
+            obj = loads(raw)
+        except JsonError as err:
+            diags.append(Diagnostic.error(d.BAD_SCRIPT, Span(n, err.column - 1, n, err.column),
+                                          f"not JSON: {err.message}", path))
             continue
         if not isinstance(obj, dict) or not isinstance(obj.get("t"), (int, float)) \
                 or isinstance(obj.get("t"), bool):
             bad('each line is an object with a time: {"t": 1.5, ...}')
             continue
-        t = float(obj["t"])
+        try:
+            t = float(obj["t"])
+        except OverflowError:
+            t = math.inf
+        if not math.isfinite(t) or t < 0:
+            bad(f"the time must be a finite number of seconds, 0 or more, not {obj['t']}")
+            continue
         if last_t is not None and t < last_t:
             bad(f"time goes back: {t} after {last_t}")
             continue
@@ -175,7 +199,8 @@ class Replay:
         self.name = term_text(call)
         self.sink = sink
         self.wakeup: float | None = None
-        self.rounds: list[Round] = []
+        self.rounds: deque[Round] = deque(maxlen=ROUND_WINDOW)  # the most recent rounds
+        self.round_count = 0
         _warn_ignored_hooks(program, sink)
 
     def _round(self, cause: str, change: ChangeSet | None) -> None:
@@ -183,8 +208,12 @@ class Replay:
         changed = None if change is None else change.changed
         for _ in range(MAX_CHAINED):
             snap = self.store.snapshot()
-            r = self.task.step(snap, now, snap.globals, changed=changed)
+            try:
+                r = self.task.step(snap, now, snap.globals, changed=changed)
+            except Exception as err:  # an unexpected fault fails the task, reported
+                r = fault_round(self.task, err)
             self.rounds.append(r)
+            self.round_count += 1
             self.sink.emit(round_event(snap.update, now, self.name, cause, r))
             for msg, to in r.messages:
                 self.router.send(msg, to, self.me)
@@ -203,7 +232,12 @@ class Replay:
                                    f"after {MAX_CHAINED}"})
 
     def _timers_until(self, t: float) -> None:
+        n = 0
         while self.wakeup is not None and self.wakeup < t and self.task.failed is None:
+            n += 1
+            if n > MAX_TIMER_ROUNDS:
+                self.sink.emit(_timers_cut(self.clock.now(), t, self.name))
+                return
             self.clock.set(self.wakeup)
             self._round("timer", ChangeSet(self.store.snapshot().update, self.wakeup,
                                            frozenset()))
@@ -380,7 +414,12 @@ class AgentReplay:
         self._round("message", change)
 
     def _timers_until(self, t: float) -> None:
+        n = 0
         while self.wakeup is not None and self.wakeup < t:
+            n += 1
+            if n > MAX_TIMER_ROUNDS:
+                self.sink.emit(_timers_cut(self.clock.now(), t, "agent"))
+                break
             self.clock.set(self.wakeup)
             self._round("timer", ChangeSet(self.agent.store.snapshot().update, self.wakeup,
                                            frozenset()))
@@ -399,10 +438,11 @@ class AgentReplay:
             from teleor.runtime.agent import percept_batch
             change, hooks = percept_batch(self.program, self.agent.store,
                                           percept_update(line, now), now)
-            self.sink.emit({"event": "percepts", "update": change.update, "time": now,
-                            "facts": [term_text(f) for f in line.facts],
-                            "rejected": [{"fact": r.fact, "reason": r.reason}
-                                         for r in change.rejected]})
+            if type(self.sink) is not NullSink:   # (the facts' text is not free)
+                self.sink.emit({"event": "percepts", "update": change.update, "time": now,
+                                "facts": [term_text(f) for f in line.facts],
+                                "rejected": [{"fact": r.fact, "reason": r.reason}
+                                             for r in change.rejected]})
             self._hook_outputs(hooks, now, [], [], {})   # its updates are applied already
             self._round("percepts", change)
         elif line.kind == "message":
