@@ -55,10 +55,10 @@ def load(path: str) -> "Program":
     Raises :class:`teleor.diagnostics.DiagnosticError` carrying every error found."""
     from teleor.check.symbols import check_names
     from teleor.diagnostics import DiagnosticError
-    from teleor.lang import parser
+    from teleor.lang import consult
     from teleor.runtime.evaluator import Program
 
-    result = parser.parse_file(path)
+    result = consult.load_file(path)  # with the files it consults and its `default` forms
     errors = [d for d in result.diagnostics if d.is_error]
     if not errors:
         errors = [d for d in check_names(result.program, path) if d.is_error]
