@@ -16,22 +16,45 @@ SPEC = HERE.parent / "TaskArbiter.tla"
 # name: (text in TaskArbiter.tla, replacement, model config, property that must fail)
 MUTANTS: dict[str, tuple[str, str, str, str]] = {
     "no_earlier_waiter": (
-        "    /\\ S \\cap InUse = {}\n    /\\ \\A e \\in EarlierWaiters(t) : need[e] \\cap S = {}\n",
-        "    /\\ S \\cap InUse = {}\n",
+        "    /\\ ~Clash(S, InUse)\n    /\\ \\A e \\in EarlierWaiters(t) : ~Clash(need[e], S)\n",
+        "    /\\ ~Clash(S, InUse)\n",
         "MCTaskArbiter3", "FairEntry"),
+    # a waiter is checked only against the first waiter, not every longer waiter: only
+    # a model with four tasks (three waiters ahead of a fourth) shows it
+    "first_waiter_only": (
+        "    /\\ \\A e \\in EarlierWaiters(t) : ~Clash(need[e], S)\n",
+        "    /\\ \\A e \\in EarlierWaiters(t) : order[e] = 1 => ~Clash(need[e], S)\n",
+        "MCTaskArbiter4", "FairEntry"),
+    # waiters defer to every other waiter, not only to longer ones: two waiters that
+    # want the same resource block each other for ever
+    "waiters_block_each_other": (
+        "    /\\ \\A e \\in EarlierWaiters(t) : ~Clash(need[e], S)\n",
+        "    /\\ \\A e \\in Waiting \\ {t} : ~Clash(need[e], S)\n",
+        "MCTaskArbiter3", "DeadlockFree"),
     "waiters_before_running": (
-        "\"waiting\" =>\n           /\\ \\A r \\in Running : Responded(r)\n",
-        "\"waiting\" =>\n",
+        "\"waiting\" =>\n           /\\ \\A r \\in Tasks : status[r] \\in {\"running\", \"idle\"} => Responded(r)\n"
+        "           /\\ \\A e \\in EarlierWaiters(t) : Responded(e)\n    /\\ status[t] = \"left\"",
+        "\"waiting\" =>\n           /\\ \\A e \\in EarlierWaiters(t) : Responded(e)\n    /\\ status[t] = \"left\"",
+        "MCTaskArbiter3", "ResponseOrder"),
+    # a task that left its call responds again before the waiters
+    "left_before_waiters": (
+        "    /\\ status[t] = \"left\" => \\A w \\in Waiting : Responded(w)\n\nRespond(t)",
+        "\nRespond(t)",
         "MCTaskArbiter3", "ResponseOrder"),
     "acquire_without_free_check": (
-        "CanAcquire(t, S) ==\n    /\\ S \\cap InUse = {}\n",
+        "CanAcquire(t, S) ==\n    /\\ ~Clash(S, InUse)\n",
         "CanAcquire(t, S) ==\n",
         "MCTaskArbiter3", "MutualExclusion"),
+    # resources are compared by identity: overlapping_resources is ignored
+    "ignore_overlap": (
+        "Clash(A, B) == \\E a \\in A : \\E b \\in B : <<a, b>> \\in Overlap\n",
+        "Clash(A, B) == A \\cap B # {}\n",
+        "MCTaskArbiterOverlap", "MutualExclusion"),
     "keep_resources_after_leaving": (
-        "    /\\ status' = [status EXCEPT ![t] = \"idle\"]\n"
+        "    /\\ status' = [status EXCEPT ![t] = \"left\"]\n"
         "    /\\ need' = [need EXCEPT ![t] = {}]\n"
         "    /\\ holds' = [holds EXCEPT ![t] = {}]\n",
-        "    /\\ status' = [status EXCEPT ![t] = \"idle\"]\n"
+        "    /\\ status' = [status EXCEPT ![t] = \"left\"]\n"
         "    /\\ need' = [need EXCEPT ![t] = {}]\n"
         "    /\\ holds' = holds\n",
         "MCTaskArbiter3", "NoHoldAndWait"),
@@ -45,17 +68,41 @@ MUTANTS: dict[str, tuple[str, str, str, str]] = {
         "    /\\ UNCHANGED <<status, holds, time_, jumped>>\n",
         "MCTaskArbiter3", "WaitOrderKept"),
     "idle_entry_ignores_waiters": (
-        "    /\\ S \\cap InUse = {}\n    /\\ \\A w \\in Waiting : need[w] \\cap S = {}\n",
-        "    /\\ S \\cap InUse = {}\n",
+        "    /\\ ~Clash(S, InUse)\n    /\\ \\A w \\in Waiting : ~Clash(need[w], S)\n",
+        "    /\\ ~Clash(S, InUse)\n",
         "MCTaskArbiter3", "FairEntry"),
+    # a waiter whose needs are free and unclaimed keeps waiting
+    "free_waiter_keeps_waiting": (
+        "    /\\ MayRespond(t)\n    /\\ ~CanAcquire(t, need[t])\n",
+        "    /\\ MayRespond(t)\n",
+        "MCTaskArbiter3", "NoNeedlessWait"),
+    # round 1: a task that left its call starts waiting without being retried (it may
+    # wait for resources that are free)
+    "left_task_waits_unretried": (
+        "    /\\ ~CanEnter(t, S)\n",
+        "    /\\ status[t] = \"idle\" => ~CanEnter(t, S)\n",
+        "MCTaskArbiter3", "NoNeedlessWait"),
+    # a task that stops keeps its resources
+    "kill_keeps_resources": (
+        "    /\\ status' = [status EXCEPT ![t] = \"absent\"]\n    /\\ need' = [need EXCEPT ![t] = {}]\n"
+        "    /\\ holds' = [holds EXCEPT ![t] = {}]\n",
+        "    /\\ status' = [status EXCEPT ![t] = \"absent\"]\n    /\\ need' = [need EXCEPT ![t] = {}]\n"
+        "    /\\ holds' = holds\n",
+        "MCTaskArbiter3", "NoHoldAndWait"),
+    # a waiting task that stops leaves a gap in the wait order
+    "remove_leaves_gap": (
+        "    /\\ IF status[t] = \"waiting\" THEN Leave(t) ELSE UNCHANGED order\n",
+        "    /\\ order' = [order EXCEPT ![t] = 0]\n",
+        "MCTaskArbiter3", "WaitOrderOK"),
 }
 
 
-# Further models on which a mutant must fail: the liveness model shows that breaking the
-# earlier-waiter rules lets a task starve.
+# Further models on which a mutant must fail: the liveness models show that breaking the
+# longer-waiter rules lets a task starve.
 EXTRA: list[tuple[str, str, str]] = [
     ("no_earlier_waiter", "MCTaskArbiter3Live", "StarvationFreedom"),
     ("idle_entry_ignores_waiters", "MCTaskArbiter3Live", "StarvationFreedom"),
+    ("first_waiter_only", "MCTaskArbiter4Live", "StarvationFreedom"),
 ]
 
 

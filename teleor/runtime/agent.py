@@ -27,14 +27,15 @@ real-time mode is :class:`teleor.runtime.realtime.RealTimeAgent`.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import cast
+from typing import Callable, cast
 
+from teleor.lang.parser import parse_query
 from teleor.logic.builtins import EvalError
 from teleor.logic.terms import Atom, Struct, Term, make_list, term_text
-from teleor.runtime.arbiter import RUNNING, WAITING, Arbiter, Step
+from teleor.runtime.arbiter import LEFT, RUNNING, WAITING, Arbiter, Step
 from teleor.runtime.beliefs import BeliefStore, ChangeSet, Update
 from teleor.runtime.controls import Control, compute_controls
-from teleor.runtime.evaluator import Evaluator, NoRuleApplies, Program, Round, TaskError, run_action
+from teleor.runtime.evaluator import Entry, Evaluator, NoRuleApplies, Program, Round, TaskError, run_action
 
 
 class MonitorError(AssertionError):
@@ -47,7 +48,7 @@ class AgentRound:
     rounds: dict[str, Round] = field(default_factory=dict)
     steps: dict[str, str] = field(default_factory=dict)  # the arbiter action each task took
     # every arbiter action of the round, in the order taken: (task, action, resources);
-    # "Add"/"Remove" when a task starts or ends (not spec actions: the spec's tasks are fixed)
+    # the spec's Start/Kill/Fail when a task starts, is killed or fails
     sequence: list[tuple[str, str, list[str] | None]] = field(default_factory=list)
     killed: dict[str, list[Control]] = field(default_factory=dict)
     hooks: list[tuple[str, Round]] = field(default_factory=list)   # hook calls that ran
@@ -58,11 +59,40 @@ class Agent:
     def __init__(self, program: Program, step7: bool = True, monitor: bool = True) -> None:
         self.program = program
         self.store = BeliefStore(program.ast)
-        self.arbiter = Arbiter([])
+        self.arbiter = Arbiter([], overlap=self._overlap_hook())
         self.tasks: dict[str, Evaluator] = {}
         self.step7 = step7
         self.monitor = monitor
         self.failed: dict[str, str] = {}
+
+    def _overlap_hook(self) -> Callable[[object, object], bool] | None:
+        """The arbiter's Overlap: the program's ``overlapping_resources(L1, L2)``
+        relation, asked of one-element lists (either way round) against the current
+        beliefs; None (only equal resources clash) when the program does not define it."""
+        from teleor.lang import ast as A
+        from teleor.logic.solve import Query
+        defined = any(isinstance(it, A.RelRule) and isinstance(it.head, A.Call)
+                      and it.head.name == "overlapping_resources" and len(it.head.args) == 2
+                      for it in self.program.ast.items)
+        if not defined:
+            return None
+        cache: dict[tuple[object, object, object], bool] = {}
+
+        def overlap(a: object, b: object) -> bool:
+            snap = self.store.snapshot()
+            key = (a, b, snap.update)
+            if key not in cache:
+                if len(cache) > 10_000:
+                    cache.clear()
+                ta, tb = term_text(cast(Term, a)), term_text(cast(Term, b))
+                try:
+                    cache[key] = any(Query(self.program.db, parse_query(
+                        f"overlapping_resources([{x}], [{y}])")).holds(snap, snap.globals)
+                        for x, y in ((ta, tb), (tb, ta)))
+                except (EvalError, ValueError):
+                    cache[key] = True   # cannot tell: treat as clashing (safe)
+            return cache[key]
+        return overlap
 
     # -- tasks
     def start_task(self, name: str, call: Term) -> None:
@@ -74,7 +104,7 @@ class Agent:
     def kill_task(self, name: str) -> list[Control]:
         """End a task: its robot actions are stopped and its resources released."""
         ev = self.tasks.pop(name)
-        self.arbiter.remove_task(name)
+        self.arbiter.remove_task(name, "Kill")
         stops = compute_controls(ev.last_actions, [], discrete=frozenset(self.program.discrete))
         ev.last_actions = []
         return stops
@@ -124,23 +154,39 @@ class Agent:
         self.arbiter.percept_update()
         snap = self.store.snapshot()
         changed = None if change is None else change.changed
-        for name in [str(n) for n in self.arbiter.response_order()]:
-            ev = self.tasks[name]
+        # The arbiter's response order, then again for the tasks that left their atomic
+        # call (TeleoR 1.0's same-update re-entry): a task whose wants changed while it
+        # ran responds again after the waiters, evaluated afresh from where it was.
+        before_step: dict[str, tuple[list[Term], list[Entry]]] = {}
+        for again in (False, True):
+            for name in [str(n) for n in self.arbiter.response_order()]:
+                if name not in self.tasks or self.arbiter.responded(name):
+                    continue
+                ev = self.tasks[name]
 
-            def gate(wants: frozenset[Term] | None, name: str = name) -> bool:
-                self._record(out, name, self.arbiter.respond(name, wants))
-                return self.arbiter.status[name] == RUNNING
+                def gate(wants: frozenset[Term] | None, name: str = name) -> bool:
+                    self._record(out, name, self.arbiter.respond(name, wants))
+                    return self.arbiter.status[name] == RUNNING
 
-            r = ev.step(snap, now, snap.globals, changed=changed, gate=gate)
-            out.rounds[name] = r
-            if r.error is not None:
-                self.failed[name] = f"[{r.error.code}] {r.error.message}"
-                self.tasks.pop(name)
-                self.arbiter.remove_task(name)  # a failed task's resources are released
-                out.sequence.append((name, "Remove", None))
-                continue
-            if not self.arbiter.responded(name):  # the task never reached a decision point
-                self._record(out, name, self.arbiter.respond(name, None))
+                if again:
+                    if name not in out.rounds or out.rounds[name].waiting is None:
+                        # it left, needing no atomic call: its round stands
+                        self._record(out, name, self.arbiter.respond(name, None))
+                        continue
+                    ev.last_actions, ev.stack = before_step[name]  # evaluate it afresh
+                else:
+                    before_step[name] = (list(ev.last_actions), list(ev.stack))
+                r = ev.step(snap, now, snap.globals, changed=changed, gate=gate)
+                out.rounds[name] = r
+                if r.error is not None:
+                    self.failed[name] = f"[{r.error.code}] {r.error.message}"
+                    self.tasks.pop(name)
+                    self.arbiter.remove_task(name, "Fail")  # its resources are released
+                    out.sequence.append((name, "Fail", None))
+                    continue
+                if self.arbiter.status[name] != LEFT and not self.arbiter.responded(name):
+                    # the task never reached a decision point
+                    self._record(out, name, self.arbiter.respond(name, None))
         self._task_requests(out)
         if self.monitor:
             bad = self.arbiter.check_invariants()
@@ -198,12 +244,12 @@ class Agent:
                     n = term_text(name) if name is not None else self._fresh_name()
                     if n not in self.tasks:
                         self.start_task(n, call)
-                        out.sequence.append((n, "Add", None))
+                        out.sequence.append((n, "Start", None))
                 elif kind == "kill" and name is not None:
                     n = term_text(name)
                     if n in self.tasks:
                         out.killed[n] = self.kill_task(n)
-                        out.sequence.append((n, "Remove", None))
+                        out.sequence.append((n, "Kill", None))
 
     def _fresh_name(self) -> str:
         i = len(self.tasks) + 1

@@ -22,9 +22,12 @@ Task = Hashable
 Resource = Hashable
 RSet = frozenset[Resource]
 
-IDLE, WAITING, RUNNING = "idle", "waiting", "running"
+IDLE, WAITING, RUNNING, LEFT = "idle", "waiting", "running", "left"
+ABSENT = "absent"   # the spec's status of a task that is not live: here, not in the tables
 
 Frozen = tuple[tuple[tuple[Task, str, RSet, RSet, int, int], ...], int, bool]
+Overlap = Callable[[Resource, Resource], bool]
+REMOVALS = ("End", "Kill", "Fail")
 
 
 class ArbiterError(Exception):
@@ -41,14 +44,20 @@ class Step:
 
 class Arbiter:
     """The arbiter's state and actions.  ``needs[t]``, if given, lists the resource sets
-    ``t`` may ask for (the spec's ``Needs``); without it any non-empty set is allowed."""
+    ``t`` may ask for (the spec's ``Needs``); without it any non-empty set is allowed.
+    ``overlap(a, b)`` (the spec's ``Overlap``; the program's ``overlapping_resources``)
+    says whether two distinct resources clash; without it only equal resources do.
+    The live tasks are the keys of the tables; a task that is not live (the spec's
+    status ``"absent"``) is in none of them."""
 
     def __init__(self, tasks: Iterable[Task], resources: Iterable[Resource] = (),
-                 needs: Mapping[Task, Iterable[RSet]] | None = None) -> None:
+                 needs: Mapping[Task, Iterable[RSet]] | None = None,
+                 overlap: Overlap | None = None) -> None:
         self.tasks: list[Task] = list(tasks)
         self.resources = frozenset(resources)
-        self.needs = ({t: [frozenset(s) for s in needs[t]] for t in self.tasks}
+        self.needs = ({t: [frozenset(s) for s in v] for t, v in needs.items()}
                       if needs is not None else None)
+        self.overlap = overlap
         # Init
         self.status: dict[Task, str] = {t: IDLE for t in self.tasks}
         self.need: dict[Task, RSet] = {t: frozenset() for t in self.tasks}
@@ -60,10 +69,12 @@ class Arbiter:
 
     # ------------------------------------------------------------ tasks come and go
     def add_task(self, t: Task) -> None:
-        """A new task (the spec's task set is fixed; a new one starts idle, and has seen
-        the current update, so it responds from the next one)."""
+        """Start(t): a new task starts idle, and has seen the current update, so it
+        responds from the next one."""
         if t in self.status:
             raise ArbiterError(f"task {t!r} already exists")
+        if self.needs is not None and t not in self.needs:
+            raise ArbiterError(f"task {t!r} is not one of the tasks of Needs")
         self.tasks.append(t)
         self.status[t] = IDLE
         self.need[t] = frozenset()
@@ -71,8 +82,17 @@ class Arbiter:
         self.order[t] = 0
         self.seen_[t] = self.time_
 
-    def remove_task(self, t: Task) -> None:
-        """A task ends or is killed: its resources are released and its place freed."""
+    def remove_task(self, t: Task, how: str = "Kill") -> None:
+        """End(t), Kill(t) or Fail(t) (``how``): the task is no longer live; its resources
+        are released and, if it waited, those behind it in the wait order move up.  A
+        task ends normally only when it responds (``End`` needs ``may_respond``); it may be
+        killed, or fail, at any time."""
+        if how not in REMOVALS:
+            raise ArbiterError(f"`{how}` is not one of {', '.join(REMOVALS)}")
+        if t not in self.status:
+            raise ArbiterError(f"{how}: there is no task {t!r}")
+        if how == "End":
+            self._require(self.may_respond(t), f"{t} may not respond now, so may not end")
         if self.status[t] == WAITING:
             self._leave(t)
         for d in (self.status, self.need, self.holds, self.order, self.seen_):
@@ -102,19 +122,31 @@ class Arbiter:
     def responded(self, t: Task) -> bool:
         return self.seen_[t] == self.time_
 
+    def clash(self, a: RSet, b: RSet) -> bool:
+        """Clash(A, B): a resource of one overlaps a resource of the other."""
+        if a & b:
+            return True
+        ov = self.overlap
+        return ov is not None and any(ov(x, y) for x in a for y in b)
+
     def can_acquire(self, t: Task, s: RSet) -> bool:
-        return not (s & self.in_use()) and all(not (self.need[e] & s)
-                                               for e in self.earlier_waiters(t))
+        return not self.clash(s, self.in_use()) and all(not self.clash(self.need[e], s)
+                                                        for e in self.earlier_waiters(t))
 
     def can_enter(self, t: Task, s: RSet) -> bool:
-        return not (s & self.in_use()) and all(not (self.need[w] & s) for w in self.waiting())
+        return not self.clash(s, self.in_use()) and all(not self.clash(self.need[w], s)
+                                                        for w in self.waiting())
 
     def may_respond(self, t: Task) -> bool:
-        if self.responded(t):
+        if t not in self.status or self.responded(t):
             return False
-        if self.status[t] == WAITING:
-            return (all(self.responded(r) for r in self.running())
+        st = self.status[t]
+        if st == WAITING:
+            return (all(self.responded(r) for r in self.tasks
+                        if self.status[r] in (RUNNING, IDLE))
                     and all(self.responded(e) for e in self.earlier_waiters(t)))
+        if st == LEFT:
+            return all(self.responded(w) for w in self.waiting())
         return True
 
     # ------------------------------------------------------------ internal
@@ -142,8 +174,10 @@ class Arbiter:
             elif self.order[u] > ot:
                 self.order[u] -= 1
 
-    def _respondable(self, t: Task, status: str) -> None:
-        self._require(self.status[t] == status, f"{t} is {self.status[t]}, not {status}")
+    def _respondable(self, t: Task, *statuses: str) -> None:
+        self._require(t in self.status, f"there is no task {t!r}")
+        self._require(self.status[t] in statuses,
+                      f"{t} is {self.status[t]}, not {' or '.join(statuses)}")
         self._require(self.may_respond(t), f"{t} may not respond now")
 
     # ------------------------------------------------------------ actions
@@ -159,22 +193,11 @@ class Arbiter:
         self._respond(t)
 
     def run_leave(self, t: Task) -> None:
-        """RunLeave."""
+        """RunLeave: releases, and responds again after the waiters (status LEFT)."""
         self._respondable(t, RUNNING)
-        self.status[t] = IDLE
+        self.status[t] = LEFT
         self.need[t] = frozenset()
         self.holds[t] = frozenset()
-        self._respond(t)
-
-    def run_leave_and_wait(self, t: Task, s: RSet) -> None:
-        """RunLeaveAndWait(t, S)."""
-        self._respondable(t, RUNNING)
-        self._needed(t, s)
-        self._join(t)
-        self.status[t] = WAITING
-        self.need[t] = s
-        self.holds[t] = frozenset()
-        self._respond(t)
 
     def wait_keep(self, t: Task) -> None:
         """WaitKeep."""
@@ -213,13 +236,14 @@ class Arbiter:
         self._respond(t)
 
     def idle_stay(self, t: Task) -> None:
-        """IdleStay."""
-        self._respondable(t, IDLE)
+        """IdleStay (an idle task, or one that left its call in this update)."""
+        self._respondable(t, IDLE, LEFT)
+        self.status[t] = IDLE
         self._respond(t)
 
     def idle_enter(self, t: Task, s: RSet) -> None:
         """IdleEnter(t, S)."""
-        self._respondable(t, IDLE)
+        self._respondable(t, IDLE, LEFT)
         self._needed(t, s)
         self._require(self.can_enter(t, s), f"{t} may not enter with {sorted(map(str, s))}")
         self.status[t] = RUNNING
@@ -229,7 +253,7 @@ class Arbiter:
 
     def idle_wait(self, t: Task, s: RSet) -> None:
         """IdleWait(t, S)."""
-        self._respondable(t, IDLE)
+        self._respondable(t, IDLE, LEFT)
         self._needed(t, s)
         self._require(not self.can_enter(t, s), f"{t} can enter: it must")
         self._join(t)
@@ -241,17 +265,17 @@ class Arbiter:
     def respond(self, t: Task, wants: RSet | None) -> Step:
         """Task ``t`` responds to the latest update.  ``wants`` is the resource set of its
         outermost task-atomic call now (``None``: it needs no atomic call).  Takes the one
-        action of the spec that fits and returns it."""
+        action of the spec that fits and returns it.  A running task whose ``wants``
+        differ from what it holds leaves its call (``RunLeave``): it is then ``LEFT``, and
+        responds again, with what it wants then, after the waiters (``response_order``
+        lists it again)."""
         st = self.status[t]
         if st == RUNNING:
-            if wants is None:
-                self.run_leave(t)
-                return Step("RunLeave", t)
             if wants == self.holds[t]:
                 self.run_stay(t)
                 return Step("RunStay", t)
-            self.run_leave_and_wait(t, wants)
-            return Step("RunLeaveAndWait", t, wants)
+            self.run_leave(t)
+            return Step("RunLeave", t)
         if st == WAITING:
             if wants is None:
                 self.stop_waiting(t)
@@ -274,14 +298,20 @@ class Arbiter:
         return Step("IdleWait", t, wants)
 
     def response_order(self) -> list[Task]:
-        """An order in which the tasks may respond to the latest update: running and idle
-        tasks first (in task order), then the waiting tasks in wait order."""
-        first = [t for t in self.tasks if self.status[t] != WAITING]
-        return first + self.wait_order()
+        """The tasks that have yet to respond to the latest update, in an order in which
+        they may: running and idle tasks (in task order), then waiting tasks in wait
+        order, then tasks that left their atomic call in this update.  After the running
+        tasks have responded, the ones that left are listed again (at the end)."""
+        pending = [t for t in self.tasks if not self.responded(t)]
+        first = [t for t in pending if self.status[t] in (RUNNING, IDLE)]
+        waiters = [t for t in self.wait_order() if not self.responded(t)]
+        left = [t for t in pending if self.status[t] == LEFT]
+        return first + waiters + left
 
     # ------------------------------------------------------------ checks and exploration
     def check_invariants(self) -> list[str]:
-        """The spec's MutualExclusion, NoHoldAndWait and WaitOrderOK; the violations."""
+        """The spec's MutualExclusion, NoHoldAndWait, WaitOrderOK and DeadlockFree; the
+        violations."""
         bad = []
         seen: dict[Resource, Task] = {}
         for t in self.tasks:
@@ -289,18 +319,27 @@ class Arbiter:
                 if r in seen:
                     bad.append(f"MutualExclusion: {r} held by {seen[r]} and {t}")
                 seen[r] = t
+            for u in self.tasks[self.tasks.index(t) + 1:]:
+                if self.overlap is not None and not (self.holds[t] & self.holds[u]) and \
+                        self.clash(self.holds[t], self.holds[u]):
+                    bad.append(f"MutualExclusion: {t} and {u} hold overlapping resources")
             st = self.status[t]
             if st != RUNNING and self.holds[t]:
                 bad.append(f"NoHoldAndWait: {st} task {t} holds {sorted(map(str, self.holds[t]))}")
             if st == RUNNING and (self.holds[t] != self.need[t] or not self.need[t]):
                 bad.append(f"NoHoldAndWait: running task {t} holds other than it entered with")
-            if st == IDLE and self.need[t]:
-                bad.append(f"NoHoldAndWait: idle task {t} needs resources")
+            if st in (IDLE, LEFT) and self.need[t]:
+                bad.append(f"NoHoldAndWait: {st} task {t} needs resources")
+            if st == LEFT and self.responded(t):
+                bad.append(f"WaitOrderOK: {t} left its call and has responded")
             if (self.order[t] == 0) != (st != WAITING):
                 bad.append(f"WaitOrderOK: {t} is {st} with order {self.order[t]}")
         ranks = sorted(self.order[t] for t in self.waiting())
         if ranks != list(range(1, len(ranks) + 1)):
             bad.append(f"WaitOrderOK: ranks {ranks}")
+        if ranks and not self.running() and not any(self.can_acquire(w, self.need[w])
+                                                     for w in self.waiting()):
+            bad.append("DeadlockFree: tasks wait, none runs, and no waiter can enter")
         return bad
 
     def describe(self, text: Callable[[Resource], str] = str) -> dict[str, dict[str, object]]:
@@ -318,33 +357,44 @@ class Arbiter:
 
     def thaw(self, state: Frozen) -> None:
         rows, self.time_, self.jumped = state
+        self.tasks = [row[0] for row in rows]
+        self.status, self.need, self.holds, self.order, self.seen_ = {}, {}, {}, {}, {}
         for t, st, nd, hd, od, sn in rows:
             self.status[t], self.need[t], self.holds[t] = st, nd, hd
             self.order[t], self.seen_[t] = od, sn
 
     def successors(self) -> Iterator[tuple[Step, Frozen]]:
-        """Every enabled action from the current state and the state it leads to (the
-        current state is restored afterwards).  Needs ``needs``."""
+        """Every step the API can take from the current state, and the state it leads to
+        (the current state is restored afterwards): ``percept_update``; ``respond(t, W)``
+        for every task that may respond and every ``W`` in ``None`` and ``Needs[t]``;
+        ``add_task`` for every task of ``Needs`` that is not live; ``remove_task`` (End,
+        Kill, Fail) for every live task.  Needs ``needs``."""
         assert self.needs is not None, "exploration needs the Needs table"
         start = self.freeze()
-        moves: list[tuple[str, Task | None, RSet | None]] = [("percept_update", None, None)]
-        for t in self.tasks:
-            moves += [("run_stay", t, None), ("run_leave", t, None), ("wait_keep", t, None),
-                      ("stop_waiting", t, None), ("idle_stay", t, None)]
-            for need in self.needs[t]:
-                moves += [(m, t, need) for m in ("run_leave_and_wait", "wait_change", "acquire",
-                                                 "idle_enter", "idle_wait")]
-        for name, t, s in moves:
-            method = getattr(self, name)
+        calls: list[tuple[str, Task | None, RSet | None]] = [("PerceptUpdate", None, None)]
+        for t in list(self.needs):
+            if t not in self.status:
+                calls.append(("Start", t, None))
+                continue
+            calls += [(how, t, None) for how in REMOVALS]
+            if self.may_respond(t):
+                calls.append(("respond", t, None))
+                calls += [("respond", t, w) for w in self.needs[t]]
+        for what, t, w in calls:
             try:
-                if t is None:
-                    method()
-                elif s is None:
-                    method(t)
+                if what == "PerceptUpdate":
+                    self.percept_update()
+                    step = Step(what)
+                elif what == "Start":
+                    self.add_task(t)
+                    step = Step(what, t)
+                elif what in REMOVALS:
+                    self.remove_task(t, what)
+                    step = Step(what, t)
                 else:
-                    method(t, s)
+                    step = self.respond(t, w)
             except ArbiterError:
                 self.thaw(start)
                 continue
-            yield Step(name, t, s), self.freeze()
+            yield step, self.freeze()
             self.thaw(start)

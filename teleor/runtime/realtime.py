@@ -194,7 +194,7 @@ class RealTimeAgent:
                 else:
                     agent.start_task(item.name, item.call)
                     self.replay.names[item.name] = term_text(item.call)
-                    self._tasks_changed(now, item.name, "Add")
+                    self._tasks_changed(now, item.name, "Start")
             elif item.kind == "kill":
                 if item.name not in agent.tasks:
                     self.errors.append(f"kill_task: no task named {item.name}")
@@ -202,7 +202,7 @@ class RealTimeAgent:
                     from teleor.runtime.controls import send
                     assert self.replay.robot is not None
                     send(self.replay.robot, agent.kill_task(item.name))
-                    self._tasks_changed(now, item.name, "Remove")
+                    self._tasks_changed(now, item.name, "Kill")
 
     def _tasks_changed(self, now: float, name: str, what: str) -> None:
         """A task started or killed between rounds: an arbiter event saying so, so that a

@@ -73,15 +73,16 @@ def test_a_contended_resource_reaches_every_task_in_bounded_updates() -> None:
     holding_for: dict[str, int] = {}
     for update in range(40):
         arb.percept_update()
-        for t in list(arb.response_order()):
-            if arb.status[t] == "running":
-                holding_for[t] = holding_for.get(t, 0) + 1
-                # every task keeps the shared resource for two updates, then lets go
-                arb.respond(t, None if holding_for[t] >= 2 else arb.holds[t])
-            else:
-                arb.respond(t, s("shared"))
-            if arb.status[t] == "running":
-                got.add(str(t))
+        while arb.response_order():     # a task that left responds again, last
+            for t in list(arb.response_order()):
+                if arb.status[t] == "running":
+                    holding_for[t] = holding_for.get(t, 0) + 1
+                    # every task keeps the shared resource for two updates, then lets go
+                    arb.respond(t, None if holding_for[t] >= 2 else arb.holds[t])
+                else:
+                    arb.respond(t, s("shared"))
+                if arb.status[t] == "running":
+                    got.add(str(t))
         assert arb.check_invariants() == []
         if got == set(tasks):
             break
