@@ -207,11 +207,13 @@ def classify(checker: Checker, out: str, code: int, cfg_text: str = "",
 
 
 def count_states(out: str) -> str:
-    for pat in (r"Reachable states: (\d+)", r"States explored: (\d+)",
-                r"(\d+) distinct states found"):
-        m = re.search(pat, out)
-        if m:
-            return m.group(1)
+    """The distinct states the checker found (the last figure it printed: TLC prints
+    progress lines first, with thousands separators)."""
+    for pat in (r"Reachable states: ([\d,]+)", r"States explored: ([\d,]+)",
+                r"([\d,]+) distinct states found"):
+        found = re.findall(pat, out)
+        if found:
+            return found[-1].replace(",", "")
     return "-"
 
 

@@ -245,8 +245,8 @@ def _is_json(raw: str) -> bool:
 
 
 def cmd_conform(args: argparse.Namespace) -> int:
-    from teleor.runtime.tracecheck import (TraceRejected, arbiter_events, replay_arbiter,
-                                           run_tlatools, tlatools_job)
+    from teleor.runtime.tracecheck import (TraceRejected, arbiter_events, program_needs,
+                                           replay_arbiter, run_tlatools, tlatools_job)
 
     from teleor import diagnostics as d
     from teleor.diagnostics import Span
@@ -265,24 +265,33 @@ def cmd_conform(args: argparse.Namespace) -> int:
         # arbiter_events reads line by line: find the line that is not JSON
         n = next(i for i, raw in enumerate(lines) if raw.strip() and not _is_json(raw))
         return bad(Span.point(n, err.colno - 1), f"not JSON: {err.msg}", text)
+    needs = overlap = None
+    if args.program:
+        try:
+            needs, overlap = program_needs(args.program)
+        except (OSError, ValueError) as err:
+            return bad(Span(0, 0, 0, 1), f"--program: {err}", None)
     try:
-        r = replay_arbiter(events)
+        r = replay_arbiter(events, needs, overlap)
     except TraceRejected as err:
         print(f"{args.trace}: rejected: {err}")
         return 1
     except (KeyError, TypeError, ValueError, AttributeError) as err:
         return bad(Span(0, 0, 0, 1), f"not a trace of arbiter events ({type(err).__name__}: "
                                      f"{err})", text)
-    scope = (f", up to update {r.stopped_at} (tasks start or end there; the spec's task "
-             f"set is fixed)" if r.stopped_at is not None else "")
-    print(f"{args.trace}: {r.updates} updates, {r.steps} arbiter steps, {len(r.states)} "
-          f"distinct states: every step is an action of spec/TaskArbiter.tla{scope}")
+    source = (f"the {sum(map(len, r.needs.values())) // max(1, len(r.tasks))} resource sets "
+              f"{args.program}'s task-atomic calls may need" if args.program else
+              "resource sets taken from the trace itself (give --program FILE to check them "
+              "against the program)")
+    print(f"{args.trace}: {r.updates} updates, {r.steps} arbiter steps ({r.lifecycle} task "
+          f"starts and stops), {len(r.states)} distinct states: every step is an action of "
+          f"spec/TaskArbiter.tla, by the Python replay of the spec's actions; Needs: {source}")
     tool = Path(args.tlatools) if args.tlatools else (
         Path(__file__).resolve().parent.parent / ".tools" / "bin" / "tlatools")
     spec = Path(__file__).resolve().parent.parent / "spec" / "TaskArbiter.tla"
     if not tool.exists() or not spec.exists():
-        print(f"  (tlatools not found at {tool}: `make setup` builds it; the steps were "
-              f"checked by the transcription only)")
+        print(f"  only the Python replay checked this trace: tlatools was not found at {tool} "
+              f"(`make setup` builds it)")
         return 0
     try:
         verdict = run_tlatools(tlatools_job(r, spec.read_text()), tool)
@@ -432,6 +441,9 @@ def build_parser() -> argparse.ArgumentParser:
                                    "tlatools whether every step is one the spec permits.  "
                                    "Exit 0 if it conforms, 1 if not, 2 on bad input.")
     k.add_argument("trace", metavar="TRACE")
+    k.add_argument("--program", metavar="FILE",
+                   help="the program that made the trace: the resource sets each task may "
+                        "ask for are its task-atomic calls' (without it, the trace's own)")
     k.add_argument("--tlatools", metavar="PATH", help="the tlatools binary (default: "
                                                       ".tools/bin/tlatools)")
     k.set_defaults(func=cmd_conform)

@@ -45,7 +45,8 @@ def test_the_small_model_passes(checker: object) -> None:
 
 def test_a_mutant_is_caught_with_a_counterexample(checker: object) -> None:
     o = check.run_checker(checker, (SPEC / "mutants" / "acquire_without_free_check.tla").read_text(),
-                          (SPEC / "MCTaskArbiter3.cfg").read_text())
+                          check.only_property((SPEC / "MCTaskArbiter3.cfg").read_text(),
+                                              "MutualExclusion"))
     assert o.result == "violated: MutualExclusion"
     assert "State" in o.output and "holds" in o.output
 
@@ -70,16 +71,55 @@ def test_a_proof_runs() -> None:
     assert "mutant acquire_without_free_check: caught" in proc.stdout
 
 
-def test_breaking_the_acquire_rule_fails_the_check(tmp_path: Path,
+def test_breaking_the_acquire_rule_fails_the_check(tmp_path: Path, checker: object,
                                                    capsys: pytest.CaptureFixture[str]) -> None:
     broken = tmp_path / "spec"
     shutil.copytree(SPEC, broken)
     text = (broken / "TaskArbiter.tla").read_text()
-    rule = "CanAcquire(t, S) ==\n    /\\ S \\cap InUse = {}\n"
+    rule = "CanAcquire(t, S) ==\n    /\\ ~Clash(S, InUse)\n"
     assert rule in text
     (broken / "TaskArbiter.tla").write_text(text.replace(rule, "CanAcquire(t, S) ==\n"))
-    code = check.main(["--spec-dir", str(broken), "--only", "MCTaskArbiterPaper"])
+    code = check.main(["--spec-dir", str(broken), "--only", "MCTaskArbiterOverlap",
+                       "--checker", checker.name])  # type: ignore[attr-defined]
     out = capsys.readouterr().out
     assert code == 1
     assert "UNEXPECTED" in out and "MutualExclusion" in out
-    assert "Counterexample" in out or "State 0" in out
+    assert "Counterexample" in out or "State 1:" in out   # tla-checker, TLC
+
+
+def test_a_false_assume_fails_the_model_row(checker: object, tmp_path: Path) -> None:
+    """tla-checker ignores ASSUME; check.py turns every ASSUME into an invariant."""
+    cfg = (SPEC / "MCTaskArbiterOverlap.cfg").read_text()
+    mc = (SPEC / "MCTaskArbiter.tla").read_text().replace(
+        "OverlapOverlap == Identity(Resources3) \\cup {<<r1, r2>>, <<r2, r1>>}",
+        "OverlapOverlap == Identity(Resources3) \\cup {<<r1, r2>>}")   # not symmetric
+    spec = (SPEC / "TaskArbiter.tla").read_text()
+    assert len(check.assumptions(spec)) >= 4
+    m2, c2 = check.with_assumptions(mc, cfg, spec)
+    o = check.run_checker(checker, spec, c2, m2)
+    assert o.result == "violated: ASSUME", o.output[-2000:]
+    m3, c3 = check.with_assumptions((SPEC / "MCTaskArbiter.tla").read_text(), cfg, spec)
+    assert check.run_checker(checker, spec, c3, m3).result == "pass"
+
+
+def test_tlcs_temporal_violation_is_named_after_the_configs_temporal_property() -> None:
+    tlc = check.Checker("TLC", ["java"])
+    spec = (SPEC / "TaskArbiter.tla").read_text()
+    cfg = (SPEC / "MCTaskArbiter3Live.cfg").read_text()
+    out = "Error: Temporal properties were violated.\nError: The following behavior ..."
+    assert check.classify(tlc, out, 13, cfg, spec) == "violated: StarvationFreedom"
+    assert check.classify(tlc, "Error: Action property FairEntry is violated.", 12, cfg,
+                          spec) == "violated: FairEntry"
+    both = cfg.replace("PROPERTY StarvationFreedom", "PROPERTY StarvationFreedom FairEntry")
+    assert check.temporal_properties(both, spec) == ["StarvationFreedom"]
+
+
+def test_checkers_that_disagree_fail_the_row() -> None:
+    row = check.Row("m", "", "", "pass")
+    row.outcomes = {"TLC": check.Outcome("pass", "100", 1.0, ""),
+                    "tla-checker": check.Outcome("pass", "101", 1.0, "")}
+    assert "state counts differ" in (check.agreement(row) or "")
+    row.outcomes["tla-checker"] = check.Outcome("violated: FairEntry", "7", 1.0, "")
+    assert "verdicts differ" in (check.agreement(row) or "")
+    row.outcomes["tla-checker"] = check.Outcome("pass", "100", 1.0, "")
+    assert check.agreement(row) is None
