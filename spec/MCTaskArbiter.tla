@@ -33,6 +33,10 @@ Resources4 == {r1, r2, r3, r4}
 Needs4 == (t1 :> {{r1, r2}, {r3}}) @@ (t2 :> {{r2, r3}, {r4}})
           @@ (t3 :> {{r3, r4}, {r1}}) @@ (t4 :> {{r4, r1}, {r2}})
 Overlap4 == Identity(Resources4)
+\* for liveness, the ring alone (no change of mind), small enough for the checkers'
+\* liveness search within make check's budget (with Needs4 it has 61,932 states and
+\* takes TLC 8 minutes here)
+Needs4Ring == (t1 :> {{r1, r2}}) @@ (t2 :> {{r2, r3}}) @@ (t3 :> {{r3, r4}}) @@ (t4 :> {{r4, r1}})
 
 \* --- the paper's world: two arms, three tables, three tower tasks.  t1 and t3 build
 \* on table1 (arm1's home), t2 on table2.  Each set is the resources of one

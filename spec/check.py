@@ -187,6 +187,7 @@ def classify(checker: Checker, out: str, code: int, cfg_text: str = "",
         return "violated: ASSUME"
     patterns = [
         r"Invariant \d+ \((\w+)\) violated", r"Invariant (\w+) is violated",
+        r"The invariant of (\w+) is equal to FALSE",
         r"Action property (\w+) is violated", r"[Pp]roperty violated: (\w+)",
         r"[Pp]roperty (\w+) (?:is )?violated",
     ]

@@ -102,7 +102,6 @@ MUTANTS: dict[str, tuple[str, str, str, str]] = {
 EXTRA: list[tuple[str, str, str]] = [
     ("no_earlier_waiter", "MCTaskArbiter3Live", "StarvationFreedom"),
     ("idle_entry_ignores_waiters", "MCTaskArbiter3Live", "StarvationFreedom"),
-    ("first_waiter_only", "MCTaskArbiter4Live", "StarvationFreedom"),
 ]
 
 

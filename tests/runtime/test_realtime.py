@@ -151,4 +151,4 @@ def test_a_real_time_trace_conforms_up_to_a_kill() -> None:
     finally:
         agent.stop()
     r = replay_arbiter([e for e in sink.events if e["event"] == "arbiter"])
-    assert r.updates == 2 and r.stopped_at is not None     # checked up to the kill
+    assert r.updates >= 3 and r.lifecycle == 1     # the kill is a spec action: checked too
