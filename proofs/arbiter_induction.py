@@ -25,14 +25,15 @@ from dataclasses import dataclass
 from typing import Callable
 
 from z3 import (And, Array, ArraySort, BoolSort, Const, Consts, DeclareSort, EnumSort, Exists,
-                ForAll, If, Implies, Int, IntSort, K, Lambda, Not, Or, Select, Solver, Store,
+                ForAll, Function, If, Implies, Int, IntSort, K, Lambda, Not, Or, Select, Solver, Store,
                 sat, unsat, BoolVal, Bool)
 
 TIMEOUT_MS = 120_000
 
 Task = DeclareSort("Task")
 Res = DeclareSort("Res")
-St, (IDLE, WAITING, RUNNING) = EnumSort("St", ["idle", "waiting", "running"])
+St, (IDLE, WAITING, RUNNING, LEFT, ABSENT) = EnumSort(
+    "St", ["idle", "waiting", "running", "left", "absent"])
 SetR = ArraySort(Res, BoolSort())
 EMPTY = K(Res, BoolVal(False))
 
@@ -56,10 +57,16 @@ def state(tag: str) -> S:
 
 u, v, e, w = Consts("u v e w", Task)
 r = Const("r", Res)
+r2 = Const("r2", Res)
+# Overlap: a reflexive, symmetric relation on resources (the spec's ASSUMEs)
+Overlap = Function("Overlap", Res, Res, BoolSort())
+OVERLAP_AXIOMS = And(ForAll([r], Overlap(r, r)),
+                     ForAll([r, r2], Implies(Overlap(r, r2), Overlap(r2, r))))
 
 
 def disjoint(a: object, b: object) -> object:
-    return ForAll([r], Not(And(Select(a, r), Select(b, r))))
+    """~Clash(A, B): no resource of A overlaps one of B."""
+    return ForAll([r, r2], Not(And(Select(a, r), Select(b, r2), Overlap(r, r2))))
 
 
 def nonempty(a: object) -> object:
@@ -79,15 +86,18 @@ def inv(s: S) -> object:
     return And(
         Or(s.time == 0, s.time == 1),
         ForAll([u], Or(Select(s.seen, u) == 0, Select(s.seen, u) == 1)),
-        # MutualExclusion
-        ForAll([u, v, r], Implies(And(u != v, Select(Select(s.holds, u), r)),
-                                  Not(Select(Select(s.holds, v), r)))),
+        # MutualExclusion (with Overlap)
+        ForAll([u, v], Implies(u != v, disjoint(Select(s.holds, u), Select(s.holds, v)))),
         # NoHoldAndWait
         ForAll([u], And(
             Implies(Select(s.status, u) != RUNNING, Select(s.holds, u) == EMPTY),
             Implies(Select(s.status, u) == RUNNING,
                     And(Select(s.holds, u) == Select(s.need, u), nonempty(Select(s.need, u)))),
-            Implies(Select(s.status, u) == IDLE, Select(s.need, u) == EMPTY))),
+            Implies(Or(Select(s.status, u) == IDLE, Select(s.status, u) == LEFT,
+                       Select(s.status, u) == ABSENT), Select(s.need, u) == EMPTY),
+            # a task that left its call has yet to respond again; an absent one has seen_ 0
+            Implies(Select(s.status, u) == LEFT, Not(responded(s, u))),
+            Implies(Select(s.status, u) == ABSENT, Select(s.seen, u) == 0))),
         # wait order: exactly the waiting tasks have a rank, ranks are distinct
         ForAll([u], And(Select(s.order, u) >= 0,
                         (Select(s.order, u) == 0) == (Select(s.status, u) != WAITING))),
@@ -97,7 +107,8 @@ def inv(s: S) -> object:
 
 
 def init(s: S) -> object:
-    return And(s.status == K(Task, IDLE), s.need == K(Task, EMPTY), s.holds == K(Task, EMPTY),
+    return And(ForAll([u], Or(Select(s.status, u) == IDLE, Select(s.status, u) == ABSENT)),
+               s.need == K(Task, EMPTY), s.holds == K(Task, EMPTY),
                s.order == K(Task, 0), s.time == 0, s.seen == K(Task, 0), Not(s.jumped))
 
 
@@ -111,10 +122,14 @@ class Rules:
     release_on_leave: bool = True
     keep_place_on_change: bool = True
     idle_entry_checks_waiters: bool = True
+    left_after_waiters: bool = True
+    release_on_remove: bool = True
+    close_gap_on_remove: bool = True
+    wait_keep_checks: bool = True
 
 
 def free(s: S, S_: object) -> object:
-    return ForAll([u, r], Not(And(Select(S_, r), Select(Select(s.holds, u), r))))
+    return ForAll([u], disjoint(S_, Select(s.holds, u)))
 
 
 def can_acquire(s: S, t: object, S_: object, R: Rules) -> object:
@@ -135,8 +150,13 @@ def can_enter(s: S, t: object, S_: object, R: Rules) -> object:
 def may_respond(s: S, t: object, R: Rules) -> object:
     cond = [ForAll([e], Implies(earlier(s, e, t), responded(s, e)))]
     if R.running_respond_first:
-        cond.append(ForAll([v], Implies(Select(s.status, v) == RUNNING, responded(s, v))))
-    return And(Not(responded(s, t)), Implies(Select(s.status, t) == WAITING, And(*cond)))
+        cond.append(ForAll([v], Implies(Or(Select(s.status, v) == RUNNING,
+                                           Select(s.status, v) == IDLE), responded(s, v))))
+    left = (ForAll([w], Implies(Select(s.status, w) == WAITING, responded(s, w)))
+            if R.left_after_waiters else BoolVal(True))
+    return And(Select(s.status, t) != ABSENT, Not(responded(s, t)),
+               Implies(Select(s.status, t) == WAITING, And(*cond)),
+               Implies(Select(s.status, t) == LEFT, left))
 
 
 def respond(s: S, s2: S, t: object) -> object:
@@ -148,7 +168,8 @@ def same(s: S, s2: S, *names: str) -> object:
 
 
 def join(s: S, s2: S, t: object, k: object) -> object:
-    """t joins the wait order last: a rank above every current rank."""
+    """t joins the wait order last: a rank above every current rank (the spec's
+    |Waiting| + 1 is one; that ranks stay exactly 1..n is left to the model checker)."""
     return And(ForAll([u], Select(s.order, u) < k), k > 0, s2.order == Store(s.order, t, k))
 
 
@@ -160,7 +181,8 @@ def leave(s: S, s2: S, t: object) -> object:
 
 def actions(R: Rules) -> dict[str, Callable[[S, S, object, object, object], object]]:
     def percept_update(s: S, s2: S, t: object, S_: object, k: object) -> object:
-        return And(ForAll([u], responded(s, u)), s2.time == 1 - s.time,
+        return And(ForAll([u], Or(Select(s.status, u) == ABSENT, responded(s, u))),
+                   s2.time == 1 - s.time,
                    same(s, s2, "status", "need", "holds", "order", "seen", "jumped"))
 
     def run_stay(s: S, s2: S, t: object, S_: object, k: object) -> object:
@@ -169,20 +191,31 @@ def actions(R: Rules) -> dict[str, Callable[[S, S, object, object, object], obje
 
     def run_leave(s: S, s2: S, t: object, S_: object, k: object) -> object:
         return And(Select(s.status, t) == RUNNING, may_respond(s, t, R),
-                   s2.status == Store(s.status, t, IDLE), s2.need == Store(s.need, t, EMPTY),
+                   s2.status == Store(s.status, t, LEFT), s2.need == Store(s.need, t, EMPTY),
                    (s2.holds == Store(s.holds, t, EMPTY)) if R.release_on_leave
                    else (s2.holds == s.holds),
-                   respond(s, s2, t), same(s, s2, "order", "time", "jumped"))
+                   same(s, s2, "order", "time", "seen", "jumped"))
 
-    def run_leave_and_wait(s: S, s2: S, t: object, S_: object, k: object) -> object:
-        return And(Select(s.status, t) == RUNNING, may_respond(s, t, R), nonempty(S_),
-                   s2.status == Store(s.status, t, WAITING), s2.need == Store(s.need, t, S_),
-                   s2.holds == Store(s.holds, t, EMPTY), join(s, s2, t, k),
-                   respond(s, s2, t), same(s, s2, "time", "jumped"))
+    def start(s: S, s2: S, t: object, S_: object, k: object) -> object:
+        return And(Select(s.status, t) == ABSENT, s2.status == Store(s.status, t, IDLE),
+                   s2.seen == Store(s.seen, t, s.time),
+                   same(s, s2, "need", "holds", "order", "time", "jumped"))
+
+    def remove(s: S, s2: S, t: object, S_: object, k: object) -> object:
+        """Kill and Fail (End is the same step at t's turn: a special case)."""
+        order = (If(Select(s.status, t) == WAITING, leave(s, s2, t),
+                    s2.order == Store(s.order, t, 0)) if R.close_gap_on_remove
+                 else s2.order == Store(s.order, t, 0))
+        return And(Select(s.status, t) != ABSENT, s2.status == Store(s.status, t, ABSENT),
+                   s2.need == Store(s.need, t, EMPTY),
+                   (s2.holds == Store(s.holds, t, EMPTY)) if R.release_on_remove
+                   else (s2.holds == s.holds),
+                   order, s2.seen == Store(s.seen, t, 0), same(s, s2, "time", "jumped"))
 
     def wait_keep(s: S, s2: S, t: object, S_: object, k: object) -> object:
         return And(Select(s.status, t) == WAITING, may_respond(s, t, R),
-                   Not(can_acquire(s, t, Select(s.need, t), R)), respond(s, s2, t),
+                   Not(can_acquire(s, t, Select(s.need, t), R)) if R.wait_keep_checks
+                   else BoolVal(True), respond(s, s2, t),
                    same(s, s2, "status", "need", "holds", "order", "time", "jumped"))
 
     def wait_change(s: S, s2: S, t: object, S_: object, k: object) -> object:
@@ -208,33 +241,53 @@ def actions(R: Rules) -> dict[str, Callable[[S, S, object, object, object], obje
                    leave(s, s2, t), respond(s, s2, t), same(s, s2, "holds", "time", "jumped"))
 
     def idle_stay(s: S, s2: S, t: object, S_: object, k: object) -> object:
-        return And(Select(s.status, t) == IDLE, may_respond(s, t, R), respond(s, s2, t),
-                   same(s, s2, "status", "need", "holds", "order", "time", "jumped"))
+        return And(Or(Select(s.status, t) == IDLE, Select(s.status, t) == LEFT),
+                   may_respond(s, t, R), respond(s, s2, t),
+                   s2.status == Store(s.status, t, IDLE),
+                   same(s, s2, "need", "holds", "order", "time", "jumped"))
 
     def idle_enter(s: S, s2: S, t: object, S_: object, k: object) -> object:
-        return And(Select(s.status, t) == IDLE, may_respond(s, t, R), nonempty(S_),
-                   can_enter(s, t, S_, R), s2.status == Store(s.status, t, RUNNING),
+        return And(Or(Select(s.status, t) == IDLE, Select(s.status, t) == LEFT),
+                   may_respond(s, t, R), nonempty(S_), can_enter(s, t, S_, R), s2.status == Store(s.status, t, RUNNING),
                    s2.need == Store(s.need, t, S_), s2.holds == Store(s.holds, t, S_),
                    respond(s, s2, t), same(s, s2, "order", "time", "jumped"))
 
     def idle_wait(s: S, s2: S, t: object, S_: object, k: object) -> object:
-        return And(Select(s.status, t) == IDLE, may_respond(s, t, R), nonempty(S_),
-                   Not(can_enter(s, t, S_, R)), s2.status == Store(s.status, t, WAITING),
+        return And(Or(Select(s.status, t) == IDLE, Select(s.status, t) == LEFT),
+                   may_respond(s, t, R), nonempty(S_), Not(can_enter(s, t, S_, R)), s2.status == Store(s.status, t, WAITING),
                    s2.need == Store(s.need, t, S_), join(s, s2, t, k), respond(s, s2, t),
                    same(s, s2, "holds", "time", "jumped"))
 
-    return {"PerceptUpdate": percept_update, "RunStay": run_stay, "RunLeave": run_leave,
-            "RunLeaveAndWait": run_leave_and_wait, "WaitKeep": wait_keep,
+    return {"PerceptUpdate": percept_update, "Start": start, "Remove": remove,
+            "RunStay": run_stay, "RunLeave": run_leave, "WaitKeep": wait_keep,
             "WaitChange": wait_change, "Acquire": acquire, "StopWaiting": stop_waiting,
             "IdleStay": idle_stay, "IdleEnter": idle_enter, "IdleWait": idle_wait}
 
 
 # ---------------------------------------------------------------- step properties
 def response_order(s: S, s2: S) -> object:
+    responds = lambda a: And(Not(responded(s, a)), Select(s2.seen, a) == s.time,  # noqa: E731
+                             s2.time == s.time, Select(s2.status, a) != ABSENT)
+    return ForAll([u], Implies(responds(u), And(
+        Implies(Select(s.status, u) == WAITING, And(
+            ForAll([v], Implies(Or(Select(s.status, v) == RUNNING,
+                                   Select(s.status, v) == IDLE), responded(s, v))),
+            ForAll([e], Implies(earlier(s, e, u), responded(s, e))))),
+        Implies(Select(s.status, u) == LEFT,
+                ForAll([w], Implies(Select(s.status, w) == WAITING, responded(s, w)))))))
+
+
+def no_needless_wait(s: S, s2: S) -> object:
+    """A task waiting after its response could not have had its needs (in the state after
+    it): they clash with a resource in use or a longer waiter's needs."""
+    def free_after(a: object) -> object:
+        return And(ForAll([v], disjoint(Select(s2.need, a), Select(s2.holds, v))),
+                   ForAll([e], Implies(And(Select(s2.status, e) == WAITING, e != a,
+                                           Select(s2.order, e) < Select(s2.order, a)),
+                                       disjoint(Select(s2.need, e), Select(s2.need, a)))))
     return ForAll([u], Implies(
-        And(Select(s.status, u) == WAITING, Not(responded(s, u)), Select(s2.seen, u) == s.time),
-        And(ForAll([v], Implies(Select(s.status, v) == RUNNING, responded(s, v))),
-            ForAll([e], Implies(earlier(s, e, u), responded(s, e))))))
+        And(Not(responded(s, u)), Select(s2.seen, u) == s.time, s2.time == s.time,
+            Select(s2.status, u) == WAITING), Not(free_after(u))))
 
 
 def wait_order_kept(s: S, s2: S) -> object:
@@ -254,7 +307,7 @@ def fair_entry(s: S, s2: S) -> object:
 
 
 STEP_PROPERTIES = {"ResponseOrder": response_order, "WaitOrderKept": wait_order_kept,
-                   "FairEntry": fair_entry}
+                   "FairEntry": fair_entry, "NoNeedlessWait": no_needless_wait}
 
 
 # ---------------------------------------------------------------- obligations
@@ -265,7 +318,7 @@ def obligations(R: Rules) -> list[tuple[str, str, object, S, S, object]]:
     k = Int("k")
     out = []
     for name, act in actions(R).items():
-        step = And(inv(s), act(s, s2, t, S_, k))
+        step = And(OVERLAP_AXIOMS, inv(s), act(s, s2, t, S_, k))
         out.append((name, "Inv", step, s, s2, inv(s2)))
         for pname, prop in STEP_PROPERTIES.items():
             out.append((name, pname, step, s, s2, prop(s, s2)))
@@ -307,6 +360,9 @@ MUTANTS = {
     "keep_resources_after_leaving": Rules(release_on_leave=False),
     "reset_wait_start_on_change": Rules(keep_place_on_change=False),
     "idle_entry_ignores_waiters": Rules(idle_entry_checks_waiters=False),
+    "left_before_waiters": Rules(left_after_waiters=False),
+    "kill_keeps_resources": Rules(release_on_remove=False),
+    "free_waiter_keeps_waiting": Rules(wait_keep_checks=False),
 }
 
 
