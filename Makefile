@@ -52,11 +52,13 @@ demo: setup
 	@mkdir -p demo
 	$(BIN)/teleor run examples/towers_two_arm.tr --world two-arm --scenario demo --until-done \
 		--record demo/towers.gif --trace demo/trace.jsonl
-	$(BIN)/teleor conform demo/trace.jsonl
+	$(BIN)/teleor conform demo/trace.jsonl --program examples/towers_two_arm.tr
 
 # Model-check spec/ (every model, the reachability checks, every mutant) and run the Z3
-# proofs; prints a table and exits 1 if anything is not as expected.  Uses TLC when
-# TLA2TOOLS_JAR is set or tools/tla2tools.jar exists (see `make tlc`), else tla-checker.
+# proofs; prints a line per row and exits 1 if anything is not as expected.  Runs every row
+# under TLC (TLA2TOOLS_JAR, else ../shared/tools/tla2tools.jar, else tools/tla2tools.jar:
+# see `make tlc`) and tla-checker (.tools/bin/tla) when both exist, and fails when they
+# disagree.
 check: setup
 	$(BIN)/python spec/check.py
 
