@@ -204,6 +204,7 @@ def cmd_trace(args: argparse.Namespace) -> int:
         multi = AgentReplay(program, tasks, sink, step7=not args.no_step7, monitor=args.debug)
         for line in script:
             multi.feed(line)
+        multi.finish(args.until)
         failed = multi.failed
     if args.format == "text":
         for event in events.events:
@@ -291,7 +292,7 @@ def cmd_conform(args: argparse.Namespace) -> int:
     spec = Path(__file__).resolve().parent.parent / "spec" / "TaskArbiter.tla"
     if not tool.exists() or not spec.exists():
         print(f"  only the Python replay checked this trace: tlatools was not found at {tool} "
-              f"(`make setup` builds it)")
+              f"(`make check` builds it)")
         return 0
     try:
         verdict = run_tlatools(tlatools_job(r, spec.read_text()), tool)
@@ -430,8 +431,10 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--no-step7", action="store_true",
                    help="re-evaluate every call each round (switch off the step-7 skip)")
     t.add_argument("--debug", action="store_true",
-                   help="assert the arbiter's MutualExclusion and NoHoldAndWait after every "
-                        "round (a violation stops the run with exit status 3)")
+                   help="assert the arbiter's MutualExclusion and NoHoldAndWait, and that no "
+                        "robot action with a resource argument runs for a task that does not "
+                        "hold that resource, after every round (a violation stops the run "
+                        "with exit status 3)")
     t.set_defaults(func=cmd_trace)
 
     k = sub.add_parser("conform", help="check a trace's arbiter steps against the TLA+ spec",
@@ -456,6 +459,9 @@ def build_parser() -> argparse.ArgumentParser:
     from sim2d.options import add_arguments
     add_arguments(r)
     r.set_defaults(func=cmd_run)
+
+    from teleor.plot import add_arguments as add_plot
+    add_plot(sub)
     return ap
 
 

@@ -10,7 +10,9 @@ Task start, kill, failure and normal end (``Start``, ``Kill``, ``Fail``, ``End``
 actions too: a marker for a task that is not live (or already live, for ``Start``) is
 rejected.  The replay rejects the trace at the first action the spec does not enable, at
 any resource set the task may never ask for, at any state breaking a safety invariant,
-and at any event whose recorded state differs from the state the actions lead to.
+at any event whose recorded state differs from the state the actions lead to, and at any
+event whose ``uses`` (the resources each task's running robot actions use) are not all
+held by that task (ResourceSafety).
 
 The resource sets a task may ask for (the spec's ``Needs``) come from the program
 (:func:`program_needs`: every task-atomic procedure's resource-typed parameters, over the
@@ -433,6 +435,9 @@ def replay_arbiter(events: list[dict[str, Any]], needs: set[RSet] | None = None,
         bad = m.violations()
         if bad:
             raise TraceRejected(upd, "; ".join(bad))
+        unsafe = _unsafe(ev, m)
+        if unsafe:
+            raise TraceRejected(upd, unsafe)
         if not between:
             late = [t for t in m.tasks if m.status[t] != "absent" and not m._responded(t)]
             if late:
@@ -443,6 +448,20 @@ def replay_arbiter(events: list[dict[str, Any]], needs: set[RSet] | None = None,
                                      f"the state its actions lead to {json.dumps(m.describe())}")
         out.updates += not between
     return out
+
+
+def _unsafe(ev: dict[str, Any], m: SpecMachine) -> str | None:
+    """The safety invariant on a recorded event (its ``uses``: the resources each task's
+    running robot actions use): no robot action with a resource argument runs for a task
+    that does not hold that resource.  Events without ``uses`` are not checked."""
+    for t, used in sorted((ev.get("uses") or {}).items()):
+        held = m.holds.get(str(t), frozenset())
+        missing = sorted(set(used) - set(held))
+        if missing:
+            acts = ", ".join(ev.get("acting", {}).get(t, []))
+            return (f"ResourceSafety: {t} runs {acts or 'robot actions'} without holding "
+                    f"{', '.join(missing)}")
+    return None
 
 
 # ---- tlatools
