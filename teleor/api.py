@@ -378,7 +378,7 @@ class Agent:
             raise ValueError(f"a task named {name} exists already")
         self._replay.agent.start_task(name, term)
         self._replay.names[name] = term_text(term)
-        self._tasks_changed(name, "Add")
+        self._tasks_changed(name, "Start")
 
     def kill_task(self, name: str) -> list[Command]:
         """End a task: its robot actions are stopped and its resources released."""
@@ -388,13 +388,12 @@ class Agent:
         mark = len(self._sent)
         assert self._replay.robot is not None
         send(self._replay.robot, self._replay.agent.kill_task(name))
-        self._tasks_changed(name, "Remove")
+        self._tasks_changed(name, "Kill")
         return self._sent[mark:]
 
     def _tasks_changed(self, name: str, what: str) -> None:
         """A task started or killed between rounds: the arbiter event that says so (as
-        the real-time agent writes it), so that a trace check knows where the spec's fixed
-        task set ends."""
+        the real-time agent writes it), the spec's Start or Kill action for a trace check."""
         r = self._replay
         r.sink.emit({"event": "arbiter", "update": r.agent.store.snapshot().update,
                      "time": round(self.time, 6), "tasks": r.agent.state(), "steps": {},
