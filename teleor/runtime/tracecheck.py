@@ -352,19 +352,21 @@ def arbiter_events(lines: Iterable[str]) -> list[dict[str, Any]]:
 
 def _sequence(ev: dict[str, Any], upd: object) -> list[tuple[str, str, RSet | None]]:
     seq = ev.get("sequence")
-    if not isinstance(seq, list):
-        raise TraceRejected(upd, "the event has no `sequence` of arbiter actions")
+    if not isinstance(seq, list):   # bad input, not a behaviour the spec rejects
+        raise ValueError(f"update {upd}: the event has no `sequence` of arbiter actions")
     out = []
     for entry in seq:
         if not isinstance(entry, list) or len(entry) != 3:
-            raise TraceRejected(upd, f"`{json.dumps(entry)}` is not [task, action, resources]")
+            raise ValueError(f"update {upd}: `{json.dumps(entry)}` is not "
+                             "[task, action, resources]")
         t, action, res = entry
         action = LEGACY.get(action, action)
         if action not in RESPONSES | LIFECYCLE:
             raise TraceRejected(upd, f"`{action}` is not an action of the spec")
         if res is not None and not (isinstance(res, list) and all(isinstance(r, str)
                                                                    for r in res)):
-            raise TraceRejected(upd, f"the resources of {action}({t}) are not a list of names")
+            raise ValueError(f"update {upd}: the resources of {action}({t}) are not a list "
+                             "of names")
         out.append((str(t), action, None if res is None else frozenset(res)))
     return out
 
