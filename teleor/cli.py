@@ -262,19 +262,11 @@ def _cmd_agent(args: argparse.Namespace) -> int:
     return cmd_agent(args)
 
 
-def _is_json(raw: str) -> bool:
-    try:
-        json.loads(raw)
-        return True
-    except json.JSONDecodeError:
-        return False
-
-
 def cmd_conform(args: argparse.Namespace) -> int:
     import subprocess
 
-    from teleor.runtime.tracecheck import (TraceRejected, replay_arbiter, run_tlatools,
-                                           tlatools_job)
+    from teleor.runtime.tracecheck import (TraceRejected, program_needs, replay_arbiter,
+                                           run_tlatools, tlatools_job)
     from teleor.validate import JsonError, loads
 
     from teleor import diagnostics as d
@@ -304,25 +296,34 @@ def cmd_conform(args: argparse.Namespace) -> int:
         print(f"teleor conform: error: {args.trace} has no arbiter events: give a trace of "
               "`teleor trace --format jsonl` or `teleor run --trace`", file=sys.stderr)
         return 2
+    needs = overlap = None
+    if args.program:
+        try:
+            needs, overlap = program_needs(args.program)
+        except (OSError, ValueError) as err:
+            return bad(Span(0, 0, 0, 1), f"--program: {err}", None)
     try:
-        r = replay_arbiter(events)
+        r = replay_arbiter(events, needs, overlap)
     except TraceRejected as err:
         print(f"{args.trace}: rejected: {err}")
         return 1
     except (KeyError, TypeError, ValueError, AttributeError, IndexError) as err:
         return bad(Span(0, 0, 0, 1), f"not a trace of arbiter events ({type(err).__name__}: "
                                      f"{err})", text)
-    scope = (f", up to update {r.stopped_at} (tasks start or end there; the spec's task "
-             f"set is fixed)" if r.stopped_at is not None else "")
-    print(f"{args.trace}: {r.updates} updates, {r.steps} arbiter steps, {len(r.states)} "
-          f"distinct states: every step is an action of spec/TaskArbiter.tla{scope}")
+    source = (f"the {sum(map(len, r.needs.values())) // max(1, len(r.tasks))} resource sets "
+              f"{args.program}'s task-atomic calls may need" if args.program else
+              "resource sets taken from the trace itself (give --program FILE to check them "
+              "against the program)")
+    print(f"{args.trace}: {r.updates} updates, {r.steps} arbiter steps ({r.lifecycle} task "
+          f"starts and stops), {len(r.states)} distinct states: every step is an action of "
+          f"spec/TaskArbiter.tla, by the Python replay of the spec's actions; Needs: {source}")
     tool = Path(args.tlatools).absolute() if args.tlatools else (
         Path(__file__).resolve().parent.parent / ".tools" / "bin" / "tlatools")
     spec = Path(__file__).resolve().parent.parent / "spec" / "TaskArbiter.tla"
     if not tool.exists() or not spec.exists():
         print(f"  tlatools not used: it is not built yet at {tool} (`make check` builds it, "
-              f"once); the steps were checked by the project's own replay of the spec's "
-              f"actions only")
+              f"once); only the Python replay checked this trace (the project's own "
+              f"interpreter of the spec's actions)")
         return 0
     try:
         verdict = run_tlatools(tlatools_job(r, spec.read_text()), tool)
@@ -495,6 +496,9 @@ def build_parser() -> argparse.ArgumentParser:
                                    "tlatools whether every step is one the spec permits.  "
                                    "Exit 0 if it conforms, 1 if not, 2 on bad input.")
     k.add_argument("trace", metavar="TRACE")
+    k.add_argument("--program", metavar="FILE",
+                   help="the program that made the trace: the resource sets each task may "
+                        "ask for are its task-atomic calls' (without it, the trace's own)")
     k.add_argument("--tlatools", metavar="PATH", help="the tlatools binary (default: "
                                                       ".tools/bin/tlatools)")
     k.set_defaults(func=cmd_conform)

@@ -23,7 +23,6 @@ IGNORED_HOOKS: dict[Key, str] = {
     ("control_device", 2): "controls go to the robot interface (RobotInterface)",
     ("handle_robotic_actions", 0): "controls go to the robot interface (RobotInterface)",
     ("poll_sensors", 1): "percept batches come from the robot interface or script",
-    ("overlapping_resources", 2): "two resources clash only when they are the same resource",
 }
 """A TeleoR 1.0 hook (name, arity) this runtime never calls, and what it does instead."""
 
