@@ -30,7 +30,7 @@ from typing import TYPE_CHECKING
 
 import pymunk
 
-from sim2d.world import BASE, BLOCK, GRIPPER_CAT, HOME, LINK, TABLES, Table
+from sim2d.geometry import BLOCK, GRIPPER_CAT, Table
 
 if TYPE_CHECKING:
     from sim2d.world import World
@@ -47,12 +47,16 @@ class Arm:
     def __init__(self, world: "World", name: str) -> None:
         self.world = world
         self.name = name
-        self.index = 1 if name == "arm1" else 2
-        self.home = HOME[name]
-        shared = TABLES["shared"]
-        home = TABLES[self.home]
-        self.reach = (min(home.left, shared.left), max(home.right, shared.right))
-        self.exit_x = home.right if home.x < 0 else home.left   # the home table's near edge
+        geo = world.geometry
+        self.index = geo.arms.index(name) + 1
+        self.home = geo.home[name]
+        home = geo.tables[self.home]
+        self.reach = geo.reach(name)
+        # the home table's edge toward the shared table (no swing back without one)
+        self.shared = geo.shared
+        self.exit_x: float | None = None
+        if geo.shared is not None:
+            self.exit_x = home.right if home.x < geo.tables[geo.shared].x else home.left
         self.body = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
         self.body.position = (home.x, 40.0)
         flt = pymunk.ShapeFilter(group=self.index, categories=GRIPPER_CAT)
@@ -92,9 +96,9 @@ class Arm:
 
     def links(self) -> list[tuple[tuple[float, float], tuple[float, float]]]:
         """The two links, base to elbow to wrist (elbow up)."""
-        bx, by = BASE[self.name]
+        bx, by = self.world.geometry.base[self.name]
         wx, wy = self.x, self.y + 2.0
-        l1, l2 = LINK
+        l1, l2 = self.world.geometry.link
         dx, dy = wx - bx, wy - by
         d = max(1e-6, math.hypot(dx, dy))
         if d >= l1 + l2:
@@ -140,7 +144,10 @@ class Arm:
 
     def beyond_home(self) -> bool:
         """Is the gripper out past its home table's near edge (toward or over shared)?"""
-        return self.x > self.exit_x + EPS if self.exit_x < 0 else self.x < self.exit_x - EPS
+        if self.exit_x is None:
+            return False
+        home = self.world.tables[self.home]
+        return self.x > self.exit_x + EPS if home.x < self.exit_x else self.x < self.exit_x - EPS
 
     def stop(self) -> None:
         self.action = None
@@ -171,9 +178,8 @@ class Arm:
                 self.released = None
 
     def _target(self) -> tuple[float, float, tuple[float, float]] | None:
-        if self.swing:
-            if (self.exit_x < 0 and self.x <= self.exit_x + EPS) or \
-                    (self.exit_x > 0 and self.x >= self.exit_x - EPS):
+        if self.swing and self.exit_x is not None:
+            if not self.beyond_home():
                 self.swing = False
             else:
                 c = self.cruise()
@@ -190,6 +196,7 @@ class Arm:
 
     def _clear_below(self) -> bool:
         """Nothing stands between the gripper and its swing exit that the fingers could hit."""
+        assert self.exit_x is not None
         lo, hi = sorted((self.x, self.exit_x))
         return all(b.top < self.y - FINGER - 1.0 for b in self.world.blocks.values()
                    if lo - HALF_W - BLOCK < b.x < hi + HALF_W + BLOCK
@@ -254,8 +261,10 @@ class Arm:
         b.shape.filter = pymunk.ShapeFilter(group=self.index, categories=b.shape.filter.categories)
         self.held = label
 
-    def _release(self) -> None:
+    def _release(self, onto: int | str | None = None) -> None:
         assert self.held is not None
+        if onto is not None:
+            self.world.landing[self.held] = onto
         self.world.space.remove(*self.joints)
         self.joints = []
         self.released = self.held
@@ -275,7 +284,7 @@ class Arm:
             top = w.stack_top_at(x, exclude=self.held)
         else:
             assert isinstance(loc, str)
-            if loc not in TABLES:
+            if loc not in w.tables:
                 self._fault(f"there is no table {loc}")
                 return None
             if self.slot is None or w.stack_top_at(self.slot, exclude=self.held) > 0.5:
@@ -291,10 +300,11 @@ class Arm:
         step = self._path(x, y)
         if step is not None:
             return step
-        self._release()
+        self._release(loc if isinstance(loc, int) else str(loc))
         self.phase = "released"
         self.release_y = self.y
-        if table == "shared" or self.over(TABLES["shared"]):
+        if self.shared is not None and (table == self.shared
+                                        or self.over(w.tables[self.shared])):
             self.swing = True
         return (self.x, self.y, SPEED)
 

@@ -16,77 +16,67 @@ import re
 from dataclasses import dataclass, field
 from typing import Any, Callable
 
-from teleor.logic.terms import Atom, Struct, Term, deref, term_text
-from teleor.runtime.evaluator import Program
+from teleor.logic.terms import Atom, Struct, Term, deref, list_items, term_text
+from teleor.runtime.evaluator import Program, describe_stack
 from teleor.runtime.replay import AgentReplay, ScriptLine
 from teleor.runtime.trace import TraceSink
 
 from sim2d.percepts import Sensor
-from sim2d.world import ARM_NAMES, TABLE_NAMES, World
-
-ACTIONS = {
-    "paper": {("pickup", 3), ("putdown", 3)},
-    "teleor1": {("pickup", 3), ("put_on_table", 2), ("put_on_block", 3)},
-}
+from sim2d.profiles import Control, Profile
+from sim2d.world import TABLE_NAMES, World
 
 
-def _plain(t: Term) -> object:
-    t = deref(t)
-    if type(t) is Atom:
-        return t.name
-    if isinstance(t, int) and not isinstance(t, bool):
-        return t
-    return term_text(t)
+def _actions(world: str) -> dict[str, set[tuple[str, int]]]:
+    from sim2d.worlds import profiles
+    return {n: set(p.actions) for n, p in profiles(world).items()}
+
+
+# The two-arm world's actions per profile (see sim2d.two_arm for every world's).
+ACTIONS = _actions("two-arm")
 
 
 class SimRobot:
-    """Controls to arm motions.  Actions the profile does not know are noted, not lost."""
+    """Controls to a world's motions, through a profile.  Actions the profile does not
+    know are noted, not lost."""
 
-    def __init__(self, world: World, profile: str = "paper") -> None:
+    def __init__(self, world: Any, profile: "str | Profile | None" = None) -> None:
+        from sim2d.worlds import profile_of
         self.world = world
-        self.profile = profile
+        self.vocabulary = profile if isinstance(profile, Profile) else \
+            profile_of(world, profile)
+        self.profile = self.vocabulary.name
         self.sent: list[str] = []
 
-    def _decode(self, action: Term) -> tuple[str, str, object, str] | None:
-        a = deref(action)
-        if type(a) is not Struct or (a.name, len(a.args)) not in ACTIONS[self.profile]:
-            self.world.note(f"the {self.profile} profile has no action `{term_text(a)}`")
+    def _decode(self, action: Term) -> Control | None:
+        c = self.vocabulary.decode_term(self.world, action)
+        if isinstance(c, str):
+            self.world.note(c)
             return None
-        args = [_plain(x) for x in a.args]
-        arm = args[0]
-        if arm not in ARM_NAMES:
-            self.world.note(f"`{term_text(a)}`: there is no arm {arm}")
-            return None
-        if a.name == "pickup":
-            return (str(arm), "pickup", args[1], str(args[2]))
-        if a.name == "putdown":
-            return (str(arm), "put", args[1], str(args[2]))
-        if a.name == "put_on_table":
-            return (str(arm), "put", args[1], str(args[1]))
-        return (str(arm), "put", args[1], str(args[2]))     # put_on_block
+        return c
 
     def start(self, action: Term) -> None:
         self.sent.append(f"start {term_text(action)}")
-        d = self._decode(action)
-        if d is not None:
-            self.world.arms[d[0]].start(d[1], d[2], d[3])
+        c = self._decode(action)
+        if c is not None:
+            self.world.start(c)
 
     def stop(self, action: Term) -> None:
         self.sent.append(f"stop {term_text(action)}")
-        d = self._decode(action)
-        if d is not None:
-            self.world.arms[d[0]].stop()
+        c = self._decode(action)
+        if c is not None:
+            self.world.stop(c)
 
     def modify(self, old: Term, new: Term) -> None:
         self.sent.append(f"modify {term_text(old)} {term_text(new)}")
-        d = self._decode(new)
-        if d is not None:
-            self.world.arms[d[0]].modify(d[1], d[2], d[3])
+        c = self._decode(new)
+        if c is not None:
+            self.world.modify(c)
 
     def do(self, action: Term) -> None:
         self.sent.append(f"do {term_text(action)}")
-        self.world.note(f"the {self.profile} profile has no discrete action "
-                        f"`{term_text(action)}`")
+        c = self._decode(action)
+        if c is not None:
+            self.world.do(c)
 
 
 _FACT = re.compile(r"^([a-z][A-Za-z0-9_]*)\((.*)\)$")
@@ -94,17 +84,26 @@ _cache: dict[str, Term] = {}
 
 
 def fact_term(text: str) -> Term:
-    """A percept fact's term (the sensor writes simple facts: atoms and integers)."""
+    """A percept fact's term (the sensors write simple facts: atoms and numbers)."""
     t = _cache.get(text)
     if t is None:
         m = _FACT.match(text)
         assert m is not None, text
         args: list[Term] = []
-        for a in m.group(2).split(","):
+        inner = m.group(2).strip()
+        for a in (inner.split(",") if inner else []):
             a = a.strip()
-            args.append(int(a) if a.lstrip("-").isdigit() else Atom(a))
+            if a.lstrip("-").isdigit():
+                args.append(int(a))
+            elif _NUM.match(a):
+                args.append(float(a))
+            else:
+                args.append(Atom(a))
         t = _cache[text] = Struct(m.group(1), tuple(args))
     return t
+
+
+_NUM = re.compile(r"^-?[0-9]+\.[0-9]+(?:e-?[0-9]+)?$")
 
 
 # ---- disturbances
@@ -125,13 +124,14 @@ _MOVE = re.compile(r"^\s*([0-9]+(?:\.[0-9]*)?)\s*:\s*move\s+([0-9]+)\s+to\s+([a-
 _KNOCK = re.compile(r"^\s*([0-9]+(?:\.[0-9]*)?)\s*:\s*knock\s+([0-9]+)(?:\s+(left|right))?\s*$")
 
 
-def parse_disturbance(text: str) -> Disturbance:
-    """``"T: move B to TABLE"`` or ``"T: knock B [left|right]"`` (docs/sim.md)."""
+def parse_disturbance(text: str, tables: tuple[str, ...] = TABLE_NAMES) -> Disturbance:
+    """``"T: move B to TABLE"`` or ``"T: knock B [left|right]"`` (docs/sim.md); ``tables``
+    are the world's (the two-arm world's by default)."""
     m = _MOVE.match(text)
     if m:
-        if m.group(3) not in TABLE_NAMES:
+        if m.group(3) not in tables:
             raise ValueError(f"`{text}`: no table `{m.group(3)}` (tables: "
-                             f"{', '.join(TABLE_NAMES)})")
+                             f"{', '.join(tables)})")
         return Disturbance(float(m.group(1)), "move", int(m.group(2)), m.group(3))
     m = _KNOCK.match(text)
     if m:
@@ -141,6 +141,9 @@ def parse_disturbance(text: str) -> Disturbance:
 
 
 # ---- the run
+OUTCOMES = ("done", "stuck", "failed", "out of time", "stopped")
+
+
 @dataclass
 class Summary:
     sim_time: float
@@ -152,41 +155,88 @@ class Summary:
     notes: list[str]
     towers: dict[str, list[list[int]]]
     wall_time: float = 0.0
+    outcome: str = "done"              # one of OUTCOMES
+    stuck: dict[str, str] = field(default_factory=dict)   # task -> where and why
+    world: str = "two-arm"
+    max_time: float = 0.0
+
+    def task_outcome(self, name: str) -> str:
+        """``done``, ``failed: why``, ``stuck: why`` or ``not done``."""
+        if name in self.failed:
+            return f"failed: {self.failed[name]}"
+        if self.goals.get(name):
+            return "done"
+        if name in self.stuck:
+            return f"stuck: {self.stuck[name]}"
+        return "not done"
 
     def reason(self) -> str:
         if self.done:
             return "every task's goal holds"
         why = [f"task {t} failed: {r}" for t, r in self.failed.items()]
-        why += [f"task {t}'s goal does not hold" for t, ok in self.goals.items()
-                if not ok and t not in self.failed]
+        why += [f"task {t} is stuck: {r}" for t, r in self.stuck.items()
+                if t not in self.failed]
+        rest = [t for t, ok in self.goals.items()
+                if not ok and t not in self.failed and t not in self.stuck]
+        if self.outcome == "out of time":
+            why += [f"task {t}'s goal does not hold after {self.sim_time:.0f} s "
+                    f"(--max-sim-time)" for t in rest]
+        else:
+            why += [f"task {t}'s goal does not hold" for t in rest]
         return "; ".join(why) or "not finished"
+
+
+def _ints(t: Term, out: list[int]) -> None:
+    t = deref(t)
+    if isinstance(t, int) and not isinstance(t, bool):
+        out.append(t)
+    elif type(t) is Struct:
+        items = list_items(t)
+        for a in (items if items is not None else t.args):
+            _ints(a, out)
 
 
 @dataclass
 class SimRun:
+    """A program's tasks in a world.  The run stops when every goal holds and the world is
+    still (``until_done``), when it is stuck (nothing changed for ``stuck_after``
+    simulated seconds: no task's fired rules, no control, no motion in the world), or at
+    the time limit."""
+
     program: Program
     tasks: list[tuple[str, Term]]
-    world: World
+    world: Any
     sensor: Sensor
     sink: TraceSink
     disturbances: list[Disturbance] = field(default_factory=list)
     step7: bool = True
     monitor: bool = True
     on_percepts: Callable[["SimRun"], None] | None = None
+    stuck_after: float = 30.0          # simulated seconds; 0: never stop as stuck
+    source: str = "the program"        # how notes name the program (its path)
     replay: AgentReplay = field(init=False)
     robot: SimRobot = field(init=False)
     waits: dict[str, int] = field(init=False, default_factory=dict)
+    stuck: dict[str, str] = field(init=False, default_factory=dict)
     _status: dict[str, str] = field(init=False, default_factory=dict)
     _pending: list[Disturbance] = field(init=False)
     _notes_sent: int = field(init=False, default=0)
     _safety_sent: int = field(init=False, default=0)
     _line: int = field(init=False, default=0)
+    _verdicts: dict[str, bool] = field(init=False, default_factory=dict)
+    _rejected_keys: set[tuple[str, int]] = field(init=False, default_factory=set)
+    _progress: object = field(init=False, default=None)
+    _changed_at: float = field(init=False, default=0.0)
+    _batch: bool = field(init=False, default=False)
 
     def __post_init__(self) -> None:
-        self.robot = SimRobot(self.world, self.sensor.profile)
+        from sim2d.checks import vocabulary_notes
+        self.robot = SimRobot(self.world, self.sensor.vocabulary)
         self.replay = AgentReplay(self.program, self.tasks, self.sink, step7=self.step7,
                                   robot=self.robot, monitor=self.monitor)
         self._pending = sorted(self.disturbances, key=lambda d: d.time)
+        for note in vocabulary_notes(self.program, self.sensor.vocabulary, self.source):
+            self.world.note(note)
 
     # -- what a user sees
     def goals(self) -> dict[str, bool]:
@@ -200,8 +250,7 @@ class SimRun:
 
     def all_done(self) -> bool:
         goals = self.goals()
-        return bool(goals) and all(goals.values()) and not any(
-            a.held is not None or a.moving for a in self.world.arms.values())
+        return bool(goals) and all(goals.values()) and self.world.still()
 
     def holders(self) -> dict[str, str]:
         """resource -> the task holding it."""
@@ -235,6 +284,29 @@ class SimRun:
                     self.waits[r] = self.waits.get(r, 0) + 1
             self._status[t] = str(s["status"])
 
+    def _check_batch(self, batch: list[str]) -> None:
+        """Note, once per percept name/arity, a fact the program's declarations reject."""
+        store = self.replay.agent.store
+        for text in batch:
+            ok = self._verdicts.get(text)
+            if ok is None:
+                t = fact_term(text)
+                why = store.check_percept(t)
+                ok = self._verdicts[text] = why is None
+                key = (t.name, len(t.args)) if type(t) is Struct else (text, 0)
+                if why is not None and key not in self._rejected_keys:
+                    self._rejected_keys.add(key)
+                    self.world.note(f"percept `{text}` is rejected: {why} (further "
+                                    f"{key[0]}/{key[1]} facts rejected are not noted)")
+
+    def _fired(self) -> object:
+        out = []
+        for name, _ in self.tasks:
+            r = self.replay.last.get(name)
+            out.append((name, tuple((c, rule) for c, rule, _ in describe_stack(r.stack))
+                        if r is not None else ()))
+        return tuple(out)
+
     def step(self) -> None:
         w = self.world
         while self._pending and self._pending[0].time <= w.time + 1e-9:
@@ -243,51 +315,122 @@ class SimRun:
                     w.knock(d.block, -1.0 if d.where == "left" else 1.0))
             self.sink.emit({"event": "disturbance", "time": round(w.time, 6),
                             "disturbance": d.text(), "result": what})
+            if hasattr(w, "marks"):
+                w.marks.append((w.time, d.text()))
+            self._changed_at = w.time
         w.step()
         batch = self.sensor.poll()
+        self._batch = batch is not None
         if batch is not None:
             self._line += 1
+            self._check_batch(batch)
+            sent = len(self.robot.sent)
             self.replay.feed(ScriptLine(self._line, w.time, "percepts",
                                         [fact_term(f) for f in batch]))
             self._count_waits()
+            fired = self._fired()
+            if fired != self._progress or len(self.robot.sent) != sent or not w.still():
+                self._progress = fired
+                self._changed_at = w.time
             if self.on_percepts is not None:
                 self.on_percepts(self)
         self._emit_world_events()
+
+    # -- stuck
+    def explain_stuck(self) -> dict[str, str]:
+        """For each task whose goal does not hold: where it stands and why it cannot go
+        on (the world's account of the blocks, bottles or arms it needs)."""
+        st = self.replay.agent.state()
+        goals = self.goals()
+        holders = self.holders()
+        out: dict[str, str] = {}
+        for name, call in self.tasks:
+            if goals.get(name) or name in self.replay.failed:
+                continue
+            r = self.replay.last.get(name)
+            where = ""
+            labels: list[int] = []
+            _ints(call, labels)
+            if r is not None and r.stack:
+                desc = describe_stack(r.stack)
+                c, rule, _ = desc[-1]
+                where = f"in rule {rule} of {c}"
+                for e in r.stack:
+                    _ints(e.call, labels)
+                if not r.controls and not r.actions:
+                    where += " (which does nothing)"
+            s = st.get(name, {})
+            why: list[str] = []
+            if s.get("status") == "waiting":
+                need = list(s.get("need", []))  # type: ignore[call-overload]
+                held = [f"{x} (held by {holders[x]})" for x in need if x in holders]
+                why.append("waiting for " + ", ".join(held or need))
+            explain = getattr(self.world, "explain", None)
+            if explain is not None:
+                why += explain(sorted(set(labels)))
+            out[name] = (where + (": " + "; ".join(why) if why else
+                                  ": nothing it can do changes the world")).strip(": ")
+        return out
 
     def run(self, max_time: float, until_done: bool = True, settle: float = 1.0) -> Summary:
         import time as wall
         t0 = wall.perf_counter()
         done_since: float | None = None
+        outcome = "out of time"
         while self.world.time < max_time:
             self.step()
+            if not self._batch:
+                continue
+            if until_done and self.replay.failed and all(
+                    n in self.replay.failed or ok for n, ok in self.goals().items()):
+                outcome = "failed"            # nothing that is left can change
+                break
             if until_done and not self._pending:
                 if self.all_done():
                     done_since = self.world.time if done_since is None else done_since
                     if self.world.time - done_since >= settle:
+                        outcome = "done"
                         break
                 else:
                     done_since = None
+            if self.stuck_after > 0 and not self._pending and \
+                    self.world.time - self._changed_at >= self.stuck_after and \
+                    not all(self.goals().values()):
+                self.stuck = self.explain_stuck()
+                outcome = "stuck"
+                break
         goals = self.goals()
         failed = dict(self.replay.failed)
+        done = all(goals.values()) and not failed
+        if done:
+            outcome = "done"
+        elif failed and outcome != "stuck":
+            outcome = "failed"
         summary = Summary(
-            sim_time=self.world.time, done=all(goals.values()) and not failed, goals=goals,
+            sim_time=self.world.time, done=done, goals=goals,
             failed=failed, waits=dict(sorted(self.waits.items())),
             safety=[f"t={e.time:.2f}s {e.kind}: {e.detail}" for e in self.world.safety_events],
             notes=[f"t={t:.2f}s {n}" for t, n in self.world.notes],
-            towers=towers(self.world), wall_time=wall.perf_counter() - t0)
+            towers=towers(self.world), wall_time=wall.perf_counter() - t0,
+            outcome=outcome, stuck=dict(self.stuck), world=str(self.world.kind),
+            max_time=max_time)
         self.sink.emit({"event": "summary", "time": round(self.world.time, 6),
-                        "done": summary.done, "goals": goals, "failed": failed,
+                        "done": summary.done, "outcome": outcome, "goals": goals,
+                        "failed": failed, "stuck": summary.stuck,
                         "waits": summary.waits, "safety": summary.safety,
                         "towers": summary.towers})
         return summary
 
 
-def towers(world: World) -> dict[str, list[list[int]]]:
-    """The stacks standing on each table, each listed top to bottom."""
+def towers(world: Any) -> dict[str, list[list[int]]]:
+    """The stacks standing on each table, each listed top to bottom (an arm world; other
+    worlds have none)."""
+    if not isinstance(world, World):
+        return {}
     from sim2d.percepts import supports
     sup = supports(world)
     above: dict[object, int] = {v: k for k, v in sup.items() if isinstance(v, int)}
-    out: dict[str, list[list[int]]] = {t: [] for t in TABLE_NAMES}
+    out: dict[str, list[list[int]]] = {t: [] for t in world.tables}
     for label, what in sorted(sup.items(), key=lambda kv: world.blocks[kv[0]].x):
         if isinstance(what, str):
             stack = [label]

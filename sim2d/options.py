@@ -6,27 +6,38 @@ from __future__ import annotations
 import argparse
 
 PROFILES = ("paper", "teleor1")
-WORLDS = ("two-arm",)
+WORLDS = ("two-arm", "one-arm", "bottles")
 SCENARIO_NAMES = ("demo", "paper")
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("file", metavar="PROGRAM")
-    p.add_argument("--world", choices=WORLDS, default="two-arm")
-    p.add_argument("--profile", choices=PROFILES, default="paper",
-                   help="the percepts and actions of the world: the paper's (on/holding, "
-                        "pickup/putdown) or TeleoR 1.0's (on/on_table/holding/over_home/"
-                        "tracking, pickup/put_on_table/put_on_block)")
+    p.add_argument("--world", choices=WORLDS, default="two-arm",
+                   help="two-arm: two arms, three tables (default); one-arm: one arm, one "
+                        "table; bottles: a mobile robot collecting bottles (docs/sim.md)")
+    p.add_argument("--profile", choices=PROFILES, default=None,
+                   help="the percepts and actions of the world: the paper's or TeleoR "
+                        "1.0's (default: paper in the two-arm world, teleor1 elsewhere)")
+    p.add_argument("--robots", type=int, default=1, choices=(1, 2),
+                   help="bottles world: one robot, or two whose percepts and actions carry "
+                        "a robot id")
     p.add_argument("--layout", metavar="FILE.json",
                    help='the blocks: {"table1": [[3, 2]], "shared": [], "table2": [[1]]}, '
-                        "each stack bottom to top (docs/sim.md)")
+                        'each stack bottom to top; one-arm: {"table": [[1], [3, 2]]}; '
+                        "bottles: the robot, bottles, drop zone and walls (docs/sim.md)")
     p.add_argument("--scenario", choices=SCENARIO_NAMES, default="demo",
                    help="a named layout with its tasks, used for what --layout and --task "
                         "do not give (default: demo)")
     p.add_argument("--task", action="append", default=[], metavar="[NAME=]CALL",
                    help='a task, e.g. "makeTower(arm1, [1, 2, 3], table1)"; repeat for more')
     p.add_argument("--until-done", action="store_true",
-                   help="stop as soon as every task's goal holds and the arms are still")
+                   help="(the default now) stop once every task's goal holds and the world "
+                        "is still")
+    p.add_argument("--keep-running", action="store_true",
+                   help="do not stop when every goal holds: run to --max-sim-time")
+    p.add_argument("--stuck-after", type=float, default=30.0, metavar="S",
+                   help="stop as stuck when for S simulated seconds no task's fired rules, "
+                        "no action and nothing in the world changed (default 30; 0: never)")
     p.add_argument("--max-sim-time", type=float, default=600.0, metavar="S",
                    help="stop after S simulated seconds (default 600)")
     p.add_argument("--seed", type=int, default=0, help="seed for noise, misses and dropout")

@@ -1,18 +1,27 @@
-"""Percept facts read off the physics state, for the two action profiles.
+"""What the sensors of the arm worlds see, and the sensor that batches it for any world.
 
-``paper`` (the multi-tasking paper's program): ``on(Block, Loc)`` with ``Loc`` a block or a
-table, and ``holding(Arm, Block)``.  ``teleor1`` (TeleoR 1.0's two-arm example):
-``holding(Arm, Block)``, ``on(Block, Block)``, ``on_table(Block, Table)``,
-``over_home(Arm)`` (the gripper is over its home table) and ``tracking(Arm, Block)`` (the
-gripper is right above that block).
+A block is *on* what it rests on.  :class:`BlockPerception` decides that with hysteresis,
+so that one batch never contradicts the next without a physical cause:
 
-A block is *on* what it rests on: it is upright, not held, nearly still, and its bottom is
-within a centimetre of a table top (its centre over the table) or of a block's top (the
-two overlapping by more than a third of a side).  A tumbling or fallen block is on nothing.
+- a block that is not yet known to rest anywhere is seen to rest on a table or a block only
+  when it is upright, not held, nearly still, and its bottom is within a centimetre of the
+  table's top (its centre over the table) or of the block's top (overlapping it by more
+  than a third of a side);
+- once seen resting there, it stays there while it is upright and within 2 cm (a third of
+  a side sideways overlap, a sixth once resting) of it, whether it moves or not (a push of
+  the gripper, sensor noise); a block that leaves that band is falling or fallen, and is
+  on nothing until it rests again;
+- a block an arm lets go of over its target is on that target in the very batch where
+  the arm no longer holds it (the gripper knows what it put it on); a grasped block is
+  held, and on nothing, in the batch of the grasp.
 
-A :class:`Sensor` samples the world at a fixed rate and may add seeded noise (a Gaussian
-error on every position), latency (a batch arrives later) and dropout (each fact of a batch
-is lost with some probability).
+So every batch shows each block held, on a block, on a table, or (only while it is
+genuinely falling, or lying on the floor) on nothing.
+
+A :class:`Sensor` samples a world's perception at a fixed rate and may add seeded noise
+(a Gaussian error on every position), latency (a batch arrives later) and dropout (each
+fact of a batch is lost with some probability).  It works for every world: a world gives
+its perception (``world.perception()``) and a profile turns each scene into facts.
 """
 
 from __future__ import annotations
@@ -20,83 +29,155 @@ from __future__ import annotations
 import random
 from collections import deque
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, Protocol
 
-from sim2d.options import PROFILES
-from sim2d.world import BLOCK, HOME, TABLES, World
+from sim2d.geometry import BLOCK
+
+if TYPE_CHECKING:
+    from sim2d.profiles import Profile
+    from sim2d.world import World
+
+STRICT_Z = 1.0          # cm: a block's bottom this near a top starts to rest on it
+LOOSE_Z = 2.0           # cm: ... and keeps resting on it this near
+STRICT_ANGLE = 0.2      # rad from upright
+LOOSE_ANGLE = 0.35
+STILL = 3.0             # cm/s
 
 
-def _positions(world: World, rng: random.Random | None, noise: float) -> dict[int, tuple[float, float]]:
-    out = {}
-    for label, b in world.blocks.items():
-        x, y = b.x, b.y
-        if rng is not None and noise > 0:
-            x += rng.gauss(0.0, noise)
-            y += rng.gauss(0.0, noise)
-        out[label] = (x, y)
-    return out
+@dataclass
+class BlockScene:
+    """One batch's view of an arm world: what each arm holds, what each block rests on,
+    and each arm's state (over its home table, moving toward a target)."""
+
+    held: dict[str, int]                       # arm -> block
+    support: dict[int, int | str]              # block -> block label or table name
+    over_home: dict[str, bool]
+    tracking: dict[str, bool]
 
 
-def supports(world: World, rng: random.Random | None = None,
-             noise: float = 0.0) -> dict[int, int | str]:
-    """What each resting block stands on: a block label or a table name."""
-    pos = _positions(world, rng, noise)
-    held = {a.held for a in world.arms.values()}
-    out: dict[int, int | str] = {}
-    for label, b in world.blocks.items():
-        if label in held or not b.upright() or b.body.velocity.length > 3.0:
-            continue
+class Perception(Protocol):
+    def scene(self, rng: random.Random | None, noise: float) -> Any: ...
+
+
+def _angle_off(angle: float) -> float:
+    import math
+    a = angle % (math.pi / 2)
+    return min(a, math.pi / 2 - a)
+
+
+class BlockPerception:
+    """The arm worlds' perception, with the hysteresis described above."""
+
+    def __init__(self, world: "World", track: bool = True) -> None:
+        self.world = world
+        self.track = track        # the sensor's own: it keeps history and sees landings end
+        self.last: dict[int, int | str] = {}
+
+    def _positions(self, rng: random.Random | None,
+                   noise: float) -> dict[int, tuple[float, float]]:
+        out = {}
+        for label, b in self.world.blocks.items():
+            x, y = b.x, b.y
+            if rng is not None and noise > 0:
+                x += rng.gauss(0.0, noise)
+                y += rng.gauss(0.0, noise)
+            out[label] = (x, y)
+        return out
+
+    def _rests(self, label: int, what: int | str, pos: dict[int, tuple[float, float]],
+               held: set[int], loose: bool) -> bool:
+        """Does block ``label`` rest on ``what`` (strictly, to start; loosely, to stay)?"""
         x, y = pos[label]
         bottom = y - BLOCK / 2
-        for t in TABLES.values():
-            if abs(bottom) < 1.0 and t.left <= x <= t.right:
-                out[label] = t.name
+        dz = LOOSE_Z if loose else STRICT_Z
+        if isinstance(what, str):
+            t = self.world.tables.get(what)
+            if t is None:
+                return False
+            margin = 1.0 if loose else 0.0
+            return abs(bottom) < dz and t.left - margin <= x <= t.right + margin
+        if what not in pos or what in held or what == label:
+            return False
+        ox, oy = pos[what]
+        overlap = BLOCK - abs(ox - x)
+        return abs(bottom - (oy + BLOCK / 2)) < dz and \
+            overlap > (BLOCK / 6 if loose else BLOCK / 3)
+
+    def _acquire(self, label: int, pos: dict[int, tuple[float, float]],
+                 held: set[int]) -> int | str | None:
+        for t in self.world.tables:
+            if self._rests(label, t, pos, held, loose=False):
+                return t
+        x, _ = pos[label]
+        best: int | None = None
+        for other in sorted(pos, key=lambda o: abs(pos[o][0] - x)):
+            if self._rests(label, other, pos, held, loose=False):
+                best = other
                 break
-        else:
-            best, overlap = None, BLOCK / 3
-            for other, (ox, oy) in pos.items():
-                if other == label or other in held:
-                    continue
-                ov = BLOCK - abs(ox - x)
-                if abs(bottom - (oy + BLOCK / 2)) < 1.0 and ov > overlap:
-                    best, overlap = other, ov
-            if best is not None:
-                out[label] = best
-    return out
+        return best
+
+    def supports(self, rng: random.Random | None = None,
+                 noise: float = 0.0) -> dict[int, int | str]:
+        w = self.world
+        pos = self._positions(rng, noise)
+        held = {a.held for a in w.arms.values() if a.held is not None}
+        out: dict[int, int | str] = {}
+        for label, b in w.blocks.items():
+            if label in held:
+                if self.track:
+                    w.landing.pop(label, None)
+                continue
+            off = _angle_off(b.body.angle)
+            prev = w.landing.get(label, self.last.get(label))
+            if prev is not None and off < LOOSE_ANGLE and \
+                    self._rests(label, prev, pos, held, loose=True):
+                out[label] = prev
+                if self.track and label in w.landing and b.body.velocity.length < STILL:
+                    del w.landing[label]          # landed
+                continue
+            if self.track:
+                w.landing.pop(label, None)
+            if off < STRICT_ANGLE and b.body.velocity.length < STILL:
+                what = self._acquire(label, pos, held)
+                if what is not None:
+                    out[label] = what
+        if self.track:
+            self.last = out
+        return out
+
+    def scene(self, rng: random.Random | None = None, noise: float = 0.0) -> BlockScene:
+        w = self.world
+        held = {a.name: a.held for a in w.arms.values() if a.held is not None}
+        support = self.supports(rng, noise)
+        return BlockScene(
+            held=held, support=support,
+            over_home={a.name: a.over(w.tables[a.home]) for a in w.arms.values()},
+            tracking={a.name: a.action is not None and a.fault is None and a.moving
+                      for a in w.arms.values()})
 
 
-def percepts(world: World, profile: str = "paper", rng: random.Random | None = None,
+def supports(world: "World", rng: random.Random | None = None,
+             noise: float = 0.0) -> dict[int, int | str]:
+    """What each resting block stands on now (a block label or a table name), seen afresh
+    (no history: the strict test) but for blocks an arm has just put down."""
+    return BlockPerception(world, track=False).supports(rng, noise)
+
+
+def percepts(world: Any, profile: str | None = None, rng: random.Random | None = None,
              noise: float = 0.0) -> list[str]:
-    """The percept facts, in program syntax, sorted."""
-    if profile not in PROFILES:
-        raise ValueError(f"unknown profile {profile!r} (profiles: {', '.join(PROFILES)})")
-    facts: list[str] = []
-    for arm in world.arms.values():
-        if arm.held is not None:
-            facts.append(f"holding({arm.name}, {arm.held})")
-    sup = supports(world, rng, noise)
-    for label, what in sorted(sup.items()):
-        if profile == "teleor1" and isinstance(what, str):
-            facts.append(f"on_table({label}, {what})")
-        else:
-            facts.append(f"on({label}, {what})")
-    if profile == "teleor1":
-        for arm in world.arms.values():
-            if arm.over(TABLES[HOME[arm.name]]):
-                facts.append(f"over_home({arm.name})")
-            if arm.held is None:
-                for label, b in world.blocks.items():
-                    if abs(b.x - arm.x) < 1.0 and b.top <= arm.y + 0.5 and label in sup \
-                            and not any(v == label for v in sup.values()):
-                        facts.append(f"tracking({arm.name}, {label})")
-    return sorted(facts)
+    """The percept facts of ``world`` now, in program syntax, sorted (one fresh look)."""
+    from sim2d.worlds import profile_of
+    prof = profile_of(world, profile)
+    return sorted(prof.facts(world, world.perception(track=False).scene(rng, noise)))
 
 
 @dataclass
 class Sensor:
-    """Percept batches at ``rate`` Hz, with optional seeded noise, latency and dropout."""
+    """Percept batches at ``rate`` Hz, with optional seeded noise, latency and dropout.
+    ``profile`` is a profile name of the world (None: the world's default)."""
 
-    world: World
-    profile: str = "paper"
+    world: Any
+    profile: str | None = None
     rate: float = 10.0
     noise: float = 0.0        # cm, standard deviation
     latency: float = 0.0      # s
@@ -106,11 +187,14 @@ class Sensor:
     queue: deque[tuple[float, list[str]]] = field(init=False, default_factory=deque)
     next_sample: float = field(init=False, default=0.0)
     samples: int = field(init=False, default=0)
+    vocabulary: "Profile" = field(init=False)
+    perception: Perception = field(init=False)
 
     def __post_init__(self) -> None:
-        if self.profile not in PROFILES:
-            raise ValueError(f"unknown profile {self.profile!r} "
-                             f"(profiles: {', '.join(PROFILES)})")
+        from sim2d.worlds import profile_of
+        self.vocabulary = profile_of(self.world, self.profile)
+        self.profile = self.vocabulary.name
+        self.perception = self.world.perception()
         self.rng = random.Random(self.seed * 7919 + 1)
 
     def poll(self) -> list[str] | None:
@@ -119,7 +203,8 @@ class Sensor:
         if now + 1e-9 >= self.next_sample:
             self.samples += 1
             self.next_sample = self.samples / self.rate
-            facts = percepts(self.world, self.profile, self.rng, self.noise)
+            facts = sorted(self.vocabulary.facts(self.world,
+                                                 self.perception.scene(self.rng, self.noise)))
             if self.dropout > 0:
                 facts = [f for f in facts if self.rng.random() >= self.dropout]
             self.queue.append((now + self.latency, facts))

@@ -8,7 +8,7 @@ the tasks waiting for it.  Renderers only read the world and the agent's state.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import IO, Any, Iterator
 
 from PIL import Image, ImageDraw, ImageFont
 
@@ -130,9 +130,20 @@ class Recorder:
             self.next_time += 1.0 / self.fps
             self.frames.append(frame(world, state, self.view).quantize(64))
 
-    def save(self, path: str) -> None:
+    def save(self, path: str, progress: IO[str] | None = None) -> None:
+        """Write the GIF; ``progress`` (a terminal) is told how far it has got."""
         if not self.frames:
             return
         ms = int(round(1000.0 / (self.fps * self.speed)))
-        self.frames[0].save(path, save_all=True, append_images=self.frames[1:], duration=ms,
+        total = len(self.frames)
+
+        def rest() -> Iterator[Image.Image]:
+            for i, f in enumerate(self.frames[1:], start=2):
+                if progress is not None and (i % 25 == 0 or i == total):
+                    progress.write(f"\rwriting {path}: frame {i}/{total}")
+                    progress.flush()
+                yield f
+            if progress is not None:
+                progress.write("\n")
+        self.frames[0].save(path, save_all=True, append_images=rest(), duration=ms,
                             loop=0, optimize=False)

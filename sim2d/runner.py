@@ -15,12 +15,11 @@ import time as wall
 from typing import IO, Any
 
 from teleor.diagnostics import DiagnosticError, render_text
-from teleor.logic.terms import Term
+from teleor.logic.terms import Term, term_text
 from teleor.runtime.evaluator import Program
 from teleor.runtime.trace import JsonlSink, NullSink, TraceSink
 
-from sim2d.interface import ACTIONS, Disturbance, SimRun, Summary, parse_disturbance, state_json
-from sim2d.options import PROFILES
+from sim2d.interface import Disturbance, SimRun, Summary, parse_disturbance, state_json
 from sim2d.percepts import Sensor
 from sim2d.scenarios import SCENARIOS, load_layout
 from sim2d.world import LayoutError, World
@@ -88,68 +87,150 @@ def print_summary(s: Summary, out: IO[str]) -> None:
     print(f"simulated {s.sim_time:.1f} s in {s.wall_time:.1f} s ({factor:.0f}x real time)",
           file=out)
     for name, ok in s.goals.items():
+        state = s.task_outcome(name)
         print(f"  {name}: {'goal holds' if ok else 'goal does not hold'}"
-              + (f" (failed: {s.failed[name]})" if name in s.failed else ""), file=out)
-    print("  stacks (top first): " + stacks_text(s.towers), file=out)
+              + ("" if state in ("done", "not done") else f" ({state})"), file=out)
+    if s.towers:
+        print("  stacks (top first): " + stacks_text(s.towers), file=out)
     print("  waits per resource: " + (", ".join(f"{r} {n}" for r, n in s.waits.items())
                                       or "none"), file=out)
     if s.safety:
         print(f"  SAFETY: {len(s.safety)} violation(s):", file=out)
         for line in s.safety:
             print(f"    {line}", file=out)
-    else:
+    elif s.world == "two-arm":
         print("  safety: no arm contact; never both arms over shared", file=out)
+    elif s.world == "bottles":
+        print("  safety: no robot collision", file=out)
     for note in s.notes:
         print(f"  note: {note}", file=out)
-    print(f"result: {'done' if s.done else 'not done'}: {s.reason()}", file=out)
+    label = {"done": "done", "stuck": "stuck", "failed": "failed",
+             "out of time": "out of time"}.get(s.outcome, "not done")
+    print(f"result: {label}: {s.reason()}", file=out)
+
+
+def _show_diagnostics(err: DiagnosticError, path: str | None) -> int:
+    source = None
+    if path:
+        try:
+            source = open(path, encoding="utf-8").read()
+        except (OSError, UnicodeDecodeError):
+            pass
+    for diag in err.diagnostics:
+        print(render_text(diag, source), file=sys.stderr)
+    return 2
+
+
+def _default_tasks(program: Program, calls: tuple[str, ...]) -> list[tuple[str, Term]]:
+    from teleor.facts import term_of
+    from teleor.lang.parser import parse_query
+    return [(f"task{i}", term_of(parse_query(c, "<task>"), program.db))  # type: ignore[arg-type]
+            for i, c in enumerate(calls, start=1)]
+
+
+def _start_procedures(program: Program) -> tuple[str, ...]:
+    """The calls of the program's zero-argument task-start procedures (bottles world)."""
+    from teleor.lang import ast as A
+    return tuple(f"{it.name}()" for it in program.ast.items
+                 if isinstance(it, A.Decl) and it.kind == "tel_start"
+                 and it.params is not None and not it.params)
+
+
+def make_world(args: argparse.Namespace, program: Program) -> tuple[Any, tuple[str, ...]]:
+    """The world the options ask for and its default task calls (LayoutError, ValueError
+    or DiagnosticError when the layout is bad)."""
+    if args.world == "bottles":
+        from sim2d import bottles
+        arena = bottles.load_layout(args.layout) if args.layout else \
+            bottles.default_arena(args.seed, robots=args.robots)
+        if args.robots == 2 and len(arena.robots) < 2:
+            raise ValueError("--robots 2 needs a layout with two robots")
+        world = bottles.BottleWorld(arena, seed=args.seed, miss_rate=args.miss_rate,
+                                    robots=args.robots)
+        return world, _start_procedures(program)
+    if args.world == "one-arm":
+        from sim2d import one_arm
+        layout = load_layout(args.layout, one_arm.GEOMETRY.tables) if args.layout else \
+            one_arm.DEMO_LAYOUT
+        return one_arm.make_world(layout, args.seed, args.miss_rate), one_arm.DEMO_TASKS
+    scenario = SCENARIOS[args.scenario]
+    layout = load_layout(args.layout) if args.layout else scenario.layout
+    return World(layout, seed=args.seed, miss_rate=args.miss_rate), scenario.tasks
 
 
 def run_command(args: argparse.Namespace, program: Program,
                 tasks: list[tuple[str, Term]] | None) -> int:
     """``teleor run``; ``tasks`` are the parsed --task calls (None: the scenario's)."""
+    from sim2d.checks import check_task, check_things
     from sim2d.render import Recorder
+    from sim2d.worlds import default_profile, profiles
 
-    scenario = SCENARIOS[args.scenario]
+    world_profiles = profiles(args.world)
+    profile_name = args.profile or default_profile(args.world)
+    if profile_name not in world_profiles:
+        return _fail(f"the {args.world} world has no {profile_name} profile (profiles: "
+                     f"{', '.join(world_profiles)})")
+    vocabulary = world_profiles[profile_name]
     used = {(k[0], k[1]) for k in program.durative} | {(k[0], k[1]) for k in program.discrete}
-    unknown = sorted(f"{n}/{a}" for n, a in used - ACTIONS[args.profile])
+    unknown = sorted(f"{n}/{a}" for n, a in used - set(vocabulary.actions))
     if unknown:
-        other = [p for p in PROFILES if p != args.profile and
-                 not (used - ACTIONS[p])]
+        other = [p for p, v in world_profiles.items() if p != profile_name and
+                 not (used - set(v.actions))]
         hint = f"; the {other[0]} profile has them (--profile {other[0]})" if other else ""
-        return _fail(f"{args.file} declares actions the {args.profile} profile does not "
-                     f"have: {', '.join(unknown)}{hint}")
-    try:
-        layout = load_layout(args.layout) if args.layout else scenario.layout
-        disturbances: list[Disturbance] = [parse_disturbance(x) for x in args.disturb]
-        world = World(layout, seed=args.seed, miss_rate=args.miss_rate)
-    except DiagnosticError as err:
-        source = None
-        if args.layout:
-            try:
-                source = open(args.layout, encoding="utf-8").read()
-            except (OSError, UnicodeDecodeError):
-                pass
-        for diag in err.diagnostics:
-            print(render_text(diag, source), file=sys.stderr)
-        return 2
-    except (LayoutError, ValueError) as err:
-        return _fail(str(err))
+        return _fail(f"{args.file} declares actions the {args.world} world's {profile_name} "
+                     f"profile does not have: {', '.join(unknown)}{hint}")
     for name, value in (("--rate", args.rate), ("--max-sim-time", args.max_sim_time)):
         if value <= 0:
             return _fail(f"{name} must be positive")
+    if args.stuck_after < 0:
+        return _fail("--stuck-after is a time in seconds (0: never stop as stuck)")
     for name, value in (("--dropout", args.dropout), ("--miss-rate", args.miss_rate)):
         if not 0 <= value <= 1:
             return _fail(f"{name} is a probability, between 0 and 1")
+    if args.world != "two-arm" and args.scenario != "demo":
+        return _fail(f"--scenario names a two-arm layout; the {args.world} world takes "
+                     f"--layout")
+    try:
+        world, default_calls = make_world(args, program)
+        tables = tuple(getattr(world, "tables", {}))
+        disturbances: list[Disturbance] = [parse_disturbance(x, tables) for x in args.disturb]
+        if disturbances and not tables:
+            raise ValueError(f"the {args.world} world takes no --disturb")
+    except DiagnosticError as err:
+        return _show_diagnostics(err, args.layout)
+    except (LayoutError, ValueError) as err:
+        return _fail(str(err))
     if tasks is None:
-        from teleor.facts import term_of
-        from teleor.lang.parser import parse_query
-        tasks = [(f"task{i}", term_of(parse_query(c, "<task>"), program.db))  # type: ignore[arg-type]
-                 for i, c in enumerate(scenario.tasks, start=1)]
+        if not default_calls:
+            return _fail(f"give the tasks to run with --task (no default task for "
+                         f"{args.file} in the {args.world} world)")
+        try:
+            tasks = _default_tasks(program, default_calls)
+        except DiagnosticError as err:
+            return _show_diagnostics(err, None)
+        source = "the default tasks"
+    else:
+        source = "--task"
+    for name, call in tasks:
+        if not program.is_procedure_call(call):
+            return _fail(f"{source}: `{term_text(call)}` is not a call of a procedure of "
+                         f"{args.file}")
+        why = check_task(program, call)
+        if why is not None:
+            return _fail(f"{source} {name}: {why}")
+    blocks = getattr(world, "blocks", None)
+    if blocks is not None:
+        why = check_things(program, vocabulary, "block", blocks)
+        if why is not None:
+            return _fail(f"{args.layout or 'the ' + args.world + ' layout'}: {why}")
     trace_file = open(args.trace, "w", encoding="utf-8") if args.trace else None
     sink: TraceSink = JsonlSink(trace_file) if trace_file else NullSink()
-    sensor = Sensor(world, args.profile, rate=args.rate, noise=args.noise,
+    sensor = Sensor(world, profile_name, rate=args.rate, noise=args.noise,
                     latency=args.latency, dropout=args.dropout, seed=args.seed)
-    run = SimRun(program, tasks, world, sensor, sink, disturbances, monitor=args.debug)
+    run = SimRun(program, tasks, world, sensor, sink, disturbances, monitor=args.debug,
+                 stuck_after=args.stuck_after, source=args.file)
+    for _t, note in world.notes:
+        print(f"note: {note}", file=sys.stdout)
     recorder = Recorder(fps=args.fps) if args.record else None
     window = None
     if args.view:
@@ -168,13 +249,14 @@ def run_command(args: argparse.Namespace, program: Program,
         if window is not None:
             window.show(r)
     run.on_percepts = on_percepts
+    until_done = not args.keep_running
     try:
         if status is not None:
             with status:
-                summary = run.run(args.max_sim_time, until_done=args.until_done)
+                summary = run.run(args.max_sim_time, until_done=until_done)
                 status.update(run, force=True)
         else:
-            summary = run.run(args.max_sim_time, until_done=args.until_done)
+            summary = run.run(args.max_sim_time, until_done=until_done)
     finally:
         if trace_file is not None:
             trace_file.close()
@@ -182,7 +264,7 @@ def run_command(args: argparse.Namespace, program: Program,
             window.close()
     if recorder is not None:
         recorder.maybe(world, state_json(run))
-        recorder.save(args.record)
+        recorder.save(args.record, progress=sys.stderr if sys.stderr.isatty() else None)
     print_summary(summary, sys.stdout)
     if args.record:
         print(f"wrote {args.record} ({len(recorder.frames) if recorder else 0} frames)")

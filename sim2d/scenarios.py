@@ -14,6 +14,7 @@ from teleor import diagnostics as d
 from teleor.diagnostics import Diagnostic, DiagnosticError, Span
 
 from sim2d.options import SCENARIO_NAMES
+from sim2d.geometry import TWO_ARM, Table
 from sim2d.world import TABLES, LayoutError
 
 Layout = dict[str, list[list[int]]]
@@ -79,8 +80,9 @@ def random_scenario(seed: int, blocks: int = 9, tasks: int = 3) -> Scenario:
     return Scenario(f"random-{seed}", layout, tuple(calls), f"random layout, seed {seed}")
 
 
-def check_layout(obj: object) -> Layout:
-    """A layout from JSON, or LayoutError saying what is wrong."""
+def check_layout(obj: object, tables: dict[str, Table] = TWO_ARM.tables) -> Layout:
+    """A layout from JSON, or LayoutError saying what is wrong (``tables``: the world's)."""
+    TABLES = tables
     if not isinstance(obj, dict):
         raise LayoutError('a layout is an object: {"table1": [[3, 2]], "shared": [], ...}')
     out: Layout = {}
@@ -108,10 +110,12 @@ def _span_of(text: str, needle: str) -> Span:
     return Span(line, col, line, col + len(needle))
 
 
-def load_layout(path: str) -> Layout:
+def load_layout(path: str, tables: dict[str, Table] = TWO_ARM.tables) -> Layout:
     """A layout file, or a DiagnosticError (code ``bad-layout``) pointing at
     what is wrong: unreadable, not JSON, an unknown table, a bad or repeated block, or
     more stacks than a table holds."""
+    TABLES = tables
+
     def fail(span: Span, msg: str) -> DiagnosticError:
         return DiagnosticError([Diagnostic.error(d.BAD_LAYOUT, span, msg, path)])
     try:
@@ -123,7 +127,7 @@ def load_layout(path: str) -> Layout:
     except json.JSONDecodeError as err:
         raise fail(Span.point(err.lineno - 1, err.colno - 1), f"not JSON: {err.msg}") from None
     try:
-        layout = check_layout(obj)
+        layout = check_layout(obj, tables)
     except LayoutError as err:
         keys = list(obj) if isinstance(obj, dict) else []
         table = next((t for t in keys if t not in TABLES), "") or next(

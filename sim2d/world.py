@@ -20,53 +20,25 @@ from typing import TYPE_CHECKING
 
 import pymunk
 
+from sim2d.arm import Arm
+from sim2d.geometry import (BLOCK, BLOCK_CAT, DT, FLOOR_Y, GRAVITY, GRIPPER_CAT, SETTLE_STEPS,
+                            SLOT, TABLE_THICK, TWO_ARM, Geometry, Table)
+
 if TYPE_CHECKING:
-    from sim2d.arm import Arm
+    from sim2d.percepts import BlockPerception
+    from sim2d.profiles import Control
 
-BLOCK = 6.0                 # block side, cm
-GRAVITY = -981.0
-DT = 1.0 / 120.0            # physics step, s
-FLOOR_Y = -40.0
-TABLE_THICK = 4.0
-SLOT = 10.0                 # distance between stack positions on a table
-SETTLE_STEPS = 60
+__all__ = ["ARM_NAMES", "BASE", "BLOCK", "BLOCK_CAT", "DT", "FLOOR_Y", "GRIPPER_CAT", "HOME",
+           "LINK", "SLOT", "TABLES", "TABLE_NAMES", "TABLE_THICK", "Block", "Geometry",
+           "LayoutError", "SafetyEvent", "Table", "World"]
 
-ARM_NAMES = ("arm1", "arm2")
-TABLE_NAMES = ("table1", "shared", "table2")
-
-
-@dataclass(frozen=True)
-class Table:
-    name: str
-    x: float          # centre
-    width: float
-
-    @property
-    def left(self) -> float:
-        return self.x - self.width / 2
-
-    @property
-    def right(self) -> float:
-        return self.x + self.width / 2
-
-    def slots(self) -> list[float]:
-        """Stack positions, left to right, SLOT apart."""
-        n = int((self.width - BLOCK) // SLOT) + 1
-        first = self.x - (n - 1) * SLOT / 2
-        return [first + i * SLOT for i in range(n)]
-
-
-TABLES = {
-    "table1": Table("table1", -117.0, 84.0),
-    "shared": Table("shared", 0.0, 62.0),
-    "table2": Table("table2", 117.0, 84.0),
-}
-HOME = {"arm1": "table1", "arm2": "table2"}
-BASE = {"arm1": (-185.0, 45.0), "arm2": (185.0, 45.0)}
-LINK = (108.0, 108.0)          # link lengths of each arm, cm
-
-BLOCK_CAT = 0b01
-GRIPPER_CAT = 0b10
+# The two-arm world's geometry under its old names (sim2d.geometry.TWO_ARM).
+ARM_NAMES = TWO_ARM.arms
+TABLE_NAMES = tuple(TWO_ARM.tables)
+TABLES = TWO_ARM.tables
+HOME = TWO_ARM.home
+BASE = TWO_ARM.base
+LINK = TWO_ARM.link
 
 
 class LayoutError(ValueError):
@@ -114,25 +86,27 @@ class World:
     layout: dict[str, list[list[int]]]
     seed: int = 0
     miss_rate: float = 0.0      # probability that a grasp misses
+    geometry: Geometry = TWO_ARM
     space: pymunk.Space = field(init=False)
     blocks: dict[int, Block] = field(init=False, default_factory=dict)
-    arms: dict[str, "Arm"] = field(init=False, default_factory=dict)
+    arms: dict[str, Arm] = field(init=False, default_factory=dict)
     time: float = field(init=False, default=0.0)
     steps: int = field(init=False, default=0)
     rng: random.Random = field(init=False)
     safety_events: list[SafetyEvent] = field(init=False, default_factory=list)
     notes: list[tuple[float, str]] = field(init=False, default_factory=list)
     _in_violation: dict[str, bool] = field(init=False, default_factory=dict)
+    # block -> what an arm just put it on, until the sensor has seen it land (sim2d.percepts)
+    landing: dict[int, int | str] = field(init=False, default_factory=dict)
 
     def __post_init__(self) -> None:
-        from sim2d.arm import Arm
         self.rng = random.Random(self.seed)
         self.space = pymunk.Space()
         self.space.gravity = (0.0, GRAVITY)
         self.space.iterations = 30
         self.space.collision_slop = 0.05
         static = self.space.static_body
-        for t in TABLES.values():
+        for t in self.tables.values():
             box = pymunk.Poly(static, [(t.left, -TABLE_THICK), (t.right, -TABLE_THICK),
                                        (t.right, 0.0), (t.left, 0.0)])
             box.friction = 0.9
@@ -141,7 +115,7 @@ class World:
         floor.friction = 0.9
         self.space.add(floor)
         self._build(self.layout)
-        for name in ARM_NAMES:
+        for name in self.geometry.arms:
             self.arms[name] = Arm(self, name)
         for _ in range(SETTLE_STEPS):        # let the stacks settle before time 0
             self.space.step(DT)
@@ -150,9 +124,9 @@ class World:
     def _build(self, layout: dict[str, list[list[int]]]) -> None:
         seen: set[int] = set()
         for table, stacks in layout.items():
-            if table not in TABLES:
-                raise LayoutError(f"unknown table `{table}` (tables: {', '.join(TABLE_NAMES)})")
-            slots = TABLES[table].slots()
+            if table not in self.tables:
+                raise LayoutError(f"unknown table `{table}` (tables: {', '.join(self.tables)})")
+            slots = self.tables[table].slots()
             if len(stacks) > len(slots):
                 raise LayoutError(f"{table} holds at most {len(slots)} stacks, not {len(stacks)}")
             for stack, x in zip(stacks, slots):
@@ -176,6 +150,15 @@ class World:
         b = Block(label, body, shape)
         self.blocks[label] = b
         return b
+
+    @property
+    def tables(self) -> dict[str, Table]:
+        return self.geometry.tables
+
+    @property
+    def kind(self) -> str:
+        """The world's name: ``two-arm`` or ``one-arm``."""
+        return self.geometry.name
 
     # -- stepping
     def step(self) -> None:
@@ -212,14 +195,14 @@ class World:
 
     def free_slot(self, table: str, near: float) -> float | None:
         """The free stack position of ``table`` nearest to x = near."""
-        t = TABLES[table]
+        t = self.tables[table]
         free = [x for x in t.slots()
                 if all(abs(b.x - x) > BLOCK or self.held_by(b.label) is not None
                        or b.y < -1.0 for b in self.blocks.values())]
         return min(free, key=lambda x: abs(x - near)) if free else None
 
     def table_under(self, x: float) -> str | None:
-        for t in TABLES.values():
+        for t in self.tables.values():
             if t.left <= x <= t.right:
                 return t.name
         return None
@@ -229,12 +212,12 @@ class World:
         """A hand moves block ``label`` to a free place on ``table`` (what stood on it falls)."""
         if label not in self.blocks:
             return f"no block {label}"
-        if table not in TABLES:
+        if table not in self.tables:
             return f"no table {table}"
         holder = self.held_by(label)
         if holder is not None:
             self.arms[holder].drop()
-        x = self.free_slot(table, TABLES[table].x)
+        x = self.free_slot(table, self.tables[table].x)
         if x is None:
             return f"{table} has no free place for block {label}"
         body = self.blocks[label].body
@@ -255,15 +238,90 @@ class World:
 
     # -- safety
     def _monitor(self) -> None:
-        a1, a2 = self.arms["arm1"], self.arms["arm2"]
+        arms = list(self.arms.values())
+        if len(arms) < 2:
+            return
+        a1, a2 = arms[0], arms[1]
         contact = a1.touches(a2)
-        shared = TABLES["shared"]
-        both = a1.over(shared) and a2.over(shared)
-        for kind, now, detail in (("contact", contact, "arm1 and arm2 touch"),
-                                  ("both-over-shared", both, "both arms are over shared")):
+        both = False
+        if self.geometry.shared is not None:
+            shared = self.tables[self.geometry.shared]
+            both = a1.over(shared) and a2.over(shared)
+        for kind, now, detail in (
+                ("contact", contact, f"{a1.name} and {a2.name} touch"),
+                ("both-over-shared", both, f"both arms are over {self.geometry.shared}")):
             if now and not self._in_violation.get(kind):
                 self.safety_events.append(SafetyEvent(self.time, kind, detail))
             self._in_violation[kind] = now
+
+    # -- what a run asks of its world (sim2d.interface)
+    def still(self) -> bool:
+        """No arm moves or holds a block, and every block is at rest."""
+        return not any(a.held is not None or a.moving or a.swing for a in self.arms.values()) \
+            and all(b.body.velocity.length < 3.0 and abs(b.body.angular_velocity) < 0.5
+                    for b in self.blocks.values())
+
+    def on_floor(self) -> list[int]:
+        """The blocks lying below the table tops (fallen to the floor)."""
+        return sorted(b.label for b in self.blocks.values()
+                      if b.top < -TABLE_THICK and self.held_by(b.label) is None)
+
+    def reachable(self, label: int) -> list[str]:
+        """The arms that can reach block ``label`` where it lies now (none on the floor)."""
+        b = self.blocks[label]
+        if b.top < -TABLE_THICK:
+            return []
+        return [a.name for a in self.arms.values() if a.reach[0] <= b.x <= a.reach[1]]
+
+    def perception(self, track: bool = True) -> "BlockPerception":
+        """What the world's sensors see (sim2d.percepts); ``track``: the sensor's own,
+        which keeps the history its hysteresis needs."""
+        from sim2d.percepts import BlockPerception
+        return BlockPerception(self, track)
+
+    # -- controls (decoded by a profile, sim2d.profiles)
+    def start(self, c: "Control") -> None:
+        self.arms[c.actor].start(c.kind, c.args[0], str(c.args[1]))
+
+    def modify(self, c: "Control") -> None:
+        self.arms[c.actor].modify(c.kind, c.args[0], str(c.args[1]))
+
+    def stop(self, c: "Control") -> None:
+        self.arms[c.actor].stop()
+
+    def do(self, c: "Control") -> None:
+        self.note(f"{c.actor}: no discrete action `{c.kind}` in this world")
+
+    def explain(self, labels: list[int]) -> list[str]:
+        """Why blocks ``labels`` (those a stuck task names) may be beyond its reach: on
+        the floor, out of every arm's reach, resting on nothing; and each arm's fault."""
+        from sim2d.percepts import supports
+        sup = supports(self)
+        out = []
+        for b in labels:
+            if b not in self.blocks:
+                continue
+            if self.held_by(b) is not None:
+                continue
+            if self.blocks[b].top < -TABLE_THICK:
+                out.append(f"block {b} is on the floor, out of every arm's reach")
+            elif not self.reachable(b):
+                out.append(f"block {b} is out of every arm's reach")
+            elif b not in sup:
+                out.append(f"block {b} rests on nothing the sensors recognise "
+                           f"(tilted or leaning)")
+        for a in self.arms.values():
+            if a.fault:
+                out.append(f"{a.name}: {a.fault}")
+        return out
+
+    def snapshot(self) -> dict[str, object]:
+        """A plain description of the world now (for traces, status views and tests)."""
+        return {"time": round(self.time, 6),
+                "blocks": {str(k): [round(b.x, 2), round(b.y, 2), round(b.body.angle, 3)]
+                           for k, b in sorted(self.blocks.items())},
+                "arms": {n: {"x": round(a.x, 2), "y": round(a.y, 2), "held": a.held,
+                             "moving": a.moving} for n, a in self.arms.items()}}
 
     def note(self, text: str) -> None:
         self.notes.append((self.time, text))

@@ -37,7 +37,7 @@ def test_run_exits_1_with_the_reason_when_a_goal_does_not_hold(
     code = main(["run", TOWERS, "--scenario", "paper", "--max-sim-time", "3"])
     out = capsys.readouterr().out
     assert code == 1
-    assert "result: not done: task task1's goal does not hold" in out
+    assert "result: out of time: task task1's goal does not hold after 3 s" in out
 
 
 def test_run_takes_tasks_a_layout_and_disturbances(tmp_path: Path,
@@ -58,7 +58,7 @@ def test_run_takes_tasks_a_layout_and_disturbances(tmp_path: Path,
     (["--disturb", "5: move 3 to table9"], "no table `table9`"),
     (["--dropout", "2"], "--dropout is a probability"),
     (["--task", "makeTower(arm1, [1, X], table1)"], "is not a ground call"),
-    (["--profile", "teleor1"], "declares actions the teleor1 profile does not have: "
+    (["--profile", "teleor1"], "declares actions the two-arm world's teleor1 profile does not have: "
                                "putdown/3; the paper profile has them (--profile paper)"),
 ])
 def test_bad_input_is_an_error_message_not_a_traceback(

@@ -1,0 +1,68 @@
+"""Percept-and-action profiles: the vocabulary a world speaks to a program.
+
+A world (two-arm, one-arm, bottles) can speak more than one vocabulary: the paper's and
+TeleoR 1.0's.  A :class:`Profile` names the percepts it sends and the actions it
+understands (each with its argument types, as a program would declare them), turns a
+*scene* (what the world's perception saw in one batch) into percept facts, and turns an
+action term into a :class:`Control` for its world.  Profiles only read scenes and decode
+terms: the physics is the world's.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Callable
+
+from teleor.logic.terms import Atom, Struct, Term, deref, term_text
+
+
+@dataclass(frozen=True)
+class Control:
+    """A decoded action: who does it (an arm or robot), what, and with what."""
+
+    actor: str
+    kind: str
+    args: tuple[object, ...] = ()
+
+
+def plain(t: Term) -> object:
+    """An action argument as a Python value: an atom's name, a number, or its text."""
+    t = deref(t)
+    if type(t) is Atom:
+        return t.name
+    if isinstance(t, (int, float)) and not isinstance(t, bool):
+        return t
+    return term_text(t)
+
+
+Signature = tuple[str, int]
+
+
+@dataclass(frozen=True)
+class Profile:
+    """One vocabulary of one world.
+
+    ``percepts`` and ``actions`` map each name/arity to its declaration as a program would
+    write it (``holding(arm, block)``); ``facts`` turns a scene into percept facts (program
+    syntax); ``decode`` turns an action into a Control, or says why it cannot."""
+
+    world: str
+    name: str
+    percepts: dict[Signature, str]
+    actions: dict[Signature, str]
+    facts: Callable[[Any, Any], list[str]]
+    decode: Callable[[Any, Struct], "Control | str"]
+    about: str = ""
+
+    def decode_term(self, world: Any, action: Term) -> Control | str:
+        a = deref(action)
+        if type(a) is Atom:
+            a = Struct(a.name, ())
+        if type(a) is not Struct or (a.name, len(a.args)) not in self.actions:
+            return f"the {self.world} world's {self.name} profile has no action " \
+                   f"`{term_text(a)}`"
+        return self.decode(world, a)
+
+
+def signature_text(sig: Signature) -> str:
+    return f"{sig[0]}/{sig[1]}"
