@@ -329,7 +329,7 @@ class SimRun:
                                         [fact_term(f) for f in batch]))
             self._count_waits()
             fired = self._fired()
-            if fired != self._progress or len(self.robot.sent) != sent or not w.still():
+            if fired != self._progress or len(self.robot.sent) != sent or w.moving():
                 self._progress = fired
                 self._changed_at = w.time
             if self.on_percepts is not None:

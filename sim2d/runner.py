@@ -165,8 +165,11 @@ def run_command(args: argparse.Namespace, program: Program,
     from sim2d.render import Recorder
     from sim2d.worlds import default_profile, profiles
 
-    world_profiles = profiles(args.world)
-    profile_name = args.profile or default_profile(args.world)
+    kind = "bottles2" if args.world == "bottles" and args.robots == 2 else args.world
+    if args.robots != 1 and args.world != "bottles":
+        return _fail("--robots is for the bottles world")
+    world_profiles = profiles(kind)
+    profile_name = args.profile or default_profile(kind)
     if profile_name not in world_profiles:
         return _fail(f"the {args.world} world has no {profile_name} profile (profiles: "
                      f"{', '.join(world_profiles)})")

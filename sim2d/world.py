@@ -261,6 +261,12 @@ class World:
             and all(b.body.velocity.length < 3.0 and abs(b.body.angular_velocity) < 0.5
                     for b in self.blocks.values())
 
+    def moving(self) -> bool:
+        """Something moves: an arm, or a block (falling, pushed, carried)."""
+        return any(a.moving for a in self.arms.values()) or \
+            any(b.body.velocity.length >= 3.0 or abs(b.body.angular_velocity) >= 0.5
+                for b in self.blocks.values())
+
     def on_floor(self) -> list[int]:
         """The blocks lying below the table tops (fallen to the floor)."""
         return sorted(b.label for b in self.blocks.values()

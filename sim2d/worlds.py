@@ -20,9 +20,12 @@ def profiles(world: str) -> dict[str, Profile]:
     if world == "one-arm":
         from sim2d import one_arm
         return one_arm.PROFILES
-    if world in ("bottles", "bottles2"):
+    if world == "bottles":
         from sim2d import bottles
         return bottles.PROFILES
+    if world == "bottles2":                 # two robots: percepts and actions carry an id
+        from sim2d import bottles
+        return bottles.PROFILES2
     raise ValueError(f"unknown world {world!r}")
 
 
