@@ -81,6 +81,7 @@ TWO_ARM = Geometry(
     {"arm1": "table1", "arm2": "table2"},
     {"arm1": (-185.0, 45.0), "arm2": (185.0, 45.0)},
     "shared",
+    view=(-165.0, 165.0),
 )
 
 # One arm based at the left over one long table of 16 stack places.
@@ -91,5 +92,5 @@ ONE_ARM = Geometry(
     {"arm": (-125.0, 60.0)},
     None,
     link=(114.0, 114.0),
-    view=(-150.0, 150.0),
+    view=(-135.0, 100.0),
 )

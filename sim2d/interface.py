@@ -239,6 +239,12 @@ class SimRun:
             self.world.note(note)
 
     # -- what a user sees
+    def goal_texts(self) -> dict[str, str]:
+        """Each task's goal, in program syntax with the task's arguments."""
+        if not hasattr(self, "_goal_texts"):
+            self._goal_texts = {n: goal_text(self.program, c) for n, c in self.tasks}
+        return self._goal_texts
+
     def goals(self) -> dict[str, bool]:
         """Each task's goal (its first rule) held in its last round."""
         out = {}
@@ -443,4 +449,31 @@ def towers(world: Any) -> dict[str, list[list[int]]]:
 def state_json(run: SimRun) -> dict[str, Any]:
     """A plain snapshot for status displays and renderers (read only)."""
     st = run.replay.agent.state()
-    return {"time": run.world.time, "tasks": st, "goals": run.goals()}
+    return {"time": run.world.time, "tasks": st, "goals": run.goals(),
+            "calls": {n: term_text(c) for n, c in run.tasks}, "goal_texts": run.goal_texts()}
+
+
+def goal_text(program: Program, call: Term) -> str:
+    """The goal of a task: the guard of its procedure's first rule, with the call's
+    arguments in place of the head's parameters (``tower([1, 2, 3], table1)``)."""
+    from teleor.lang import ast as A
+    from teleor.lang.printer import Printer
+    c = deref(call)
+    if type(c) is not Struct:
+        return ""
+    proc = next((it for it in program.ast.items if isinstance(it, A.Procedure)
+                 and isinstance(it.head, A.Call) and it.head.name == c.name
+                 and len(it.head.args) == len(c.args)), None)
+    if proc is None or not proc.rules:
+        return ""
+    pr = Printer("paper")
+    text = pr.expr(proc.rules[0].guard)
+    assert isinstance(proc.head, A.Call)
+    subs = sorted(((pr.expr(h), term_text(v)) for h, v in zip(proc.head.args, c.args)),
+                  key=lambda kv: -len(kv[0]))
+    for pattern, value in subs:
+        if re.fullmatch(r"[A-Z_][A-Za-z0-9_]*", pattern):
+            text = re.sub(rf"\b{re.escape(pattern)}\b", value, text)
+        else:
+            text = text.replace(pattern, value)
+    return text

@@ -98,6 +98,7 @@ class World:
     _in_violation: dict[str, bool] = field(init=False, default_factory=dict)
     # block -> what an arm just put it on, until the sensor has seen it land (sim2d.percepts)
     landing: dict[int, int | str] = field(init=False, default_factory=dict)
+    marks: list[tuple[float, str]] = field(init=False, default_factory=list)  # disturbances
 
     def __post_init__(self) -> None:
         self.rng = random.Random(self.seed)
