@@ -210,7 +210,8 @@ def _header(d: ImageDraw.ImageDraw, v: View, world: Any, state: dict[str, Any] |
     goal_texts = (state or {}).get("goal_texts", {})
     for i, t in enumerate(tasks):
         s = state["tasks"][t] if state else {}
-        mark = "done" if goals.get(t) else str(s.get("status", ""))
+        status = str(s.get("status", ""))
+        mark = "done" if goals.get(t) else "running" if status == "idle" else status
         if s.get("status") == "running" and not goals.get(t) and s.get("holds"):
             mark += " with " + ", ".join(s["holds"])
         elif s.get("status") == "waiting":
@@ -238,7 +239,8 @@ class Recorder:
             self.next_time += 1.0 / self.fps
             if self.view is None:
                 self.view = view_for(world, len(state.get("tasks", {})))
-            self.frames.append(frame(world, state, self.view).quantize(64))
+            self.frames.append(frame(world, state, self.view).quantize(
+                64, method=Image.Quantize.FASTOCTREE))
 
     def save(self, path: str, progress: IO[str] | None = None) -> None:
         """Write the GIF; ``progress`` (a terminal) is told how far it has got."""
