@@ -9,7 +9,7 @@ from typing import Iterable
 
 from teleor.lang import ast as A
 from teleor.logic.builtins import TypeTable
-from teleor.logic.terms import Struct, Term, deref, term_text
+from teleor.logic.terms import Struct, Term, deref, list_items, term_text
 from teleor.runtime.evaluator import Program
 
 from sim2d.profiles import Profile, Signature, signature_text
@@ -48,8 +48,15 @@ def check_task(program: Program, call: Term) -> str | None:
     types = TypeTable.from_program(program.ast)
     for i, (arg, p) in enumerate(zip(c.args, decl.params), start=1):
         if not types.member(arg, p.type):
+            t = p.type
+            items = list_items(arg)
+            if isinstance(t, A.TypeApp) and t.name == "list" and items is not None:
+                bad = next(x for x in items if not types.member(x, t.args[0]))
+                return (f"`{term_text(c)}`: argument {i} `{term_text(arg)}` is not of type "
+                        f"`{_type_text(t)}`: `{term_text(bad)}` is not of type "
+                        f"{_type_def(types, t.args[0])}")
             return (f"`{term_text(c)}`: argument {i} `{term_text(arg)}` is not of type "
-                    f"{_type_def(types, p.type)}")
+                    f"{_type_def(types, t)}")
     return None
 
 
