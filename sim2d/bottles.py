@@ -286,6 +286,15 @@ class Robot:
                 "right": (fx - lx * side, fy - ly * side)}
 
 
+def _touch(a: pymunk.Shape, b: pymunk.Shape) -> bool:
+    if not a.bb.intersects(b.bb):
+        return False
+    try:
+        return bool(a.shapes_collide(b).points)
+    except AssertionError:     # pymunk 7 asserts on a segment/polygon pair that miss
+        return False
+
+
 def _between_jaws(p: tuple[float, float]) -> bool:
     ahead, left = p
     return -BOTTLE_R <= ahead <= JAW_DEPTH and abs(left) <= JAW_HALF + max(0.0, ahead) * JAW_SPLAY
@@ -395,7 +404,7 @@ class BottleWorld:
         rs = list(self.robots.values())
         if len(rs) < 2:
             return
-        now = any(bool(a.shapes_collide(b).points) for a in [rs[0].shape, *rs[0].jaws]
+        now = any(_touch(a, b) for a in [rs[0].shape, *rs[0].jaws]
                   for b in [rs[1].shape, *rs[1].jaws])
         if now and not self._contact:
             self.safety_events.append(SafetyEvent(self.time, "contact",

@@ -65,7 +65,8 @@ def test_the_bottles_world_speaks_teleor1s_bottle_collector_vocabulary() -> None
     arena = bottles.check_arena({"robots": [{"id": "robot1", "x": 100, "y": 150}],
                                  "bottles": [[200, 150]], "drop": [350, 250, 30]})
     w = bottles.BottleWorld(arena)
-    assert percepts(w) == ["gripper_open()", "see_at(bottle, 8, dead_centre)"]
+    assert percepts(w) == ["gripper_open()", "see_at(bottle, 8, dead_centre)",
+                           "see_at(drop, 25, left)"]
     assert percepts(w, "paper") == ["see(bottle, centre, 0.85)"]
     t1 = bottles.PROFILES["teleor1"]
     assert sorted(t1.percepts.values()) == [
