@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING
 
 import pygame
 
-from sim2d.render import View, frame
+from sim2d.render import View, frame, view_for
 
 if TYPE_CHECKING:
     from sim2d.interface import SimRun
@@ -20,9 +20,8 @@ if TYPE_CHECKING:
 class Window:
     def __init__(self) -> None:
         pygame.init()
-        self.view = View()
-        self.screen = pygame.display.set_mode(self.view.size)
-        pygame.display.set_caption("teleor: two-arm world")
+        self.view: View | None = None
+        self.screen: pygame.Surface | None = None
         self.open = True
         self.start_wall = wall.perf_counter()
         self.start_sim: float | None = None
@@ -40,6 +39,10 @@ class Window:
         ahead = (run.world.time - self.start_sim) - (wall.perf_counter() - self.start_wall)
         if ahead > 0:
             wall.sleep(ahead)
+        if self.view is None or self.screen is None:
+            self.view = view_for(run.world, len(run.tasks))
+            self.screen = pygame.display.set_mode(self.view.size)
+            pygame.display.set_caption(f"teleor: {run.world.kind} world")
         img = frame(run.world, state_json(run), self.view)
         surf = pygame.image.fromstring(img.tobytes(), img.size, "RGB")
         self.screen.blit(surf, (0, 0))
