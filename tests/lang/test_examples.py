@@ -17,8 +17,10 @@ def decls(prog: A.Program) -> dict[str, A.Decl]:
 def test_all_six_examples_are_there(example_programs: dict[str, A.Program]) -> None:
     assert set(example_programs) == {"towers_two_arm.tr", "towers_two_arm.qlg",
                                      "towers_one_arm.tr", "towers_one_arm.qlg",
-                                     "task_wrapper.tr", "bottle.tr"}
-    assert len(EXAMPLES) == 6
+                                     "task_wrapper.tr", "bottle.tr",
+                                     # the sim2d worlds' TeleoR 1.0 programs (issue 17)
+                                     "towers_one_arm_1.qlg", "bottle_collector.qlg"}
+    assert len(EXAMPLES) == 8
 
 
 def test_two_arm_program_has_the_papers_procedures(example_programs: dict[str, A.Program]) -> None:

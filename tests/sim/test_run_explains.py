@@ -21,7 +21,7 @@ TOWERS1 = str(ROOT / "examples" / "towers_two_arm.qlg")
 @pytest.mark.parametrize("task, message", [
     ("makeTower(arm3, [1, 2, 3], table1)",
      "argument 1 `arm3` is not of type `arm` ::= arm1 | arm2"),
-    ("makeTower(arm1, [1, 20], table1)", "`20` is not of type `block` ::= 1..16"),
+    ("makeTower(arm1, [1, 20], table1)", "`20` is not of type `block` ::= 1..10"),
     ("makeTower(arm1, [1, 2], table7)", "argument 3 `table7` is not of type `table`"),
 ])
 def test_a_task_call_outside_the_programs_types_is_a_usage_error(
@@ -38,12 +38,12 @@ def test_a_task_call_outside_the_programs_types_is_a_usage_error(
 def test_a_layout_with_blocks_outside_the_programs_types_is_refused_with_the_names(
         capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
     layout = tmp_path / "big.json"
-    layout.write_text('{"table1": [[17, 1]], "table2": [[18], [2]]}')
+    layout.write_text('{"table1": [[11, 1]], "table2": [[12], [2]]}')
     code = main(["run", TOWERS, "--layout", str(layout), "--task",
                  "makeTower(arm1, [1, 2], table1)", "--quiet"])
     err = capsys.readouterr().err
     assert code == 2
-    assert "blocks 17, 18 outside the program's types" in err and "1..16" in err
+    assert "blocks 11, 12 outside the program's types" in err and "1..10" in err
 
 
 def test_the_run_stops_once_every_goal_holds_unless_told_to_keep_running(
