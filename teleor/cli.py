@@ -436,11 +436,12 @@ def build_parser() -> argparse.ArgumentParser:
                                                       ".tools/bin/tlatools)")
     k.set_defaults(func=cmd_conform)
 
-    r = sub.add_parser("run", help="run a program's tasks in the simulated two-arm world",
-                       description="Check PROGRAM and run its tasks in the sim2d two-arm, "
-                                   "three-table world (docs/sim.md), headless and faster "
-                                   "than real time.  Exit 0 when every task's goal holds "
-                                   "at the end, 1 otherwise, 2 on bad input.")
+    r = sub.add_parser("run", help="run a program's tasks in a simulated world",
+                       description="Check PROGRAM and run its tasks in a sim2d world "
+                                   "(two-arm, one-arm or bottles; docs/sim.md), headless "
+                                   "and faster than real time, until every goal holds, "
+                                   "the run is stuck, or time is up.  Exit 0 when every "
+                                   "task's goal holds, 1 otherwise, 2 on bad input.")
     from sim2d.options import add_arguments
     add_arguments(r)
     r.set_defaults(func=cmd_run)
