@@ -87,6 +87,8 @@ def fact_term(text: str) -> Term:
     """A percept fact's term (the sensors write simple facts: atoms and numbers)."""
     t = _cache.get(text)
     if t is None:
+        if len(_cache) > 50_000:            # numbers in facts (bottles) make texts many
+            _cache.clear()
         m = _FACT.match(text)
         assert m is not None, text
         args: list[Term] = []
