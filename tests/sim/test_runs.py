@@ -101,7 +101,8 @@ def test_a_dropped_holding_percept_can_strand_a_held_block() -> None:
     # A finding, not a wish: moveAcrossToLoc continues a move only `while holding(...)`;
     # one batch without the holding fact ends that firing, and no rule of the paper's
     # program starts a new one for a block that is held and so on nothing.
-    s, events, world = simulate(PAPER, noise=0.1, latency=0.2, dropout=0.02, seed=4)
+    s, events, world = simulate(PAPER, noise=0.1, latency=0.2, dropout=0.02, seed=4,
+                                max_time=120)
     assert not s.done
     assert world.arms["arm1"].held == 1 and world.arms["arm1"].action is None
 
