@@ -158,6 +158,25 @@ def make_world(args: argparse.Namespace, program: Program) -> tuple[Any, tuple[s
     return World(layout, seed=args.seed, miss_rate=args.miss_rate), scenario.tasks
 
 
+def _world_hint(used: set[tuple[str, int]], kind: str) -> str:
+    """Which other world (and profile) has every action a program uses, as a hint."""
+    from sim2d.worlds import default_profile, profiles
+    for world in ("two-arm", "one-arm", "bottles", "bottles2"):
+        if world == kind:
+            continue
+        for name, v in profiles(world).items():
+            if not (used - set(v.actions)):
+                opts = "--world bottles --robots 2" if world == "bottles2" else \
+                    f"--world {world}"
+                if name != default_profile(world):
+                    opts += f" --profile {name}"
+                if world == "bottles" and kind == "bottles2":
+                    opts = "--robots 1"
+                label = {"bottles2": "two-robot bottles", "bottles": "one-robot bottles"}
+                return f"; the {label.get(world, world)} world has them ({opts})"
+    return ""
+
+
 def run_command(args: argparse.Namespace, program: Program,
                 tasks: list[tuple[str, Term]] | None) -> int:
     """``teleor run``; ``tasks`` are the parsed --task calls (None: the scenario's)."""
@@ -180,6 +199,8 @@ def run_command(args: argparse.Namespace, program: Program,
         other = [p for p, v in world_profiles.items() if p != profile_name and
                  not (used - set(v.actions))]
         hint = f"; the {other[0]} profile has them (--profile {other[0]})" if other else ""
+        if not other:
+            hint = _world_hint(used, kind)
         return _fail(f"{args.file} declares actions the {args.world} world's {profile_name} "
                      f"profile does not have: {', '.join(unknown)}{hint}")
     for name, value in (("--rate", args.rate), ("--max-sim-time", args.max_sim_time)):
