@@ -1,14 +1,17 @@
-"""The two-arm world: three tables, labelled blocks and two planar arms in a pymunk space.
+"""The arm worlds' physics: tables, labelled blocks and planar arms in a pymunk space.
 
-Units are centimetres and seconds; gravity is -981 cm/s^2.  ``table1``, ``shared`` and
-``table2`` stand left to right with their tops at y = 0 and a floor below them.  Blocks are
-dynamic 6 cm cubes with mass and friction: they stack, topple and collide.  ``arm1`` is based
-on the left and reaches ``table1`` and ``shared``; ``arm2`` is based on the right and reaches
-``table2`` and ``shared``.  Each arm ends in a kinematic gripper (a palm and two fingers)
-that grasps with a pivot and a gear joint while closed (``sim2d.arm``).
+Units are centimetres and seconds; gravity is -981 cm/s^2.  A :class:`~sim2d.geometry.
+Geometry` says where the tables and arms stand: the two-arm world (the default,
+``sim2d.two_arm``) has ``table1``, ``shared`` and ``table2`` left to right with their tops
+at y = 0 and a floor below them, ``arm1`` based on the left reaching ``table1`` and
+``shared``, ``arm2`` on the right reaching ``table2`` and ``shared``; the one-arm world
+(``sim2d.one_arm``) has one arm over one table.  Blocks are dynamic 6 cm cubes with mass
+and friction: they stack, topple and collide.  Each arm ends in a kinematic gripper (a
+palm and two fingers) that grasps with a pivot and a gear joint while closed
+(``sim2d.arm``).
 
 The world also keeps the safety record: every moment the two arms (grippers, links or held
-blocks) touch, and every moment both grippers are over ``shared`` (:meth:`World.safety`).
+blocks) touch, and every moment both grippers are over ``shared`` (:meth:`World._monitor`).
 """
 
 from __future__ import annotations
