@@ -227,7 +227,7 @@ class SimRun:
     _line: int = field(init=False, default=0)
     _verdicts: dict[str, bool] = field(init=False, default_factory=dict)
     _rejected_keys: set[tuple[str, int]] = field(init=False, default_factory=set)
-    _progress: object = field(init=False, default=None)
+    _seen: dict[object, float] = field(init=False, default_factory=dict)
     _changed_at: float = field(init=False, default=0.0)
     _batch: bool = field(init=False, default=False)
 
@@ -315,6 +315,17 @@ class SimRun:
                         if r is not None else ()))
         return tuple(out)
 
+    def _new(self, what: object, now: float) -> bool:
+        """Is ``what`` (a task's fired rules, a control) one not seen within the last
+        ``stuck_after`` seconds?  Rules that only flicker between the same few states,
+        and the same controls sent again and again, are no progress."""
+        last = self._seen.get(what)
+        self._seen[what] = now
+        if len(self._seen) > 10_000:
+            horizon = now - max(self.stuck_after, 1.0)
+            self._seen = {k: t for k, t in self._seen.items() if t >= horizon}
+        return last is None or now - last >= self.stuck_after
+
     def step(self) -> None:
         w = self.world
         while self._pending and self._pending[0].time <= w.time + 1e-9:
@@ -337,8 +348,8 @@ class SimRun:
                                         [fact_term(f) for f in batch]))
             self._count_waits()
             fired = self._fired()
-            if fired != self._progress or len(self.robot.sent) != sent or w.moving():
-                self._progress = fired
+            if w.moving() or self._new(fired, w.time) or any(
+                    self._new(c.split(" ", 1)[-1], w.time) for c in self.robot.sent[sent:]):
                 self._changed_at = w.time
             if self.on_percepts is not None:
                 self.on_percepts(self)

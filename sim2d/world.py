@@ -311,7 +311,11 @@ class World:
         for b in labels:
             if b not in self.blocks:
                 continue
-            if self.held_by(b) is not None:
+            holder = self.held_by(b)
+            if holder is not None:
+                if self.arms[holder].action is None:
+                    out.append(f"block {b} is held by {holder}, which has no action to go on "
+                               f"with")
                 continue
             if self.blocks[b].top < -TABLE_THICK:
                 out.append(f"block {b} is on the floor, out of every arm's reach")

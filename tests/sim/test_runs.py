@@ -105,6 +105,9 @@ def test_a_dropped_holding_percept_can_strand_a_held_block() -> None:
                                 max_time=120)
     assert not s.done
     assert world.arms["arm1"].held == 1 and world.arms["arm1"].action is None
+    # the run says so: its rules only flicker with the lost facts, nothing moves
+    assert s.outcome == "stuck" and s.sim_time < 100
+    assert "block 1 is held by arm1, which has no action to go on with" in s.stuck["task1"]
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
