@@ -114,6 +114,10 @@ def frame(world: Any, state: dict[str, Any] | None = None,
 def _arms(d: ImageDraw.ImageDraw, v: View, world: Any, state: dict[str, Any] | None,
           colour: dict[str, tuple[int, int, int]]) -> None:
     holder, waiters = _holders(state)
+    if len(world.arms) == 1 and LOCK in holder:      # the agent-wide lock is the one arm's
+        for r in (*world.arms, *world.tables):
+            holder.setdefault(r, holder[LOCK])
+            waiters.setdefault(r, waiters.get(LOCK, []))
 
     def label(r: str) -> tuple[str, tuple[int, int, int]]:
         who = holder.get(r)
@@ -213,14 +217,21 @@ def _header(d: ImageDraw.ImageDraw, v: View, world: Any, state: dict[str, Any] |
         status = str(s.get("status", ""))
         mark = "done" if goals.get(t) else "running" if status == "idle" else status
         if s.get("status") == "running" and not goals.get(t) and s.get("holds"):
-            mark += " with " + ", ".join(s["holds"])
+            mark += " with " + ", ".join(_resource(r) for r in s["holds"])
         elif s.get("status") == "waiting":
-            mark += " for " + ", ".join(s["need"])
+            mark += " for " + ", ".join(_resource(r) for r in s["need"])
         goal = goal_texts.get(t, "")
         line = f"{t} {calls.get(t, '')}: {mark}" + (f"   goal: {goal}" if goal else "")
         _text(d, (8, 4 + LINE * (i + 1)), line, colour[t], 13, box=False)
     if marks:
         d.rectangle([1, 1, v.size[0] - 2, v.size[1] - 2], outline=(200, 0, 0), width=3)
+
+
+LOCK = "'$agent'"          # the agent-wide lock of programs with no resource types
+
+
+def _resource(r: str) -> str:
+    return "the agent-wide lock" if r == LOCK else r
 
 
 @dataclass
