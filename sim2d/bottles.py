@@ -356,7 +356,6 @@ class BottleWorld:
             self.bottles.append(Bottle(i, body, shape))
         self._contact = False
 
-    kind_name = "bottles"
 
     @property
     def kind(self) -> str:
