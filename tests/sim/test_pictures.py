@@ -3,6 +3,8 @@ disturbances marked on the frames where they happen, labels drawn over the arms.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 from sim2d.interface import goal_text, state_json
 from sim2d.render import frame, view_for
 from sim2d.scenarios import DEMO
@@ -46,3 +48,20 @@ def test_a_block_label_is_drawn_over_the_gripper_that_holds_it() -> None:
     box = [img.getpixel((int(x) + dx, int(y) + dy)) for dx in range(-4, 5) for dy in range(-5, 6)]
     assert (0, 0, 0) in box or any(sum(p) < 150 for p in box)          # the label's ink
     assert (255, 255, 255) in box                                     # ... on its outline
+
+
+def test_writing_a_long_gif_tells_how_far_it_has_got(tmp_path: Path) -> None:
+    import io
+
+    from sim2d.render import Recorder
+    s, _, run = run_in(World(DEMO.layout), program("towers_two_arm.tr"), DEMO.tasks,
+                       max_time=12, until_done=False)
+    rec = Recorder(fps=5)
+    w = run.world
+    for _ in range(60):
+        w.run_for(0.2)
+        rec.maybe(w, state_json(run))
+    out = io.StringIO()
+    rec.save(str(tmp_path / "long.gif"), progress=out)
+    text = out.getvalue()
+    assert "frame 25/60" in text and "frame 60/60" in text and text.endswith("\n")
