@@ -242,7 +242,10 @@ class Robot:
 
     def drive(self) -> None:
         h = self.heading
-        self.body.velocity = (math.cos(h) * self.speed, math.sin(h) * self.speed)
+        speed = self.speed
+        if speed > 0 and "wall" in self.world.perception().bumps(self).values():
+            speed = 0.0            # the wheels slip against a wall: no pushing through it
+        self.body.velocity = (math.cos(h) * speed, math.sin(h) * speed)
         self.body.angular_velocity = self.turn
 
     def close(self) -> None:
@@ -278,12 +281,16 @@ class Robot:
                 self.world.note(f"{self.id} delivered bottle {b.index}")
 
     def bumpers(self) -> dict[str, tuple[float, float]]:
+        """The front bumpers: the left and right jaw tips and the middle between them,
+        the first things a robot driving forward meets."""
         h = self.heading
         fx, fy = self.front()
+        dx, dy = math.cos(h) * JAW_DEPTH, math.sin(h) * JAW_DEPTH
         lx, ly = -math.sin(h), math.cos(h)
-        side = ROBOT_W / 2
-        return {"left": (fx + lx * side, fy + ly * side), "centre": (fx, fy),
-                "right": (fx - lx * side, fy - ly * side)}
+        side = JAW_HALF + 1.0 + JAW_DEPTH * JAW_SPLAY
+        return {"left": (fx + dx + lx * side, fy + dy + ly * side),
+                "centre": (fx + dx, fy + dy),
+                "right": (fx + dx - lx * side, fy + dy - ly * side)}
 
 
 def _touch(a: pymunk.Shape, b: pymunk.Shape) -> bool:
@@ -335,14 +342,17 @@ class BottleWorld:
         self.collected = 0
         w, h = self.arena.size
         static = self.space.static_body
-        segs = [(0, 0, w, 0), (w, 0, w, h), (w, h, 0, h), (0, h, 0, 0)] + \
-            list(self.arena.walls)
-        self.walls = []
-        for x1, y1, x2, y2 in segs:
-            s = pymunk.Segment(static, (x1, y1), (x2, y2), 2.0)
+        t = 20.0                # the outer walls: thick boxes outside the arena
+        outer = [[(-t, -t), (w + t, -t), (w + t, 0), (-t, 0)],
+                 [(w, -t), (w + t, -t), (w + t, h + t), (w, h + t)],
+                 [(-t, h), (w + t, h), (w + t, h + t), (-t, h + t)],
+                 [(-t, -t), (0, -t), (0, h + t), (-t, h + t)]]
+        self.walls: list[pymunk.Shape] = [pymunk.Poly(static, pts) for pts in outer]
+        self.walls += [pymunk.Segment(static, (x1, y1), (x2, y2), 3.0)
+                       for x1, y1, x2, y2 in self.arena.walls]
+        for s in self.walls:
             s.friction = 0.8
             s.filter = pymunk.ShapeFilter(categories=WALL_CAT)
-            self.walls.append(s)
         self.space.add(*self.walls)
         self.robots = {p.id: Robot(self, p) for p in self.arena.robots[:robots]}
         self.bottles: list[Bottle] = []

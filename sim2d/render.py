@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 from functools import lru_cache
 from typing import IO, Any, Iterator
 
+import pymunk
 from PIL import Image, ImageDraw, ImageFont
 
 from sim2d.arm import FINGER, HALF_W
@@ -166,7 +167,8 @@ def _bottles(d: ImageDraw.ImageDraw, v: View, world: Any) -> None:
     w, h = world.arena.size
     d.rectangle([v.px(0, h), v.px(w, 0)], fill=(236, 236, 228), outline=(60, 60, 60), width=3)
     for s in world.walls[4:]:
-        d.line([v.px(*s.a), v.px(*s.b)], fill=(60, 60, 60), width=4)
+        if isinstance(s, pymunk.Segment):
+            d.line([v.px(*s.a), v.px(*s.b)], fill=(60, 60, 60), width=4)
     dx, dy, dr = world.arena.drop
     d.ellipse([v.px(dx - dr, dy + dr), v.px(dx + dr, dy - dr)], fill=(210, 235, 210),
               outline=(60, 140, 60), width=2)

@@ -100,6 +100,16 @@ def test_the_papers_bottle_program_collects_a_bottle(capsys: pytest.CaptureFixtu
     assert gif.exists()
 
 
+def test_the_papers_bottle_program_collects_a_bottle_in_most_seeded_arenas() -> None:
+    prog = program("bottle.tr")
+    done = 0
+    for seed in range(1, 6):
+        s, _, _ = run_in(bottles.BottleWorld(seed=seed), prog, ("collect()",), "paper",
+                         seed=seed, max_time=150)
+        done += s.done
+    assert done >= 4
+
+
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_the_teleor1_bottle_collector_delivers_a_bottle_to_the_drop_zone(seed: int) -> None:
     prog = program("bottle_collector.qlg")
