@@ -126,10 +126,11 @@ def test_the_teleor1_profile_is_the_authors_two_arm_vocabulary() -> None:
 
 
 OLD_TRACKING = (ROOT / "examples" / "towers_two_arm.qlg").read_text().replace(
-    "tel_percept over_home(arm), tracking(arm)", "tel_percept over_home(arm), tracking(arm, block)")
+    "tel_percept tracking(arm)\n", "tel_percept tracking(arm, block)\n")
 
 
 def test_a_percept_the_program_does_not_declare_is_reported_once_by_name() -> None:
+    assert "tracking(arm, block)" in OLD_TRACKING
     r = parse_text(OLD_TRACKING, "old.qlg")
     assert r.ok
     prog = Program(r.program)

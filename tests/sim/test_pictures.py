@@ -5,7 +5,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from sim2d.interface import goal_text, state_json
+from sim2d.interface import state_json
+from sim2d.status import goal_text
 from sim2d.render import frame, view_for
 from sim2d.scenarios import DEMO
 from sim2d.world import World
@@ -17,10 +18,10 @@ from tests.sim.helpers import program, run_in
 def test_each_tasks_goal_is_its_first_guard_with_the_tasks_arguments() -> None:
     prog = program("towers_two_arm.tr")
     call = term_of(parse_query("makeTower(arm1, [1, 2, 3], table1)"), prog.db)
-    assert goal_text(prog, call) == "tower([1, 2, 3], table1)"  # type: ignore[arg-type]
+    assert goal_text(prog.ast, call) == "tower([1, 2, 3], table1)"  # type: ignore[arg-type]
     one = program("towers_one_arm_1.qlg")
     call = term_of(parse_query("makeTower([4, 5])"), one.db)
-    assert goal_text(one, call) == "tower([4, 5])"  # type: ignore[arg-type]
+    assert goal_text(one.ast, call) == "tower([4, 5])"  # type: ignore[arg-type]
 
 
 def test_frames_are_800_px_wide_and_mark_a_disturbance_for_a_second() -> None:
