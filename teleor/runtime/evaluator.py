@@ -41,6 +41,10 @@ from teleor.runtime.controls import Control, action_key, compute_controls
 MAX_CALL_DEPTH = 100
 """The paper's MaxDp: more nested procedure calls than this is a call-depth-reached error."""
 
+EPS = 1e-9
+"""Seconds: a deadline (a min time, a timed-sequence step, a wait) computed as a sum of floats
+may land an ulp either side of the timer round it causes; within EPS it has passed."""
+
 
 class TaskError(Exception):
     """A task's evaluation failed: ``no-fireable-rule``, ``call-depth-reached`` or a
@@ -79,6 +83,7 @@ class RuleC:
     scope: Scope
     span: Any
     computed: list[Any] = field(default_factory=list)  # action templates with function calls
+    keep: tuple[int, ...] = ()    # the slots of the instance and of the head's variables
 
     @property
     def is_goal(self) -> bool:
@@ -103,6 +108,9 @@ class Firing:
     error_added: bool = False
     aux_done: bool = False              # its ++ actions have run (once, with its actions)
     step: tuple[int, int] | None = None  # a timed sequence's (cycle, element) last sent
+    values: tuple[Term, ...] = ()       # the built actions of the rule's ``computed``
+    # templates (function calls, arithmetic) when it fired: part of the instance, so a
+    # continued firing keeps them
 
     def same(self, other: "Firing") -> bool:
         return self.rule == other.rule and self.theta == other.theta
@@ -355,9 +363,13 @@ class Program:
                 scope.slot(n)
             theta = tuple(sorted(scope.slots[n] for n in names))
             every = actions + [a for acts, _ in steps for a in acts]
+            head_names: set[str] = set()
+            _vars_in(tuple(head_args), head_names)
+            keep = tuple(sorted(set(theta) | {scope.slots[n] for n in head_names
+                                              if n in scope.slots}))
             rules.append(RuleC(i, 0, args_matcher(head), guard, kind, actions, steps, wait,
                                repeat, list(r.aux), while_, until, commit, theta, scope, r.span,
-                               [a for a in every if _computes(a)]))
+                               [a for a in every if _computes(a)], keep))
         for rc in rules:
             rc.nvars = rc.scope.size
         self.procs[key] = ProcC(key, rules)
@@ -421,42 +433,64 @@ class Evaluator:
             undo(trail, 0)
             ctx.depth = 0
             theta = tuple(snap[i] for i in rule.theta_slots)
+            values: tuple[Term, ...] = ()
             if rule.computed:  # function values in the action are part of the instance
-                theta += tuple(resolve(build(t, list(snap), ctx)) for t in rule.computed)
-            return Firing(rule.index, snap, theta, now)
+                values = tuple(resolve(build(t, list(snap), ctx)) for t in rule.computed)
+                theta += values
+            return Firing(rule.index, snap, theta, now, values=values)
         undo(trail, 0)
         return None
 
-    def _inhib_holds(self, inh: Inhib, prev: Firing, ctx: Context, now: float) -> bool:
+    @staticmethod
+    def _instance_frame(rule: RuleC, prev: Firing) -> list[Any]:
+        """The firing's bindings restricted to its instance (and the call's arguments): the
+        guard's other variables (``_``, a variable used only in the guard) are free again, so
+        "holds with the same instance" does not ask for their old values."""
+        frame: list[Any] = [None] * len(prev.frame)
+        for i in rule.keep:
+            if i < len(frame):
+                frame[i] = prev.frame[i]
+        return frame
+
+    def _inhib_holds(self, inh: Inhib, prev: Firing, ctx: Context, now: float,
+                     rule: RuleC | None = None) -> bool:
         """Does a while/commit_while part keep ``prev`` going: its min time has not run out,
-        or its condition holds with the firing's bindings?"""
+        or its condition holds with the firing's instance?"""
         if inh.min_time is not None:
-            if now - prev.started < self._number(inh.min_time, prev.frame, ctx, "a min time"):
+            if now + EPS < prev.started + self._number(inh.min_time, prev.frame, ctx,
+                                                       "a min time"):
                 return True
-        return inh.cond is not None and self._holds(inh.cond, prev.frame, ctx)
+        frame = prev.frame if rule is None else self._instance_frame(rule, prev)
+        return inh.cond is not None and self._holds(inh.cond, frame, ctx)
 
     def _choose(self, proc: ProcC, call: Term, prev: Firing | None, ctx: Context,
                 now: float) -> Firing:
         args = tuple(deref(call).args) if type(deref(call)) is Struct else ()  # type: ignore[union-attr]
         if prev is not None:
             pr = proc.rules[prev.rule]
-            if pr.commit is not None and self._inhib_holds(pr.commit, prev, ctx, now):
+            if pr.commit is not None and self._inhib_holds(pr.commit, prev, ctx, now, pr):
                 return prev
             if pr.until is not None:
                 # until U == commit_while (Guard & not U), with its min time
                 u = pr.until
-                if u.min_time is not None and now - prev.started < self._number(
+                if u.min_time is not None and now + EPS < prev.started + self._number(
                         u.min_time, prev.frame, ctx, "a min time"):
                     return prev
-                if self._holds(pr.guard, prev.frame, ctx) and (
-                        u.cond is None or not self._holds(u.cond, prev.frame, ctx)):
+                # the guard and U with the firing's instance (not the guard's other
+                # variables: `see(_, D) until U` goes on while some see(_, D) holds)
+                frame = self._instance_frame(pr, prev)
+                if self._holds(pr.guard, frame, ctx) and (
+                        u.cond is None or not self._holds(u.cond, frame, ctx)):
                     return prev
         for rule in proc.rules:
             # while / or_while W: at the rule's own position, before its guard is solved
-            # afresh, the old instance continues while its min time runs or W holds with
-            # the old bindings (earlier rules still win: they were tried first)
+            # afresh, the old instance continues while its min time runs, or W or the guard
+            # holds with the old instance (refman 6.4: "continued if either Guard or Or
+            # remains true (with the same instantiation of variables)"); earlier rules still
+            # win: they were tried first
             if prev is not None and rule.index == prev.rule and rule.while_ is not None \
-                    and self._inhib_holds(rule.while_, prev, ctx, now):
+                    and (self._inhib_holds(rule.while_, prev, ctx, now, rule)
+                         or self._holds(rule.guard, self._instance_frame(rule, prev), ctx)):
                 return prev
             f = self._try_rule(rule, args, ctx, now)
             if f is not None:
@@ -483,21 +517,32 @@ class Evaluator:
             untimed_last = times[-1] is None
             n = 0
             if not untimed_last and cycle > 0:
-                n = int(elapsed // cycle)
+                n = int((elapsed + EPS) // cycle)
                 elapsed -= n * cycle
                 base = f.started + n * cycle
             else:
                 base = f.started
             acc = 0.0
             for i, t in enumerate(times):
-                if t is None or elapsed < acc + t:
+                if t is None or elapsed + EPS < acc + t:
                     nxt = None if t is None else base + acc + t
-                    return ([resolve(build(a, frame, ctx)) for a in rule.steps[i][0]], nxt,
-                            (n, i))
+                    return ([self._action(rule, f, a, frame, ctx) for a in rule.steps[i][0]],
+                            nxt, (n, i))
                 acc += t
             i = len(times) - 1
-            return [resolve(build(a, frame, ctx)) for a in rule.steps[i][0]], None, (n, i)
-        return [resolve(build(a, frame, ctx)) for a in rule.actions], None, None
+            return ([self._action(rule, f, a, frame, ctx) for a in rule.steps[i][0]], None,
+                    (n, i))
+        return [self._action(rule, f, a, frame, ctx) for a in rule.actions], None, None
+
+    @staticmethod
+    def _action(rule: RuleC, f: Firing, tmpl: Any, frame: list[Any], ctx: Context) -> Term:
+        """An action of the firing: a template that evaluates something (a function call)
+        has the value it had when the rule fired (part of the instance), others are built
+        from the firing's bindings."""
+        for i, t in enumerate(rule.computed):
+            if t is tmpl and i < len(f.values):
+                return f.values[i]
+        return resolve(build(tmpl, frame, ctx))
 
     # -- the round
     def step(self, facts: Mapping[Any, Any], now: float,
@@ -655,7 +700,7 @@ class Evaluator:
         self.last_actions = [a for a in actions if action_key(a) not in discrete]
         self.stack = new_stack
         out = Round(actions, controls, new_stack, remember=remember,
-                    wakeup=min((w for w in wakeups if w > now), default=None),
+                    wakeup=min((w for w in wakeups if w > now + EPS), default=None),
                     running=self.last_actions + new_discrete)
         # ++ actions run once per firing, when the robot actions that firing (eventually)
         # determines are executed: now, for every firing on the stack whose ++ has not run
@@ -676,7 +721,7 @@ class Evaluator:
         self.last_actions = []
         self.stack = stack
         return Round([], controls, stack, waiting=wants,
-                     wakeup=min((w for w in wakeups if w > now), default=None))
+                     wakeup=min((w for w in wakeups if w > now + EPS), default=None))
 
     def _deadlines(self, proc: ProcC, f: Firing, ctx: Context, now: float) -> list[float]:
         rule = proc.rules[f.rule]
@@ -701,10 +746,10 @@ class Evaluator:
             f.sends = 1
             sends = [a for a in actions if action_key(a) in self.program.discrete]
         else:
-            while f.sends <= n and now >= f.started + f.sends * t:
+            while f.sends <= n and now + EPS >= f.started + f.sends * t:
                 f.sends += 1
                 sends = list(actions)
-        if f.sends > n and not f.error_added and now >= f.started + (n + 1) * t:
+        if f.sends > n and not f.error_added and now + EPS >= f.started + (n + 1) * t:
             f.error_added = True
             act = actions[0] if len(actions) == 1 else Struct("()", tuple(actions))
             secs: int | float = int(t) if float(t).is_integer() else t
