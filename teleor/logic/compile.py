@@ -22,15 +22,17 @@
 from __future__ import annotations
 
 import sys
+import time
 from dataclasses import dataclass, field
 from typing import Any, Callable, Iterable, Iterator, Mapping
 
 from teleor.diagnostics import Span
 from teleor.lang import ast as A
 from teleor.logic import builtins as B
+from teleor.logic import qulog as Q
 from teleor.logic.builtins import EvalError
 from teleor.logic.terms import (CONS, NIL, TUPLE, Atom, Struct, Term, Var, deref, is_ground,
-                                make_list, resolve, term_text, undo, unify)
+                                make_list, occurs, resolve, term_text, undo, unify)
 
 Goal = Callable[[list[Any], "Context"], Iterable[None]]
 Key = tuple[str, int]
@@ -106,8 +108,11 @@ def unify_head(t: Any, term: Term, frame: list[Any], trail: list[Var], ctx: "Con
     while type(term) is Var:
         r = term.ref
         if r is None:
+            value = build(t, frame, ctx)
+            if occurs(term, value):
+                return False
             trail.append(term)
-            term.ref = build(t, frame, ctx)
+            term.ref = value
             return True
         term = r
     if tt is SFun:
@@ -155,7 +160,10 @@ def head_matcher(t: Any, seen: set[int]) -> HeadFn:
                 while type(term) is Var:
                     r = term.ref
                     if r is None:
-                        term.ref = build(tmpl, frame, ctx)
+                        value = build(tmpl, frame, ctx)
+                        if occurs(term, value):
+                            return False
+                        term.ref = value
                         trail.append(term)
                         return True
                     term = r
@@ -169,7 +177,10 @@ def head_matcher(t: Any, seen: set[int]) -> HeadFn:
             while type(term) is Var:
                 r = term.ref
                 if r is None:
-                    term.ref = build(tmpl, frame, ctx)
+                    value = build(tmpl, frame, ctx)
+                    if occurs(term, value):
+                        return False
+                    term.ref = value
                     trail.append(term)
                     return True
                 term = r
@@ -231,14 +242,16 @@ def emit_head_match(templates: tuple[Any, ...], env: dict[str, Any], fail: str, 
     """Straight-line Python unifying head templates with ``args[i]``; ``fail`` is the
     statement run on a mismatch.  Fills ``seen`` with the slots it sets and, if given,
     ``shared`` with the local variable holding each compound subterm's value."""
-    lines: list[str] = []
+    out: list[str] = []
 
     def const(value: Any) -> str:
         n = names("k")
         env[n] = value
         return n
 
-    def emit(t: Any, src: str, ind: str) -> None:
+    def emit(t: Any, src: str, ind: str, lines: list[str]) -> tuple[str, list[Any]] | None:
+        """Lines matching template ``t`` against ``src``; for a compound, the local holding
+        its value and those of its compound subterms (``(name, [(j, child), ...])``)."""
         tt = type(t)
         if tt is Slot:
             if t.i not in seen:
@@ -246,33 +259,48 @@ def emit_head_match(templates: tuple[Any, ...], env: dict[str, Any], fail: str, 
                 lines.append(f"{ind}frame[{t.i}] = {src}")
             else:
                 lines.append(f"{ind}if not unify(frame[{t.i}], {src}, trail): {fail}")
-            return
+            return None
         if tt is SEval:
             lines.append(f"{ind}if not unify({const(t.fn)}(frame, ctx), {src}, trail): {fail}")
-            return
+            return None
         if tt is Struct:
             lines.append(f"{ind}if not unify({const(t)}, {src}, trail): {fail}")
-            return
+            return None
         x = names("x")
         lines.append(f"{ind}{x} = {src}")
         lines.append(f"{ind}while type({x}) is Var and {x}.ref is not None: {x} = {x}.ref")
         if tt is SFun:
             k = const(t)
+            a = names("a")
+            inner: list[str] = [f"{ind}    {a} = {x}.args"]
+            children: list[Any] = []
+            for j, sub in enumerate(t.args):
+                child = emit(sub, f"{a}[{j}]", ind + "    ", inner)
+                if child is not None:
+                    children.append((j, child))
+            b = names("b")
             lines.append(f"{ind}if type({x}) is Var:")
-            lines.append(f"{ind}    {x}.ref = build({k}, frame, ctx)")
+            lines.append(f"{ind}    {b} = build({k}, frame, ctx)")
+            lines.append(f"{ind}    if occurs({x}, {b}): {fail}")
+            lines.append(f"{ind}    {x}.ref = {b}")
             lines.append(f"{ind}    trail.append({x})")
-            lines.append(f"{ind}    {x} = {x}.ref")
+            lines.append(f"{ind}    {x} = {b}")
+            # the locals of the compound subterms hold their values on this path too (the
+            # body may reuse them: `s(f(_, g(B))) <= t(g(B))` called with `s(L)`, L unbound)
+
+            def assign(parent: str, kids: list[Any], ind2: str) -> None:
+                for j, (cname, ckids) in kids:
+                    lines.append(f"{ind2}{cname} = {parent}.args[{j}]")
+                    assign(cname, ckids, ind2)
+            assign(x, children, ind + "    ")
             lines.append(f"{ind}elif type({x}) is Struct and {x}.name == {t.name!r} "
                          f"and len({x}.args) == {len(t.args)}:")
-            a = names("a")
-            lines.append(f"{ind}    {a} = {x}.args")
-            for j, sub in enumerate(t.args):
-                emit(sub, f"{a}[{j}]", ind + "    ")
+            lines.extend(inner)
             lines.append(f"{ind}else:")
             lines.append(f"{ind}    {fail}")
             if shared is not None:
                 shared.setdefault(_tkey(t), x)
-            return
+            return (x, children)
         k = const(t)
         lines.append(f"{ind}if type({x}) is Var:")
         lines.append(f"{ind}    {x}.ref = {k}")
@@ -283,14 +311,16 @@ def emit_head_match(templates: tuple[Any, ...], env: dict[str, Any], fail: str, 
             tn = names("T")
             env[tn] = tt
             lines.append(f"{ind}elif type({x}) is not {tn} or {x} != {k}: {fail}")
+        return None
 
     for i, t in enumerate(templates):
-        emit(t, f"args[{i}]", ind)
-    return lines
+        emit(t, f"args[{i}]", ind, out)
+    return out
 
 
 def _generate_matcher(templates: tuple[Any, ...]) -> ArgsFn:
-    env: dict[str, Any] = {"Var": Var, "Struct": Struct, "unify": unify, "build": build}
+    env: dict[str, Any] = {"Var": Var, "Struct": Struct, "unify": unify, "build": build,
+                           "occurs": occurs}
     counter = [0]
 
     def names(prefix: str) -> str:
@@ -429,14 +459,19 @@ FactSource = Mapping[Key, FactTable]
 class Context:
     """One inference: the trail, the facts to query, the global numbers."""
 
-    __slots__ = ("facts", "globals", "trail", "depth")
+    __slots__ = ("facts", "globals", "trail", "depth", "clock", "start")
 
-    def __init__(self, facts: FactSource, globals: Mapping[str, int | float] | None = None
-                 ) -> None:
+    def __init__(self, facts: FactSource, globals: Mapping[str, int | float] | None = None,
+                 clock: Callable[[], float] | None = None) -> None:
         self.facts = facts
         self.globals = globals if globals is not None else {}
         self.trail: list[Var] = []
         self.depth = 0
+        self.clock = clock          # the agent's clock for now(); wall time when not given
+        self.start = 0.0
+
+    def now(self) -> float:
+        return self.clock() if self.clock is not None else time.time()
 
 
 # ---------------------------------------------------------------- predicates and functions
@@ -732,16 +767,21 @@ class Database:
         self.fun_names: set[Key] = set()
         self.dynamic: set[Key] = set()
         self.declared: dict[Key, A.Decl] = {}
+        self.global_keys: set[Key] = set()   # `int count := 0` reads as the relation count/1
         self._gen_counter = 0
+        self.generated = True
 
     # -- loading
     @staticmethod
-    def load(prog: A.Program) -> "Database":
+    def load(prog: A.Program, generate: bool = True) -> "Database":
+        """Compile ``prog``.  ``generate=False`` keeps to the reference closures (no
+        generated Python source): the property tests compare the two."""
         # Search nests Python generators (a few frames per call level): make room for
         # about MAX_DEPTH levels; beyond that, callers turn RecursionError into too_deep().
         if sys.getrecursionlimit() < RECURSION_LIMIT:
             sys.setrecursionlimit(RECURSION_LIMIT)
         db = Database(B.TypeTable.from_program(prog))
+        db.generated = generate
         rel_rules = [it for it in prog.items if isinstance(it, A.RelRule)]
         fun_rules = [it for it in prog.items if isinstance(it, A.FunRule)]
         for it in prog.items:
@@ -754,6 +794,7 @@ class Database:
                     db.fun_names.add(key)
         for fr in fun_rules:
             db.fun_names.add(_head_key(fr.head))
+        db.global_keys = {(it.name, 1) for it in prog.items if isinstance(it, A.GlobalDecl)}
         for key in db.fun_names:
             db.funs[key] = Fun(key)
         for rr in rel_rules:
@@ -764,14 +805,14 @@ class Database:
             db.preds[_head_key(rr.head)].add(db._compile_clause(rr))
         for fr in fun_rules:
             db.funs[_head_key(fr.head)].rules.append(db._compile_fun_rule(fr))
-        for pred in db.preds.values():
+        for pred in db.preds.values() if generate else ():
             pred.generate()
         return db
 
     def _compile_clause(self, rr: A.RelRule) -> Clause:
         scope = Scope()
         head = tuple(self.term(a, scope) for a in _head_args(rr.head))
-        if rr.commit is None:
+        if rr.commit is None and self.generated:
             body_goals: list[A.Cond] = ([] if rr.body is None else
                           list(rr.body.items) if isinstance(rr.body, A.Conj) else [rr.body])
             mark = scope.size, dict(scope.slots)
@@ -786,7 +827,10 @@ class Database:
             scope.size, scope.slots = mark[0], mark[1]
         commit = self.goal(rr.commit, scope) if rr.commit is not None else None
         body = self.goal(rr.body, scope) if rr.body is not None else None
-        return Clause(scope.size, head, commit, body, rr.span)
+        clause = Clause(scope.size, head, commit, body, rr.span)
+        if not self.generated:
+            clause.match = closure_matcher(head)
+        return clause
 
     def _generate_clause(self, head: tuple[Any, ...], goals: list[A.Cond],
                          scope: Scope) -> Callable[[tuple[Term, ...], Context], Iterator[None]]:
@@ -794,7 +838,7 @@ class Database:
         as nested loops (calls of relations and fact tables inline; other goals through
         their compiled closures), all in one frame."""
         env: dict[str, Any] = {"Var": Var, "Struct": Struct, "undo": undo, "_fresh": _fresh,
-                               "unify": unify, "is_ground": is_ground}
+                               "unify": unify, "is_ground": is_ground, "occurs": occurs}
         self._gen_counter += 1000
         counter = [self._gen_counter]
 
@@ -847,7 +891,8 @@ class Database:
                 nargs = neg.args if isinstance(neg, A.Call) else ()
                 nkey = (neg.name, len(nargs))
                 if nkey not in B.LIST_RELATIONS and nkey not in CONTROL_RELATIONS \
-                        and nkey != ("type", 2):
+                        and nkey != ("type", 2) and nkey not in self.global_keys \
+                        and nkey not in _META_CALLS:
                     argtext = ", ".join(expr(self.term(a, scope)) for a in nargs)
                     argtext += "," if len(nargs) == 1 else ""
                     counter[0] += 1
@@ -855,8 +900,11 @@ class Database:
                     if nkey in self.preds:
                         gen = f"{name(self.preds[nkey], 'P')}.solve(({argtext}), ctx)"
                     else:
+                        # the arguments are built whether or not the table exists: a slot
+                        # they mention first is created here, and later goals read it
+                        lines.append(f"{ind}na{c} = ({argtext})")
                         lines.append(f"{ind}nt{c} = ctx.facts.get({nkey!r})")
-                        gen = f"(nt{c}.solve(({argtext}), trail) if nt{c} is not None else ())"
+                        gen = f"(nt{c}.solve(na{c}, trail) if nt{c} is not None else ())"
                     lines.append(f"{ind}nm{c} = len(trail)")
                     lines.append(f"{ind}nd{c} = ctx.depth")
                     lines.append(f"{ind}found{c} = False")
@@ -882,7 +930,8 @@ class Database:
                     ind += "    "
                     continue
                 if key not in self.preds and key not in B.LIST_RELATIONS \
-                        and key not in CONTROL_RELATIONS and key != ("type", 2):
+                        and key not in CONTROL_RELATIONS and key != ("type", 2) \
+                        and key not in self.global_keys and key not in _META_CALLS:
                     tmpls = [self.term(a, scope) for a in args]
                     argexprs = [expr(t) for t in tmpls]
                     counter[0] += 1
@@ -946,11 +995,32 @@ class Database:
         head = tuple(self.term(a, scope) for a in _head_args(fr.head))
         guard = self.goal(fr.guard, scope) if fr.guard is not None else None
         result = self.term(fr.result, scope)
-        return FunRuleC(scope.size, head, guard, result, fr.span)
+        rule = FunRuleC(scope.size, head, guard, result, fr.span)
+        if not self.generated:
+            rule.match = closure_matcher(head)
+        return rule
 
     # -- terms
     def is_function(self, name: str, arity: int) -> bool:
-        return (name, arity) in self.fun_names or (name, arity) in B.BUILTIN_FUNCTIONS
+        key = (name, arity)
+        return (key in self.fun_names or key in B.BUILTIN_FUNCTIONS or key in Q.TERM_FUNCTIONS
+                or key in Q.CONTEXT_FUNCTIONS)
+
+    def call_function(self, name: str, args: tuple[Term, ...], ctx: Context,
+                      span: Span | None) -> Term:
+        """The value of function ``name`` on ready-made arguments; a name that is not a
+        function gives the term ``name(args)``."""
+        key = (name, len(args))
+        if key in self.fun_names:
+            return self.funs[key].call(args, ctx, span)
+        if key in B.BUILTIN_FUNCTIONS:
+            vals = [B.num(a, f"an argument of `{name}`", span) for a in args]
+            return B.BUILTIN_FUNCTIONS[key](*vals)
+        if key in Q.TERM_FUNCTIONS:
+            return Q.TERM_FUNCTIONS[key](*[resolve(a) for a in args])
+        if key in Q.CONTEXT_FUNCTIONS:
+            return Q.context_function(self, key, args, ctx, span)
+        return Struct(name, args) if args else Atom(name)
 
     def term(self, e: A.Expr, scope: Scope) -> Any:
         """A template for expression ``e`` (ground parts built now)."""
@@ -977,7 +1047,8 @@ class Database:
             return tail
         if isinstance(e, A.TupleExpr):
             return _struct(TUPLE, [self.term(a, scope) for a in e.items])
-        if isinstance(e, (A.BinOp, A.Neg, A.GlobalRef, A.Comprehension)):
+        if isinstance(e, (A.BinOp, A.Neg, A.GlobalRef, A.Comprehension, A.SetExpr,
+                          A.SetComprehension, A.UnOp, A.Apply)):
             return SEval(self.evaluator(e, scope), e.span)
         raise EvalError(f"`{type(e).__name__}` cannot be used as a term", getattr(e, "span", None))
 
@@ -1018,9 +1089,16 @@ class Database:
                 out = [resolve(build(tmpl, frame, ctx)) for _ in cond(frame, ctx)]
                 return make_list(out)
             return collect
+        if isinstance(e, (A.SetExpr, A.SetComprehension, A.UnOp, A.Apply)):
+            return self._qulog_value(e, scope)
         if isinstance(e, A.Call):
             key = (e.name, len(e.args))
             args = [self.term(a, scope) for a in e.args]
+            if key not in self.fun_names and (key in Q.TERM_FUNCTIONS
+                                              or key in Q.CONTEXT_FUNCTIONS):
+                fname = e.name
+                return lambda frame, ctx: self._checked_call(
+                    fname, tuple(build(a, frame, ctx) for a in args), ctx, span)
             if key in self.fun_names:
                 fun = self.funs[key]
                 return lambda frame, ctx: fun.call(tuple(build(a, frame, ctx) for a in args),
@@ -1039,6 +1117,35 @@ class Database:
                 return builtin
         tmpl = self.term(e, scope)
         return lambda frame, ctx: build(tmpl, frame, ctx)
+
+    def _checked_call(self, name: str, args: tuple[Term, ...], ctx: Context,
+                      span: Span | None) -> Term:
+        try:
+            return self.call_function(name, args, ctx, span)
+        except EvalError as err:
+            raise EvalError(err.message, err.span or span) from None
+        except (ValueError, TypeError, OverflowError, ZeroDivisionError) as err:
+            raise EvalError(f"`{name}` cannot be evaluated here: {err}", span) from None
+
+    def _qulog_value(self, e: A.Expr, scope: Scope) -> Callable[[list[Any], Context], Term]:
+        span = e.span
+        if isinstance(e, A.SetExpr):
+            items = [self.term(a, scope) for a in e.items]
+            return lambda frame, ctx: Q.make_set([build(a, frame, ctx) for a in items], span)
+        if isinstance(e, A.SetComprehension):
+            tmpl = self.term(e.template, scope)
+            cond = self.goal(e.cond, scope)
+            return lambda frame, ctx: Q.make_set(
+                [resolve(build(tmpl, frame, ctx)) for _ in cond(frame, ctx)], span)
+        if isinstance(e, A.UnOp):
+            inner = self.term(e.operand, scope)
+            op = e.op
+            return lambda frame, ctx: Q.unop(op, build(inner, frame, ctx), span)
+        assert isinstance(e, A.Apply)
+        fn = self.term(e.fn, scope)
+        args = [self.term(a, scope) for a in e.args]
+        return lambda frame, ctx: Q.apply_fun(
+            self, build(fn, frame, ctx), [build(a, frame, ctx) for a in args], ctx, span)
 
     def _operand(self, e: A.Expr, scope: Scope) -> Callable[[list[Any], Context], Term]:
         if isinstance(e, A.Num):
@@ -1065,6 +1172,22 @@ class Database:
             return _negate(self.goal(c.cond, scope))
         if isinstance(c, A.NotExists):
             return _negate(self.goal(c.cond, scope))
+        if isinstance(c, A.Exists):
+            return self.goal(c.cond, scope)
+        if isinstance(c, A.PatternMatch):
+            return Q.pattern_goal(self, c, scope)
+        if isinstance(c, A.Apply):
+            fn = self.term(c.fn, scope)
+            extra = [self.term(a, scope) for a in c.args]
+            span = c.span
+
+            def through(frame: list[Any], ctx: Context) -> Iterable[None]:
+                name, args = Q._callable(build(fn, frame, ctx),
+                                         [build(a, frame, ctx) for a in extra], span)
+                return self.call_term(name, args, ctx, span)
+            return through
+        if isinstance(c, A.QueryAt):
+            return Q.query_at_goal(self, c, scope)
         if isinstance(c, A.Once):
             return _once(self.goal(c.cond, scope))
         if isinstance(c, A.Forall):
@@ -1087,6 +1210,19 @@ class Database:
 
     def _compare(self, c: A.Compare, scope: Scope) -> Goal:
         op, span = c.op, c.span
+        if op in ("@<", "@=<", "@>", "@>="):
+            lt_, rt_ = self.term(c.left, scope), self.term(c.right, scope)
+            return lambda frame, ctx: (_ONE if B.order_compare(
+                op, build(lt_, frame, ctx), build(rt_, frame, ctx)) else _NONE)
+        if op == "=@":
+            la, ra = self.term(c.left, scope), self.term(c.right, scope)
+
+            def one_sided(frame: list[Any], ctx: Context) -> Iterator[None]:
+                mark = len(ctx.trail)
+                if Q.one_sided(build(la, frame, ctx), build(ra, frame, ctx), ctx.trail):
+                    yield
+                undo(ctx.trail, mark)
+            return one_sided
         if op in ("=", "\\=", "==", "\\==", "in"):
             left = self.term(c.left, scope)
             right = self.term(c.right, scope)
@@ -1107,7 +1243,7 @@ class Database:
                     return _NONE if ok else _ONE
                 return neq
             if op == "in":
-                return lambda frame, ctx: B.rel_member(
+                return lambda frame, ctx: Q.rel_in(
                     (build(left, frame, ctx), build(right, frame, ctx)), ctx.trail, span)
             same = op == "=="
             return lambda frame, ctx: (
@@ -1133,6 +1269,22 @@ class Database:
             inner = self.goal(args[0], scope)  # type: ignore[arg-type]
             return _negate(inner) if name == "not" else _once(inner)
         tmpls = [self.term(a, scope) for a in args]
+        if key in self.global_keys and key not in self.preds:
+            gname = name
+            g0 = tmpls[0]
+
+            def global_fact(frame: list[Any], ctx: Context) -> Iterator[None]:
+                value = ctx.globals.get(gname)
+                if value is None:
+                    return
+                mark = len(ctx.trail)
+                if unify(build(g0, frame, ctx), value, ctx.trail):
+                    yield
+                undo(ctx.trail, mark)
+            return global_fact
+        if key in _META_CALLS:
+            return lambda frame, ctx: self._meta_apply([build(t, frame, ctx) for t in tmpls],
+                                                        ctx, span)
         if key == ("type", 2):
             types = self.types
             return lambda frame, ctx: B.rel_type(
@@ -1182,10 +1334,20 @@ class Database:
             return self.call_term(name, tuple(args), ctx, span)
         return meta
 
+    def _meta_apply(self, terms: list[Term], ctx: Context, span: Span | None) -> Iterable[None]:
+        """``call(C)`` / ``call(R, A1, ...)``: call the relation C (extended by A1, ...)."""
+        name, args = Q._callable(terms[0], terms[1:], span)
+        return self.call_term(name, args, ctx, span)
+
     def call_term(self, name: str, args: tuple[Term, ...], ctx: Context,
                   span: Span | None = None) -> Iterable[None]:
         """Call relation ``name`` on ready-made argument terms."""
         key = (name, len(args))
+        if key in self.global_keys and key not in self.preds:
+            value = ctx.globals.get(name)
+            return _NONE if value is None else B._unify_once(args[0], value, ctx.trail)
+        if key in _META_CALLS:
+            return self._meta_apply(list(args), ctx, span)
         if key == ("true", 0):
             return _ONE
         if key == ("false", 0):
@@ -1204,7 +1366,11 @@ class Database:
     def knows(self, key: Key) -> bool:
         """Is ``key`` a relation this program defines, declares or has built in?"""
         return (key in self.preds or key in self.declared or key in B.LIST_RELATIONS
+                or key in self.global_keys or key in _META_CALLS
                 or key in (("type", 2), ("true", 0), ("false", 0), ("not", 1), ("once", 1)))
+
+
+_META_CALLS = {("call", n) for n in range(1, 4)}
 
 
 def _fresh(frame: list[Any], i: int, name: str) -> Var:

@@ -11,7 +11,9 @@ Representation (chosen for speed in CPython):
   records the variable on a trail (a list); backtracking undoes back to a mark.
 
 Unification is iterative (an explicit stack), so deep terms never hit Python's recursion
-limit, and there is no occurs check (as in Prolog).
+limit, and it has the occurs check: a variable is never bound to a compound term that
+contains it, so ``X = f(X)`` fails rather than building a cyclic term (which no printer,
+copier or comparison could finish).  Every term is therefore a finite tree.
 """
 
 from __future__ import annotations
@@ -77,29 +79,36 @@ class Struct:
         return True
 
     def __hash__(self) -> int:
+        """Structural, and the same for equal terms however they were built: each
+        compound's hash is computed from its arguments' (and kept), bottom up, so a term
+        that shares subterms (a DAG) is hashed in time linear in its size."""
         h = self._hash
-        if h is None:
-            flat: list[object] = []
-            stack: list[object] = [self]
-            while stack:
-                x = stack.pop()
-                tx = type(x)
-                if tx is Struct:
-                    cached = x._hash  # type: ignore[attr-defined]
-                    if cached is not None and x is not self:
-                        flat.append(cached)
-                        continue
-                    flat.append(x.name)  # type: ignore[attr-defined]
-                    flat.append(len(x.args))  # type: ignore[attr-defined]
-                    stack.extend(x.args)  # type: ignore[attr-defined]
-                elif tx is Var:
-                    flat.append(id(x))
+        if h is not None:
+            return h
+        stack: list[tuple[Struct, bool]] = [(self, False)]
+        while stack:
+            node, ready = stack.pop()
+            if not ready:
+                if node._hash is None:
+                    stack.append((node, True))
+                    stack.extend((a, False) for a in node.args
+                                 if type(a) is Struct and a._hash is None)
+                continue
+            if node._hash is not None:
+                continue
+            parts: list[object] = [node.name, len(node.args)]
+            for a in node.args:
+                ta = type(a)
+                if ta is Struct:
+                    parts.append(a._hash)  # type: ignore[union-attr]
+                elif ta is Var:
+                    parts.append(id(a))
                 else:
-                    flat.append(tx)
-                    flat.append(x)
-            h = hash(tuple(flat))
-            self._hash = h
-        return h
+                    parts.append(ta)
+                    parts.append(a)
+            node._hash = hash(tuple(parts))
+        assert self._hash is not None
+        return self._hash
 
     def __repr__(self) -> str:
         return f"Struct({self.name!r}, {self.args!r})"
@@ -154,12 +163,16 @@ def unify(a: Term, b: Term, trail: list[Var]) -> bool:
         if a is b:
             continue
         ta = type(a)
+        tb = type(b)
         if ta is Var:
+            if tb is Struct and occurs(a, b):  # type: ignore[arg-type]
+                return False
             a.ref = b  # type: ignore[union-attr]
             trail.append(a)  # type: ignore[arg-type]
             continue
-        tb = type(b)
         if tb is Var:
+            if ta is Struct and occurs(b, a):  # type: ignore[arg-type]
+                return False
             b.ref = a  # type: ignore[union-attr]
             trail.append(b)  # type: ignore[arg-type]
             continue
@@ -171,6 +184,36 @@ def unify(a: Term, b: Term, trail: list[Var]) -> bool:
         if ta is not tb or a != b:
             return False
     return True
+
+
+def occurs(v: Var, t: Term) -> bool:
+    """Does the unbound variable ``v`` occur in ``t`` (the occurs check)?"""
+    if type(t) is not Struct:
+        return deref(t) is v
+    stack: list[Term] = [t]
+    pop = stack.pop
+    push = stack.extend
+    n = 0
+    seen: set[int] | None = None
+    while stack:
+        x = pop()
+        while type(x) is Var:
+            if x is v:
+                return True
+            r = x.ref
+            if r is None:
+                break
+            x = r
+        if type(x) is Struct:
+            n += 1
+            if n > _DAG_AFTER:
+                if seen is None:
+                    seen = set()
+                if id(x) in seen:
+                    continue
+                seen.add(id(x))
+            push(x.args)
+    return False
 
 
 # ---------------------------------------------------------------- lists and inspection
@@ -191,14 +234,29 @@ def list_items(t: Term) -> list[Term] | None:
     return out if t is NIL else None
 
 
+_DAG_AFTER = 256
+"""Term walks visit this many compound terms before they start remembering the ones they
+have seen: a term that shares subterms (`X1 = f(X0, X0), X2 = f(X1, X1), ...`) is walked
+in time linear in its size, not exponential, and small terms pay nothing for it."""
+
+
 def is_ground(t: Term) -> bool:
     stack = [t]
+    n = 0
+    seen: set[int] | None = None
     while stack:
         x = deref(stack.pop())
         tx = type(x)
         if tx is Var:
             return False
         if tx is Struct:
+            n += 1
+            if n > _DAG_AFTER:
+                if seen is None:
+                    seen = set()
+                if id(x) in seen:
+                    continue
+                seen.add(id(x))
             stack.extend(x.args)  # type: ignore[union-attr]
     return True
 
@@ -208,7 +266,8 @@ def resolve(t: Term) -> Term:
     t = deref(t)
     if type(t) is not Struct:
         return t
-    # post-order rebuild with an explicit stack
+    # post-order rebuild with an explicit stack; a subterm shared by several parents (the
+    # same object twice, as `X = g(1), Y = f(X, X)` makes) is rebuilt once and stays shared
     result: dict[int, Term] = {}
     stack: list[tuple[Struct, bool]] = [(t, False)]
     while stack:
@@ -217,8 +276,10 @@ def resolve(t: Term) -> Term:
             args = []
             for a in node.args:
                 a = deref(a)
-                args.append(result.pop(id(a)) if type(a) is Struct else a)
+                args.append(result[id(a)] if type(a) is Struct else a)
             result[id(node)] = Struct(node.name, tuple(args))
+            continue
+        if id(node) in result:
             continue
         stack.append((node, True))
         for a in node.args:
@@ -260,7 +321,16 @@ def _str_text(s: str) -> str:
 
 def _num_text(n: int | float) -> str:
     if isinstance(n, int):
-        return str(n)
+        try:
+            return str(n)
+        except ValueError:  # over Python's digit limit: a computed number is printed whole
+            import sys
+            old = sys.get_int_max_str_digits()
+            sys.set_int_max_str_digits(0)
+            try:
+                return str(n)
+            finally:
+                sys.set_int_max_str_digits(old)
     text = repr(n)
     mantissa, e, exp = text.partition("e")
     if "." not in mantissa and mantissa not in ("inf", "-inf", "nan"):
@@ -315,17 +385,39 @@ def term_text(t: Term, names: dict[int, str] | None = None, limit: int = 100_000
             else:
                 # a functor is read as a call even when it is a keyword (`wait(...)`)
                 fname = s.name if _PLAIN.match(s.name) else _atom_text(s.name)
-                head = "(" if s.name == TUPLE else fname + "("
+                head = "(" if s.name == TUPLE else "{" if s.name == "{}" else fname + "("
                 seq = [_Lit(head)]
                 for i, a in enumerate(s.args):
                     if i:
                         seq.append(_Lit(", "))
                     seq.append(a)
-                seq.append(_Lit(")"))
+                seq.append(_Lit("}" if s.name == "{}" else ")"))
                 stack.extend(reversed(seq))
         else:
             out.append(repr(x))
     return "".join(out)
+
+
+def terms_text(terms: Iterable[Term]) -> list[str]:
+    """Program syntax for several terms that share variables (for messages): one naming
+    across all of them, each variable by its source name where it has a distinct one."""
+    terms = list(terms)
+    names: dict[int, str] = {}
+    used: set[str] = set()
+    for t in terms:
+        for v in variables(t):
+            if v.name and v.name != "_" and not v.name.startswith("_") and v.name not in used:
+                names[id(v)] = v.name
+                used.add(v.name)
+    n = 0
+    for t in terms:
+        for v in variables(t):
+            if id(v) not in names:
+                while f"_G{n}" in used:
+                    n += 1
+                names[id(v)] = f"_G{n}"
+                used.add(f"_G{n}")
+    return [term_text(t, names) for t in terms]
 
 
 class _Lit:

@@ -36,6 +36,7 @@ from teleor.logic.compile import (ArgsFn, Context, Database, Goal, Scope, SEval,
                                   args_matcher, build)
 from teleor.logic.terms import Atom, Struct, Term, Var, deref, is_ground, list_items, resolve, \
     term_text, undo
+from teleor.runtime import actions as qulog_actions
 from teleor.runtime.controls import Control, action_key, compute_controls
 
 MAX_CALL_DEPTH = 100
@@ -138,6 +139,7 @@ class Round:
     error: TaskError | None = None
     waiting: frozenset[Term] | None = None  # the resources the task waits for, if it waits
     tasks: list[tuple[str, Term | None, Term | None]] = field(default_factory=list)
+    output: list[str] = field(default_factory=list)   # text written by write_list etc.
     # ("start", Call, Name or None) and ("kill", None, Name): for the multi-task agent
     running: list[Term] = field(default_factory=list)
     # the robot actions running for the task after the round: its durative actions, and
@@ -159,7 +161,20 @@ def _has_meta_call(node: Any) -> bool:
                       if inh is not None and inh.cond is not None]
         elif x is not None:
             conds.append(x)
-    return any(isinstance(a, A.Var) for c in conds for a in A.condition_atoms(c))
+    if any(isinstance(a, A.Var) for c in conds for a in A.condition_atoms(c)):
+        return True
+    # a call through a term (`R(X)`, `f(X)(Y)`, `call(C)` of a variable) may read anything
+    stack = list(conds)
+    while stack:
+        x = stack.pop()
+        if isinstance(x, A.Apply) or (isinstance(x, A.Call) and x.name == "call"
+                                      and x.args and isinstance(x.args[0], A.Var)):
+            return True
+        if isinstance(x, (tuple, list)):
+            stack.extend(x)
+        elif hasattr(x, "__dataclass_fields__"):
+            stack.extend(getattr(x, f) for f in x.__dataclass_fields__ if f != "span")
+    return False
 
 
 def _vars_in(node: Any, out: set[str]) -> None:
@@ -275,6 +290,8 @@ class Program:
                 if isinstance(x, A.Call):
                     key = (x.name, len(x.args))
                     (uses if key in defs else reads).add(key)
+                    if len(x.args) == 1:
+                        reads.add(("$" + x.name, 0))   # `count(C)` may read a global
                     stack.extend(x.args)
                 elif isinstance(x, A.Atom):
                     reads.add((x.name, 0))
@@ -400,6 +417,7 @@ class Evaluator:
         self.step7 = step7
         self.skipped = 0     # calls kept by step 7 without evaluating their guards
         self.evaluated = 0   # calls whose guards were evaluated
+        self.mailbox: list[tuple[Term, Term]] = []   # messages a `receive` may take
 
     # -- rule testing
     def _ctx(self, facts: Mapping[Any, Any], globals_: Mapping[str, int | float]) -> Context:
@@ -791,6 +809,12 @@ class Evaluator:
                                                     else old - value)  # type: ignore[operator]
                 globals_[act.name] = new  # type: ignore[assignment]
                 out.globals[act.name] = new  # type: ignore[assignment]
+            elif isinstance(act, qulog_actions.QULOG_NODES):
+                frame = qulog_actions.run(self, act, scope, frame, ctx, out, globals_, depth)
+            elif isinstance(act, A.Call) and act.name == "start_task" and len(act.args) >= 2 \
+                    and isinstance(act.args[1], A.Var) and act.args[1].name != "_":
+                self._call_action(value_of(act), ctx, out, globals_, depth)
+                frame[scope.slot(act.args[1].name).i] = out.tasks[-1][2]   # the name: an output
             elif isinstance(act, A.ForallAct):
                 goal = db.goal(act.cond, scope)
                 work = list(frame) + [None] * max(0, scope.size - len(frame))
@@ -801,34 +825,48 @@ class Evaluator:
                 for ans in answers:
                     self._do_actions(act.actions, scope, ans, ctx, out, globals_, depth + 1)
             else:
-                self._call_action(value_of(act), ctx, out, globals_, depth)
+                outs = self._call_action(value_of(act), ctx, out, globals_, depth)
+                if outs is not None and isinstance(act, A.Call):
+                    # `?` arguments an action rule bound: the caller's variables get them
+                    for a, v in zip(act.args, outs):
+                        if isinstance(a, A.Var) and a.name != "_" and is_ground(v):
+                            i = scope.slot(a.name).i
+                            if len(frame) <= i:
+                                frame.extend([None] * (i + 1 - len(frame)))
+                            if frame[i] is None or type(deref(frame[i])) is Var:
+                                frame[i] = v
 
     def _call_action(self, term: Term, ctx: Context, out: Round,
-                     globals_: dict[str, int | float], depth: int) -> None:
+                     globals_: dict[str, int | float], depth: int) -> tuple[Term, ...] | None:
+        """Do the action ``term``; for an action rule, its head's arguments as the rule
+        left them (the values of its `?` arguments), else None."""
         t = deref(term)
         name, args = ((t.name, t.args) if type(t) is Struct else
                       (t.name, ()) if type(t) is Atom else (None, ()))
         if (name, len(args)) in (("start_task", 3), ("start_task", 2),
                                  ("start_named_task", 2)):
             call, task_name = args[0], (args[1] if name == "start_named_task" else None)
-            if name == "start_task" and type(deref(args[1])) is not Var:
-                task_name = args[1]
+            if name == "start_task":
+                task_name = qulog_actions.start_task_name(args, ctx, out)
             if not is_ground(call):
                 raise TaskError("eval-error", f"{name} needs a ground call, not "
                                 f"`{term_text(call)}`", term)
             out.tasks.append(("start", call, task_name))
-            return
+            return None
         if name == "kill_task" and len(args) == 1:
             out.tasks.append(("kill", None, args[0]))
-            return
+            return None
         if name in ("remember", "forget") and len(args) == 1:
             items = list_items(args[0])
             if items is None:
                 raise TaskError("eval-error", f"{name} needs a list of facts, not "
                                 f"`{term_text(args[0])}`")
             (out.remember if name == "remember" else out.forget).extend(items)
-            return
+            return None
         rules = self.program.act_rules.get((name, len(args))) if name else None
+        if not rules and name is not None and qulog_actions.builtin_action(self, name, args,
+                                                                            ctx, out):
+            return None
         if not rules:
             raise TaskError("eval-error", f"`{term_text(term)}` is not an action this agent "
                             "can do", term)
@@ -856,7 +894,10 @@ class Evaluator:
                 frame = [resolve(v) if v is not None else None for v in frame]
                 undo(ctx.trail, 0)
             self._do_actions(r.actions, scope, frame, ctx, out, globals_, depth + 1)
-            return
+            tmpls = [db.term(a, scope) for a in head_args]   # (`_` gets a slot of its own)
+            if len(frame) < scope.size:
+                frame.extend([None] * (scope.size - len(frame)))
+            return tuple(resolve(build(t, frame, ctx)) for t in tmpls)
         raise TaskError("eval-error", f"no rule of action {name}/{len(args)} applies to "
                         f"`{term_text(term)}`", term)
 
@@ -866,12 +907,15 @@ class NoRuleApplies(TaskError):
 
 
 def run_action(program: Program, term: Term, facts: Mapping[Any, Any],
-               globals_: Mapping[str, int | float]) -> Round:
+               globals_: Mapping[str, int | float],
+               mailbox: list[tuple[Term, Term]] | None = None) -> Round:
     """Run the action rule call ``term`` (a hook: ``handle_message(M, F)``,
     ``resources_hook()``, ...) against the beliefs ``facts``; the belief updates, messages
     and task requests it makes are in the returned round.  Raises :class:`NoRuleApplies`
     when no rule of the action matches, TaskError or EvalError on a fault."""
     ev = Evaluator(program, term)
+    if mailbox is not None:
+        ev.mailbox = mailbox        # messages a `receive` in the action may take
     out = Round([], [], [])
     g = dict(globals_)
     try:
