@@ -15,6 +15,8 @@ from teleor.diagnostics import Diagnostic, DiagnosticError, Span
 
 from sim2d.options import SCENARIO_NAMES
 from teleor.validate import JsonError, loads
+
+from sim2d.geometry import TWO_ARM, Table
 from sim2d.world import TABLES, LayoutError
 
 Layout = dict[str, list[list[int]]]
@@ -80,8 +82,9 @@ def random_scenario(seed: int, blocks: int = 9, tasks: int = 3) -> Scenario:
     return Scenario(f"random-{seed}", layout, tuple(calls), f"random layout, seed {seed}")
 
 
-def check_layout(obj: object) -> Layout:
-    """A layout from JSON, or LayoutError saying what is wrong."""
+def check_layout(obj: object, tables: dict[str, Table] = TWO_ARM.tables) -> Layout:
+    """A layout from JSON, or LayoutError saying what is wrong (``tables``: the world's)."""
+    TABLES = tables
     if not isinstance(obj, dict):
         raise LayoutError('a layout is an object: {"table1": [[3, 2]], "shared": [], ...}')
     out: Layout = {}
@@ -109,10 +112,12 @@ def _span_of(text: str, needle: str) -> Span:
     return Span(line, col, line, col + len(needle))
 
 
-def load_layout(path: str) -> Layout:
+def load_layout(path: str, tables: dict[str, Table] = TWO_ARM.tables) -> Layout:
     """A layout file, or a DiagnosticError (code ``bad-layout``) pointing at
     what is wrong: unreadable, not JSON, an unknown table, a bad or repeated block, or
     more stacks than a table holds."""
+    TABLES = tables
+
     def fail(span: Span, msg: str) -> DiagnosticError:
         return DiagnosticError([Diagnostic.error(d.BAD_LAYOUT, span, msg, path)])
     try:
@@ -131,7 +136,7 @@ def load_layout(path: str) -> Layout:
                                 text[second:], needle), err.message) from None
         raise fail(Span.point(err.line - 1, err.column - 1), f"not JSON: {err.message}") from None
     try:
-        layout = check_layout(obj)
+        layout = check_layout(obj, tables)
     except LayoutError as err:
         keys = list(obj) if isinstance(obj, dict) else []
         table = next((t for t in keys if t not in TABLES), "") or next(

@@ -101,9 +101,13 @@ def test_a_dropped_holding_percept_can_strand_a_held_block() -> None:
     # A finding, not a wish: moveAcrossToLoc continues a move only `while holding(...)`;
     # one batch without the holding fact ends that firing, and no rule of the paper's
     # program starts a new one for a block that is held and so on nothing.
-    s, events, world = simulate(PAPER, noise=0.1, latency=0.2, dropout=0.02, seed=4)
+    s, events, world = simulate(PAPER, noise=0.1, latency=0.2, dropout=0.02, seed=4,
+                                max_time=120)
     assert not s.done
     assert world.arms["arm1"].held == 1 and world.arms["arm1"].action is None
+    # the run says so: its rules only flicker with the lost facts, nothing moves
+    assert s.outcome == "stuck" and s.sim_time < 100
+    assert "block 1 is held by arm1, which has no action to go on with" in s.stuck["task1"]
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
