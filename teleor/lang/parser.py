@@ -627,11 +627,20 @@ _example_labels: dict[str, str] | None = None
 
 
 def _match_example(err: UnexpectedInput, parser: Lark) -> str | None:
+    def parse(text: str) -> object:
+        return parser.parse(text, start="start")
     try:
-        label = err.match_examples(lambda text: parser.parse(text, start="start"), _EXAMPLES,
-                                   use_accepts=True)
+        label = err.match_examples(parse, _EXAMPLES, use_accepts=True)
     except LarkError:
         return None
+    except TypeError:
+        # lark 1.3.1 formats a debug message with `%d` of a ParserState when an example
+        # fails in the same state with other accepted tokens (an error raised from a
+        # resumed, interactive parse): match without comparing the accepted tokens
+        try:
+            label = err.match_examples(parse, _EXAMPLES, use_accepts=False)
+        except (LarkError, TypeError):
+            return None
     return label if isinstance(label, str) else None
 
 

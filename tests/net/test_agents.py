@@ -125,7 +125,7 @@ def test_allow_list_refuses_a_task_start_from_a_stranger(broker: BrokerProc,
         assert wait_until(lambda: any("glow(blue)" in e["actions"] for e in
                                       trace_events(tmp_path / "t.jsonl", "round")))
         boss.send("worker@lab", "end(blue)")
-        assert wait_until(lambda: any(["blue", "Remove", None] in e["sequence"] for e in
+        assert wait_until(lambda: any(["blue", "Kill", None] in e["sequence"] for e in
                                       trace_events(tmp_path / "t.jsonl", "arbiter")))
     finally:
         a.stop()

@@ -63,7 +63,7 @@ def test_a_fault_in_one_tasks_round_fails_it_and_the_other_gets_the_arm(
     finally:
         agent.stop()
     failed = [e for e in sink.events if e["event"] == "arbiter" and "a" in e["failed"]]
-    assert failed and ["a", "Remove", None] in failed[0]["sequence"]
+    assert failed and ["a", "Fail", None] in failed[0]["sequence"]
 
 
 def test_the_deterministic_agent_fails_only_the_faulty_task(
