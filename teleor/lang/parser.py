@@ -627,7 +627,7 @@ _example_labels: dict[str, str] | None = None
 
 
 def _match_example(err: UnexpectedInput, parser: Lark) -> str | None:
-    def parse(text: str) -> object:
+    def parse(text: str) -> Any:
         return parser.parse(text, start="start")
     try:
         label = err.match_examples(parse, _EXAMPLES, use_accepts=True)
