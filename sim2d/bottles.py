@@ -42,7 +42,6 @@ arena::
 
 from __future__ import annotations
 
-import json
 import math
 import random
 from dataclasses import dataclass, field
@@ -53,6 +52,7 @@ import pymunk
 from teleor import diagnostics as d
 from teleor.diagnostics import Diagnostic, DiagnosticError, Span
 from teleor.logic.terms import Struct, term_text
+from teleor.validate import JsonError, loads
 
 from sim2d.geometry import DT
 from sim2d.profiles import Control, Profile, plain
@@ -176,9 +176,9 @@ def load_layout(path: str) -> Arena:
     except (OSError, UnicodeDecodeError) as err:
         raise fail(Span(0, 0, 0, 1), f"cannot read `{path}`: {err}") from None
     try:
-        obj = json.loads(text)
-    except json.JSONDecodeError as err:
-        raise fail(Span.point(err.lineno - 1, err.colno - 1), f"not JSON: {err.msg}") from None
+        obj = loads(text)           # no NaN/Infinity, no repeated keys, no runaway nesting
+    except JsonError as err:
+        raise fail(Span.point(err.line - 1, err.column - 1), f"not JSON: {err.message}") from None
     try:
         return check_arena(obj)
     except LayoutError as err:

@@ -171,3 +171,17 @@ def test_bottles_layout_files_place_everything_and_bad_ones_say_what_is_wrong(
     err = capsys.readouterr().err
     assert code == 2 and "outside the 400 x 300 arena" in err and "[bad-layout]" in err
     assert "Traceback" not in err
+
+
+@pytest.mark.parametrize("text, says", [
+    ('{"bottles": [[150, 100]], "bottles": [[160, 100]]}', 'duplicate key "bottles"'),
+    ("[" * 50_000 + "]" * 50_000, "nested too deeply"),
+    ('{"bottles": [[NaN, 100]]}', "not a JSON number"),
+])
+def test_a_bottles_layout_that_is_not_plain_json_is_a_diagnostic(
+        capsys: pytest.CaptureFixture[str], tmp_path: Path, text: str, says: str) -> None:
+    layout = tmp_path / "arena.json"
+    layout.write_text(text)
+    code = main(["run", COLLECTOR, "--world", "bottles", "--layout", str(layout), "--quiet"])
+    err = capsys.readouterr().err
+    assert code == 2 and says in err and "[bad-layout]" in err and "Traceback" not in err
