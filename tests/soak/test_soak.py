@@ -45,8 +45,9 @@ def test_soak(kind: str) -> None:
                                 **sensor)
         where = (kind, seed, disturb)
         assert s.safety == [], where
-        r = replay_arbiter([e for e in events if e["event"] == "arbiter"])
-        assert r.stopped_at is None, (where, r)
+        arbiter = [e for e in events if e["event"] == "arbiter"]
+        r = replay_arbiter(arbiter)        # raises TraceRejected at a step the spec forbids
+        assert r.updates > 0 and r.steps > 0, (where, r.updates, len(arbiter))
         assert s.outcome in ("done", "stuck", "failed"), (where, s.outcome, s.reason())
         if not s.done:
             assert s.reason() and all(s.task_outcome(t) != "not done" for t in s.goals
