@@ -102,6 +102,19 @@ def _load_program(path: str) -> tuple[parser.ParseResult, bool]:
     return result, not errors
 
 
+def _load_named(path: str) -> parser.ParseResult | None:
+    """The program at ``path`` with its names checked, or ``None`` (errors printed)."""
+    from teleor.check.symbols import check_names
+    result, ok = _load_program(path)
+    if not ok:
+        return None
+    errors = [x for x in check_names(result.program, path) if x.is_error]
+    if errors:
+        _emit(errors, result.source, sys.stderr)
+        return None
+    return result
+
+
 def cmd_query(args: argparse.Namespace) -> int:
     from teleor import facts as factfiles
     from teleor.diagnostics import DiagnosticError
@@ -228,15 +241,10 @@ def cmd_trace(args: argparse.Namespace) -> int:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from teleor.check.symbols import check_names
     from teleor.runtime.evaluator import Program
 
-    result, ok = _load_program(args.file)
-    if not ok:
-        return 2
-    errors = [x for x in check_names(result.program, args.file) if x.is_error]
-    if errors:
-        _emit(errors, result.source, sys.stderr)
+    result = _load_named(args.file)
+    if result is None:
         return 2
     try:
         from sim2d.runner import run_command

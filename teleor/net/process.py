@@ -497,15 +497,10 @@ def agent_command(args: argparse.Namespace, program: Program,
 
 def cmd_agent(args: argparse.Namespace) -> int:
     """The ``teleor agent`` subcommand (registered in teleor/cli.py)."""
-    from teleor.check.symbols import check_names
-    from teleor.cli import _emit, _load_program, _parse_tasks
+    from teleor.cli import _load_named, _parse_tasks
 
-    result, ok = _load_program(args.file)
-    if not ok:
-        return 2
-    errors = [x for x in check_names(result.program, args.file) if x.is_error]
-    if errors:
-        _emit(errors, result.source, sys.stderr)
+    result = _load_named(args.file)
+    if result is None:
         return 2
     program = Program(result.program)
     tasks = _parse_tasks(program, args.task, args.file)
