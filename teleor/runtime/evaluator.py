@@ -19,6 +19,13 @@ discrete actions done when it starts; ``A wait T repeat N`` re-sends A every T s
 times (``do`` / ``redo``), and then adds the belief ``error(A, wait(T, repeat(N)))``.
 ``++`` actions run once per firing, when the robot actions it determines are executed.
 
+Modules: :mod:`teleor.runtime.program` (the compiled :class:`Program`),
+:mod:`teleor.runtime.rules` (compiled rules, one class per right-hand-side form),
+:mod:`teleor.runtime.reads` (step-7 read sets), :mod:`teleor.runtime.action_runner` (QuLog
+actions and action rules), :mod:`teleor.runtime.answers` (the one access to the engine's
+trail and depth), :mod:`teleor.runtime.rounds` (firings, rounds, task errors).  This
+module is the round itself: :class:`Evaluator`.
+
 Step 7: at load time :class:`Program` finds, for each procedure, the BeliefStore
 predicates its rules can read (through relation and function definitions); given an
 update's change set, a call that reads none of it and has no live timer keeps its firing
@@ -27,377 +34,23 @@ without its guards being asked.  The multi-task agent drives several of these ev
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from typing import Any, Callable, Mapping, Sequence
+from typing import Any, Callable, Mapping, Sequence, assert_never
 
 from teleor.lang import ast as A
 from teleor.logic.builtins import EvalError
-from teleor.logic.compile import (ArgsFn, Context, Database, Goal, Scope, SEval, SFun,
-                                  args_matcher, build)
-from teleor.logic.terms import Atom, Struct, Term, Var, deref, is_ground, list_items, resolve, \
-    term_text, undo
-from teleor.runtime import actions as qulog_actions
+from teleor.logic.compile import Context, Scope, build
+from teleor.logic.terms import Atom, Struct, Term, deref, is_ground, resolve, term_text
+from teleor.runtime.action_runner import call_action, do_actions, run_action
+from teleor.runtime.answers import first_answer, holds
 from teleor.runtime.controls import Control, action_key, compute_controls
+from teleor.runtime.program import Program
+from teleor.runtime.rounds import (EPS, MAX_CALL_DEPTH, Entry, Firing, NoRuleApplies, Round,
+                                   TaskError, describe_stack)
+from teleor.runtime.rules import (ActionsRhs, Inhib, ProcC, Rhs, RuleC, TimedRhs, WaitRhs)
 
-MAX_CALL_DEPTH = 100
-"""The paper's MaxDp: more nested procedure calls than this is a call-depth-reached error."""
-
-EPS = 1e-9
-"""Seconds: a deadline (a min time, a timed-sequence step, a wait) computed as a sum of floats
-may land an ulp either side of the timer round it causes; within EPS it has passed."""
-
-
-class TaskError(Exception):
-    """A task's evaluation failed: ``no-fireable-rule``, ``call-depth-reached`` or a
-    runtime fault in a guard or action (``eval-error``), naming the call."""
-
-    def __init__(self, code: str, message: str, call: Term | None = None) -> None:
-        super().__init__(message)
-        self.code = code
-        self.message = message
-        self.call = call
-
-
-# ---------------------------------------------------------------- compiled procedures
-@dataclass
-class Inhib:
-    cond: Goal | None
-    min_time: Any | None  # template of a number
-
-
-@dataclass
-class RuleC:
-    index: int
-    nvars: int
-    match: ArgsFn
-    guard: Goal
-    kind: str                     # "actions", "timed", "wait"
-    actions: list[Any]            # templates (kind "actions" and "wait")
-    steps: list[tuple[list[Any], Any | None]]  # kind "timed": (templates, time template)
-    wait: Any | None
-    repeat: Any | None
-    aux: list[A.Action]
-    while_: Inhib | None
-    until: Inhib | None
-    commit: Inhib | None
-    theta_slots: tuple[int, ...]  # the slots of the variables of the rule's instance
-    scope: Scope
-    span: Any
-    computed: list[Any] = field(default_factory=list)  # action templates with function calls
-    keep: tuple[int, ...] = ()    # the slots of the instance and of the head's variables
-
-    @property
-    def is_goal(self) -> bool:
-        """Is this rule a goal rule, ``Goal ~> ()`` (no robot action, no call)?"""
-        return self.kind == "actions" and not self.actions
-
-
-@dataclass
-class ProcC:
-    key: tuple[str, int]
-    rules: list[RuleC]
-
-
-@dataclass
-class Firing:
-    """One rule firing of one call: the rule, its bindings, when it first fired."""
-    rule: int
-    frame: list[Any]
-    theta: tuple[Any, ...]
-    started: float
-    sends: int = 0
-    error_added: bool = False
-    aux_done: bool = False              # its ++ actions have run (once, with its actions)
-    step: tuple[int, int] | None = None  # a timed sequence's (cycle, element) last sent
-    values: tuple[Term, ...] = ()       # the built actions of the rule's ``computed``
-    # templates (function calls, arithmetic) when it fired: part of the instance, so a
-    # continued firing keeps them
-
-    def same(self, other: "Firing") -> bool:
-        return self.rule == other.rule and self.theta == other.theta
-
-
-@dataclass
-class Entry:
-    call: Term
-    proc: ProcC
-    firing: Firing
-    new: bool
-
-
-@dataclass
-class Round:
-    """What one evaluation round produced."""
-    actions: list[Term]
-    controls: list[Control]
-    stack: list[Entry]
-    remember: list[Term] = field(default_factory=list)
-    forget: list[Term] = field(default_factory=list)
-    messages: list[tuple[Term, Term]] = field(default_factory=list)
-    globals: dict[str, int | float] = field(default_factory=dict)
-    wakeup: float | None = None
-    error: TaskError | None = None
-    waiting: frozenset[Term] | None = None  # the resources the task waits for, if it waits
-    tasks: list[tuple[str, Term | None, Term | None]] = field(default_factory=list)
-    output: list[str] = field(default_factory=list)   # text written by write_list etc.
-    # ("start", Call, Name or None) and ("kill", None, Name): for the multi-task agent
-    running: list[Term] = field(default_factory=list)
-    # the robot actions running for the task after the round: its durative actions, and
-    # the discrete actions done in it (what the safety monitor checks against the holds)
-
-
-def _has_meta_call(node: Any) -> bool:
-    """Does a condition (or the guards and inhibitions of TeleoR rules, or a tuple of
-    either) use a variable as a condition, so that it may read anything?"""
-    conds: list[Any] = []
-    stack = [node]
-    while stack:
-        x = stack.pop()
-        if isinstance(x, (tuple, list)):
-            stack.extend(x)
-        elif isinstance(x, A.TRRule):
-            conds.append(x.guard)
-            conds += [inh.cond for inh in (x.while_, x.until, x.commit_while)
-                      if inh is not None and inh.cond is not None]
-        elif x is not None:
-            conds.append(x)
-    if any(isinstance(a, A.Var) for c in conds for a in A.condition_atoms(c)):
-        return True
-    # a call through a term (`R(X)`, `f(X)(Y)`, `call(C)` of a variable) may read anything
-    stack = list(conds)
-    while stack:
-        x = stack.pop()
-        if isinstance(x, A.Apply) or (isinstance(x, A.Call) and x.name == "call"
-                                      and x.args and isinstance(x.args[0], A.Var)):
-            return True
-        if isinstance(x, (tuple, list)):
-            stack.extend(x)
-        elif hasattr(x, "__dataclass_fields__"):
-            stack.extend(getattr(x, f) for f in x.__dataclass_fields__ if f != "span")
-    return False
-
-
-def _vars_in(node: Any, out: set[str]) -> None:
-    out.update(v.name for v in A.variables(node) if v.name != "_")
-
-
-def _computes(tmpl: Any) -> bool:
-    """Does an action template evaluate something when built (a function call,
-    arithmetic, a global)?"""
-    stack = [tmpl]
-    while stack:
-        t = stack.pop()
-        if type(t) is SEval:
-            return True
-        if type(t) is SFun:
-            stack.extend(t.args)
-    return False
-
-
-class Program:
-    """A program's TeleoR procedures compiled for evaluation (relations via the engine)."""
-
-    def __init__(self, prog: A.Program) -> None:
-        self.ast = prog
-        self.db = Database.load(prog)
-        self.procs: dict[tuple[str, int], ProcC] = {}
-        self.discrete: set[tuple[str, int]] = set()
-        self.durative: set[tuple[str, int]] = set()
-        self.act_rules: dict[tuple[str, int], list[A.ActRule]] = {}
-        for it in prog.items:
-            if isinstance(it, A.Decl) and it.params is not None:
-                key = (it.name, len(it.params))
-                if it.kind == "discrete":
-                    self.discrete.add(key)
-                elif it.kind == "durative":
-                    self.durative.add(key)
-            elif isinstance(it, A.ActRule):
-                h = it.head
-                key = (h.name, len(h.args)) if isinstance(h, A.Call) else (h.name, 0)
-                self.act_rules.setdefault(key, []).append(it)
-        for it in prog.items:
-            if isinstance(it, A.Procedure):
-                self._compile_proc(it)
-        self.reads: dict[tuple[str, int], frozenset[tuple[str, int]] | None] = {}
-        self._dependencies(prog)
-        self._resources(prog)
-
-    # -- multi-tasking: atomic procedures and their resource parameters
-    def _resources(self, prog: A.Program) -> None:
-        """``atomic[key]``: the argument positions of a task_atomic procedure that are
-        resources; ``action_resources[key]``: those of a robot action (its identity with its
-        name, and what the safety monitor checks).  "Is a resource" is the checker's one
-        definition (:func:`teleor.check.resources.resource_positions`: the parameter's type
-        lies inside the resource types).  With task_atomic procedures but no resource type,
-        the whole agent is one implicit resource."""
-        from teleor.check.resources import resource_positions
-        from teleor.check.types import Types
-        types = Types.of(prog)
-        positions = resource_positions(prog, types)
-        self.resource_types = frozenset(types.resource_types)
-        self.atomic: dict[tuple[str, int], tuple[int, ...]] = {}
-        for it in prog.items:
-            if isinstance(it, A.Decl) and it.kind == "tel_atomic" and it.params is not None:
-                key = (it.name, len(it.params))
-                self.atomic[key] = positions.get(key, ())
-        self.action_resources: dict[tuple[str, int], tuple[int, ...]] = {
-            k: positions[k] for k in self.discrete | self.durative if positions.get(k)}
-        self.implicit_resource = bool(self.atomic) and not self.resource_types
-        self.arbitrated = bool(self.atomic) or bool(self.resource_types)
-
-    def resources_used(self, action: Term) -> frozenset[Term]:
-        """The resources a robot action uses: its resource-typed arguments (the implicit
-        agent resource ``all__``, TeleoR 1.0's name for it, for every robot action when there
-        is no resource type)."""
-        a = deref(action)
-        if self.implicit_resource:
-            return frozenset({Atom("all__")})
-        if type(a) is not Struct:
-            return frozenset()
-        pos = self.action_resources.get((a.name, len(a.args)), ())
-        return frozenset(resolve(a.args[i]) for i in pos)
-
-    def resources_of(self, call: Term) -> frozenset[Term]:
-        """The resources an atomic call needs: its resource-typed arguments."""
-        c = deref(call)
-        if self.implicit_resource:
-            return frozenset({Atom("all__")})
-        if not isinstance(c, Struct):
-            return frozenset()
-        pos = self.atomic.get((c.name, len(c.args)), ())
-        return frozenset(resolve(c.args[i]) for i in pos)
-
-    # -- step 7: what each procedure's rules can read
-    def _dependencies(self, prog: A.Program) -> None:
-        """For each procedure, the BeliefStore predicates (and ``$globals``) its rules can
-        read, through relation and function definitions; ``None`` means "anything" (a
-        variable used as a condition)."""
-        defs: dict[tuple[str, int], list[Any]] = {}
-        for it in prog.items:
-            if isinstance(it, (A.RelRule, A.FunRule)):
-                h = it.head
-                key = (h.name, len(h.args)) if isinstance(h, A.Call) else (h.name, 0)
-                defs.setdefault(key, []).append(it)
-        memo: dict[tuple[str, int], frozenset[tuple[str, int]] | None] = {}
-
-        def direct(node: Any) -> tuple[set[tuple[str, int]], set[tuple[str, int]]]:
-            """(facts read, definitions used) of a subtree, not following definitions."""
-            reads: set[tuple[str, int]] = set()
-            uses: set[tuple[str, int]] = set()
-            stack = [node]
-            while stack:
-                x = stack.pop()
-                if isinstance(x, A.Call):
-                    key = (x.name, len(x.args))
-                    (uses if key in defs else reads).add(key)
-                    if len(x.args) == 1:
-                        reads.add(("$" + x.name, 0))   # `count(C)` may read a global
-                    stack.extend(x.args)
-                elif isinstance(x, A.Atom):
-                    reads.add((x.name, 0))
-                elif isinstance(x, A.GlobalRef):
-                    reads.add(("$" + x.name, 0))
-                elif isinstance(x, (tuple, list)):
-                    stack.extend(x)
-                elif hasattr(x, "__dataclass_fields__") and not isinstance(x, A.Var):
-                    for f in x.__dataclass_fields__:
-                        if f != "span":
-                            stack.append(getattr(x, f))
-            return reads, uses
-
-        def closure(start: Any) -> frozenset[tuple[str, int]] | None:
-            reads, uses = direct(start)
-            meta = _has_meta_call(start)
-            seen: set[tuple[str, int]] = set()
-            todo = list(uses)
-            while todo:
-                k = todo.pop()
-                if k in seen:
-                    continue
-                seen.add(k)
-                for d in defs.get(k, ()):
-                    r2, u2 = direct((d.commit, d.body) if isinstance(d, A.RelRule)
-                                    else (d.guard, d.result, d.head))
-                    if isinstance(d, A.RelRule):
-                        r2 |= direct(d.head)[0] - {(d.head.name, len(d.head.args))
-                                                     if isinstance(d.head, A.Call)
-                                                     else (d.head.name, 0)}
-                    meta = meta or _has_meta_call((getattr(d, "body", None),
-                                                   getattr(d, "guard", None)))
-                    reads |= r2
-                    todo.extend(u2)
-                reads.add(k)  # a defined relation may also have told/remembered facts
-            return None if meta else frozenset(reads)
-
-        for it in prog.items:
-            if isinstance(it, A.Procedure):
-                head_args = it.head.args if isinstance(it.head, A.Call) else ()
-                key = (it.head.name, len(head_args))
-                memo[key] = closure(tuple(it.rules))
-        self.reads = memo
-
-    def _compile_proc(self, p: A.Procedure) -> None:
-        head_args = p.head.args if isinstance(p.head, A.Call) else ()
-        key = (p.head.name, len(head_args))
-        rules = []
-        for i, r in enumerate(p.rules):
-            scope = Scope()
-            db = self.db
-            head = tuple(db.term(a, scope) for a in head_args)
-            guard = db.goal(r.guard, scope)
-
-            def inhib(x: A.Inhibit | None) -> Inhib | None:
-                if x is None:
-                    return None
-                return Inhib(db.goal(x.cond, scope) if x.cond is not None else None,
-                             db.term(x.min_time, scope) if x.min_time is not None else None)
-            while_, until, commit = inhib(r.while_), inhib(r.until), inhib(r.commit_while)
-            steps: list[tuple[list[Any], Any | None]] = []
-            actions: list[Any] = []
-            wait = repeat = None
-            if isinstance(r.rhs, A.Actions):
-                kind = "actions"
-                actions = [db.term(a, scope) for a in r.rhs.items]
-            elif isinstance(r.rhs, A.TimedSeq):
-                kind = "timed"
-                steps = [([db.term(a, scope) for a in s.actions],
-                          db.term(s.time, scope) if s.time is not None else None)
-                         for s in r.rhs.steps]
-            else:
-                kind = "wait"
-                actions = [db.term(a, scope) for a in r.rhs.actions]
-                wait = db.term(r.rhs.wait, scope)
-                repeat = db.term(r.rhs.repeat, scope)
-            # the instance: the guard's variables that occur in the action, the ++ part and
-            # the while/until (or_while/commit_while) conditions, and the values of the
-            # function calls the action evaluates
-            names: set[str] = set()
-            _vars_in((r.rhs, r.aux), names)
-            for inh_ast in (r.while_, r.until, r.commit_while):
-                if inh_ast is not None:
-                    _vars_in((inh_ast.cond, inh_ast.min_time), names)
-            for n in names:
-                scope.slot(n)
-            theta = tuple(sorted(scope.slots[n] for n in names))
-            every = actions + [a for acts, _ in steps for a in acts]
-            head_names: set[str] = set()
-            _vars_in(tuple(head_args), head_names)
-            keep = tuple(sorted(set(theta) | {scope.slots[n] for n in head_names
-                                              if n in scope.slots}))
-            rules.append(RuleC(i, 0, args_matcher(head), guard, kind, actions, steps, wait,
-                               repeat, list(r.aux), while_, until, commit, theta, scope, r.span,
-                               [a for a in every if _computes(a)], keep))
-        for rc in rules:
-            rc.nvars = rc.scope.size
-        self.procs[key] = ProcC(key, rules)
-
-    def is_procedure_call(self, t: Term) -> bool:
-        t = deref(t)
-        if type(t) is Struct:
-            return (t.name, len(t.args)) in self.procs
-        if type(t) is Atom:
-            return (t.name, 0) in self.procs
-        return False
+__all__ = ["EPS", "MAX_CALL_DEPTH", "Control", "Entry", "Evaluator", "Firing", "Inhib",
+           "NoRuleApplies", "ProcC", "Program", "Rhs", "Round", "RuleC", "TaskError",
+           "describe_stack", "run_action"]
 
 
 # ---------------------------------------------------------------- one task
@@ -423,15 +76,6 @@ class Evaluator:
     def _ctx(self, facts: Mapping[Any, Any], globals_: Mapping[str, int | float]) -> Context:
         return Context(facts, globals_)
 
-    def _holds(self, goal: Goal, frame: list[Any], ctx: Context) -> bool:
-        work = list(frame)
-        mark = len(ctx.trail)
-        depth = ctx.depth
-        for _ in goal(work, ctx):
-            undo(ctx.trail, mark)
-            ctx.depth = depth
-            return True
-        return False
 
     def _number(self, tmpl: Any, frame: list[Any], ctx: Context, what: str) -> float:
         v = deref(build(tmpl, list(frame), ctx))
@@ -441,23 +85,15 @@ class Evaluator:
 
     def _try_rule(self, rule: RuleC, args: tuple[Term, ...], ctx: Context,
                   now: float) -> Firing | None:
-        frame: list[Any] = [None] * rule.nvars
-        trail = ctx.trail
-        if not rule.match(args, frame, trail, ctx):
-            undo(trail, 0)
+        snap = first_answer(ctx, [None] * rule.nvars, rule.guard, rule.match, args)
+        if snap is None:
             return None
-        for _ in rule.guard(frame, ctx):
-            snap = [resolve(v) if v is not None else None for v in frame]
-            undo(trail, 0)
-            ctx.depth = 0
-            theta = tuple(snap[i] for i in rule.theta_slots)
-            values: tuple[Term, ...] = ()
-            if rule.computed:  # function values in the action are part of the instance
-                values = tuple(resolve(build(t, list(snap), ctx)) for t in rule.computed)
-                theta += values
-            return Firing(rule.index, snap, theta, now, values=values)
-        undo(trail, 0)
-        return None
+        theta = tuple(snap[i] for i in rule.theta_slots)
+        values: tuple[Term, ...] = ()
+        if rule.computed:  # function values in the action are part of the instance
+            values = tuple(resolve(build(t, list(snap), ctx)) for t in rule.computed)
+            theta += values
+        return Firing(rule.index, snap, theta, now, values=values)
 
     @staticmethod
     def _instance_frame(rule: RuleC, prev: Firing) -> list[Any]:
@@ -479,7 +115,7 @@ class Evaluator:
                                                        "a min time"):
                 return True
         frame = prev.frame if rule is None else self._instance_frame(rule, prev)
-        return inh.cond is not None and self._holds(inh.cond, frame, ctx)
+        return inh.cond is not None and holds(ctx, frame, inh.cond)
 
     def _choose(self, proc: ProcC, call: Term, prev: Firing | None, ctx: Context,
                 now: float) -> Firing:
@@ -497,8 +133,8 @@ class Evaluator:
                 # the guard and U with the firing's instance (not the guard's other
                 # variables: `see(_, D) until U` goes on while some see(_, D) holds)
                 frame = self._instance_frame(pr, prev)
-                if self._holds(pr.guard, frame, ctx) and (
-                        u.cond is None or not self._holds(u.cond, frame, ctx)):
+                if holds(ctx, frame, pr.guard) and (
+                        u.cond is None or not holds(ctx, frame, u.cond)):
                     return prev
         for rule in proc.rules:
             # while / or_while W: at the rule's own position, before its guard is solved
@@ -508,7 +144,7 @@ class Evaluator:
             # win: they were tried first
             if prev is not None and rule.index == prev.rule and rule.while_ is not None \
                     and (self._inhib_holds(rule.while_, prev, ctx, now, rule)
-                         or self._holds(rule.guard, self._instance_frame(rule, prev), ctx)):
+                         or holds(ctx, self._instance_frame(rule, prev), rule.guard)):
                 return prev
             f = self._try_rule(rule, args, ctx, now)
             if f is not None:
@@ -527,30 +163,40 @@ class Evaluator:
         element runs: (cycle, element)."""
         rule = proc.rules[f.rule]
         frame = list(f.frame)
-        if rule.kind == "timed":
-            times = [None if t is None else self._number(t, frame, ctx, "a step time")
-                     for _, t in rule.steps]
-            elapsed = now - f.started
-            cycle = sum(t for t in times if t is not None)
-            untimed_last = times[-1] is None
-            n = 0
-            if not untimed_last and cycle > 0:
-                n = int((elapsed + EPS) // cycle)
-                elapsed -= n * cycle
-                base = f.started + n * cycle
-            else:
-                base = f.started
-            acc = 0.0
-            for i, t in enumerate(times):
-                if t is None or elapsed + EPS < acc + t:
-                    nxt = None if t is None else base + acc + t
-                    return ([self._action(rule, f, a, frame, ctx) for a in rule.steps[i][0]],
-                            nxt, (n, i))
-                acc += t
-            i = len(times) - 1
-            return ([self._action(rule, f, a, frame, ctx) for a in rule.steps[i][0]], None,
-                    (n, i))
-        return [self._action(rule, f, a, frame, ctx) for a in rule.actions], None, None
+        rhs = rule.rhs
+        match rhs:
+            case ActionsRhs(actions) | WaitRhs(actions, _, _):
+                return [self._action(rule, f, a, frame, ctx) for a in actions], None, None
+            case TimedRhs(steps):
+                i, nxt, step_id = self._timed_step(steps, f, frame, ctx, now)
+                return ([self._action(rule, f, a, frame, ctx) for a in steps[i].actions],
+                        nxt, step_id)
+            case _:
+                assert_never(rhs)
+
+    def _timed_step(self, steps: Sequence[Any], f: Firing, frame: list[Any], ctx: Context,
+                    now: float) -> tuple[int, float | None, tuple[int, int]]:
+        """A timed sequence at ``now``: the element that runs, when the next one starts,
+        and (cycle, element)."""
+        times = [None if s.time is None else self._number(s.time, frame, ctx, "a step time")
+                 for s in steps]
+        elapsed = now - f.started
+        cycle = sum(t for t in times if t is not None)
+        untimed_last = times[-1] is None
+        n = 0
+        if not untimed_last and cycle > 0:
+            n = int((elapsed + EPS) // cycle)
+            elapsed -= n * cycle
+            base = f.started + n * cycle
+        else:
+            base = f.started
+        acc = 0.0
+        for i, t in enumerate(times):
+            if t is None or elapsed + EPS < acc + t:
+                return i, (None if t is None else base + acc + t), (n, i)
+            acc += t
+        i = len(times) - 1
+        return i, None, (n, i)
 
     @staticmethod
     def _action(rule: RuleC, f: Firing, tmpl: Any, frame: list[Any], ctx: Context) -> Term:
@@ -591,7 +237,7 @@ class Evaluator:
             return self._fail(TaskError("eval-error", "inference nested too deeply", None))
 
     def _fail(self, err: TaskError) -> Round:
-        controls = compute_controls(self.last_actions, [], discrete=frozenset(self.program.discrete),
+        controls = compute_controls(self.last_actions, [], discrete=self.program.discrete_keys,
                                     resource_args=self.resource_args)
         self.last_actions = []
         self.failed = err
@@ -599,11 +245,7 @@ class Evaluator:
 
     def _unaffected(self, proc: ProcC, f: Firing, changed: frozenset[tuple[str, int]]) -> bool:
         """Step 7: can nothing that changed alter this call's firing, and has it no timer?"""
-        rule = proc.rules[f.rule]
-        if rule.kind != "actions" or any(inh is not None and inh.min_time is not None
-                                         for inh in (rule.while_, rule.until, rule.commit)):
-            return False
-        if any(r.while_ is not None and r.while_.min_time is not None for r in proc.rules):
+        if proc.while_timer or proc.rules[f.rule].timed:
             return False
         reads = self.program.reads.get(proc.key)
         return reads is not None and not (reads & changed)
@@ -700,17 +342,25 @@ class Evaluator:
                                 call)
         top = new_stack[-1]
         rule = top.proc.rules[top.firing.rule]
-        discrete = frozenset(prog.discrete)
+        discrete = prog.discrete_keys
         new_discrete: list[Term] = []
         redo: list[Term] = []
         remember: list[Term] = []
-        if rule.kind == "wait":
-            resend, remember = self._wait_repeat(top, rule, actions, ctx, now, wakeups)
-            new_discrete = [a for a in resend if action_key(a) in discrete]
-            redo = [a for a in resend if action_key(a) not in discrete]
-        elif top.new or (rule.kind == "timed" and top.firing.step != step_id):
-            # a new firing, or a timed sequence's next element: its discrete actions now
-            new_discrete = [a for a in actions if action_key(a) in discrete]
+        rhs = rule.rhs
+        match rhs:
+            case WaitRhs():
+                resend, remember = self._wait_repeat(top, rhs, actions, ctx, now, wakeups)
+                new_discrete = [a for a in resend if action_key(a) in discrete]
+                redo = [a for a in resend if action_key(a) not in discrete]
+            case TimedRhs():
+                if top.new or top.firing.step != step_id:
+                    # a new firing, or the sequence's next element: its discrete actions
+                    new_discrete = [a for a in actions if action_key(a) in discrete]
+            case ActionsRhs():
+                if top.new:
+                    new_discrete = [a for a in actions if action_key(a) in discrete]
+            case _:
+                assert_never(rhs)
         top.firing.step = step_id
         controls = compute_controls(self.last_actions, actions, discrete=discrete,
                                     resource_args=self.resource_args,
@@ -734,7 +384,7 @@ class Evaluator:
               wakeups: list[float]) -> Round:
         """The task may not enter its atomic call: it waits, its robot actions stopped.
         The firings above the call keep their ++ actions for when they act."""
-        controls = compute_controls(self.last_actions, [], discrete=frozenset(self.program.discrete),
+        controls = compute_controls(self.last_actions, [], discrete=self.program.discrete_keys,
                                     resource_args=self.resource_args)
         self.last_actions = []
         self.stack = stack
@@ -749,20 +399,20 @@ class Evaluator:
                 out.append(f.started + self._number(inh.min_time, f.frame, ctx, "a min time"))
         return out
 
-    def _wait_repeat(self, top: Entry, rule: RuleC, actions: list[Term], ctx: Context,
+    def _wait_repeat(self, top: Entry, rhs: WaitRhs, actions: list[Term], ctx: Context,
                      now: float, wakeups: list[float]) -> tuple[list[Term], list[Term]]:
         """``A wait T repeat N``: what to send again now, and the error belief when due.
         A new firing sends A as any firing does (its discrete actions done, its durative
         ones started); at T, 2T, ... NT after it the whole of A is sent again (discrete
         actions done, durative ones re-done); at (N+1)T the error belief is added."""
         f = top.firing
-        t = self._number(rule.wait, f.frame, ctx, "a wait time")
-        n = int(self._number(rule.repeat, f.frame, ctx, "a repeat count"))
+        t = self._number(rhs.wait, f.frame, ctx, "a wait time")
+        n = int(self._number(rhs.repeat, f.frame, ctx, "a repeat count"))
         sends: list[Term] = []
         remember: list[Term] = []
         if top.new:
             f.sends = 1
-            sends = [a for a in actions if action_key(a) in self.program.discrete]
+            sends = [a for a in actions if action_key(a) in self.program.discrete_keys]
         else:
             while f.sends <= n and now + EPS >= f.started + f.sends * t:
                 f.sends += 1
@@ -786,156 +436,10 @@ class Evaluator:
     def _do_actions(self, acts: Sequence[A.Action], scope: Scope, frame: list[Any],
                     ctx: Context, out: Round, globals_: dict[str, int | float],
                     depth: int) -> None:
-        db = self.program.db
-        if depth > 50:
-            raise TaskError("eval-error", "action rules call each other too deeply")
-
-        def value_of(e: A.Expr) -> Term:
-            tmpl = db.term(e, scope)
-            if len(frame) < scope.size:  # `_` in an action gets a slot of its own
-                frame.extend([None] * (scope.size - len(frame)))
-            return resolve(build(tmpl, frame, ctx))
-
-        for act in acts:
-            if isinstance(act, A.Send):
-                out.messages.append((value_of(act.message), value_of(act.to)))
-            elif isinstance(act, A.GlobalUpdate):
-                value = deref(value_of(act.value))
-                if type(value) not in (int, float):
-                    raise TaskError("eval-error", f"global `{act.name}` needs a number, not "
-                                    f"`{term_text(value)}`")
-                old = globals_.get(act.name, 0)
-                new = value if act.op == ":=" else (old + value if act.op == "+:="  # type: ignore[operator]
-                                                    else old - value)  # type: ignore[operator]
-                globals_[act.name] = new  # type: ignore[assignment]
-                out.globals[act.name] = new  # type: ignore[assignment]
-            elif isinstance(act, qulog_actions.QULOG_NODES):
-                frame = qulog_actions.run(self, act, scope, frame, ctx, out, globals_, depth)
-            elif isinstance(act, A.Call) and act.name == "start_task" and len(act.args) >= 2 \
-                    and isinstance(act.args[1], A.Var) and act.args[1].name != "_":
-                self._call_action(value_of(act), ctx, out, globals_, depth)
-                frame[scope.slot(act.args[1].name).i] = out.tasks[-1][2]   # the name: an output
-            elif isinstance(act, A.ForallAct):
-                goal = db.goal(act.cond, scope)
-                work = list(frame) + [None] * max(0, scope.size - len(frame))
-                answers = []
-                for _ in goal(work, ctx):
-                    answers.append([resolve(v) if v is not None else None for v in work])
-                undo(ctx.trail, 0)
-                for ans in answers:
-                    self._do_actions(act.actions, scope, ans, ctx, out, globals_, depth + 1)
-            else:
-                outs = self._call_action(value_of(act), ctx, out, globals_, depth)
-                if outs is not None and isinstance(act, A.Call):
-                    # `?` arguments an action rule bound: the caller's variables get them
-                    for a, v in zip(act.args, outs):
-                        if isinstance(a, A.Var) and a.name != "_" and is_ground(v):
-                            i = scope.slot(a.name).i
-                            if len(frame) <= i:
-                                frame.extend([None] * (i + 1 - len(frame)))
-                            if frame[i] is None or type(deref(frame[i])) is Var:
-                                frame[i] = v
+        """Run actions in this task's round (see :func:`action_runner.do_actions`)."""
+        do_actions(self, acts, scope, frame, ctx, out, globals_, depth)
 
     def _call_action(self, term: Term, ctx: Context, out: Round,
                      globals_: dict[str, int | float], depth: int) -> tuple[Term, ...] | None:
-        """Do the action ``term``; for an action rule, its head's arguments as the rule
-        left them (the values of its `?` arguments), else None."""
-        t = deref(term)
-        name, args = ((t.name, t.args) if type(t) is Struct else
-                      (t.name, ()) if type(t) is Atom else (None, ()))
-        if (name, len(args)) in (("start_task", 3), ("start_task", 2),
-                                 ("start_named_task", 2)):
-            call, task_name = args[0], (args[1] if name == "start_named_task" else None)
-            if name == "start_task":
-                task_name = qulog_actions.start_task_name(args, ctx, out)
-            if not is_ground(call):
-                raise TaskError("eval-error", f"{name} needs a ground call, not "
-                                f"`{term_text(call)}`", term)
-            out.tasks.append(("start", call, task_name))
-            return None
-        if name == "kill_task" and len(args) == 1:
-            out.tasks.append(("kill", None, args[0]))
-            return None
-        if name in ("remember", "forget") and len(args) == 1:
-            items = list_items(args[0])
-            if items is None:
-                raise TaskError("eval-error", f"{name} needs a list of facts, not "
-                                f"`{term_text(args[0])}`")
-            (out.remember if name == "remember" else out.forget).extend(items)
-            return None
-        rules = self.program.act_rules.get((name, len(args))) if name else None
-        if not rules and name is not None and qulog_actions.builtin_action(self, name, args,
-                                                                            ctx, out):
-            return None
-        if not rules:
-            raise TaskError("eval-error", f"`{term_text(term)}` is not an action this agent "
-                            "can do", term)
-        db = self.program.db
-        for r in rules:
-            scope = Scope()
-            head_args = r.head.args if isinstance(r.head, A.Call) else ()
-            match = args_matcher(tuple(db.term(a, scope) for a in head_args))
-            guard = db.goal(r.guard, scope) if r.guard is not None else None
-            frame: list[Any] = [None] * scope.size
-            if not match(tuple(args), frame, ctx.trail, ctx):
-                undo(ctx.trail, 0)
-                continue
-            if guard is not None:
-                found = None
-                for _ in guard(frame, ctx):
-                    found = [resolve(v) if v is not None else None for v in frame]
-                    break
-                undo(ctx.trail, 0)
-                ctx.depth = 0
-                if found is None:
-                    continue
-                frame = found
-            else:
-                frame = [resolve(v) if v is not None else None for v in frame]
-                undo(ctx.trail, 0)
-            self._do_actions(r.actions, scope, frame, ctx, out, globals_, depth + 1)
-            tmpls = [db.term(a, scope) for a in head_args]   # (`_` gets a slot of its own)
-            if len(frame) < scope.size:
-                frame.extend([None] * (scope.size - len(frame)))
-            return tuple(resolve(build(t, frame, ctx)) for t in tmpls)
-        raise TaskError("eval-error", f"no rule of action {name}/{len(args)} applies to "
-                        f"`{term_text(term)}`", term)
-
-
-class NoRuleApplies(TaskError):
-    """An action rule (a hook such as ``handle_message``) has no rule for its arguments."""
-
-
-def run_action(program: Program, term: Term, facts: Mapping[Any, Any],
-               globals_: Mapping[str, int | float],
-               mailbox: list[tuple[Term, Term]] | None = None) -> Round:
-    """Run the action rule call ``term`` (a hook: ``handle_message(M, F)``,
-    ``resources_hook()``, ...) against the beliefs ``facts``; the belief updates, messages
-    and task requests it makes are in the returned round.  Raises :class:`NoRuleApplies`
-    when no rule of the action matches, TaskError or EvalError on a fault."""
-    ev = Evaluator(program, term)
-    if mailbox is not None:
-        ev.mailbox = mailbox        # messages a `receive` in the action may take
-    out = Round([], [], [])
-    g = dict(globals_)
-    try:
-        ev._call_action(term, ev._ctx(facts, g), out, g, 0)
-    except TaskError as err:
-        if err.message.startswith("no rule of action"):
-            raise NoRuleApplies(err.code, err.message, err.call) from None
-        raise
-    return out
-
-
-def describe_stack(stack: Sequence[Entry]) -> list[tuple[str, int, dict[str, str]]]:
-    """The fired stack as (call, rule number counted from 1, bindings) for traces."""
-    out = []
-    for e in stack:
-        rule = e.proc.rules[e.firing.rule]
-        names = {i: n for n, i in rule.scope.slots.items() if not n.startswith("_")}
-        bindings = {names[i]: term_text(e.firing.frame[i]) for i in sorted(names)
-                    if i < len(e.firing.frame) and e.firing.frame[i] is not None
-                    and type(deref(e.firing.frame[i])) is not Var}
-        out.append((term_text(e.call), rule.index + 1, bindings))
-    return out
-
+        """Do one action in this task's round (see :func:`action_runner.call_action`)."""
+        return call_action(self, term, ctx, out, globals_, depth)

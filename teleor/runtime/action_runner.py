@@ -1,0 +1,145 @@
+"""Running QuLog actions inside a round: sends, global updates, task requests, belief
+updates, ``forall``, calls of action rules (and the QuLog control actions of
+:mod:`teleor.runtime.actions`).
+
+Action rules are compiled once by the :class:`~teleor.runtime.program.Program`; an action
+whose rules all fail to match raises :class:`~teleor.runtime.rounds.NoRuleApplies` where
+that is found.  :func:`run_action` runs a hook (``handle_message(M, F)``, ...) outside any
+task's round.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any, Mapping, Sequence
+
+from teleor.lang import ast as A
+from teleor.logic.compile import Context, Scope, build
+from teleor.logic.terms import Atom, Struct, Term, Var, deref, is_ground, list_items, resolve, \
+    term_text
+from teleor.runtime import actions as qulog_actions
+from teleor.runtime.answers import all_answers, first_answer
+from teleor.runtime.rounds import NoRuleApplies, Round, TaskError
+
+if TYPE_CHECKING:
+    from teleor.runtime.evaluator import Evaluator
+    from teleor.runtime.program import Program
+
+MAX_ACTION_DEPTH = 50
+"""Action rules calling each other (or nested action blocks) deeper than this is an error."""
+
+_TASK_ACTIONS = frozenset({("start_task", 3), ("start_task", 2), ("start_named_task", 2)})
+
+
+def do_actions(ev: "Evaluator", acts: Sequence[A.Action], scope: Scope, frame: list[Any],
+               ctx: Context, out: Round, globals_: dict[str, int | float], depth: int) -> None:
+    """Run the actions ``acts`` of a rule (scope ``scope``) in order, with ``frame`` its
+    bindings; what they produce goes into ``out``."""
+    program = ev.program
+    if depth > MAX_ACTION_DEPTH:
+        raise TaskError("eval-error", "action rules call each other too deeply")
+
+    def value_of(e: A.Expr) -> Term:
+        tmpl = program.template(e, scope)
+        if len(frame) < scope.size:  # `_` in an action gets a slot of its own
+            frame.extend([None] * (scope.size - len(frame)))
+        return resolve(build(tmpl, frame, ctx))
+
+    for act in acts:
+        if isinstance(act, A.Send):
+            out.messages.append((value_of(act.message), value_of(act.to)))
+        elif isinstance(act, A.GlobalUpdate):
+            value = deref(value_of(act.value))
+            if type(value) not in (int, float):
+                raise TaskError("eval-error", f"global `{act.name}` needs a number, not "
+                                f"`{term_text(value)}`")
+            old = globals_.get(act.name, 0)
+            new = value if act.op == ":=" else (old + value if act.op == "+:="  # type: ignore[operator]
+                                                else old - value)  # type: ignore[operator]
+            globals_[act.name] = new  # type: ignore[assignment]
+            out.globals[act.name] = new  # type: ignore[assignment]
+        elif isinstance(act, qulog_actions.QULOG_NODES):
+            frame = qulog_actions.run(ev, act, scope, frame, ctx, out, globals_, depth)
+        elif isinstance(act, A.Call) and act.name == "start_task" and len(act.args) >= 2 \
+                and isinstance(act.args[1], A.Var) and act.args[1].name != "_":
+            call_action(ev, value_of(act), ctx, out, globals_, depth)
+            frame[scope.slot(act.args[1].name).i] = out.tasks[-1][2]   # the name: an output
+        elif isinstance(act, A.ForallAct):
+            goal = program.goal(act.cond, scope)
+            work = list(frame) + [None] * max(0, scope.size - len(frame))
+            for ans in all_answers(ctx, work, goal):
+                do_actions(ev, act.actions, scope, ans, ctx, out, globals_, depth + 1)
+        else:
+            outs = call_action(ev, value_of(act), ctx, out, globals_, depth)
+            if outs is not None and isinstance(act, A.Call):
+                # `?` arguments an action rule bound: the caller's variables get them
+                for a, v in zip(act.args, outs):
+                    if isinstance(a, A.Var) and a.name != "_" and is_ground(v):
+                        i = scope.slot(a.name).i
+                        if len(frame) <= i:
+                            frame.extend([None] * (i + 1 - len(frame)))
+                        if frame[i] is None or type(deref(frame[i])) is Var:
+                            frame[i] = v
+
+
+def call_action(ev: "Evaluator", term: Term, ctx: Context, out: Round,
+                globals_: dict[str, int | float], depth: int) -> tuple[Term, ...] | None:
+    """Do the action ``term``; for an action rule, its head's arguments as the rule
+    left them (the values of its `?` arguments), else None."""
+    t = deref(term)
+    name, args = ((t.name, t.args) if type(t) is Struct else
+                  (t.name, ()) if type(t) is Atom else (None, ()))
+    if name is not None and (name, len(args)) in _TASK_ACTIONS:
+        call, task_name = args[0], (args[1] if name == "start_named_task" else None)
+        if name == "start_task":
+            task_name = qulog_actions.start_task_name(args, ctx, out)
+        if not is_ground(call):
+            raise TaskError("eval-error", f"{name} needs a ground call, not "
+                            f"`{term_text(call)}`", term)
+        out.tasks.append(("start", call, task_name))
+        return None
+    if name == "kill_task" and len(args) == 1:
+        out.tasks.append(("kill", None, args[0]))
+        return None
+    if name in ("remember", "forget") and len(args) == 1:
+        items = list_items(args[0])
+        if items is None:
+            raise TaskError("eval-error", f"{name} needs a list of facts, not "
+                            f"`{term_text(args[0])}`")
+        (out.remember if name == "remember" else out.forget).extend(items)
+        return None
+    rules = ev.program.action_rules((name, len(args))) if name is not None else None
+    if not rules and name is not None and qulog_actions.builtin_action(ev, name, args,
+                                                                        ctx, out):
+        return None
+    if not rules:
+        raise TaskError("eval-error", f"`{term_text(term)}` is not an action this agent "
+                        "can do", term)
+    targs = tuple(args)
+    for r in rules:
+        scope = r.scope
+        frame = first_answer(ctx, [None] * scope.size, r.guard, r.match, targs)
+        if frame is None:
+            continue
+        do_actions(ev, r.actions, scope, frame, ctx, out, globals_, depth + 1)
+        if len(frame) < scope.size:
+            frame.extend([None] * (scope.size - len(frame)))
+        return tuple(resolve(build(o, frame, ctx)) for o in r.outputs)
+    raise NoRuleApplies("eval-error", f"no rule of action {name}/{len(args)} applies to "
+                        f"`{term_text(term)}`", term)
+
+
+def run_action(program: "Program", term: Term, facts: Mapping[Any, Any],
+               globals_: Mapping[str, int | float],
+               mailbox: list[tuple[Term, Term]] | None = None) -> Round:
+    """Run the action rule call ``term`` (a hook: ``handle_message(M, F)``,
+    ``resources_hook()``, ...) against the beliefs ``facts``; the belief updates, messages
+    and task requests it makes are in the returned round.  Raises :class:`NoRuleApplies`
+    when no rule of the action matches, TaskError or EvalError on a fault."""
+    from teleor.runtime.evaluator import Evaluator
+    ev = Evaluator(program, term)
+    if mailbox is not None:
+        ev.mailbox = mailbox        # messages a `receive` in the action may take
+    out = Round([], [], [])
+    g = dict(globals_)
+    call_action(ev, term, ev._ctx(facts, g), out, g, 0)
+    return out

@@ -1,0 +1,142 @@
+"""A loaded program compiled for the runtime, once: :class:`Program`.
+
+It owns the logic engine's :class:`~teleor.logic.compile.Database` for the program's
+relations and functions, the compiled TeleoR procedures (:mod:`teleor.runtime.rules`), the
+QuLog action rules (compiled the first time they are called, then kept), the action
+templates the action runner builds, the step-7 read sets (:mod:`teleor.runtime.reads`) and
+the multi-tasking tables (task_atomic procedures and the resource positions of robot
+actions and atomic calls).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from teleor.lang import ast as A
+from teleor.logic.compile import Database, Goal, Scope
+from teleor.logic.terms import Atom, Struct, Term, deref, resolve
+from teleor.runtime.reads import Reads, procedure_reads
+from teleor.runtime.rules import ActRuleC, ProcC, compile_action_rule, compile_procedure, head_key
+
+Key = tuple[str, int]
+_ALL = frozenset({Atom("all__")})
+_NONE: frozenset[Term] = frozenset()
+
+
+class Program:
+    """A program's TeleoR procedures compiled for evaluation (relations via the engine)."""
+
+    def __init__(self, prog: A.Program) -> None:
+        self.ast = prog
+        self.db = Database.load(prog)
+        self.procs: dict[Key, ProcC] = {}
+        self.discrete: set[Key] = set()
+        self.durative: set[Key] = set()
+        self.act_rules: dict[Key, list[A.ActRule]] = {}
+        self._act_compiled: dict[Key, list[ActRuleC]] = {}
+        self._templates: dict[tuple[int, int], tuple[Any, Scope, object]] = {}
+        self._goals: dict[tuple[int, int], tuple[Goal, Scope, object]] = {}
+        for it in prog.items:
+            if isinstance(it, A.Decl) and it.params is not None:
+                key = (it.name, len(it.params))
+                if it.kind == "discrete":
+                    self.discrete.add(key)
+                elif it.kind == "durative":
+                    self.durative.add(key)
+            elif isinstance(it, A.ActRule):
+                self.act_rules.setdefault(head_key(it.head), []).append(it)
+        self.discrete_keys = frozenset(self.discrete)
+        for it in prog.items:
+            if isinstance(it, A.Procedure):
+                proc = compile_procedure(self.db, it)
+                self.procs[proc.key] = proc
+        self.reads: dict[Key, Reads] = procedure_reads(prog)
+        self._resources(prog)
+
+    # -- QuLog action rules and action templates: compiled once
+    def action_rules(self, key: Key) -> list[ActRuleC] | None:
+        """The compiled rules of the action ``key`` (compiled on its first call: a fault in
+        one is reported when the action is used, as a fault in any action is), or None."""
+        done = self._act_compiled.get(key)
+        if done is not None:
+            return done
+        rules = self.act_rules.get(key)
+        if not rules:
+            return None
+        done = self._act_compiled[key] = [compile_action_rule(self.db, r) for r in rules]
+        return done
+
+    def template(self, e: A.Expr, scope: Scope) -> Any:
+        """The term template of an action's expression in a rule's scope, compiled once
+        (a `_` in it keeps the one slot it was given)."""
+        k = (id(e), id(scope))
+        hit = self._templates.get(k)
+        if hit is None:
+            # the scope and the node are kept with the template, so their ids stay theirs
+            hit = self._templates[k] = (self.db.term(e, scope), scope, e)
+        return hit[0]
+
+    def goal(self, c: A.Cond, scope: Scope) -> Goal:
+        """The goal of an action's condition (``forall``) in a rule's scope, compiled once."""
+        k = (id(c), id(scope))
+        hit = self._goals.get(k)
+        if hit is None:
+            hit = self._goals[k] = (self.db.goal(c, scope), scope, c)
+        return hit[0]
+
+    # -- multi-tasking: atomic procedures and their resource parameters
+    def _resources(self, prog: A.Program) -> None:
+        """``atomic[key]``: the argument positions of a task_atomic procedure that are
+        resources; ``action_resources[key]``: those of a robot action (its identity with its
+        name, and what the safety monitor checks).  "Is a resource" is the checker's one
+        definition (:func:`teleor.check.resources.resource_positions`: the parameter's type
+        lies inside the resource types).  With task_atomic procedures but no resource type,
+        the whole agent is one implicit resource."""
+        from teleor.check.resources import resource_positions
+        from teleor.check.types import Types
+        types = Types.of(prog)
+        positions = resource_positions(prog, types)
+        self.resource_types = frozenset(types.resource_types)
+        self.atomic: dict[Key, tuple[int, ...]] = {}
+        for it in prog.items:
+            if isinstance(it, A.Decl) and it.kind == "tel_atomic" and it.params is not None:
+                key = (it.name, len(it.params))
+                self.atomic[key] = positions.get(key, ())
+        self.action_resources: dict[Key, tuple[int, ...]] = {
+            k: positions[k] for k in self.discrete | self.durative if positions.get(k)}
+        self.implicit_resource = bool(self.atomic) and not self.resource_types
+        self.arbitrated = bool(self.atomic) or bool(self.resource_types)
+
+    def resources_used(self, action: Term) -> frozenset[Term]:
+        """The resources a robot action uses: its resource-typed arguments (the implicit
+        agent resource ``all__``, TeleoR 1.0's name for it, for every robot action when there
+        is no resource type)."""
+        a = deref(action)
+        if self.implicit_resource:
+            return _ALL
+        if type(a) is not Struct:
+            return _NONE
+        pos = self.action_resources.get((a.name, len(a.args)), ())
+        return frozenset(resolve(a.args[i]) for i in pos)
+
+    def resources_of(self, call: Term) -> frozenset[Term]:
+        """The resources an atomic call needs: its resource-typed arguments."""
+        c = deref(call)
+        if self.implicit_resource:
+            return _ALL
+        if not isinstance(c, Struct):
+            return _NONE
+        pos = self.atomic.get((c.name, len(c.args)), ())
+        return frozenset(resolve(c.args[i]) for i in pos)
+
+    def proc_of(self, t: Term) -> ProcC | None:
+        """The procedure a term calls, or None."""
+        t = deref(t)
+        if type(t) is Struct:
+            return self.procs.get((t.name, len(t.args)))
+        if type(t) is Atom:
+            return self.procs.get((t.name, 0))
+        return None
+
+    def is_procedure_call(self, t: Term) -> bool:
+        return self.proc_of(t) is not None

@@ -1,0 +1,203 @@
+"""TeleoR procedures and QuLog action rules compiled for evaluation, once, at load time.
+
+A TeleoR rule's right-hand side is one of three forms, each a class of its own:
+:class:`ActionsRhs` (a tuple of actions, or a procedure call), :class:`TimedRhs` (a timed
+sequence) and :class:`WaitRhs` (``A wait T repeat N``).  Code that treats the forms
+differently matches on :data:`Rhs` and ends with ``assert_never``, so mypy names every such
+site when a form is added.  Templates are the logic engine's (:mod:`teleor.logic.compile`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Union, assert_never
+
+from teleor.lang import ast as A
+from teleor.logic.compile import ArgsFn, Database, Goal, Scope, SEval, SFun, args_matcher
+
+Key = tuple[str, int]
+
+
+@dataclass(frozen=True, slots=True)
+class Inhib:
+    """A compiled ``while`` / ``until`` / ``commit_while`` part."""
+    cond: Goal | None
+    min_time: Any | None  # template of a number
+
+
+@dataclass(frozen=True, slots=True)
+class ActionsRhs:
+    """``~> ()``, one action or procedure call, or a tuple of robot actions."""
+    actions: tuple[Any, ...]   # templates
+
+
+@dataclass(frozen=True, slots=True)
+class TimedStep:
+    actions: tuple[Any, ...]   # templates
+    time: Any | None           # template of a number; None: the untimed last step
+
+
+@dataclass(frozen=True, slots=True)
+class TimedRhs:
+    """``A1 for T1; A2 for T2; ...``: the steps in order."""
+    steps: tuple[TimedStep, ...]
+
+
+@dataclass(frozen=True, slots=True)
+class WaitRhs:
+    """``A wait T repeat N``."""
+    actions: tuple[Any, ...]   # templates
+    wait: Any                  # template of a number of seconds
+    repeat: Any                # template of a count
+
+
+Rhs = Union[ActionsRhs, TimedRhs, WaitRhs]
+
+
+def rhs_templates(rhs: Rhs) -> tuple[Any, ...]:
+    """Every action template of a right-hand side, in order."""
+    match rhs:
+        case ActionsRhs(actions) | WaitRhs(actions, _, _):
+            return actions
+        case TimedRhs(steps):
+            return tuple(a for s in steps for a in s.actions)
+        case _:
+            assert_never(rhs)
+
+
+@dataclass
+class RuleC:
+    index: int
+    nvars: int
+    match: ArgsFn
+    guard: Goal
+    rhs: Rhs
+    aux: tuple[A.Action, ...]
+    while_: Inhib | None
+    until: Inhib | None
+    commit: Inhib | None
+    theta_slots: tuple[int, ...]  # the slots of the variables of the rule's instance
+    scope: Scope
+    span: Any
+    computed: tuple[Any, ...] = ()  # action templates with function calls
+    keep: tuple[int, ...] = ()    # the slots of the instance and of the head's variables
+
+    @property
+    def is_goal(self) -> bool:
+        """Is this rule a goal rule, ``Goal ~> ()`` (no robot action, no call)?"""
+        return isinstance(self.rhs, ActionsRhs) and not self.rhs.actions
+
+    @property
+    def timed(self) -> bool:
+        """Can this rule's firing change of its own accord (a min time, a timed sequence,
+        a wait/repeat)?"""
+        return not isinstance(self.rhs, ActionsRhs) or any(
+            inh is not None and inh.min_time is not None
+            for inh in (self.while_, self.until, self.commit))
+
+
+@dataclass
+class ProcC:
+    key: Key
+    rules: list[RuleC]
+    while_timer: bool = field(default=False)
+    # some rule's `while ... min T`: every firing of the procedure may be inhibited by it
+
+
+@dataclass(frozen=True, slots=True)
+class ActRuleC:
+    """A QuLog action rule ``Head :: Guard ~> Actions``, compiled once."""
+    match: ArgsFn
+    guard: Goal | None
+    scope: Scope
+    actions: tuple[A.Action, ...]
+    outputs: tuple[Any, ...]  # the head's arguments again, read back after the actions
+    # (the values of its `?` arguments; a `_` there is a slot of its own)
+
+
+def _vars_in(node: Any, out: set[str]) -> None:
+    out.update(v.name for v in A.variables(node) if v.name != "_")
+
+
+def _computes(tmpl: Any) -> bool:
+    """Does an action template evaluate something when built (a function call,
+    arithmetic, a global)?"""
+    stack = [tmpl]
+    while stack:
+        t = stack.pop()
+        if type(t) is SEval:
+            return True
+        if type(t) is SFun:
+            stack.extend(t.args)
+    return False
+
+
+def head_args(head: A.Call | A.Atom) -> tuple[A.Expr, ...]:
+    return head.args if isinstance(head, A.Call) else ()
+
+
+def head_key(head: A.Call | A.Atom) -> Key:
+    return (head.name, len(head_args(head)))
+
+
+def _compile_rhs(db: Database, rhs: A.RHS, scope: Scope) -> Rhs:
+    match rhs:
+        case A.Actions():
+            return ActionsRhs(tuple(db.term(a, scope) for a in rhs.items))
+        case A.TimedSeq():
+            return TimedRhs(tuple(
+                TimedStep(tuple(db.term(a, scope) for a in s.actions),
+                          db.term(s.time, scope) if s.time is not None else None)
+                for s in rhs.steps))
+        case A.WaitRepeat():
+            return WaitRhs(tuple(db.term(a, scope) for a in rhs.actions),
+                           db.term(rhs.wait, scope), db.term(rhs.repeat, scope))
+        case _:
+            assert_never(rhs)
+
+
+def compile_procedure(db: Database, p: A.Procedure) -> ProcC:
+    hargs = head_args(p.head)
+    rules = []
+    for i, r in enumerate(p.rules):
+        scope = Scope()
+        head = tuple(db.term(a, scope) for a in hargs)
+        guard = db.goal(r.guard, scope)
+
+        def inhib(x: A.Inhibit | None) -> Inhib | None:
+            if x is None:
+                return None
+            return Inhib(db.goal(x.cond, scope) if x.cond is not None else None,
+                         db.term(x.min_time, scope) if x.min_time is not None else None)
+        while_, until, commit = inhib(r.while_), inhib(r.until), inhib(r.commit_while)
+        rhs = _compile_rhs(db, r.rhs, scope)
+        # the instance: the guard's variables that occur in the action, the ++ part and
+        # the while/until (or_while/commit_while) conditions, and the values of the
+        # function calls the action evaluates
+        names: set[str] = set()
+        _vars_in((r.rhs, r.aux), names)
+        for inh_ast in (r.while_, r.until, r.commit_while):
+            if inh_ast is not None:
+                _vars_in((inh_ast.cond, inh_ast.min_time), names)
+        for n in names:
+            scope.slot(n)
+        theta = tuple(sorted(scope.slots[n] for n in names))
+        head_names: set[str] = set()
+        _vars_in(tuple(hargs), head_names)
+        keep = tuple(sorted(set(theta) | {scope.slots[n] for n in head_names
+                                          if n in scope.slots}))
+        computed = tuple(a for a in rhs_templates(rhs) if _computes(a))
+        rules.append(RuleC(i, 0, args_matcher(head), guard, rhs, tuple(r.aux), while_, until,
+                           commit, theta, scope, r.span, computed, keep))
+    for rc in rules:
+        rc.nvars = rc.scope.size
+    return ProcC(head_key(p.head), rules,
+                 any(r.while_ is not None and r.while_.min_time is not None for r in rules))
+
+
+def compile_action_rule(db: Database, r: A.ActRule) -> ActRuleC:
+    scope = Scope()
+    head = tuple(db.term(a, scope) for a in head_args(r.head))
+    guard = db.goal(r.guard, scope) if r.guard is not None else None
+    outputs = tuple(db.term(a, scope) for a in head_args(r.head))
+    return ActRuleC(args_matcher(head), guard, scope, tuple(r.actions), outputs)
