@@ -5,7 +5,10 @@ re-evaluation (the change set unknown: every guard is asked) and (b) an update t
 one percept no guard reads (step 7 keeps the firing without asking any guard).  py_trees
 (a bench extra) runs the same shape: a Selector of 100 Sequences, each a condition on a
 blackboard and an action, ticked once.
-Targets (issue: evaluator): (a) at least 5x faster than py_trees; (b) under 50 us.
+Targets (issue #21): (a) at least 35x faster than py_trees' tick (as fast as
+BehaviorTree.CPP's C++ ReactiveFallback of 100 guarded children, 32.5 us here); (b) a step-7
+round in at most 5 us.  The machine is shared: the three are timed in interleaved batches,
+ROUNDS times over; each figure, and the ratio (per batch), is the median over the batches.
 """
 
 from __future__ import annotations
@@ -20,6 +23,7 @@ from teleor.runtime.beliefs import BeliefStore, Update
 from teleor.runtime.evaluator import Evaluator, Program
 
 N = 100
+ROUNDS = 15
 
 
 def program_text() -> str:
@@ -31,17 +35,15 @@ def program_text() -> str:
     return "\n".join(lines) + "\n"
 
 
-def median_us(fn: Callable[[], object], reps: int) -> float:
-    times = []
-    for _ in range(9):
-        t0 = time.perf_counter()
-        for _ in range(reps):
-            fn()
-        times.append((time.perf_counter() - t0) / reps)
-    return statistics.median(times) * 1e6
+def batch_us(fn: Callable[[], object], reps: int) -> float:
+    t0 = time.perf_counter()
+    for _ in range(reps):
+        fn()
+    return (time.perf_counter() - t0) / reps * 1e6
 
 
-def ours() -> tuple[float, float]:
+def ours() -> tuple[Callable[[], object], Callable[[], object], Evaluator]:
+    """(a full round, a step-7 round, the evaluator) of the 100-rule procedure."""
     program = Program(parse(program_text()))
     store = BeliefStore(program.ast)
     last = term_of(parse_query(f"p{N - 1}()"), program.db)  # type: ignore[arg-type]
@@ -50,17 +52,23 @@ def ours() -> tuple[float, float]:
     snap = store.snapshot()
     r = ev.step(snap, 0.0)
     assert r.error is None and r.controls, r.error
-    full = median_us(lambda: ev.step(snap, 0.0, changed=None), 300)
     change = store.apply(Update(add=[term_of(parse_query("noise(1)"), program.db)],  # type: ignore[arg-type]
                                 new_percepts=True))
     snap2 = store.snapshot()
-    skipped_before = ev.skipped
-    skip = median_us(lambda: ev.step(snap2, 0.1, changed=change.changed), 2000)
-    assert ev.skipped > skipped_before
-    return full, skip
+
+    def full() -> object:
+        r = ev.step(snap, 0.0, changed=None)
+        assert r.controls == [] and len(r.actions) == 1
+        return r
+
+    def skip() -> object:
+        r = ev.step(snap2, 0.1, changed=change.changed)
+        assert r.controls == [] and len(r.actions) == 1
+        return r
+    return full, skip, ev
 
 
-def py_trees_tick() -> float | None:
+def py_trees_tick() -> Callable[[], object] | None:
     try:
         import py_trees
     except ImportError:
@@ -88,22 +96,42 @@ def py_trees_tick() -> float | None:
     tree = py_trees.trees.BehaviourTree(root)
     tree.setup()
     tree.tick()
-    return median_us(tree.tick, 100)
+    return tree.tick  # type: ignore[no-any-return]
+
+
+def met(ok: bool) -> str:
+    return "met" if ok else "NOT met"
 
 
 def main() -> None:
-    full, skip = ours()
-    pt = py_trees_tick()
-    print(f"cycle: {N}-rule procedure, only the last guard holds")
-    print(f"cycle: (a) full re-evaluation      {full:9.1f} us")
-    print(f"cycle: (b) unrelated percept, step 7 {skip:7.1f} us   target < 50 us: "
-          f"{'met' if skip < 50 else 'NOT met'}")
-    if pt is None:
+    full, skip, ev = ours()
+    tick = py_trees_tick()
+    fulls, skips, ticks, ratios = [], [], [], []
+    skipped = ev.skipped
+    for _ in range(ROUNDS):
+        a = batch_us(full, 200)
+        b = batch_us(skip, 2000)
+        fulls.append(a)
+        skips.append(b)
+        if tick is not None:
+            p = batch_us(tick, 20)
+            ticks.append(p)
+            ratios.append(p / a)
+    assert ev.skipped > skipped     # the step-7 rounds kept the firing without asking
+    med = statistics.median
+    print(f"cycle: {N}-rule procedure, only the last guard holds "
+          f"(medians of {ROUNDS} interleaved batches)")
+    print(f"cycle: (a) full re-evaluation              {med(fulls):8.1f} us")
+    print(f"cycle: (b) unrelated percept, step 7       {med(skips):8.1f} us")
+    print(f"cycle: target step-7 round <= 5 us: {met(med(skips) <= 5.0)}")
+    if tick is None:
         print("cycle: py_trees not installed (pip install -e '.[bench]'): no comparison")
+        print("cycle: target full round >= 35x faster than py_trees: NOT met (not measured)")
         return
-    print(f"cycle: py_trees tick of the same shape {pt:7.1f} us")
-    print(f"cycle: (a) is {pt / full:.1f}x faster than py_trees; target >= 5x: "
-          f"{'met' if pt / full >= 5 else 'NOT met'}")
+    print(f"cycle: py_trees tick of the same shape     {med(ticks):8.1f} us")
+    print(f"cycle: (a) is {med(ratios):.1f}x faster than py_trees (median of the per-batch "
+          f"ratios); (b) is {med(ticks) / med(skips):.0f}x")
+    print(f"cycle: target full round >= 35x faster than py_trees: {met(med(ratios) >= 35)}")
 
 
 if __name__ == "__main__":

@@ -37,7 +37,8 @@ def first_answer(ctx: Context, frame: list[Any], goal: Goal | None,
                 return None
         return [None if v is None else resolve(v) for v in frame]
     finally:
-        undo(trail, mark)
+        if len(trail) > mark:
+            undo(trail, mark)
         ctx.depth = depth
 
 

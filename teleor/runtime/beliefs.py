@@ -69,11 +69,12 @@ class ChangeSet:
 class Snapshot(Mapping[Key, FactTable]):
     """An immutable view of the store: a fact source for queries, plus the globals."""
 
-    __slots__ = ("_tables", "globals", "update", "time")
+    __slots__ = ("_tables", "tables", "globals", "update", "time")
 
     def __init__(self, tables: dict[Key, FactTable], globals: dict[str, int | float],
                  update: int, time: float) -> None:
         self._tables = tables
+        self.tables: Mapping[Key, FactTable] = tables   # read-only: the tables as a dict
         self.globals = globals
         self.update = update
         self.time = time

@@ -81,9 +81,12 @@ def compute_controls(last: Sequence[Term], new: Sequence[Term], *,
     round) are done once.  ``resource_args[key]`` lists the argument positions of an
     action that are resources (its identity together with its name).  The durative
     actions in ``redo`` that keep running are sent again (``redo``)."""
-    res = resource_args or {}
     old_dur = [a for a in last if action_key(a) not in discrete]
     new_dur = [a for a in new if action_key(a) not in discrete]
+    if not new_discrete and not redo and old_dur == new_dur and (
+            len(new_dur) < 2 or len({action_key(a) for a in new_dur}) == len(new_dur)):
+        return []   # the same durative actions, no two of one name: nothing to send
+    res = resource_args or {}
     old_by_id: dict[tuple[object, ...], Term] = {}
     for a in old_dur:
         old_by_id.setdefault(_identity(a, res), a)

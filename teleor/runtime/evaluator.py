@@ -54,6 +54,33 @@ __all__ = ["EPS", "MAX_CALL_DEPTH", "Control", "Entry", "Evaluator", "Firing", "
 
 
 # ---------------------------------------------------------------- one task
+class _Steady:
+    """A task whose next round step 7 may keep whole: its stack and last actions as the
+    round left them, the actions it asked for, and what its calls can read."""
+
+    __slots__ = ("stack", "last", "actions", "reads", "fresh")
+
+    def __init__(self, stack: list[Entry], last: list[Term], actions: list[Term],
+                 reads: frozenset[tuple[str, int]]) -> None:
+        self.stack = stack
+        self.last = last
+        self.actions = actions
+        self.reads = reads
+        self.fresh = any(e.new for e in stack)
+
+    @staticmethod
+    def of(stack: list[Entry], last: list[Term], actions: list[Term]) -> "_Steady | None":
+        """The steady state after a round, or None if a call on the stack may change of its
+        own accord (a timer), reads anything, or is task-atomic (the arbiter decides it)."""
+        reads: frozenset[tuple[str, int]] = frozenset()
+        for e in stack:
+            r = e.proc.steady_reads
+            if r is None or e.proc.rules[e.firing.rule].timed:
+                return None
+            reads = r if not reads else reads | r
+        return _Steady(stack, last, actions, reads)
+
+
 class Evaluator:
     """The evaluation of one task call; :meth:`step` runs one round."""
 
@@ -71,6 +98,8 @@ class Evaluator:
         self.skipped = 0     # calls kept by step 7 without evaluating their guards
         self.evaluated = 0   # calls whose guards were evaluated
         self.mailbox: list[tuple[Term, Term]] = []   # messages a `receive` may take
+        self._steady: _Steady | None = None
+        self._tables: Mapping[tuple[str, int], Any] = {}   # the round's fact tables
 
     # -- rule testing
     def _ctx(self, facts: Mapping[Any, Any], globals_: Mapping[str, int | float]) -> Context:
@@ -85,6 +114,12 @@ class Evaluator:
 
     def _try_rule(self, rule: RuleC, args: tuple[Term, ...], ctx: Context,
                   now: float) -> Firing | None:
+        key = rule.needs
+        if key is not None:
+            # the guard starts with a query of a percept or belief with no facts: no answer
+            table = self._tables.get(key)
+            if table is None or (not rule.builds and not table.rows):
+                return None
         snap = first_answer(ctx, [None] * rule.nvars, rule.guard, rule.match, args)
         if snap is None:
             return None
@@ -136,6 +171,7 @@ class Evaluator:
                 if holds(ctx, frame, pr.guard) and (
                         u.cond is None or not holds(ctx, frame, u.cond)):
                     return prev
+        try_rule = self._try_rule
         for rule in proc.rules:
             # while / or_while W: at the rule's own position, before its guard is solved
             # afresh, the old instance continues while its min time runs, or W or the guard
@@ -146,7 +182,7 @@ class Evaluator:
                     and (self._inhib_holds(rule.while_, prev, ctx, now, rule)
                          or holds(ctx, self._instance_frame(rule, prev), rule.guard)):
                 return prev
-            f = self._try_rule(rule, args, ctx, now)
+            f = try_rule(rule, args, ctx, now)
             if f is not None:
                 if prev is not None and f.same(prev):
                     return prev
@@ -225,6 +261,13 @@ class Evaluator:
         atomic call; it answers whether the task may go on into the call.  If not, the
         task waits: the stack stops above the call and its robot actions are stopped (the
         ``++`` actions of the firings above it wait for it)."""
+        steady = self._steady
+        if steady is not None and changed is not None and self.step7 \
+                and steady.stack is self.stack and steady.last is self.last_actions \
+                and steady.reads.isdisjoint(changed):
+            return self._keep(steady, gate)
+        self._steady = None
+        self._tables = getattr(facts, "tables", facts)
         g = dict(globals_ if globals_ is not None else getattr(facts, "globals", {}) or {})
         ctx = self._ctx(facts, g)
         try:
@@ -235,6 +278,21 @@ class Evaluator:
             return self._fail(TaskError("eval-error", err.message, None))
         except RecursionError:
             return self._fail(TaskError("eval-error", "inference nested too deeply", None))
+
+    def _keep(self, steady: "_Steady", gate: Callable[[frozenset[Term] | None], bool] | None
+              ) -> Round:
+        """Step 7 for the whole stack: nothing any call on it can read changed and none has
+        a timer, so every firing is kept and the robot actions stay as they are -- the round
+        the full evaluation would give, without asking anything."""
+        stack = self.stack
+        if steady.fresh:   # last round's new firings are continued ones now
+            stack = self.stack = steady.stack = [Entry(e.call, e.proc, e.firing, False)
+                                                 for e in stack]
+            steady.fresh = False
+        self.skipped += len(stack)
+        if gate is not None:
+            gate(None)
+        return Round(list(steady.actions), [], stack, running=list(self.last_actions))
 
     def _fail(self, err: TaskError) -> Round:
         controls = compute_controls(self.last_actions, [], discrete=self.program.discrete_keys,
@@ -361,6 +419,7 @@ class Evaluator:
                     new_discrete = [a for a in actions if action_key(a) in discrete]
             case _:
                 assert_never(rhs)
+        steady = not wakeups and not redo and not remember
         top.firing.step = step_id
         controls = compute_controls(self.last_actions, actions, discrete=discrete,
                                     resource_args=self.resource_args,
@@ -378,6 +437,8 @@ class Evaluator:
                 e.firing.aux_done = True
                 if e.proc.rules[e.firing.rule].aux:
                     self._run_aux(e, ctx, out, globals_)
+        if steady:
+            self._steady = _Steady.of(new_stack, self.last_actions, actions)
         return out
 
     def _wait(self, stack: list[Entry], wants: frozenset[Term], now: float,

@@ -52,6 +52,9 @@ class Program:
                 self.procs[proc.key] = proc
         self.reads: dict[Key, Reads] = procedure_reads(prog)
         self._resources(prog)
+        for key, proc in self.procs.items():
+            if not proc.while_timer and key not in self.atomic:
+                proc.steady_reads = self.reads.get(key)
 
     # -- QuLog action rules and action templates: compiled once
     def action_rules(self, key: Key) -> list[ActRuleC] | None:

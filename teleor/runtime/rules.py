@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 from typing import Any, Union, assert_never
 
 from teleor.lang import ast as A
+from teleor.logic.builtins import LIST_RELATIONS
 from teleor.logic.compile import ArgsFn, Database, Goal, Scope, SEval, SFun, args_matcher
 
 Key = tuple[str, int]
@@ -69,7 +70,7 @@ def rhs_templates(rhs: Rhs) -> tuple[Any, ...]:
 class RuleC:
     index: int
     nvars: int
-    match: ArgsFn
+    match: ArgsFn | None          # None: the head has no arguments
     guard: Goal
     rhs: Rhs
     aux: tuple[A.Action, ...]
@@ -81,6 +82,10 @@ class RuleC:
     span: Any
     computed: tuple[Any, ...] = ()  # action templates with function calls
     keep: tuple[int, ...] = ()    # the slots of the instance and of the head's variables
+    needs: Key | None = None      # the guard starts with a query of this dynamic relation:
+    # with no facts of it, the rule cannot fire (and nothing is evaluated to find that out)
+    builds: bool = True           # that first query's arguments compute something (a
+    # function call): an empty, present table is then asked as usual (it may raise)
 
     @property
     def is_goal(self) -> bool:
@@ -102,6 +107,9 @@ class ProcC:
     rules: list[RuleC]
     while_timer: bool = field(default=False)
     # some rule's `while ... min T`: every firing of the procedure may be inhibited by it
+    steady_reads: frozenset[Key] | None = None
+    # what its rules can read, when step 7 may keep its firing whole (no `while ... min`
+    # timer, not task-atomic, not reading "anything"); set by the Program
 
 
 @dataclass(frozen=True, slots=True)
@@ -138,6 +146,31 @@ def head_args(head: A.Call | A.Atom) -> tuple[A.Expr, ...]:
 
 def head_key(head: A.Call | A.Atom) -> Key:
     return (head.name, len(head_args(head)))
+
+
+def _first_query(db: Database, guard: A.Cond, head: tuple[Any, ...]
+                 ) -> tuple[Key | None, bool]:
+    """The dynamic relation (percept or belief) the guard's first conjunct queries, when its
+    head matcher evaluates nothing; and whether that query's arguments compute something."""
+    if any(_computes(t) for t in head):
+        return None, True
+    first = guard
+    while isinstance(first, A.Conj) and first.items:
+        first = first.items[0]
+    if isinstance(first, A.Atom) and first.name not in ("true", "false"):
+        call: tuple[str, tuple[A.Expr, ...]] = (first.name, ())
+    elif isinstance(first, A.Call):
+        call = (first.name, first.args)
+    else:
+        return None, True
+    key = (call[0], len(call[1]))
+    # the engine asks the facts of a declared dynamic relation that it neither defines
+    # nor has as a global, a built-in or a meta-call (Database._call)
+    if key not in db.dynamic or key in db.preds or key in db.global_keys \
+            or key in LIST_RELATIONS or key[0] in ("call", "not", "once", "type"):
+        return None, True
+    scratch = Scope()
+    return key, any(_computes(db.term(a, scratch)) for a in call[1])
 
 
 def _compile_rhs(db: Database, rhs: A.RHS, scope: Scope) -> Rhs:
@@ -187,8 +220,9 @@ def compile_procedure(db: Database, p: A.Procedure) -> ProcC:
         keep = tuple(sorted(set(theta) | {scope.slots[n] for n in head_names
                                           if n in scope.slots}))
         computed = tuple(a for a in rhs_templates(rhs) if _computes(a))
-        rules.append(RuleC(i, 0, args_matcher(head), guard, rhs, tuple(r.aux), while_, until,
-                           commit, theta, scope, r.span, computed, keep))
+        needs, builds = _first_query(db, r.guard, head)
+        rules.append(RuleC(i, 0, args_matcher(head) if head else None, guard, rhs, tuple(r.aux), while_, until,
+                           commit, theta, scope, r.span, computed, keep, needs, builds))
     for rc in rules:
         rc.nvars = rc.scope.size
     return ProcC(head_key(p.head), rules,
