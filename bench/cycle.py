@@ -106,7 +106,11 @@ def met(ok: bool) -> str:
 def main() -> None:
     full, skip, ev = ours()
     tick = py_trees_tick()
-    fulls, skips, ticks, ratios = [], [], [], []
+    fulls: list[float] = []
+    skips: list[float] = []
+    ticks: list[float] = []
+    ratios: list[float] = []
+    skip_ratios: list[float] = []
     skipped = ev.skipped
     for _ in range(ROUNDS):
         a = batch_us(full, 200)
@@ -117,21 +121,26 @@ def main() -> None:
             p = batch_us(tick, 20)
             ticks.append(p)
             ratios.append(p / a)
+            skip_ratios.append(p / b)
     assert ev.skipped > skipped     # the step-7 rounds kept the firing without asking
     med = statistics.median
     print(f"cycle: {N}-rule procedure, only the last guard holds "
           f"(medians of {ROUNDS} interleaved batches)")
     print(f"cycle: (a) full re-evaluation              {med(fulls):8.1f} us")
     print(f"cycle: (b) unrelated percept, step 7       {med(skips):8.1f} us")
-    print(f"cycle: target step-7 round <= 5 us: {met(med(skips) <= 5.0)}")
+    print(f"cycle: target step-7 round <= 5 us (absolute, load-dependent): "
+          f"{met(med(skips) <= 5.0)}")
     if tick is None:
         print("cycle: py_trees not installed (pip install -e '.[bench]'): no comparison")
         print("cycle: target full round >= 35x faster than py_trees: NOT met (not measured)")
         return
     print(f"cycle: py_trees tick of the same shape     {med(ticks):8.1f} us")
     print(f"cycle: (a) is {med(ratios):.1f}x faster than py_trees (median of the per-batch "
-          f"ratios); (b) is {med(ticks) / med(skips):.0f}x")
+          f"ratios); (b) is {med(skip_ratios):.0f}x")
     print(f"cycle: target full round >= 35x faster than py_trees: {met(med(ratios) >= 35)}")
+    # the 5 us step-7 target as a ratio (py_trees' 947 us tick on this machine, idle)
+    print(f"cycle: target step-7 round >= 190x faster than py_trees: "
+          f"{met(med(skip_ratios) >= 190)}")
 
 
 if __name__ == "__main__":

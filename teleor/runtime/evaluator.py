@@ -172,16 +172,26 @@ class Evaluator:
                         u.cond is None or not holds(ctx, frame, u.cond)):
                     return prev
         try_rule = self._try_rule
+        tables = self._tables
+        # the rule of `prev` when it has a while part (-1: none)
+        held = prev.rule if prev is not None and proc.rules[prev.rule].while_ is not None \
+            else -1
         for rule in proc.rules:
             # while / or_while W: at the rule's own position, before its guard is solved
             # afresh, the old instance continues while its min time runs, or W or the guard
             # holds with the old instance (refman 6.4: "continued if either Guard or Or
             # remains true (with the same instantiation of variables)"); earlier rules still
             # win: they were tried first
-            if prev is not None and rule.index == prev.rule and rule.while_ is not None \
-                    and (self._inhib_holds(rule.while_, prev, ctx, now, rule)
-                         or holds(ctx, self._instance_frame(rule, prev), rule.guard)):
-                return prev
+            if rule.index == held:
+                assert prev is not None and rule.while_ is not None
+                if self._inhib_holds(rule.while_, prev, ctx, now, rule) \
+                        or holds(ctx, self._instance_frame(rule, prev), rule.guard):
+                    return prev
+            key = rule.needs
+            if key is not None:   # as in _try_rule, without the call
+                table = tables.get(key)
+                if table is None or (not rule.builds and not table.rows):
+                    continue
             f = try_rule(rule, args, ctx, now)
             if f is not None:
                 if prev is not None and f.same(prev):
@@ -427,7 +437,8 @@ class Evaluator:
         self.last_actions = [a for a in actions if action_key(a) not in discrete]
         self.stack = new_stack
         out = Round(actions, controls, new_stack, remember=remember,
-                    wakeup=min((w for w in wakeups if w > now + EPS), default=None),
+                    wakeup=min((w for w in wakeups if w > now + EPS), default=None)
+                    if wakeups else None,
                     running=self.last_actions + new_discrete)
         # ++ actions run once per firing, when the robot actions that firing (eventually)
         # determines are executed: now, for every firing on the stack whose ++ has not run

@@ -66,7 +66,7 @@ def rhs_templates(rhs: Rhs) -> tuple[Any, ...]:
             assert_never(rhs)
 
 
-@dataclass
+@dataclass(slots=True)
 class RuleC:
     index: int
     nvars: int
@@ -101,7 +101,7 @@ class RuleC:
             for inh in (self.while_, self.until, self.commit))
 
 
-@dataclass
+@dataclass(slots=True)
 class ProcC:
     key: Key
     rules: list[RuleC]
