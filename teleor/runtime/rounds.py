@@ -68,7 +68,7 @@ class Entry:
     new: bool
 
 
-@dataclass
+@dataclass(slots=True)
 class Round:
     """What one evaluation round produced."""
     actions: list[Term]
