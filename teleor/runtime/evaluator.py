@@ -46,7 +46,8 @@ from teleor.runtime.controls import Control, action_key, compute_controls
 from teleor.runtime.program import Program
 from teleor.runtime.rounds import (EPS, MAX_CALL_DEPTH, Entry, Firing, NoRuleApplies, Round,
                                    TaskError, describe_stack)
-from teleor.runtime.rules import (ActionsRhs, Inhib, ProcC, Rhs, RuleC, TimedRhs, WaitRhs)
+from teleor.runtime.rules import (ActionsRhs, Inhib, ProcC, Rhs, RuleC, TimedRhs, WaitRhs,
+                                  number)
 
 __all__ = ["EPS", "MAX_CALL_DEPTH", "Control", "Entry", "Evaluator", "Firing", "Inhib",
            "NoRuleApplies", "ProcC", "Program", "Rhs", "Round", "RuleC", "TaskError",
@@ -107,10 +108,7 @@ class Evaluator:
 
 
     def _number(self, tmpl: Any, frame: list[Any], ctx: Context, what: str) -> float:
-        v = deref(build(tmpl, list(frame), ctx))
-        if type(v) not in (int, float):
-            raise EvalError(f"{what} must be a number of seconds, not `{term_text(v)}`")
-        return float(v)  # type: ignore[arg-type]
+        return number(tmpl, frame, ctx, what)
 
     def _try_rule(self, rule: RuleC, args: tuple[Term, ...], ctx: Context,
                   now: float) -> Firing | None:
@@ -214,35 +212,11 @@ class Evaluator:
             case ActionsRhs(actions) | WaitRhs(actions, _, _):
                 return [self._action(rule, f, a, frame, ctx) for a in actions], None, None
             case TimedRhs(steps):
-                i, nxt, step_id = self._timed_step(steps, f, frame, ctx, now)
+                i, nxt, step_id = rhs.element_at(f.started, frame, ctx, now)
                 return ([self._action(rule, f, a, frame, ctx) for a in steps[i].actions],
                         nxt, step_id)
             case _:
                 assert_never(rhs)
-
-    def _timed_step(self, steps: Sequence[Any], f: Firing, frame: list[Any], ctx: Context,
-                    now: float) -> tuple[int, float | None, tuple[int, int]]:
-        """A timed sequence at ``now``: the element that runs, when the next one starts,
-        and (cycle, element)."""
-        times = [None if s.time is None else self._number(s.time, frame, ctx, "a step time")
-                 for s in steps]
-        elapsed = now - f.started
-        cycle = sum(t for t in times if t is not None)
-        untimed_last = times[-1] is None
-        n = 0
-        if not untimed_last and cycle > 0:
-            n = int((elapsed + EPS) // cycle)
-            elapsed -= n * cycle
-            base = f.started + n * cycle
-        else:
-            base = f.started
-        acc = 0.0
-        for i, t in enumerate(times):
-            if t is None or elapsed + EPS < acc + t:
-                return i, (None if t is None else base + acc + t), (n, i)
-            acc += t
-        i = len(times) - 1
-        return i, None, (n, i)
 
     @staticmethod
     def _action(rule: RuleC, f: Firing, tmpl: Any, frame: list[Any], ctx: Context) -> Term:
@@ -417,7 +391,8 @@ class Evaluator:
         rhs = rule.rhs
         match rhs:
             case WaitRhs():
-                resend, remember = self._wait_repeat(top, rhs, actions, ctx, now, wakeups)
+                resend, remember = rhs.due(top.firing, top.new, actions, ctx, now, discrete,
+                                           wakeups)
                 new_discrete = [a for a in resend if action_key(a) in discrete]
                 redo = [a for a in resend if action_key(a) not in discrete]
             case TimedRhs():
@@ -471,33 +446,6 @@ class Evaluator:
                 out.append(f.started + self._number(inh.min_time, f.frame, ctx, "a min time"))
         return out
 
-    def _wait_repeat(self, top: Entry, rhs: WaitRhs, actions: list[Term], ctx: Context,
-                     now: float, wakeups: list[float]) -> tuple[list[Term], list[Term]]:
-        """``A wait T repeat N``: what to send again now, and the error belief when due.
-        A new firing sends A as any firing does (its discrete actions done, its durative
-        ones started); at T, 2T, ... NT after it the whole of A is sent again (discrete
-        actions done, durative ones re-done); at (N+1)T the error belief is added."""
-        f = top.firing
-        t = self._number(rhs.wait, f.frame, ctx, "a wait time")
-        n = int(self._number(rhs.repeat, f.frame, ctx, "a repeat count"))
-        sends: list[Term] = []
-        remember: list[Term] = []
-        if top.new:
-            f.sends = 1
-            sends = [a for a in actions if action_key(a) in self.program.discrete_keys]
-        else:
-            while f.sends <= n and now + EPS >= f.started + f.sends * t:
-                f.sends += 1
-                sends = list(actions)
-        if f.sends > n and not f.error_added and now + EPS >= f.started + (n + 1) * t:
-            f.error_added = True
-            act = actions[0] if len(actions) == 1 else Struct("()", tuple(actions))
-            secs: int | float = int(t) if float(t).is_integer() else t
-            wait_term = Struct("wait", (secs, Struct("repeat", (n,))))
-            remember.append(Struct("error", (act, wait_term)))
-        if not f.error_added:
-            wakeups.append(f.started + f.sends * t)
-        return sends, remember
 
     # -- ++ actions
     def _run_aux(self, e: Entry, ctx: Context, out: Round, globals_: dict[str, int | float]) -> None:

@@ -13,8 +13,12 @@ from dataclasses import dataclass, field
 from typing import Any, Union, assert_never
 
 from teleor.lang import ast as A
-from teleor.logic.builtins import LIST_RELATIONS
-from teleor.logic.compile import ArgsFn, Database, Goal, Scope, SEval, SFun, args_matcher
+from teleor.logic.builtins import LIST_RELATIONS, EvalError
+from teleor.logic.compile import (ArgsFn, Context, Database, Goal, Scope, SEval, SFun,
+                                  args_matcher, build)
+from teleor.logic.terms import Struct, Term, deref, term_text
+from teleor.runtime.controls import action_key
+from teleor.runtime.rounds import EPS, Firing
 
 Key = tuple[str, int]
 
@@ -43,6 +47,31 @@ class TimedRhs:
     """``A1 for T1; A2 for T2; ...``: the steps in order."""
     steps: tuple[TimedStep, ...]
 
+    def element_at(self, started: float, frame: list[Any], ctx: Context, now: float
+                   ) -> tuple[int, float | None, tuple[int, int]]:
+        """The sequence fired at ``started``, at ``now``: the element that runs, when the
+        next one starts (None: never of its own accord), and (cycle, element).  It cycles,
+        unless its last step is untimed (then it stays there)."""
+        times = [None if s.time is None else number(s.time, frame, ctx, "a step time")
+                 for s in self.steps]
+        elapsed = now - started
+        cycle = sum(t for t in times if t is not None)
+        untimed_last = times[-1] is None
+        n = 0
+        if not untimed_last and cycle > 0:
+            n = int((elapsed + EPS) // cycle)
+            elapsed -= n * cycle
+            base = started + n * cycle
+        else:
+            base = started
+        acc = 0.0
+        for i, t in enumerate(times):
+            if t is None or elapsed + EPS < acc + t:
+                return i, (None if t is None else base + acc + t), (n, i)
+            acc += t
+        i = len(times) - 1
+        return i, None, (n, i)
+
 
 @dataclass(frozen=True, slots=True)
 class WaitRhs:
@@ -51,8 +80,44 @@ class WaitRhs:
     wait: Any                  # template of a number of seconds
     repeat: Any                # template of a count
 
+    def due(self, f: Firing, new: bool, actions: list[Term], ctx: Context, now: float,
+            discrete: frozenset[Key], wakeups: list[float]) -> tuple[list[Term], list[Term]]:
+        """What to send again now, and the error belief when due (the next deadline goes
+        into ``wakeups``).  A new firing sends A as any firing does (its discrete actions
+        done, its durative ones started); at T, 2T, ... NT after it the whole of A is sent
+        again (discrete actions done, durative ones re-done); at (N+1)T the error belief
+        ``error(A, wait(T, repeat(N)))`` is added."""
+        t = number(self.wait, f.frame, ctx, "a wait time")
+        n = int(number(self.repeat, f.frame, ctx, "a repeat count"))
+        sends: list[Term] = []
+        remember: list[Term] = []
+        if new:
+            f.sends = 1
+            sends = [a for a in actions if action_key(a) in discrete]
+        else:
+            while f.sends <= n and now + EPS >= f.started + f.sends * t:
+                f.sends += 1
+                sends = list(actions)
+        if f.sends > n and not f.error_added and now + EPS >= f.started + (n + 1) * t:
+            f.error_added = True
+            act = actions[0] if len(actions) == 1 else Struct("()", tuple(actions))
+            secs: int | float = int(t) if float(t).is_integer() else t
+            wait_term = Struct("wait", (secs, Struct("repeat", (n,))))
+            remember.append(Struct("error", (act, wait_term)))
+        if not f.error_added:
+            wakeups.append(f.started + f.sends * t)
+        return sends, remember
+
 
 Rhs = Union[ActionsRhs, TimedRhs, WaitRhs]
+
+
+def number(tmpl: Any, frame: list[Any], ctx: Context, what: str) -> float:
+    """The number a template builds to in (a copy of) ``frame``: a time or a count."""
+    v = deref(build(tmpl, list(frame), ctx))
+    if type(v) not in (int, float):
+        raise EvalError(f"{what} must be a number of seconds, not `{term_text(v)}`")
+    return float(v)  # type: ignore[arg-type]
 
 
 def rhs_templates(rhs: Rhs) -> tuple[Any, ...]:
