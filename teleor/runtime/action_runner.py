@@ -10,7 +10,7 @@ task's round.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any, Mapping, Sequence
+from typing import TYPE_CHECKING, Any, Callable, Mapping, Never, Sequence
 
 from teleor.lang import ast as A
 from teleor.logic.compile import Context, Scope, build
@@ -45,40 +45,58 @@ def do_actions(ev: "Evaluator", acts: Sequence[A.Action], scope: Scope, frame: l
         return resolve(build(tmpl, frame, ctx))
 
     for act in acts:
-        if isinstance(act, A.Send):
-            out.messages.append((value_of(act.message), value_of(act.to)))
-        elif isinstance(act, A.GlobalUpdate):
-            value = deref(value_of(act.value))
-            if type(value) not in (int, float):
-                raise TaskError("eval-error", f"global `{act.name}` needs a number, not "
-                                f"`{term_text(value)}`")
-            old = globals_.get(act.name, 0)
-            new = value if act.op == ":=" else (old + value if act.op == "+:="  # type: ignore[operator]
-                                                else old - value)  # type: ignore[operator]
-            globals_[act.name] = new  # type: ignore[assignment]
-            out.globals[act.name] = new  # type: ignore[assignment]
-        elif isinstance(act, qulog_actions.QULOG_NODES):
-            frame = qulog_actions.run(ev, act, scope, frame, ctx, out, globals_, depth)
-        elif isinstance(act, A.Call) and act.name == "start_task" and len(act.args) >= 2 \
-                and isinstance(act.args[1], A.Var) and act.args[1].name != "_":
-            call_action(ev, value_of(act), ctx, out, globals_, depth)
-            frame[scope.slot(act.args[1].name).i] = out.tasks[-1][2]   # the name: an output
-        elif isinstance(act, A.ForallAct):
-            goal = program.goal(act.cond, scope)
-            work = list(frame) + [None] * max(0, scope.size - len(frame))
-            for ans in all_answers(ctx, work, goal):
-                do_actions(ev, act.actions, scope, ans, ctx, out, globals_, depth + 1)
-        else:
-            outs = call_action(ev, value_of(act), ctx, out, globals_, depth)
-            if outs is not None and isinstance(act, A.Call):
-                # `?` arguments an action rule bound: the caller's variables get them
-                for a, v in zip(act.args, outs):
-                    if isinstance(a, A.Var) and a.name != "_" and is_ground(v):
-                        i = scope.slot(a.name).i
-                        if len(frame) <= i:
-                            frame.extend([None] * (i + 1 - len(frame)))
-                        if frame[i] is None or type(deref(frame[i])) is Var:
-                            frame[i] = v
+        match act:
+            case A.Send():
+                out.messages.append((value_of(act.message), value_of(act.to)))
+            case A.GlobalUpdate():
+                value = deref(value_of(act.value))
+                if type(value) not in (int, float):
+                    raise TaskError("eval-error", f"global `{act.name}` needs a number, not "
+                                    f"`{term_text(value)}`")
+                old = globals_.get(act.name, 0)
+                new = value if act.op == ":=" else (old + value if act.op == "+:="  # type: ignore[operator]
+                                                    else old - value)  # type: ignore[operator]
+                globals_[act.name] = new  # type: ignore[assignment]
+                out.globals[act.name] = new  # type: ignore[assignment]
+            case A.ForallAct():
+                goal = program.goal(act.cond, scope)
+                work = list(frame) + [None] * max(0, scope.size - len(frame))
+                for ans in all_answers(ctx, work, goal):
+                    do_actions(ev, act.actions, scope, ans, ctx, out, globals_, depth + 1)
+            case (A.Block() | A.Case() | A.WaitCond() | A.Try() | A.Repeat() | A.AtomicAction()
+                  | A.QueryAct() | A.ReceiveOne() | A.Apply()):
+                frame = qulog_actions.run(ev, act, scope, frame, ctx, out, globals_, depth)
+            case A.Call() if act.name == "start_task" and len(act.args) >= 2 \
+                    and isinstance(act.args[1], A.Var) and act.args[1].name != "_":
+                call_action(ev, value_of(act), ctx, out, globals_, depth)
+                frame[scope.slot(act.args[1].name).i] = out.tasks[-1][2]  # the name: an output
+            case A.Call() | A.Atom() | A.Var():
+                outs = call_action(ev, value_of(act), ctx, out, globals_, depth)
+                if outs is not None and isinstance(act, A.Call):
+                    # `?` arguments an action rule bound: the caller's variables get them
+                    for a, v in zip(act.args, outs):
+                        if isinstance(a, A.Var) and a.name != "_" and is_ground(v):
+                            i = scope.slot(a.name).i
+                            if len(frame) <= i:
+                                frame.extend([None] * (i + 1 - len(frame)))
+                            if frame[i] is None or type(deref(frame[i])) is Var:
+                                frame[i] = v
+            case _:
+                frame = _not_an_action(ev, act, value_of, scope, frame, ctx, out, globals_,
+                                       depth)
+
+
+def _not_an_action(ev: "Evaluator", act: Never, value_of: Callable[[A.Expr], Term],
+                   scope: Scope, frame: list[Any], ctx: Context, out: Round,
+                   globals_: dict[str, int | float], depth: int) -> list[Any]:
+    """A node outside the Action union where an action goes (a string, a number, a list):
+    typed ``Never``, so mypy names :func:`do_actions`' match when an action form is added
+    and not handled there.  At run time it is a fault the user can read."""
+    node: Any = act
+    if isinstance(node, qulog_actions.QULOG_NODES):   # a string: "is not an action"
+        return qulog_actions.run(ev, node, scope, frame, ctx, out, globals_, depth)
+    call_action(ev, value_of(node), ctx, out, globals_, depth)   # "not an action ... can do"
+    return frame
 
 
 def call_action(ev: "Evaluator", term: Term, ctx: Context, out: Round,
