@@ -64,7 +64,8 @@ class _Steady:
     def __init__(self, stack: list[Entry], last: list[Term], actions: list[Term],
                  reads: frozenset[tuple[str, int]]) -> None:
         self.stack = stack
-        self.last = last
+        self.last = list(last)    # a copy: a driver that changes the task's (stopping its
+        # actions from outside) makes the next round a full one
         self.actions = actions
         self.reads = reads
         self.fresh = any(e.new for e in stack)
@@ -247,7 +248,7 @@ class Evaluator:
         ``++`` actions of the firings above it wait for it)."""
         steady = self._steady
         if steady is not None and changed is not None and self.step7 \
-                and steady.stack is self.stack and steady.last is self.last_actions \
+                and steady.stack is self.stack and self.last_actions == steady.last \
                 and steady.reads.isdisjoint(changed):
             return self._keep(steady, gate)
         self._steady = None

@@ -89,6 +89,18 @@ def test_step7_counts_every_call_it_keeps() -> None:
     assert (ev.skipped, ev.evaluated) == (before[0] + 2, before[1])
 
 
+def test_actions_stopped_in_place_from_outside_are_started_again_by_a_kept_round() -> None:
+    prog = Program(parser.parse(textwrap.dedent(TWO_LEVELS)))
+    store = BeliefStore(prog.ast)
+    ev = Evaluator(prog, fact(prog, "top()"))
+    store.apply(Update(percepts=[fact(prog, "see(3)")], new_percepts=True))
+    ev.step(store.snapshot(), 0.0)
+    ev.last_actions.clear()
+    change = store.apply(Update(add=[fact(prog, "noise(1)")], new_percepts=True))
+    r = ev.step(store.snapshot(), 1.0, changed=change.changed)
+    assert [c.text() for c in r.controls] == ["start(move(3))"]
+
+
 FIRST_QUERY = """
 percept p: (num), q: ()
 durative a: (num), b: ()
