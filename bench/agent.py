@@ -14,7 +14,7 @@ import statistics
 import time
 from pathlib import Path
 
-from teleor.facts import term_of
+from teleor.logic.ground import term_of
 from teleor.lang.parser import parse_file, parse_query
 from teleor.runtime.agent import Agent
 from teleor.runtime.beliefs import Update

@@ -157,7 +157,7 @@ class Reader:
             known = self._read.get(given)
             if known is not None:
                 return known
-            from teleor.facts import parse_term, term_of
+            from teleor.logic.ground import parse_term, term_of
             try:
                 term = term_of(parse_term(given, "<" + what + ">"), self.program.db)
             except DiagnosticError as err:

@@ -1,4 +1,8 @@
-"""Facts written in program syntax (facts files, percept scripts) turned into terms."""
+"""Facts files read into a BeliefStore, and the query tool's warnings.
+
+Turning written terms into terms is the logic stage's job (:mod:`teleor.logic.ground`);
+its names are re-exported here for the callers (CLI, shell, tests) that import them from
+this module."""
 
 from __future__ import annotations
 
@@ -10,47 +14,14 @@ from teleor.diagnostics import Diagnostic, Span
 from teleor.lang import ast as A
 from teleor.lang import parser
 from teleor.logic.builtins import EvalError
-from teleor.logic.compile import Context, Database, Scope, build
+from teleor.logic.compile import Database
+from teleor.logic.ground import eval_diagnostic, ground_fact, parse_term, term_of
 from teleor.logic.solve import Query
-from teleor.logic.terms import Term, is_ground, resolve
+from teleor.logic.terms import Term
 from teleor.runtime.beliefs import BeliefStore, Update, fact_key
 
-
-def eval_diagnostic(err: EvalError, file: str) -> Diagnostic:
-    span = err.span if err.span is not None else Span(0, 0, 0, 1)
-    return Diagnostic.error(d.EVAL_ERROR, span, err.message, file)
-
-
-def term_of(expr: A.Expr, db: Database) -> Term:
-    """The term an expression denotes (arithmetic evaluated; variables stay variables)."""
-    scope = Scope()
-    tmpl = db.term(expr, scope)
-    frame: list[Any] = [None] * scope.size
-    return resolve(build(tmpl, frame, Context({})))
-
-
-def parse_term(text: str, file: str = "<term>") -> A.Expr:
-    """Parse ``text`` as one term (a fact, a message, an agent address such as
-    ``bill@phone.home``), not as a condition; raise DiagnosticError if it is not one."""
-    from teleor.diagnostics import DiagnosticError
-    if "\n" in text or "\r" in text:
-        raise DiagnosticError([Diagnostic.error(d.BAD_TERM, Span(0, 0, 0, 1),
-                                                "a term is written on one line", file)])
-    try:
-        wrapped = parser.parse_query(f"term_({text})", file)
-    except DiagnosticError:
-        parser.parse_query(text, file)   # the same fault, at the user's own columns
-        raise
-    if not isinstance(wrapped, A.Call) or wrapped.name != "term_" or len(wrapped.args) != 1:
-        raise DiagnosticError([Diagnostic.error(d.BAD_TERM, Span(0, 0, 0, 1),
-                                                "not one term", file)])
-    return wrapped.args[0]
-
-
-def ground_fact(expr: A.Expr, db: Database) -> Term | None:
-    """The ground term an expression denotes (arithmetic evaluated), or ``None``."""
-    value = term_of(expr, db)
-    return value if is_ground(value) else None
+__all__ = ["LoadedFacts", "eval_diagnostic", "ground_fact", "load_facts_file", "mode_warnings",
+           "parse_term", "term_of", "unknown_relations"]
 
 
 @dataclass

@@ -68,7 +68,7 @@ def term_parser(db: Any) -> TermParser:
     """A parser of one TeleoR term in program syntax (``retry(close_gripper())``,
     ``[1, 2]``, ``bill@phone.home``), with the program's database (for arithmetic and
     constructors); raises WireError ``net-unparsable``."""
-    from teleor.facts import term_of
+    from teleor.logic.ground import term_of
     from teleor.lang.parser import parse_query
 
     def parse(text: str) -> Term:

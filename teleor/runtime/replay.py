@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING, Any
 
 from teleor import diagnostics as d
 from teleor.diagnostics import Diagnostic, DiagnosticError, Span
-from teleor.facts import parse_term, term_of
+from teleor.logic.ground import parse_term, term_of
 from teleor.logic.builtins import EvalError
 from teleor.logic.terms import Struct, Term, deref, is_ground, term_text
 from teleor.runtime.beliefs import BeliefStore, ChangeSet, Update
