@@ -18,7 +18,7 @@ from typing import Any, Callable
 
 from teleor.logic.terms import Atom, Struct, Term, deref, list_items, term_text
 from teleor.runtime.evaluator import Program, describe_stack
-from teleor.runtime.replay import AgentReplay, ScriptLine
+from teleor.runtime.driver import Driver
 from teleor.runtime.trace import TraceSink
 
 from sim2d.percepts import Sensor
@@ -216,7 +216,7 @@ class SimRun:
     on_percepts: Callable[["SimRun"], None] | None = None
     stuck_after: float = 30.0          # simulated seconds; 0: never stop as stuck
     source: str = "the program"        # how notes name the program (its path)
-    replay: AgentReplay = field(init=False)
+    replay: Driver = field(init=False)
     robot: SimRobot = field(init=False)
     waits: dict[str, int] = field(init=False, default_factory=dict)
     stuck: dict[str, str] = field(init=False, default_factory=dict)
@@ -234,8 +234,8 @@ class SimRun:
     def __post_init__(self) -> None:
         from sim2d.checks import vocabulary_notes
         self.robot = SimRobot(self.world, self.sensor.vocabulary)
-        self.replay = AgentReplay(self.program, self.tasks, self.sink, step7=self.step7,
-                                  robot=self.robot, monitor=self.monitor)
+        self.replay = Driver(self.program, self.tasks, self.sink, step7=self.step7,
+                             robot=self.robot, monitor=self.monitor)
         self._pending = sorted(self.disturbances, key=lambda d: d.time)
         for note in vocabulary_notes(self.program, self.sensor.vocabulary, self.source):
             self.world.note(note)
@@ -345,8 +345,7 @@ class SimRun:
             self._line += 1
             self._check_batch(batch)
             sent = len(self.robot.sent)
-            self.replay.feed(ScriptLine(self._line, w.time, "percepts",
-                                        [fact_term(f) for f in batch]))
+            self.replay.percepts([fact_term(f) for f in batch], w.time)
             self._count_waits()
             fired = self._fired()
             if w.moving() or self._new(fired, w.time) or any(

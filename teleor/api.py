@@ -317,16 +317,15 @@ class Agent:
     def __init__(self, program: Program, robot: Robot | None = None,
                  tasks: Iterable[tuple[str, Fact]] = (), *, trace: Any = None,
                  step7: bool = True, monitor: bool = True) -> None:
-        from teleor.runtime.replay import AgentReplay
+        from teleor.runtime.driver import Driver
         from teleor.runtime.trace import NullSink
         self.program = program
         self._reader = Reader(program)
         self._sent: list[Command] = []
-        self._replay = AgentReplay(program, _tasks(self._reader, tasks),
-                                   trace if trace is not None else NullSink(), step7=step7,
-                                   robot=_ActionRobot(robot or _NoRobot(), self._sent),
-                                   monitor=monitor)
-        self._line = 0
+        self._replay = Driver(program, _tasks(self._reader, tasks),
+                              trace if trace is not None else NullSink(), step7=step7,
+                              robot=_ActionRobot(robot or _NoRobot(), self._sent),
+                              monitor=monitor)
 
     # -- what it reports
     @property
@@ -376,28 +375,15 @@ class Agent:
         term = self._reader.call(call)
         if name in self._replay.agent.tasks:
             raise ValueError(f"a task named {name} exists already")
-        self._replay.agent.start_task(name, term)
-        self._replay.names[name] = term_text(term)
-        self._tasks_changed(name, "Start")
+        self._replay.start_task(name, term)
 
     def kill_task(self, name: str) -> list[Command]:
         """End a task: its robot actions are stopped and its resources released."""
-        from teleor.runtime.controls import send
         if name not in self._replay.agent.tasks:
             raise ValueError(f"no task named {name}")
         mark = len(self._sent)
-        assert self._replay.robot is not None
-        send(self._replay.robot, self._replay.agent.kill_task(name))
-        self._tasks_changed(name, "Kill")
+        self._replay.kill_task(name)
         return self._sent[mark:]
-
-    def _tasks_changed(self, name: str, what: str) -> None:
-        """A task started or killed between rounds: the arbiter event that says so (as
-        the real-time agent writes it), the spec's Start or Kill action for a trace check."""
-        r = self._replay
-        r.sink.emit({"event": "arbiter", "update": r.agent.store.snapshot().update,
-                     "time": round(self.time, 6), "tasks": r.agent.state(), "steps": {},
-                     "sequence": [[name, what, None]], "failed": dict(sorted(r.failed.items()))})
 
     def percepts(self, facts: Iterable[Fact], time: float | None = None) -> list[Command]:
         """A full percept batch: these facts replace every percept."""
@@ -423,14 +409,20 @@ class Agent:
     def _feed(self, kind: str, time: float | None, facts: Sequence[Term] = (),
               remove: Sequence[Term] = (), message: Term | None = None,
               sender: Term | None = None) -> list[Command]:
-        from teleor.runtime.replay import ScriptLine
         t = self.time if time is None else float(time)
         if t < self.time:
             raise ValueError(f"time goes back: {t} after {self.time}")
-        self._line += 1
         mark = len(self._sent)
-        self._replay.feed(ScriptLine(self._line, t, kind, list(facts), list(remove),
-                                     message, sender))
+        drv = self._replay
+        if kind == "percepts":
+            drv.percepts(facts, t)
+        elif kind == "delta":
+            drv.update(facts, remove, t)
+        elif kind == "message":
+            assert message is not None and sender is not None
+            drv.message(message, sender, t)
+        else:
+            drv.advance(t)
         return self._sent[mark:]
 
 

@@ -197,7 +197,7 @@ def _parse_tasks(program: Program, specs: Sequence[str],
 def cmd_trace(args: argparse.Namespace) -> int:
     from teleor.diagnostics import DiagnosticError
     from teleor.runtime.evaluator import Program
-    from teleor.runtime.replay import AgentReplay, Replay, read_script
+    from teleor.runtime.replay import AgentReplay, read_script
     from teleor.runtime.trace import JsonlSink, ListSink, text_line
 
     result, ok = _load_program(args.file)
@@ -219,19 +219,11 @@ def cmd_trace(args: argparse.Namespace) -> int:
         return 2
     events = ListSink()
     sink = JsonlSink(sys.stdout) if args.format == "jsonl" else events
-    if len(tasks) == 1 and not program.atomic:
-        replay = Replay(program, tasks[0][1], sink, step7=not args.no_step7)
-        for line in script:
-            replay.feed(line)
-        replay.finish(args.until)
-        failed = ({} if replay.task.failed is None else
-                  {tasks[0][0]: f"[{replay.task.failed.code}] {replay.task.failed.message}"})
-    else:
-        multi = AgentReplay(program, tasks, sink, step7=not args.no_step7, monitor=args.debug)
-        for line in script:
-            multi.feed(line)
-        multi.finish(args.until)
-        failed = multi.failed
+    replay = AgentReplay(program, tasks, sink, step7=not args.no_step7, monitor=args.debug)
+    for line in script:
+        replay.feed(line)
+    replay.finish(args.until)
+    failed = replay.failed
     if args.format == "text":
         for event in events.events:
             print(text_line(event))

@@ -47,7 +47,6 @@ from teleor.net.options import MAX_BYTES
 from teleor.net.wire import (BAD_PERCEPT, DUPLICATE, ILL_TYPED, REFUSED,
                              SEND_FAILED, UNPARSABLE, WRONG_ADDRESSEE, PerceptBatch, Seen,
                              WireError, decode_message, term_parser)
-from teleor.runtime.beliefs import Update
 from teleor.runtime.evaluator import NoRuleApplies, Program, TaskError, run_action
 from teleor.runtime.realtime import RealTimeAgent, _Item
 from teleor.runtime.trace import TraceSink
@@ -124,14 +123,7 @@ class NetAgent(RealTimeAgent):
             self.on_batch_done()
 
     def _remember(self, facts: list[Term], now: float) -> None:
-        rp = self.replay
-        rp.clock.set(max(now, rp.clock.now()))
-        change = rp.agent.store.apply(Update(remember=facts, time=rp.clock.now()))
-        rp.sink.emit({"event": "beliefs", "time": round(rp.clock.now(), 6),
-                      "remember": [term_text(f) for f in facts],
-                      "rejected": [{"fact": r.fact, "reason": r.reason}
-                                   for r in change.rejected]})
-        rp._round("beliefs", change)
+        self.replay.remember(facts, now)
         self.rounds += 1
 
 

@@ -223,8 +223,13 @@ class Agent:
         returned round holds the hook's belief updates (for the caller to apply as the next
         update) and its messages."""
         out = deliver(self.program, self.store, now, msg, sender)
-        self._task_requests(out, [r for _, r in out.hooks])
+        self.hook_tasks(out)
         return out
+
+    def hook_tasks(self, out: AgentRound) -> None:
+        """Carry out the start_task / kill_task requests of the hooks that ran outside a
+        round (handle_message, post_process_percepts): as a task's would be."""
+        self._task_requests(out, [r for _, r in out.hooks])
 
     def _resources(self) -> object:
         """Who holds and waits for what (compared before and after a round), or None when

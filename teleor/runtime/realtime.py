@@ -1,7 +1,8 @@
 """The agent in real time: one thread owns the agent; percepts, messages and task commands
 arrive from other threads.
 
-:class:`RealTimeAgent` runs the same multi-task agent as the deterministic replay (one
+:class:`RealTimeAgent` runs the same driver (:class:`teleor.runtime.driver.Driver`) as the
+deterministic replay, handing it the terms it is given (one
 atomic BeliefStore update per percept batch, every task responding in the arbiter's order,
 the hooks), on a wall clock.  Other threads call :meth:`RealTimeAgent.percepts`,
 :meth:`~RealTimeAgent.update`, :meth:`~RealTimeAgent.message`,
@@ -25,13 +26,13 @@ from __future__ import annotations
 import queue
 import threading
 from dataclasses import dataclass, field
-from typing import Any, Iterable
+from typing import Any, Callable, Iterable
 
 from teleor.logic.terms import Term, term_text
 from teleor.runtime.controls import RobotInterface, redo
 from teleor.runtime.evaluator import Program
 from teleor.runtime.faults import TASK_FAULT, ErrorLog
-from teleor.runtime.replay import AgentReplay, ScriptLine
+from teleor.runtime.driver import Driver
 from teleor.runtime.timers import Clock, WallClock
 from teleor.runtime.trace import NullSink, TraceSink
 
@@ -88,14 +89,13 @@ class RealTimeAgent:
         self.errors = ErrorLog()
         self._lock = threading.RLock()
         self.clock = clock or WallClock()
-        self.replay = AgentReplay(program, list(tasks), sink or NullSink(), step7=step7,
-                                  robot=_GuardedRobot(robot, self.errors, self._lock),
-                                  monitor=monitor)
+        self.replay = Driver(program, list(tasks), sink or NullSink(), step7=step7,
+                             robot=_GuardedRobot(robot, self.errors, self._lock),
+                             monitor=monitor)
         self._q: queue.Queue[_Item] = queue.Queue()
         self._thread: threading.Thread | None = None
         self._pending = 0
         self._cond = threading.Condition()
-        self._line = 0
         self.rounds = 0
 
     # -- what other threads call
@@ -207,8 +207,9 @@ class RealTimeAgent:
                 ev.last_actions = []
 
     def _handle_locked(self, items: list[_Item], now: float) -> None:
+        drv = self.replay
         if not items:                       # a timer fell due
-            self._feed(ScriptLine(self._next(), now, "time"))
+            self._run(lambda: drv.advance(now))
             return
         batch: _Item | None = None
         for item in items + [_Item("flush")]:
@@ -216,51 +217,36 @@ class RealTimeAgent:
                 batch = _merge(batch, item)
                 continue
             if batch is not None:
-                self._feed(ScriptLine(self._next(), now, batch.kind, batch.facts, batch.remove))
+                b = batch
+                if b.kind == "percepts":
+                    self._run(lambda: drv.percepts(b.facts, now))
+                else:
+                    self._run(lambda: drv.update(b.facts, b.remove, now))
                 batch = None
-            agent = self.replay.agent
-            if item.kind == "message":
-                self._feed(ScriptLine(self._next(), now, "message", message=item.message,
-                                      sender=item.sender))
+            if item.kind == "message" and item.message is not None and item.sender is not None:
+                msg, sender = item.message, item.sender
+                self._run(lambda: drv.message(msg, sender, now))
             elif item.kind == "start" and item.call is not None:
-                if item.name in agent.tasks:
+                if item.name in drv.agent.tasks:
                     self.errors.append(f"start_task: a task named {item.name} exists already")
                 else:
-                    agent.start_task(item.name, item.call)
-                    self.replay.names[item.name] = term_text(item.call)
-                    self._tasks_changed(now, item.name, "Start")
+                    drv.start_task(item.name, item.call)
             elif item.kind == "kill":
-                if item.name not in agent.tasks:
+                if item.name not in drv.agent.tasks:
                     self.errors.append(f"kill_task: no task named {item.name}")
                 else:
-                    from teleor.runtime.controls import send
-                    assert self.replay.robot is not None
-                    send(self.replay.robot, agent.kill_task(item.name))
-                    self._tasks_changed(now, item.name, "Kill")
+                    drv.kill_task(item.name)
 
-    def _tasks_changed(self, now: float, name: str, what: str) -> None:
-        """A task started or killed between rounds: an arbiter event saying so, so that a
-        trace check knows where the spec's fixed task set ends."""
-        self.replay.sink.emit({"event": "arbiter",
-                               "update": self.replay.agent.store.snapshot().update,
-                               "time": round(now, 6),
-                               "tasks": self.replay.agent.state(), "steps": {},
-                               "sequence": [[name, what, None]],
-                               "failed": dict(sorted(self.replay.failed.items()))})
-
-    def _feed(self, line: ScriptLine) -> None:
+    def _run(self, input_: Callable[[], None]) -> None:
+        """Hand one input to the driver; a task it failed by a fault is an error entry."""
         before = set(self.replay.failed)
         try:
-            self.replay.feed(line)
+            input_()
         finally:
             self.rounds += 1
             for name, why in self.replay.failed.items():
                 if name not in before and why.startswith(f"[{TASK_FAULT}]"):
                     self.errors.append(f"task {name} failed: {why}")
-
-    def _next(self) -> int:
-        self._line += 1
-        return self._line
 
 
 def _merge(batch: _Item | None, item: _Item) -> _Item:

@@ -1,4 +1,5 @@
-"""Trace events: one JSON object per task per evaluation round (schema: docs/trace.md).
+"""Trace sinks, and the text form of trace events (schema: docs/trace.md; the events
+themselves are built and encoded in :mod:`teleor.runtime.events`).
 
 A :class:`TraceSink` receives events; the default :class:`NullSink` does nothing, so an
 agent without a trace pays nothing.  Sinks only read what they are given.
@@ -9,8 +10,7 @@ from __future__ import annotations
 import json
 from typing import IO, Any, Protocol
 
-from teleor.logic.terms import term_text
-from teleor.runtime.evaluator import Round, describe_stack
+from teleor.runtime.evaluator import Round
 
 
 class TraceSink(Protocol):
@@ -41,23 +41,9 @@ class JsonlSink:
 
 
 def round_event(update: int, time: float, task: str, cause: str, r: Round) -> dict[str, Any]:
-    return {
-        "event": "round",
-        "update": update,
-        "time": round(time, 6),
-        "task": task,
-        "cause": cause,
-        "stack": [{"call": call, "rule": rule, "bindings": bindings, "new": e.new}
-                  for (call, rule, bindings), e in zip(describe_stack(r.stack), r.stack)],
-        "actions": [term_text(a) for a in r.actions],
-        "controls": [c.text() for c in r.controls],
-        "remember": [term_text(f) for f in r.remember],
-        "forget": [term_text(f) for f in r.forget],
-        "messages": [{"message": term_text(m), "to": term_text(t)} for m, t in r.messages],
-        "globals": dict(sorted(r.globals.items())),
-        "wakeup": None if r.wakeup is None else round(r.wakeup, 6),
-        "error": None if r.error is None else {"code": r.error.code, "message": r.error.message},
-    }
+    """The JSON object of a round (:func:`teleor.runtime.events.encode` writes it)."""
+    from teleor.runtime.events import RoundEvent, encode
+    return encode(RoundEvent(update, time, task, cause, r))
 
 
 def text_line(event: dict[str, Any]) -> str:
