@@ -42,7 +42,7 @@ from teleor.logic.builtins import EvalError
 from teleor.logic.terms import Atom, Struct, Term, make_list, term_text
 from teleor.runtime.arbiter import LEFT, RUNNING, WAITING, Arbiter, Step
 from teleor.runtime.beliefs import BeliefStore, ChangeSet, Update
-from teleor.runtime.controls import Control, compute_controls
+from teleor.runtime.controls import Control, action_key, compute_controls
 from teleor.runtime.evaluator import Entry, Evaluator, NoRuleApplies, Program, Round, TaskError, run_action
 from teleor.runtime.faults import fault_round
 
@@ -166,6 +166,12 @@ class Agent:
         self.failed: dict[str, str] = {}
         # what the last coordination update changed: changed for the next round's step 7
         self._coord_changed: frozenset[tuple[str, int]] = frozenset()
+        # step 7 at the task level (:meth:`_kept`): each task's last round and the wants it
+        # gave the arbiter then; ``kept`` counts the rounds kept without evaluation
+        self.incremental = step7
+        self._last: dict[str, Round] = {}
+        self._wants: dict[str, frozenset[Term] | None] = {}
+        self.kept = 0
 
     def _overlap_hook(self) -> Callable[[object, object], bool] | None:
         """The arbiter's Overlap: the program's ``overlapping_resources(L1, L2)``
@@ -201,6 +207,8 @@ class Agent:
         if name in self.tasks:
             raise ValueError(f"a task named {name} exists already")
         self.tasks[name] = Evaluator(self.program, call, step7=self.step7)
+        self._last.pop(name, None)
+        self._wants.pop(name, None)
         self.arbiter.add_task(name)
 
     def kill_task(self, name: str) -> list[Control]:
@@ -209,6 +217,7 @@ class Agent:
             raise ValueError(f"no task named {name}"
                              f"{' (tasks: ' + ', '.join(self.tasks) + ')' if self.tasks else ''}")
         ev = self.tasks.pop(name)
+        self._last.pop(name, None)
         self.arbiter.remove_task(name, "Kill")
         stops = compute_controls(ev.last_actions, [], discrete=frozenset(self.program.discrete))
         ev.last_actions = []
@@ -258,6 +267,7 @@ class Agent:
                 ev = self.tasks[name]
 
                 def gate(wants: frozenset[Term] | None, name: str = name) -> bool:
+                    self._wants[name] = wants
                     self._record(out, name, self.arbiter.respond(name, wants))
                     return self.arbiter.status[name] == RUNNING
 
@@ -269,11 +279,15 @@ class Agent:
                     ev.last_actions, ev.stack = before_step[name]  # evaluate it afresh
                 else:
                     before_step[name] = (list(ev.last_actions), list(ev.stack))
-                try:
-                    r = ev.step(snap, now, snap.globals, changed=changed, gate=gate)
-                except Exception as err:  # an unexpected fault fails this task, not the round
-                    r = fault_round(ev, err)
-                out.rounds[name] = r
+                # step 7 at the task level: a round kept without evaluating it
+                r = (self._kept(name, ev, changed, out)
+                     if not again and changed is not None and self.incremental else None)
+                if r is None:
+                    try:
+                        r = ev.step(snap, now, snap.globals, changed=changed, gate=gate)
+                    except Exception as err:  # an unexpected fault fails this task only
+                        r = fault_round(ev, err)
+                out.rounds[name] = self._last[name] = r
                 if r.error is not None:
                     self.failed[name] = f"[{r.error.code}] {r.error.message}"
                     self.tasks.pop(name)
@@ -282,6 +296,7 @@ class Agent:
                     continue
                 if self.arbiter.status[name] != LEFT and not self.arbiter.responded(name):
                     # the task never reached a decision point
+                    self._wants[name] = None
                     self._record(out, name, self.arbiter.respond(name, None))
         self._task_requests(out)
         self._acting(out)
@@ -293,6 +308,53 @@ class Agent:
         if self._resources() != before and self._hook(out, "resources_hook", ()):
             self._task_requests(out, [r for _, r in out.hooks])
         return out
+
+    def _kept(self, name: str, ev: Evaluator, changed: frozenset[tuple[str, int]],
+              out: AgentRound) -> Round | None:
+        """Step 7 at the task level: the task's round when nothing its call can read
+        changed, without evaluating it; None when it must be evaluated.
+
+        Its last round completed (it was not waiting at its atomic call, it did not fail),
+        it has no timer, no message waits in its mailbox, and every call on its stack is
+        one the evaluator's own step 7 keeps (:meth:`Evaluator._unaffected`).  Then an
+        evaluation would keep every firing, ask the arbiter for what it asked last time and
+        ask for the same actions: the task responds with those wants, and if the arbiter
+        lets it go on as before (it is not left waiting) its round is the kept one.  If the
+        arbiter's answer differs, the task is evaluated after all, with that answer."""
+        last = self._last.get(name)
+        if last is None or last.error is not None or last.waiting is not None \
+                or last.wakeup is not None or ev.mailbox or not ev.stack or not ev.step7 \
+                or name not in self._wants:
+            return None
+        if not all(ev._unaffected(e.proc, e.firing, changed) for e in ev.stack):
+            return None
+        wants = self._wants[name]
+        self._record(out, name, self.arbiter.respond(name, wants))
+        running = self.arbiter.status[name] == RUNNING
+        if wants is not None and not running:
+            # the arbiter answers otherwise than last time: evaluate, with that answer
+            return self._evaluate_decided(name, ev, running, out)
+        self.kept += 1
+        ev.skipped += len(ev.stack)
+        stack = [Entry(e.call, e.proc, e.firing, False) for e in ev.stack]
+        discrete = frozenset(self.program.discrete)
+        actions = list(last.actions)
+        controls = compute_controls(ev.last_actions, actions, discrete=discrete,
+                                    resource_args=ev.resource_args)
+        ev.last_actions = [a for a in actions if action_key(a) not in discrete]
+        ev.stack = stack
+        return Round(actions, controls, stack, running=list(ev.last_actions))
+
+    def _evaluate_decided(self, name: str, ev: Evaluator, running: bool,
+                          out: AgentRound) -> Round:
+        """Evaluate a task the arbiter has answered already this update (its gate
+        returns that answer and asks nothing again)."""
+        snap = self.store.snapshot()
+        try:
+            return ev.step(snap, out.time, snap.globals, changed=None,
+                           gate=lambda wants: running)
+        except Exception as err:
+            return fault_round(ev, err)
 
     def _acting(self, out: AgentRound) -> None:
         """Every task's running robot actions after the round (its durative actions and the
