@@ -4,8 +4,13 @@ Tasks of the two-arm tower program run under the agent, contending for that worl
 resources (arm1, arm2, table1, shared, table2); each measured round applies a percept
 batch and lets every task respond in the arbiter's order.  A second, generated program
 has 8 resources: each task's atomic call takes two neighbours of a ring r1..r8, so tasks
-contend with both neighbours.  Median and p99 over 200 rounds.  Target (issue: agent):
-under 1 ms median for 4 tasks of the tower program.
+contend with both neighbours.  A third, generated program has 8 watcher procedures, each
+reading its own sensor, under one atomic call over 8 resources; each batch changes one
+sensor, so step 7 at the task level (a task whose call reads nothing the batch changed
+keeps its round unevaluated) applies to the other tasks: measured with it and without it,
+in the same run.  Median and p99 over 200 rounds.  Targets: under 1 ms median for 4 tasks
+of the tower program; 64 tower tasks at most 3 ms median, and at most 12x the 4-task time
+(issue #21).
 """
 
 from __future__ import annotations
@@ -86,6 +91,35 @@ def measure_ring(n_tasks: int, rounds: int = 200) -> tuple[float, float]:
     return time_rounds(agent, batches, rounds)
 
 
+WATCHERS = 8
+
+
+def watch_program() -> str:
+    lines = ["res ::= " + " | ".join(f"r{k}" for k in range(WATCHERS)), "resource res",
+             "percept " + ", ".join(f"s{k}: (num)" for k in range(WATCHERS)),
+             "durative use: (res, num)", "task_atomic probe", "probe: (res, num)",
+             "probe(R, N) {", "  N > 100 ~> ()", "  true ~> use(R, N)", "}"]
+    for k in range(WATCHERS):
+        lines += [f"task_start w{k}: ()", f"w{k}() {{", f"  s{k}(N) & N > 50 ~> ()",
+                  f"  s{k}(N) ~> probe(r{k}, N)", "  true ~> ()", "}"]
+    return "\n".join(lines) + "\n"
+
+
+def measure_watch(n_tasks: int, incremental: bool, rounds: int = 200) -> tuple[float, float]:
+    from teleor.lang.parser import parse_text
+    program = Program(parse_text(watch_program(), "watch.tr").program)
+    agent = Agent(program)
+    agent.incremental = incremental
+    for i in range(n_tasks):
+        agent.start_task(f"t{i}", term_of(parse_query(f"w{i % WATCHERS}()"), program.db))  # type: ignore[arg-type]
+    # one sensor's reading changes per batch, in turn; the others stay as they were
+    batches = []
+    for k in range(2 * WATCHERS):
+        batches.append([term_of(parse_query(f"s{j}({(k if j == k % WATCHERS else 0) % 40})"),
+                                program.db) for j in range(WATCHERS)])  # type: ignore[arg-type]
+    return time_rounds(agent, batches, rounds)
+
+
 def steady(n_tasks: int, repeats: int = 5) -> tuple[float, float]:
     """Median of the per-run medians (and of the p99s): this VM's timer noise is large."""
     runs = [measure(n_tasks) for _ in range(repeats)]
@@ -93,7 +127,7 @@ def steady(n_tasks: int, repeats: int = 5) -> tuple[float, float]:
 
 
 def main() -> None:
-    results = {n: steady(n) if n < 64 else measure(n) for n in (4, 16, 64)}
+    results = {n: steady(n) if n < 64 else steady(n, 3) for n in (4, 16, 64)}
     for n, (med, p99) in results.items():
         print(f"agent: {n:3d} tasks, 5 resources: median {med:7.3f} ms, p99 {p99:7.3f} ms "
               "per percept batch")
@@ -101,9 +135,18 @@ def main() -> None:
         med, p99 = measure_ring(n)
         print(f"agent: {n:3d} tasks, 8 resources (ring): median {med:7.3f} ms, p99 "
               f"{p99:7.3f} ms per percept batch")
-    med4 = results[4][0]
+    on = measure_watch(64, True)
+    off = measure_watch(64, False)
+    print(f"agent:  64 tasks, 8 watchers, one sensor changed per batch: median {on[0]:7.3f} ms "
+          f"with step 7 at the task level, {off[0]:7.3f} ms without ({off[0] / on[0]:.1f}x)")
+    med4, med64 = results[4][0], results[64][0]
     print(f"agent: target 4 tasks under 1 ms median: {'met' if med4 < 1 else 'NOT met'} "
           f"({med4:.3f} ms)")
+    print(f"agent: target 64 tower tasks at most 3 ms median per percept batch: "
+          f"{'met' if med64 <= 3 else 'NOT met'} ({med64:.3f} ms)")
+    ratio = med64 / med4
+    print(f"agent: target 64-task time at most 12x the 4-task time: "
+          f"{'met' if ratio <= 12 else 'NOT met'} ({ratio:.1f}x: {med64:.3f} ms / {med4:.3f} ms)")
 
 
 if __name__ == "__main__":

@@ -172,6 +172,10 @@ class Agent:
         self._last: dict[str, Round] = {}
         self._wants: dict[str, frozenset[Term] | None] = {}
         self.kept = 0
+        # the coordination facts' inputs last time, and the terms made for them
+        self._coord_sig: object = None
+        self._atoms: dict[object, Atom] = {}
+        self._lists: dict[frozenset[object], Term] = {}
 
     def _overlap_hook(self) -> Callable[[object, object], bool] | None:
         """The arbiter's Overlap: the program's ``overlapping_resources(L1, L2)``
@@ -396,33 +400,58 @@ class Agent:
         ``task(Name, Call)``, ``running(Name)``, ``waiting(Name)``,
         ``get_active_resources(L)``, ``get_waiting_resources(L)``."""
         arb = self.arbiter
-
-        def sorted_list(rs: object) -> Term:
-            return make_list(sorted((cast(Term, r) for r in rs), key=term_text))  # type: ignore[attr-defined]
+        seen = [(self._atom(t), arb.seen_[t]) for t in arb.tasks]
+        sig = (tuple((t, arb.status[t], arb.holds[t], arb.need[t], arb.order[t])
+                     for t in arb.tasks), tuple((n, ev.root) for n, ev in self.tasks.items()))
+        if sig == self._coord_sig:
+            # who runs, waits and holds what is as it was: only seen_ can have changed
+            self._coord_changed = self.store.apply(
+                Update(coordination={("seen_", 2): seen})).changed
+            return
+        self._coord_sig = sig
+        sorted_list = self._sorted_list
 
         def res(t: object) -> Term:
             return sorted_list(arb.need[t])
         running = [t for t in arb.tasks if arb.status[t] == RUNNING]
         waiting = [t for t in arb.tasks if arb.status[t] == WAITING]
+        atom = self._atom
         # TeleoR 1.0's shapes (its type resource_info_ ::= res_(atom, list(resource))):
         # [res_(Task, [Resource, ...]), ...], running tasks in task order, waiting tasks in
         # wait order; without declared resources the one resource is all__
-        active = make_list([Struct("res_", (Atom(str(t)), sorted_list(arb.holds[t])))
+        active = make_list([Struct("res_", (atom(t), sorted_list(arb.holds[t])))
                             for t in running])
-        awaited = make_list([Struct("res_", (Atom(str(t)), sorted_list(arb.need[t])))
+        awaited = make_list([Struct("res_", (atom(t), sorted_list(arb.need[t])))
                              for t in arb.wait_order()])
         upd = Update(coordination={
-            ("seen_", 2): [(Atom(str(t)), arb.seen_[t]) for t in arb.tasks],
-            ("running_", 1): [(Atom(str(t)),) for t in running],
-            ("resources_", 3): [(Atom(str(t)), Atom(arb.status[t]), res(t))
+            ("seen_", 2): seen,
+            ("running_", 1): [(atom(t),) for t in running],
+            ("resources_", 3): [(atom(t), Atom(arb.status[t]), res(t))
                                 for t in running + waiting],
-            ("task", 2): [(Atom(n), ev.root) for n, ev in self.tasks.items()],
-            ("running", 1): [(Atom(str(t)),) for t in running],
-            ("waiting", 1): [(Atom(str(t)),) for t in arb.wait_order()],
+            ("task", 2): [(atom(n), ev.root) for n, ev in self.tasks.items()],
+            ("running", 1): [(atom(t),) for t in running],
+            ("waiting", 1): [(atom(t),) for t in arb.wait_order()],
             ("get_active_resources", 1): [(active,)],
             ("get_waiting_resources", 1): [(awaited,)],
         })
         self._coord_changed = self.store.apply(upd).changed
+
+    def _atom(self, t: object) -> Atom:
+        """The atom of a task's name (made once per name)."""
+        a = self._atoms.get(t)
+        if a is None:
+            a = self._atoms[t] = Atom(str(t))
+        return a
+
+    def _sorted_list(self, rs: frozenset[object]) -> Term:
+        """A resource set as a list in text order (made once per set)."""
+        out = self._lists.get(rs)
+        if out is None:
+            if len(self._lists) > 10_000:
+                self._lists.clear()
+            out = self._lists[rs] = make_list(sorted((cast(Term, r) for r in rs),
+                                                     key=term_text))
+        return out
 
     def _task_requests(self, out: AgentRound, rounds: list[Round] | None = None) -> None:
         """start_task / start_named_task / kill_task asked for by the round's actions."""
