@@ -26,14 +26,13 @@ still and the world notes why.
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
+import random
+from collections.abc import Mapping
+from typing import Literal, Protocol, assert_never
 
 import pymunk
 
-from sim2d.geometry import BLOCK, GRIPPER_CAT, Table
-
-if TYPE_CHECKING:
-    from sim2d.world import World
+from sim2d.geometry import BLOCK, GRIPPER_CAT, Geometry, Table
 
 HALF_W = 5.0            # gripper half width (finger outer edge)
 FINGER = 4.0            # finger length below the palm
@@ -43,8 +42,57 @@ EPS = 0.15
 CLEARANCE = 10.0        # cruise height above the highest block top
 
 
+class Body(Protocol):
+    """A block as the arm sees it: where it is, and the pymunk body and shape it grasps."""
+
+    @property
+    def label(self) -> int: ...
+    @property
+    def body(self) -> pymunk.Body: ...
+    @property
+    def shape(self) -> pymunk.Poly: ...
+    @property
+    def x(self) -> float: ...
+    @property
+    def y(self) -> float: ...
+    @property
+    def top(self) -> float: ...
+
+
+class Workspace(Protocol):
+    """What an arm needs of the world it stands in (``sim2d.world.World`` is one): the
+    layout, the pymunk space, the blocks, and the questions it asks about them.  The arm
+    never imports the world: the world makes its arms and hands itself to them."""
+
+    @property
+    def geometry(self) -> Geometry: ...
+    @property
+    def space(self) -> pymunk.Space: ...
+    @property
+    def tables(self) -> dict[str, Table]: ...
+    @property
+    def blocks(self) -> Mapping[int, Body]: ...
+    @property
+    def rng(self) -> random.Random: ...
+    @property
+    def miss_rate(self) -> float: ...
+    @property
+    def landing(self) -> dict[int, int | str]: ...
+
+    def held_by(self, label: int) -> str | None: ...
+    def highest_top(self, exclude: int | None = None) -> float: ...
+    def stack_top_at(self, x: float, exclude: int | None = None) -> float: ...
+    def free_slot(self, table: str, near: float) -> float | None: ...
+    def note(self, text: str) -> None: ...
+
+
+# The arm's durative actions (a profile decodes a program's actions into these).
+ArmAction = Literal["pickup", "put"]
+ARM_ACTIONS: tuple[ArmAction, ...] = ("pickup", "put")
+
+
 class Arm:
-    def __init__(self, world: "World", name: str) -> None:
+    def __init__(self, world: Workspace, name: str) -> None:
         self.world = world
         self.name = name
         geo = world.geometry
@@ -74,7 +122,7 @@ class Arm:
         self.held: int | None = None
         self.joints: list[pymunk.Constraint] = []
         self.released: int | None = None      # a block just let go, until the fingers clear it
-        self.action: tuple[str, object, str] | None = None  # (kind, target, table resource)
+        self.action: tuple[ArmAction, object, str] | None = None  # (kind, target, table)
         self.phase = ""
         self.backoff_to: float | None = None
         self.slot: float | None = None
@@ -129,14 +177,14 @@ class Arm:
         return max(14.0, self.world.highest_top(exclude=self.held) + CLEARANCE)
 
     # -- controls
-    def start(self, kind: str, target: object, table: str) -> None:
+    def start(self, kind: ArmAction, target: object, table: str) -> None:
         self.action = (kind, target, table)
         self.phase = ""
         self.slot = None
         self.fault = None
         self.backoff_to = None
 
-    def modify(self, kind: str, target: object, table: str) -> None:
+    def modify(self, kind: ArmAction, target: object, table: str) -> None:
         if self.action is None or self.action[1] != target:
             self.slot = None
         self.action = (kind, target, table)
@@ -189,10 +237,14 @@ class Arm:
         if self.action is None or self.fault is not None:
             return None
         kind, target, table = self.action
-        if kind == "pickup":
-            assert isinstance(target, int)
-            return self._pickup(target)
-        return self._put(target, table)
+        match kind:
+            case "pickup":
+                assert isinstance(target, int)
+                return self._pickup(target)
+            case "put":
+                return self._put(target, table)
+            case _:
+                assert_never(kind)
 
     def _clear_below(self) -> bool:
         """Nothing stands between the gripper and its swing exit that the fingers could hit."""

@@ -29,13 +29,14 @@ from __future__ import annotations
 import random
 from collections import deque
 from dataclasses import dataclass, field
+from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any, Protocol
 
-from sim2d.geometry import BLOCK
+from sim2d.arm import Arm, Body
+from sim2d.geometry import BLOCK, Table
 
 if TYPE_CHECKING:
     from sim2d.profiles import Profile
-    from sim2d.world import World
 
 STRICT_Z = 1.0          # cm: a block's bottom this near a top starts to rest on it
 LOOSE_Z = 2.0           # cm: ... and keeps resting on it this near
@@ -55,6 +56,21 @@ class BlockScene:
     tracking: dict[str, bool]
 
 
+class ArmWorld(Protocol):
+    """What the blocks' perception reads of an arm world (``sim2d.world.World`` is one):
+    its tables, blocks and arms, and what each arm just put down (``landing``, which the
+    sensor's own perception clears once the block has landed)."""
+
+    @property
+    def tables(self) -> dict[str, Table]: ...
+    @property
+    def blocks(self) -> Mapping[int, Body]: ...
+    @property
+    def arms(self) -> Mapping[str, Arm]: ...
+    @property
+    def landing(self) -> dict[int, int | str]: ...
+
+
 class Perception(Protocol):
     def scene(self, rng: random.Random | None, noise: float) -> Any: ...
 
@@ -68,7 +84,7 @@ def _angle_off(angle: float) -> float:
 class BlockPerception:
     """The arm worlds' perception, with the hysteresis described above."""
 
-    def __init__(self, world: "World", track: bool = True) -> None:
+    def __init__(self, world: ArmWorld, track: bool = True) -> None:
         self.world = world
         self.track = track        # the sensor's own: it keeps history and sees landings end
         self.last: dict[int, int | str] = {}
@@ -156,7 +172,7 @@ class BlockPerception:
                       for a in w.arms.values()})
 
 
-def supports(world: "World", rng: random.Random | None = None,
+def supports(world: ArmWorld, rng: random.Random | None = None,
              noise: float = 0.0) -> dict[int, int | str]:
     """What each resting block stands on now (a block label or a table name), seen afresh
     (no history: the strict test) but for blocks an arm has just put down."""

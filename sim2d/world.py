@@ -23,12 +23,13 @@ from typing import TYPE_CHECKING
 
 import pymunk
 
-from sim2d.arm import Arm
+from sim2d.arm import Arm, ArmAction
 from sim2d.geometry import (BLOCK, BLOCK_CAT, DT, FLOOR_Y, GRAVITY, GRIPPER_CAT, SETTLE_STEPS,
                             SLOT, TABLE_THICK, TWO_ARM, Geometry, Table)
 
+from sim2d.percepts import BlockPerception, supports
+
 if TYPE_CHECKING:
-    from sim2d.percepts import BlockPerception
     from sim2d.profiles import Control
 
 __all__ = ["ARM_NAMES", "BASE", "BLOCK", "BLOCK_CAT", "DT", "FLOOR_Y", "GRIPPER_CAT", "HOME",
@@ -286,15 +287,29 @@ class World:
     def perception(self, track: bool = True) -> "BlockPerception":
         """What the world's sensors see (sim2d.percepts); ``track``: the sensor's own,
         which keeps the history its hysteresis needs."""
-        from sim2d.percepts import BlockPerception
         return BlockPerception(self, track)
 
     # -- controls (decoded by a profile, sim2d.profiles)
+    def _arm_action(self, c: "Control") -> ArmAction | None:
+        """The arm action a control names (the profiles decode into these only)."""
+        match c.kind:
+            case "pickup":
+                return "pickup"
+            case "put":
+                return "put"
+            case _:
+                self.note(f"{c.actor}: no durative action `{c.kind}` in this world")
+                return None
+
     def start(self, c: "Control") -> None:
-        self.arms[c.actor].start(c.kind, c.args[0], str(c.args[1]))
+        kind = self._arm_action(c)
+        if kind is not None:
+            self.arms[c.actor].start(kind, c.args[0], str(c.args[1]))
 
     def modify(self, c: "Control") -> None:
-        self.arms[c.actor].modify(c.kind, c.args[0], str(c.args[1]))
+        kind = self._arm_action(c)
+        if kind is not None:
+            self.arms[c.actor].modify(kind, c.args[0], str(c.args[1]))
 
     def stop(self, c: "Control") -> None:
         self.arms[c.actor].stop()
@@ -305,7 +320,6 @@ class World:
     def explain(self, labels: list[int]) -> list[str]:
         """Why blocks ``labels`` (those a stuck task names) may be beyond its reach: on
         the floor, out of every arm's reach, resting on nothing; and each arm's fault."""
-        from sim2d.percepts import supports
         sup = supports(self)
         out = []
         for b in labels:
