@@ -88,7 +88,6 @@ class Workspace(Protocol):
 
 # The arm's durative actions (a profile decodes a program's actions into these).
 ArmAction = Literal["pickup", "put"]
-ARM_ACTIONS: tuple[ArmAction, ...] = ("pickup", "put")
 
 
 class Arm:

@@ -45,17 +45,18 @@ from __future__ import annotations
 import math
 import random
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Callable, Literal, assert_never
 
 import pymunk
 
-from teleor import diagnostics as d
-from teleor.diagnostics import Diagnostic, DiagnosticError, Span
 from teleor.logic.terms import Struct, term_text
-from teleor.validate import JsonError, loads
 
 from sim2d.geometry import DT
-from sim2d.profiles import Control, Profile, plain
+from sim2d.layouts import layout_error, read_layout, span_of
+from sim2d.profiles import Control, Profile, Value, fact, plain
+
+# The robots' actions (a profile decodes a program's actions into these).
+RobotAction = Literal["move", "turn", "close", "open"]
 
 ROBOT_L, ROBOT_W = 30.0, 24.0
 BOTTLE_R = 4.0
@@ -169,24 +170,12 @@ def check_arena(obj: object) -> Arena:
 
 def load_layout(path: str) -> Arena:
     """A bottles layout file, or a DiagnosticError (``bad-layout``)."""
-    def fail(span: Span, msg: str) -> DiagnosticError:
-        return DiagnosticError([Diagnostic.error(d.BAD_LAYOUT, span, msg, path)])
-    try:
-        text = open(path, encoding="utf-8").read()
-    except (OSError, UnicodeDecodeError) as err:
-        raise fail(Span(0, 0, 0, 1), f"cannot read `{path}`: {err}") from None
-    try:
-        obj = loads(text)           # no NaN/Infinity, no repeated keys, no runaway nesting
-    except JsonError as err:
-        raise fail(Span.point(err.line - 1, err.column - 1), f"not JSON: {err.message}") from None
+    text, obj = read_layout(path)
     try:
         return check_arena(obj)
     except LayoutError as err:
         key = str(err).split(":")[0].split(" ")[0]
-        at = text.find(f'"{key}"')
-        line = text.count("\n", 0, at) if at >= 0 else 0
-        col = at - (text.rfind("\n", 0, at) + 1) if at >= 0 else 0
-        raise fail(Span(line, col, line, col + max(1, len(key) + 2)), str(err)) from None
+        raise layout_error(path, span_of(text, f'"{key}"'), str(err)) from None
 
 
 @dataclass
@@ -448,35 +437,49 @@ class BottleWorld:
         return out
 
     # -- controls
-    def _robot(self, c: Control) -> Robot:
-        return self.robots[c.actor]
+    def _action(self, c: Control) -> tuple[Robot, RobotAction] | None:
+        """The robot and the action a control names (the profiles decode into these)."""
+        match c.kind:
+            case "move" | "turn" | "close" | "open" as kind:
+                return self.robots[c.actor], kind
+            case _:
+                self.note(f"{c.actor}: no action `{c.kind}` in this world")
+                return None
 
     def start(self, c: Control) -> None:
-        r = self._robot(c)
-        if c.kind == "move":
-            r.speed = float(c.args[0])      # type: ignore[arg-type]
-        elif c.kind == "turn":
-            r.turn = float(c.args[0])       # type: ignore[arg-type]
-        else:
-            self.do(c)
+        """Start (or modify, or do once) an action: move and turn are durative, closing
+        and opening the gripper discrete."""
+        match self._action(c):
+            case None:
+                pass
+            case (r, "move"):
+                r.speed = float(c.args[0])      # type: ignore[arg-type]
+            case (r, "turn"):
+                r.turn = float(c.args[0])       # type: ignore[arg-type]
+            case (r, "close"):
+                r.close()
+            case (r, "open"):
+                r.open()
+            case (_, kind):
+                assert_never(kind)
 
     modify = start
+    do = start
 
     def stop(self, c: Control) -> None:
-        r = self._robot(c)
-        if c.kind == "move":
-            r.speed = 0.0
-        elif c.kind == "turn":
-            r.turn = 0.0
-
-    def do(self, c: Control) -> None:
-        r = self._robot(c)
-        if c.kind == "close":
-            r.close()
-        elif c.kind == "open":
-            r.open()
-        else:
-            self.start(c)
+        got = self._action(c)
+        if got is None:
+            return
+        r, kind = got
+        match kind:
+            case "move":
+                r.speed = 0.0
+            case "turn":
+                r.turn = 0.0
+            case "close" | "open":
+                pass                            # discrete: nothing goes on to stop
+            case _:
+                assert_never(kind)
 
     def snapshot(self) -> dict[str, object]:
         return {"time": round(self.time, 6),
@@ -559,40 +562,38 @@ def _dir_paper(angle: float) -> str:
     return "left" if a > 0 else "right"
 
 
-def _teleor1_robot(rid: str, s: dict[str, Any], prefix: str) -> list[str]:
+def _teleor1_robot(s: dict[str, Any], who: tuple[Value, ...]) -> list[Struct]:
+    """One robot's facts; ``who`` is its id with two robots, () with one."""
     out = []
     for thing, (dist, angle) in s["see"].items():
-        out.append(f"see_at({prefix}{thing}, {int(round(dist / UNIT))}, {_dir1(angle)})")
-    if s["holding"]:
-        out.append(f"holding({rid})" if prefix else "holding()")
-    if s["open"]:
-        out.append(f"gripper_open({rid})" if prefix else "gripper_open()")
-    if s["over_drop"]:
-        out.append(f"over_drop({rid})" if prefix else "over_drop()")
+        out.append(fact("see_at", *who, thing, int(round(dist / UNIT)), _dir1(angle)))
+    for flag, name in (("holding", "holding"), ("open", "gripper_open"),
+                       ("over_drop", "over_drop")):
+        if s[flag]:
+            out.append(fact(name, *who))
     for side, what in s["bumps"].items():
-        name = "touching_wall" if what == "wall" else "touching"
-        out.append(f"{name}({prefix}{side})")
+        out.append(fact("touching_wall" if what == "wall" else "touching", *who, side))
     return out
 
 
-def _teleor1_facts(world: BottleWorld, scene: BottleScene) -> list[str]:
+def _teleor1_facts(world: BottleWorld, scene: BottleScene) -> list[Struct]:
     two = len(world.robots) > 1
     out = []
     for rid, s in scene.robots.items():
-        out += _teleor1_robot(rid, s, f"{rid}, " if two else "")
+        out += _teleor1_robot(s, (rid,) if two else ())
     return out
 
 
-def _paper_facts(world: BottleWorld, scene: BottleScene) -> list[str]:
+def _paper_facts(world: BottleWorld, scene: BottleScene) -> list[Struct]:
     two = len(world.robots) > 1
     out = []
     for rid, s in scene.robots.items():
-        p = f"{rid}, " if two else ""
+        who: tuple[Value, ...] = (rid,) if two else ()
         if "bottle" in s["see"]:
             dist, angle = s["see"]["bottle"]
-            out.append(f"see({p}bottle, {_dir_paper(angle)}, {round(dist / 100.0, 3)})")
+            out.append(fact("see", *who, "bottle", _dir_paper(angle), round(dist / 100.0, 3)))
         if s["holding"]:
-            out.append(f"holding({p}bottle)")
+            out.append(fact("holding", *who, "bottle"))
     return out
 
 
@@ -610,28 +611,30 @@ def _sign(d: object) -> float:
     return 1.0 if d == "left" else -1.0 if d == "right" else 0.0
 
 
-def _teleor1_decode(world: BottleWorld, a: Struct) -> Control | str:
-    got = _actor(world, a, len(world.robots) > 1)
-    if isinstance(got, str):
-        return got
-    rid, args = got
-    if a.name == "move":
-        return Control(rid, "move", (float(args[0]) * UNIT,))    # type: ignore[arg-type]
-    if a.name == "turn":
-        return Control(rid, "turn", (_sign(args[0]) * float(args[1]),))  # type: ignore[arg-type]
-    return Control(rid, "close" if a.name == "close_gripper" else "open")
+def _decoder(unit: float, gripper: dict[str, RobotAction]
+             ) -> Callable[[BottleWorld, Struct], Control | str]:
+    """A profile's decode: ``move(D)`` (D in ``unit``), ``turn(Dir, Degrees)``, and the
+    profile's gripper actions (``gripper``: action name -> close or open)."""
+    def decode(world: BottleWorld, a: Struct) -> Control | str:
+        got = _actor(world, a, len(world.robots) > 1)
+        if isinstance(got, str):
+            return got
+        rid, args = got
+        match a.name:
+            case "move":
+                return Control(rid, "move", (float(args[0]) * unit,))  # type: ignore[arg-type]
+            case "turn":
+                return Control(rid, "turn",
+                               (_sign(args[0]) * float(args[1]),))  # type: ignore[arg-type]
+            case name if name in gripper:
+                return Control(rid, gripper[name])
+            case _:
+                return f"`{term_text(a)}`: no such action in the bottles world"
+    return decode
 
 
-def _paper_decode(world: BottleWorld, a: Struct) -> Control | str:
-    got = _actor(world, a, len(world.robots) > 1)
-    if isinstance(got, str):
-        return got
-    rid, args = got
-    if a.name == "move":
-        return Control(rid, "move", (float(args[0]) * 100.0,))   # type: ignore[arg-type]
-    if a.name == "turn":
-        return Control(rid, "turn", (_sign(args[0]) * float(args[1]),))  # type: ignore[arg-type]
-    return Control(rid, "close" if a.name == "grab" else "open")
+_teleor1_decode = _decoder(UNIT, {"close_gripper": "close", "open_gripper": "open"})
+_paper_decode = _decoder(100.0, {"grab": "close", "release": "open"})
 
 
 def _profiles(two: bool) -> dict[str, Profile]:

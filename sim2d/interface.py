@@ -16,11 +16,12 @@ import re
 from dataclasses import dataclass, field
 from typing import Any, Callable
 
-from teleor.logic.terms import Atom, Struct, Term, deref, list_items, term_text
+from teleor.logic.terms import Struct, Term, deref, list_items, term_text
 from teleor.runtime.evaluator import Program, describe_stack
 from teleor.runtime.replay import AgentReplay, ScriptLine
 from teleor.runtime.trace import TraceSink
 
+from sim2d.goals import goal_text
 from sim2d.percepts import Sensor
 from sim2d.profiles import Control, Profile
 from sim2d.world import TABLE_NAMES, World
@@ -77,35 +78,6 @@ class SimRobot:
         c = self._decode(action)
         if c is not None:
             self.world.do(c)
-
-
-_FACT = re.compile(r"^([a-z][A-Za-z0-9_]*)\((.*)\)$")
-_cache: dict[str, Term] = {}
-
-
-def fact_term(text: str) -> Term:
-    """A percept fact's term (the sensors write simple facts: atoms and numbers)."""
-    t = _cache.get(text)
-    if t is None:
-        if len(_cache) > 50_000:            # numbers in facts (bottles) make texts many
-            _cache.clear()
-        m = _FACT.match(text)
-        assert m is not None, text
-        args: list[Term] = []
-        inner = m.group(2).strip()
-        for a in (inner.split(",") if inner else []):
-            a = a.strip()
-            if a.lstrip("-").isdigit():
-                args.append(int(a))
-            elif _NUM.match(a):
-                args.append(float(a))
-            else:
-                args.append(Atom(a))
-        t = _cache[text] = Struct(m.group(1), tuple(args))
-    return t
-
-
-_NUM = re.compile(r"^-?[0-9]+\.[0-9]+(?:e-?[0-9]+)?$")
 
 
 # ---- disturbances
@@ -225,7 +197,7 @@ class SimRun:
     _notes_sent: int = field(init=False, default=0)
     _safety_sent: int = field(init=False, default=0)
     _line: int = field(init=False, default=0)
-    _verdicts: dict[str, bool] = field(init=False, default_factory=dict)
+    _verdicts: dict[Struct, bool] = field(init=False, default_factory=dict)
     _rejected_keys: set[tuple[str, int]] = field(init=False, default_factory=set)
     _seen: dict[object, float] = field(init=False, default_factory=dict)
     _changed_at: float = field(init=False, default=0.0)
@@ -244,7 +216,6 @@ class SimRun:
     def goal_texts(self) -> dict[str, str]:
         """Each task's goal, in program syntax with the task's arguments."""
         if not hasattr(self, "_goal_texts"):
-            from sim2d.status import goal_text
             self._goal_texts = {n: goal_text(self.program.ast, c) for n, c in self.tasks}
         return self._goal_texts
 
@@ -293,20 +264,27 @@ class SimRun:
                     self.waits[r] = self.waits.get(r, 0) + 1
             self._status[t] = str(s["status"])
 
-    def _check_batch(self, batch: list[str]) -> None:
+    def _check_batch(self, batch: list[Struct]) -> None:
         """Note, once per percept name/arity, a fact the program's declarations reject."""
         store = self.replay.agent.store
-        for text in batch:
-            ok = self._verdicts.get(text)
+        for t in batch:
+            ok = self._verdicts.get(t)
             if ok is None:
-                t = fact_term(text)
+                if len(self._verdicts) > 50_000:     # numbers in facts (bottles) make many
+                    self._verdicts.clear()
                 why = store.check_percept(t)
-                ok = self._verdicts[text] = why is None
-                key = (t.name, len(t.args)) if type(t) is Struct else (text, 0)
+                ok = self._verdicts[t] = why is None
+                key = (t.name, len(t.args))
                 if why is not None and key not in self._rejected_keys:
                     self._rejected_keys.add(key)
-                    self.world.note(f"percept `{text}` is rejected: {why} (further "
+                    self.world.note(f"percept `{term_text(t)}` is rejected: {why} (further "
                                     f"{key[0]}/{key[1]} facts rejected are not noted)")
+
+    def perceive(self, batch: list[Struct]) -> None:
+        """Hand a percept batch (ground terms) to the agent: one BeliefStore update and
+        one round of every task.  The one place the run meets the agent's input side."""
+        self._line += 1
+        self.replay.feed(ScriptLine(self._line, self.world.time, "percepts", list(batch)))
 
     def _fired(self) -> object:
         out = []
@@ -342,11 +320,9 @@ class SimRun:
         batch = self.sensor.poll()
         self._batch = batch is not None
         if batch is not None:
-            self._line += 1
             self._check_batch(batch)
             sent = len(self.robot.sent)
-            self.replay.feed(ScriptLine(self._line, w.time, "percepts",
-                                        [fact_term(f) for f in batch]))
+            self.perceive(batch)
             self._count_waits()
             fired = self._fired()
             if w.moving() or self._new(fired, w.time) or any(
@@ -447,7 +423,7 @@ def towers(world: Any) -> dict[str, list[list[int]]]:
     worlds have none)."""
     if not isinstance(world, World):
         return {}
-    from sim2d.percepts import supports
+    from sim2d.perception import supports
     sup = supports(world)
     above: dict[object, int] = {v: k for k, v in sup.items() if isinstance(v, int)}
     out: dict[str, list[list[int]]] = {t: [] for t in world.tables}
@@ -458,6 +434,12 @@ def towers(world: Any) -> dict[str, list[list[int]]]:
                 stack.append(above[stack[-1]])
             out[what].append(list(reversed(stack)))
     return out
+
+
+def stacks_text(towers: dict[str, list[list[int]]]) -> str:
+    """The stacks of :func:`towers`, each table's in one line part."""
+    return "   ".join(f"{table}: " + (" ".join("[" + ", ".join(map(str, s)) + "]" for s in st)
+                                      or "-") for table, st in towers.items())
 
 
 def state_json(run: SimRun) -> dict[str, Any]:

@@ -10,11 +10,11 @@ bottom to top).  The physics is the two-arm world's (``sim2d.world``).
 
 from __future__ import annotations
 
-from teleor.logic.terms import Struct
+from teleor.logic.terms import Struct, term_text
 
 from sim2d.geometry import ONE_ARM
-from sim2d.percepts import BlockScene
-from sim2d.profiles import Control, Profile, plain
+from sim2d.perception import BlockScene
+from sim2d.profiles import Control, Profile, fact, plain
 from sim2d.world import World
 
 GEOMETRY = ONE_ARM
@@ -28,19 +28,23 @@ def make_world(layout: dict[str, list[list[int]]], seed: int = 0,
     return World(layout, seed=seed, miss_rate=miss_rate, geometry=GEOMETRY)
 
 
-def _facts(world: World, s: BlockScene) -> list[str]:
-    out = [f"holding({b})" for b in s.held.values()]
+def _facts(world: World, s: BlockScene) -> list[Struct]:
+    out = [fact("holding", b) for b in s.held.values()]
     for b, what in s.support.items():
-        out.append(f"on_table({b})" if isinstance(what, str) else f"on({b}, {what})")
+        out.append(fact("on_table", b) if isinstance(what, str) else fact("on", b, what))
     return out
 
 
 def _decode(world: World, a: Struct) -> Control | str:
-    if a.name == "pickup":
-        return Control(ARM, "pickup", (plain(a.args[0]), TABLE))
-    if a.name == "put_on_block":
-        return Control(ARM, "put", (plain(a.args[0]), TABLE))
-    return Control(ARM, "put", (TABLE, TABLE))                   # put_on_table()
+    match a.name:
+        case "pickup":
+            return Control(ARM, "pickup", (plain(a.args[0]), TABLE))
+        case "put_on_block":
+            return Control(ARM, "put", (plain(a.args[0]), TABLE))
+        case "put_on_table":
+            return Control(ARM, "put", (TABLE, TABLE))
+        case _:
+            return f"`{term_text(a)}`: no such action in the one-arm world"
 
 
 TELEOR1 = Profile(

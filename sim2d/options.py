@@ -64,3 +64,4 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--debug", action="store_true",
                    help="assert the arbiter's MutualExclusion and NoHoldAndWait after every "
                         "round (a violation stops the run with exit status 3)")
+

@@ -3,7 +3,8 @@
 A world (two-arm, one-arm, bottles) can speak more than one vocabulary: the paper's and
 TeleoR 1.0's.  A :class:`Profile` names the percepts it sends and the actions it
 understands (each with its argument types, as a program would declare them), turns a
-*scene* (what the world's perception saw in one batch) into percept facts, and turns an
+*scene* (what the world's perception saw in one batch) into percept facts (terms, built
+with :func:`fact`: the agent is handed them as they are, never as text), and turns an
 action term into a :class:`Control` for its world.  Profiles only read scenes and decode
 terms: the physics is the world's.
 """
@@ -37,20 +38,27 @@ def plain(t: Term) -> object:
 
 Signature = tuple[str, int]
 
+Value = int | float | str
+
+
+def fact(name: str, *args: Value) -> Struct:
+    """A percept fact ``name(args...)``: numbers stay numbers, a string is an atom."""
+    return Struct(name, tuple(Atom(a) if isinstance(a, str) else a for a in args))
+
 
 @dataclass(frozen=True)
 class Profile:
     """One vocabulary of one world.
 
     ``percepts`` and ``actions`` map each name/arity to its declaration as a program would
-    write it (``holding(arm, block)``); ``facts`` turns a scene into percept facts (program
-    syntax); ``decode`` turns an action into a Control, or says why it cannot."""
+    write it (``holding(arm, block)``); ``facts`` turns a scene into percept facts (ground
+    terms, see :func:`fact`); ``decode`` turns an action into a Control, or says why it cannot."""
 
     world: str
     name: str
     percepts: dict[Signature, str]
     actions: dict[Signature, str]
-    facts: Callable[[Any, Any], list[str]]
+    facts: Callable[[Any, Any], list[Struct]]
     decode: Callable[[Any, Struct], "Control | str"]
     about: str = ""
 

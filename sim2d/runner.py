@@ -19,7 +19,8 @@ from teleor.logic.terms import Term, term_text
 from teleor.runtime.evaluator import Program
 from teleor.runtime.trace import JsonlSink, NullSink, TraceSink
 
-from sim2d.interface import Disturbance, SimRun, Summary, parse_disturbance, state_json
+from sim2d.interface import (Disturbance, SimRun, Summary, parse_disturbance, stacks_text,
+                             state_json)
 from sim2d.percepts import Sensor
 from sim2d.scenarios import SCENARIOS, load_layout
 from sim2d.world import LayoutError, World
@@ -59,11 +60,6 @@ def table(run: SimRun) -> Any:
     procedures, held and awaited resources, in columns of fixed width."""
     from sim2d.status import table as status_table
     return status_table(run)
-
-
-def stacks_text(towers: dict[str, list[list[int]]]) -> str:
-    return "   ".join(f"{table}: " + (" ".join("[" + ", ".join(map(str, s)) + "]" for s in st)
-                                      or "-") for table, st in towers.items())
 
 
 def print_summary(s: Summary, out: IO[str]) -> None:

@@ -10,13 +10,11 @@ import json
 import random
 from dataclasses import dataclass
 
-from teleor import diagnostics as d
-from teleor.diagnostics import Diagnostic, DiagnosticError, Span
-
-from sim2d.options import SCENARIO_NAMES
-from teleor.validate import JsonError, loads
+from teleor.diagnostics import DiagnosticError, Span
 
 from sim2d.geometry import TWO_ARM, Table
+from sim2d.layouts import layout_error, read_layout, span_of
+from sim2d.options import SCENARIO_NAMES
 from sim2d.world import TABLES, LayoutError
 
 Layout = dict[str, list[list[int]]]
@@ -102,16 +100,6 @@ def check_layout(obj: object, tables: dict[str, Table] = TWO_ARM.tables) -> Layo
     return out
 
 
-def _span_of(text: str, needle: str) -> Span:
-    """Where ``needle`` first stands in ``text`` (the file's start if nowhere)."""
-    at = text.find(needle)
-    if at < 0:
-        return Span(0, 0, 0, 1)
-    line = text.count("\n", 0, at)
-    col = at - (text.rfind("\n", 0, at) + 1)
-    return Span(line, col, line, col + len(needle))
-
-
 def load_layout(path: str, tables: dict[str, Table] = TWO_ARM.tables) -> Layout:
     """A layout file, or a DiagnosticError (code ``bad-layout``) pointing at
     what is wrong: unreadable, not JSON, an unknown table, a bad or repeated block, or
@@ -119,38 +107,24 @@ def load_layout(path: str, tables: dict[str, Table] = TWO_ARM.tables) -> Layout:
     TABLES = tables
 
     def fail(span: Span, msg: str) -> DiagnosticError:
-        return DiagnosticError([Diagnostic.error(d.BAD_LAYOUT, span, msg, path)])
-    try:
-        text = open(path, encoding="utf-8").read()
-    except (OSError, UnicodeDecodeError) as err:
-        raise fail(Span(0, 0, 0, 1), f"cannot read `{path}`: {err}") from None
-    try:
-        obj = loads(text)
-    except JsonError as err:
-        if err.key is not None:     # a repeated key: point at its second occurrence
-            needle = json.dumps(err.key)
-            first = text.find(needle)
-            second = text.find(needle, first + 1)
-            raise fail(_span_of(text[:second] + text[second:], needle) if second < 0 else
-                       _span_of(text[:second].replace(needle, " " * len(needle)) +
-                                text[second:], needle), err.message) from None
-        raise fail(Span.point(err.line - 1, err.column - 1), f"not JSON: {err.message}") from None
+        return layout_error(path, span, msg)
+    text, obj = read_layout(path)
     try:
         layout = check_layout(obj, tables)
     except LayoutError as err:
         keys = list(obj) if isinstance(obj, dict) else []
         table = next((t for t in keys if t not in TABLES), "") or next(
             (t for t in keys if str(err).startswith(f"{t}:")), "")
-        raise fail(_span_of(text, f'"{table}"') if table else Span(0, 0, 0, 1),
+        raise fail(span_of(text, f'"{table}"') if table else Span(0, 0, 0, 1),
                    str(err)) from None
     seen: set[int] = set()
     for table, stacks in layout.items():
         if len(stacks) > len(TABLES[table].slots()):
-            raise fail(_span_of(text, f'"{table}"'), f"{table} holds at most "
+            raise fail(span_of(text, f'"{table}"'), f"{table} holds at most "
                        f"{len(TABLES[table].slots())} stacks, not {len(stacks)}")
         for block in (b for st in stacks for b in st):
             if block in seen:
-                raise fail(_span_of(text, f'"{table}"'),
+                raise fail(span_of(text, f'"{table}"'),
                            f"block {block} appears twice in the layout")
             seen.add(block)
     return layout

@@ -29,7 +29,7 @@ import threading
 import time
 from typing import Any
 
-from teleor.logic.terms import Atom, Struct, deref
+from teleor.logic.terms import Atom, Struct, deref, term_text
 from teleor.net.address import Address, AddressError, Topics, robot_name
 from teleor.net.mqtt import Broker, BrokerError, Link, Presence, presence_record
 from teleor.net.wire import (Seen, WireControl, WireError, bare_parser, decode_control,
@@ -188,7 +188,7 @@ class Served:
         batch = self.sensor.poll()
         if batch is not None:
             self.link.publish(self.topics.robot(self.name, "percepts"),
-                              encode_percepts(w.time, batch))
+                              encode_percepts(w.time, [term_text(f) for f in batch]))
             if self.lockstep:
                 self._await_answers()
 

@@ -14,11 +14,13 @@ action); actions ``pickup(arm, block, table)``, ``put_on_table(arm, table)`` and
 
 from __future__ import annotations
 
+from typing import Callable
+
 from teleor.logic.terms import Struct, term_text
 
 from sim2d.geometry import TWO_ARM
-from sim2d.percepts import BlockScene
-from sim2d.profiles import Control, Profile, plain
+from sim2d.perception import BlockScene
+from sim2d.profiles import Control, Profile, fact, plain
 from sim2d.world import World
 
 GEOMETRY = TWO_ARM
@@ -34,41 +36,46 @@ def _arm(world: World, a: Struct) -> str | None:
     return arm if isinstance(arm, str) and arm in world.arms else None
 
 
-def _paper_facts(world: World, s: BlockScene) -> list[str]:
-    out = [f"holding({arm}, {b})" for arm, b in s.held.items()]
-    out += [f"on({b}, {what})" for b, what in s.support.items()]
+def _paper_facts(world: World, s: BlockScene) -> list[Struct]:
+    out = [fact("holding", arm, b) for arm, b in s.held.items()]
+    out += [fact("on", b, what) for b, what in s.support.items()]
     return out
 
 
-def _paper_decode(world: World, a: Struct) -> Control | str:
-    arm = _arm(world, a)
-    if arm is None:
-        return f"`{term_text(a)}`: there is no arm {term_text(a.args[0])}"
-    args = [plain(x) for x in a.args]
-    if a.name == "pickup":
-        return Control(arm, "pickup", (args[1], args[2]))
-    return Control(arm, "put", (args[1], args[2]))            # putdown(Arm, Loc, Table)
+def _decoder(puts: dict[str, tuple[int, int]]) -> Callable[[World, Struct], Control | str]:
+    """A profile's decode: ``pickup(Arm, Block, Table)``, and its put actions, each
+    with the positions of its target (a block or a table) and its table argument."""
+    def decode(world: World, a: Struct) -> Control | str:
+        arm = _arm(world, a)
+        if arm is None:
+            return f"`{term_text(a)}`: there is no arm {term_text(a.args[0])}"
+        args = [plain(x) for x in a.args]
+        match a.name:
+            case "pickup":
+                return Control(arm, "pickup", (args[1], args[2]))
+            case name if name in puts:
+                loc, table = puts[name]
+                return Control(arm, "put", (args[loc], args[table]))
+            case _:
+                return f"`{term_text(a)}`: no such action in the two-arm world"
+    return decode
 
 
-def _teleor1_facts(world: World, s: BlockScene) -> list[str]:
-    out = [f"holding({arm}, {b})" for arm, b in s.held.items()]
+# putdown(Arm, Loc, Table)
+_paper_decode = _decoder({"putdown": (1, 2)})
+
+
+def _teleor1_facts(world: World, s: BlockScene) -> list[Struct]:
+    out = [fact("holding", arm, b) for arm, b in s.held.items()]
     for b, what in s.support.items():
-        out.append(f"on_table({b}, {what})" if isinstance(what, str) else f"on({b}, {what})")
-    out += [f"over_home({arm})" for arm, yes in s.over_home.items() if yes]
-    out += [f"tracking({arm})" for arm, yes in s.tracking.items() if yes]
+        out.append(fact("on_table" if isinstance(what, str) else "on", b, what))
+    out += [fact("over_home", arm) for arm, yes in s.over_home.items() if yes]
+    out += [fact("tracking", arm) for arm, yes in s.tracking.items() if yes]
     return out
 
 
-def _teleor1_decode(world: World, a: Struct) -> Control | str:
-    arm = _arm(world, a)
-    if arm is None:
-        return f"`{term_text(a)}`: there is no arm {term_text(a.args[0])}"
-    args = [plain(x) for x in a.args]
-    if a.name == "pickup":
-        return Control(arm, "pickup", (args[1], args[2]))
-    if a.name == "put_on_table":
-        return Control(arm, "put", (args[1], args[1]))
-    return Control(arm, "put", (args[1], args[2]))            # put_on_block(Arm, Blk, Tab)
+# put_on_table(Arm, Table), put_on_block(Arm, Block, Table)
+_teleor1_decode = _decoder({"put_on_table": (1, 1), "put_on_block": (1, 2)})
 
 
 PAPER = Profile(

@@ -27,7 +27,7 @@ from sim2d.arm import Arm, ArmAction
 from sim2d.geometry import (BLOCK, BLOCK_CAT, DT, FLOOR_Y, GRAVITY, GRIPPER_CAT, SETTLE_STEPS,
                             SLOT, TABLE_THICK, TWO_ARM, Geometry, Table)
 
-from sim2d.percepts import BlockPerception, supports
+from sim2d.perception import BlockPerception, supports
 
 if TYPE_CHECKING:
     from sim2d.profiles import Control

@@ -246,9 +246,10 @@ def cmd_run(args: argparse.Namespace) -> int:
     result = _load_named(args.file)
     if result is None:
         return 2
+    from teleor.plugins import PluginError, command
     try:
-        from sim2d.runner import run_command
-    except ImportError as err:
+        run_command = command("run").runner()
+    except (ImportError, PluginError) as err:
         print(f"teleor run: error: the simulator cannot load: {err}", file=sys.stderr)
         return 2
     from teleor.validate import unwritable
@@ -517,8 +518,8 @@ def build_parser() -> argparse.ArgumentParser:
                                    "and faster than real time, until every goal holds, "
                                    "the run is stuck, or time is up.  Exit 0 when every "
                                    "task's goal holds, 1 otherwise, 2 on bad input.")
-    from sim2d.options import add_arguments
-    add_arguments(r)
+    from teleor.plugins import defer_arguments
+    defer_arguments(r, "run")             # sim2d's arguments (entry point teleor.commands)
     r.set_defaults(func=cmd_run)
 
     from teleor.plot import add_arguments as add_plot

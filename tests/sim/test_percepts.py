@@ -12,6 +12,7 @@ from sim2d.percepts import Sensor
 from sim2d.scenarios import DEMO, PAPER
 from sim2d.world import World
 from teleor.lang.parser import parse_text
+from teleor.logic.terms import Atom, Struct, term_text
 from teleor.runtime.evaluator import Program
 from tests.conftest import ROOT
 from tests.sim.helpers import batches, program, run_in
@@ -100,7 +101,7 @@ def test_a_knocked_block_is_on_nothing_only_while_it_falls() -> None:
         w.step()
         b = sensor.poll()
         if b is not None:
-            series.append((w.time, b))
+            series.append((w.time, [term_text(f) for f in b]))
     on_nothing = [t for t, b in series if not any(f.startswith("on(3,") for f in b)]
     assert on_nothing                                  # it fell ...
     assert w.blocks[3].top < 0                         # ... to the floor, where it lies
@@ -143,3 +144,24 @@ def test_a_percept_the_program_does_not_declare_is_reported_once_by_name() -> No
     assert len(rejected) == 1 and "not a declared percept" in rejected[0]
     world_events = [e for e in events if e["event"] == "world"]
     assert world_events[0]["time"] == 0.0 and "tracking/1" in world_events[0]["note"]
+
+
+def test_a_batch_is_ground_terms_the_agent_believes_as_they_are() -> None:
+    # the sensor hands terms (labels are numbers, tables and arms atoms), never text
+    w = World({"table1": [[1]], "table2": [[3, 2]]})
+    sensor = Sensor(w, "teleor1")
+    batch = None
+    while batch is None:
+        w.step()
+        batch = sensor.poll()
+    assert Struct("on", (2, 3)) in batch and Struct("on_table", (1, Atom("table1"))) in batch
+    assert Struct("over_home", (Atom("arm1"),)) in batch
+    assert all(type(f) is Struct for f in batch)
+    texts = [term_text(f) for f in batch]
+    assert texts == sorted(texts)
+    # and the run believes exactly those facts
+    prog = program("towers_two_arm.qlg")
+    summary, events, run = run_in(w, prog, [], profile="teleor1", max_time=0.5)
+    believed = run.replay.agent.store.snapshot().all_facts()
+    for f in (Struct("on", (2, 3)), Struct("on_table", (1, Atom("table1")))):
+        assert f in believed
