@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import re
 from dataclasses import dataclass, field
-from typing import Any, Callable
+from typing import Any, Callable, Literal, assert_never
 
 from teleor.logic.terms import Struct, Term, deref, list_items, term_text
 from teleor.runtime.evaluator import Program, describe_stack
@@ -84,14 +84,28 @@ class SimRobot:
 @dataclass(frozen=True)
 class Disturbance:
     time: float
-    kind: str        # "move" or "knock"
+    kind: Literal["move", "knock"]
     block: int
     where: str = ""  # the table for "move"; "left"/"right" for "knock"
 
     def text(self) -> str:
-        if self.kind == "move":
-            return f"{self.time:g}: move {self.block} to {self.where}"
-        return f"{self.time:g}: knock {self.block} {self.where}".rstrip()
+        match self.kind:
+            case "move":
+                return f"{self.time:g}: move {self.block} to {self.where}"
+            case "knock":
+                return f"{self.time:g}: knock {self.block} {self.where}".rstrip()
+            case _:
+                assert_never(self.kind)
+
+    def apply(self, world: Any) -> str:
+        """Do it to ``world``; what happened, in words."""
+        match self.kind:
+            case "move":
+                return str(world.move_block(self.block, self.where))
+            case "knock":
+                return str(world.knock(self.block, -1.0 if self.where == "left" else 1.0))
+            case _:
+                assert_never(self.kind)
 
 
 _MOVE = re.compile(r"^\s*([0-9]+(?:\.[0-9]*)?)\s*:\s*move\s+([0-9]+)\s+to\s+([a-z0-9_]+)\s*$")
@@ -309,8 +323,7 @@ class SimRun:
         w = self.world
         while self._pending and self._pending[0].time <= w.time + 1e-9:
             d = self._pending.pop(0)
-            what = (w.move_block(d.block, d.where) if d.kind == "move" else
-                    w.knock(d.block, -1.0 if d.where == "left" else 1.0))
+            what = d.apply(w)
             self.sink.emit({"event": "disturbance", "time": round(w.time, 6),
                             "disturbance": d.text(), "result": what})
             if hasattr(w, "marks"):

@@ -29,6 +29,20 @@ from sim2d.worlds import profile_of
 __all__ = ["BlockPerception", "BlockScene", "Perception", "Sensor", "percepts", "supports"]
 
 
+_texts: dict[Struct, str] = {}
+
+
+def fact_text(fact: Struct) -> str:
+    """A fact's program text (the batches' sort key), remembered: most facts recur from
+    one batch to the next."""
+    text = _texts.get(fact)
+    if text is None:
+        if len(_texts) > 50_000:            # numbers in facts (bottles) make many
+            _texts.clear()
+        text = _texts[fact] = term_text(fact)
+    return text
+
+
 class Perception(Protocol):
     def scene(self, rng: random.Random | None, noise: float) -> Any: ...
 
@@ -75,7 +89,7 @@ class Sensor:
             self.next_sample = self.samples / self.rate
             facts = sorted(self.vocabulary.facts(self.world,
                                                  self.perception.scene(self.rng, self.noise)),
-                           key=term_text)
+                           key=fact_text)
             if self.dropout > 0:
                 facts = [f for f in facts if self.rng.random() >= self.dropout]
             self.queue.append((now + self.latency, facts))

@@ -41,9 +41,23 @@ Signature = tuple[str, int]
 Value = int | float | str
 
 
+_facts: dict[tuple[str, tuple[Value, ...]], Struct] = {}
+
+
 def fact(name: str, *args: Value) -> Struct:
-    """A percept fact ``name(args...)``: numbers stay numbers, a string is an atom."""
-    return Struct(name, tuple(Atom(a) if isinstance(a, str) else a for a in args))
+    """A percept fact ``name(args...)``: numbers stay numbers, a string is an atom.  Facts
+    without a float argument recur from batch to batch and are made once (a ground term
+    is never changed); a float is kept out of the key, since 1.0 == 1 as a key."""
+    if float in map(type, args):
+        return Struct(name, tuple([Atom(a) if type(a) is str else a for a in args]))
+    key = (name, args)
+    t = _facts.get(key)
+    if t is None:
+        if len(_facts) > 50_000:
+            _facts.clear()
+        t = _facts[key] = Struct(name, tuple([Atom(a) if type(a) is str else a
+                                              for a in args]))
+    return t
 
 
 @dataclass(frozen=True)

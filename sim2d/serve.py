@@ -132,15 +132,16 @@ class Served:
             arm = deref(act.args[0]).name      # type: ignore[union-attr]
             if arm in w.arms:
                 self.owner[arm] = sender
-        if item.kind == "start":
-            self.sim.start(item.action)
-        elif item.kind == "stop":
-            self.sim.stop(item.action)
-        elif item.kind == "modify":
-            assert item.old is not None
-            self.sim.modify(item.old, item.action)
-        else:
-            self.sim.do(item.action)
+        match item.kind:                    # the wire's control kinds (teleor.net.wire)
+            case "start":
+                self.sim.start(item.action)
+            case "stop":
+                self.sim.stop(item.action)
+            case "modify":
+                assert item.old is not None
+                self.sim.modify(item.old, item.action)
+            case _:
+                self.sim.do(item.action)
 
     def state(self) -> dict[str, Any]:
         w = self.world

@@ -165,3 +165,13 @@ def test_a_batch_is_ground_terms_the_agent_believes_as_they_are() -> None:
     believed = run.replay.agent.store.snapshot().all_facts()
     for f in (Struct("on", (2, 3)), Struct("on_table", (1, Atom("table1")))):
         assert f in believed
+
+
+def test_a_fact_keeps_its_arguments_types() -> None:
+    from sim2d.profiles import fact
+    assert fact("see", "bottle", 1) == Struct("see", (Atom("bottle"), 1))
+    one = fact("see", "bottle", 1.0).args[1]
+    assert type(one) is float                      # not the int fact made just before
+    assert type(fact("see", "bottle", 1).args[1]) is int
+    assert term_text(fact("holding")) == "holding()"
+    assert fact("on", 2, "table1") is fact("on", 2, "table1")   # made once, shared
