@@ -127,3 +127,21 @@ def test_teleor_run_help_still_lists_the_simulator_options() -> None:
     assert out.returncode == 0, out.stderr
     for option in ("--world", "--profile", "--layout", "--disturb", "--max-sim-time"):
         assert option in out.stdout
+
+
+def test_a_command_no_package_provides_is_a_usage_error_not_a_traceback(
+        capsys: pytest.CaptureFixture[str]) -> None:
+    import argparse
+
+    from teleor.plugins import PluginError, command, defer_arguments
+    with pytest.raises(PluginError, match="no installed package provides `teleor nope`"):
+        command("nope")
+    ap = argparse.ArgumentParser(prog="teleor")
+    sub = ap.add_subparsers(dest="command")
+    defer_arguments(sub.add_parser("nope"), "nope")
+    with pytest.raises(SystemExit) as exit_:
+        ap.parse_args(["nope", "x"])
+    assert exit_.value.code == 2
+    err = capsys.readouterr().err
+    assert "teleor nope: error: no installed package provides `teleor nope`" in err
+    assert "Traceback" not in err
