@@ -18,7 +18,7 @@ from typing import Any, Callable, Literal, assert_never
 
 from teleor.logic.terms import Struct, Term, deref, list_items, term_text
 from teleor.runtime.evaluator import Program, describe_stack
-from teleor.runtime.replay import AgentReplay, ScriptLine
+from teleor.runtime.driver import Driver
 from teleor.runtime.trace import TraceSink
 
 from sim2d.goals import goal_text
@@ -202,7 +202,7 @@ class SimRun:
     on_percepts: Callable[["SimRun"], None] | None = None
     stuck_after: float = 30.0          # simulated seconds; 0: never stop as stuck
     source: str = "the program"        # how notes name the program (its path)
-    replay: AgentReplay = field(init=False)
+    replay: Driver = field(init=False)
     robot: SimRobot = field(init=False)
     waits: dict[str, int] = field(init=False, default_factory=dict)
     stuck: dict[str, str] = field(init=False, default_factory=dict)
@@ -210,7 +210,6 @@ class SimRun:
     _pending: list[Disturbance] = field(init=False)
     _notes_sent: int = field(init=False, default=0)
     _safety_sent: int = field(init=False, default=0)
-    _line: int = field(init=False, default=0)
     _verdicts: dict[Struct, bool] = field(init=False, default_factory=dict)
     _rejected_keys: set[tuple[str, int]] = field(init=False, default_factory=set)
     _seen: dict[object, float] = field(init=False, default_factory=dict)
@@ -220,8 +219,8 @@ class SimRun:
     def __post_init__(self) -> None:
         from sim2d.checks import vocabulary_notes
         self.robot = SimRobot(self.world, self.sensor.vocabulary)
-        self.replay = AgentReplay(self.program, self.tasks, self.sink, step7=self.step7,
-                                  robot=self.robot, monitor=self.monitor)
+        self.replay = Driver(self.program, self.tasks, self.sink, step7=self.step7,
+                             robot=self.robot, monitor=self.monitor)
         self._pending = sorted(self.disturbances, key=lambda d: d.time)
         for note in vocabulary_notes(self.program, self.sensor.vocabulary, self.source):
             self.world.note(note)
@@ -297,8 +296,7 @@ class SimRun:
     def perceive(self, batch: list[Struct]) -> None:
         """Hand a percept batch (ground terms) to the agent: one BeliefStore update and
         one round of every task.  The one place the run meets the agent's input side."""
-        self._line += 1
-        self.replay.feed(ScriptLine(self._line, self.world.time, "percepts", list(batch)))
+        self.replay.percepts(batch, self.world.time)
 
     def _fired(self) -> object:
         out = []
