@@ -24,7 +24,7 @@ from lark.exceptions import (LarkError, UnexpectedCharacters, UnexpectedEOF, Une
 from teleor import diagnostics as d
 from teleor.diagnostics import Diagnostic, DiagnosticError, Span
 from teleor.lang import ast as A
-from teleor.lang import layout
+from teleor.lang import lalr, layout
 from teleor.lang.build_actions import ActionBuilders
 from teleor.lang.build_decls import DeclBuilders
 from teleor.lang.build_rules import RuleBuilders
@@ -39,6 +39,7 @@ MAX_ERRORS = 200
 
 _lock = threading.Lock()
 _parser: Lark | None = None
+_fast: lalr.FastLALR | None = None
 
 
 def _get_parser() -> Lark:
@@ -47,6 +48,28 @@ def _get_parser() -> Lark:
         _parser = Lark.open(str(GRAMMAR_PATH), parser="lalr", cache=True,
                             maybe_placeholders=False, start=["start", "query_start"])
     return _parser
+
+
+def _get_fast() -> lalr.FastLALR:
+    global _fast
+    if _fast is None:
+        _fast = lalr.FastLALR(_get_parser(), _handler, MAX_TREE_DEPTH)
+    return _fast
+
+
+FAST_PATH = True
+"""Parse good items with :mod:`teleor.lang.lalr` (off: every item goes through lark's tree)."""
+
+
+def _parse_item(parser: Lark, chunk: str, start: str, build: _Build) -> Any:
+    """The item's AST; a bad item raises lark's error or the builders' DiagnosticError,
+    exactly as lark's tree and the tree walker give them."""
+    if FAST_PATH:
+        try:
+            return _get_fast().parse(chunk, start, build)
+        except (lalr.Fallback, DiagnosticError):
+            pass
+    return _transform(parser.parse(chunk, start=start), build)
 
 
 # Terminal names as a user would write them, for "expected ..." messages.
@@ -191,19 +214,7 @@ class _Build(RuleBuilders, TermBuilders, DeclBuilders, ActionBuilders):
         return A.GlobalDecl(typ, str(kids[1]), self.term(kids[3]), self.mspan(meta))
 
 
-class _Meta:
-    """Positions of a subtree, computed from its first and last tokens (cheaper than lark's
-    propagate_positions, which costs a third of the parse)."""
-
-    __slots__ = ("empty", "line", "column", "end_line", "end_column")
-
-    def __init__(self, first: Token | None, last: Token | None) -> None:
-        self.empty = first is None or last is None
-        if first is not None and last is not None:
-            self.line = first.line
-            self.column = first.column
-            self.end_line = last.end_line
-            self.end_column = last.end_column
+_Meta = lalr.Meta
 
 
 _HANDLERS: dict[str, Callable[[_Build, Any, list[Any]], Any]] = {}
@@ -418,8 +429,7 @@ def parse_text(text: str, file: str = "<input>") -> ParseResult:
             build.last_span = _last_char_span(text, it)
             build.chunk = chunk
             try:
-                tree = parser.parse(chunk, start="start")
-                node = _transform(tree, build)
+                node = _parse_item(parser, chunk, "start", build)
             except UnexpectedInput as err:
                 diags.append(_syntax_diagnostic(err, it, build, parser))
                 continue
@@ -524,8 +534,7 @@ def parse_query(text: str, file: str = "<query>") -> A.Cond:
     with _lock:
         parser = _get_parser()
         try:
-            tree = parser.parse(text, start="query_start")
-            return _transform(tree, build)  # type: ignore[no-any-return]
+            return _parse_item(parser, text, "query_start", build)  # type: ignore[no-any-return]
         except UnexpectedInput as err:
             raise DiagnosticError([_syntax_diagnostic(err, item, build, parser)]) from None
 

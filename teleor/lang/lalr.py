@@ -1,0 +1,382 @@
+"""A fast LALR driver over lark's own tables: lexes, parses and builds AST nodes in one pass.
+
+lark's LALR parser builds a parse tree (one ``Tree`` per node, through a chain of callback
+wrappers) and the builders then walk it; its contextual lexer goes through a generator, a
+line counter object and a callback per token.  This driver runs the same machine with the
+same tables -- lark's parse table, the per-state terminal sets and keyword maps of lark's
+contextual lexer, the child filtering and ``?rule`` inlining of lark's tree builder -- but
+calls the builders directly at each reduction, with the first and last token of the
+reduced span (what the builders' positions need).  It accepts exactly the items lark
+accepts and hands the builders exactly the children lark's tree would give them.
+
+It only handles the good path.  When an item has a syntax error, is nested too deeply, or a
+builder rejects it, the driver raises :class:`Fallback` and the caller parses the item again
+with lark and the tree walker, so every diagnostic (its message, position, and which of
+several errors is reported) stays as lark and the tree walker produce it.
+``tests/lang/test_fast_parse.py`` checks that the two paths build the same nodes.
+"""
+
+from __future__ import annotations
+
+import importlib
+import re
+from typing import Any, Callable, Sequence
+
+from lark import Lark, Token
+from lark.parsers.lalr_analysis import Shift
+
+Handler = Callable[[Any, Any, list[Any]], Any]
+"""A builder callback: ``(builder, meta, children) -> value``."""
+
+_NODE, _EXPAND1, _SPLICE, _UNIT = 0, 1, 2, 3
+"""A reduction builds a node; builds one unless it has one child (``?rule``); hands its
+children to the parent (lark's ``__anon`` repetition rules); or is ``?rule: x`` (a unit)."""
+
+_UNSET: Any = object()
+sre_parse: Any = importlib.import_module("re._parser")  # the regular-expression parser of `re`
+_new_token: Callable[..., Token] = getattr(Token, "_future_new", Token)
+
+
+class Fallback(Exception):
+    """The item is not a plain good parse: the caller reparses it with lark."""
+
+
+class Meta:
+    """Positions of a reduced span, from its first and last tokens (what lark's
+    ``propagate_positions`` would give, without its cost)."""
+
+    __slots__ = ("empty", "line", "column", "end_line", "end_column")
+
+    def __init__(self, first: Token | None, last: Token | None) -> None:
+        self.empty = first is None or last is None
+        if first is not None and last is not None:
+            self.line = first.line
+            self.column = first.column
+            self.end_line = last.end_line
+            self.end_column = last.end_column
+
+
+# A reduction: (size, goto symbol, mode, handler name, children to keep as (index, splice?)
+# or None when every child is kept as it is)
+_Rule = tuple[int, str, int, str, "tuple[tuple[int, bool], ...] | None"]
+# A state's lexer: (alternation by first character, keyword maps by terminal, ignored
+# terminals, terminals that may span lines, terminals as (name, regexp, first characters))
+_Lex = tuple[dict[str, "_Char | None"], dict[str, dict[str, str]], frozenset[str],
+             frozenset[str], list[tuple[str, str, "frozenset[int] | None"]]]
+
+
+_ALL = frozenset(range(128))
+
+
+def _first_chars(items: Sequence[tuple[Any, Any]]) -> tuple[frozenset[int] | None, bool]:
+    """The ASCII codes a parsed regular expression can start with (``None``: any, or not
+    worked out) and whether it can match the empty string.  Over-approximates: a
+    terminal listed for a character it cannot start with only costs a failed try."""
+    out: set[int] = set()
+    for op, av in items:
+        first, nullable = _first_item(str(op), av)
+        if first is None:
+            return None, False
+        out |= first
+        if not nullable:
+            return frozenset(out), False
+    return frozenset(out), True
+
+
+def _first_item(op: str, av: Any) -> tuple[frozenset[int] | None, bool]:
+    if op == "LITERAL":
+        return frozenset([av]), False
+    if op == "NOT_LITERAL":
+        return _ALL - {av}, False
+    if op == "ANY":
+        return _ALL, False
+    if op == "IN":
+        chars: set[int] = set()
+        negate = False
+        for o, a in av:
+            o = str(o)
+            if o == "LITERAL":
+                chars.add(a)
+            elif o == "RANGE":
+                chars.update(range(a[0], a[1] + 1))
+            elif o == "NEGATE":
+                negate = True
+            else:  # a category such as \\s or \\w: not worked out
+                return None, False
+        return (_ALL - chars if negate else frozenset(chars)), False
+    if op == "SUBPATTERN":
+        _group, add_flags, del_flags, sub = av
+        if add_flags or del_flags:
+            return None, False
+        return _first_chars(sub)
+    if op == "BRANCH":
+        union: set[int] = set()
+        any_nullable = False
+        for alt in av[1]:
+            first, nullable = _first_chars(alt)
+            if first is None:
+                return None, False
+            union |= first
+            any_nullable = any_nullable or nullable
+        return frozenset(union), any_nullable
+    if op in ("MAX_REPEAT", "MIN_REPEAT", "POSSESSIVE_REPEAT"):
+        lo, _hi, sub = av
+        first, nullable = _first_chars(sub)
+        return first, nullable or lo == 0
+    if op in ("ASSERT", "ASSERT_NOT", "AT"):
+        return frozenset(), True  # zero width: the next item decides
+    return None, False
+
+
+# How a state reads a token that starts with a given character: (the alternation of the
+# terminals that can start with it, ignored terminals, terminals that may span lines, the
+# keyword map of each terminal that has keywords)
+_Char = tuple["re.Pattern[str]", frozenset[str], frozenset[str], dict[str, dict[str, str]]]
+
+
+class FastLALR:
+    """One driver per lark parser; :meth:`parse` is not re-entrant (the caller locks)."""
+
+    def __init__(self, lark: Lark, handler: Callable[[str], Handler], max_depth: int) -> None:
+        frontend: Any = lark.parser
+        table = frontend.parser.parser.parse_table
+        self._lexer: Any = frontend.lexer
+        self._start: dict[str, int] = dict(table.start_states)
+        self._end: dict[str, int] = dict(table.end_states)
+        self._max_depth = max_depth
+        rules: dict[int, _Rule] = {}
+        self._handlers: dict[str, Handler] = {}
+        self._states: dict[int, dict[str, int | _Rule]] = {}
+        for state, actions in table.states.items():
+            row: dict[str, int | _Rule] = {}
+            for sym, (action, arg) in actions.items():
+                if action is Shift:
+                    row[sym] = arg
+                else:
+                    info = rules.get(id(arg))
+                    if info is None:
+                        info = rules[id(arg)] = self._rule(arg, handler)
+                    row[sym] = info
+            self._states[state] = row
+        self._rows: list[dict[str, int | _Rule]] = [self._states.get(i, {}) for i in
+                                                    range(max(self._states) + 1)]
+        self._by_state: list[dict[str, _Char | None]] = [{} for _ in self._rows]
+        self._lexers: dict[int, _Lex] = {}
+        self._by_lexer: dict[int, _Lex] = {}
+        self._handler_fn = handler
+        self._chains: dict[tuple[int, int, str], int] = {}
+
+    def _rule(self, rule: Any, handler: Callable[[str], Handler]) -> _Rule:
+        keep = []
+        plain = True
+        for i, sym in enumerate(rule.expansion):
+            if sym.is_term and sym.filter_out:
+                plain = False
+                continue
+            splice = not sym.is_term and sym.name.startswith("_")
+            plain = plain and not splice
+            keep.append((i, splice))
+        origin = rule.origin.name
+        name = rule.alias or origin
+        if origin.startswith("_"):
+            mode = _SPLICE
+        elif rule.options.expand1 and not rule.alias:
+            mode = _EXPAND1
+        else:
+            mode = _NODE
+            if name not in self._handlers:
+                self._handlers[name] = handler(name)
+        if mode == _EXPAND1 and len(rule.expansion) == 1 and plain:
+            mode = _UNIT
+        return (len(rule.expansion), origin, mode, name, None if plain else tuple(keep))
+
+    def _lex_info(self, state: int) -> _Lex:
+        lexer = self._lexer.lexers[state]
+        info = self._by_lexer.get(id(lexer))
+        if info is None:
+            scanner = lexer.scanner  # built on first use, as lark does
+            keywords = {}
+            for typ, cb in lexer.callback.items():
+                keywords[typ] = {t.pattern.value: t.name for t in cb.scanner.terminals}
+            terms = []
+            for t in scanner.terminals:
+                regexp = t.pattern.to_regexp()
+                first, _nullable = _first_chars(list(sre_parse.parse(regexp)))
+                terms.append((t.name, regexp, first))
+            info = ({}, keywords, frozenset(lexer.ignore_types), frozenset(lexer.newline_types),
+                    terms)
+            self._by_lexer[id(lexer)] = info
+        self._lexers[state] = info
+        return info
+
+    @staticmethod
+    def _pattern(info: _Lex, ch: str) -> "re.Pattern[str] | None":
+        """The alternation of the state's terminals that can start with ``ch``, in lark's
+        order (the first that matches wins, as in lark's scanner)."""
+        code = ord(ch)
+        terms = info[4]
+        if code < 128:
+            terms = [t for t in terms if t[2] is None or code in t[2]]
+        if not terms:
+            return None
+        return re.compile("|".join(f"(?P<{name}>{rx})" for name, rx, _f in terms))
+
+    def _entry(self, state: int, ch: str) -> _Char | None:
+        """How the state's lexer reads a token that starts with ``ch``."""
+        info = self._lexers.get(state)
+        if info is None:
+            info = self._lex_info(state)
+        cached: Any = info[0].get(ch, _UNSET)
+        if cached is _UNSET:
+            pattern = self._pattern(info, ch)
+            cached = None if pattern is None else (pattern, info[2], info[3], info[1])
+            if ord(ch) < 128:
+                info[0][ch] = cached
+        if ord(ch) < 128:
+            self._by_state[state][ch] = cached
+        return cached  # type: ignore[no-any-return]
+
+    def parse(self, text: str, start: str, build: Any) -> Any:
+        """The value the builders give the item's start rule; :class:`Fallback` if the
+        item is not a good parse."""
+        rows = self._rows
+        chains = self._chains
+        by_state = self._by_state
+        handlers = self._handlers
+        max_depth = self._max_depth
+        end_state = self._end[start]
+        new_token = _new_token
+        sstack = [self._start[start]]
+        vstack: list[tuple[Any, Any, Any, int]] = []
+        pos = 0
+        n = len(text)
+        line = 1
+        line_start = 0
+        at_end = False
+        tok: Any = None
+        typ = ""
+        while True:
+            # ---- the next token, lexed in the state the parser is in (a contextual lexer)
+            if pos < n:
+                st = sstack[-1]
+                ch = text[pos]
+                ent = by_state[st].get(ch, _UNSET)
+                if ent is _UNSET:
+                    ent = self._entry(st, ch)
+                if ent is None:
+                    raise Fallback
+                mre, ignore, multi, keywords = ent
+                m = mre.match(text, pos)
+                if m is None:
+                    raise Fallback
+                value = m.group(0)
+                typ = m.lastgroup
+                start_pos = pos
+                start_line = line
+                col = pos - line_start + 1
+                pos = m.end()
+                if typ in multi:
+                    nl = value.count("\n")
+                    if nl:
+                        line += nl
+                        line_start = start_pos + value.rindex("\n") + 1
+                if typ in ignore:
+                    continue
+                kw = keywords.get(typ)
+                if kw is not None:
+                    typ = kw.get(value, typ)
+                tok = new_token(typ, value, start_pos, start_line, col, line,
+                                pos - line_start + 1, pos)
+            else:
+                typ = "$END"
+                at_end = True
+            # ---- feed it: reduce as the table says, then shift
+            while True:
+                act = rows[sstack[-1]].get(typ)
+                if act is None:
+                    raise Fallback
+                if type(act) is int:
+                    if at_end:
+                        raise Fallback
+                    sstack.append(act)
+                    vstack.append((tok, tok, tok, 0))
+                    break
+                size, origin, mode, name, keep = act  # type: ignore[misc]
+                if mode == _UNIT:
+                    # `?rule: x` with one child: the child stands for the rule, and only the
+                    # top state changes; a run of these (`expr: conj: neg: cmp: sum: ...`)
+                    # depends only on the two top states and the lookahead: remembered
+                    key = (sstack[-2], sstack[-1], typ)
+                    top = chains.get(key)
+                    if top is None:
+                        top = self._chain(key)
+                    sstack[-1] = top
+                else:
+                    if size:
+                        ents = vstack[-size:]
+                        del vstack[-size:]
+                        del sstack[-size:]
+                    else:
+                        ents = []
+                    kids: list[Any] = []
+                    first: Any = None
+                    last: Any = None
+                    deep = 0
+                    if keep is None:
+                        for v, f, la, dp in ents:
+                            kids.append(v)
+                            if f is not None:
+                                if first is None:
+                                    first = f
+                                last = la
+                            if dp > deep:
+                                deep = dp
+                    else:
+                        for i, splice in keep:
+                            v, f, la, dp = ents[i]
+                            if splice:
+                                kids.extend(v)
+                            else:
+                                kids.append(v)
+                            if f is not None:
+                                if first is None:
+                                    first = f
+                                last = la
+                            if dp > deep:
+                                deep = dp
+                    if mode == _NODE or (mode == _EXPAND1 and len(kids) != 1):
+                        if deep >= max_depth:
+                            raise Fallback
+                        fn = handlers.get(name)
+                        if fn is None:
+                            fn = self._handler_of(name)
+                        entry = (fn(build, Meta(first, last), kids), first, last, deep + 1)
+                    elif mode == _SPLICE:
+                        entry = (kids, first, last, deep)
+                    else:
+                        entry = (kids[0], first, last, deep)
+                    sstack.append(rows[sstack[-1]][origin])  # type: ignore[arg-type]
+                    vstack.append(entry)
+                if at_end and sstack[-1] == end_state:
+                    return vstack[-1][0]
+
+    def _chain(self, key: tuple[int, int, str]) -> int:
+        """The top state after the run of one-child ``?rule`` reductions that starts with
+        states ``below, top`` and lookahead ``typ``."""
+        below, top, typ = key
+        while True:
+            act = self._states[top].get(typ)
+            if act is None or type(act) is int:
+                break
+            size, origin, mode, _name, keep = act  # type: ignore[misc]
+            if mode != _UNIT:
+                break
+            top = self._states[below][origin]  # type: ignore[assignment]
+            if top in self._end.values():
+                break
+        self._chains[key] = top
+        return top
+
+    def _handler_of(self, name: str) -> Handler:
+        fn = self._handlers[name] = self._handler_fn(name)
+        return fn
