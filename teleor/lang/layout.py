@@ -76,11 +76,14 @@ def split_items(text: str, file: str = "<input>") -> Layout:
     stack: list[tuple[str, Span]] = []
     last_code_line = -1  # the last line on which a token (not a comment) was seen
 
+    last_line = last_end = 0  # where the current item's last token ends (made a Span at the end)
+
     def close_item(end: int) -> None:
         nonlocal cur, stack
         if cur is not None:
             cur.end = end
             cur.unclosed = list(stack)
+            cur.last = Span(last_line, last_end - 1, last_line, last_end)
             items.append(cur)
         cur = None
         stack = []
@@ -131,8 +134,8 @@ def split_items(text: str, file: str = "<input>") -> Layout:
                 close_item(pos)
             cur = ItemText(pos, len(text), line, col)
         last_code_line = line
-        end_col = col + width
-        cur.last = Span(line, end_col - 1, line, end_col)
+        last_line = line
+        last_end = col + width
         if kind == "stru" or kind == "qau":
             what = "string" if kind == "stru" else "quoted atom"
             quote = '"' if kind == "stru" else "'"
