@@ -7,7 +7,9 @@ Later passes never mutate nodes; they keep their results in side tables.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
+from enum import StrEnum
 from typing import Iterator, Union
 
 from teleor.diagnostics import NO_SPAN, Span
@@ -15,6 +17,52 @@ from teleor.diagnostics import NO_SPAN, Span
 
 def _span() -> Span:
     return field(default=NO_SPAN, compare=False, repr=False)
+
+
+# ---------------------------------------------------------------- kinds
+class _Kind(StrEnum):
+    """A kind spelt as in the program.  A member is its word (``DeclKind.REL == "rel"``,
+    ``str()`` and ``format()`` give the word) and its ``repr`` is the word's, so the AST's
+    repr and every printed form are as they were with plain strings."""
+
+    def __repr__(self) -> str:
+        return repr(self.value)
+
+
+class DeclKind(_Kind):
+    """What a :class:`Decl` declares."""
+    PERCEPT = "percept"
+    DURATIVE = "durative"
+    DISCRETE = "discrete"
+    TEL = "tel"
+    TEL_START = "tel_start"
+    TEL_ATOMIC = "tel_atomic"
+    REL = "rel"
+    FUN = "fun"
+    ACT = "act"
+    DYN = "dyn"
+
+
+class CodeKind(_Kind):
+    """The higher-order type of a :class:`CodeType`."""
+    REL = "rel"
+    DYN = "dyn"
+    ACT = "act"
+    TEL = "tel"
+    FUN = "fun"
+
+
+class CaseKind(_Kind):
+    """Which choice a :class:`Case` action is."""
+    CASE = "case"
+    WAIT_CASE = "wait_case"
+    RECEIVE = "receive"
+
+
+class ConsultKind(_Kind):
+    """``consult`` or ``pconsult`` (:class:`Consult`)."""
+    CONSULT = "consult"
+    PCONSULT = "pconsult"
 
 
 # ---------------------------------------------------------------- terms / expressions
@@ -317,7 +365,7 @@ class TypeConst:
 class CodeType:
     """A higher-order type: ``rel(!T, ?T)``, ``dyn(T)``, ``act(!T)``, ``tel(T)`` and
     ``fun(T1) -> T2``."""
-    kind: str                      # rel | dyn | act | tel | fun
+    kind: CodeKind
     params: tuple["ArgType", ...]
     result: "TypeExpr | None" = None
     span: Span = _span()
@@ -364,8 +412,7 @@ class TypeDef:
     span: Span = _span()
 
 
-DECL_KINDS = ("percept", "durative", "discrete", "tel", "tel_start", "tel_atomic",
-              "rel", "fun", "act", "dyn")
+DECL_KINDS = tuple(DeclKind)
 
 
 @dataclass(frozen=True, slots=True)
@@ -464,7 +511,7 @@ class Case:
     """``case {C1 ~> A1 ...}``: the actions of the first alternative whose condition holds
     (``wait_case``: wait until one holds, with an optional ``timeout T ~> A``);
     ``receive {M from H ~> A ...}``: take the first matching message."""
-    kind: str                            # case | wait_case | receive
+    kind: CaseKind
     alts: tuple[CaseAlt, ...]
     timeout: "Expr | None" = None
     timeout_actions: tuple["Action", ...] = ()
@@ -609,7 +656,7 @@ class Directive:
 class Consult:
     """``?- [file]``, ``?- consult file`` / ``pconsult file``: load another program file."""
     path: str
-    kind: str = "consult"                # consult | pconsult
+    kind: ConsultKind = ConsultKind.CONSULT
     span: Span = _span()
 
 
@@ -629,3 +676,77 @@ class Program:
     items: tuple[Item, ...]
     comments: tuple[Comment, ...] = field(default=(), compare=False, repr=False)
     path: str = field(default="<input>", compare=False, repr=False)
+
+
+# ---------------------------------------------------------------- the unions and the walker
+# The expression grammar is shared by terms and conditions: a printer or walker over it
+# dispatches over both.
+ExprOrCond = Union[Var, Atom, Num, Str, Call, ListExpr, TupleExpr, BinOp, Neg, GlobalRef, Handle,
+                   Comprehension, SetExpr, SetComprehension, UnOp, Apply, Conj, Not, Once,
+                   NotExists, Forall, Compare, Exists, PatternMatch, QueryAt]
+
+Node = Union[
+    # terms and conditions
+    Var, Atom, Num, Str, Call, ListExpr, TupleExpr, BinOp, Neg, GlobalRef, Handle,
+    Comprehension, SetExpr, SetComprehension, UnOp, Apply, Conj, Not, Once, NotExists, Forall,
+    Compare, Exists, PatternMatch, QueryAt, PatSeg,
+    # types
+    TypeName, TypeApp, TupleType, TypeVar, TypeConst, CodeType, ArgType, Range, Alternatives,
+    # actions
+    Send, GlobalUpdate, ForallAct, Block, CaseAlt, Case, WaitCond, Try, Repeat, AtomicAction,
+    QueryAct, ReceiveOne,
+    # procedures and items
+    Inhibit, Actions, TimedStep, TimedSeq, WaitRepeat, TRRule, TypeDef, Decl, GlobalDecl,
+    RelRule, FunRule, ActRule, Procedure, Directive, Consult, Comment, Program,
+]
+"""Every AST node class."""
+
+NODE_TYPES: tuple[type, ...] = Node.__args__  # type: ignore[attr-defined]
+
+# The fields of each node class that may hold nodes: all but the span, from the dataclass
+# fields, so a new node class is walked as soon as it is listed in ``Node``.
+_CHILD_FIELDS: dict[type, tuple[str, ...]] = {
+    cls: tuple(f.name for f in dataclasses.fields(cls) if f.name != "span")
+    for cls in NODE_TYPES
+}
+
+
+def children(node: Node) -> Iterator[Node]:
+    """The child nodes of ``node``, in field order.  Tuples of nodes (and tuples of
+    tuples, such as :attr:`QueryAt.vars`) are entered; ``None``, names, operators, numbers
+    and spans are not nodes.  A program's children are its items, then its comments."""
+    try:
+        names = _CHILD_FIELDS[type(node)]
+    except KeyError:
+        raise TypeError(f"not an AST node: {node!r}") from None
+    for name in names:
+        value = getattr(node, name)
+        if type(value) in _CHILD_FIELDS:
+            yield value
+        elif isinstance(value, tuple):
+            yield from _nodes_in(value)
+
+
+def _nodes_in(values: tuple[object, ...]) -> Iterator[Node]:
+    stack = [iter(values)]
+    while stack:
+        for value in stack[-1]:
+            if type(value) in _CHILD_FIELDS:
+                yield value  # type: ignore[misc]
+            elif isinstance(value, tuple):
+                stack.append(iter(value))
+                break
+        else:
+            stack.pop()
+
+
+def walk(node: Node) -> Iterator[Node]:
+    """``node`` and every node below it, parents before children, children in field order
+    (iterative: deep terms do not exhaust the Python stack)."""
+    stack: list[Node] = [node]
+    while stack:
+        x = stack.pop()
+        yield x
+        kids = list(children(x))
+        kids.reverse()
+        stack.extend(kids)

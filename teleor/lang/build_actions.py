@@ -31,8 +31,8 @@ class ActionBuilders(BuildBase):
         alts = tuple(k for k in kids if isinstance(k, A.CaseAlt))
         timeout = next((k for k in kids if isinstance(k, tuple)), None)
         if timeout is None:
-            return A.Case(kind, alts, span=self.mspan(meta))
-        return A.Case(kind, alts, timeout[0], timeout[1], self.mspan(meta))
+            return A.Case(A.CaseKind(kind), alts, span=self.mspan(meta))
+        return A.Case(A.CaseKind(kind), alts, timeout[0], timeout[1], self.mspan(meta))
 
     def case_(self, meta: Any, kids: list[Any]) -> A.Case:
         return self._case(meta, kids, "case")
@@ -99,7 +99,7 @@ class ActionBuilders(BuildBase):
 
     def consult_list(self, meta: Any, kids: list[Any]) -> list[A.Consult]:
         span = self.mspan(meta)
-        return [A.Consult(k, "consult", span) for k in kids
+        return [A.Consult(k, A.ConsultKind.CONSULT, span) for k in kids
                 if isinstance(k, str) and not isinstance(k, Token)]
 
     def consult_word(self, meta: Any, kids: list[Any]) -> A.Consult:
@@ -108,4 +108,4 @@ class ActionBuilders(BuildBase):
             raise self.fail(d.SYNTAX, self.tspan(kids[1]),
                             f"`?- {word} ...`: a directive runs actions; `consult F` and "
                             "`pconsult F` load files")
-        return A.Consult(kids[2], word, self.mspan(meta))
+        return A.Consult(kids[2], A.ConsultKind(word), self.mspan(meta))

@@ -63,7 +63,7 @@ class DeclBuilders(BuildBase):
             if (result is not None) != (name == "fun"):
                 raise self.fail(d.BAD_TYPE, span, "a `fun(...)` type needs its result type "
                                 "(`fun(T1) -> T2`); only `fun` types have one")
-            return A.CodeType(name, tuple(params), result, span)
+            return A.CodeType(A.CodeKind(name), tuple(params), result, span)
         if result is not None:
             raise self.fail(d.BAD_TYPE, span, f"`{name}(...) -> T` is not a type; a function "
                             "type is written `fun(T1) -> T2`")
@@ -93,9 +93,9 @@ class DeclBuilders(BuildBase):
             mode, explicit = str(rest[0]), True
         return A.ArgType(rest[-1], mode, explicit, name, default, self.mspan(meta))
 
-    def declkw(self, meta: Any, kids: list[Any]) -> tuple[str, bool]:
+    def declkw(self, meta: Any, kids: list[Any]) -> tuple[A.DeclKind, bool]:
         word = str(kids[0])
-        return DECL_KIND[word], word in ("mrel", "mfun")
+        return A.DeclKind(DECL_KIND[word]), word in ("mrel", "mfun")
 
     def decl(self, meta: Any, kids: list[Any]) -> list[A.Decl]:
         kind, memo = kids[0]

@@ -65,7 +65,7 @@ class RuleBuilders(ExprBuilders):
                     acts[0].args[0], (A.Atom, A.Str)):
             arg = acts[0].args[0]
             path = arg.name if isinstance(arg, A.Atom) else arg.value
-            return A.Consult(path, acts[0].name, self.mspan(meta))
+            return A.Consult(path, A.ConsultKind(acts[0].name), self.mspan(meta))
         return A.Directive(tuple(acts), self.mspan(meta))
 
     # ---- procedures

@@ -198,10 +198,10 @@ class _Build(RuleBuilders, TermBuilders, DeclBuilders, ActionBuilders):
         if result is not None:
             raise self.fail(d.BAD_TYPE, span, "a procedure type line has no result type; "
                             "declare a function with `fun`")
-        return A.Decl("tel", name, params, None, span=span)
+        return A.Decl(A.DeclKind.TEL, name, params, None, span=span)
 
     def type_line_bare(self, meta: Any, kids: list[Any]) -> A.Decl:
-        return A.Decl("tel", str(kids[0]), tuple(self.toks(kids[2:])), None, span=self.mspan(meta))
+        return A.Decl(A.DeclKind.TEL, str(kids[0]), tuple(self.toks(kids[2:])), None, span=self.mspan(meta))
 
     def global_decl(self, meta: Any, kids: list[Any]) -> A.GlobalDecl:
         if str(kids[2]) != ":=":
