@@ -10,7 +10,7 @@ reads both dialects at once, so for every AST ``parse(print(ast)) == ast``.  Com
 from __future__ import annotations
 
 import re
-from typing import Iterable, Sequence
+from typing import Iterable, Sequence, assert_never, cast, get_args
 
 from teleor.lang import ast as A
 
@@ -28,6 +28,11 @@ BUILTIN_TYPES = frozenset(
 
 MAX_WIDTH = 100
 """A procedure's rule longer than this is broken after its arrow."""
+
+_EXPR_OR_COND: tuple[type, ...] = get_args(A.ExprOrCond)
+_ACTION_ONLY: tuple[type, ...] = (A.Send, A.GlobalUpdate, A.ForallAct, A.Block, A.Case,
+                                  A.WaitCond, A.Try, A.Repeat, A.AtomicAction, A.QueryAct,
+                                  A.ReceiveOne)
 
 _PLAIN_ATOM = re.compile(r"[a-z][A-Za-z0-9_]*\Z")
 
@@ -86,94 +91,113 @@ class Printer:
 
     # ---------------------------------------------------------------- expressions
     def prec(self, e: object) -> int:
-        if isinstance(e, A.Conj):
-            return P_CONJ
-        if isinstance(e, (A.Not, A.Once, A.NotExists, A.Forall, A.Exists, A.QueryAt)):
-            return P_NOT
-        if isinstance(e, (A.Compare, A.PatternMatch)):
-            return P_CMP
-        if isinstance(e, A.BinOp):
-            return _OP_PREC[e.op]
-        if isinstance(e, (A.Neg, A.UnOp)) or (isinstance(e, A.Num) and e.value < 0):
-            return P_UNARY
-        return P_PRIMARY
+        if not isinstance(e, _EXPR_OR_COND):
+            return P_PRIMARY
+        node = cast(A.ExprOrCond, e)
+        match node:
+            case A.Conj():
+                return P_CONJ
+            case A.Not() | A.Once() | A.NotExists() | A.Forall() | A.Exists() | A.QueryAt():
+                return P_NOT
+            case A.Compare() | A.PatternMatch():
+                return P_CMP
+            case A.BinOp():
+                return _OP_PREC[node.op]
+            case A.Neg() | A.UnOp():
+                return P_UNARY
+            case A.Num():
+                return P_UNARY if node.value < 0 else P_PRIMARY
+            case (A.Var() | A.Atom() | A.Str() | A.Call() | A.ListExpr() | A.TupleExpr()
+                  | A.GlobalRef() | A.Handle() | A.Comprehension() | A.SetExpr()
+                  | A.SetComprehension() | A.Apply()):
+                return P_PRIMARY
+            case _:
+                assert_never(node)
 
     def sub(self, e: object, need: int) -> str:
         text = self.expr(e)
         return f"({text})" if self.prec(e) < need else text
 
     def expr(self, e: object) -> str:
-        if isinstance(e, A.Var):
-            return e.name
-        if isinstance(e, A.Atom):
-            return atom_text(e.name)
-        if isinstance(e, A.Num):
-            return number_text(e.value)
-        if isinstance(e, A.Str):
-            return _escape(e.value, '"')
-        if isinstance(e, A.Call):
-            return f"{e.name}({self.args(e.args)})"
-        if isinstance(e, A.ListExpr):
-            body = self.args(e.items)
-            if e.tail is None:
-                return f"[{body}]"
-            if isinstance(e.tail, A.Var) and e.tail.name == "_":
-                return f"[{body}, ..]"
-            return f"[{body}, ..{self.expr(e.tail)}]"
-        if isinstance(e, A.TupleExpr):
-            return f"({self.args(e.items)})"
-        if isinstance(e, A.BinOp):
-            p = _OP_PREC[e.op]
-            if e.op == "**":   # non-associative; `-X ** 2` reads as `-(X ** 2)`
-                left = self.sub(e.left, P_PRIMARY if self.prec(e.left) == P_UNARY else p + 1)
-                return f"{left} ** {self.sub(e.right, p + 1)}"
-            return f"{self.sub(e.left, p)} {e.op} {self.sub(e.right, p + 1)}"
-        if isinstance(e, A.UnOp):
-            return f"{e.op}{self.sub(e.operand, P_PRIMARY if e.op == '#' else P_UNARY)}"
-        if isinstance(e, A.SetExpr):
-            return f"{{{self.args(e.items)}}}"
-        if isinstance(e, A.SetComprehension):
-            return f"{{{self.expr(e.template)} :: {self.expr(e.cond)}}}"
-        if isinstance(e, A.Apply):
-            return f"{self.expr(e.fn)}({self.args(e.args)})"
-        if isinstance(e, A.Exists):
-            return f"exists {self.vars(e.vars)} {self.sub(e.cond, P_NOT)}"
-        if isinstance(e, A.PatternMatch):
-            segs = f" {e.op} ".join(self.pat_seg(s) for s in e.segments)
-            return f"{self.sub(e.subject, P_SUM)} =? {segs}"
-        if isinstance(e, A.QueryAt):
-            if not e.vars:
-                return f"{self.sub(e.cond, P_CMP)} query_at {self.sub(e.to, P_PRIMARY)}"
-            vs = ", ".join(f"{v.name}: {self.type(t)}" for v, t in e.vars)
-            count = "" if e.count is None else f"{self.expr(e.count)} of "
-            return f"({count}{vs} :: {self.expr(e.cond)}) query_at {self.sub(e.to, P_PRIMARY)}"
-        if isinstance(e, A.Neg):
-            inner = self.expr(e.operand)
-            if self.prec(e.operand) == P_UNARY:
-                return f"- {inner}"  # `- -X`, not `-(-X)`: no bracket depth per minus
-            if self.prec(e.operand) < P_PRIMARY:
-                inner = f"({inner})"
-            return f"-{inner}"
-        if isinstance(e, A.GlobalRef):
-            return f"${e.name}"
-        if isinstance(e, A.Handle):
-            base = f"{e.name}@{e.host}"
-            return f"{e.thread}:{base}" if e.thread else base
-        if isinstance(e, A.Comprehension):
-            return f"[{self.expr(e.template)} :: {self.expr(e.cond)}]"
-        if isinstance(e, A.Conj):
-            return " & ".join(self.sub(c, P_NOT) for c in e.items)
-        if isinstance(e, A.Not):
-            return f"not {self.sub(e.cond, P_NOT)}"
-        if isinstance(e, A.Once):
-            return f"once {self.sub(e.cond, P_NOT)}"
-        if isinstance(e, A.NotExists):
-            return f"not exists {self.vars(e.vars)} ({self.expr(e.cond)})"
-        if isinstance(e, A.Forall):
-            return f"forall {self.vars(e.vars)} ({self.expr(e.cond)} => {self.expr(e.then)})"
-        if isinstance(e, A.Compare):
-            return f"{self.sub(e.left, P_SUM)} {e.op} {self.sub(e.right, P_SUM)}"
-        raise TypeError(f"not an expression: {e!r}")
+        """A term or condition; ``TypeError`` for anything else."""
+        if not isinstance(e, _EXPR_OR_COND):
+            raise TypeError(f"not an expression: {e!r}")
+        return self.expr_node(cast(A.ExprOrCond, e))
+
+    def expr_node(self, e: A.ExprOrCond) -> str:
+        match e:
+            case A.Var():
+                return e.name
+            case A.Atom():
+                return atom_text(e.name)
+            case A.Num():
+                return number_text(e.value)
+            case A.Str():
+                return _escape(e.value, '"')
+            case A.Call():
+                return f"{e.name}({self.args(e.args)})"
+            case A.ListExpr():
+                body = self.args(e.items)
+                if e.tail is None:
+                    return f"[{body}]"
+                if isinstance(e.tail, A.Var) and e.tail.name == "_":
+                    return f"[{body}, ..]"
+                return f"[{body}, ..{self.expr(e.tail)}]"
+            case A.TupleExpr():
+                return f"({self.args(e.items)})"
+            case A.BinOp():
+                p = _OP_PREC[e.op]
+                if e.op == "**":   # non-associative; `-X ** 2` reads as `-(X ** 2)`
+                    left = self.sub(e.left, P_PRIMARY if self.prec(e.left) == P_UNARY else p + 1)
+                    return f"{left} ** {self.sub(e.right, p + 1)}"
+                return f"{self.sub(e.left, p)} {e.op} {self.sub(e.right, p + 1)}"
+            case A.UnOp():
+                return f"{e.op}{self.sub(e.operand, P_PRIMARY if e.op == '#' else P_UNARY)}"
+            case A.SetExpr():
+                return f"{{{self.args(e.items)}}}"
+            case A.SetComprehension():
+                return f"{{{self.expr(e.template)} :: {self.expr(e.cond)}}}"
+            case A.Apply():
+                return f"{self.expr(e.fn)}({self.args(e.args)})"
+            case A.Exists():
+                return f"exists {self.vars(e.vars)} {self.sub(e.cond, P_NOT)}"
+            case A.PatternMatch():
+                segs = f" {e.op} ".join(self.pat_seg(s) for s in e.segments)
+                return f"{self.sub(e.subject, P_SUM)} =? {segs}"
+            case A.QueryAt():
+                if not e.vars:
+                    return f"{self.sub(e.cond, P_CMP)} query_at {self.sub(e.to, P_PRIMARY)}"
+                vs = ", ".join(f"{v.name}: {self.type(t)}" for v, t in e.vars)
+                count = "" if e.count is None else f"{self.expr(e.count)} of "
+                return f"({count}{vs} :: {self.expr(e.cond)}) query_at {self.sub(e.to, P_PRIMARY)}"
+            case A.Neg():
+                inner = self.expr(e.operand)
+                if self.prec(e.operand) == P_UNARY:
+                    return f"- {inner}"  # `- -X`, not `-(-X)`: no bracket depth per minus
+                if self.prec(e.operand) < P_PRIMARY:
+                    inner = f"({inner})"
+                return f"-{inner}"
+            case A.GlobalRef():
+                return f"${e.name}"
+            case A.Handle():
+                base = f"{e.name}@{e.host}"
+                return f"{e.thread}:{base}" if e.thread else base
+            case A.Comprehension():
+                return f"[{self.expr(e.template)} :: {self.expr(e.cond)}]"
+            case A.Conj():
+                return " & ".join(self.sub(c, P_NOT) for c in e.items)
+            case A.Not():
+                return f"not {self.sub(e.cond, P_NOT)}"
+            case A.Once():
+                return f"once {self.sub(e.cond, P_NOT)}"
+            case A.NotExists():
+                return f"not exists {self.vars(e.vars)} ({self.expr(e.cond)})"
+            case A.Forall():
+                return f"forall {self.vars(e.vars)} ({self.expr(e.cond)} => {self.expr(e.then)})"
+            case A.Compare():
+                return f"{self.sub(e.left, P_SUM)} {e.op} {self.sub(e.right, P_SUM)}"
+            case _:
+                assert_never(e)
 
     def pat_seg(self, s: A.PatSeg) -> str:
         text = self.sub(s.term, P_POW)
@@ -197,24 +221,26 @@ class Printer:
 
     # ---------------------------------------------------------------- types
     def type(self, t: A.TypeExpr) -> str:
-        if isinstance(t, A.TypeName):
-            return t.name
-        if isinstance(t, A.TypeApp):
-            if t.name == "list" and len(t.args) == 1 and self.paper and not t.arg_modes:
-                return f"[{self.type(t.args[0])}]"
-            modes = t.arg_modes or ("",) * len(t.args)
-            return f"{t.name}({', '.join(m + self.type(a) for m, a in zip(modes, t.args))})"
-        if isinstance(t, A.TupleType):
-            return f"({', '.join(self.type(a) for a in t.items)})"
-        if isinstance(t, A.TypeVar):
-            return t.name
-        if isinstance(t, A.TypeConst):
-            return (_escape(t.value, '"') if isinstance(t.value, str)
-                    else number_text(t.value))
-        if isinstance(t, A.CodeType):
-            text = f"{t.kind}({self.params(t.params)})"
-            return text + (f" -> {self.type(t.result)}" if t.result is not None else "")
-        raise TypeError(f"not a type: {t!r}")
+        match t:
+            case A.TypeName():
+                return t.name
+            case A.TypeApp():
+                if t.name == "list" and len(t.args) == 1 and self.paper and not t.arg_modes:
+                    return f"[{self.type(t.args[0])}]"
+                modes = t.arg_modes or ("",) * len(t.args)
+                return f"{t.name}({', '.join(m + self.type(a) for m, a in zip(modes, t.args))})"
+            case A.TupleType():
+                return f"({', '.join(self.type(a) for a in t.items)})"
+            case A.TypeVar():
+                return t.name
+            case A.TypeConst():
+                return (_escape(t.value, '"') if isinstance(t.value, str)
+                        else number_text(t.value))
+            case A.CodeType():
+                text = f"{t.kind}({self.params(t.params)})"
+                return text + (f" -> {self.type(t.result)}" if t.result is not None else "")
+            case _:
+                assert_never(t)
 
     def arg_type(self, t: A.ArgType) -> str:
         text = (t.mode if t.explicit_mode else "") + self.type(t.type)
@@ -229,44 +255,49 @@ class Printer:
 
     # ---------------------------------------------------------------- actions
     def action(self, a: object) -> str:
-        if isinstance(a, A.Send):
-            word = "to_thread" if a.thread else "to"
-            return f"{self.expr(a.message)} {word} {self.expr(a.to)}"
-        if isinstance(a, (A.Block, A.Case, A.WaitCond, A.Try, A.Repeat, A.AtomicAction,
-                          A.QueryAct, A.ReceiveOne)):
-            return self.qulog_action(a)
-        if isinstance(a, A.GlobalUpdate):
-            return f"{a.name} {a.op} {self.expr(a.value)}"
-        if isinstance(a, A.ForallAct):
-            return (f"forall {self.vars(a.vars)} {{{self.expr(a.cond)} ~> "
-                    f"{self.act_seq(a.actions)}}}")
-        return self.expr(a)
-
-    def qulog_action(self, a: object) -> str:
-        if isinstance(a, A.Block):
-            return "{" + self.act_seq(a.actions) + "}"
-        if isinstance(a, A.WaitCond):
-            return f"wait({self.expr(a.cond)})"
-        if isinstance(a, A.AtomicAction):
-            return f"atomic_action {self.action(a.action)}"
-        if isinstance(a, A.QueryAct):
-            return f"?({self.expr(a.cond)})"
-        if isinstance(a, A.Repeat):
-            text = f"repeat {self.action(a.action)}"
-            return text + (f" until {self.sub(a.until, P_NOT)}" if a.until is not None else "")
-        if isinstance(a, A.Try):
-            return (f"try {self.action(a.action)} except {{"
-                    + " ".join(self.alt(h, "except") for h in a.handlers) + "}")
-        if isinstance(a, A.ReceiveOne):
-            word = "from_thread" if a.thread else "from"
-            text = f"{self.expr(a.message)} {word} {self.expr(a.sender)}"
-            return text + (f" :: {self.test(a.test)}" if a.test is not None else "")
-        if isinstance(a, A.Case):
-            alts = [self.alt(x, a.kind) for x in a.alts]
-            if a.timeout is not None:
-                alts.append(f"timeout {self.time(a.timeout)} ~> {self.act_seq(a.timeout_actions)}")
-            return f"{a.kind} {{" + " ".join(alts) + "}"
-        raise TypeError(f"not an action: {a!r}")
+        """A QuLog action; a term in action position (a robot action or a call) is
+        printed as a term."""
+        if not isinstance(a, _ACTION_ONLY):
+            return self.expr(a)
+        act = cast(A.Action, a)
+        match act:
+            case A.Send():
+                word = "to_thread" if act.thread else "to"
+                return f"{self.expr(act.message)} {word} {self.expr(act.to)}"
+            case A.GlobalUpdate():
+                return f"{act.name} {act.op} {self.expr(act.value)}"
+            case A.ForallAct():
+                return (f"forall {self.vars(act.vars)} {{{self.expr(act.cond)} ~> "
+                        f"{self.act_seq(act.actions)}}}")
+            case A.Block():
+                return "{" + self.act_seq(act.actions) + "}"
+            case A.WaitCond():
+                return f"wait({self.expr(act.cond)})"
+            case A.AtomicAction():
+                return f"atomic_action {self.action(act.action)}"
+            case A.QueryAct():
+                return f"?({self.expr(act.cond)})"
+            case A.Repeat():
+                text = f"repeat {self.action(act.action)}"
+                return text + (f" until {self.sub(act.until, P_NOT)}" if act.until is not None
+                               else "")
+            case A.Try():
+                return (f"try {self.action(act.action)} except {{"
+                        + " ".join(self.alt(h, "except") for h in act.handlers) + "}")
+            case A.ReceiveOne():
+                word = "from_thread" if act.thread else "from"
+                text = f"{self.expr(act.message)} {word} {self.expr(act.sender)}"
+                return text + (f" :: {self.test(act.test)}" if act.test is not None else "")
+            case A.Case():
+                alts = [self.alt(x, act.kind) for x in act.alts]
+                if act.timeout is not None:
+                    alts.append(f"timeout {self.time(act.timeout)} ~> "
+                                f"{self.act_seq(act.timeout_actions)}")
+                return f"{act.kind} {{" + " ".join(alts) + "}"
+            case A.Call() | A.Atom() | A.Var() | A.Apply():
+                return self.expr(act)
+            case _:
+                assert_never(act)
 
     def test(self, c: object) -> str:
         """A ``::`` test after a message or exception pattern: one call or a bracketed
@@ -296,19 +327,23 @@ class Printer:
         return f"({text})" if group and len(acts) > 1 else text
 
     def rhs(self, r: A.RHS) -> str:
-        if isinstance(r, A.Actions):
-            return "()" if not r.items else self.robot_acts(r.items)
-        if isinstance(r, A.WaitRepeat):
-            return f"{self.robot_acts(r.actions)} wait {self.time(r.wait)} repeat {self.time(r.repeat)}"
-        if isinstance(r, A.TimedSeq):
-            if self.paper:
-                parts = [self.robot_acts(s.actions) + ("" if s.time is None else f" for {self.time(s.time)}")
-                         for s in r.steps]
-                return "; ".join(parts)
-            els = [self.robot_acts(s.actions, group=True)
-                   + ("" if s.time is None else f":{self.time(s.time)}") for s in r.steps]
-            return "[" + ", ".join(els) + "]"
-        raise TypeError(f"not a rule action: {r!r}")
+        match r:
+            case A.Actions():
+                return "()" if not r.items else self.robot_acts(r.items)
+            case A.WaitRepeat():
+                return (f"{self.robot_acts(r.actions)} wait {self.time(r.wait)} "
+                        f"repeat {self.time(r.repeat)}")
+            case A.TimedSeq():
+                if self.paper:
+                    parts = [self.robot_acts(s.actions)
+                             + ("" if s.time is None else f" for {self.time(s.time)}")
+                             for s in r.steps]
+                    return "; ".join(parts)
+                els = [self.robot_acts(s.actions, group=True)
+                       + ("" if s.time is None else f":{self.time(s.time)}") for s in r.steps]
+                return "[" + ", ".join(els) + "]"
+            case _:
+                assert_never(r)
 
     def tr_rule(self, r: A.TRRule) -> str:
         return " ".join(self.tr_rule_parts(r))
@@ -389,12 +424,16 @@ class Printer:
     def _typedef(self, t: A.TypeDef) -> str:
         plain = not t.params and t.doc is None
         name = f"{t.name}({', '.join(t.params)})" if t.params else t.name
-        if isinstance(t.body, A.Range):
-            body = f"{t.body.lo}..{t.body.hi}"
-            if self.paper and t.name != "resource" and plain:
-                return f"{t.name} ::= {body}"
-            return f"def {name} ::= {body}"
-        alts = t.body.items
+        match t.body:
+            case A.Range():
+                body = f"{t.body.lo}..{t.body.hi}"
+                if self.paper and t.name != "resource" and plain:
+                    return f"{t.name} ::= {body}"
+                return f"def {name} ::= {body}"
+            case A.Alternatives():
+                alts = t.body.items
+            case _:
+                assert_never(t.body)
         if self.paper and (plain or t.name == "resource"):
             body = " | ".join(self.type(a) for a in alts)
             return f"resource {body}" if t.name == "resource" else f"{t.name} ::= {body}"
@@ -406,44 +445,46 @@ class Printer:
         return f"def {name} ::= " + " | ".join(self.type(a) for a in alts)
 
     def item_lines(self, it: A.Item) -> list[str]:
-        if isinstance(it, A.TypeDef):
-            return [self.typedef(it)]
-        if isinstance(it, A.Decl):
-            return [self.decl(it)]
-        if isinstance(it, A.GlobalDecl):
-            return [f"{it.type} {it.name} := {self.expr(it.init)}"]
-        if isinstance(it, A.RelRule):
-            text = self.expr(it.head)
-            if it.commit is not None:
-                text += f" :: {self.expr(it.commit)}"
-            if it.body is not None:
-                text += f" <= {self.expr(it.body)}"
-            return [text]
-        if isinstance(it, A.FunRule):
-            text = self.expr(it.head)
-            if it.guard is not None:
-                text += f" :: {self.expr(it.guard)}"
-            return [text + f" -> {self.expr(it.result)}"]
-        if isinstance(it, A.ActRule):
-            text = self.expr(it.head)
-            if it.guard is not None:
-                text += f" :: {self.expr(it.guard)}"
-            one = text + f" ~> {self.act_seq(it.actions)}"
-            if len(it.actions) < 2 or len(one) <= 90:
-                return [one]
-            # a long sequence: one action a line, indented (continuation lines)
-            acts = [self.action(a) for a in it.actions]
-            return [text + " ~>"] + [f"    {a} ;" for a in acts[:-1]] + [f"    {acts[-1]}"]
-        if isinstance(it, A.Directive):
-            return [f"?- {self.act_seq(it.actions)}"]
-        if isinstance(it, A.Consult):
-            if it.kind == "consult":
-                return [f"?- [{atom_text(it.path)}]"]
-            return [f"?- {it.kind} {atom_text(it.path)}"]
-        if isinstance(it, A.Procedure):
-            return ([f"{self.expr(it.head)} {{"] + [self.tr_rule_lines(r) for r in it.rules]
-                    + ["}"])
-        raise TypeError(f"not a program item: {it!r}")
+        match it:
+            case A.TypeDef():
+                return [self.typedef(it)]
+            case A.Decl():
+                return [self.decl(it)]
+            case A.GlobalDecl():
+                return [f"{it.type} {it.name} := {self.expr(it.init)}"]
+            case A.RelRule():
+                text = self.expr(it.head)
+                if it.commit is not None:
+                    text += f" :: {self.expr(it.commit)}"
+                if it.body is not None:
+                    text += f" <= {self.expr(it.body)}"
+                return [text]
+            case A.FunRule():
+                text = self.expr(it.head)
+                if it.guard is not None:
+                    text += f" :: {self.expr(it.guard)}"
+                return [text + f" -> {self.expr(it.result)}"]
+            case A.ActRule():
+                text = self.expr(it.head)
+                if it.guard is not None:
+                    text += f" :: {self.expr(it.guard)}"
+                one = text + f" ~> {self.act_seq(it.actions)}"
+                if len(it.actions) < 2 or len(one) <= 90:
+                    return [one]
+                # a long sequence: one action a line, indented (continuation lines)
+                acts = [self.action(a) for a in it.actions]
+                return [text + " ~>"] + [f"    {a} ;" for a in acts[:-1]] + [f"    {acts[-1]}"]
+            case A.Directive():
+                return [f"?- {self.act_seq(it.actions)}"]
+            case A.Consult():
+                if it.kind == A.ConsultKind.CONSULT:
+                    return [f"?- [{atom_text(it.path)}]"]
+                return [f"?- {it.kind} {atom_text(it.path)}"]
+            case A.Procedure():
+                return ([f"{self.expr(it.head)} {{"] + [self.tr_rule_lines(r) for r in it.rules]
+                        + ["}"])
+            case _:
+                assert_never(it)
 
     # ---------------------------------------------------------------- programs
     def program(self, prog: A.Program) -> str:
