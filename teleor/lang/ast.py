@@ -10,7 +10,7 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass, field
 from enum import StrEnum
-from typing import Iterator, Union
+from typing import Iterator, Union, assert_never
 
 from teleor.diagnostics import NO_SPAN, Span
 
@@ -280,30 +280,39 @@ Cond = Union[Conj, Not, Once, NotExists, Forall, Compare, Call, Atom, Var, Exist
              PatternMatch, QueryAt, Apply]
 
 
+_COND_TYPES: tuple[type, ...] = (Conj, Not, Once, NotExists, Forall, Compare, Call, Atom, Var,
+                                 Exists, PatternMatch, QueryAt, Apply)
+
+
 def condition_atoms(cond: "Cond") -> "list[Compare | Call | Atom | Var | PatternMatch | Apply | QueryAt]":
     """The atomic conditions inside a condition (through ``&``, ``not``, ``once``,
     ``exists``, ``not exists`` and ``forall``; also inside ``not(C)``/``once(C)`` written as
     calls).  A ``=?`` match is one atomic condition; the tests of its segments follow it.
     A ``query_at`` is one atomic condition: another agent answers its condition."""
     out: list[Compare | Call | Atom | Var | PatternMatch | Apply | QueryAt] = []
-    stack: list[object] = [cond]
+    stack: list[Cond] = [cond]
     while stack:
         x = stack.pop()
-        if isinstance(x, Conj):
-            stack.extend(reversed(x.items))
-        elif isinstance(x, (Not, Once, NotExists, Exists)):
-            stack.append(x.cond)
-        elif isinstance(x, QueryAt):
-            out.append(x)        # its condition is the other agent's to answer
-        elif isinstance(x, PatternMatch):
-            out.append(x)
-            stack.extend(reversed([s.test for s in x.segments if s.test is not None]))
-        elif isinstance(x, Forall):
-            stack.extend([x.then, x.cond])
-        elif isinstance(x, Call) and x.name in ("not", "once") and len(x.args) == 1:
-            stack.append(x.args[0])
-        elif isinstance(x, (Compare, Call, Atom, Var, Apply)):
-            out.append(x)
+        match x:
+            case Conj():
+                stack.extend(reversed(x.items))
+            case Not() | Once() | NotExists() | Exists():
+                stack.append(x.cond)
+            case QueryAt():
+                out.append(x)        # its condition is the other agent's to answer
+            case PatternMatch():
+                out.append(x)
+                stack.extend(reversed([s.test for s in x.segments if s.test is not None]))
+            case Forall():
+                stack.extend([x.then, x.cond])
+            case Call() if x.name in ("not", "once") and len(x.args) == 1:
+                inner = x.args[0]
+                if isinstance(inner, _COND_TYPES):  # `not(3)` holds no atomic condition
+                    stack.append(inner)  # type: ignore[arg-type]
+            case Compare() | Call() | Atom() | Var() | Apply():
+                out.append(x)
+            case _:
+                assert_never(x)
     return out
 
 
