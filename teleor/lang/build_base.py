@@ -14,6 +14,7 @@ from teleor.lang import ast as A
 
 _CONDS = (A.Conj, A.Not, A.Once, A.NotExists, A.Forall, A.Compare, A.Exists, A.PatternMatch,
           A.QueryAt)
+_COND_SET = frozenset(_CONDS)
 _NOT_CONDS = (A.Num, A.Str, A.BinOp, A.Neg, A.ListExpr, A.TupleExpr, A.GlobalRef, A.Handle,
               A.Comprehension, A.SetExpr, A.SetComprehension, A.UnOp)
 
@@ -54,12 +55,28 @@ class BuildBase:
         return Span(line + self.line0, col, end_line + self.line0, end_col)
 
     def mspan(self, meta: Any) -> Span:
-        if getattr(meta, "empty", True):
+        """The span of a subtree: ``meta`` is a lark-style meta (``line``, ``column``,
+        ``end_line``, ``end_column``, ``empty``) or the fast driver's pair of the subtree's
+        first and last tokens."""
+        if type(meta) is tuple:
+            first, last = meta
+            if first is None:
+                return Span(self.line0, self.col0, self.line0, self.col0)
+            line = first.line - 1
+            end_line = last.end_line - 1
+            col = first.column - 1
+            end_col = last.end_column - 1
+        elif getattr(meta, "empty", True):
             return Span(self.line0, self.col0, self.line0, self.col0)
-        line = meta.line - 1
-        end_line = meta.end_line - 1
-        col = meta.column - 1 + (self.col0 if line == 0 else 0)
-        end_col = meta.end_column - 1 + (self.col0 if end_line == 0 else 0)
+        else:
+            line = meta.line - 1
+            end_line = meta.end_line - 1
+            col = meta.column - 1
+            end_col = meta.end_column - 1
+        if line == 0:
+            col += self.col0
+        if end_line == 0:
+            end_col += self.col0
         return Span(line + self.line0, col, end_line + self.line0, end_col)
 
     def fail(self, code: d.ErrorCode, span: Span, message: str) -> DiagnosticError:
@@ -67,7 +84,7 @@ class BuildBase:
 
     # ---- checks between conditions and terms
     def term(self, x: Any) -> A.Expr:
-        if isinstance(x, _CONDS):
+        if type(x) in _COND_SET:  # AST node classes are never subclassed
             raise self.fail(d.BAD_TERM, x.span,
                             f"{describe(x)} cannot be used as a term here; "
                             "conditions belong in guards and rule bodies")

@@ -87,7 +87,7 @@ class ExprBuilders(BuildBase):
 
     def call(self, meta: Any, kids: list[Any]) -> A.Call:
         args = kids[2] if len(kids) == 4 else []
-        return A.Call(str(kids[0]), tuple(self.term(a) for a in args), self.mspan(meta))
+        return A.Call(str(kids[0]), tuple([self.term(a) for a in args]), self.mspan(meta))
 
     def paren(self, meta: Any, kids: list[Any]) -> Any:
         return kids[1]

@@ -269,12 +269,12 @@ class FastLALR:
                 m = mre.match(text, pos)
                 if m is None:
                     raise Fallback
-                value = m.group(0)
+                value = m[0]
                 typ = m.lastgroup
                 start_pos = pos
                 start_line = line
                 col = pos - line_start + 1
-                pos = m.end()
+                pos += len(value)
                 if typ in multi:
                     nl = value.count("\n")
                     if nl:
@@ -350,7 +350,7 @@ class FastLALR:
                         fn = handlers.get(name)
                         if fn is None:
                             fn = self._handler_of(name)
-                        entry = (fn(build, Meta(first, last), kids), first, last, deep + 1)
+                        entry = (fn(build, (first, last), kids), first, last, deep + 1)
                     elif mode == _SPLICE:
                         entry = (kids, first, last, deep)
                     else:
