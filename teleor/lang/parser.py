@@ -13,7 +13,6 @@ the repeat count).  ``tests/lang/test_grammar.py`` pins that list.
 
 from __future__ import annotations
 
-import sys
 import threading
 from pathlib import Path
 from typing import Any, Callable, Sequence
@@ -25,10 +24,10 @@ from lark.exceptions import (LarkError, UnexpectedCharacters, UnexpectedEOF, Une
 from teleor import diagnostics as d
 from teleor.diagnostics import Diagnostic, DiagnosticError, Span
 from teleor.lang import ast as A
-from teleor.lang import layout
+from teleor.lang import lalr, layout
 from teleor.lang.build_actions import ActionBuilders
-from teleor.lang.build_base import _CONDS, describe, unquote
 from teleor.lang.build_decls import DeclBuilders
+from teleor.lang.build_rules import RuleBuilders
 from teleor.lang.build_terms import TermBuilders
 
 GRAMMAR_PATH = Path(__file__).with_name("grammar.lark")
@@ -40,6 +39,7 @@ MAX_ERRORS = 200
 
 _lock = threading.Lock()
 _parser: Lark | None = None
+_fast: lalr.FastLALR | None = None
 
 
 def _get_parser() -> Lark:
@@ -48,6 +48,28 @@ def _get_parser() -> Lark:
         _parser = Lark.open(str(GRAMMAR_PATH), parser="lalr", cache=True,
                             maybe_placeholders=False, start=["start", "query_start"])
     return _parser
+
+
+def _get_fast() -> lalr.FastLALR:
+    global _fast
+    if _fast is None:
+        _fast = lalr.FastLALR(_get_parser(), _handler, MAX_TREE_DEPTH)
+    return _fast
+
+
+FAST_PATH = True
+"""Parse good items with :mod:`teleor.lang.lalr` (off: every item goes through lark's tree)."""
+
+
+def _parse_item(parser: Lark, chunk: str, start: str, build: _Build) -> Any:
+    """The item's AST; a bad item raises lark's error or the builders' DiagnosticError,
+    exactly as lark's tree and the tree walker give them."""
+    if FAST_PATH:
+        try:
+            return _get_fast().parse(chunk, start, build)
+        except (lalr.Fallback, DiagnosticError):
+            pass
+    return _transform(parser.parse(chunk, start=start), build)
 
 
 # Terminal names as a user would write them, for "expected ..." messages.
@@ -83,10 +105,12 @@ TERMINAL_TEXT: dict[str, str] = {
 }
 
 
-class _Build(TermBuilders, DeclBuilders, ActionBuilders):
+class _Build(RuleBuilders, TermBuilders, DeclBuilders, ActionBuilders):
     """Tree-to-AST callbacks.  ``line0``/``col0`` place the item in the file.  The
-    builders of the later constructs live in ``build_terms``, ``build_decls`` and
-    ``build_actions``."""
+    builders of each kind of item live beside this module: ``build_rules`` (clauses,
+    procedures, TR rules), ``build_exprs`` (the paper's expressions), ``build_terms``
+    (TeleoR 1.0's further terms and conditions), ``build_decls`` (declarations and types)
+    and ``build_actions`` (the QuLog action language)."""
 
     # ---- top level
     def start(self, meta: Any, kids: list[Any]) -> Any:
@@ -174,10 +198,10 @@ class _Build(TermBuilders, DeclBuilders, ActionBuilders):
         if result is not None:
             raise self.fail(d.BAD_TYPE, span, "a procedure type line has no result type; "
                             "declare a function with `fun`")
-        return A.Decl("tel", name, params, None, span=span)
+        return A.Decl(A.DeclKind.TEL, name, params, None, span=span)
 
     def type_line_bare(self, meta: Any, kids: list[Any]) -> A.Decl:
-        return A.Decl("tel", str(kids[0]), tuple(self.toks(kids[2:])), None, span=self.mspan(meta))
+        return A.Decl(A.DeclKind.TEL, str(kids[0]), tuple(self.toks(kids[2:])), None, span=self.mspan(meta))
 
     def global_decl(self, meta: Any, kids: list[Any]) -> A.GlobalDecl:
         if str(kids[2]) != ":=":
@@ -189,367 +213,8 @@ class _Build(TermBuilders, DeclBuilders, ActionBuilders):
                             f"a global must be a number (`int`, `nat` or `num`), not `{typ}`")
         return A.GlobalDecl(typ, str(kids[1]), self.term(kids[3]), self.mspan(meta))
 
-    # ---- clauses
-    def head(self, meta: Any, kids: list[Any]) -> A.Call | A.Atom:
-        span = self.mspan(meta)
-        tok = kids[0]
-        if tok.type == "FUNCTOR":
-            args = kids[2] if len(kids) == 4 else []
-            return A.Call(str(tok), tuple(self.term(a) for a in args), span)
-        if tok.type == "QATOM":
-            return A.Atom(_unquote(str(tok)), span)
-        return A.Atom(str(tok), span)
 
-    def rel_body(self, meta: Any, kids: list[Any]) -> Any:
-        return ("rel", self.cond(kids[1]))
-
-    def fun_body(self, meta: Any, kids: list[Any]) -> Any:
-        return ("fun", self.term(kids[1]))
-
-    def act_body(self, meta: Any, kids: list[Any]) -> Any:
-        return ("act", kids[1])
-
-    def clause(self, meta: Any, kids: list[Any]) -> A.Item:
-        span = self.mspan(meta)
-        head = kids[0]
-        commit = None
-        body = None
-        rest = kids[1:]
-        if rest and isinstance(rest[0], Token) and rest[0].type == "COMMIT":
-            commit = self.cond(rest[1])
-            rest = rest[2:]
-        if rest:
-            body = rest[0]
-        if body is None:
-            return A.RelRule(head, commit, None, span)
-        kind, value = body
-        if kind == "rel":
-            return A.RelRule(head, commit, value, span)
-        if kind == "fun":
-            return A.FunRule(head, commit, value, span)
-        return A.ActRule(head, commit, tuple(value), span)
-
-    def directive(self, meta: Any, kids: list[Any]) -> A.Directive | A.Consult:
-        acts = kids[1]
-        if len(acts) == 1 and isinstance(acts[0], A.Call) and acts[0].name in (
-                "consult", "pconsult") and len(acts[0].args) == 1 and isinstance(
-                    acts[0].args[0], (A.Atom, A.Str)):
-            arg = acts[0].args[0]
-            path = arg.name if isinstance(arg, A.Atom) else arg.value
-            return A.Consult(path, acts[0].name, self.mspan(meta))
-        return A.Directive(tuple(acts), self.mspan(meta))
-
-    # ---- procedures
-    def procedure(self, meta: Any, kids: list[Any]) -> A.Procedure:
-        rules = tuple(k for k in kids[1:] if isinstance(k, A.TRRule))
-        return A.Procedure(kids[0], rules, self.mspan(meta))
-
-    def min_kw(self, meta: Any, kids: list[Any]) -> Token:
-        return kids[0]  # type: ignore[no-any-return]
-
-    def _inhib(self, meta: Any, kids: list[Any], kind: str) -> Any:
-        cond = None
-        min_time = None
-        rest = kids[1:]
-        if rest and not isinstance(rest[0], Token):
-            cond = self.cond(rest[0])
-            rest = rest[1:]
-        if rest:
-            min_time = self.term(rest[1])
-        span = self.mspan(meta)
-        if cond is None and min_time is None:
-            raise self.fail(d.BAD_INHIBITION, span,
-                            f"`{kids[0]}` needs a condition or a `min_time`")
-        return (kind, A.Inhibit(cond, min_time, span))
-
-    def inhib_while(self, meta: Any, kids: list[Any]) -> Any:
-        return self._inhib(meta, kids, "while")
-
-    def inhib_until(self, meta: Any, kids: list[Any]) -> Any:
-        return self._inhib(meta, kids, "until")
-
-    def inhib_commit(self, meta: Any, kids: list[Any]) -> Any:
-        return self._inhib(meta, kids, "commit")
-
-    def tr_rule(self, meta: Any, kids: list[Any]) -> A.TRRule:
-        span = self.mspan(meta)
-        guard = self.cond(kids[0])
-        parts: dict[str, A.Inhibit] = {}
-        i = 1
-        while i < len(kids) and isinstance(kids[i], tuple):
-            kind, inh = kids[i]
-            if kind in parts:
-                word = {"while": "while/or_while", "until": "until", "commit": "commit_while"}[kind]
-                raise self.fail(d.BAD_INHIBITION, inh.span, f"a rule can have only one `{word}` part")
-            parts[kind] = inh
-            i += 1
-        arrow = kids[i]
-        if arrow.type == "AUXTO":
-            rhs: A.RHS = A.Actions((), self.tspan(arrow))
-            aux = tuple(kids[i + 1])
-        else:
-            rhs, aux = kids[i + 1]
-        if "commit" in parts and ("while" in parts or "until" in parts):
-            raise self.fail(d.BAD_INHIBITION, parts["commit"].span,
-                            "`commit_while` cannot be combined with `while`/`or_while` or `until`")
-        return A.TRRule(guard, rhs, aux, parts.get("while"), parts.get("until"),
-                        parts.get("commit"), span)
-
-    def rhs(self, meta: Any, kids: list[Any]) -> Any:
-        body, sends = kids[0]
-        aux = tuple(sends) + (tuple(kids[2]) if len(kids) > 2 else ())
-        return body, aux
-
-    def _split_sends(self, acts: list[Any]) -> tuple[tuple[A.Expr, ...], list[A.Send]]:
-        for a in acts:
-            if isinstance(a, A.WaitCond):
-                raise self.fail(d.BAD_ACTION, a.span, "`wait(Cond)` is a QuLog action, not a "
-                                "robot action; put it after `++`")
-        robot = tuple(a for a in acts if not isinstance(a, A.Send))
-        sends = [a for a in acts if isinstance(a, A.Send)]
-        return robot, sends
-
-    def _no_sends(self, acts: list[Any], where: str) -> tuple[A.Expr, ...]:
-        for a in acts:
-            if isinstance(a, A.Send):
-                raise self.fail(d.BAD_ACTION, a.span,
-                                f"a message send cannot be part of {where}; put it after `++`")
-        return tuple(acts)
-
-    def rhs_empty(self, meta: Any, kids: list[Any]) -> Any:
-        return A.Actions((), self.mspan(meta)), []
-
-    def rhs_actions(self, meta: Any, kids: list[Any]) -> Any:
-        robot, sends = self._split_sends(kids[0])
-        return A.Actions(robot, self.mspan(meta)), sends
-
-    def rhs_wait(self, meta: Any, kids: list[Any]) -> Any:
-        acts = self._no_sends(kids[0], "a `wait ... repeat` action")
-        repeat = self.term(kids[4])
-        if isinstance(repeat, A.Num) and not (isinstance(repeat.value, int) and 1 <= repeat.value <= 5):
-            raise self.fail(d.BAD_REPEAT, repeat.span,
-                            f"`repeat {repeat.value}`: the repeat count must be 1 to 5")
-        return A.WaitRepeat(acts, self.term(kids[2]), repeat, self.mspan(meta)), []
-
-    def rhs_timed_paper(self, meta: Any, kids: list[Any]) -> Any:
-        steps = []
-        i = 0
-        while i < len(kids):
-            acts = self._no_sends(kids[i], "a timed sequence")
-            step_span = _acts_span(kids[i]) or self.mspan(meta)
-            if i + 1 < len(kids) and kids[i + 1].type == "FOR":
-                time = self.term(kids[i + 2])
-                steps.append(A.TimedStep(acts, time, step_span.to(time.span)))
-                i += 4  # acts FOR time SEMI
-            else:
-                steps.append(A.TimedStep(acts, None, step_span))
-                i += 2
-        return A.TimedSeq(tuple(steps), self.mspan(meta)), []
-
-    def rhs_timed_list(self, meta: Any, kids: list[Any]) -> Any:
-        steps = tuple(self.toks(kids))
-        if len(steps) == 1 and steps[0].time is None:
-            # `[A]`: one untimed element is just the action A
-            return A.Actions(steps[0].actions, self.mspan(meta)), []
-        for step in steps[:-1]:
-            if step.time is None:
-                raise self.fail(d.SYNTAX, step.span,
-                                "only the last element of a timed sequence may be untimed; "
-                                "write `Action : Seconds`")
-        return A.TimedSeq(steps, self.mspan(meta)), []
-
-    def tl_el(self, meta: Any, kids: list[Any]) -> A.TimedStep:
-        acts = self._no_sends(kids[0], "a timed sequence")
-        time = self.term(kids[2]) if len(kids) == 3 else None
-        return A.TimedStep(acts, time, self.mspan(meta))
-
-    def tl_acts(self, meta: Any, kids: list[Any]) -> list[Any]:
-        return self.toks(kids)
-
-    def acts(self, meta: Any, kids: list[Any]) -> list[Any]:
-        return self.toks(kids)
-
-    def send(self, meta: Any, kids: list[Any]) -> A.Send:
-        return A.Send(kids[0], kids[2], False, self.mspan(meta))
-
-    def a_call(self, meta: Any, kids: list[Any]) -> A.Call | A.WaitCond:
-        args = kids[2] if len(kids) == 4 else []
-        if str(kids[0]) == "wait" and len(args) == 1 and isinstance(args[0], _CONDS):
-            return A.WaitCond(self.cond(args[0]), self.mspan(meta))
-        return self.call(meta, kids)
-
-    def a_atom(self, meta: Any, kids: list[Any]) -> A.Atom:
-        return A.Atom(str(kids[0]), self.mspan(meta))
-
-    def a_qatom(self, meta: Any, kids: list[Any]) -> A.Atom:
-        return A.Atom(_unquote(str(kids[0])), self.mspan(meta))
-
-    def a_var(self, meta: Any, kids: list[Any]) -> A.Var:
-        return A.Var(str(kids[0]), self.mspan(meta))
-
-    def a_handle(self, meta: Any, kids: list[Any]) -> A.Handle:
-        return self.handle(meta, kids)
-
-    def act_seq(self, meta: Any, kids: list[Any]) -> list[Any]:
-        # in a QuLog action sequence `wait(C)` waits for condition C
-        return [self.qact(a) for a in self.toks(kids)]
-
-    def global_update(self, meta: Any, kids: list[Any]) -> A.GlobalUpdate:
-        name = str(kids[0]).lstrip("$")
-        return A.GlobalUpdate(name, str(kids[1]), self.term(kids[2]), self.mspan(meta))
-
-    def forall_act(self, meta: Any, kids: list[Any]) -> A.ForallAct:
-        # FORALL var_list LBRACE expr LEADSTO act_seq RBRACE
-        return A.ForallAct(tuple(kids[1]), self.cond(kids[3]), tuple(kids[5]), self.mspan(meta))
-
-    # ---- expressions
-    def conj(self, meta: Any, kids: list[Any]) -> A.Conj:
-        items: list[A.Cond] = []
-        for k in self.toks(kids):
-            c = self.cond(k)
-            if isinstance(c, A.Conj):
-                items.extend(c.items)
-            else:
-                items.append(c)
-        return A.Conj(tuple(items), self.mspan(meta))
-
-    def once(self, meta: Any, kids: list[Any]) -> A.Once:
-        return A.Once(self.cond(kids[1]), self.mspan(meta))
-
-    def forall(self, meta: Any, kids: list[Any]) -> A.Forall:
-        return A.Forall(tuple(kids[1]), self.cond(kids[3]), self.cond(kids[5]), self.mspan(meta))
-
-    def compare(self, meta: Any, kids: list[Any]) -> A.Compare:
-        return A.Compare(str(kids[1]), self.term(kids[0]), self.term(kids[2]), self.mspan(meta))
-
-    def binop(self, meta: Any, kids: list[Any]) -> A.BinOp:
-        return A.BinOp(str(kids[1]), self.term(kids[0]), self.term(kids[2]), self.mspan(meta))
-
-    def neg(self, meta: Any, kids: list[Any]) -> A.Expr:
-        operand = self.term(kids[1])
-        span = self.mspan(meta)
-        if isinstance(operand, A.Num) and not isinstance(operand.value, bool):
-            return A.Num(-operand.value, span)
-        return A.Neg(operand, span)
-
-    def var(self, meta: Any, kids: list[Any]) -> A.Var:
-        return A.Var(str(kids[0]), self.mspan(meta))
-
-    def atom(self, meta: Any, kids: list[Any]) -> A.Atom:
-        return A.Atom(str(kids[0]), self.mspan(meta))
-
-    def qatom(self, meta: Any, kids: list[Any]) -> A.Atom:
-        return A.Atom(_unquote(str(kids[0])), self.mspan(meta))
-
-    def string(self, meta: Any, kids: list[Any]) -> A.Str:
-        return A.Str(_unquote(str(kids[0])), self.mspan(meta))
-
-    def _int(self, text: str, span: Span) -> int:
-        try:
-            return int(text)
-        except ValueError:  # over Python's digit limit for converting text to int
-            raise self.fail(d.SYNTAX, span, f"an integer of {len(text)} digits is too long "
-                            f"(at most {sys.get_int_max_str_digits() or len(text)} digits)"
-                            ) from None
-
-    def int_(self, meta: Any, kids: list[Any]) -> A.Num:
-        return A.Num(self._int(str(kids[0]), self.mspan(meta)), self.mspan(meta))
-
-    def float_(self, meta: Any, kids: list[Any]) -> A.Num:
-        value = float(kids[0])
-        if value != value or value in (float("inf"), float("-inf")):
-            raise self.fail(d.SYNTAX, self.mspan(meta), f"number `{kids[0]}` is out of range")
-        return A.Num(value, self.mspan(meta))
-
-    def global_ref(self, meta: Any, kids: list[Any]) -> A.GlobalRef:
-        return A.GlobalRef(str(kids[0])[1:], self.mspan(meta))
-
-    def handle(self, meta: Any, kids: list[Any]) -> A.Handle:
-        text = str(kids[0])
-        thread = None
-        if ":" in text.split("@", 1)[0]:
-            thread, text = text.split(":", 1)
-        name, host = text.split("@", 1)
-        return A.Handle(name, host, thread, self.mspan(meta))
-
-    def call(self, meta: Any, kids: list[Any]) -> A.Call:
-        args = kids[2] if len(kids) == 4 else []
-        return A.Call(str(kids[0]), tuple(self.term(a) for a in args), self.mspan(meta))
-
-    def paren(self, meta: Any, kids: list[Any]) -> Any:
-        return kids[1]
-
-    def tuple(self, meta: Any, kids: list[Any]) -> A.TupleExpr:
-        return A.TupleExpr((self.term(kids[1]), *(self.term(a) for a in kids[3])),
-                           self.mspan(meta))
-
-    def list_empty(self, meta: Any, kids: list[Any]) -> A.ListExpr:
-        return A.ListExpr((), None, self.mspan(meta))
-
-    def list_el(self, meta: Any, kids: list[Any]) -> Any:
-        return self.term(kids[0])
-
-    def list_rest(self, meta: Any, kids: list[Any]) -> Any:
-        tail = self.term(kids[1]) if len(kids) == 2 else A.Var("_", self.mspan(meta))
-        return ("rest", tail, self.mspan(meta))
-
-    def _list(self, meta: Any, els: list[Any], tail: A.Expr | None) -> A.ListExpr:
-        items: list[A.Expr] = []
-        for i, el in enumerate(els):
-            if isinstance(el, tuple):
-                if i != len(els) - 1 or tail is not None:
-                    raise self.fail(d.SYNTAX, el[2], "`..Tail` can only end a list: `[H, ..T]`")
-                if i == 0:
-                    raise self.fail(d.SYNTAX, el[2], "`[..T]` needs an element first: `[H, ..T]`")
-                tail = el[1]
-            else:
-                items.append(el)
-        return A.ListExpr(tuple(items), tail, self.mspan(meta))
-
-    def list_(self, meta: Any, kids: list[Any]) -> A.ListExpr:
-        return self._list(meta, self.toks(kids), None)
-
-    def list_bar(self, meta: Any, kids: list[Any]) -> A.ListExpr:
-        els = self.toks(kids)
-        return self._list(meta, els[:-1], self.term(els[-1]))
-
-    def comprehension(self, meta: Any, kids: list[Any]) -> A.Comprehension:
-        return A.Comprehension(self.term(kids[1]), self.cond(kids[3]), self.mspan(meta))
-
-    def wait_term(self, meta: Any, kids: list[Any]) -> A.Call:
-        span = self.mspan(meta)
-        n = self.term(kids[3])
-        return A.Call("wait", (self.term(kids[1]), A.Call("repeat", (n,), n.span)), span)
-
-    def args(self, meta: Any, kids: list[Any]) -> list[Any]:
-        # raw: each user checks its arguments are terms (``wait(Cond)`` takes a condition)
-        return self.toks(kids)
-
-    def var_list(self, meta: Any, kids: list[Any]) -> list[A.Var]:
-        return [A.Var(str(t), self.tspan(t)) for t in kids if t.type == "VAR"]
-
-
-def _acts_span(acts: Sequence[Any]) -> Span | None:
-    spans = [a.span for a in acts if hasattr(a, "span")]
-    return spans[0].to(spans[-1]) if spans else None
-
-
-_unquote = unquote
-
-
-class _Meta:
-    """Positions of a subtree, computed from its first and last tokens (cheaper than lark's
-    propagate_positions, which costs a third of the parse)."""
-
-    __slots__ = ("empty", "line", "column", "end_line", "end_column")
-
-    def __init__(self, first: Token | None, last: Token | None) -> None:
-        self.empty = first is None or last is None
-        if first is not None and last is not None:
-            self.line = first.line
-            self.column = first.column
-            self.end_line = last.end_line
-            self.end_column = last.end_column
+_Meta = lalr.Meta
 
 
 _HANDLERS: dict[str, Callable[[_Build, Any, list[Any]], Any]] = {}
@@ -764,8 +429,7 @@ def parse_text(text: str, file: str = "<input>") -> ParseResult:
             build.last_span = _last_char_span(text, it)
             build.chunk = chunk
             try:
-                tree = parser.parse(chunk, start="start")
-                node = _transform(tree, build)
+                node = _parse_item(parser, chunk, "start", build)
             except UnexpectedInput as err:
                 diags.append(_syntax_diagnostic(err, it, build, parser))
                 continue
@@ -870,8 +534,7 @@ def parse_query(text: str, file: str = "<query>") -> A.Cond:
     with _lock:
         parser = _get_parser()
         try:
-            tree = parser.parse(text, start="query_start")
-            return _transform(tree, build)  # type: ignore[no-any-return]
+            return _parse_item(parser, text, "query_start", build)  # type: ignore[no-any-return]
         except UnexpectedInput as err:
             raise DiagnosticError([_syntax_diagnostic(err, item, build, parser)]) from None
 
