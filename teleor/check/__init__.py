@@ -34,23 +34,31 @@ def check_program(prog: A.Program, file: str, z3: bool = True,
 
     The world constraints come from ``constraints`` (a file), or else from the program's
     side file (``prog.tr.constraints`` or ``prog.constraints``, :mod:`teleor.check.world`);
-    the guard analysis assumes them."""
+    the guard analysis assumes them.
+
+    The program's model (:class:`teleor.model.Model`) is built once and handed to every
+    pass; ``z3`` and ``timeout_ms`` make the one Z3 context (:mod:`teleor.check.solver`):
+    with ``z3=False`` no pass makes a solver."""
     from teleor.check import world as w
     from teleor.check.hooks import check_hooks
     from teleor.check.messages import check_messages
     from teleor.check.modes import check_modes
     from teleor.check.resources import check_resources
     from teleor.check.symbols import check_names, check_unused
+    from teleor.check.solver import Z3
     from teleor.check.types import check_types
+    from teleor.model import Model
 
+    model = Model.of(prog)
+    ctx = Z3(z3, timeout_ms)
     out = CheckResult(check_names(prog, file))
     if not out.errors:
         out.diagnostics += check_unused(prog, file)
-        out.diagnostics += check_types(prog, file)
-        out.diagnostics += check_modes(prog, file)
-        out.diagnostics += check_resources(prog, file)
+        out.diagnostics += check_types(prog, file, model)
+        out.diagnostics += check_modes(prog, file, model)
+        out.diagnostics += check_resources(prog, file, model, ctx)
         out.diagnostics += check_hooks(prog, file)
-        out.diagnostics += check_messages(prog, file)
+        out.diagnostics += check_messages(prog, file, model)
     path = constraints if constraints is not None else w.side_file(file)
     if path is not None and not out.errors:
         out.world = w.load(path, prog)
@@ -62,8 +70,8 @@ def check_program(prog: A.Program, file: str, z3: bool = True,
                           and not out.world.ok else "the program has errors")
     else:
         from teleor.check.analysis import analyse
-        report = (analyse(prog, file, timeout_ms, out.world) if scope is None else
-                  analyse(prog, file, timeout_ms, out.world, scope))
+        report = (analyse(prog, file, timeout_ms, out.world, model=model) if scope is None
+                  else analyse(prog, file, timeout_ms, out.world, scope, model=model))
         out.guards = report
         out.diagnostics += report.diagnostics
     out.diagnostics.sort(key=lambda x: (x.file != file, x.file, x.span.line, x.span.column))

@@ -32,14 +32,14 @@ import z3
 
 from teleor import diagnostics as d
 from teleor.check.guards import ATOM_BASE, SCOPE, Dom, Encoder, SList, Sym, Unsupported
-from teleor.check.symbols import key_of
-from teleor.check.types import Types, expr_text
+from teleor.check.solver import TIMEOUT_MS, Z3
+from teleor.check.types import expr_text
 from teleor.check.world import World
 from teleor.diagnostics import Diagnostic
 from teleor.lang import ast as A
+from teleor.model import Model, Types, key_of, rhs_items
 
 MAX_LIST = 3
-TIMEOUT_MS = 2000
 MIN_RLIMIT = 4_000_000      # Z3 resource limit of the search for a small counterexample
                             # (a count of steps, not a time: the same on every machine)
 
@@ -82,7 +82,8 @@ class _Session:
     holds the definition axioms made so far, and the procedures by name."""
     enc: Encoder
     procs: dict[tuple[str, int], A.Procedure]
-    solver: z3.Solver = field(default_factory=z3.Solver)
+    ctx: Z3
+    solver: z3.Solver
     added: int = 0
     callers: dict[tuple[str, int], list[tuple[A.Procedure, int, A.Call | A.Atom]]] = \
         field(default_factory=dict)
@@ -140,9 +141,7 @@ class _Proc:
         belief facts, then the smallest values (in the order the types list them), for
         the parameters first.  The search has a step limit rather than a time limit, so
         the same program gives the same counterexample on every run and machine."""
-        o = z3.Optimize()
-        o.set("rlimit", MIN_RLIMIT)
-        o.set("timeout", max(500, self.timeout))
+        o = self.session.ctx.optimize(MIN_RLIMIT)
         o.add(*self.enc.axioms)
         o.add(*formulas)
         for _, v in params:
@@ -217,8 +216,7 @@ class _Proc:
             # when there are more
             xs = [z3.Const(f"x{i}", f.domain(i)) for i in range(f.arity())]
             cond = rest if z3.is_true(rest) else z3.substitute_vars(rest, *xs)
-            s = z3.Solver()
-            s.set("timeout", 500)
+            s = self.session.ctx.solver()
             s.add(cond)
             for x in xs:
                 if x.is_real():
@@ -464,21 +462,12 @@ def _shapes(enc: Encoder, params: list[_Param]
     return out
 
 
-def _rhs_items(r: A.TRRule) -> list[Any]:
-    rhs = r.rhs
-    if isinstance(rhs, A.Actions):
-        return list(rhs.items)
-    if isinstance(rhs, A.TimedSeq):
-        return [a for step in rhs.steps for a in step.actions]
-    return list(rhs.actions)
-
-
 def _call_graph(session: _Session, types: Types, prog: A.Program) -> None:
     """Who calls each procedure, and which procedures run for any arguments."""
     meta = False
     for key, proc in session.procs.items():
         for i, r in enumerate(proc.rules):
-            for x in _rhs_items(r):
+            for x in rhs_items(r):
                 if isinstance(x, A.Var):
                     meta = True           # a rule that calls whatever it is given
                 elif isinstance(x, (A.Call, A.Atom)) and key_of(x) in session.procs:
@@ -508,23 +497,26 @@ def _is_goal_rule(r: A.TRRule) -> bool:
 
 
 def analyse(prog: A.Program, file: str, timeout_ms: int = TIMEOUT_MS,
-            world: World | None = None, scope: int = SCOPE) -> Report:
+            world: World | None = None, scope: int = SCOPE,
+            model: Model | None = None) -> Report:
     """Analyse every procedure's guards, assuming the world constraints ``world``; an
     integer range of more than ``scope`` values ranges over its first ``scope`` values
-    and those the program names (the summary says so)."""
+    and those the program names (the summary says so).  Every solver has the time limit
+    ``timeout_ms`` (the one Z3 context of the check, :mod:`teleor.check.solver`)."""
     t0 = time.perf_counter()
     report = Report()
-    z3.set_param("warning", False)     # (Z3 would print to the terminal on its own)
+    ctx = Z3(True, timeout_ms)
     if world is not None and world.helpers:
         prog = A.Program(tuple(prog.items) + tuple(world.helpers), prog.comments, prog.path)
-    types = Types.of(prog)
+        model = None                      # (the helpers are part of what is analysed)
+    model = model if model is not None else Model.of(prog)
+    types = model.types
     enc = Encoder(prog, types, scope)
-    procs = {key_of(p.head): p for p in prog.items if isinstance(p, A.Procedure)}
-    session = _Session(enc, procs)
-    session.solver.set("timeout", timeout_ms)
+    procs = dict(model.procedures)
+    session = _Session(enc, procs, ctx, ctx.solver())
     _call_graph(session, types, prog)
     if world is not None and world.constraints:
-        if not _assume(enc, world, report, timeout_ms):
+        if not _assume(enc, world, report, ctx):
             for key in procs:
                 report.skipped[f"{key[0]}/{key[1]}"] = ("the world constraints contradict "
                                                         "each other")
@@ -571,7 +563,7 @@ def _ints(vals: list[int]) -> str:
     return " and ".join(f"{a}..{b}" if b > a else str(a) for a, b in runs)
 
 
-def _assume(enc: Encoder, world: World, report: Report, timeout_ms: int) -> bool:
+def _assume(enc: Encoder, world: World, report: Report, ctx: Z3) -> bool:
     """Add the world constraints to the axioms every query assumes; ``False`` (and an
     error at the constraints at fault) when no belief state satisfies them all."""
     file = world.path or "<constraints>"
@@ -586,8 +578,7 @@ def _assume(enc: Encoder, world: World, report: Report, timeout_ms: int) -> bool
                 f"{str(err).replace('its guards ', 'it ')}", file))
             continue
         lits.append((z3.Bool(f"constraint#{k}"), (c, f)))
-    s = z3.Solver()
-    s.set("timeout", max(timeout_ms, 2000))
+    s = ctx.solver()
     s.add(*enc.axioms)
     for lit, (_, f) in lits:
         s.add(z3.Implies(lit, f))

@@ -29,11 +29,8 @@ from typing import Any, Union
 
 import z3
 
-from teleor.check.symbols import key_of
-from teleor.check.types import INT, NAT, NUM, Shapes, Types
 from teleor.lang import ast as A
-
-Key = tuple[str, int]
+from teleor.model import INT, NAT, NUM, Key, Model, Shapes, Types, key_of
 MAX_UNFOLD = 12             # structural unfoldings of list relations, per call chain
 MAX_OPEN_LIST = 3           # lengths of a list a relation gives back (an output argument)
 MAX_GROUND = 4000           # tuples of a relation's domain that are defined one by one
@@ -76,7 +73,8 @@ class Dom:
 class Encoder:
     def __init__(self, prog: A.Program, types: Types | None = None,
                  scope: int = SCOPE) -> None:
-        self.types = types or Types.of(prog)
+        model = Model.of(prog)
+        self.types = types or model.types
         self.atoms: dict[str, int] = {}
         self.names: dict[int, str] = {}
         self.scope = scope
@@ -104,14 +102,9 @@ class Encoder:
                 for alt in it.body.items:
                     if isinstance(alt, A.TypeName) and alt.name not in self.types.defs:
                         self.code(alt.name)
-        self.clauses: dict[Key, list[A.RelRule]] = {}
-        self.fun_rules: dict[Key, list[A.FunRule]] = {}
+        self.clauses: dict[Key, list[A.RelRule]] = model.rel_rules
+        self.fun_rules: dict[Key, list[A.FunRule]] = model.fun_rules
         self._calling: set[Key] = set()
-        for it in prog.items:
-            if isinstance(it, A.RelRule):
-                self.clauses.setdefault(key_of(it.head), []).append(it)
-            elif isinstance(it, A.FunRule):
-                self.fun_rules.setdefault(key_of(it.head), []).append(it)
         self.facts: dict[Key, A.Decl] = {k: dcl for k, dcl in self.types.decls.items()
                                          if dcl.kind in ("percept", "dyn")}
         self.funcs: dict[Key, z3.FuncDeclRef] = {}

@@ -13,8 +13,7 @@ from __future__ import annotations
 from teleor import diagnostics as d
 from teleor.diagnostics import Diagnostic
 from teleor.lang import ast as A
-
-Key = tuple[str, int]
+from teleor.model import Key, key_of
 
 IGNORED_HOOKS: dict[Key, str] = {
     ("init_message_handler", 0): "messages go to handle_message(Msg, From) directly",
@@ -27,17 +26,13 @@ IGNORED_HOOKS: dict[Key, str] = {
 """A TeleoR 1.0 hook (name, arity) this runtime never calls, and what it does instead."""
 
 
-def _key(head: A.Call | A.Atom) -> Key:
-    return (head.name, len(head.args)) if isinstance(head, A.Call) else (head.name, 0)
-
-
 def defined_ignored_hooks(prog: A.Program) -> list[tuple[Key, A.Item]]:
     """The ignored hooks the program defines (action or relation rules), each with its
     first definition, in program order."""
     seen: dict[Key, A.Item] = {}
     for it in prog.items:
         if isinstance(it, (A.ActRule, A.RelRule)):
-            key = _key(it.head)
+            key = key_of(it.head)
             if key in IGNORED_HOOKS and key not in seen:
                 seen[key] = it
     return list(seen.items())

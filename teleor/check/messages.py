@@ -16,7 +16,8 @@ from __future__ import annotations
 from typing import Any
 
 from teleor import diagnostics as d
-from teleor.check.types import ANY, FLOAT, TOP, Shapes, Types, expr_text, meet
+from teleor.check.types import expr_text
+from teleor.model import ANY, FLOAT, TOP, Model, Shapes, Types, meet
 from teleor.diagnostics import Diagnostic
 from teleor.lang import ast as A
 
@@ -110,8 +111,9 @@ def _sends(node: Any) -> list[A.Send]:
     return sorted(out, key=lambda s: (s.span.line, s.span.column))
 
 
-def check_messages(prog: A.Program, file: str) -> list[Diagnostic]:
-    types = Types.of(prog)
+def check_messages(prog: A.Program, file: str, model: Model | None = None
+                   ) -> list[Diagnostic]:
+    types = (model if model is not None else Model.of(prog)).types
     got = message_type(types)
     if got is None:
         return []

@@ -16,21 +16,12 @@ from __future__ import annotations
 from typing import Any, Iterable
 
 from teleor import diagnostics as d
-from teleor.check.builtin_sigs import builtin_decls
-from teleor.check.symbols import BUILTIN_FUNCTIONS, key_of
 from teleor.check.types import expr_text
 from teleor.diagnostics import Diagnostic, Span
 from teleor.lang import ast as A
+from teleor.model import BUILTINS, Key, Model, key_of
 
-Key = tuple[str, int]
-
-# built-in relations: (arguments that must be ground, arguments bound afterwards)
-BUILTIN_MODES: dict[Key, tuple[tuple[int, ...], tuple[int, ...]]] = {
-    ("type", 2): ((), (0,)), ("member", 2): ((1,), (0,)), ("length", 2): ((0,), (1,)),
-    ("reverse", 2): ((0,), (1,)), ("sort", 2): ((0,), (1,)), ("msort", 2): ((0,), (1,)),
-    ("sum", 2): ((0,), (1,)), ("last", 2): ((0,), (1,)), ("nth", 3): ((1,), (0, 2)),
-    ("append", 3): ((), (0, 1, 2)), ("true", 0): ((), ()), ("false", 0): ((), ()),
-}
+BUILTIN_FUNCTIONS = BUILTINS.functions
 EVALUATED = (A.BinOp, A.Neg, A.GlobalRef)
 
 
@@ -150,10 +141,11 @@ class _Flow:
                 self.need(args[0], "`call` needs the relation to call")
             self.bind(args)
             return
-        if decl is None and key not in BUILTIN_MODES:
-            decl = builtin_decls().get(key)
-        if key in BUILTIN_MODES and decl is None:
-            ins, outs = BUILTIN_MODES[key]
+        modes = BUILTINS.modes(key)
+        if decl is None and modes is None:
+            decl = BUILTINS.decl(key)
+        if modes is not None and decl is None:
+            ins, outs = modes
             if key == ("append", 3):
                 if self.unbound(args[0]) or self.unbound(args[1]):
                     self.need(args[2], "append/3 needs its first two or its last "
@@ -238,7 +230,7 @@ class _Flow:
         """An action with declared modes: its `!` arguments ground, its `?` arguments
         bound afterwards (``start_task(Call, T, Root)`` binds the task name T)."""
         key = key_of(a)
-        decl = self.c.decls.get(key) or builtin_decls().get(key)
+        decl = self.c.decls.get(key) or BUILTINS.decl(key)
         if decl is None or decl.kind != "act" or decl.params is None:
             return False
         args = a.args if isinstance(a, A.Call) else ()
@@ -252,21 +244,12 @@ class _Flow:
 
 
 class _Modes:
-    def __init__(self, prog: A.Program, file: str) -> None:
+    def __init__(self, prog: A.Program, file: str, model: Model | None = None) -> None:
+        model = model if model is not None else Model.of(prog)
         self.file = file
         self.diags: list[Diagnostic] = []
-        self.decls: dict[Key, A.Decl] = {}
-        self.functions: set[Key] = set()
-        for it in prog.items:
-            if isinstance(it, A.Decl) and it.params is not None:
-                self.decls.setdefault((it.name, len(it.params)), it)
-                if it.kind == "fun":
-                    self.functions.add((it.name, len(it.params)))
-            elif isinstance(it, A.FunRule):
-                self.functions.add(key_of(it.head))
-            elif isinstance(it, A.GlobalDecl):
-                self.decls.setdefault((it.name, 1), A.Decl(
-                    "dyn", it.name, (A.ArgType(A.TypeName(it.type), "?", True),), span=it.span))
+        self.decls: dict[Key, A.Decl] = model.decls
+        self.functions: set[Key] = model.functions
         self._seen: set[tuple[int, int, str]] = set()
 
     def report(self, code: d.ErrorCode, span: Span, msg: str) -> None:
@@ -283,8 +266,8 @@ def _head_inputs(head: A.Call | A.Atom, decl: A.Decl | None) -> set[str]:
     return {v.name for a, p in zip(args, decl.params) if p.mode == "!" for v in variables(a)}
 
 
-def check_modes(prog: A.Program, file: str) -> list[Diagnostic]:
-    m = _Modes(prog, file)
+def check_modes(prog: A.Program, file: str, model: Model | None = None) -> list[Diagnostic]:
+    m = _Modes(prog, file, model)
     for it in prog.items:
         if isinstance(it, A.RelRule):
             name = f"{it.head.name}/{len(it.head.args) if isinstance(it.head, A.Call) else 0}"

@@ -1,4 +1,4 @@
-"""Multi-task constraints (LANGUAGE.md section 6): what makes the arbiter's guarantees hold.
+"""Multi-task constraints (docs/semantics.md section 7): what makes the arbiter's guarantees hold.
 
 * The resources of a ``task_atomic`` procedure are its parameters of resource type.  Every
   resource argument of every robot action, and of every nested task-atomic call, reachable
@@ -15,11 +15,13 @@
 * The first rule of a task-atomic procedure must be its goal with ``()``
   (``atomic-without-goal``, an error, as in TeleoR 1.0): the agent decides entry by that goal.
 
-What "is a resource" means is decided here once, by :func:`resource_positions`, for the
-checker and the runtime alike: a parameter is a resource when its declared type lies inside
-the resource types (a resource type, or a subtype of one: with ``resource arm | table`` and
-``table ::= table1 | table2 | shared``, a parameter of type ``side ::= table1 | table2`` is a
-resource).
+What "is a resource" means is decided once, by the model
+(:meth:`teleor.model.Model.resource_positions`), for the checker and the runtime alike: a
+parameter is a resource when its declared type lies inside the resource types (a resource
+type, or a subtype of one: with ``resource arm | table`` and ``table ::= table1 | table2 |
+shared``, a parameter of type ``side ::= table1 | table2`` is a resource).  Where a guard
+would have to be asked of Z3 and the check runs without it (``--no-z3``), the argument is
+reported: nothing proves it is a parameter.
 """
 
 from __future__ import annotations
@@ -27,12 +29,11 @@ from __future__ import annotations
 from typing import Any
 
 from teleor import diagnostics as d
-from teleor.check.symbols import key_of
-from teleor.check.types import Types, expr_text
+from teleor.check.solver import Z3
+from teleor.check.types import expr_text
 from teleor.diagnostics import Diagnostic
 from teleor.lang import ast as A
-
-Key = tuple[str, int]
+from teleor.model import Key, Model, Types, head_args, key_of, rhs_items
 
 
 def is_resource_param(types: Types, param: A.ArgType) -> bool:
@@ -41,24 +42,12 @@ def is_resource_param(types: Types, param: A.ArgType) -> bool:
 
 
 def resource_positions(prog: A.Program, types: Types | None = None) -> dict[Key, tuple[int, ...]]:
-    """For every declaration with parameters (task-atomic procedures, robot actions, ...):
-    the positions (from 0) of its parameters that are resources.  The one definition the
-    checker and the runtime share."""
-    types = types if types is not None else Types.of(prog)
-    return {key: tuple(i for i, p in enumerate(decl.params) if is_resource_param(types, p))
-            for key, decl in types.decls.items() if decl.params is not None}
+    """For every declaration with parameters: the positions (from 0) of its parameters that
+    are resources (the model's one definition, :meth:`Model.resource_positions`)."""
+    return Model.of(prog).resource_positions()
 
 
-def _rhs_items(rule: A.TRRule) -> list[Any]:
-    rhs = rule.rhs
-    if isinstance(rhs, A.Actions):
-        return list(rhs.items)
-    if isinstance(rhs, A.TimedSeq):
-        return [a for s in rhs.steps for a in s.actions]
-    return list(rhs.actions)
-
-
-def _aliases(cond: Any, allowed: set[str]) -> set[str]:
+def _aliases(cond: A.Cond, allowed: set[str]) -> set[str]:
     """Variables a guard makes equal to an allowed one (``X = Arm``)."""
     out = set(allowed)
     changed = True
@@ -74,50 +63,60 @@ def _aliases(cond: Any, allowed: set[str]) -> set[str]:
     return out
 
 
-def guard_equal(prog: A.Program, types: Types, cache: dict[str, Any], proc: A.Procedure,
-                rule: A.TRRule, arg: Any, allowed: frozenset[str]) -> bool:
-    """Does the rule's guard make ``arg`` equal to one of the ``allowed`` parameters in
-    every belief state and call (Z3, over the declared finite types)?  False when it
-    does not, or when the question is outside what the encoding covers."""
-    import z3
+class _GuardEquality:
+    """Asks Z3 whether a rule's guard makes an argument equal to one of the allowed
+    parameters in every belief state and call (over the declared finite types)."""
 
-    from teleor.check.guards import Encoder, Sym, Unsupported
-    decl = types.decls.get(key_of(proc.head))
-    if decl is None or decl.params is None or not isinstance(proc.head, A.Call):
-        return False
-    try:
-        enc = cache.get("enc")
-        if enc is None:
-            enc = cache["enc"] = Encoder(prog, types)
-        env: dict[str, Sym] = {}
-        doms = []
-        for h, p in zip(proc.head.args, decl.params):
-            if not isinstance(h, A.Var):
-                return False
-            v, ok = enc.fresh(h.name, enc.dom_of(p.type))
-            env[h.name] = v
-            doms.append(ok)
-        g = enc.cond(rule.guard, env, +1)
-        value = enc.term(arg, env, None)
-        others = [env[n] for n in sorted(allowed) if n in env]
-        s = z3.Solver()
-        s.set("timeout", 2000)
-        s.add(*enc.axioms, *doms, g, *[value != o for o in others])
-        return bool(s.check() == z3.unsat)
-    except (Unsupported, z3.Z3Exception):
-        return False
+    def __init__(self, model: Model, z3ctx: Z3) -> None:
+        self.model = model
+        self.z3 = z3ctx
+        self._enc: Any = None
+
+    def equal(self, proc: A.Procedure, rule: A.TRRule, arg: A.Expr,
+              allowed: frozenset[str]) -> bool:
+        """False when the guard does not, when the question is outside what the encoding
+        covers, or when the check runs without Z3."""
+        if not self.z3.enabled:
+            return False
+        import z3
+
+        from teleor.check.guards import Encoder, Sym, Unsupported
+        decl = self.model.decls.get(key_of(proc.head))
+        if decl is None or decl.params is None or not isinstance(proc.head, A.Call):
+            return False
+        try:
+            if self._enc is None:
+                self._enc = Encoder(self.model.program, self.model.types)
+            enc = self._enc
+            env: dict[str, Sym] = {}
+            doms = []
+            for h, p in zip(proc.head.args, decl.params):
+                if not isinstance(h, A.Var):
+                    return False
+                v, ok = enc.fresh(h.name, enc.dom_of(p.type))
+                env[h.name] = v
+                doms.append(ok)
+            g = enc.cond(rule.guard, env, +1)
+            value = enc.term(arg, env, None)
+            others = [env[n] for n in sorted(allowed) if n in env]
+            s = self.z3.solver()
+            s.add(*enc.axioms, *doms, g, *[value != o for o in others])
+            return bool(s.check() == z3.unsat)
+        except (Unsupported, z3.Z3Exception):
+            return False
 
 
-def check_resources(prog: A.Program, file: str) -> list[Diagnostic]:
-    types = Types.of(prog)
-    z3cache: dict[str, Any] = {}
+def check_resources(prog: A.Program, file: str, model: Model | None = None,
+                    z3ctx: Z3 = Z3()) -> list[Diagnostic]:
+    model = model if model is not None else Model.of(prog)
+    types = model.types
+    guards = _GuardEquality(model, z3ctx)
     diags: list[Diagnostic] = []
-    procs: dict[Key, A.Procedure] = {key_of(p.head): p for p in prog.items
-                                     if isinstance(p, A.Procedure)}
-    decls = {k: v for k, v in types.decls.items()}
-    atomic = {k for k, v in decls.items() if v.kind == "tel_atomic"}
-    starts = {k for k, v in decls.items() if v.kind == "tel_start"}
-    robot = {k for k, v in decls.items() if v.kind in ("durative", "discrete")}
+    procs = model.procedures
+    decls = model.decls
+    atomic = model.atomic_procedures
+    starts = model.task_starts
+    robot = model.robot_actions
     resource_def = next((it for it in prog.items if isinstance(it, A.TypeDef)
                          and it.name == "resource"), None)
 
@@ -153,7 +152,7 @@ def check_resources(prog: A.Program, file: str) -> list[Diagnostic]:
                     continue
                 seen.add(k)
                 for rule in procs[k].rules:
-                    for x in _rhs_items(rule):
+                    for x in rhs_items(rule):
                         if not isinstance(x, (A.Call, A.Atom)):
                             continue
                         xk = key_of(x)
@@ -168,7 +167,7 @@ def check_resources(prog: A.Program, file: str) -> list[Diagnostic]:
                             stack.append((xk, path + [xk[0]]))
                     if isinstance(rule.rhs, A.TimedSeq) and not any(
                             isinstance(a, (A.Call, A.Atom)) and key_of(a) in robot
-                            for a in _rhs_items(rule)):
+                            for a in rhs_items(rule)):
                         diags.append(Diagnostic.error(
                             d.ACTION_OUTSIDE_ATOMIC, rule.rhs.span,
                             f"a timed sequence runs outside any task-atomic call (reached "
@@ -194,7 +193,7 @@ def check_resources(prog: A.Program, file: str) -> list[Diagnostic]:
             seen2.add((pk, allowed))
             for rule in proc.rules:
                 ok = _aliases(rule.guard, set(allowed))
-                for x in _rhs_items(rule):
+                for x in rhs_items(rule):
                     if not isinstance(x, A.Call):
                         continue
                     xk = key_of(x)
@@ -207,8 +206,7 @@ def check_resources(prog: A.Program, file: str) -> list[Diagnostic]:
                                 continue
                             if isinstance(a, A.Var) and a.name in ok:
                                 continue
-                            if allowed and guard_equal(prog, types, z3cache, proc, rule, a,
-                                                       allowed):
+                            if allowed and guards.equal(proc, rule, a, allowed):
                                 continue
                             what = "robot action" if xk in robot else "task-atomic call"
                             via = "" if len(path) == 1 else f" (reached through {' > '.join(path)})"

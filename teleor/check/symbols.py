@@ -16,36 +16,21 @@ from typing import Any, Iterable
 
 from teleor import diagnostics as d
 from teleor.diagnostics import Diagnostic, Span
-from teleor.check import builtin_sigs
 from teleor.lang import ast as A
+from teleor.model import BUILTIN_TYPE_NAMES, BUILTINS, Key, key_of
+from teleor.model import NUMERIC_FUNCTIONS as MODEL_NUMERIC_FUNCTIONS
 
-Key = tuple[str, int]
+__all__ = ["BUILTIN_ACTIONS", "BUILTIN_FUNCTIONS", "BUILTIN_RELATIONS", "BUILTIN_TYPES",
+           "HOOKS", "NUMERIC_FUNCTIONS", "Symbols", "check_names", "check_unused", "collect",
+           "key_of"]
 
-BUILTIN_RELATIONS: frozenset[Key] = frozenset({
-    ("true", 0), ("false", 0), ("type", 2), ("member", 2), ("length", 2), ("reverse", 2),
-    ("sort", 2), ("msort", 2), ("sum", 2), ("nth", 3), ("last", 2), ("append", 3),
-    ("not", 1), ("once", 1),
-    # the multi-task agent's coordination relations
-    ("task", 2), ("running", 1), ("waiting", 1), ("get_active_resources", 1),
-    ("get_waiting_resources", 1), ("time_", 1), ("seen_", 2), ("resources_", 3),
-    ("running_", 1),
-})
-BUILTIN_RELATIONS |= builtin_sigs.keys_of("rel") | {("call", n) for n in range(1, 4)}
-NUMERIC_FUNCTIONS: frozenset[Key] = frozenset({
-    ("abs", 1), ("min", 2), ("max", 2), ("sqrt", 1), ("exp", 1), ("log", 1), ("sin", 1),
-    ("cos", 1), ("tan", 1), ("atan2", 2), ("round", 1), ("floor", 1), ("ceiling", 1),
-    ("truncate", 1), ("float", 1), ("asin", 1), ("acos", 1), ("atan", 1),
-})
+BUILTIN_RELATIONS: frozenset[Key] = BUILTINS.relations
+"""Built-in relations (the model's registry)."""
+NUMERIC_FUNCTIONS: frozenset[Key] = MODEL_NUMERIC_FUNCTIONS
 """Built-in functions from numbers to numbers (the others have declared signatures)."""
-BUILTIN_FUNCTIONS: frozenset[Key] = NUMERIC_FUNCTIONS | builtin_sigs.keys_of("fun")
-BUILTIN_ACTIONS: frozenset[Key] = frozenset({
-    ("remember", 1), ("forget", 1), ("start_task", 3), ("start_task", 2),
-    ("start_named_task", 2), ("kill_task", 1), ("start_agent", 2),
-}) | builtin_sigs.keys_of("act")
-BUILTIN_TYPES = frozenset("nat int num atom string term bool list trcall tel_term "
-                          "pedro_handle agent_handle resource set atomic exception message "
-                          "handle thread_handle stream_type tel_action_term tel_percept_term "
-                          "dyn_term rel_term act_term".split())
+BUILTIN_FUNCTIONS: frozenset[Key] = BUILTINS.functions
+BUILTIN_ACTIONS: frozenset[Key] = BUILTINS.actions
+BUILTIN_TYPES = BUILTIN_TYPE_NAMES
 
 
 @dataclass
@@ -60,10 +45,6 @@ class Symbols:
 
     def names(self, table: dict[Key, Span], name: str) -> list[int]:
         return sorted(k[1] for k in table if k[0] == name)
-
-
-def key_of(head: A.Call | A.Atom) -> Key:
-    return (head.name, len(head.args)) if isinstance(head, A.Call) else (head.name, 0)
 
 
 def collect(prog: A.Program, file: str) -> tuple[Symbols, list[Diagnostic]]:

@@ -1,11 +1,10 @@
-"""Types: the type lattice of LANGUAGE.md sections 2-3, and every argument checked.
+"""Types: every argument checked against the type lattice (docs/semantics.md).
 
-A type denotes a set of values, kept as a set of *shapes*: single values (``('i', 3)``,
-``('a', 'arm1')``, ``('s', "text")``), integer ranges, the base kinds ``nat`` < ``int`` <
-``num`` (ints and floats), ``atom``, ``string``, lists of a type, constructor terms and
-tuples of types, and ``term`` (anything).  Enumerations and unions are unions of shapes,
-so ``loc ::= table | block`` is the table atoms and the range ``1..10``.  Two types are
-compatible when their meet (the intersection) is not empty.
+The lattice itself -- a type as a set of value *shapes*, the meet of two types, "is a
+resource type" -- is the model's (:mod:`teleor.model.lattice`; its names are re-exported
+here).  Enumerations and unions are unions of shapes, so ``loc ::= table | block`` is the
+table atoms and the range ``1..10``.  Two types are compatible when their meet (the
+intersection) is not empty.
 
 Each rule is checked on its own: a variable starts with the type of the procedure or
 relation head position it fills, and every use narrows it -- each argument of a percept,
@@ -16,192 +15,19 @@ that is not of the type its position asks for, is a ``type-mismatch`` naming bot
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
 from typing import Any, Iterable
 
 from teleor import diagnostics as d
 from teleor.diagnostics import Diagnostic, Span
-from teleor.check.builtin_sigs import builtin_decls
-from teleor.check.symbols import NUMERIC_FUNCTIONS as BUILTIN_FUNCTIONS
-from teleor.check.symbols import key_of
 from teleor.lang import ast as A
 from teleor.lang.printer import print_expr
+from teleor.model import (ANY, ATOM, EMPTY, FLOAT, INT, NAT, NUM, OPEN_TYPES, STRING, TOP,
+                          Key, Model, Shape, Shapes, Types, key_of, meet)
+from teleor.model import NUMERIC_FUNCTIONS as BUILTIN_FUNCTIONS
 
-Shape = tuple[Any, ...]
-Shapes = frozenset[Shape]
-
-ANY: Shape = ("any",)
-INT: Shape = ("int",)
-NAT: Shape = ("nat",)
-FLOAT: Shape = ("float",)
-ATOM: Shape = ("atom",)
-STRING: Shape = ("string",)
-NUM: Shapes = frozenset({INT, FLOAT})
-TOP: Shapes = frozenset({ANY})
-EMPTY: Shapes = frozenset()
-
-Key = tuple[str, int]
-
-OPEN_TYPES = frozenset("term trcall tel_term pedro_handle agent_handle set atomic exception "
-                       "message handle thread_handle stream_type tel_action_term "
-                       "tel_percept_term dyn_term rel_term act_term".split())
-"""Built-in types checked as "anything" (their values are not enumerated here)."""
-
-
-def _int_in(n: int, s: Shape) -> bool:
-    if s == INT:
-        return True
-    if s == NAT:
-        return n >= 0
-    if s[0] == "range":
-        return bool(s[1] <= n <= s[2])
-    return s == ("i", n)
-
-
-def _meet1(x: Shape, y: Shape) -> Shapes:
-    if x == ANY:
-        return frozenset({y})
-    if y == ANY or x == y:
-        return frozenset({x})
-    kx, ky = x[0], y[0]
-    if kx == "i":
-        return frozenset({x}) if _int_in(x[1], y) else EMPTY
-    if ky == "i":
-        return frozenset({y}) if _int_in(y[1], x) else EMPTY
-    ints = {"int": (-10**18, 10**18), "nat": (0, 10**18)}
-    if kx in ("int", "nat", "range") and ky in ("int", "nat", "range"):
-        lo1, hi1 = ints[kx] if kx in ints else (x[1], x[2])
-        lo2, hi2 = ints[ky] if ky in ints else (y[1], y[2])
-        lo, hi = max(lo1, lo2), min(hi1, hi2)
-        if lo > hi:
-            return EMPTY
-        if (lo, hi) == (-10**18, 10**18):
-            return frozenset({INT})
-        if (lo, hi) == (0, 10**18):
-            return frozenset({NAT})
-        return frozenset({("range", lo, hi)})
-    if kx == "a" and y == ATOM or ky == "a" and x == ATOM:
-        return frozenset({x if kx == "a" else y})
-    if kx == "s" and y == STRING or ky == "s" and x == STRING:
-        return frozenset({x if kx == "s" else y})
-    if kx == ky == "list":
-        return frozenset({("list", meet(x[1], y[1]))})
-    if kx == ky == "struct" and x[1] == y[1] and len(x[2]) == len(y[2]):
-        parts = tuple(meet(a, b) for a, b in zip(x[2], y[2]))
-        return EMPTY if any(not p for p in parts) else frozenset({("struct", x[1], parts)})
-    if kx == ky == "tuple" and len(x[1]) == len(y[1]):
-        parts = tuple(meet(a, b) for a, b in zip(x[1], y[1]))
-        return EMPTY if any(not p for p in parts) else frozenset({("tuple", parts)})
-    return EMPTY
-
-
-def meet(a: Shapes, b: Shapes) -> Shapes:
-    if a == TOP:
-        return b
-    if b == TOP:
-        return a
-    out: set[Shape] = set()
-    for x in a:
-        for y in b:
-            out |= _meet1(x, y)
-    return frozenset(out)
-
-
-@dataclass
-class Types:
-    """The program's types: definitions, declarations, and the resource types."""
-
-    defs: dict[str, A.TypeDef] = field(default_factory=dict)
-    decls: dict[Key, A.Decl] = field(default_factory=dict)
-    resource_types: set[str] = field(default_factory=set)
-    _cache: dict[str, Shapes] = field(default_factory=dict)
-
-    @staticmethod
-    def of(prog: A.Program) -> "Types":
-        t = Types()
-        for it in prog.items:
-            if isinstance(it, A.TypeDef):
-                if it.name == "resource" and isinstance(it.body, A.Alternatives):
-                    t.resource_types |= {x.name for x in it.body.items
-                                         if isinstance(x, A.TypeName)}
-                else:
-                    t.defs[it.name] = it
-            elif isinstance(it, A.Decl) and it.params is not None:
-                t.decls.setdefault((it.name, len(it.params)), it)
-            elif isinstance(it, A.GlobalDecl):
-                t.decls.setdefault((it.name, 1), A.Decl(
-                    "dyn", it.name, (A.ArgType(A.TypeName(it.type), "?", True),), span=it.span))
-        return t
-
-    def lookup(self, key: Key) -> A.Decl | None:
-        """The program's declaration of ``key``, else the built-in one."""
-        decl = self.decls.get(key)
-        if decl is None and key not in BUILTIN_FUNCTIONS:
-            decl = builtin_decls().get(key)
-        return decl
-
-    def expand(self, t: A.TypeExpr, depth: int = 0) -> Shapes:
-        if depth > 40:
-            return TOP
-        if isinstance(t, A.TypeName):
-            return self.named(t.name, depth)
-        if isinstance(t, (A.TypeVar, A.CodeType)):
-            return TOP
-        if isinstance(t, A.TypeConst):
-            v = t.value
-            return frozenset({("s", v) if isinstance(v, str) else ("i", v)
-                              if isinstance(v, int) else FLOAT})
-        if isinstance(t, A.TypeApp):
-            if t.name == "list" and len(t.args) == 1:
-                return frozenset({("list", self.expand(t.args[0], depth + 1))})
-            if t.name == "set" or (t.name in self.defs and self.defs[t.name].params):
-                # sets, and instances of polymorphic types (their parameters: anything)
-                return TOP if t.name == "set" else self.named(t.name, depth)
-            return frozenset({("struct", t.name, tuple(self.expand(a, depth + 1)
-                                                       for a in t.args))})
-        if isinstance(t, A.TupleType):
-            return frozenset({("tuple", tuple(self.expand(a, depth + 1) for a in t.items))})
-        return TOP
-
-    def named(self, name: str, depth: int = 0) -> Shapes:
-        if name in self._cache:
-            return self._cache[name]
-        if name == "resource":
-            return self._resources(depth)
-        base = {"nat": frozenset({NAT}), "int": frozenset({INT}), "num": NUM,
-                "atom": frozenset({ATOM}), "string": frozenset({STRING}),
-                "bool": frozenset({("a", "true"), ("a", "false")}),
-                "list": frozenset({("list", TOP)})}
-        if name in base:
-            return base[name]
-        td = self.defs.get(name)
-        if td is None:
-            # term, trcall, handles, ...: anything; in an enumeration, an atom constant
-            return TOP if name in OPEN_TYPES else frozenset({("a", name)})
-        self._cache[name] = TOP          # a cycle reads as anything
-        if isinstance(td.body, A.Range):
-            out: Shapes = frozenset({("range", td.body.lo, td.body.hi)})
-        else:
-            acc: set[Shape] = set()
-            for alt in td.body.items:
-                acc |= self.expand(alt, depth + 1)
-            out = frozenset(acc)
-        self._cache[name] = out
-        return out
-
-    def _resources(self, depth: int) -> Shapes:
-        acc: set[Shape] = set()
-        for r in self.resource_types:
-            acc |= self.named(r, depth + 1)
-        return frozenset(acc) if acc else TOP
-
-    def is_resource(self, t: A.TypeExpr) -> bool:
-        """Is every value of ``t`` a resource (``t`` a resource type or a subtype of one)?"""
-        if not self.resource_types:
-            return False
-        s = self.expand(t)
-        res = self._resources(0)
-        return s != TOP and bool(s) and meet(s, res) == s
+__all__ = ["ANY", "ATOM", "EMPTY", "FLOAT", "INT", "NAT", "NUM", "OPEN_TYPES", "STRING",
+           "TOP", "Shape", "Shapes", "Types", "art", "check_types", "expr_text", "meet",
+           "type_text"]
 
 
 def art(text: str) -> str:
@@ -453,11 +279,11 @@ class _Rule:
 
 
 class _Checker:
-    def __init__(self, prog: A.Program, file: str) -> None:
-        self.types = Types.of(prog)
+    def __init__(self, model: Model, file: str) -> None:
+        self.types = model.types
         self.file = file
         self.diags: list[Diagnostic] = []
-        self.fun_rules = {key_of(it.head) for it in prog.items if isinstance(it, A.FunRule)}
+        self.fun_rules = set(model.fun_rules)
 
     def error(self, span: Span, msg: str) -> None:
         self.diags.append(Diagnostic.error(d.TYPE_MISMATCH, span, msg, self.file))
@@ -523,8 +349,8 @@ class _Checker:
                 r.call_args(a, self.types.lookup(key_of(a)))
 
 
-def check_types(prog: A.Program, file: str) -> list[Diagnostic]:
-    c = _Checker(prog, file)
+def check_types(prog: A.Program, file: str, model: Model | None = None) -> list[Diagnostic]:
+    c = _Checker(model if model is not None else Model.of(prog), file)
     for it in prog.items:
         if isinstance(it, A.RelRule):
             r = _Rule(c, "clause")

@@ -28,6 +28,7 @@ from teleor.diagnostics import Diagnostic, DiagnosticError, Span
 from teleor.lang import ast as A
 from teleor.lang import layout
 from teleor.lang.parser import parse_query, parse_text, read_source
+from teleor.model import key_of
 
 BAD_CONSTRAINT = d.BAD_CONSTRAINT
 CONTRADICTORY_CONSTRAINT = d.CONTRADICTORY_CONSTRAINT
@@ -114,8 +115,7 @@ def parse_world(text: str, path: str, prog: A.Program) -> World:
     world.diagnostics += [_shift(x, off, path) for x in parsed.diagnostics]
     declared = {(it.name, len(it.params)) for it in prog.items
                 if isinstance(it, A.Decl) and it.params is not None}
-    defined = declared | {(it.head.name, len(it.head.args) if isinstance(it.head, A.Call)
-                           else 0) for it in prog.items if isinstance(it, A.RelRule)}
+    defined = declared | {key_of(it.head) for it in prog.items if isinstance(it, A.RelRule)}
     starts = sorted((it.line, it.column) for it in lay.items)
     for item in parsed.program.items:
         span = _shift_span(getattr(item, "span", Span(off, 0, off, 1)), off)
@@ -126,7 +126,7 @@ def parse_world(text: str, path: str, prog: A.Program) -> World:
         if isinstance(item, A.Decl) and item.kind == "rel" and item.params is not None:
             world.helpers.append(item)
         elif isinstance(item, A.RelRule):
-            key = (item.head.name, len(item.head.args) if isinstance(item.head, A.Call) else 0)
+            key = key_of(item.head)
             if key in defined:
                 world.diagnostics.append(Diagnostic.error(
                     BAD_CONSTRAINT, span, f"`{key[0]}/{key[1]}` belongs to the program: a "

@@ -1,0 +1,51 @@
+"""Keys of names: ``(name, arity)`` of a head or call, written once (:func:`key_of`),
+and the actions of a TeleoR rule's right-hand side."""
+
+from __future__ import annotations
+
+from typing import Union, assert_never
+
+from teleor.lang import ast as A
+
+Key = tuple[str, int]
+Head = Union[A.Call, A.Atom]
+"""A head of a rule or procedure, or a call: a name with arguments, or an atom."""
+RuleItem = Union[A.RelRule, A.FunRule, A.ActRule]
+"""The rule items of relations, functions and QuLog actions."""
+
+
+def key_of(head: Head) -> Key:
+    """``(name, arity)`` of a head or call: ``p(X, Y)`` is ``("p", 2)``, ``go`` is ``("go", 0)``."""
+    match head:
+        case A.Call():
+            return (head.name, len(head.args))
+        case A.Atom():
+            return (head.name, 0)
+        case _:
+            assert_never(head)
+
+
+def head_args(head: Head) -> tuple[A.Expr, ...]:
+    """The arguments of a head or call (none for an atom)."""
+    match head:
+        case A.Call():
+            return head.args
+        case A.Atom():
+            return ()
+        case _:
+            assert_never(head)
+
+
+def rhs_items(rule: A.TRRule) -> list[A.Expr]:
+    """The actions a TeleoR rule's right-hand side may do: its action tuple, every step of a
+    timed sequence, or the actions of a ``wait``/``repeat`` form."""
+    rhs = rule.rhs
+    match rhs:
+        case A.Actions():
+            return list(rhs.items)
+        case A.TimedSeq():
+            return [a for step in rhs.steps for a in step.actions]
+        case A.WaitRepeat():
+            return list(rhs.actions)
+        case _:
+            assert_never(rhs)
