@@ -15,6 +15,8 @@ from teleor.lang import ast as A
 from teleor.logic.terms import (CONS, FALSE, TRUE, TUPLE, Atom, Struct, Term, Var, deref,
                                 is_ground, list_items, make_list, term_text, terms_text, undo,
                                 unify)
+from teleor.model import BASE_TYPES, Model
+from teleor.model import OPEN_TYPES as MODEL_OPEN_TYPES
 
 
 class EvalError(Exception):
@@ -343,21 +345,25 @@ LIST_RELATIONS: dict[tuple[str, int], BuiltinRel] = {
 
 
 # ---------------------------------------------------------------- types
-BUILTIN_TYPES = ("nat", "int", "num", "atom", "string", "term", "bool", "list")
-OPEN_TYPES = frozenset("trcall tel_term pedro_handle agent_handle set atomic exception message "
-                       "handle thread_handle stream_type tel_action_term tel_percept_term "
-                       "dyn_term rel_term act_term".split())
+# (the type names and definitions are the model's: teleor.model)
+BUILTIN_TYPES = BASE_TYPES
+OPEN_TYPES = MODEL_OPEN_TYPES           # ("term" among them: anything)
 
 
 class TypeTable:
-    """The program's type definitions, for ``type(X, T)`` and percept checking at run time."""
+    """Membership of run-time values in the program's types, for ``type(X, T)`` and percept
+    checking: the definitions are the model's (:attr:`teleor.model.Model.type_defs`)."""
 
     def __init__(self, defs: Mapping[str, A.TypeDef]) -> None:
         self.defs = dict(defs)
 
     @staticmethod
     def from_program(prog: A.Program) -> "TypeTable":
-        return TypeTable({it.name: it for it in prog.items if isinstance(it, A.TypeDef)})
+        return TypeTable.from_model(Model.of(prog))
+
+    @staticmethod
+    def from_model(model: Model) -> "TypeTable":
+        return TypeTable(model.type_defs)
 
     def is_type(self, name: str) -> bool:
         return name in self.defs or name in BUILTIN_TYPES or name in OPEN_TYPES
@@ -369,7 +375,7 @@ class TypeTable:
         value = deref(value)
         if isinstance(t, A.TypeName):
             n = t.name
-            if n == "term" or n in OPEN_TYPES and n not in ("pedro_handle", "agent_handle"):
+            if n in OPEN_TYPES and n not in ("pedro_handle", "agent_handle"):
                 return True
             if n == "nat":
                 return type(value) is int and value >= 0

@@ -301,6 +301,8 @@ BUILTIN_ACTIONS: dict[tuple[str, int], Callable[["Evaluator", tuple[Term, ...], 
     ("get_line", 1): _unsupported("get_line would block the agent's evaluation loop"),
     ("get_line", 2): _unsupported("get_line would block the agent's evaluation loop"),
     ("close", 1): _unsupported("streams other than stdout/stderr are not provided"),
+    ("start_agent", 2): _unsupported("start_agent: an agent here cannot start another "
+                                     "agent process; start it with `teleor agent`"),
 }
 
 
