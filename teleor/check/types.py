@@ -15,14 +15,15 @@ that is not of the type its position asks for, is a ``type-mismatch`` naming bot
 
 from __future__ import annotations
 
-from typing import Any, Iterable
+from typing import Any, Iterable, assert_never, cast
 
 from teleor import diagnostics as d
 from teleor.diagnostics import Diagnostic, Span
 from teleor.lang import ast as A
 from teleor.lang.printer import print_expr
 from teleor.model import (ANY, ATOM, EMPTY, FLOAT, INT, NAT, NUM, OPEN_TYPES, STRING, TOP,
-                          Key, Model, Shape, Shapes, Types, key_of, meet)
+                          AtomicCond, Key, Model, Shape, Shapes, Types, key_of, meet,
+                          rhs_items)
 from teleor.model import NUMERIC_FUNCTIONS as BUILTIN_FUNCTIONS
 
 __all__ = ["ANY", "ATOM", "EMPTY", "FLOAT", "INT", "NAT", "NUM", "OPEN_TYPES", "STRING",
@@ -36,15 +37,19 @@ def art(text: str) -> str:
 
 
 def type_text(t: A.TypeExpr) -> str:
-    if isinstance(t, A.TypeName):
-        return t.name
-    if isinstance(t, A.TypeApp):
-        if t.name == "list" and len(t.args) == 1:
-            return f"[{type_text(t.args[0])}]"
-        return f"{t.name}({', '.join(type_text(a) for a in t.args)})"
-    if isinstance(t, A.TupleType):
-        return "(" + ", ".join(type_text(a) for a in t.items) + ")"
-    return "?"
+    match t:
+        case A.TypeName():
+            return t.name
+        case A.TypeApp():
+            if t.name == "list" and len(t.args) == 1:
+                return f"[{type_text(t.args[0])}]"
+            return f"{t.name}({', '.join(type_text(a) for a in t.args)})"
+        case A.TupleType():
+            return "(" + ", ".join(type_text(a) for a in t.items) + ")"
+        case A.TypeVar() | A.TypeConst() | A.CodeType():
+            return "?"
+        case _:
+            assert_never(t)
 
 
 def expr_text(e: Any) -> str:
@@ -68,140 +73,150 @@ class _Rule:
         self.env: dict[str, Shapes] = {}
         self.first: dict[str, str] = {}
 
-    def arg(self, e: Any, t: Shapes, what: str, span: Span) -> None:
+    def arg(self, e: A.Expr, t: Shapes, what: str, span: Span) -> None:
         """Expression ``e`` fills a position of type ``t`` (described by ``what``)."""
         if t == TOP:
             self.walk(e)
             return
-        if isinstance(e, A.Var):
-            if e.name == "_":
-                return
-            old = self.env.get(e.name, TOP)
-            new = meet(old, t)
-            if not new:
-                self.c.error(e.span, f"`{e.name}` cannot be {what}: it is "
-                             f"{self.first.get(e.name, 'something else')}, and no value is both")
-                return
-            self.env[e.name] = new
-            self.first.setdefault(e.name, what)
+        match e:
+            case A.Var():
+                if e.name == "_":
+                    return
+                old = self.env.get(e.name, TOP)
+                new = meet(old, t)
+                if not new:
+                    self.c.error(e.span, f"`{e.name}` cannot be {what}: it is "
+                                 f"{self.first.get(e.name, 'something else')}, and no value "
+                                 "is both")
+                    return
+                self.env[e.name] = new
+                self.first.setdefault(e.name, what)
+            case A.Num() | A.Atom() | A.Str():
+                v: Shape = (("i", e.value) if isinstance(e, A.Num) and isinstance(e.value, int)
+                            else FLOAT if isinstance(e, A.Num) else ("a", e.name)
+                            if isinstance(e, A.Atom) else ("s", e.value))
+                if not meet(frozenset({v}), t):
+                    self.c.error(e.span, f"`{expr_text(e)}` is not {what}")
+            case A.ListExpr():
+                inner = [s[1] for s in t if s[0] == "list"] + ([TOP] if ANY in t else [])
+                if not inner:
+                    self.c.error(e.span, f"a list cannot be {what}")
+                    return
+                elem: Shapes = frozenset().union(*inner)
+                for item in e.items:
+                    self.arg(item, elem, f"an element of {what}", span)
+                if e.tail is not None:
+                    self.arg(e.tail, frozenset({("list", elem)}), what, span)
+            case A.BinOp() if e.op in ("<>", "++", "union", "diff", "inter"):
+                self._joined(e, t, what, span)
+            case A.UnOp():
+                if not meet(NUM, t):
+                    self.c.error(e.span, f"`{expr_text(e)}` is a number, not {what}")
+                self.walk(e.operand) if e.op == "#" else self.arg(
+                    e.operand, frozenset({INT}), "an integer (the operand of `\\`)", span)
+            case A.SetExpr() | A.SetComprehension() | A.Apply():
+                self.walk(e)
+            case A.BinOp() | A.Neg():
+                if not meet(NUM, t):
+                    self.c.error(e.span, f"`{expr_text(e)}` is a number, not {what}")
+                for x in ((e.left, e.right) if isinstance(e, A.BinOp) else (e.operand,)):
+                    self.arg(x, NUM, "a number (an arithmetic operand)", span)
+            case A.Call():
+                self._call(e, t, what, span)
+            case A.TupleExpr():
+                tuples = [s for s in t if s[0] == "tuple" and len(s[1]) == len(e.items)]
+                if not tuples and ANY not in t:
+                    self.c.error(e.span, f"a tuple of {len(e.items)} cannot be {what}")
+                    return
+                for i, a in enumerate(e.items):
+                    part = (frozenset().union(*(s[1][i] for s in tuples)) if tuples else TOP)
+                    self.arg(a, part, f"item {i + 1} of a tuple", span)
+            case A.GlobalRef() | A.Handle() | A.Comprehension():
+                self.walk(e)
+            case _:
+                assert_never(e)
+
+    def _joined(self, e: A.BinOp, t: Shapes, what: str, span: Span) -> None:
+        """A list append (``<>``), string join (``++``) or set operation in a typed place."""
+        kind = {"<>": "list", "++": "string"}.get(e.op, "set")
+        shapes: Shapes = (frozenset({("list", TOP)}) if kind == "list" else
+                          frozenset({STRING}) if kind == "string" else TOP)
+        lists = [x for x in t if x[0] == "list"]
+        if kind == "list" and lists:
+            shapes = frozenset(lists)
+        if kind == "string" and ANY not in t:
+            shapes = meet(t, shapes) or shapes
+        if ANY not in t and not meet(shapes, t) and kind != "set":
+            self.c.error(e.span, f"`{expr_text(e)}` is a {kind}, not {what}")
             return
-        if isinstance(e, (A.Num, A.Atom, A.Str)):
-            v: Shape = (("i", e.value) if isinstance(e, A.Num) and isinstance(e.value, int)
-                        else FLOAT if isinstance(e, A.Num) else ("a", e.name)
-                        if isinstance(e, A.Atom) else ("s", e.value))
-            if not meet(frozenset({v}), t):
-                self.c.error(e.span, f"`{expr_text(e)}` is not {what}")
-            return
-        if isinstance(e, A.ListExpr):
-            inner = [s[1] for s in t if s[0] == "list"] + ([TOP] if ANY in t else [])
-            if not inner:
-                self.c.error(e.span, f"a list cannot be {what}")
-                return
-            elem: Shapes = frozenset().union(*inner)
-            for item in e.items:
-                self.arg(item, elem, f"an element of {what}", span)
-            if e.tail is not None:
-                self.arg(e.tail, frozenset({("list", elem)}), what, span)
-            return
-        if isinstance(e, A.BinOp) and e.op in ("<>", "++", "union", "diff", "inter"):
-            kind = {"<>": "list", "++": "string"}.get(e.op, "set")
-            shapes: Shapes = (frozenset({("list", TOP)}) if kind == "list" else
-                              frozenset({STRING}) if kind == "string" else TOP)
-            lists = [x for x in t if x[0] == "list"]
-            if kind == "list" and lists:
-                shapes = frozenset(lists)
-            if kind == "string" and ANY not in t:
-                shapes = meet(t, shapes) or shapes
-            if ANY not in t and not meet(shapes, t) and kind != "set":
-                self.c.error(e.span, f"`{expr_text(e)}` is a {kind}, not {what}")
-                return
-            for x in (e.left, e.right):
-                self.arg(x, shapes, f"a {kind} (an operand of `{e.op}`)", span)
-            return
-        if isinstance(e, A.UnOp):
-            if not meet(NUM, t):
-                self.c.error(e.span, f"`{expr_text(e)}` is a number, not {what}")
-            self.walk(e.operand) if e.op == "#" else self.arg(
-                e.operand, frozenset({INT}), "an integer (the operand of `\\`)", span)
-            return
-        if isinstance(e, (A.SetExpr, A.SetComprehension, A.Apply)):
-            self.walk(e)
-            return
-        if isinstance(e, (A.BinOp, A.Neg)):
-            if not meet(NUM, t):
-                self.c.error(e.span, f"`{expr_text(e)}` is a number, not {what}")
-            for x in ((e.left, e.right) if isinstance(e, A.BinOp) else (e.operand,)):
-                self.arg(x, NUM, "a number (an arithmetic operand)", span)
-            return
-        if isinstance(e, A.Call) and key_of(e) in BUILTIN_FUNCTIONS and \
-                key_of(e) not in self.c.types.decls:
+        for x in (e.left, e.right):
+            self.arg(x, shapes, f"a {kind} (an operand of `{e.op}`)", span)
+
+    def _call(self, e: A.Call, t: Shapes, what: str, span: Span) -> None:
+        """A call in a typed place: a built-in numeric function, a declared function, or a
+        constructor term."""
+        if key_of(e) in BUILTIN_FUNCTIONS and key_of(e) not in self.c.types.decls:
             if not meet(NUM, t):
                 self.c.error(e.span, f"`{e.name}` returns a number, not {what}")
             for a in e.args:
                 self.arg(a, NUM, f"a number (an argument of {e.name})", span)
             return
-        if isinstance(e, A.Call):
-            fdecl = self.c.types.lookup(key_of(e))
-            if fdecl is not None and fdecl.kind == "fun" and fdecl.result is not None:
-                res = self.c.types.expand(fdecl.result)
-                if not meet(res, t):
-                    self.c.error(e.span, f"`{e.name}` returns {type_text(fdecl.result)}, "
-                                 f"not {what}")
-                self.call_args(e, fdecl)
-                return
-            structs = [s for s in t if s[0] == "struct" and s[1] == e.name
-                       and len(s[2]) == len(e.args)]
-            if structs:
-                for i, a in enumerate(e.args):
-                    part: Shapes = frozenset().union(*(s[2][i] for s in structs))
-                    self.arg(a, part, f"argument {i + 1} of constructor {e.name}", span)
-                return
-            if ANY not in t:
-                if meet(NUM, t) and not any(s[0] == "struct" for s in t):
-                    self.c.undeclared_function(e, what)   # a number from a call: a function
-                else:
-                    self.c.error(e.span, f"`{expr_text(e)}` is not {what}")
-            self.walk(e)
+        fdecl = self.c.types.lookup(key_of(e))
+        if fdecl is not None and fdecl.kind == "fun" and fdecl.result is not None:
+            res = self.c.types.expand(fdecl.result)
+            if not meet(res, t):
+                self.c.error(e.span, f"`{e.name}` returns {type_text(fdecl.result)}, "
+                             f"not {what}")
+            self.call_args(e, fdecl)
             return
-        if isinstance(e, A.TupleExpr):
-            tuples = [s for s in t if s[0] == "tuple" and len(s[1]) == len(e.items)]
-            if not tuples and ANY not in t:
-                self.c.error(e.span, f"a tuple of {len(e.items)} cannot be {what}")
-                return
-            for i, a in enumerate(e.items):
-                part = (frozenset().union(*(s[1][i] for s in tuples)) if tuples else TOP)
-                self.arg(a, part, f"item {i + 1} of a tuple", span)
+        structs = [s for s in t if s[0] == "struct" and s[1] == e.name
+                   and len(s[2]) == len(e.args)]
+        if structs:
+            for i, a in enumerate(e.args):
+                part: Shapes = frozenset().union(*(s[2][i] for s in structs))
+                self.arg(a, part, f"argument {i + 1} of constructor {e.name}", span)
             return
+        if ANY not in t:
+            if meet(NUM, t) and not any(s[0] == "struct" for s in t):
+                self.c.undeclared_function(e, what)   # a number from a call: a function
+            else:
+                self.c.error(e.span, f"`{expr_text(e)}` is not {what}")
         self.walk(e)
 
-    def walk(self, e: Any) -> None:
+    def walk(self, e: A.Expr) -> None:
         """Check the typed calls inside an untyped position."""
-        if isinstance(e, A.Call):
-            decl = self.c.types.lookup(key_of(e))
-            if decl is not None and decl.kind == "fun":
-                self.call_args(e, decl)
-            else:
+        match e:
+            case A.Call():
+                decl = self.c.types.lookup(key_of(e))
+                if decl is not None and decl.kind == "fun":
+                    self.call_args(e, decl)
+                else:
+                    for a in e.args:
+                        self.walk(a)
+            case A.ListExpr():
+                for a in e.items:
+                    self.walk(a)
+                if e.tail is not None:
+                    self.walk(e.tail)
+            case A.BinOp() if e.op in ("union", "diff", "inter"):
+                self.walk(e.left)
+                self.walk(e.right)
+            case A.BinOp() if e.op in ("<>", "++"):
+                self.arg(e, frozenset({("list", TOP)} if e.op == "<>" else {STRING}),
+                         "a value", e.span)
+            case A.BinOp() | A.Neg() | A.UnOp():
+                self.arg(e, NUM, "a number", e.span)
+            case A.SetExpr() | A.TupleExpr():
+                for a in e.items:
+                    self.walk(a)
+            case A.Apply():
                 for a in e.args:
                     self.walk(a)
-        elif isinstance(e, A.ListExpr):
-            for a in e.items:
-                self.walk(a)
-            if e.tail is not None:
-                self.walk(e.tail)
-        elif isinstance(e, A.BinOp) and e.op in ("union", "diff", "inter"):
-            self.walk(e.left)
-            self.walk(e.right)
-        elif isinstance(e, A.BinOp) and e.op in ("<>", "++"):
-            self.arg(e, frozenset({("list", TOP)} if e.op == "<>" else {STRING}), "a value",
-                     e.span)
-        elif isinstance(e, (A.BinOp, A.Neg, A.UnOp)):
-            self.arg(e, NUM, "a number", e.span)
-        elif isinstance(e, (A.SetExpr, A.TupleExpr)):
-            for a in e.items:
-                self.walk(a)
-        elif isinstance(e, A.Apply):
-            for a in e.args:
-                self.walk(a)
+            case (A.Var() | A.Atom() | A.Num() | A.Str() | A.GlobalRef() | A.Handle()
+                  | A.Comprehension() | A.SetComprehension()):
+                pass                      # nothing typed inside (or its own scope)
+            case _:
+                assert_never(e)
 
     def call_args(self, node: A.Call | A.Atom, decl: A.Decl | None) -> None:
         args = args_of(node)
@@ -213,39 +228,23 @@ class _Rule:
             self.arg(a, self.c.types.expand(p.type), f"{art(type_text(p.type))} (argument "
                      f"{i + 1} of {node.name}/{len(args)})", node.span)
 
-    def cond(self, cond: Any) -> None:
+    def cond(self, cond: A.Cond) -> None:
         for x in A.condition_atoms(cond):
-            if isinstance(x, A.Compare):
-                if x.op in ("=", "==", "\\=", "\\=="):
-                    if isinstance(x.left, A.Var) and x.left.name in self.env:
-                        self.arg(x.right, self.env[x.left.name], f"what `{x.left.name}` is",
-                                 x.span)
-                    elif isinstance(x.right, A.Var) and x.right.name in self.env:
-                        self.arg(x.left, self.env[x.right.name], f"what `{x.right.name}` is",
-                                 x.span)
-                    else:
-                        self.walk(x.left)
-                        self.walk(x.right)
-                elif x.op in ("<", ">", "=<", ">=", "<=", "=:=", "=\\="):
-                    for side in (x.left, x.right):
-                        self.arg(side, NUM, f"a number (compared with {x.op})", x.span)
-                elif x.op == "in":
-                    self.walk(x.right)
-                    elem = self.element_type(x.right)
-                    if elem is not None:
-                        self.arg(x.left, elem, f"an element of `{expr_text(x.right)}`", x.span)
-                    else:
-                        self.walk(x.left)
-                else:
-                    self.walk(x.left)
-                    self.walk(x.right)
-            elif isinstance(x, A.Call) and x.name == "type" and len(x.args) == 2 \
+            self.atomic(x)
+
+    def atomic(self, x: AtomicCond) -> None:
+        match x:
+            case A.Compare():
+                self.compare(x)
+            case A.Call() if x.name == "type" and len(x.args) == 2 \
                     and isinstance(x.args[1], A.Atom) and (
                         x.args[1].name in self.c.types.defs or x.args[1].name in (
                             "nat", "int", "num", "atom", "string")):
-                self.arg(x.args[0], self.c.types.named(x.args[1].name),
-                         f"{art(x.args[1].name)} (type/2)", x.span)
-            elif isinstance(x, A.PatternMatch):
+                t = x.args[1]
+                assert isinstance(t, A.Atom)
+                self.arg(x.args[0], self.c.types.named(t.name), f"{art(t.name)} (type/2)",
+                         x.span)
+            case A.PatternMatch():
                 self.walk(x.subject)
                 whole = (self.element_type(x.subject, lists=True) if x.op == "<>"
                          else frozenset({STRING}))
@@ -255,8 +254,35 @@ class _Rule:
                     if seg.regex is not None:
                         self.arg(seg.regex, frozenset({STRING}), "a regular expression "
                                  "(a string)", x.span)
-            elif isinstance(x, (A.Call, A.Atom)):
+            case A.Call() | A.Atom():
                 self.call_args(x, self.c.types.lookup(key_of(x)))
+            case A.Var() | A.Apply() | A.QueryAt():
+                pass                  # a call through a variable; another agent's query
+            case _:
+                assert_never(x)
+
+    def compare(self, x: A.Compare) -> None:
+        if x.op in ("=", "==", "\\=", "\\=="):
+            if isinstance(x.left, A.Var) and x.left.name in self.env:
+                self.arg(x.right, self.env[x.left.name], f"what `{x.left.name}` is", x.span)
+            elif isinstance(x.right, A.Var) and x.right.name in self.env:
+                self.arg(x.left, self.env[x.right.name], f"what `{x.right.name}` is", x.span)
+            else:
+                self.walk(x.left)
+                self.walk(x.right)
+        elif x.op in ("<", ">", "=<", ">=", "<=", "=:=", "=\\="):
+            for side in (x.left, x.right):
+                self.arg(side, NUM, f"a number (compared with {x.op})", x.span)
+        elif x.op == "in":
+            self.walk(x.right)
+            elem = self.element_type(x.right)
+            if elem is not None:
+                self.arg(x.left, elem, f"an element of `{expr_text(x.right)}`", x.span)
+            else:
+                self.walk(x.left)
+        else:
+            self.walk(x.left)
+            self.walk(x.right)
 
     def element_type(self, e: Any, lists: bool = False) -> Shapes | None:
         """What the elements of list ``e`` are (``lists``: the type of its sublists)."""
@@ -305,90 +331,103 @@ class _Checker:
             if isinstance(x, (A.Call, A.Atom)):
                 r.call_args(x, self.types.lookup(key_of(x)))
 
-    def qulog(self, r: _Rule, acts: Iterable[Any]) -> None:
+    def qulog(self, r: _Rule, acts: Iterable[A.Action]) -> None:
         for a in acts:
-            if isinstance(a, A.Call) and a.name in ("remember", "forget") and len(a.args) == 1 \
+            self.qulog_action(r, a)
+
+    def qulog_action(self, r: _Rule, a: A.Action) -> None:
+        match a:
+            case A.Call() if a.name in ("remember", "forget") and len(a.args) == 1 \
                     and isinstance(a.args[0], A.ListExpr):
-                for fact in a.args[0].items:
+                facts = a.args[0]
+                assert isinstance(facts, A.ListExpr)
+                for fact in facts.items:
                     if isinstance(fact, (A.Call, A.Atom)):
                         r.call_args(fact, self.types.lookup(key_of(fact)))
-            elif isinstance(a, A.GlobalUpdate):
+            case A.GlobalUpdate():
                 r.arg(a.value, NUM, f"a number (the new value of ${a.name})", a.span)
-            elif isinstance(a, A.ForallAct):
+            case A.ForallAct():
                 r.cond(a.cond)
                 self.qulog(r, a.actions)
-            elif isinstance(a, A.Block):
+            case A.Block():
                 self.qulog(r, a.actions)
-            elif isinstance(a, (A.AtomicAction, A.Repeat, A.Try)):
+            case A.AtomicAction():
                 self.qulog(r, [a.action])
-                if isinstance(a, A.Repeat) and a.until is not None:
+            case A.Repeat():
+                self.qulog(r, [a.action])
+                if a.until is not None:
                     r.cond(a.until)
-                if isinstance(a, A.Try):
-                    for h in a.handlers:
-                        if h.test is not None:
-                            r.cond(h.test)
-                        self.qulog(r, h.actions)
-            elif isinstance(a, (A.WaitCond, A.QueryAct)):
+            case A.Try():
+                self.qulog(r, [a.action])
+                for h in a.handlers:
+                    if h.test is not None:
+                        r.cond(h.test)
+                    self.qulog(r, h.actions)
+            case A.WaitCond() | A.QueryAct():
                 r.cond(a.cond)
-            elif isinstance(a, A.Case):
+            case A.Case():
                 for alt in a.alts:
                     if a.kind != "receive":
-                        r.cond(alt.cond)
+                        r.cond(cast(A.Cond, alt.cond))   # (a message pattern otherwise)
                     if alt.test is not None:
                         r.cond(alt.test)
                     self.qulog(r, alt.actions)
                 self.qulog(r, a.timeout_actions)
-            elif isinstance(a, A.ReceiveOne):
+            case A.ReceiveOne():
                 if a.test is not None:
                     r.cond(a.test)
-            elif isinstance(a, A.Call) and a.name == "forget_remember" and len(a.args) == 2:
-                self.qulog(r, [A.Call("forget", (a.args[0],)), A.Call("remember", (a.args[1],))])
-            elif isinstance(a, A.Send):
+            case A.Call() if a.name == "forget_remember" and len(a.args) == 2:
+                self.qulog(r, [A.Call("forget", (a.args[0],)),
+                               A.Call("remember", (a.args[1],))])
+            case A.Send():
                 r.walk(a.message)
-            elif isinstance(a, (A.Call, A.Atom)):
+            case A.Call() | A.Atom():
                 r.call_args(a, self.types.lookup(key_of(a)))
+            case A.Var() | A.Apply():
+                pass                  # an action given as a value: nothing typed here
+            case _:
+                assert_never(a)
 
 
 def check_types(prog: A.Program, file: str, model: Model | None = None) -> list[Diagnostic]:
     c = _Checker(model if model is not None else Model.of(prog), file)
     for it in prog.items:
-        if isinstance(it, A.RelRule):
-            r = _Rule(c, "clause")
-            r.head(it.head, c.types.decls.get(key_of(it.head)))
-            for cond in (it.commit, it.body):
-                if cond is not None:
-                    r.cond(cond)
-        elif isinstance(it, A.FunRule):
-            r = _Rule(c, "function")
-            decl = c.types.decls.get(key_of(it.head))
-            r.head(it.head, decl)
-            if it.guard is not None:
-                r.cond(it.guard)
-            if decl is not None and decl.result is not None:
-                r.arg(it.result, c.types.expand(decl.result),
-                      f"{art(type_text(decl.result))} (the result of {it.head.name})", it.span)
-        elif isinstance(it, A.ActRule):
-            r = _Rule(c, "action rule")
-            r.head(it.head, c.types.decls.get(key_of(it.head)))
-            if it.guard is not None:
-                r.cond(it.guard)
-            c.qulog(r, it.actions)
-        elif isinstance(it, A.Procedure):
-            decl = c.types.decls.get(key_of(it.head))
-            for rule in it.rules:
-                r = _Rule(c, "rule")
+        match it:
+            case A.RelRule():
+                r = _Rule(c, "clause")
+                r.head(it.head, c.types.decls.get(key_of(it.head)))
+                for cond in (it.commit, it.body):
+                    if cond is not None:
+                        r.cond(cond)
+            case A.FunRule():
+                r = _Rule(c, "function")
+                decl = c.types.decls.get(key_of(it.head))
                 r.head(it.head, decl)
-                r.cond(rule.guard)
-                for inh in (rule.while_, rule.until, rule.commit_while):
-                    if inh is not None and inh.cond is not None:
-                        r.cond(inh.cond)
-                rhs = rule.rhs
-                if isinstance(rhs, A.Actions):
-                    c.actions(r, rhs.items)
-                elif isinstance(rhs, A.TimedSeq):
-                    for step in rhs.steps:
-                        c.actions(r, step.actions)
-                else:
-                    c.actions(r, rhs.actions)
-                c.qulog(r, rule.aux)
+                if it.guard is not None:
+                    r.cond(it.guard)
+                if decl is not None and decl.result is not None:
+                    r.arg(it.result, c.types.expand(decl.result),
+                          f"{art(type_text(decl.result))} (the result of {it.head.name})",
+                          it.span)
+            case A.ActRule():
+                r = _Rule(c, "action rule")
+                r.head(it.head, c.types.decls.get(key_of(it.head)))
+                if it.guard is not None:
+                    r.cond(it.guard)
+                c.qulog(r, it.actions)
+            case A.Procedure():
+                decl = c.types.decls.get(key_of(it.head))
+                for rule in it.rules:
+                    r = _Rule(c, "rule")
+                    r.head(it.head, decl)
+                    r.cond(rule.guard)
+                    for inh in (rule.while_, rule.until, rule.commit_while):
+                        if inh is not None and inh.cond is not None:
+                            r.cond(inh.cond)
+                    c.actions(r, rhs_items(rule))
+                    c.qulog(r, rule.aux)
+            case A.TypeDef() | A.Decl() | A.GlobalDecl() | A.Directive() | A.Consult():
+                pass                  # (declarations are what the uses are checked against)
+            case _:
+                assert_never(it)
     return c.diags

@@ -27,7 +27,7 @@ from functools import lru_cache
 from typing import assert_never
 
 from teleor.lang import ast as A
-from teleor.model.keys import Head, Key, RuleItem, head_args, key_of, rhs_items
+from teleor.model.keys import AtomicCond, Head, Key, RuleItem, head_args, key_of, rhs_items
 from teleor.model.lattice import (ANY, ATOM, BASE_TYPES, BUILTIN_TYPE_NAMES, EMPTY, FLOAT,
                                   INT, NAT, NUM, OPEN_TYPES, STRING, TOP, Shape, Shapes,
                                   Types, global_decl, meet)
@@ -35,7 +35,7 @@ from teleor.model.registry import (BUILTINS, COORDINATION_RELATIONS, EVALUATOR_A
                                    NUMERIC_FUNCTIONS, UNSUPPORTED_ACTIONS, Builtin,
                                    BuiltinKind, Registry, Runs, builtin_decls)
 
-__all__ = ["ANY", "ATOM", "BASE_TYPES", "BUILTINS", "BUILTIN_TYPE_NAMES",
+__all__ = ["ANY", "AtomicCond", "ATOM", "BASE_TYPES", "BUILTINS", "BUILTIN_TYPE_NAMES",
            "COORDINATION_RELATIONS", "EMPTY", "EVALUATOR_ACTIONS", "FLOAT", "INT", "NAT",
            "NUM", "NUMERIC_FUNCTIONS", "OPEN_TYPES", "STRING", "TOP", "UNSUPPORTED_ACTIONS",
            "Builtin", "BuiltinKind", "Head", "Key", "Model", "Registry", "RuleItem", "Runs",

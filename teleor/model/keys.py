@@ -10,6 +10,8 @@ from teleor.lang import ast as A
 Key = tuple[str, int]
 Head = Union[A.Call, A.Atom]
 """A head of a rule or procedure, or a call: a name with arguments, or an atom."""
+AtomicCond = Union[A.Compare, A.Call, A.Atom, A.Var, A.PatternMatch, A.Apply, A.QueryAt]
+"""An atomic condition (what :func:`teleor.lang.ast.condition_atoms` yields)."""
 RuleItem = Union[A.RelRule, A.FunRule, A.ActRule]
 """The rule items of relations, functions and QuLog actions."""
 
