@@ -13,7 +13,7 @@ calls need ground operands; ``not`` binds nothing.  Built-ins such as ``member(X
 
 from __future__ import annotations
 
-from typing import Any, Iterable
+from typing import Any, Iterable, assert_never, cast
 
 from teleor import diagnostics as d
 from teleor.check.types import expr_text
@@ -39,7 +39,7 @@ class _Flow:
     def unbound(self, e: Any) -> list[A.Var]:
         return [v for v in variables(e) if v.name not in self.bound]
 
-    def evaluated(self, e: Any) -> None:
+    def evaluated(self, e: A.Expr) -> None:
         """Arithmetic and function calls inside ``e`` need ground operands."""
         stack = [e]
         while stack:
@@ -52,14 +52,21 @@ class _Flow:
                                   f"`{expr_text(x)}` is evaluated here, but `{free[0].name}` "
                                   f"may be unbound ({self.where})")
                 continue
-            if isinstance(x, A.Call):
-                stack.extend(x.args)
-            elif isinstance(x, A.ListExpr):
-                stack.extend(x.items)
-                if x.tail is not None:
-                    stack.append(x.tail)
-            elif isinstance(x, A.TupleExpr):
-                stack.extend(x.items)
+            match x:
+                case A.Call():
+                    stack.extend(x.args)
+                case A.ListExpr():
+                    stack.extend(x.items)
+                    if x.tail is not None:
+                        stack.append(x.tail)
+                case A.TupleExpr():
+                    stack.extend(x.items)
+                case (A.Var() | A.Atom() | A.Num() | A.Str() | A.BinOp() | A.Neg()
+                      | A.GlobalRef() | A.Handle() | A.Comprehension() | A.SetExpr()
+                      | A.SetComprehension() | A.UnOp() | A.Apply()):
+                    pass          # evaluated when the value is used (or a scope of its own)
+                case _:
+                    assert_never(x)
 
     def need(self, e: Any, why: str) -> None:
         for v in self.unbound(e):
@@ -70,45 +77,49 @@ class _Flow:
     def bind(self, e: Any) -> None:
         self.bound |= {v.name for v in variables(e)}
 
-    def cond(self, c: Any) -> None:
-        if isinstance(c, A.Conj):
-            for item in c.items:
-                self.cond(item)
-        elif isinstance(c, (A.Not, A.NotExists)):
-            inner = _Flow(self.c, self.bound, self.where)
-            inner.cond(c.cond)
-        elif isinstance(c, (A.Once, A.Exists)):
-            self.cond(c.cond)
-        elif isinstance(c, A.QueryAt):
-            self.need(c.to, "`query_at` needs the agent's address")
-            self.bind(c.cond)          # the other agent answers with ground bindings
-        elif isinstance(c, A.PatternMatch):
-            self.evaluated(c.subject)
-            self.need(c.subject, "`=?` splits a ground list or string")
-            for seg in c.segments:
-                if seg.regex is not None:
-                    self.need(seg.regex, "a pattern's regular expression must be ground")
-                self.bind(seg.term)
-                if seg.test is not None:
-                    self.cond(seg.test)
-        elif isinstance(c, A.Apply):
-            self.need(c.fn, "a call through a variable needs it bound to a relation")
-            self.bind(c.args)
-        elif isinstance(c, A.Forall):
-            inner = _Flow(self.c, self.bound, self.where)
-            inner.cond(c.cond)
-            inner.cond(c.then)
-        elif isinstance(c, A.Call) and c.name in ("not", "once") and len(c.args) == 1:
-            if c.name == "not":
-                _Flow(self.c, self.bound, self.where).cond(c.args[0])
-            else:
-                self.cond(c.args[0])
-        elif isinstance(c, A.Compare):
-            self.compare(c)
-        elif isinstance(c, (A.Call, A.Atom)):
-            self.call(c)
-        elif isinstance(c, A.Var):
-            self.need(c, "a variable used as a condition must be bound to one")
+    def cond(self, c: A.Cond) -> None:
+        match c:
+            case A.Conj():
+                for item in c.items:
+                    self.cond(item)
+            case A.Not() | A.NotExists():
+                inner = _Flow(self.c, self.bound, self.where)
+                inner.cond(c.cond)
+            case A.Once() | A.Exists():
+                self.cond(c.cond)
+            case A.QueryAt():
+                self.need(c.to, "`query_at` needs the agent's address")
+                self.bind(c.cond)          # the other agent answers with ground bindings
+            case A.PatternMatch():
+                self.evaluated(c.subject)
+                self.need(c.subject, "`=?` splits a ground list or string")
+                for seg in c.segments:
+                    if seg.regex is not None:
+                        self.need(seg.regex, "a pattern's regular expression must be ground")
+                    self.bind(seg.term)
+                    if seg.test is not None:
+                        self.cond(seg.test)
+            case A.Apply():
+                self.need(c.fn, "a call through a variable needs it bound to a relation")
+                self.bind(c.args)
+            case A.Forall():
+                inner = _Flow(self.c, self.bound, self.where)
+                inner.cond(c.cond)
+                inner.cond(c.then)
+            case A.Call() if c.name in ("not", "once") and len(c.args) == 1:
+                inside = cast(A.Cond, c.args[0])      # `not(C)` written as a call
+                if c.name == "not":
+                    _Flow(self.c, self.bound, self.where).cond(inside)
+                else:
+                    self.cond(inside)
+            case A.Compare():
+                self.compare(c)
+            case A.Call() | A.Atom():
+                self.call(c)
+            case A.Var():
+                self.need(c, "a variable used as a condition must be bound to one")
+            case _:
+                assert_never(c)
 
     def compare(self, c: A.Compare) -> None:
         self.evaluated(c.left)
@@ -177,30 +188,36 @@ class _Flow:
                               f"`{v.name}` in `{expr_text(x)}` may be unbound when {rule} "
                               f"fires: its guard does not bind it")
 
-    def qulog(self, acts: Iterable[Any], rule: str) -> None:
+    def qulog(self, acts: Iterable[A.Action], rule: str) -> None:
         for a in acts:
-            if isinstance(a, A.ForallAct):
+            self.qulog_action(a, rule)
+
+    def qulog_action(self, a: A.Action, rule: str) -> None:
+        match a:
+            case A.ForallAct():
                 inner = _Flow(self.c, self.bound, self.where)
                 inner.cond(a.cond)
                 inner.qulog(a.actions, rule)
-            elif isinstance(a, A.Send):
+            case A.Send():
                 self.actions([a.message, a.to], rule)
-            elif isinstance(a, A.GlobalUpdate):
+            case A.GlobalUpdate():
                 self.actions([a.value], rule)
-            elif isinstance(a, (A.Block, A.AtomicAction)):
-                self.qulog(a.actions if isinstance(a, A.Block) else [a.action], rule)
-            elif isinstance(a, (A.WaitCond, A.QueryAct)):
+            case A.Block():
+                self.qulog(a.actions, rule)
+            case A.AtomicAction():
+                self.qulog([a.action], rule)
+            case A.WaitCond() | A.QueryAct():
                 self.cond(a.cond)                   # binds by the condition's answer
-            elif isinstance(a, A.ReceiveOne):
+            case A.ReceiveOne():
                 self.bind([a.message, a.sender])
                 if a.test is not None:
                     self.cond(a.test)
-            elif isinstance(a, A.Repeat):
+            case A.Repeat():
                 inner = _Flow(self.c, self.bound, self.where)
                 inner.qulog([a.action], rule)
                 if a.until is not None:
                     inner.cond(a.until)
-            elif isinstance(a, A.Try):
+            case A.Try():
                 _Flow(self.c, self.bound, self.where).qulog([a.action], rule)
                 for h in a.handlers:
                     inner = _Flow(self.c, self.bound, self.where)
@@ -208,23 +225,28 @@ class _Flow:
                     if h.test is not None:
                         inner.cond(h.test)
                     inner.qulog(h.actions, rule)
-            elif isinstance(a, A.Case):
+            case A.Case():
                 for alt in a.alts:
                     inner = _Flow(self.c, self.bound, self.where)
                     if a.kind == "receive":
                         inner.bind([alt.cond, alt.sender])
                     else:
-                        inner.cond(alt.cond)
+                        inner.cond(cast(A.Cond, alt.cond))
                     if alt.test is not None:
                         inner.cond(alt.test)
                     inner.qulog(alt.actions, rule)
                 if a.timeout is not None:
                     self.actions([a.timeout], rule)
                 self.qulog(a.timeout_actions, rule)
-            elif isinstance(a, (A.Call, A.Atom)) and self._moded_action(a, rule):
-                continue
-            else:
+            case A.Call() | A.Atom():
+                if not self._moded_action(a, rule):
+                    self.actions([a], rule)
+            case A.Var() | A.Apply():
                 self.actions([a], rule)
+            case A.Str():
+                pass                  # not an action (the names pass says so)
+            case _:
+                assert_never(a)
 
     def _moded_action(self, a: A.Call | A.Atom, rule: str) -> bool:
         """An action with declared modes: its `!` arguments ground, its `?` arguments
@@ -269,46 +291,58 @@ def _head_inputs(head: A.Call | A.Atom, decl: A.Decl | None) -> set[str]:
 def check_modes(prog: A.Program, file: str, model: Model | None = None) -> list[Diagnostic]:
     m = _Modes(prog, file, model)
     for it in prog.items:
-        if isinstance(it, A.RelRule):
-            name = f"{it.head.name}/{len(it.head.args) if isinstance(it.head, A.Call) else 0}"
-            f = _Flow(m, _head_inputs(it.head, m.decls.get(key_of(it.head))),
-                      f"in a clause of {name}")
-            for c in (it.commit, it.body):
-                if c is not None:
-                    f.cond(c)
-        elif isinstance(it, A.FunRule):
-            f = _Flow(m, {v.name for v in variables(it.head)}, f"in {it.head.name}")
-            if it.guard is not None:
-                f.cond(it.guard)
-            f.evaluated(it.result)
-            free = f.unbound(it.result)
-            if free:
-                m.report(d.UNBOUND_INPUT, free[0].span,
-                         f"`{free[0].name}` in the result of {it.head.name} may be unbound")
-        elif isinstance(it, A.ActRule):
-            f = _Flow(m, {v.name for v in variables(it.head)}, f"in action rule {it.head.name}")
-            if it.guard is not None:
-                f.cond(it.guard)
-            f.qulog(it.actions, f"action rule {it.head.name}")
-        elif isinstance(it, A.Procedure):
-            params = {v.name for v in variables(it.head)}
-            for i, rule in enumerate(it.rules, start=1):
-                label = f"rule {i} of {it.head.name}"
-                f = _Flow(m, params, label)
-                f.cond(rule.guard)
-                for inh in (rule.while_, rule.until, rule.commit_while):
-                    if inh is not None and inh.cond is not None:
-                        _Flow(m, f.bound, f"{label}'s inhibition").cond(inh.cond)
-                rhs = rule.rhs
-                if isinstance(rhs, A.Actions):
-                    f.actions(rhs.items, label)
-                elif isinstance(rhs, A.TimedSeq):
-                    for step in rhs.steps:
-                        f.actions(step.actions, label)
-                        if step.time is not None:
-                            f.actions([step.time], label)
-                else:
-                    f.actions(rhs.actions, label)
-                    f.actions([rhs.wait, rhs.repeat], label)
-                f.qulog(rule.aux, label)
+        match it:
+            case A.RelRule():
+                f = _Flow(m, _head_inputs(it.head, m.decls.get(key_of(it.head))),
+                          f"in a clause of {it.head.name}/{key_of(it.head)[1]}")
+                for c in (it.commit, it.body):
+                    if c is not None:
+                        f.cond(c)
+            case A.FunRule():
+                f = _Flow(m, {v.name for v in variables(it.head)}, f"in {it.head.name}")
+                if it.guard is not None:
+                    f.cond(it.guard)
+                f.evaluated(it.result)
+                free = f.unbound(it.result)
+                if free:
+                    m.report(d.UNBOUND_INPUT, free[0].span,
+                             f"`{free[0].name}` in the result of {it.head.name} may be unbound")
+            case A.ActRule():
+                f = _Flow(m, {v.name for v in variables(it.head)},
+                          f"in action rule {it.head.name}")
+                if it.guard is not None:
+                    f.cond(it.guard)
+                f.qulog(it.actions, f"action rule {it.head.name}")
+            case A.Procedure():
+                _procedure(m, it)
+            case A.TypeDef() | A.Decl() | A.GlobalDecl() | A.Directive() | A.Consult():
+                pass
+            case _:
+                assert_never(it)
     return m.diags
+
+
+def _procedure(m: _Modes, it: A.Procedure) -> None:
+    params = {v.name for v in variables(it.head)}
+    for i, rule in enumerate(it.rules, start=1):
+        label = f"rule {i} of {it.head.name}"
+        f = _Flow(m, params, label)
+        f.cond(rule.guard)
+        for inh in (rule.while_, rule.until, rule.commit_while):
+            if inh is not None and inh.cond is not None:
+                _Flow(m, f.bound, f"{label}'s inhibition").cond(inh.cond)
+        rhs = rule.rhs
+        match rhs:
+            case A.Actions():
+                f.actions(rhs.items, label)
+            case A.TimedSeq():
+                for step in rhs.steps:
+                    f.actions(step.actions, label)
+                    if step.time is not None:
+                        f.actions([step.time], label)
+            case A.WaitRepeat():
+                f.actions(rhs.actions, label)
+                f.actions([rhs.wait, rhs.repeat], label)
+            case _:
+                assert_never(rhs)
+        f.qulog(rule.aux, label)

@@ -385,6 +385,8 @@ class _Checker:
                 r.call_args(a, self.types.lookup(key_of(a)))
             case A.Var() | A.Apply():
                 pass                  # an action given as a value: nothing typed here
+            case A.Str():
+                pass                  # not an action (the names pass says so)
             case _:
                 assert_never(a)
 
