@@ -12,7 +12,7 @@ diagnostics only: the AST is not touched.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Iterable
+from typing import Any, Iterable, assert_never, cast
 
 from teleor import diagnostics as d
 from teleor.diagnostics import Diagnostic, Span
@@ -104,18 +104,23 @@ def _check_type(t: A.TypeExpr, sym: Symbols, file: str) -> list[Diagnostic]:
     stack: list[A.TypeExpr] = [t]
     while stack:
         x = stack.pop()
-        if isinstance(x, A.TypeName):
-            if x.name not in BUILTIN_TYPES and x.name not in sym.types:
-                out.append(Diagnostic.error(d.UNDEFINED_TYPE, x.span,
-                                            f"type `{x.name}` is not defined", file))
-        elif isinstance(x, A.TypeApp):
-            stack.extend(x.args)
-        elif isinstance(x, A.TupleType):
-            stack.extend(x.items)
-        elif isinstance(x, A.CodeType):
-            stack.extend(p.type for p in x.params)
-            if x.result is not None:
-                stack.append(x.result)
+        match x:
+            case A.TypeName():
+                if x.name not in BUILTIN_TYPES and x.name not in sym.types:
+                    out.append(Diagnostic.error(d.UNDEFINED_TYPE, x.span,
+                                                f"type `{x.name}` is not defined", file))
+            case A.TypeApp():
+                stack.extend(x.args)
+            case A.TupleType():
+                stack.extend(x.items)
+            case A.CodeType():
+                stack.extend(p.type for p in x.params)
+                if x.result is not None:
+                    stack.append(x.result)
+            case A.TypeVar() | A.TypeConst():
+                pass
+            case _:
+                assert_never(x)
     return out
 
 
@@ -140,54 +145,59 @@ class _Uses:
                                                "or declared", self.file))
 
     # -- conditions and terms
-    def cond(self, c: Any) -> None:
+    def cond(self, c: A.Cond) -> None:
         for x in A.condition_atoms(c):
-            if isinstance(x, A.Compare):
-                self.term(x.left)
-                self.term(x.right)
-            elif isinstance(x, (A.Call, A.Atom)):
-                key = key_of(x)
-                if key not in self.sym.relations and key not in BUILTIN_RELATIONS:
-                    self.unknown(d.UNDEFINED_RELATION, "relation", x, [self.sym.relations])
-                if isinstance(x, A.Call):
-                    for a in x.args:
-                        self.term(a)
-            elif isinstance(x, A.PatternMatch):
-                self.term(x.subject)
-                for s in x.segments:
-                    self.term(s.term)
-                    if s.regex is not None:
-                        self.term(s.regex)
-            elif isinstance(x, A.Apply):
-                self.term(x)
+            match x:
+                case A.Compare():
+                    self.term(x.left)
+                    self.term(x.right)
+                case A.Call() | A.Atom():
+                    key = key_of(x)
+                    if key not in self.sym.relations and key not in BUILTIN_RELATIONS:
+                        self.unknown(d.UNDEFINED_RELATION, "relation", x, [self.sym.relations])
+                    if isinstance(x, A.Call):
+                        for a in x.args:
+                            self.term(a)
+                case A.PatternMatch():
+                    self.term(x.subject)
+                    for s in x.segments:
+                        self.term(s.term)
+                        if s.regex is not None:
+                            self.term(s.regex)
+                case A.Apply():
+                    self.term(x)
+                case A.Var() | A.QueryAt():
+                    pass              # bound to a query; another agent's condition
+                case _:
+                    assert_never(x)
 
-    def term(self, e: Any) -> None:
+    def term(self, e: A.Expr) -> None:
         stack = [e]
         while stack:
             x = stack.pop()
-            if isinstance(x, A.Comprehension):
-                self.cond(x.cond)
-                stack.append(x.template)
-            elif isinstance(x, A.Call):
-                stack.extend(x.args)
-            elif isinstance(x, A.ListExpr):
-                stack.extend(x.items)
-                if x.tail is not None:
-                    stack.append(x.tail)
-            elif isinstance(x, A.TupleExpr):
-                stack.extend(x.items)
-            elif isinstance(x, A.BinOp):
-                stack.extend([x.left, x.right])
-            elif isinstance(x, (A.Neg, A.UnOp)):
-                stack.append(x.operand)
-            elif isinstance(x, A.SetExpr):
-                stack.extend(x.items)
-            elif isinstance(x, A.SetComprehension):
-                self.cond(x.cond)
-                stack.append(x.template)
-            elif isinstance(x, A.Apply):
-                stack.append(x.fn)
-                stack.extend(x.args)
+            match x:
+                case A.Comprehension() | A.SetComprehension():
+                    self.cond(x.cond)
+                    stack.append(x.template)
+                case A.Call():
+                    stack.extend(x.args)
+                case A.ListExpr():
+                    stack.extend(x.items)
+                    if x.tail is not None:
+                        stack.append(x.tail)
+                case A.TupleExpr() | A.SetExpr():
+                    stack.extend(x.items)
+                case A.BinOp():
+                    stack.extend([x.left, x.right])
+                case A.Neg() | A.UnOp():
+                    stack.append(x.operand)
+                case A.Apply():
+                    stack.append(x.fn)
+                    stack.extend(x.args)
+                case A.Var() | A.Atom() | A.Num() | A.Str() | A.GlobalRef() | A.Handle():
+                    pass
+                case _:
+                    assert_never(x)
 
     # -- actions
     def robot_or_call(self, items: tuple[A.Expr, ...]) -> None:
@@ -208,56 +218,67 @@ class _Uses:
 
     def qulog_actions(self, acts: Iterable[A.Action]) -> None:
         for a in acts:
-            if isinstance(a, A.Send):
+            self.qulog_action(a)
+
+    def qulog_action(self, a: A.Action) -> None:
+        match a:
+            case A.Send():
                 self.term(a.message)
-            elif isinstance(a, A.GlobalUpdate):
+            case A.GlobalUpdate():
                 self.term(a.value)
-            elif isinstance(a, A.ForallAct):
+            case A.ForallAct():
                 self.cond(a.cond)
                 self.qulog_actions(a.actions)
-            elif isinstance(a, A.Block):
+            case A.Block():
                 self.qulog_actions(a.actions)
-            elif isinstance(a, (A.AtomicAction, A.Repeat, A.Try)):
-                self.qulog_actions([a.action])
-                if isinstance(a, A.Repeat) and a.until is not None:
+            case A.AtomicAction():
+                self.qulog_action(a.action)
+            case A.Repeat():
+                self.qulog_action(a.action)
+                if a.until is not None:
                     self.cond(a.until)
-                if isinstance(a, A.Try):
-                    for h in a.handlers:
-                        self.term(h.cond)
-                        if h.test is not None:
-                            self.cond(h.test)
-                        self.qulog_actions(h.actions)
-            elif isinstance(a, (A.WaitCond, A.QueryAct)):
+            case A.Try():
+                self.qulog_action(a.action)
+                for h in a.handlers:
+                    self.term(cast(A.Expr, h.cond))      # an exception pattern
+                    if h.test is not None:
+                        self.cond(h.test)
+                    self.qulog_actions(h.actions)
+            case A.WaitCond() | A.QueryAct():
                 self.cond(a.cond)
-            elif isinstance(a, A.ReceiveOne):
+            case A.ReceiveOne():
                 self.term(a.message)
                 if a.test is not None:
                     self.cond(a.test)
-            elif isinstance(a, A.Case):
+            case A.Case():
                 for alt in a.alts:
                     if a.kind == "receive":
-                        self.term(alt.cond)
+                        self.term(cast(A.Expr, alt.cond))
                     else:
-                        self.cond(alt.cond)
+                        self.cond(cast(A.Cond, alt.cond))
                     if alt.test is not None:
                         self.cond(alt.test)
                     self.qulog_actions(alt.actions)
                 if a.timeout is not None:
                     self.term(a.timeout)
                 self.qulog_actions(a.timeout_actions)
-            elif isinstance(a, A.Apply):
+            case A.Apply():
                 self.term(a)
-            elif isinstance(a, A.Str):
+            case A.Str():
                 self.diags.append(Diagnostic.error(
                     d.BAD_ACTION, a.span, "a string is not an action; send it with "
                     "`\"...\" to Agent`", self.file))
-            elif isinstance(a, (A.Call, A.Atom)):
+            case A.Call() | A.Atom():
                 key = key_of(a)
                 if key not in self.sym.actions and key not in BUILTIN_ACTIONS:
                     self.unknown(d.UNDEFINED_ACTION, "action", a, [self.sym.actions])
                 if isinstance(a, A.Call):
                     for x in a.args:
                         self.term(x)
+            case A.Var():
+                pass                  # an action given as a value
+            case _:
+                assert_never(a)
 
 
 def _singletons(node: Any, file: str, exclude: frozenset[str] = frozenset()
@@ -289,47 +310,56 @@ def check_names(prog: A.Program, file: str) -> list[Diagnostic]:
     sym, diags = collect(prog, file)
     uses = _Uses(sym, file)
     for it in prog.items:
-        if isinstance(it, A.RelRule):
-            for c in (it.commit, it.body):
-                if c is not None:
-                    uses.cond(c)
-            uses.term(it.head)
-            diags.extend(_singletons(it, file))
-        elif isinstance(it, A.FunRule):
-            if it.guard is not None:
-                uses.cond(it.guard)
-            uses.term(it.result)
-            diags.extend(_singletons(it, file))
-        elif isinstance(it, A.ActRule):
-            if it.guard is not None:
-                uses.cond(it.guard)
-            uses.qulog_actions(it.actions)
-            diags.extend(_singletons(it, file))
-        elif isinstance(it, A.Directive):
-            uses.qulog_actions(it.actions)
-        elif isinstance(it, A.Procedure):
-            key = key_of(it.head)
-            if key not in sym.proc_decls:
-                diags.append(Diagnostic.error(
-                    d.MISSING_DECLARATION, it.head.span,
-                    f"procedure `{key[0]}/{key[1]}` has no type declaration "
-                    f"(e.g. `{key[0]}: (...)` or `tel {key[0]}(...)`)", file))
-            for r in it.rules:
-                uses.cond(r.guard)
-                for inh in (r.while_, r.until, r.commit_while):
-                    if inh is not None and inh.cond is not None:
-                        uses.cond(inh.cond)
-                if isinstance(r.rhs, A.Actions):
-                    uses.robot_or_call(r.rhs.items)
-                elif isinstance(r.rhs, A.TimedSeq):
-                    for step in r.rhs.steps:
-                        uses.robot_or_call(step.actions)
-                else:
-                    uses.robot_or_call(r.rhs.actions)
-                uses.qulog_actions(r.aux)
-                head_vars: set[str] = set()
-                _var_names(it.head, head_vars)
-                diags.extend(_singletons(r, file, frozenset(head_vars)))
+        match it:
+            case A.RelRule():
+                for c in (it.commit, it.body):
+                    if c is not None:
+                        uses.cond(c)
+                uses.term(it.head)
+                diags.extend(_singletons(it, file))
+            case A.FunRule():
+                if it.guard is not None:
+                    uses.cond(it.guard)
+                uses.term(it.result)
+                diags.extend(_singletons(it, file))
+            case A.ActRule():
+                if it.guard is not None:
+                    uses.cond(it.guard)
+                uses.qulog_actions(it.actions)
+                diags.extend(_singletons(it, file))
+            case A.Directive():
+                uses.qulog_actions(it.actions)
+            case A.Procedure():
+                key = key_of(it.head)
+                if key not in sym.proc_decls:
+                    diags.append(Diagnostic.error(
+                        d.MISSING_DECLARATION, it.head.span,
+                        f"procedure `{key[0]}/{key[1]}` has no type declaration "
+                        f"(e.g. `{key[0]}: (...)` or `tel {key[0]}(...)`)", file))
+                for r in it.rules:
+                    uses.cond(r.guard)
+                    for inh in (r.while_, r.until, r.commit_while):
+                        if inh is not None and inh.cond is not None:
+                            uses.cond(inh.cond)
+                    rhs = r.rhs
+                    match rhs:
+                        case A.Actions():
+                            uses.robot_or_call(rhs.items)
+                        case A.TimedSeq():
+                            for step in rhs.steps:
+                                uses.robot_or_call(step.actions)
+                        case A.WaitRepeat():
+                            uses.robot_or_call(rhs.actions)
+                        case _:
+                            assert_never(rhs)
+                    uses.qulog_actions(r.aux)
+                    head_vars: set[str] = set()
+                    _var_names(it.head, head_vars)
+                    diags.extend(_singletons(r, file, frozenset(head_vars)))
+            case A.TypeDef() | A.Decl() | A.GlobalDecl() | A.Consult():
+                pass                  # (collected above)
+            case _:
+                assert_never(it)
     for key, span in sym.proc_decls.items():
         if key not in sym.procedures:
             diags.append(Diagnostic.error(d.UNDEFINED_PROCEDURE, span,
