@@ -24,7 +24,7 @@ is skipped, and says so.
 from __future__ import annotations
 
 import itertools
-from typing import Any
+from typing import Any, assert_never, cast
 
 import z3
 
@@ -285,37 +285,42 @@ class Encoder(TermEncoder):
             return None
         return self.dom_of(decl.params[i].type)
 
-    def atom(self, c: Any, env: dict[str, Sym], pol: int, depth: int, rec: Any,
+    def atom(self, c: A.Cond, env: dict[str, Sym], pol: int, depth: int, rec: Any,
              context: list[Any]) -> z3.BoolRef:
-        if isinstance(c, A.Not) or (isinstance(c, A.Call) and c.name == "not"
-                                    and len(c.args) == 1):
-            inner = c.cond if isinstance(c, A.Not) else c.args[0]
-            return z3.Not(self.cond(inner, dict(env), -1, depth, rec))
-        if isinstance(c, A.Once) or (isinstance(c, A.Call) and c.name == "once"):
-            inner = c.cond if isinstance(c, A.Once) else c.args[0]
-            return self.cond(inner, env, pol, depth, rec)
-        if isinstance(c, A.Conj):
-            return self.cond(c, env, pol, depth, rec)
-        if isinstance(c, (A.NotExists, A.Forall)) or type(c).__name__ == "Exists":
-            # variables local to the condition: a scope of their own
-            own = {v.name for v in c.vars}
-            scope: dict[str, Sym] = {k: v for k, v in env.items() if k not in own}
-            if isinstance(c, A.NotExists):
-                return z3.Not(self.cond(c.cond, scope, -1, depth, rec))
-            if isinstance(c, A.Forall):          # no X with C1 and not C2
-                return z3.Not(self.cond(A.Conj((c.cond, A.Not(c.then, c.span)), c.span),
-                                        scope, -1, depth, rec))
-            return self.cond(c.cond, scope, pol, depth, rec)
-        if isinstance(c, A.Compare) and c.op == "in":
-            return self.list_builtin(A.Call("member", (c.left, c.right), c.span), env)
-        if isinstance(c, A.Compare):
-            return self.compare(c, env, pol, context)
-        if isinstance(c, A.Atom) and c.name in ("true", "false"):
-            return z3.BoolVal(c.name == "true")
-        if isinstance(c, (A.Call, A.Atom)):
-            return self.call(c, env, pol, depth, rec, context)
-        raise Unsupported(f"its guards use {_COND_WORDS.get(type(c).__name__, 'a kind of condition')}, "
-                          "which the analysis does not model")
+        match c:
+            case A.Not():
+                return z3.Not(self.cond(c.cond, dict(env), -1, depth, rec))
+            case A.Call() if c.name == "not" and len(c.args) == 1:
+                return z3.Not(self.cond(cast(A.Cond, c.args[0]), dict(env), -1, depth, rec))
+            case A.Once():
+                return self.cond(c.cond, env, pol, depth, rec)
+            case A.Call() if c.name == "once":
+                return self.cond(cast(A.Cond, c.args[0]), env, pol, depth, rec)
+            case A.Conj():
+                return self.cond(c, env, pol, depth, rec)
+            case A.NotExists() | A.Forall() | A.Exists():
+                # variables local to the condition: a scope of their own
+                own = {v.name for v in c.vars}
+                scope: dict[str, Sym] = {k: v for k, v in env.items() if k not in own}
+                if isinstance(c, A.NotExists):
+                    return z3.Not(self.cond(c.cond, scope, -1, depth, rec))
+                if isinstance(c, A.Forall):          # no X with C1 and not C2
+                    return z3.Not(self.cond(A.Conj((c.cond, A.Not(c.then, c.span)), c.span),
+                                            scope, -1, depth, rec))
+                return self.cond(c.cond, scope, pol, depth, rec)
+            case A.Compare() if c.op == "in":
+                return self.list_builtin(A.Call("member", (c.left, c.right), c.span), env)
+            case A.Compare():
+                return self.compare(c, env, pol, context)
+            case A.Atom() if c.name in ("true", "false"):
+                return z3.BoolVal(c.name == "true")
+            case A.Call() | A.Atom():
+                return self.call(c, env, pol, depth, rec, context)
+            case A.Var() | A.PatternMatch() | A.QueryAt() | A.Apply():
+                raise Unsupported(f"its guards use {_COND_WORDS[type(c).__name__]}, which the "
+                                  "analysis does not model")
+            case _:
+                assert_never(c)
 
     def compare(self, c: A.Compare, env: dict[str, Sym], pol: int,
                 context: list[Any]) -> z3.BoolRef:
@@ -580,9 +585,8 @@ class Encoder(TermEncoder):
 
 
 _COND_WORDS = {
-    "Exists": "an `exists` condition", "PatternMatch": "a `=?` pattern match",
-    "QueryAt": "a query of another agent (`query_at`)", "Apply": "a call of a variable",
-    "Var": "a variable as a condition", "Comprehension": "a list comprehension",
+    "PatternMatch": "a `=?` pattern match", "QueryAt": "a query of another agent (`query_at`)",
+    "Apply": "a call of a variable", "Var": "a variable as a condition",
 }
 
 

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import itertools
 from dataclasses import dataclass, field
-from typing import Any, Union
+from typing import Any, Union, assert_never
 
 import z3
 
@@ -250,43 +250,48 @@ class TermEncoder:
         return not any(isinstance(v, A.Var) and (v.name == "_" or v.name not in env)
                        for v in A.variables(e))
 
-    def term(self, e: Any, env: dict[str, Sym], dom: Dom | None) -> Sym:
-        if isinstance(e, A.Var):
-            if e.name in env:
-                return env[e.name]
-            raise Unsupported(f"its guards use `{e.name}` before anything gives it a value")
-        if isinstance(e, A.Atom):
-            return z3.IntVal(self.code(e.name))
-        if isinstance(e, A.Num):
-            return z3.IntVal(e.value) if isinstance(e.value, int) else z3.RealVal(e.value)
-        if isinstance(e, A.ListExpr):
-            items = [self.term(x, env, None) for x in e.items]
-            tail = self.term(e.tail, env, None) if e.tail is not None else None
-            if isinstance(tail, SList):
-                return SList(items + tail.items, tail.tail)
-            return SList(items, tail)
-        if isinstance(e, A.BinOp) and e.op in ("+", "-", "*", "/"):
-            a, b = self.term(e.left, env, None), self.term(e.right, env, None)
-            if isinstance(a, SList) or isinstance(b, SList):
-                raise Unsupported("its guards do arithmetic on a list")
-            return {"+": a + b, "-": a - b, "*": a * b, "/": a / b}[e.op]
-        if isinstance(e, A.Neg):
-            a = self.term(e.operand, env, None)
-            if isinstance(a, SList):
-                raise Unsupported("its guards do arithmetic on a list")
-            return -a
-        if isinstance(e, A.Str):
-            return z3.IntVal(self.code(f'"{e.value}'))     # strings: compared for equality
-        if isinstance(e, A.GlobalRef):
-            return z3.Real(f"${e.name}")                   # a global number: any value
-        if isinstance(e, A.Call):
-            if key_of(e) in self.fun_rules or BUILTINS.is_function(key_of(e)):
-                return self.fun_call(e, env)
-            got = self.constructor(e.name, len(e.args))
-            assert got is not None
-            return got[0](*[self.to_term(self.term(a, env, None)) for a in e.args])
-        raise Unsupported(f"its guards use {_TERM_WORDS.get(type(e).__name__, 'a kind of term')}, "
-                          "which the analysis does not model")
+    def term(self, e: A.Expr, env: dict[str, Sym], dom: Dom | None) -> Sym:
+        match e:
+            case A.Var():
+                if e.name in env:
+                    return env[e.name]
+                raise Unsupported(f"its guards use `{e.name}` before anything gives it a value")
+            case A.Atom():
+                return z3.IntVal(self.code(e.name))
+            case A.Num():
+                return z3.IntVal(e.value) if isinstance(e.value, int) else z3.RealVal(e.value)
+            case A.ListExpr():
+                items = [self.term(x, env, None) for x in e.items]
+                tail = self.term(e.tail, env, None) if e.tail is not None else None
+                if isinstance(tail, SList):
+                    return SList(items + tail.items, tail.tail)
+                return SList(items, tail)
+            case A.BinOp() if e.op in ("+", "-", "*", "/"):
+                a, b = self.term(e.left, env, None), self.term(e.right, env, None)
+                if isinstance(a, SList) or isinstance(b, SList):
+                    raise Unsupported("its guards do arithmetic on a list")
+                return {"+": a + b, "-": a - b, "*": a * b, "/": a / b}[e.op]
+            case A.Neg():
+                x = self.term(e.operand, env, None)
+                if isinstance(x, SList):
+                    raise Unsupported("its guards do arithmetic on a list")
+                return -x
+            case A.Str():
+                return z3.IntVal(self.code(f'"{e.value}'))     # strings: compared for equality
+            case A.GlobalRef():
+                return z3.Real(f"${e.name}")                   # a global number: any value
+            case A.Call():
+                if key_of(e) in self.fun_rules or BUILTINS.is_function(key_of(e)):
+                    return self.fun_call(e, env)
+                got = self.constructor(e.name, len(e.args))
+                assert got is not None
+                return got[0](*[self.to_term(self.term(a, env, None)) for a in e.args])
+            case (A.BinOp() | A.TupleExpr() | A.Handle() | A.Comprehension() | A.SetExpr()
+                  | A.SetComprehension() | A.UnOp() | A.Apply()):
+                raise Unsupported(f"its guards use {_TERM_WORDS[type(e).__name__]}, which the "
+                                  "analysis does not model")
+            case _:
+                assert_never(e)
 
     def fun_call(self, e: A.Call, env: dict[str, Sym]) -> Sym:
         """A function call: a built-in (abs, min, max) or the program's own function, its
@@ -415,7 +420,7 @@ class TermEncoder:
 
 
 _TERM_WORDS = {
-    "TupleExpr": "a tuple", "GlobalRef": "a $global", "Handle": "an agent address",
+    "TupleExpr": "a tuple", "Handle": "an agent address",
     "Comprehension": "a list comprehension", "BinOp": "a list or string operation",
     "SetExpr": "a set", "SetComprehension": "a set comprehension",
     "UnOp": "`#` or another prefix operator", "Apply": "a call of a variable",
