@@ -32,7 +32,7 @@ from teleor.check.z3terms import (ATOM_BASE, MAX_EXPAND, MAX_GROUND, MAX_OPEN_LI
                                   MAX_UNFOLD, SCOPE, Dom, SList, Sym, TermEncoder,
                                   Unsupported)
 from teleor.lang import ast as A
-from teleor.model import Key, Types, key_of
+from teleor.model import Key, Types, condition_atoms, key_of
 
 __all__ = ["ATOM_BASE", "MAX_EXPAND", "MAX_GROUND", "MAX_OPEN_LIST", "MAX_UNFOLD", "SCOPE",
            "Dom", "Encoder", "SList", "Sym", "Unsupported"]
@@ -52,7 +52,7 @@ class Encoder(TermEncoder):
         for k, cls in self.clauses.items():
             out: set[Key] = set()
             for c in cls:
-                for atom in A.condition_atoms(c.body) if c.body is not None else []:
+                for atom in condition_atoms(c.body) if c.body is not None else []:
                     if isinstance(atom, (A.Call, A.Atom)):
                         out.add(key_of(atom))
             graph[k] = out
@@ -228,7 +228,7 @@ class Encoder(TermEncoder):
         there), ``type(X, T)``, and arithmetic comparisons (a number)."""
         numeric = False
         for c in items:
-            for x in A.condition_atoms(c) if not isinstance(c, (A.Call, A.Atom)) else [c]:
+            for x in condition_atoms(c) if not isinstance(c, (A.Call, A.Atom)) else [c]:
                 if isinstance(x, A.Compare):
                     found = self._dom_in_terms(name, (x.left, x.right))
                     if found is not None:

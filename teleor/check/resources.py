@@ -33,7 +33,7 @@ from teleor.check.solver import Z3
 from teleor.check.types import expr_text
 from teleor.diagnostics import Diagnostic
 from teleor.lang import ast as A
-from teleor.model import Key, Model, Types, head_args, key_of, rhs_items
+from teleor.model import Key, Model, Types, condition_atoms, key_of, rhs_items
 
 
 def is_resource_param(types: Types, param: A.ArgType) -> bool:
@@ -51,7 +51,7 @@ def _aliases(cond: A.Cond, allowed: set[str]) -> set[str]:
     """Variables a guard makes equal to an allowed one (``X = Arm``)."""
     out = set(allowed)
     changed = True
-    atoms = [x for x in A.condition_atoms(cond) if isinstance(x, A.Compare) and x.op == "="]
+    atoms = [x for x in condition_atoms(cond) if isinstance(x, A.Compare) and x.op == "="]
     while changed:
         changed = False
         for x in atoms:

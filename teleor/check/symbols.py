@@ -17,7 +17,7 @@ from typing import Any, Iterable, assert_never, cast
 from teleor import diagnostics as d
 from teleor.diagnostics import Diagnostic, Span
 from teleor.lang import ast as A
-from teleor.model import BUILTIN_TYPE_NAMES, BUILTINS, Key, key_of
+from teleor.model import BUILTIN_TYPE_NAMES, BUILTINS, Key, condition_atoms, key_of
 from teleor.model import NUMERIC_FUNCTIONS as MODEL_NUMERIC_FUNCTIONS
 
 __all__ = ["BUILTIN_ACTIONS", "BUILTIN_FUNCTIONS", "BUILTIN_RELATIONS", "BUILTIN_TYPES",
@@ -146,7 +146,7 @@ class _Uses:
 
     # -- conditions and terms
     def cond(self, c: A.Cond) -> None:
-        for x in A.condition_atoms(c):
+        for x in condition_atoms(c):
             match x:
                 case A.Compare():
                     self.term(x.left)

@@ -22,7 +22,8 @@ from teleor.diagnostics import Diagnostic, Span
 from teleor.lang import ast as A
 from teleor.lang.printer import print_expr
 from teleor.model import (ANY, ATOM, EMPTY, FLOAT, INT, NAT, NUM, OPEN_TYPES, STRING, TOP,
-                          AtomicCond, Key, Model, Shape, Shapes, Types, key_of, meet,
+                          AtomicCond, Key, Model, Shape, Shapes, Types, condition_atoms,
+                          key_of, meet,
                           rhs_items)
 from teleor.model import NUMERIC_FUNCTIONS as BUILTIN_FUNCTIONS
 
@@ -229,7 +230,7 @@ class _Rule:
                      f"{i + 1} of {node.name}/{len(args)})", node.span)
 
     def cond(self, cond: A.Cond) -> None:
-        for x in A.condition_atoms(cond):
+        for x in condition_atoms(cond):
             self.atomic(x)
 
     def atomic(self, x: AtomicCond) -> None:

@@ -27,7 +27,8 @@ from functools import lru_cache
 from typing import assert_never
 
 from teleor.lang import ast as A
-from teleor.model.keys import AtomicCond, Head, Key, RuleItem, head_args, key_of, rhs_items
+from teleor.model.keys import (AtomicCond, Head, Key, RuleItem, condition_atoms, head_args,
+                               key_of, rhs_items)
 from teleor.model.lattice import (ANY, ATOM, BASE_TYPES, BUILTIN_TYPE_NAMES, EMPTY, FLOAT,
                                   INT, NAT, NUM, OPEN_TYPES, STRING, TOP, Shape, Shapes,
                                   Types, global_decl, meet)
@@ -39,7 +40,7 @@ __all__ = ["ANY", "AtomicCond", "ATOM", "BASE_TYPES", "BUILTINS", "BUILTIN_TYPE_
            "COORDINATION_RELATIONS", "EMPTY", "EVALUATOR_ACTIONS", "FLOAT", "INT", "NAT",
            "NUM", "NUMERIC_FUNCTIONS", "OPEN_TYPES", "STRING", "TOP", "UNSUPPORTED_ACTIONS",
            "Builtin", "BuiltinKind", "Head", "Key", "Model", "Registry", "RuleItem", "Runs",
-           "Shape", "Shapes", "Types", "builtin_decls", "global_decl", "head_args", "key_of",
+           "Shape", "Shapes", "Types", "builtin_decls", "condition_atoms", "global_decl", "head_args", "key_of",
            "meet", "rhs_items"]
 
 

@@ -3,7 +3,7 @@ and the actions of a TeleoR rule's right-hand side."""
 
 from __future__ import annotations
 
-from typing import Union, assert_never
+from typing import Union, assert_never, cast
 
 from teleor.lang import ast as A
 
@@ -51,3 +51,35 @@ def rhs_items(rule: A.TRRule) -> list[A.Expr]:
             return list(rhs.actions)
         case _:
             assert_never(rhs)
+
+
+def condition_atoms(cond: A.Cond) -> list[AtomicCond]:
+    """The atomic conditions inside a condition, in order (through ``&``, ``not``, ``once``,
+    ``exists``, ``not exists`` and ``forall``; also inside ``not(C)``/``once(C)`` written as
+    calls).  A ``=?`` match is one atomic condition; the tests of its segments follow it.
+    A ``query_at`` is one atomic condition: another agent answers its condition.  (The
+    same walk as :func:`teleor.lang.ast.condition_atoms`, with every kind of condition
+    named, so that a new one is a type error here.)"""
+    out: list[AtomicCond] = []
+    stack: list[A.Cond] = [cond]
+    while stack:
+        x = stack.pop()
+        match x:
+            case A.Conj():
+                stack.extend(reversed(x.items))
+            case A.Not() | A.Once() | A.NotExists() | A.Exists():
+                stack.append(x.cond)
+            case A.QueryAt():
+                out.append(x)        # its condition is the other agent's to answer
+            case A.PatternMatch():
+                out.append(x)
+                stack.extend(reversed([s.test for s in x.segments if s.test is not None]))
+            case A.Forall():
+                stack.extend([x.then, x.cond])
+            case A.Call() if x.name in ("not", "once") and len(x.args) == 1:
+                stack.append(cast(A.Cond, x.args[0]))
+            case A.Compare() | A.Call() | A.Atom() | A.Var() | A.Apply():
+                out.append(x)
+            case _:
+                assert_never(x)
+    return out

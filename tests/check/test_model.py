@@ -165,3 +165,18 @@ def test_key_of_and_rhs_items() -> None:
     proc = next(it for it in prog.items if isinstance(it, A.Procedure))
     assert [key_of(x) for x in rhs_items(proc.rules[0]) if isinstance(x, (A.Call, A.Atom))] \
         == [("a", 0), ("b", 0)]
+
+
+def test_the_condition_walker_agrees_with_the_parsers_on_every_example() -> None:
+    from teleor.model import condition_atoms
+    from tests.conftest import ROOT
+    checked = 0
+    for path in sorted((ROOT / "examples").glob("*.tr")):
+        prog = parse(path.read_text(), str(path))
+        for it in prog.items:
+            conds = ([r.guard for r in it.rules] if isinstance(it, A.Procedure) else
+                     [it.body] if isinstance(it, A.RelRule) and it.body is not None else [])
+            for c in conds:
+                assert condition_atoms(c) == A.condition_atoms(c)
+                checked += 1
+    assert checked > 50
