@@ -13,7 +13,7 @@ anything here: what they hold is checked where they are bound.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, assert_never
 
 from teleor import diagnostics as d
 from teleor.check.types import expr_text
@@ -59,42 +59,48 @@ def _shapes_text(shapes: Shapes) -> str:
     return " or ".join(words[:6]) + (" or ..." if len(words) > 6 else "") or "of its type"
 
 
-def fits(e: Any, shapes: Shapes) -> str | None:
+def fits(e: A.Expr, shapes: Shapes) -> str | None:
     """Why term ``e`` cannot be a value of ``shapes`` (``None``: it can)."""
-    if shapes == TOP or ANY in shapes or isinstance(e, A.Var):
+    if shapes == TOP or ANY in shapes:
         return None
-    if isinstance(e, A.Neg) and isinstance(e.operand, A.Num):
-        e = A.Num(-e.operand.value, e.span)
-    if isinstance(e, (A.Atom, A.Num, A.Str)):
-        v = (("a", e.name) if isinstance(e, A.Atom) else ("s", e.value)
-             if isinstance(e, A.Str) else ("i", e.value) if isinstance(e.value, int) else FLOAT)
-        return None if meet(frozenset({v}), shapes) else \
-            f"`{expr_text(e)}` is not {_shapes_text(shapes)}"
-    if isinstance(e, A.Call):
-        structs = [s for s in shapes if s[0] == "struct" and s[1] == e.name
-                   and len(s[2]) == len(e.args)]
-        if not structs:
-            return f"`{expr_text(e)}` is none of {_alternatives(shapes)}"
-        for i, a in enumerate(e.args):
-            part: Shapes = frozenset().union(*(s[2][i] for s in structs))
-            why = fits(a, part)
-            if why is not None:
-                return f"argument {i + 1} of {e.name}: {why}"
-        return None
-    if isinstance(e, A.ListExpr):
-        inner = [s[1] for s in shapes if s[0] == "list"]
-        if not inner:
-            return "a list is not one"
-        elem: Shapes = frozenset().union(*inner)
-        for x in e.items:
-            why = fits(x, elem)
-            if why is not None:
-                return f"an element: {why}"
-        return None
-    if isinstance(e, A.TupleExpr):
-        tuples = [s for s in shapes if s[0] == "tuple" and len(s[1]) == len(e.items)]
-        return None if tuples else f"a tuple of {len(e.items)} is not one"
-    return None
+    match e:
+        case A.Neg() if isinstance(e.operand, A.Num):
+            return fits(A.Num(-e.operand.value, e.span), shapes)
+        case A.Atom() | A.Num() | A.Str():
+            v = (("a", e.name) if isinstance(e, A.Atom) else ("s", e.value)
+                 if isinstance(e, A.Str) else ("i", e.value) if isinstance(e.value, int)
+                 else FLOAT)
+            return None if meet(frozenset({v}), shapes) else \
+                f"`{expr_text(e)}` is not {_shapes_text(shapes)}"
+        case A.Call():
+            structs = [s for s in shapes if s[0] == "struct" and s[1] == e.name
+                       and len(s[2]) == len(e.args)]
+            if not structs:
+                return f"`{expr_text(e)}` is none of {_alternatives(shapes)}"
+            for i, a in enumerate(e.args):
+                part: Shapes = frozenset().union(*(s[2][i] for s in structs))
+                why = fits(a, part)
+                if why is not None:
+                    return f"argument {i + 1} of {e.name}: {why}"
+            return None
+        case A.ListExpr():
+            inner = [s[1] for s in shapes if s[0] == "list"]
+            if not inner:
+                return "a list is not one"
+            elem: Shapes = frozenset().union(*inner)
+            for x in e.items:
+                why = fits(x, elem)
+                if why is not None:
+                    return f"an element: {why}"
+            return None
+        case A.TupleExpr():
+            tuples = [s for s in shapes if s[0] == "tuple" and len(s[1]) == len(e.items)]
+            return None if tuples else f"a tuple of {len(e.items)} is not one"
+        case (A.Var() | A.Neg() | A.BinOp() | A.GlobalRef() | A.Handle() | A.Comprehension()
+              | A.SetExpr() | A.SetComprehension() | A.UnOp() | A.Apply()):
+            return None               # a value known only when the message is sent
+        case _:
+            assert_never(e)
 
 
 def _sends(node: Any) -> list[A.Send]:

@@ -58,45 +58,56 @@ def collect(prog: A.Program, file: str) -> tuple[Symbols, list[Diagnostic]]:
             # a global reads as a dynamic relation with one fact: `count(C)`
             sym.relations.setdefault((it.name, 1), it.span)
     for it in prog.items:
-        if isinstance(it, A.Decl) and it.params is not None:
-            key = (it.name, len(it.params))
-            group = {"percept": "rel", "dyn": "rel", "rel": "rel", "tel": "tel",
-                     "tel_start": "tel", "tel_atomic": "tel"}.get(it.kind, it.kind)
-            if (group, key) in seen_decl:
-                diags.append(Diagnostic.error(
-                    d.DUPLICATE_DECLARATION, it.span,
-                    f"`{it.name}/{key[1]}` is declared twice (first at "
-                    f"{seen_decl[(group, key)]})", file))
-            seen_decl.setdefault((group, key), it.span)
-            if it.kind in ("percept", "dyn", "rel"):
-                sym.relations.setdefault(key, it.span)
-            elif it.kind == "fun":
-                sym.functions.setdefault(key, it.span)
-            elif it.kind == "act":
-                sym.actions.setdefault(key, it.span)
-            elif it.kind in ("durative", "discrete"):
-                sym.robot.setdefault(key, it.span)
-            else:
-                sym.proc_decls.setdefault(key, it.span)
-            for p in it.params:
-                diags.extend(_check_type(p.type, sym, file))
-            if it.result is not None:
-                diags.extend(_check_type(it.result, sym, file))
-        elif isinstance(it, A.RelRule):
-            sym.relations.setdefault(key_of(it.head), it.span)
-        elif isinstance(it, A.FunRule):
-            sym.functions.setdefault(key_of(it.head), it.span)
-        elif isinstance(it, A.ActRule):
-            sym.actions.setdefault(key_of(it.head), it.span)
-        elif isinstance(it, A.Procedure):
-            key = key_of(it.head)
-            if key in sym.procedures:
-                diags.append(Diagnostic.error(
-                    d.DUPLICATE_DECLARATION, it.head.span,
-                    f"procedure `{key[0]}/{key[1]}` is defined twice (first at "
-                    f"{sym.procedures[key]})", file))
-            sym.procedures.setdefault(key, it.head.span)
+        match it:
+            case A.Decl() if it.params is not None:
+                _declare(it, it.params, sym, seen_decl, diags, file)
+            case A.RelRule():
+                sym.relations.setdefault(key_of(it.head), it.span)
+            case A.FunRule():
+                sym.functions.setdefault(key_of(it.head), it.span)
+            case A.ActRule():
+                sym.actions.setdefault(key_of(it.head), it.span)
+            case A.Procedure():
+                key = key_of(it.head)
+                if key in sym.procedures:
+                    diags.append(Diagnostic.error(
+                        d.DUPLICATE_DECLARATION, it.head.span,
+                        f"procedure `{key[0]}/{key[1]}` is defined twice (first at "
+                        f"{sym.procedures[key]})", file))
+                sym.procedures.setdefault(key, it.head.span)
+            case A.Decl() | A.TypeDef() | A.GlobalDecl() | A.Directive() | A.Consult():
+                pass                  # (a declaration without parameters: a type's own)
+            case _:
+                assert_never(it)
     return sym, diags
+
+
+def _declare(it: A.Decl, params: tuple[A.ArgType, ...], sym: Symbols,
+             seen_decl: dict[tuple[str, Key], Span], diags: list[Diagnostic],
+             file: str) -> None:
+    key = (it.name, len(params))
+    group = {"percept": "rel", "dyn": "rel", "rel": "rel", "tel": "tel",
+             "tel_start": "tel", "tel_atomic": "tel"}.get(it.kind, it.kind)
+    if (group, key) in seen_decl:
+        diags.append(Diagnostic.error(
+            d.DUPLICATE_DECLARATION, it.span,
+            f"`{it.name}/{key[1]}` is declared twice (first at "
+            f"{seen_decl[(group, key)]})", file))
+    seen_decl.setdefault((group, key), it.span)
+    if it.kind in ("percept", "dyn", "rel"):
+        sym.relations.setdefault(key, it.span)
+    elif it.kind == "fun":
+        sym.functions.setdefault(key, it.span)
+    elif it.kind == "act":
+        sym.actions.setdefault(key, it.span)
+    elif it.kind in ("durative", "discrete"):
+        sym.robot.setdefault(key, it.span)
+    else:
+        sym.proc_decls.setdefault(key, it.span)
+    for p in params:
+        diags.extend(_check_type(p.type, sym, file))
+    if it.result is not None:
+        diags.extend(_check_type(it.result, sym, file))
 
 
 def _check_type(t: A.TypeExpr, sym: Symbols, file: str) -> list[Diagnostic]:
