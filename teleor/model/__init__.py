@@ -3,6 +3,8 @@
 Every stage after the parser asks this module what the program's names are:
 
 * :func:`key_of` -- the ``(name, arity)`` key of a head or call, the one way to write it;
+  :func:`rhs_items` (the actions of a TeleoR rule) and :func:`condition_atoms` (the atomic
+  conditions inside a condition), each a match over every kind of node;
 * :class:`Model` -- built once from the AST (:meth:`Model.of`): declarations by key (a
   global ``$count`` reads as the dynamic relation ``count/1``), procedures and the rules of
   relations, functions and actions by key, the type definitions, and which parameters are
@@ -12,10 +14,11 @@ Every stage after the parser asks this module what the program's names are:
   "is a resource type": a resource type, or a subtype of one;
 * :data:`BUILTINS` -- the built-in registry: for every built-in relation, function and
   action its name, arity, declared types and modes, and the stage that implements it
-  (:class:`Runs`).  The checker's name, type and mode passes, the inference engine's
-  ``Database.knows`` and the evaluator's own actions read their lists from here; the test
-  ``tests/check/test_model.py`` fails when a built-in is known to one stage and not
-  another.
+  (:class:`Runs`).  The checker's name, type and mode passes read their lists from here,
+  and the run-time type table (``teleor.logic.builtins.TypeTable``) its definitions; the
+  test ``tests/check/test_model.py`` fails when a built-in is known to one stage (the
+  checker, ``Database.knows``, the engine's functions, the agent's coordination facts, the
+  evaluator's actions) and not another.
 
 The model holds AST nodes and plain tables; it imports nothing above :mod:`teleor.lang`.
 """
@@ -40,8 +43,8 @@ __all__ = ["ANY", "AtomicCond", "ATOM", "BASE_TYPES", "BUILTINS", "BUILTIN_TYPE_
            "COORDINATION_RELATIONS", "EMPTY", "EVALUATOR_ACTIONS", "FLOAT", "INT", "NAT",
            "NUM", "NUMERIC_FUNCTIONS", "OPEN_TYPES", "STRING", "TOP", "UNSUPPORTED_ACTIONS",
            "Builtin", "BuiltinKind", "Head", "Key", "Model", "Registry", "RuleItem", "Runs",
-           "Shape", "Shapes", "Types", "builtin_decls", "condition_atoms", "global_decl", "head_args", "key_of",
-           "meet", "rhs_items"]
+           "Shape", "Shapes", "Types", "builtin_decls", "condition_atoms", "global_decl",
+           "head_args", "key_of", "meet", "rhs_items"]
 
 
 ROBOT_KINDS = ("durative", "discrete")
