@@ -96,8 +96,9 @@ def test_every_builtin_action_is_done_by_the_runtime(key: tuple[str, int]) -> No
     message = getattr(err, "message", "")
     assert "is not an action this agent can do" not in message, \
         f"the checker accepts {key[0]}/{key[1]}, the runtime does not know it"
-    if key in UNSUPPORTED_ACTIONS:
-        assert err is not None and getattr(err, "code", None) == "unsupported", key
+    # the registry's "unsupported" is the runtime's, both ways
+    stops = err is not None and getattr(err, "code", None) == "unsupported"
+    assert stops == (key in UNSUPPORTED_ACTIONS), key
 
 
 def test_every_runtime_action_is_in_the_registry() -> None:
