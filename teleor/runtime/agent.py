@@ -42,7 +42,7 @@ from teleor.logic.builtins import EvalError
 from teleor.logic.terms import Atom, Struct, Term, make_list, term_text
 from teleor.runtime.arbiter import LEFT, RUNNING, WAITING, Arbiter, Step
 from teleor.runtime.beliefs import BeliefStore, ChangeSet, Update
-from teleor.runtime.controls import Control, compute_controls
+from teleor.runtime.controls import Control, action_key, compute_controls
 from teleor.runtime.evaluator import Entry, Evaluator, NoRuleApplies, Program, Round, TaskError, run_action
 from teleor.runtime.faults import fault_round
 
@@ -166,6 +166,16 @@ class Agent:
         self.failed: dict[str, str] = {}
         # what the last coordination update changed: changed for the next round's step 7
         self._coord_changed: frozenset[tuple[str, int]] = frozenset()
+        # step 7 at the task level (:meth:`_kept`): each task's last round and the wants it
+        # gave the arbiter then; ``kept`` counts the rounds kept without evaluation
+        self.incremental = step7
+        self._last: dict[str, Round] = {}
+        self._wants: dict[str, frozenset[Term] | None] = {}
+        self.kept = 0
+        # the coordination facts' inputs last time, and the terms made for them
+        self._coord_sig: object = None
+        self._atoms: dict[object, Atom] = {}
+        self._lists: dict[frozenset[object], Term] = {}
 
     def _overlap_hook(self) -> Callable[[object, object], bool] | None:
         """The arbiter's Overlap: the program's ``overlapping_resources(L1, L2)``
@@ -201,6 +211,8 @@ class Agent:
         if name in self.tasks:
             raise ValueError(f"a task named {name} exists already")
         self.tasks[name] = Evaluator(self.program, call, step7=self.step7)
+        self._last.pop(name, None)
+        self._wants.pop(name, None)
         self.arbiter.add_task(name)
 
     def kill_task(self, name: str) -> list[Control]:
@@ -209,6 +221,7 @@ class Agent:
             raise ValueError(f"no task named {name}"
                              f"{' (tasks: ' + ', '.join(self.tasks) + ')' if self.tasks else ''}")
         ev = self.tasks.pop(name)
+        self._last.pop(name, None)
         self.arbiter.remove_task(name, "Kill")
         stops = compute_controls(ev.last_actions, [], discrete=frozenset(self.program.discrete))
         ev.last_actions = []
@@ -223,8 +236,13 @@ class Agent:
         returned round holds the hook's belief updates (for the caller to apply as the next
         update) and its messages."""
         out = deliver(self.program, self.store, now, msg, sender)
-        self._task_requests(out, [r for _, r in out.hooks])
+        self.hook_tasks(out)
         return out
+
+    def hook_tasks(self, out: AgentRound) -> None:
+        """Carry out the start_task / kill_task requests of the hooks that ran outside a
+        round (handle_message, post_process_percepts): as a task's would be."""
+        self._task_requests(out, [r for _, r in out.hooks])
 
     def _resources(self) -> object:
         """Who holds and waits for what (compared before and after a round), or None when
@@ -253,6 +271,7 @@ class Agent:
                 ev = self.tasks[name]
 
                 def gate(wants: frozenset[Term] | None, name: str = name) -> bool:
+                    self._wants[name] = wants
                     self._record(out, name, self.arbiter.respond(name, wants))
                     return self.arbiter.status[name] == RUNNING
 
@@ -264,11 +283,15 @@ class Agent:
                     ev.last_actions, ev.stack = before_step[name]  # evaluate it afresh
                 else:
                     before_step[name] = (list(ev.last_actions), list(ev.stack))
-                try:
-                    r = ev.step(snap, now, snap.globals, changed=changed, gate=gate)
-                except Exception as err:  # an unexpected fault fails this task, not the round
-                    r = fault_round(ev, err)
-                out.rounds[name] = r
+                # step 7 at the task level: a round kept without evaluating it
+                r = (self._kept(name, ev, changed, out)
+                     if not again and changed is not None and self.incremental else None)
+                if r is None:
+                    try:
+                        r = ev.step(snap, now, snap.globals, changed=changed, gate=gate)
+                    except Exception as err:  # an unexpected fault fails this task only
+                        r = fault_round(ev, err)
+                out.rounds[name] = self._last[name] = r
                 if r.error is not None:
                     self.failed[name] = f"[{r.error.code}] {r.error.message}"
                     self.tasks.pop(name)
@@ -277,6 +300,7 @@ class Agent:
                     continue
                 if self.arbiter.status[name] != LEFT and not self.arbiter.responded(name):
                     # the task never reached a decision point
+                    self._wants[name] = None
                     self._record(out, name, self.arbiter.respond(name, None))
         self._task_requests(out)
         self._acting(out)
@@ -288,6 +312,53 @@ class Agent:
         if self._resources() != before and self._hook(out, "resources_hook", ()):
             self._task_requests(out, [r for _, r in out.hooks])
         return out
+
+    def _kept(self, name: str, ev: Evaluator, changed: frozenset[tuple[str, int]],
+              out: AgentRound) -> Round | None:
+        """Step 7 at the task level: the task's round when nothing its call can read
+        changed, without evaluating it; None when it must be evaluated.
+
+        Its last round completed (it was not waiting at its atomic call, it did not fail),
+        it has no timer, no message waits in its mailbox, and every call on its stack is
+        one the evaluator's own step 7 keeps (:meth:`Evaluator._unaffected`).  Then an
+        evaluation would keep every firing, ask the arbiter for what it asked last time and
+        ask for the same actions: the task responds with those wants, and if the arbiter
+        lets it go on as before (it is not left waiting) its round is the kept one.  If the
+        arbiter's answer differs, the task is evaluated after all, with that answer."""
+        last = self._last.get(name)
+        if last is None or last.error is not None or last.waiting is not None \
+                or last.wakeup is not None or ev.mailbox or not ev.stack or not ev.step7 \
+                or name not in self._wants:
+            return None
+        if not all(ev._unaffected(e.proc, e.firing, changed) for e in ev.stack):
+            return None
+        wants = self._wants[name]
+        self._record(out, name, self.arbiter.respond(name, wants))
+        running = self.arbiter.status[name] == RUNNING
+        if wants is not None and not running:
+            # the arbiter answers otherwise than last time: evaluate, with that answer
+            return self._evaluate_decided(name, ev, running, out)
+        self.kept += 1
+        ev.skipped += len(ev.stack)
+        stack = [Entry(e.call, e.proc, e.firing, False) for e in ev.stack]
+        discrete = frozenset(self.program.discrete)
+        actions = list(last.actions)
+        controls = compute_controls(ev.last_actions, actions, discrete=discrete,
+                                    resource_args=ev.resource_args)
+        ev.last_actions = [a for a in actions if action_key(a) not in discrete]
+        ev.stack = stack
+        return Round(actions, controls, stack, running=list(ev.last_actions))
+
+    def _evaluate_decided(self, name: str, ev: Evaluator, running: bool,
+                          out: AgentRound) -> Round:
+        """Evaluate a task the arbiter has answered already this update (its gate
+        returns that answer and asks nothing again)."""
+        snap = self.store.snapshot()
+        try:
+            return ev.step(snap, out.time, snap.globals, changed=None,
+                           gate=lambda wants: running)
+        except Exception as err:
+            return fault_round(ev, err)
 
     def _acting(self, out: AgentRound) -> None:
         """Every task's running robot actions after the round (its durative actions and the
@@ -329,33 +400,58 @@ class Agent:
         ``task(Name, Call)``, ``running(Name)``, ``waiting(Name)``,
         ``get_active_resources(L)``, ``get_waiting_resources(L)``."""
         arb = self.arbiter
-
-        def sorted_list(rs: object) -> Term:
-            return make_list(sorted((cast(Term, r) for r in rs), key=term_text))  # type: ignore[attr-defined]
+        seen = [(self._atom(t), arb.seen_[t]) for t in arb.tasks]
+        sig = (tuple((t, arb.status[t], arb.holds[t], arb.need[t], arb.order[t])
+                     for t in arb.tasks), tuple((n, ev.root) for n, ev in self.tasks.items()))
+        if sig == self._coord_sig:
+            # who runs, waits and holds what is as it was: only seen_ can have changed
+            self._coord_changed = self.store.apply(
+                Update(coordination={("seen_", 2): seen})).changed
+            return
+        self._coord_sig = sig
+        sorted_list = self._sorted_list
 
         def res(t: object) -> Term:
             return sorted_list(arb.need[t])
         running = [t for t in arb.tasks if arb.status[t] == RUNNING]
         waiting = [t for t in arb.tasks if arb.status[t] == WAITING]
+        atom = self._atom
         # TeleoR 1.0's shapes (its type resource_info_ ::= res_(atom, list(resource))):
         # [res_(Task, [Resource, ...]), ...], running tasks in task order, waiting tasks in
         # wait order; without declared resources the one resource is all__
-        active = make_list([Struct("res_", (Atom(str(t)), sorted_list(arb.holds[t])))
+        active = make_list([Struct("res_", (atom(t), sorted_list(arb.holds[t])))
                             for t in running])
-        awaited = make_list([Struct("res_", (Atom(str(t)), sorted_list(arb.need[t])))
+        awaited = make_list([Struct("res_", (atom(t), sorted_list(arb.need[t])))
                              for t in arb.wait_order()])
         upd = Update(coordination={
-            ("seen_", 2): [(Atom(str(t)), arb.seen_[t]) for t in arb.tasks],
-            ("running_", 1): [(Atom(str(t)),) for t in running],
-            ("resources_", 3): [(Atom(str(t)), Atom(arb.status[t]), res(t))
+            ("seen_", 2): seen,
+            ("running_", 1): [(atom(t),) for t in running],
+            ("resources_", 3): [(atom(t), Atom(arb.status[t]), res(t))
                                 for t in running + waiting],
-            ("task", 2): [(Atom(n), ev.root) for n, ev in self.tasks.items()],
-            ("running", 1): [(Atom(str(t)),) for t in running],
-            ("waiting", 1): [(Atom(str(t)),) for t in arb.wait_order()],
+            ("task", 2): [(atom(n), ev.root) for n, ev in self.tasks.items()],
+            ("running", 1): [(atom(t),) for t in running],
+            ("waiting", 1): [(atom(t),) for t in arb.wait_order()],
             ("get_active_resources", 1): [(active,)],
             ("get_waiting_resources", 1): [(awaited,)],
         })
         self._coord_changed = self.store.apply(upd).changed
+
+    def _atom(self, t: object) -> Atom:
+        """The atom of a task's name (made once per name)."""
+        a = self._atoms.get(t)
+        if a is None:
+            a = self._atoms[t] = Atom(str(t))
+        return a
+
+    def _sorted_list(self, rs: frozenset[object]) -> Term:
+        """A resource set as a list in text order (made once per set)."""
+        out = self._lists.get(rs)
+        if out is None:
+            if len(self._lists) > 10_000:
+                self._lists.clear()
+            out = self._lists[rs] = make_list(sorted((cast(Term, r) for r in rs),
+                                                     key=term_text))
+        return out
 
     def _task_requests(self, out: AgentRound, rounds: list[Round] | None = None) -> None:
         """start_task / start_named_task / kill_task asked for by the round's actions."""
