@@ -1,11 +1,10 @@
-"""Types: the type lattice of LANGUAGE.md sections 2-3, and every argument checked.
+"""Types: every argument checked against the type lattice (docs/semantics.md).
 
-A type denotes a set of values, kept as a set of *shapes*: single values (``('i', 3)``,
-``('a', 'arm1')``, ``('s', "text")``), integer ranges, the base kinds ``nat`` < ``int`` <
-``num`` (ints and floats), ``atom``, ``string``, lists of a type, constructor terms and
-tuples of types, and ``term`` (anything).  Enumerations and unions are unions of shapes,
-so ``loc ::= table | block`` is the table atoms and the range ``1..10``.  Two types are
-compatible when their meet (the intersection) is not empty.
+The lattice itself -- a type as a set of value *shapes*, the meet of two types, "is a
+resource type" -- is the model's (:mod:`teleor.model.lattice`; its names are re-exported
+here).  Enumerations and unions are unions of shapes, so ``loc ::= table | block`` is the
+table atoms and the range ``1..10``.  Two types are compatible when their meet (the
+intersection) is not empty.
 
 Each rule is checked on its own: a variable starts with the type of the procedure or
 relation head position it fills, and every use narrows it -- each argument of a percept,
@@ -16,192 +15,21 @@ that is not of the type its position asks for, is a ``type-mismatch`` naming bot
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from typing import Any, Iterable
+from typing import Any, Iterable, assert_never, cast
 
 from teleor import diagnostics as d
 from teleor.diagnostics import Diagnostic, Span
-from teleor.check.builtin_sigs import builtin_decls
-from teleor.check.symbols import NUMERIC_FUNCTIONS as BUILTIN_FUNCTIONS
-from teleor.check.symbols import key_of
 from teleor.lang import ast as A
 from teleor.lang.printer import print_expr
+from teleor.model import (ANY, ATOM, EMPTY, FLOAT, INT, NAT, NUM, OPEN_TYPES, STRING, TOP,
+                          AtomicCond, Key, Model, Shape, Shapes, Types, condition_atoms,
+                          key_of, meet,
+                          rhs_items)
+from teleor.model import NUMERIC_FUNCTIONS as BUILTIN_FUNCTIONS
 
-Shape = tuple[Any, ...]
-Shapes = frozenset[Shape]
-
-ANY: Shape = ("any",)
-INT: Shape = ("int",)
-NAT: Shape = ("nat",)
-FLOAT: Shape = ("float",)
-ATOM: Shape = ("atom",)
-STRING: Shape = ("string",)
-NUM: Shapes = frozenset({INT, FLOAT})
-TOP: Shapes = frozenset({ANY})
-EMPTY: Shapes = frozenset()
-
-Key = tuple[str, int]
-
-OPEN_TYPES = frozenset("term trcall tel_term pedro_handle agent_handle set atomic exception "
-                       "message handle thread_handle stream_type tel_action_term "
-                       "tel_percept_term dyn_term rel_term act_term".split())
-"""Built-in types checked as "anything" (their values are not enumerated here)."""
-
-
-def _int_in(n: int, s: Shape) -> bool:
-    if s == INT:
-        return True
-    if s == NAT:
-        return n >= 0
-    if s[0] == "range":
-        return bool(s[1] <= n <= s[2])
-    return s == ("i", n)
-
-
-def _meet1(x: Shape, y: Shape) -> Shapes:
-    if x == ANY:
-        return frozenset({y})
-    if y == ANY or x == y:
-        return frozenset({x})
-    kx, ky = x[0], y[0]
-    if kx == "i":
-        return frozenset({x}) if _int_in(x[1], y) else EMPTY
-    if ky == "i":
-        return frozenset({y}) if _int_in(y[1], x) else EMPTY
-    ints = {"int": (-10**18, 10**18), "nat": (0, 10**18)}
-    if kx in ("int", "nat", "range") and ky in ("int", "nat", "range"):
-        lo1, hi1 = ints[kx] if kx in ints else (x[1], x[2])
-        lo2, hi2 = ints[ky] if ky in ints else (y[1], y[2])
-        lo, hi = max(lo1, lo2), min(hi1, hi2)
-        if lo > hi:
-            return EMPTY
-        if (lo, hi) == (-10**18, 10**18):
-            return frozenset({INT})
-        if (lo, hi) == (0, 10**18):
-            return frozenset({NAT})
-        return frozenset({("range", lo, hi)})
-    if kx == "a" and y == ATOM or ky == "a" and x == ATOM:
-        return frozenset({x if kx == "a" else y})
-    if kx == "s" and y == STRING or ky == "s" and x == STRING:
-        return frozenset({x if kx == "s" else y})
-    if kx == ky == "list":
-        return frozenset({("list", meet(x[1], y[1]))})
-    if kx == ky == "struct" and x[1] == y[1] and len(x[2]) == len(y[2]):
-        parts = tuple(meet(a, b) for a, b in zip(x[2], y[2]))
-        return EMPTY if any(not p for p in parts) else frozenset({("struct", x[1], parts)})
-    if kx == ky == "tuple" and len(x[1]) == len(y[1]):
-        parts = tuple(meet(a, b) for a, b in zip(x[1], y[1]))
-        return EMPTY if any(not p for p in parts) else frozenset({("tuple", parts)})
-    return EMPTY
-
-
-def meet(a: Shapes, b: Shapes) -> Shapes:
-    if a == TOP:
-        return b
-    if b == TOP:
-        return a
-    out: set[Shape] = set()
-    for x in a:
-        for y in b:
-            out |= _meet1(x, y)
-    return frozenset(out)
-
-
-@dataclass
-class Types:
-    """The program's types: definitions, declarations, and the resource types."""
-
-    defs: dict[str, A.TypeDef] = field(default_factory=dict)
-    decls: dict[Key, A.Decl] = field(default_factory=dict)
-    resource_types: set[str] = field(default_factory=set)
-    _cache: dict[str, Shapes] = field(default_factory=dict)
-
-    @staticmethod
-    def of(prog: A.Program) -> "Types":
-        t = Types()
-        for it in prog.items:
-            if isinstance(it, A.TypeDef):
-                if it.name == "resource" and isinstance(it.body, A.Alternatives):
-                    t.resource_types |= {x.name for x in it.body.items
-                                         if isinstance(x, A.TypeName)}
-                else:
-                    t.defs[it.name] = it
-            elif isinstance(it, A.Decl) and it.params is not None:
-                t.decls.setdefault((it.name, len(it.params)), it)
-            elif isinstance(it, A.GlobalDecl):
-                t.decls.setdefault((it.name, 1), A.Decl(
-                    "dyn", it.name, (A.ArgType(A.TypeName(it.type), "?", True),), span=it.span))
-        return t
-
-    def lookup(self, key: Key) -> A.Decl | None:
-        """The program's declaration of ``key``, else the built-in one."""
-        decl = self.decls.get(key)
-        if decl is None and key not in BUILTIN_FUNCTIONS:
-            decl = builtin_decls().get(key)
-        return decl
-
-    def expand(self, t: A.TypeExpr, depth: int = 0) -> Shapes:
-        if depth > 40:
-            return TOP
-        if isinstance(t, A.TypeName):
-            return self.named(t.name, depth)
-        if isinstance(t, (A.TypeVar, A.CodeType)):
-            return TOP
-        if isinstance(t, A.TypeConst):
-            v = t.value
-            return frozenset({("s", v) if isinstance(v, str) else ("i", v)
-                              if isinstance(v, int) else FLOAT})
-        if isinstance(t, A.TypeApp):
-            if t.name == "list" and len(t.args) == 1:
-                return frozenset({("list", self.expand(t.args[0], depth + 1))})
-            if t.name == "set" or (t.name in self.defs and self.defs[t.name].params):
-                # sets, and instances of polymorphic types (their parameters: anything)
-                return TOP if t.name == "set" else self.named(t.name, depth)
-            return frozenset({("struct", t.name, tuple(self.expand(a, depth + 1)
-                                                       for a in t.args))})
-        if isinstance(t, A.TupleType):
-            return frozenset({("tuple", tuple(self.expand(a, depth + 1) for a in t.items))})
-        return TOP
-
-    def named(self, name: str, depth: int = 0) -> Shapes:
-        if name in self._cache:
-            return self._cache[name]
-        if name == "resource":
-            return self._resources(depth)
-        base = {"nat": frozenset({NAT}), "int": frozenset({INT}), "num": NUM,
-                "atom": frozenset({ATOM}), "string": frozenset({STRING}),
-                "bool": frozenset({("a", "true"), ("a", "false")}),
-                "list": frozenset({("list", TOP)})}
-        if name in base:
-            return base[name]
-        td = self.defs.get(name)
-        if td is None:
-            # term, trcall, handles, ...: anything; in an enumeration, an atom constant
-            return TOP if name in OPEN_TYPES else frozenset({("a", name)})
-        self._cache[name] = TOP          # a cycle reads as anything
-        if isinstance(td.body, A.Range):
-            out: Shapes = frozenset({("range", td.body.lo, td.body.hi)})
-        else:
-            acc: set[Shape] = set()
-            for alt in td.body.items:
-                acc |= self.expand(alt, depth + 1)
-            out = frozenset(acc)
-        self._cache[name] = out
-        return out
-
-    def _resources(self, depth: int) -> Shapes:
-        acc: set[Shape] = set()
-        for r in self.resource_types:
-            acc |= self.named(r, depth + 1)
-        return frozenset(acc) if acc else TOP
-
-    def is_resource(self, t: A.TypeExpr) -> bool:
-        """Is every value of ``t`` a resource (``t`` a resource type or a subtype of one)?"""
-        if not self.resource_types:
-            return False
-        s = self.expand(t)
-        res = self._resources(0)
-        return s != TOP and bool(s) and meet(s, res) == s
+__all__ = ["ANY", "ATOM", "EMPTY", "FLOAT", "INT", "NAT", "NUM", "OPEN_TYPES", "STRING",
+           "TOP", "Shape", "Shapes", "Types", "art", "check_types", "expr_text", "meet",
+           "type_text"]
 
 
 def art(text: str) -> str:
@@ -210,15 +38,19 @@ def art(text: str) -> str:
 
 
 def type_text(t: A.TypeExpr) -> str:
-    if isinstance(t, A.TypeName):
-        return t.name
-    if isinstance(t, A.TypeApp):
-        if t.name == "list" and len(t.args) == 1:
-            return f"[{type_text(t.args[0])}]"
-        return f"{t.name}({', '.join(type_text(a) for a in t.args)})"
-    if isinstance(t, A.TupleType):
-        return "(" + ", ".join(type_text(a) for a in t.items) + ")"
-    return "?"
+    match t:
+        case A.TypeName():
+            return t.name
+        case A.TypeApp():
+            if t.name == "list" and len(t.args) == 1:
+                return f"[{type_text(t.args[0])}]"
+            return f"{t.name}({', '.join(type_text(a) for a in t.args)})"
+        case A.TupleType():
+            return "(" + ", ".join(type_text(a) for a in t.items) + ")"
+        case A.TypeVar() | A.TypeConst() | A.CodeType():
+            return "?"
+        case _:
+            assert_never(t)
 
 
 def expr_text(e: Any) -> str:
@@ -242,140 +74,150 @@ class _Rule:
         self.env: dict[str, Shapes] = {}
         self.first: dict[str, str] = {}
 
-    def arg(self, e: Any, t: Shapes, what: str, span: Span) -> None:
+    def arg(self, e: A.Expr, t: Shapes, what: str, span: Span) -> None:
         """Expression ``e`` fills a position of type ``t`` (described by ``what``)."""
         if t == TOP:
             self.walk(e)
             return
-        if isinstance(e, A.Var):
-            if e.name == "_":
-                return
-            old = self.env.get(e.name, TOP)
-            new = meet(old, t)
-            if not new:
-                self.c.error(e.span, f"`{e.name}` cannot be {what}: it is "
-                             f"{self.first.get(e.name, 'something else')}, and no value is both")
-                return
-            self.env[e.name] = new
-            self.first.setdefault(e.name, what)
+        match e:
+            case A.Var():
+                if e.name == "_":
+                    return
+                old = self.env.get(e.name, TOP)
+                new = meet(old, t)
+                if not new:
+                    self.c.error(e.span, f"`{e.name}` cannot be {what}: it is "
+                                 f"{self.first.get(e.name, 'something else')}, and no value "
+                                 "is both")
+                    return
+                self.env[e.name] = new
+                self.first.setdefault(e.name, what)
+            case A.Num() | A.Atom() | A.Str():
+                v: Shape = (("i", e.value) if isinstance(e, A.Num) and isinstance(e.value, int)
+                            else FLOAT if isinstance(e, A.Num) else ("a", e.name)
+                            if isinstance(e, A.Atom) else ("s", e.value))
+                if not meet(frozenset({v}), t):
+                    self.c.error(e.span, f"`{expr_text(e)}` is not {what}")
+            case A.ListExpr():
+                inner = [s[1] for s in t if s[0] == "list"] + ([TOP] if ANY in t else [])
+                if not inner:
+                    self.c.error(e.span, f"a list cannot be {what}")
+                    return
+                elem: Shapes = frozenset().union(*inner)
+                for item in e.items:
+                    self.arg(item, elem, f"an element of {what}", span)
+                if e.tail is not None:
+                    self.arg(e.tail, frozenset({("list", elem)}), what, span)
+            case A.BinOp() if e.op in ("<>", "++", "union", "diff", "inter"):
+                self._joined(e, t, what, span)
+            case A.UnOp():
+                if not meet(NUM, t):
+                    self.c.error(e.span, f"`{expr_text(e)}` is a number, not {what}")
+                self.walk(e.operand) if e.op == "#" else self.arg(
+                    e.operand, frozenset({INT}), "an integer (the operand of `\\`)", span)
+            case A.SetExpr() | A.SetComprehension() | A.Apply():
+                self.walk(e)
+            case A.BinOp() | A.Neg():
+                if not meet(NUM, t):
+                    self.c.error(e.span, f"`{expr_text(e)}` is a number, not {what}")
+                for x in ((e.left, e.right) if isinstance(e, A.BinOp) else (e.operand,)):
+                    self.arg(x, NUM, "a number (an arithmetic operand)", span)
+            case A.Call():
+                self._call(e, t, what, span)
+            case A.TupleExpr():
+                tuples = [s for s in t if s[0] == "tuple" and len(s[1]) == len(e.items)]
+                if not tuples and ANY not in t:
+                    self.c.error(e.span, f"a tuple of {len(e.items)} cannot be {what}")
+                    return
+                for i, a in enumerate(e.items):
+                    part = (frozenset().union(*(s[1][i] for s in tuples)) if tuples else TOP)
+                    self.arg(a, part, f"item {i + 1} of a tuple", span)
+            case A.GlobalRef() | A.Handle() | A.Comprehension():
+                self.walk(e)
+            case _:
+                assert_never(e)
+
+    def _joined(self, e: A.BinOp, t: Shapes, what: str, span: Span) -> None:
+        """A list append (``<>``), string join (``++``) or set operation in a typed place."""
+        kind = {"<>": "list", "++": "string"}.get(e.op, "set")
+        shapes: Shapes = (frozenset({("list", TOP)}) if kind == "list" else
+                          frozenset({STRING}) if kind == "string" else TOP)
+        lists = [x for x in t if x[0] == "list"]
+        if kind == "list" and lists:
+            shapes = frozenset(lists)
+        if kind == "string" and ANY not in t:
+            shapes = meet(t, shapes) or shapes
+        if ANY not in t and not meet(shapes, t) and kind != "set":
+            self.c.error(e.span, f"`{expr_text(e)}` is a {kind}, not {what}")
             return
-        if isinstance(e, (A.Num, A.Atom, A.Str)):
-            v: Shape = (("i", e.value) if isinstance(e, A.Num) and isinstance(e.value, int)
-                        else FLOAT if isinstance(e, A.Num) else ("a", e.name)
-                        if isinstance(e, A.Atom) else ("s", e.value))
-            if not meet(frozenset({v}), t):
-                self.c.error(e.span, f"`{expr_text(e)}` is not {what}")
-            return
-        if isinstance(e, A.ListExpr):
-            inner = [s[1] for s in t if s[0] == "list"] + ([TOP] if ANY in t else [])
-            if not inner:
-                self.c.error(e.span, f"a list cannot be {what}")
-                return
-            elem: Shapes = frozenset().union(*inner)
-            for item in e.items:
-                self.arg(item, elem, f"an element of {what}", span)
-            if e.tail is not None:
-                self.arg(e.tail, frozenset({("list", elem)}), what, span)
-            return
-        if isinstance(e, A.BinOp) and e.op in ("<>", "++", "union", "diff", "inter"):
-            kind = {"<>": "list", "++": "string"}.get(e.op, "set")
-            shapes: Shapes = (frozenset({("list", TOP)}) if kind == "list" else
-                              frozenset({STRING}) if kind == "string" else TOP)
-            lists = [x for x in t if x[0] == "list"]
-            if kind == "list" and lists:
-                shapes = frozenset(lists)
-            if kind == "string" and ANY not in t:
-                shapes = meet(t, shapes) or shapes
-            if ANY not in t and not meet(shapes, t) and kind != "set":
-                self.c.error(e.span, f"`{expr_text(e)}` is a {kind}, not {what}")
-                return
-            for x in (e.left, e.right):
-                self.arg(x, shapes, f"a {kind} (an operand of `{e.op}`)", span)
-            return
-        if isinstance(e, A.UnOp):
-            if not meet(NUM, t):
-                self.c.error(e.span, f"`{expr_text(e)}` is a number, not {what}")
-            self.walk(e.operand) if e.op == "#" else self.arg(
-                e.operand, frozenset({INT}), "an integer (the operand of `\\`)", span)
-            return
-        if isinstance(e, (A.SetExpr, A.SetComprehension, A.Apply)):
-            self.walk(e)
-            return
-        if isinstance(e, (A.BinOp, A.Neg)):
-            if not meet(NUM, t):
-                self.c.error(e.span, f"`{expr_text(e)}` is a number, not {what}")
-            for x in ((e.left, e.right) if isinstance(e, A.BinOp) else (e.operand,)):
-                self.arg(x, NUM, "a number (an arithmetic operand)", span)
-            return
-        if isinstance(e, A.Call) and key_of(e) in BUILTIN_FUNCTIONS and \
-                key_of(e) not in self.c.types.decls:
+        for x in (e.left, e.right):
+            self.arg(x, shapes, f"a {kind} (an operand of `{e.op}`)", span)
+
+    def _call(self, e: A.Call, t: Shapes, what: str, span: Span) -> None:
+        """A call in a typed place: a built-in numeric function, a declared function, or a
+        constructor term."""
+        if key_of(e) in BUILTIN_FUNCTIONS and key_of(e) not in self.c.types.decls:
             if not meet(NUM, t):
                 self.c.error(e.span, f"`{e.name}` returns a number, not {what}")
             for a in e.args:
                 self.arg(a, NUM, f"a number (an argument of {e.name})", span)
             return
-        if isinstance(e, A.Call):
-            fdecl = self.c.types.lookup(key_of(e))
-            if fdecl is not None and fdecl.kind == "fun" and fdecl.result is not None:
-                res = self.c.types.expand(fdecl.result)
-                if not meet(res, t):
-                    self.c.error(e.span, f"`{e.name}` returns {type_text(fdecl.result)}, "
-                                 f"not {what}")
-                self.call_args(e, fdecl)
-                return
-            structs = [s for s in t if s[0] == "struct" and s[1] == e.name
-                       and len(s[2]) == len(e.args)]
-            if structs:
-                for i, a in enumerate(e.args):
-                    part: Shapes = frozenset().union(*(s[2][i] for s in structs))
-                    self.arg(a, part, f"argument {i + 1} of constructor {e.name}", span)
-                return
-            if ANY not in t:
-                if meet(NUM, t) and not any(s[0] == "struct" for s in t):
-                    self.c.undeclared_function(e, what)   # a number from a call: a function
-                else:
-                    self.c.error(e.span, f"`{expr_text(e)}` is not {what}")
-            self.walk(e)
+        fdecl = self.c.types.lookup(key_of(e))
+        if fdecl is not None and fdecl.kind == "fun" and fdecl.result is not None:
+            res = self.c.types.expand(fdecl.result)
+            if not meet(res, t):
+                self.c.error(e.span, f"`{e.name}` returns {type_text(fdecl.result)}, "
+                             f"not {what}")
+            self.call_args(e, fdecl)
             return
-        if isinstance(e, A.TupleExpr):
-            tuples = [s for s in t if s[0] == "tuple" and len(s[1]) == len(e.items)]
-            if not tuples and ANY not in t:
-                self.c.error(e.span, f"a tuple of {len(e.items)} cannot be {what}")
-                return
-            for i, a in enumerate(e.items):
-                part = (frozenset().union(*(s[1][i] for s in tuples)) if tuples else TOP)
-                self.arg(a, part, f"item {i + 1} of a tuple", span)
+        structs = [s for s in t if s[0] == "struct" and s[1] == e.name
+                   and len(s[2]) == len(e.args)]
+        if structs:
+            for i, a in enumerate(e.args):
+                part: Shapes = frozenset().union(*(s[2][i] for s in structs))
+                self.arg(a, part, f"argument {i + 1} of constructor {e.name}", span)
             return
+        if ANY not in t:
+            if meet(NUM, t) and not any(s[0] == "struct" for s in t):
+                self.c.undeclared_function(e, what)   # a number from a call: a function
+            else:
+                self.c.error(e.span, f"`{expr_text(e)}` is not {what}")
         self.walk(e)
 
-    def walk(self, e: Any) -> None:
+    def walk(self, e: A.Expr) -> None:
         """Check the typed calls inside an untyped position."""
-        if isinstance(e, A.Call):
-            decl = self.c.types.lookup(key_of(e))
-            if decl is not None and decl.kind == "fun":
-                self.call_args(e, decl)
-            else:
+        match e:
+            case A.Call():
+                decl = self.c.types.lookup(key_of(e))
+                if decl is not None and decl.kind == "fun":
+                    self.call_args(e, decl)
+                else:
+                    for a in e.args:
+                        self.walk(a)
+            case A.ListExpr():
+                for a in e.items:
+                    self.walk(a)
+                if e.tail is not None:
+                    self.walk(e.tail)
+            case A.BinOp() if e.op in ("union", "diff", "inter"):
+                self.walk(e.left)
+                self.walk(e.right)
+            case A.BinOp() if e.op in ("<>", "++"):
+                self.arg(e, frozenset({("list", TOP)} if e.op == "<>" else {STRING}),
+                         "a value", e.span)
+            case A.BinOp() | A.Neg() | A.UnOp():
+                self.arg(e, NUM, "a number", e.span)
+            case A.SetExpr() | A.TupleExpr():
+                for a in e.items:
+                    self.walk(a)
+            case A.Apply():
                 for a in e.args:
                     self.walk(a)
-        elif isinstance(e, A.ListExpr):
-            for a in e.items:
-                self.walk(a)
-            if e.tail is not None:
-                self.walk(e.tail)
-        elif isinstance(e, A.BinOp) and e.op in ("union", "diff", "inter"):
-            self.walk(e.left)
-            self.walk(e.right)
-        elif isinstance(e, A.BinOp) and e.op in ("<>", "++"):
-            self.arg(e, frozenset({("list", TOP)} if e.op == "<>" else {STRING}), "a value",
-                     e.span)
-        elif isinstance(e, (A.BinOp, A.Neg, A.UnOp)):
-            self.arg(e, NUM, "a number", e.span)
-        elif isinstance(e, (A.SetExpr, A.TupleExpr)):
-            for a in e.items:
-                self.walk(a)
-        elif isinstance(e, A.Apply):
-            for a in e.args:
-                self.walk(a)
+            case (A.Var() | A.Atom() | A.Num() | A.Str() | A.GlobalRef() | A.Handle()
+                  | A.Comprehension() | A.SetComprehension()):
+                pass                      # nothing typed inside (or its own scope)
+            case _:
+                assert_never(e)
 
     def call_args(self, node: A.Call | A.Atom, decl: A.Decl | None) -> None:
         args = args_of(node)
@@ -387,39 +229,23 @@ class _Rule:
             self.arg(a, self.c.types.expand(p.type), f"{art(type_text(p.type))} (argument "
                      f"{i + 1} of {node.name}/{len(args)})", node.span)
 
-    def cond(self, cond: Any) -> None:
-        for x in A.condition_atoms(cond):
-            if isinstance(x, A.Compare):
-                if x.op in ("=", "==", "\\=", "\\=="):
-                    if isinstance(x.left, A.Var) and x.left.name in self.env:
-                        self.arg(x.right, self.env[x.left.name], f"what `{x.left.name}` is",
-                                 x.span)
-                    elif isinstance(x.right, A.Var) and x.right.name in self.env:
-                        self.arg(x.left, self.env[x.right.name], f"what `{x.right.name}` is",
-                                 x.span)
-                    else:
-                        self.walk(x.left)
-                        self.walk(x.right)
-                elif x.op in ("<", ">", "=<", ">=", "<=", "=:=", "=\\="):
-                    for side in (x.left, x.right):
-                        self.arg(side, NUM, f"a number (compared with {x.op})", x.span)
-                elif x.op == "in":
-                    self.walk(x.right)
-                    elem = self.element_type(x.right)
-                    if elem is not None:
-                        self.arg(x.left, elem, f"an element of `{expr_text(x.right)}`", x.span)
-                    else:
-                        self.walk(x.left)
-                else:
-                    self.walk(x.left)
-                    self.walk(x.right)
-            elif isinstance(x, A.Call) and x.name == "type" and len(x.args) == 2 \
+    def cond(self, cond: A.Cond) -> None:
+        for x in condition_atoms(cond):
+            self.atomic(x)
+
+    def atomic(self, x: AtomicCond) -> None:
+        match x:
+            case A.Compare():
+                self.compare(x)
+            case A.Call() if x.name == "type" and len(x.args) == 2 \
                     and isinstance(x.args[1], A.Atom) and (
                         x.args[1].name in self.c.types.defs or x.args[1].name in (
                             "nat", "int", "num", "atom", "string")):
-                self.arg(x.args[0], self.c.types.named(x.args[1].name),
-                         f"{art(x.args[1].name)} (type/2)", x.span)
-            elif isinstance(x, A.PatternMatch):
+                t = x.args[1]
+                assert isinstance(t, A.Atom)
+                self.arg(x.args[0], self.c.types.named(t.name), f"{art(t.name)} (type/2)",
+                         x.span)
+            case A.PatternMatch():
                 self.walk(x.subject)
                 whole = (self.element_type(x.subject, lists=True) if x.op == "<>"
                          else frozenset({STRING}))
@@ -429,8 +255,35 @@ class _Rule:
                     if seg.regex is not None:
                         self.arg(seg.regex, frozenset({STRING}), "a regular expression "
                                  "(a string)", x.span)
-            elif isinstance(x, (A.Call, A.Atom)):
+            case A.Call() | A.Atom():
                 self.call_args(x, self.c.types.lookup(key_of(x)))
+            case A.Var() | A.Apply() | A.QueryAt():
+                pass                  # a call through a variable; another agent's query
+            case _:
+                assert_never(x)
+
+    def compare(self, x: A.Compare) -> None:
+        if x.op in ("=", "==", "\\=", "\\=="):
+            if isinstance(x.left, A.Var) and x.left.name in self.env:
+                self.arg(x.right, self.env[x.left.name], f"what `{x.left.name}` is", x.span)
+            elif isinstance(x.right, A.Var) and x.right.name in self.env:
+                self.arg(x.left, self.env[x.right.name], f"what `{x.right.name}` is", x.span)
+            else:
+                self.walk(x.left)
+                self.walk(x.right)
+        elif x.op in ("<", ">", "=<", ">=", "<=", "=:=", "=\\="):
+            for side in (x.left, x.right):
+                self.arg(side, NUM, f"a number (compared with {x.op})", x.span)
+        elif x.op == "in":
+            self.walk(x.right)
+            elem = self.element_type(x.right)
+            if elem is not None:
+                self.arg(x.left, elem, f"an element of `{expr_text(x.right)}`", x.span)
+            else:
+                self.walk(x.left)
+        else:
+            self.walk(x.left)
+            self.walk(x.right)
 
     def element_type(self, e: Any, lists: bool = False) -> Shapes | None:
         """What the elements of list ``e`` are (``lists``: the type of its sublists)."""
@@ -453,11 +306,11 @@ class _Rule:
 
 
 class _Checker:
-    def __init__(self, prog: A.Program, file: str) -> None:
-        self.types = Types.of(prog)
+    def __init__(self, model: Model, file: str) -> None:
+        self.types = model.types
         self.file = file
         self.diags: list[Diagnostic] = []
-        self.fun_rules = {key_of(it.head) for it in prog.items if isinstance(it, A.FunRule)}
+        self.fun_rules = set(model.fun_rules)
 
     def error(self, span: Span, msg: str) -> None:
         self.diags.append(Diagnostic.error(d.TYPE_MISMATCH, span, msg, self.file))
@@ -479,90 +332,105 @@ class _Checker:
             if isinstance(x, (A.Call, A.Atom)):
                 r.call_args(x, self.types.lookup(key_of(x)))
 
-    def qulog(self, r: _Rule, acts: Iterable[Any]) -> None:
+    def qulog(self, r: _Rule, acts: Iterable[A.Action]) -> None:
         for a in acts:
-            if isinstance(a, A.Call) and a.name in ("remember", "forget") and len(a.args) == 1 \
+            self.qulog_action(r, a)
+
+    def qulog_action(self, r: _Rule, a: A.Action) -> None:
+        match a:
+            case A.Call() if a.name in ("remember", "forget") and len(a.args) == 1 \
                     and isinstance(a.args[0], A.ListExpr):
-                for fact in a.args[0].items:
+                facts = a.args[0]
+                assert isinstance(facts, A.ListExpr)
+                for fact in facts.items:
                     if isinstance(fact, (A.Call, A.Atom)):
                         r.call_args(fact, self.types.lookup(key_of(fact)))
-            elif isinstance(a, A.GlobalUpdate):
+            case A.GlobalUpdate():
                 r.arg(a.value, NUM, f"a number (the new value of ${a.name})", a.span)
-            elif isinstance(a, A.ForallAct):
+            case A.ForallAct():
                 r.cond(a.cond)
                 self.qulog(r, a.actions)
-            elif isinstance(a, A.Block):
+            case A.Block():
                 self.qulog(r, a.actions)
-            elif isinstance(a, (A.AtomicAction, A.Repeat, A.Try)):
+            case A.AtomicAction():
                 self.qulog(r, [a.action])
-                if isinstance(a, A.Repeat) and a.until is not None:
+            case A.Repeat():
+                self.qulog(r, [a.action])
+                if a.until is not None:
                     r.cond(a.until)
-                if isinstance(a, A.Try):
-                    for h in a.handlers:
-                        if h.test is not None:
-                            r.cond(h.test)
-                        self.qulog(r, h.actions)
-            elif isinstance(a, (A.WaitCond, A.QueryAct)):
+            case A.Try():
+                self.qulog(r, [a.action])
+                for h in a.handlers:
+                    if h.test is not None:
+                        r.cond(h.test)
+                    self.qulog(r, h.actions)
+            case A.WaitCond() | A.QueryAct():
                 r.cond(a.cond)
-            elif isinstance(a, A.Case):
+            case A.Case():
                 for alt in a.alts:
                     if a.kind != "receive":
-                        r.cond(alt.cond)
+                        r.cond(cast(A.Cond, alt.cond))   # (a message pattern otherwise)
                     if alt.test is not None:
                         r.cond(alt.test)
                     self.qulog(r, alt.actions)
                 self.qulog(r, a.timeout_actions)
-            elif isinstance(a, A.ReceiveOne):
+            case A.ReceiveOne():
                 if a.test is not None:
                     r.cond(a.test)
-            elif isinstance(a, A.Call) and a.name == "forget_remember" and len(a.args) == 2:
-                self.qulog(r, [A.Call("forget", (a.args[0],)), A.Call("remember", (a.args[1],))])
-            elif isinstance(a, A.Send):
+            case A.Call() if a.name == "forget_remember" and len(a.args) == 2:
+                self.qulog(r, [A.Call("forget", (a.args[0],)),
+                               A.Call("remember", (a.args[1],))])
+            case A.Send():
                 r.walk(a.message)
-            elif isinstance(a, (A.Call, A.Atom)):
+            case A.Call() | A.Atom():
                 r.call_args(a, self.types.lookup(key_of(a)))
+            case A.Var() | A.Apply():
+                pass                  # an action given as a value: nothing typed here
+            case A.Str():
+                pass                  # not an action (the names pass says so)
+            case _:
+                assert_never(a)
 
 
-def check_types(prog: A.Program, file: str) -> list[Diagnostic]:
-    c = _Checker(prog, file)
+def check_types(prog: A.Program, file: str, model: Model | None = None) -> list[Diagnostic]:
+    c = _Checker(model if model is not None else Model.of(prog), file)
     for it in prog.items:
-        if isinstance(it, A.RelRule):
-            r = _Rule(c, "clause")
-            r.head(it.head, c.types.decls.get(key_of(it.head)))
-            for cond in (it.commit, it.body):
-                if cond is not None:
-                    r.cond(cond)
-        elif isinstance(it, A.FunRule):
-            r = _Rule(c, "function")
-            decl = c.types.decls.get(key_of(it.head))
-            r.head(it.head, decl)
-            if it.guard is not None:
-                r.cond(it.guard)
-            if decl is not None and decl.result is not None:
-                r.arg(it.result, c.types.expand(decl.result),
-                      f"{art(type_text(decl.result))} (the result of {it.head.name})", it.span)
-        elif isinstance(it, A.ActRule):
-            r = _Rule(c, "action rule")
-            r.head(it.head, c.types.decls.get(key_of(it.head)))
-            if it.guard is not None:
-                r.cond(it.guard)
-            c.qulog(r, it.actions)
-        elif isinstance(it, A.Procedure):
-            decl = c.types.decls.get(key_of(it.head))
-            for rule in it.rules:
-                r = _Rule(c, "rule")
+        match it:
+            case A.RelRule():
+                r = _Rule(c, "clause")
+                r.head(it.head, c.types.decls.get(key_of(it.head)))
+                for cond in (it.commit, it.body):
+                    if cond is not None:
+                        r.cond(cond)
+            case A.FunRule():
+                r = _Rule(c, "function")
+                decl = c.types.decls.get(key_of(it.head))
                 r.head(it.head, decl)
-                r.cond(rule.guard)
-                for inh in (rule.while_, rule.until, rule.commit_while):
-                    if inh is not None and inh.cond is not None:
-                        r.cond(inh.cond)
-                rhs = rule.rhs
-                if isinstance(rhs, A.Actions):
-                    c.actions(r, rhs.items)
-                elif isinstance(rhs, A.TimedSeq):
-                    for step in rhs.steps:
-                        c.actions(r, step.actions)
-                else:
-                    c.actions(r, rhs.actions)
-                c.qulog(r, rule.aux)
+                if it.guard is not None:
+                    r.cond(it.guard)
+                if decl is not None and decl.result is not None:
+                    r.arg(it.result, c.types.expand(decl.result),
+                          f"{art(type_text(decl.result))} (the result of {it.head.name})",
+                          it.span)
+            case A.ActRule():
+                r = _Rule(c, "action rule")
+                r.head(it.head, c.types.decls.get(key_of(it.head)))
+                if it.guard is not None:
+                    r.cond(it.guard)
+                c.qulog(r, it.actions)
+            case A.Procedure():
+                decl = c.types.decls.get(key_of(it.head))
+                for rule in it.rules:
+                    r = _Rule(c, "rule")
+                    r.head(it.head, decl)
+                    r.cond(rule.guard)
+                    for inh in (rule.while_, rule.until, rule.commit_while):
+                        if inh is not None and inh.cond is not None:
+                            r.cond(inh.cond)
+                    c.actions(r, rhs_items(rule))
+                    c.qulog(r, rule.aux)
+            case A.TypeDef() | A.Decl() | A.GlobalDecl() | A.Directive() | A.Consult():
+                pass                  # (declarations are what the uses are checked against)
+            case _:
+                assert_never(it)
     return c.diags
