@@ -13,7 +13,7 @@ TLC_VERSION := 1.7.4
 TLC_SHA256  := 936a262061c914694dfd669a543be24573c45d5aa0ff20a8b96b23d01e050e88
 TLC_URL     := https://github.com/tlaplus/tlaplus/releases/download/v$(TLC_VERSION)/tla2tools.jar
 
-.PHONY: setup checkers test test-slow demo bench check tlc clean
+.PHONY: setup checkers test test-slow demo bench check check-full mutation tlc clean
 
 # Idempotent: (re)creates .venv and installs the pinned dependencies when pyproject.toml
 # changes (`make demo` needs only this); `checkers` builds the two TLA+ checkers
@@ -70,6 +70,19 @@ demo: $(STAMP)
 # disagree.
 check: $(STAMP) checkers
 	$(BIN)/python spec/check.py
+
+# make check, and the models too slow for it (spec/full/: liveness on 4 tasks with changes
+# of mind, about 8 minutes under TLC); .ci/run runs this.
+check-full: $(STAMP) checkers
+	$(BIN)/python spec/check.py --full
+
+# Mutation testing of teleor/runtime/arbiter.py with mutmut (config: pyproject.toml's
+# [tool.mutmut]); each mutant runs the arbiter's rule, API and small-model graph tests.
+# Prints the score; the survivors and why each is equivalent: docs/mutation.md.
+mutation: $(STAMP) checkers
+	rm -rf mutants
+	$(BIN)/mutmut run --max-children 2
+	$(BIN)/mutmut results
 
 # Fetch the pinned TLC release and verify its SHA-256 (needs internet).
 tlc: tools/tla2tools.jar

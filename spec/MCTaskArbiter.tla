@@ -21,6 +21,14 @@ Resources3 == {r1, r2, r3}
 Needs3 == [t \in Tasks3 |-> {{r1}, {r1, r2}, {r2, r3}}]
 Overlap3 == Identity(Resources3)
 
+\* --- 2 tasks, 2 resources, both may start and stop: small enough to export the whole
+\* state graph and compare it with the Z3 relation of proofs/, edge by edge
+\* (proofs/graph_agreement.py), and with the Python arbiter's in the mutation run
+Tasks2 == {t1, t2}
+Resources2 == {r1, r2}
+Needs2 == [t \in Tasks2 |-> {{r1}, {r1, r2}, {r2}}]
+Overlap2 == Identity(Resources2)
+
 \* --- 3 tasks, 3 resources, each needed alone; r1 and r2 are distinct values that
 \* overlap physically (overlapping_resources(r1, r2)), so {r1} and {r2} clash
 NeedsOverlap == [t \in Tasks3 |-> {{r1}, {r2}, {r3}}]

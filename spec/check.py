@@ -9,7 +9,8 @@ Runs, and prints one line per row as it finishes:
     it is not vacuous);
   * every mutant in spec/mutants (EXPECTED lists them): must violate its property, checked
     alone on the mutant's model (so that the verdict names it whichever checker runs);
-  * every script in proofs/: must succeed (its own docstring says what it proves).
+  * every script in proofs/: must succeed (its own docstring says what it proves);
+  * with --full (`make check-full`), the slow models of spec/full/ too: must pass.
 Each model, reachability and mutant row runs under every checker found: TLC (the
 reference) and tla-checker.  When both ran, their verdicts must agree, and so must their
 state counts on a row that passes (a violation stops each checker at a point of its own
@@ -260,6 +261,8 @@ def main(argv: list[str] | None = None) -> int:
                     help="run only the rows whose name contains TEXT (repeatable)")
     ap.add_argument("--checker", choices=["TLC", "tla-checker"], action="append",
                     help="use only this checker (repeatable; default: every one found)")
+    ap.add_argument("--full", action="store_true",
+                    help="also check the slow models of spec/full/ (`make check-full`)")
     ap.add_argument("--jobs", type=int, default=2, help="checker runs at once (default 2)")
     args = ap.parse_args(argv)
     SPEC_DIR = args.spec_dir.resolve()
@@ -304,7 +307,8 @@ def main(argv: list[str] | None = None) -> int:
     spec = (SPEC_DIR / "TaskArbiter.tla").read_text()
     mc = (SPEC_DIR / "MCTaskArbiter.tla").read_text()
     rows: list[tuple[Row, str]] = []     # (row, MC module text)
-    for cfg in sorted(SPEC_DIR.glob("MCTaskArbiter*.cfg")):
+    slow = sorted((SPEC_DIR / "full").glob("MCTaskArbiter*.cfg")) if args.full else []
+    for cfg in sorted(SPEC_DIR.glob("MCTaskArbiter*.cfg")) + slow:
         if cfg.stem.endswith("Reachability") or not wanted(cfg.stem):
             continue
         m2, c2 = with_assumptions(mc, cfg.read_text(), spec)

@@ -16,6 +16,7 @@ reachable state graph with the model checker's.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import partial
 from typing import Callable, Hashable, Iterable, Iterator, Mapping
 
 Task = Hashable
@@ -369,30 +370,27 @@ class Arbiter:
         for every task that may respond and every ``W`` in ``None`` and ``Needs[t]``;
         ``add_task`` for every task of ``Needs`` that is not live; ``remove_task`` (End,
         Kill, Fail) for every live task.  Needs ``needs``."""
-        assert self.needs is not None, "exploration needs the Needs table"
+        if self.needs is None:
+            raise ArbiterError("exploration needs the Needs table")
         start = self.freeze()
-        calls: list[tuple[str, Task | None, RSet | None]] = [("PerceptUpdate", None, None)]
+
+        def act(name: str, t: Task | None, do: Callable[[], None]) -> Callable[[], Step]:
+            def run() -> Step:
+                do()
+                return Step(name, t)
+            return run
+
+        calls: list[Callable[[], Step]] = [act("PerceptUpdate", None, self.percept_update)]
         for t in list(self.needs):
             if t not in self.status:
-                calls.append(("Start", t, None))
+                calls.append(act("Start", t, partial(self.add_task, t)))
                 continue
-            calls += [(how, t, None) for how in REMOVALS]
+            calls += [act(how, t, partial(self.remove_task, t, how)) for how in REMOVALS]
             if self.may_respond(t):
-                calls.append(("respond", t, None))
-                calls += [("respond", t, w) for w in self.needs[t]]
-        for what, t, w in calls:
+                calls += [partial(self.respond, t, w) for w in (None, *self.needs[t])]
+        for call in calls:
             try:
-                if what == "PerceptUpdate":
-                    self.percept_update()
-                    step = Step(what)
-                elif what == "Start":
-                    self.add_task(t)
-                    step = Step(what, t)
-                elif what in REMOVALS:
-                    self.remove_task(t, what)
-                    step = Step(what, t)
-                else:
-                    step = self.respond(t, w)
+                step = call()
             except ArbiterError:
                 self.thaw(start)
                 continue

@@ -31,6 +31,9 @@ HOME2 = [{"arm2", "table2"}, {"arm2", "shared", "table2"}, {"arm1", "table1", "s
 # name: (the cfg it mirrors, tasks, Needs, overlapping pairs, Dynamic)
 MODELS: dict[str, tuple[str, list[str], dict[str, list[set[str]]], set[tuple[str, str]],
                         set[str]]] = {
+    # the small model: every state and edge, fast enough for each mutant of `make mutation`
+    "2": ("MCTaskArbiter2", ["t1", "t2"], {t: [{"r1"}, {"r1", "r2"}, {"r2"}] for t in ["t1", "t2"]},
+          set(), {"t1", "t2"}),
     "3": ("MCTaskArbiter3", T3, {t: [{"r1"}, {"r1", "r2"}, {"r2", "r3"}] for t in T3}, set(),
           set(T3)),
     "overlap": ("MCTaskArbiterOverlap", T3, {t: [{"r1"}, {"r2"}, {"r3"}] for t in T3},
@@ -159,11 +162,15 @@ def checker_graph(model: str, tmp: Path) -> tuple[set[State], set[tuple[State, S
     return set(nodes.values()), {(nodes[a], nodes[b]) for a, b in edges}
 
 
+# the model checker's state counts (a graph this small would mean a broken export)
+MIN_STATES = {"2": 400, "3": 10_000, "overlap": 10_000, "paper": 10_000, "4": 10_000}
+
+
 def check_model(model: str, tmp: Path) -> None:
     assert TLA.exists(), "make setup installs the tla-checker binary into .tools/"
     py_states, py_edges = python_graph(model)
     tla_states, tla_edges = checker_graph(model, tmp)
-    assert len(tla_states) > 10_000
+    assert len(tla_states) > MIN_STATES[model]
     assert set(py_states) == tla_states
     # neither graph has stuttering self-loops (every action changes some variable)
     assert py_edges == tla_edges
@@ -174,7 +181,7 @@ def check_model(model: str, tmp: Path) -> None:
         assert verdict.report["stats"]["edges_checked"] == len(tla_edges)
 
 
-@pytest.mark.parametrize("model", ["3", "overlap", "paper"])
+@pytest.mark.parametrize("model", ["2", "3", "overlap", "paper"])
 def test_the_python_arbiter_has_the_specs_state_graph(model: str, tmp_path: Path) -> None:
     check_model(model, tmp_path)
 
