@@ -12,14 +12,18 @@ well-formedness.  Then each mutant of spec/mutants/EXPECTED is encoded the same 
 check that some obligation FAILS for it, printing Z3's counterexample: a state satisfying
 Inv and a step of the mutant that breaks the property.
 
-The wait order: the spec gives a joining task the rank |Waiting| + 1; here a joining task
-gets any rank above every current rank (an abstraction the concrete rank satisfies), so the
-proof does not need cardinalities.  The model checker checks the density of ranks
-(WaitOrderOK).  Exit status 0 iff every obligation is proved and every mutant is caught.
+The wait order: Inv says the ranks are dense (every rank above 1 has the rank below it,
+witnessed by a ghost variable pred), which with distinct ranks on a finite task set is
+{order[t] : t waiting} = 1..|Waiting| (the spec's WaitOrderOK) for ANY number of tasks;
+a joining task gets one above the largest rank (1 if nobody waits), which under density is
+the spec's |Waiting| + 1.  (That last step, and "dense and distinct means 1..n", are the
+two lines of finite arithmetic in dense()'s docstring; Z3 proves the rest.)
+Exit status 0 iff every obligation is proved and every mutant is caught.
 """
 
 from __future__ import annotations
 
+import os
 import sys
 from dataclasses import dataclass
 from typing import Callable
@@ -30,8 +34,16 @@ from z3 import (And, Array, ArraySort, BoolSort, Const, Consts, DeclareSort, Enu
 
 TIMEOUT_MS = 120_000
 
-Task = DeclareSort("Task")
-Res = DeclareSort("Res")
+# Tasks and resources: uninterpreted sorts (any number of each).  graph_agreement.py sets
+# ARBITER_FINITE="t1,t2;r1,r2" before importing this module, to instantiate the same
+# relation on a model's finite sets (enumeration sorts, which Z3 decides quickly).
+_FINITE = os.environ.get("ARBITER_FINITE")
+if _FINITE:
+    Task, TASK_VALUES = EnumSort("Task", _FINITE.split(";")[0].split(","))
+    Res, RES_VALUES = EnumSort("Res", _FINITE.split(";")[1].split(","))
+else:
+    Task = DeclareSort("Task")
+    Res = DeclareSort("Res")
 St, (IDLE, WAITING, RUNNING, LEFT, ABSENT) = EnumSort(
     "St", ["idle", "waiting", "running", "left", "absent"])
 SetR = ArraySort(Res, BoolSort())
@@ -47,12 +59,14 @@ class S:
     seen: object
     time: object
     jumped: object
+    pred: object     # ghost: pred[u] is a task one rank before u (the density witness)
 
 
 def state(tag: str) -> S:
     return S(Array(f"status{tag}", Task, St), Array(f"need{tag}", Task, SetR),
              Array(f"holds{tag}", Task, SetR), Array(f"order{tag}", Task, IntSort()),
-             Array(f"seen{tag}", Task, IntSort()), Int(f"time{tag}"), Bool(f"jumped{tag}"))
+             Array(f"seen{tag}", Task, IntSort()), Int(f"time{tag}"), Bool(f"jumped{tag}"),
+             Array(f"pred{tag}", Task, Task))
 
 
 u, v, e, w = Consts("u v e w", Task)
@@ -103,7 +117,20 @@ def inv(s: S) -> object:
                         (Select(s.order, u) == 0) == (Select(s.status, u) != WAITING))),
         ForAll([u, v], Implies(And(u != v, Select(s.order, u) > 0),
                                Select(s.order, u) != Select(s.order, v))),
+        dense(s),
     )
+
+
+def dense(s: S) -> object:
+    """The ranks have no gap: every rank above 1 has the rank below it too, taken by the
+    task pred[u] (a ghost variable: the witness, Skolemised, so that the invariant has
+    no existential quantifier; stated with "exists" Z3 timed out).  With the two
+    conjuncts before it (exactly the waiting tasks have a rank >= 1; no two share one)
+    this says the ranks are exactly 1..|Waiting| (the spec's WaitOrderOK): on a finite
+    task set, following pred from the largest rank m reaches every rank below it, so
+    1..m are all taken, each by one task, and m = |Waiting|."""
+    return ForAll([u], Implies(Select(s.order, u) > 1,
+                               Select(s.order, Select(s.pred, u)) == Select(s.order, u) - 1))
 
 
 def init(s: S) -> object:
@@ -164,19 +191,33 @@ def respond(s: S, s2: S, t: object) -> object:
 
 
 def same(s: S, s2: S, *names: str) -> object:
+    """The named variables keep their values (with the order, its ghost pred)."""
+    names = names + (("pred",) if "order" in names else ())
     return And(*[getattr(s2, n) == getattr(s, n) for n in names])
 
 
 def join(s: S, s2: S, t: object, k: object) -> object:
-    """t joins the wait order last: a rank above every current rank (the spec's
-    |Waiting| + 1 is one; that ranks stay exactly 1..n is left to the model checker)."""
-    return And(ForAll([u], Select(s.order, u) < k), k > 0, s2.order == Store(s.order, t, k))
+    """t joins the wait order last: its rank k is one above the largest rank (1 if
+    nobody waits).  With dense ranks (Inv) the largest rank is |Waiting|, so k is the
+    spec's Cardinality(Waiting) + 1, exactly."""
+    return And(ForAll([u], Select(s.order, u) < k),
+               Or(k == 1, Select(s.order, LAST) == k - 1),
+               s2.order == Store(s.order, t, k), s2.pred == Store(s.pred, t, LAST))
+
+
+# the task with the largest rank, when t joins behind it (a parameter of the step)
+LAST = Const("last", Task)
 
 
 def leave(s: S, s2: S, t: object) -> object:
     ot = Select(s.order, t)
-    return s2.order == Lambda([u], If(u == t, 0, If(Select(s.order, u) > ot,
-                                                    Select(s.order, u) - 1, Select(s.order, u))))
+    # the ghost: whoever was behind t now has t's predecessor before it
+    return And(s2.order == Lambda([u], If(u == t, 0, If(Select(s.order, u) > ot,
+                                                        Select(s.order, u) - 1,
+                                                        Select(s.order, u)))),
+               s2.pred == Lambda([u], If(And(Select(s.order, u) > ot,
+                                             Select(s.pred, u) == t),
+                                         Select(s.pred, t), Select(s.pred, u))))
 
 
 def actions(R: Rules) -> dict[str, Callable[[S, S, object, object, object], object]]:
@@ -204,7 +245,8 @@ def actions(R: Rules) -> dict[str, Callable[[S, S, object, object, object], obje
     def remove(s: S, s2: S, t: object, S_: object, k: object) -> object:
         """Kill and Fail (End is the same step at t's turn: a special case)."""
         order = (If(Select(s.status, t) == WAITING, leave(s, s2, t),
-                    s2.order == Store(s.order, t, 0)) if R.close_gap_on_remove
+                    And(s2.order == Store(s.order, t, 0), s2.pred == s.pred))
+                 if R.close_gap_on_remove
                  else s2.order == Store(s.order, t, 0))
         return And(Select(s.status, t) != ABSENT, s2.status == Store(s.status, t, ABSENT),
                    s2.need == Store(s.need, t, EMPTY),
@@ -233,7 +275,9 @@ def actions(R: Rules) -> dict[str, Callable[[S, S, object, object, object], obje
         return And(Select(s.status, t) == WAITING, may_respond(s, t, R), nonempty(S_),
                    can_acquire(s, t, S_, R), s2.status == Store(s.status, t, RUNNING),
                    s2.need == Store(s.need, t, S_), s2.holds == Store(s.holds, t, S_),
-                   leave(s, s2, t), respond(s, s2, t), same(s, s2, "time"))
+                   leave(s, s2, t), respond(s, s2, t), same(s, s2, "time"),
+                   # the history variable: a queue jump when an earlier waiter waits on
+                   s2.jumped == Or(s.jumped, Exists([e], earlier(s, e, t))))
 
     def stop_waiting(s: S, s2: S, t: object, S_: object, k: object) -> object:
         return And(Select(s.status, t) == WAITING, may_respond(s, t, R),
@@ -363,6 +407,7 @@ MUTANTS = {
     "left_before_waiters": Rules(left_after_waiters=False),
     "kill_keeps_resources": Rules(release_on_remove=False),
     "free_waiter_keeps_waiting": Rules(wait_keep_checks=False),
+    "remove_leaves_gap": Rules(close_gap_on_remove=False),
 }
 
 
@@ -388,7 +433,9 @@ def main() -> int:
             continue
         solver = Solver()
         solver.set("timeout", TIMEOUT_MS)
-        solver.add(hyp)
+        # a hint for the witness search (a state whose ranks are at most 1, so the
+        # ghost pred can be constant): any such witness shows the action is possible
+        solver.add(hyp, ForAll([u], Select(s.order, u) <= 1), s.pred == K(Task, Const("p0", Task)))
         if solver.check() != sat:
             ok = False
             print(f"VACUOUS: action {act} can never be taken from a state satisfying Inv")
@@ -405,7 +452,10 @@ def main() -> int:
     for name, rules in MUTANTS.items():
         caught = None
         for act, prop, hyp, s, s2, goal in obligations(rules):
-            res, solver = check(hyp, goal)
+            # a hint for the counterexample search: ranks at most 2, the ghost pred
+            # constant (the counterexample is still a state satisfying Inv)
+            res, solver = check(And(hyp, ForAll([u], Select(s.order, u) <= 2),
+                                    s.pred == K(Task, Const("p0", Task))), goal)
             if res == "refuted":
                 caught = (act, prop, solver, s, s2)
                 break

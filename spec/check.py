@@ -10,7 +10,8 @@ Runs, and prints one line per row as it finishes:
   * every mutant in spec/mutants (EXPECTED lists them): must violate its property, checked
     alone on the mutant's model (so that the verdict names it whichever checker runs);
   * every script in proofs/: must succeed (its own docstring says what it proves);
-  * with --full (`make check-full`), the slow models of spec/full/ too: must pass.
+  * with --full (`make check-full`), the slow models of spec/full/ too (must pass), and
+    proofs/graph_agreement.py (must succeed; on each mutant of SLOW_PROOFS, must fail).
 Each model, reachability and mutant row runs under every checker found: TLC (the
 reference) and tla-checker.  When both ran, their verdicts must agree, and so must their
 state counts on a row that passes (a violation stops each checker at a point of its own
@@ -43,6 +44,9 @@ SPEC_DIR = ROOT / "spec"
 TOOLS = ROOT / ".tools" / "bin"
 MAX_STATES = "20000000"
 TIMEOUT = 1800
+# proofs too slow for make check's 3 minutes (run with --full), each with the mutants of
+# its relation that must make it fail
+SLOW_PROOFS = {"graph_agreement": ["acquire_without_free_check", "keep_resources_after_leaving"]}
 
 
 @dataclass
@@ -351,20 +355,28 @@ def main(argv: list[str] | None = None) -> int:
                 fut = pool.submit(run_checker, c, row.spec_text, row.cfg_text, mc_text)
                 fut.add_done_callback(lambda f, r=row, c=c: done(r, c, f))
 
+    proof_rows: list[tuple[str, list[str], str]] = []     # (row, argv, expected)
     for proof in sorted((ROOT / "proofs").glob("*.py")):
-        if not wanted(f"proof {proof.stem}"):
+        if proof.stem in SLOW_PROOFS and not args.full:
+            continue
+        proof_rows.append((f"proof {proof.stem}", [str(proof)], "proved"))
+        for mutant in SLOW_PROOFS.get(proof.stem, []):
+            proof_rows.append((f"proof {proof.stem} --mutant {mutant}",
+                               [str(proof), "--mutant", mutant], "FAILED"))
+    for name, proof_argv, expected in proof_rows:
+        if not wanted(name):
             continue
         n_rows += 1
         t0 = time.perf_counter()
-        proc = subprocess.run([sys.executable, str(proof)], capture_output=True, text=True,
+        proc = subprocess.run([sys.executable, *proof_argv], capture_output=True, text=True,
                               timeout=TIMEOUT)
         seconds = time.perf_counter() - t0
         got = "proved" if proc.returncode == 0 else "FAILED"
         m = re.search(r"checked (\d+) (?:obligations|edges)", proc.stdout)
-        line(f"proof {proof.stem}", "z3", m.group(1) if m else "-", f"{seconds:.1f}",
-             "proved", got + ("" if proc.returncode == 0 else "   <-- UNEXPECTED"))
-        if proc.returncode != 0:
-            failures.append((f"proof {proof.stem}", proc.stdout + proc.stderr))
+        line(name, "z3", m.group(1) if m else "-", f"{seconds:.1f}",
+             expected, got + ("" if got == expected else "   <-- UNEXPECTED"))
+        if got != expected:
+            failures.append((name, proc.stdout + proc.stderr))
 
     for what, output in failures:
         print(f"\n===== {what}: the checker said:\n{output.strip()[-6000:]}")
