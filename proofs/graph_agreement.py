@@ -13,7 +13,8 @@ edge of the graph is a step of the Z3 relation, and the Z3 relation has no step 
 lacks.  `--mutant NAME` runs the same check on a mutant of the Z3 relation (the MUTANTS of
 arbiter_induction.py); `make check` expects those rows to FAIL.
 
-Exit status 0 iff the relation agrees with the graph on every state.  Prints
+Exit status 0 iff the relation agrees with the graph on every state, 1 if it disagrees
+somewhere, 2 if Z3 could not decide an edge (a timeout: not a verdict).  Prints
 "checked N edges".
 """
 
@@ -182,7 +183,8 @@ def z3_successors(rules: A.Rules, graph: dict[State, set[State]],
                 if res == sat:
                     found.add(nxt)
                 elif res != unsat:
-                    raise SystemExit(f"z3 gave up ({res}) on the edge {state} -> {nxt}")
+                    print(f"z3 gave up ({res}) on the edge {state} -> {nxt}")
+                    raise SystemExit(2)     # undecided: neither agreement nor a disagreement
             # and no other successor
             solver.add(*[Not(pin(s2, nxt)) for nxt in graph[state]])
             res = solver.check()
@@ -215,7 +217,9 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{what}:\n    from {a}\n    to   {b}")
     for a in UNKNOWN[:3]:
         print(f"z3 could not show that the Z3 relation has no other step from {a}")
-    ok = not missing and not extra and not UNKNOWN
+    if UNKNOWN and not missing and not extra:
+        return 2
+    ok = not missing and not extra
     print(f"graph agreement{' (mutant ' + args.mutant + ')' if args.mutant else ''}: "
           f"checked {edges} edges of {len(graph)} states of {CFG}: "
           f"{'the Z3 relation is the spec' if ok else f'{len(missing)} edges missing, {len(extra)} extra'}"

@@ -371,7 +371,7 @@ def main(argv: list[str] | None = None) -> int:
         proc = subprocess.run([sys.executable, *proof_argv], capture_output=True, text=True,
                               timeout=TIMEOUT)
         seconds = time.perf_counter() - t0
-        got = "proved" if proc.returncode == 0 else "FAILED"
+        got = {0: "proved", 1: "FAILED"}.get(proc.returncode, "undecided")
         m = re.search(r"checked (\d+) (?:obligations|edges)", proc.stdout)
         line(name, "z3", m.group(1) if m else "-", f"{seconds:.1f}",
              expected, got + ("" if got == expected else "   <-- UNEXPECTED"))
