@@ -16,6 +16,7 @@ from teleor.lang import ast as A
 from teleor.logic.compile import Context, Scope, build
 from teleor.logic.terms import Atom, Struct, Term, Var, deref, is_ground, list_items, resolve, \
     term_text
+from teleor.model.registry import EVALUATOR_ACTIONS
 from teleor.runtime import actions as qulog_actions
 from teleor.runtime.answers import all_answers, first_answer
 from teleor.runtime.rounds import NoRuleApplies, Round, TaskError
@@ -27,7 +28,8 @@ if TYPE_CHECKING:
 MAX_ACTION_DEPTH = 50
 """Action rules calling each other (or nested action blocks) deeper than this is an error."""
 
-_TASK_ACTIONS = frozenset({("start_task", 3), ("start_task", 2), ("start_named_task", 2)})
+# the task requests among the actions the evaluator does itself (the registry's list)
+_TASK_ACTIONS = frozenset(k for k in EVALUATOR_ACTIONS if k[0] in ("start_task", "start_named_task"))
 
 
 def do_actions(ev: "Evaluator", acts: Sequence[A.Action], scope: Scope, frame: list[Any],

@@ -15,8 +15,9 @@ from typing import Any
 from teleor.lang import ast as A
 from teleor.logic.compile import Database, Goal, Scope
 from teleor.logic.terms import Atom, Struct, Term, deref, resolve
+from teleor.model import Model
 from teleor.runtime.reads import Reads, procedure_reads
-from teleor.runtime.rules import ActRuleC, ProcC, compile_action_rule, compile_procedure, head_key
+from teleor.runtime.rules import ActRuleC, ProcC, compile_action_rule, compile_procedure
 
 Key = tuple[str, int]
 _ALL = frozenset({Atom("all__")})
@@ -29,29 +30,21 @@ class Program:
     def __init__(self, prog: A.Program) -> None:
         self.ast = prog
         self.db = Database.load(prog)
+        self.model = model = Model.of(prog)
         self.procs: dict[Key, ProcC] = {}
-        self.discrete: set[Key] = set()
-        self.durative: set[Key] = set()
-        self.act_rules: dict[Key, list[A.ActRule]] = {}
+        self.discrete: set[Key] = model.keys_of_kind("discrete")
+        self.durative: set[Key] = model.keys_of_kind("durative")
+        self.act_rules: dict[Key, list[A.ActRule]] = model.act_rules
         self._act_compiled: dict[Key, list[ActRuleC]] = {}
         self._templates: dict[tuple[int, int], tuple[Any, Scope, object]] = {}
         self._goals: dict[tuple[int, int], tuple[Goal, Scope, object]] = {}
-        for it in prog.items:
-            if isinstance(it, A.Decl) and it.params is not None:
-                key = (it.name, len(it.params))
-                if it.kind == "discrete":
-                    self.discrete.add(key)
-                elif it.kind == "durative":
-                    self.durative.add(key)
-            elif isinstance(it, A.ActRule):
-                self.act_rules.setdefault(head_key(it.head), []).append(it)
         self.discrete_keys = frozenset(self.discrete)
         for it in prog.items:
             if isinstance(it, A.Procedure):
                 proc = compile_procedure(self.db, it)
                 self.procs[proc.key] = proc
         self.reads: dict[Key, Reads] = procedure_reads(prog)
-        self._resources(prog)
+        self._resources(model)
         for key, proc in self.procs.items():
             if not proc.while_timer and key not in self.atomic:
                 proc.steady_reads = self.reads.get(key)
@@ -88,27 +81,18 @@ class Program:
         return hit[0]
 
     # -- multi-tasking: atomic procedures and their resource parameters
-    def _resources(self, prog: A.Program) -> None:
+    def _resources(self, model: Model) -> None:
         """``atomic[key]``: the argument positions of a task_atomic procedure that are
         resources; ``action_resources[key]``: those of a robot action (its identity with its
-        name, and what the safety monitor checks).  "Is a resource" is the checker's one
-        definition (:func:`teleor.check.resources.resource_positions`: the parameter's type
-        lies inside the resource types).  With task_atomic procedures but no resource type,
-        the whole agent is one implicit resource."""
-        from teleor.check.resources import resource_positions
-        from teleor.check.types import Types
-        types = Types.of(prog)
-        positions = resource_positions(prog, types)
-        self.resource_types = frozenset(types.resource_types)
-        self.atomic: dict[Key, tuple[int, ...]] = {}
-        for it in prog.items:
-            if isinstance(it, A.Decl) and it.kind == "tel_atomic" and it.params is not None:
-                key = (it.name, len(it.params))
-                self.atomic[key] = positions.get(key, ())
-        self.action_resources: dict[Key, tuple[int, ...]] = {
-            k: positions[k] for k in self.discrete | self.durative if positions.get(k)}
-        self.implicit_resource = bool(self.atomic) and not self.resource_types
-        self.arbitrated = bool(self.atomic) or bool(self.resource_types)
+        name, and what the safety monitor checks).  "Is a resource" is the semantic model's
+        one definition (:meth:`teleor.model.Model.resource_positions`: the parameter's type
+        lies inside the resource types), which the checker uses too.  With task_atomic
+        procedures but no resource type, the whole agent is one implicit resource."""
+        self.resource_types = model.resource_types
+        self.atomic: dict[Key, tuple[int, ...]] = model.atomic_resources()
+        self.action_resources: dict[Key, tuple[int, ...]] = model.action_resources()
+        self.implicit_resource = model.implicit_resource
+        self.arbitrated = model.arbitrated
 
     def resources_used(self, action: Term) -> frozenset[Term]:
         """The resources a robot action uses: its resource-typed arguments (the implicit

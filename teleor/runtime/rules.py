@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 from typing import Any, Union, assert_never
 
 from teleor.lang import ast as A
+from teleor.model.keys import head_args, key_of
 from teleor.logic.builtins import LIST_RELATIONS, EvalError
 from teleor.logic.compile import (ArgsFn, Context, Database, Goal, Scope, SEval, SFun,
                                   args_matcher, build)
@@ -205,12 +206,8 @@ def _computes(tmpl: Any) -> bool:
     return False
 
 
-def head_args(head: A.Call | A.Atom) -> tuple[A.Expr, ...]:
-    return head.args if isinstance(head, A.Call) else ()
-
-
-def head_key(head: A.Call | A.Atom) -> Key:
-    return (head.name, len(head_args(head)))
+# the one ``(name, arity)`` of a head, and its arguments: the semantic model's
+head_key = key_of
 
 
 def _first_query(db: Database, guard: A.Cond, head: tuple[Any, ...]
