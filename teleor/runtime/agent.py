@@ -39,7 +39,7 @@ from typing import Callable, cast
 
 from teleor.lang.parser import parse_query
 from teleor.logic.builtins import EvalError
-from teleor.logic.terms import Atom, Struct, Term, make_list, term_text
+from teleor.logic.terms import Atom, Struct, Term, deref, make_list, term_text
 from teleor.runtime.arbiter import LEFT, RUNNING, WAITING, Arbiter, Step
 from teleor.runtime.beliefs import BeliefStore, ChangeSet, Update
 from teleor.runtime.controls import Control, action_key, compute_controls
@@ -318,36 +318,60 @@ class Agent:
         """Step 7 at the task level: the task's round when nothing its call can read
         changed, without evaluating it; None when it must be evaluated.
 
-        Its last round completed (it was not waiting at its atomic call, it did not fail),
-        it has no timer, no message waits in its mailbox, and every call on its stack is
-        one the evaluator's own step 7 keeps (:meth:`Evaluator._unaffected`).  Then an
-        evaluation would keep every firing, ask the arbiter for what it asked last time and
-        ask for the same actions: the task responds with those wants, and if the arbiter
-        lets it go on as before (it is not left waiting) its round is the kept one.  If the
-        arbiter's answer differs, the task is evaluated after all, with that answer."""
+        Its last round did not fail, it has no timer, no message waits in its mailbox, and
+        every call on its stack is one the evaluator's own step 7 keeps
+        (:meth:`Evaluator._unaffected`); a task that waited at its atomic call also needs
+        that call's rules to read nothing that changed.  Then an evaluation would keep
+        every firing, ask the arbiter for what it asked last time and ask for the same
+        actions: the task responds with those wants, and if the arbiter's answer is the
+        one it gave last time (go on; wait) the round is the kept one.  If the answer
+        differs (the waiter may acquire now), the task is evaluated, with that answer."""
         last = self._last.get(name)
-        if last is None or last.error is not None or last.waiting is not None \
-                or last.wakeup is not None or ev.mailbox or not ev.stack or not ev.step7 \
-                or name not in self._wants:
+        if last is None or last.error is not None or last.wakeup is not None or ev.mailbox \
+                or not ev.stack or not ev.step7 or name not in self._wants:
             return None
         if not all(ev._unaffected(e.proc, e.firing, changed) for e in ev.stack):
+            return None
+        waited = last.waiting is not None
+        if waited and not self._atomic_unaffected(ev, changed):
             return None
         wants = self._wants[name]
         self._record(out, name, self.arbiter.respond(name, wants))
         running = self.arbiter.status[name] == RUNNING
-        if wants is not None and not running:
+        if wants is not None and running == waited:
             # the arbiter answers otherwise than last time: evaluate, with that answer
             return self._evaluate_decided(name, ev, running, out)
         self.kept += 1
         ev.skipped += len(ev.stack)
         stack = [Entry(e.call, e.proc, e.firing, False) for e in ev.stack]
         discrete = frozenset(self.program.discrete)
-        actions = list(last.actions)
+        actions = [] if waited else list(last.actions)
         controls = compute_controls(ev.last_actions, actions, discrete=discrete,
                                     resource_args=ev.resource_args)
         ev.last_actions = [a for a in actions if action_key(a) not in discrete]
         ev.stack = stack
-        return Round(actions, controls, stack, running=list(ev.last_actions))
+        return Round(actions, controls, stack, running=list(ev.last_actions),
+                     waiting=last.waiting)
+
+    def _atomic_unaffected(self, ev: Evaluator, changed: frozenset[tuple[str, int]]) -> bool:
+        """For a task that waited at its atomic call (the call its stack's last firing asks
+        for): can nothing that changed alter whether the call's goal holds?"""
+        top = ev.stack[-1]
+        rule = top.proc.rules[top.firing.rule]
+        if rule.kind != "actions" or len(rule.actions) != 1:
+            return False
+        snap = self.store.snapshot()
+        try:
+            actions, _, _ = ev._current(top.proc, top.firing, ev._ctx(snap, snap.globals), 0.0)
+        except Exception:   # the evaluation will meet it and report it
+            return False
+        c = deref(actions[0]) if len(actions) == 1 else None
+        key = ((c.name, len(c.args)) if isinstance(c, Struct) else
+               (c.name, 0) if isinstance(c, Atom) else None)
+        if key is None or key not in self.program.atomic:
+            return False
+        reads = self.program.reads.get(key)
+        return reads is not None and not (reads & changed)
 
     def _evaluate_decided(self, name: str, ev: Evaluator, running: bool,
                           out: AgentRound) -> Round:
