@@ -45,6 +45,7 @@ from teleor.runtime.beliefs import BeliefStore, ChangeSet, Update
 from teleor.runtime.controls import Control, action_key, compute_controls
 from teleor.runtime.evaluator import Entry, Evaluator, NoRuleApplies, Program, Round, TaskError, run_action
 from teleor.runtime.faults import fault_round
+from teleor.runtime.rules import ActionsRhs
 
 
 class MonitorError(AssertionError):
@@ -358,7 +359,7 @@ class Agent:
         for): can nothing that changed alter whether the call's goal holds?"""
         top = ev.stack[-1]
         rule = top.proc.rules[top.firing.rule]
-        if rule.kind != "actions" or len(rule.actions) != 1:
+        if not isinstance(rule.rhs, ActionsRhs) or len(rule.rhs.actions) != 1:
             return False
         snap = self.store.snapshot()
         try:
