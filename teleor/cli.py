@@ -259,8 +259,19 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 
 def _cmd_agent(args: argparse.Namespace) -> int:
-    from teleor.net.process import cmd_agent
-    return cmd_agent(args)
+    """``teleor agent``: the program loaded and its tasks read here, then the network
+    agent (teleor.net.process), which never imports the CLI."""
+    from teleor.net.process import agent_command
+    from teleor.runtime.evaluator import Program
+
+    result = _load_named(args.file)
+    if result is None:
+        return 2
+    program = Program(result.program)
+    tasks = _parse_tasks(program, args.task, args.file)
+    if tasks is None:
+        return 2
+    return agent_command(args, program, tasks)
 
 
 def cmd_conform(args: argparse.Namespace) -> int:

@@ -486,17 +486,3 @@ def agent_command(args: argparse.Namespace, program: Program,
         if trace is not None:
             trace.close()
 
-
-def cmd_agent(args: argparse.Namespace) -> int:
-    """The ``teleor agent`` subcommand (registered in teleor/cli.py)."""
-    from teleor.cli import _load_named, _parse_tasks
-
-    result = _load_named(args.file)
-    if result is None:
-        return 2
-    program = Program(result.program)
-    tasks = _parse_tasks(program, args.task, args.file)
-    if tasks is None:
-        return 2
-    return agent_command(args, program, tasks)
-
