@@ -19,14 +19,15 @@ The built-in actions of the TeleoR 1.0 listing run here are in :data:`BUILTIN_AC
 from __future__ import annotations
 
 import random
-from typing import TYPE_CHECKING, Any, Callable
+from typing import TYPE_CHECKING, Any, Callable, Sequence
 
 from teleor.lang import ast as A
 from teleor.logic import qulog as Q
 from teleor.logic.builtins import EvalError
-from teleor.logic.compile import Context, Scope
-from teleor.logic.terms import (Atom, Struct, Term, Var, deref, list_items, resolve, term_text,
-                                undo, unify)
+from teleor.logic.compile import Context, Scope, args_matcher, build
+from teleor.logic.terms import (Atom, Struct, Term, Var, deref, is_ground, list_items, resolve,
+                                term_text, undo, unify)
+from teleor.runtime.sequences import EPS, Block, Seq, updated
 
 if TYPE_CHECKING:
     from teleor.runtime.evaluator import Evaluator, Round, TaskError
@@ -86,74 +87,136 @@ def _match(ev: "Evaluator", pattern: A.Expr, value: Term, scope: Scope, frame: l
     return result
 
 
+def _until(out: "Round", what: str, test: Callable[[], Any],
+           timeout: float | None = None, sleep: bool = False) -> Seq:
+    """Wait until ``test()`` gives something (its value is the result) or, with a timeout
+    of T seconds, until T seconds have passed since the wait began (the result is None).
+    In a sequence that may suspend, waiting is yielding a Block (the agent resumes the
+    sequence in later rounds); elsewhere a ``timeout`` is reached at once (nothing can
+    change within the round), and any other wait (a ``thread_sleep``: ``sleep``) is a
+    ``would-block`` error."""
+    now = getattr(out, "now", 0.0)
+    deadline = None if timeout is None else now + timeout
+    while True:
+        found = test()
+        if found is not None:
+            return found
+        now = getattr(out, "now", 0.0)
+        if deadline is not None and (now + EPS >= deadline or (
+                not sleep and not getattr(out, "suspendable", False))):
+            return None
+        if not getattr(out, "suspendable", False):
+            raise _error("would-block", f"{what}: it would have to wait, and no agent runs "
+                         "this action sequence between rounds")
+        yield Block(what, deadline)
+
+
+def _seconds(ev: "Evaluator", expr: Any, scope: Scope, frame: list[Any], ctx: Context,
+             what: str) -> float:
+    v = deref(_build(ev.program.db.term(expr, scope), frame, ctx)) \
+        if not isinstance(expr, (int, float)) else expr
+    if type(v) not in (int, float):
+        raise _error("eval-error", f"{what} must be a number of seconds, not `{term_text(v)}`")
+    return max(0.0, float(v))  # type: ignore[arg-type]
+
+
 def run(ev: "Evaluator", act: Any, scope: Scope, frame: list[Any], ctx: Context,
-        out: "Round", globals_: dict[str, int | float], depth: int) -> list[Any]:
+        out: "Round", globals_: dict[str, int | float], depth: int) -> Seq:
     """Run one QuLog action; return the frame as the action leaves it (``?(C)``,
     ``wait(C)`` and received messages bind variables for the actions after them)."""
     from teleor.runtime.evaluator import TaskError
-    do = ev._do_actions
     if isinstance(act, A.Block):
-        do(act.actions, scope, frame, ctx, out, globals_, depth + 1)
+        yield from do_actions(ev, act.actions, scope, frame, ctx, out, globals_, depth + 1)
         return frame
     if isinstance(act, A.AtomicAction):
-        # a round is atomic already: no other task's updates come in between
-        do([act.action], scope, frame, ctx, out, globals_, depth + 1)
+        # a round is atomic already, and a sequence sees its own updates at once: no
+        # other task's updates come in between (a wait inside it still suspends it)
+        yield from do_actions(ev, [act.action], scope, frame, ctx, out, globals_, depth + 1)
         return frame
-    if isinstance(act, (A.QueryAct, A.WaitCond)):
+    if isinstance(act, A.QueryAct):
         found = _first(ev, act.cond, scope, frame, ctx)
         if found is None:
-            if isinstance(act, A.QueryAct):
-                raise _error("action-failure", "`?(...)`: the condition does not hold",
-                             Struct("action_failure", ("?(...) failed",)))
-            raise _error("would-block", "`wait(...)`: the condition does not hold, and an "
-                         "agent here cannot suspend an action sequence until it does")
+            raise _error("action-failure", "`?(...)`: the condition does not hold",
+                         Struct("action_failure", ("?(...) failed",)))
+        frame[:] = found
+        return frame
+    if isinstance(act, A.WaitCond):
+        found = yield from _until(out, "wait(...)",
+                                  lambda: _first(ev, act.cond, scope, frame, ctx))
         frame[:] = found
         return frame
     if isinstance(act, A.Case):
-        return _case(ev, act, scope, frame, ctx, out, globals_, depth)
+        return (yield from _case(ev, act, scope, frame, ctx, out, globals_, depth))
     if isinstance(act, A.ReceiveOne):
-        for i, (msg, sender) in enumerate(ev.mailbox):
-            found = _match(ev, act.message, msg, scope, frame, ctx, act.test, act.sender,
-                           sender)
-            if found is not None:
-                del ev.mailbox[i]
-                frame[:] = found
-                return frame
-        raise _error("would-block", "receive: no matching message is waiting, and an agent "
-                     "here cannot suspend an action sequence until one comes")
+        def take() -> list[Any] | None:
+            box = ev.threads.mailbox
+            for i, (msg, sender) in enumerate(box):
+                found = _match(ev, act.message, msg, scope, frame, ctx, act.test,
+                               act.sender, sender)
+                if found is not None:
+                    del box[i]
+                    return found
+            return None
+        kw = "from_thread" if act.thread else "from"
+        got = yield from _until(out, f"`Msg {kw} Addr` (no matching message)", take)
+        frame[:] = got
+        return frame
     if isinstance(act, A.Try):
-        marks = (len(out.messages), len(out.remember), len(out.forget), len(out.tasks),
-                 len(out.output), dict(out.globals), dict(globals_))
+        taken: dict[str, int] = getattr(out, "taken", {})
+
+        def mark(name: str) -> int:
+            return taken.get(name, 0) + len(getattr(out, name))
+
+        def cut(name: str, at: int) -> None:
+            del getattr(out, name)[max(0, at - taken.get(name, 0)):]
+        fields = ("messages", "remember", "forget", "tasks", "output")
+        marks = {f: mark(f) for f in fields}
+        saved = (dict(out.globals), dict(globals_), ctx.facts)
         try:
-            do([act.action], scope, frame, ctx, out, globals_, depth + 1)
+            yield from do_actions(ev, [act.action], scope, frame, ctx, out, globals_, depth + 1)
             return frame
         except (TaskError, EvalError) as err:
             exc = getattr(err, "exception", None)
             if exc is None:
                 exc = Struct("action_failure", (err.message,))
-            del out.messages[marks[0]:], out.remember[marks[1]:], out.forget[marks[2]:]
-            del out.tasks[marks[3]:], out.output[marks[4]:]
+            for f in fields:
+                cut(f, marks[f])
             out.globals.clear()
-            out.globals.update(marks[5])
+            out.globals.update(saved[0])
             globals_.clear()
-            globals_.update(marks[6])
+            globals_.update(saved[1])
+            if ctx.facts is not saved[2] and marks == {f: mark(f) for f in fields}:
+                ctx.facts = saved[2]   # (updates handed on already stay seen)
             for h in act.handlers:
                 found = _match(ev, h.cond, exc, scope, frame, ctx, h.test)  # type: ignore[arg-type]
                 if found is not None:
-                    do(h.actions, scope, found, ctx, out, globals_, depth + 1)
+                    yield from do_actions(ev, h.actions, scope, found, ctx, out, globals_,
+                                          depth + 1)
                     return frame
             raise
     if isinstance(act, A.Repeat):
-        for _ in range(MAX_REPEAT):
-            do([act.action], scope, list(frame), ctx, out, globals_, depth + 1)
+        n = 0
+        while True:
+            waited = False
+            body = do_actions(ev, [act.action], scope, list(frame), ctx, out, globals_,
+                              depth + 1)
+            while True:
+                try:
+                    blk = next(body)
+                except StopIteration:
+                    break
+                waited = True
+                yield blk
+            n = 0 if waited else n + 1   # MAX_REPEAT counts iterations with no wait
             if act.until is not None and _first(ev, act.until, scope, frame, ctx) is not None:
                 return frame
-        raise _error("repeat-limit", f"`repeat` ran {MAX_REPEAT} times in one round without "
-                     "its `until` condition holding")
+            if n >= MAX_REPEAT:
+                raise _error("repeat-limit", f"`repeat` ran {MAX_REPEAT} times without "
+                             "waiting and without its `until` condition holding")
     if isinstance(act, A.Apply):
         db = ev.program.db
         tmpl = db.term(act, scope)
-        ev._call_action(resolve(_build(tmpl, frame, ctx)), ctx, out, globals_, depth)
+        yield from call_action(ev, resolve(_build(tmpl, frame, ctx)), ctx, out, globals_, depth)
         return frame
     if isinstance(act, A.Str):
         raise _error("eval-error", f"the string {term_text(act.value)} is not an action")
@@ -166,34 +229,177 @@ def _build(tmpl: Any, frame: list[Any], ctx: Context) -> Term:
 
 
 def _case(ev: "Evaluator", act: A.Case, scope: Scope, frame: list[Any], ctx: Context,
-          out: "Round", globals_: dict[str, int | float], depth: int) -> list[Any]:
-    do = ev._do_actions
+          out: "Round", globals_: dict[str, int | float], depth: int) -> Seq:
     if act.kind == "receive":
-        for i, (msg, sender) in enumerate(ev.mailbox):
-            for alt in act.alts:
-                found = _match(ev, alt.cond, msg, scope, frame, ctx,  # type: ignore[arg-type]
-                               alt.test, alt.sender, sender)
-                if found is not None:
-                    del ev.mailbox[i]
-                    do(alt.actions, scope, found, ctx, out, globals_, depth + 1)
-                    return frame
+        def pick() -> tuple[A.CaseAlt, list[Any]] | None:
+            box = ev.threads.mailbox
+            for i, (msg, sender) in enumerate(box):   # oldest message first
+                for alt in act.alts:                  # then the alternatives in order
+                    found = _match(ev, alt.cond, msg, scope, frame, ctx,  # type: ignore[arg-type]
+                                   alt.test, alt.sender, sender)
+                    if found is not None:
+                        del box[i]
+                        return alt, found
+            return None
     else:
-        for alt in act.alts:
-            found = _first(ev, alt.cond, scope, frame, ctx)  # type: ignore[arg-type]
-            if found is not None:
-                do(alt.actions, scope, found, ctx, out, globals_, depth + 1)
-                return frame
-    if act.timeout is not None:
-        # nothing can change within a round: the timeout is reached now
-        do(act.timeout_actions, scope, frame, ctx, out, globals_, depth + 1)
-        return frame
+        def pick() -> tuple[A.CaseAlt, list[Any]] | None:
+            for alt in act.alts:
+                found = _first(ev, alt.cond, scope, frame, ctx)  # type: ignore[arg-type]
+                if found is not None:
+                    return alt, found
+            return None
     if act.kind == "case":
-        raise _error("action-failure", "`case`: no alternative's condition holds",
-                     Struct("action_failure", ("no case alternative holds",)))
-    what = "no matching message is waiting" if act.kind == "receive" else \
-        "no alternative's condition holds"
-    raise _error("would-block", f"`{act.kind}`: {what}, and there is no `timeout`; an agent "
-                 "here cannot suspend an action sequence")
+        chosen = pick()
+        if chosen is None:
+            raise _error("action-failure", "`case`: no alternative's condition holds",
+                         Struct("action_failure", ("no case alternative holds",)))
+    else:
+        timeout = None if act.timeout is None else _seconds(
+            ev, act.timeout, scope, frame, ctx, f"a `{act.kind}` timeout")
+        what = ("`receive` (no matching message)" if act.kind == "receive"
+                else "`wait_case` (no alternative's condition holds)")
+        chosen = yield from _until(out, what, pick, timeout)
+        if chosen is None:     # the timeout: its actions
+            yield from do_actions(ev, act.timeout_actions, scope, frame, ctx, out, globals_,
+                                  depth + 1)
+            return frame
+    alt, found = chosen
+    yield from do_actions(ev, alt.actions, scope, found, ctx, out, globals_, depth + 1)
+    return frame
+
+
+# ---------------------------------------------------------------- action sequences
+def do_actions(ev: "Evaluator", acts: Sequence[A.Action], scope: Scope, frame: list[Any],
+               ctx: Context, out: "Round", globals_: dict[str, int | float],
+               depth: int) -> Seq:
+    """Run an action sequence (a generator: it yields whenever an action must wait)."""
+    from teleor.runtime.evaluator import TaskError
+    db = ev.program.db
+    if depth > 50:
+        raise TaskError("eval-error", "action rules call each other too deeply")
+
+    def value_of(e: A.Expr) -> Term:
+        tmpl = db.term(e, scope)
+        if len(frame) < scope.size:  # `_` in an action gets a slot of its own
+            frame.extend([None] * (scope.size - len(frame)))
+        return resolve(build(tmpl, frame, ctx))
+
+    for act in acts:
+        if isinstance(act, A.Send):
+            out.messages.append((value_of(act.message), value_of(act.to)))
+        elif isinstance(act, A.GlobalUpdate):
+            value = deref(value_of(act.value))
+            if type(value) not in (int, float):
+                raise TaskError("eval-error", f"global `{act.name}` needs a number, not "
+                                f"`{term_text(value)}`")
+            old = globals_.get(act.name, 0)
+            new = value if act.op == ":=" else (old + value if act.op == "+:="  # type: ignore[operator]
+                                                else old - value)  # type: ignore[operator]
+            globals_[act.name] = new  # type: ignore[assignment]
+            out.globals[act.name] = new  # type: ignore[assignment]
+        elif isinstance(act, QULOG_NODES):
+            frame = yield from run(ev, act, scope, frame, ctx, out, globals_, depth)
+        elif isinstance(act, A.Call) and act.name == "start_task" and len(act.args) >= 2 \
+                and isinstance(act.args[1], A.Var) and act.args[1].name != "_":
+            yield from call_action(ev, value_of(act), ctx, out, globals_, depth)
+            frame[scope.slot(act.args[1].name).i] = out.tasks[-1][2]   # the name: an output
+        elif isinstance(act, A.ForallAct):
+            goal = db.goal(act.cond, scope)
+            work = list(frame) + [None] * max(0, scope.size - len(frame))
+            answers = []
+            for _ in goal(work, ctx):
+                answers.append([resolve(v) if v is not None else None for v in work])
+            undo(ctx.trail, 0)
+            for ans in answers:
+                yield from do_actions(ev, act.actions, scope, ans, ctx, out, globals_, depth + 1)
+        else:
+            outs = yield from call_action(ev, value_of(act), ctx, out, globals_, depth)
+            if outs is not None and isinstance(act, A.Call):
+                # `?` arguments an action rule bound: the caller's variables get them
+                for a, v in zip(act.args, outs):
+                    if isinstance(a, A.Var) and a.name != "_" and is_ground(v):
+                        i = scope.slot(a.name).i
+                        if len(frame) <= i:
+                            frame.extend([None] * (i + 1 - len(frame)))
+                        if frame[i] is None or type(deref(frame[i])) is Var:
+                            frame[i] = v
+
+
+def call_action(ev: "Evaluator", term: Term, ctx: Context, out: "Round",
+                globals_: dict[str, int | float], depth: int) -> Seq:
+    """Do the action ``term``; for an action rule, its head's arguments as the rule
+    left them (the values of its `?` arguments), else None."""
+    from teleor.runtime.evaluator import TaskError
+    t = deref(term)
+    name, args = ((t.name, t.args) if type(t) is Struct else
+                  (t.name, ()) if type(t) is Atom else (None, ()))
+    if (name, len(args)) in (("start_task", 3), ("start_task", 2),
+                             ("start_named_task", 2)):
+        call, task_name = args[0], (args[1] if name == "start_named_task" else None)
+        if name == "start_task":
+            task_name = start_task_name(args, ctx, out)
+        if not is_ground(call):
+            raise TaskError("eval-error", f"{name} needs a ground call, not "
+                            f"`{term_text(call)}`", term)
+        out.tasks.append(("start", call, task_name))
+        return None
+    if name == "kill_task" and len(args) == 1:
+        out.tasks.append(("kill", None, args[0]))
+        return None
+    if name in ("remember", "forget") and len(args) == 1:
+        items = list_items(args[0])
+        if items is None:
+            raise TaskError("eval-error", f"{name} needs a list of facts, not "
+                            f"`{term_text(args[0])}`")
+        items = [resolve(f) for f in items]
+        (out.remember if name == "remember" else out.forget).extend(items)
+        updated(ctx, out, items if name == "remember" else [],
+                items if name == "forget" else [])
+        return None
+    if name == "thread_sleep" and len(args) == 1:
+        secs = deref(args[0])
+        if type(secs) not in (int, float):
+            raise TaskError("eval-error", f"thread_sleep needs a number of seconds, not "
+                            f"`{term_text(secs)}`", term)
+        yield from _until(out, f"thread_sleep({term_text(secs)})", lambda: None,
+                          max(0.0, float(secs)), sleep=True)  # type: ignore[arg-type]
+        return None
+    rules = ev.program.act_rules.get((name, len(args))) if name else None
+    if not rules and name is not None and builtin_action(ev, name, args, ctx, out):
+        return None
+    if not rules:
+        raise TaskError("eval-error", f"`{term_text(term)}` is not an action this agent "
+                        "can do", term)
+    db = ev.program.db
+    for r in rules:
+        scope = Scope()
+        head_args = r.head.args if isinstance(r.head, A.Call) else ()
+        match = args_matcher(tuple(db.term(a, scope) for a in head_args))
+        guard = db.goal(r.guard, scope) if r.guard is not None else None
+        frame: list[Any] = [None] * scope.size
+        if not match(tuple(args), frame, ctx.trail, ctx):
+            undo(ctx.trail, 0)
+            continue
+        if guard is not None:
+            found = None
+            for _ in guard(frame, ctx):
+                found = [resolve(v) if v is not None else None for v in frame]
+                break
+            undo(ctx.trail, 0)
+            ctx.depth = 0
+            if found is None:
+                continue
+            frame = found
+        else:
+            frame = [resolve(v) if v is not None else None for v in frame]
+            undo(ctx.trail, 0)
+        yield from do_actions(ev, r.actions, scope, frame, ctx, out, globals_, depth + 1)
+        tmpls = [db.term(a, scope) for a in head_args]   # (`_` gets a slot of its own)
+        if len(frame) < scope.size:
+            frame.extend([None] * (scope.size - len(frame)))
+        return tuple(resolve(build(t, frame, ctx)) for t in tmpls)
+    raise TaskError("eval-error", f"no rule of action {name}/{len(args)} applies to "
+                    f"`{term_text(term)}`", term)
 
 
 # ---------------------------------------------------------------- built-in actions
@@ -244,7 +450,10 @@ def _forget_remember(ev: "Evaluator", args: tuple[Term, ...], ctx: Context,
         if items is None:
             raise _error("eval-error", f"forget_remember needs lists of facts, not "
                          f"`{term_text(t)}`")
+        items = [resolve(f) for f in items]
         (out.forget if which == "forget" else out.remember).extend(items)
+        updated(ctx, out, items if which == "remember" else [],
+                items if which == "forget" else [])
 
 
 def _kill_agent(ev: "Evaluator", args: tuple[Term, ...], ctx: Context, out: "Round") -> None:
@@ -291,8 +500,6 @@ BUILTIN_ACTIONS: dict[tuple[str, int], Callable[["Evaluator", tuple[Term, ...], 
     ("random_seed", 1): _random_seed,
     ("flush_output", 0): _noop,
     ("flush_output", 1): _noop,
-    ("thread_sleep", 1): _unsupported("thread_sleep would block the agent's evaluation loop; "
-                                      "use a rule's min_time or a timed sequence instead"),
     ("remember_for", 2): _unsupported("remember_for (a belief that expires) is not provided; "
                                       "remember the fact with a time and forget it in a rule"),
     ("fork", 2): _unsupported("fork: threads are not provided; start a task instead"),

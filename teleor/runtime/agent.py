@@ -45,6 +45,7 @@ from teleor.runtime.beliefs import BeliefStore, ChangeSet, Update
 from teleor.runtime.controls import Control, compute_controls
 from teleor.runtime.evaluator import Entry, Evaluator, NoRuleApplies, Program, Round, TaskError, run_action
 from teleor.runtime.faults import fault_round
+from teleor.runtime.sequences import ActionThreads, queue_message
 
 
 class MonitorError(AssertionError):
@@ -73,7 +74,7 @@ class AgentRound:
 
 
 def run_hook(program: Program, store: BeliefStore, out: AgentRound, name: str,
-             args: tuple[Term, ...]) -> bool:
+             args: tuple[Term, ...], threads: ActionThreads | None = None) -> bool:
     """Run the action rule ``name(args)`` if the program has one, against the store's
     current beliefs; what it did goes into ``out.hooks`` (a fault into ``out.notes``).
     False if no rule of it applies (or it does not exist)."""
@@ -82,7 +83,8 @@ def run_hook(program: Program, store: BeliefStore, out: AgentRound, name: str,
     call: Term = Struct(name, args) if args else Atom(name)
     snap = store.snapshot()
     try:
-        out.hooks.append((name, run_action(program, call, snap, snap.globals)))
+        out.hooks.append((name, run_action(program, call, snap, snap.globals, threads=threads,
+                                           now=out.time)))
     except NoRuleApplies:
         return False
     except (TaskError, EvalError) as err:
@@ -140,14 +142,18 @@ def percept_batch(program: Program, store: BeliefStore, upd: Update,
 
 
 def deliver(program: Program, store: BeliefStore, now: float, msg: Term,
-            sender: Term) -> AgentRound:
+            sender: Term, threads: ActionThreads | None = None) -> AgentRound:
     """A message arrives (single- and multi-task alike): ``handle_message(Msg, From)``
     decides; a message no rule of it accepts goes to ``handle_invalid_message(Msg, From)``;
     without either it is a note, never dropped silently.  The hooks' belief updates,
     messages and task requests are in the returned round, for the caller to carry out."""
     out = AgentRound(now)
-    if run_hook(program, store, out, "handle_message", (msg, sender)) or \
-            run_hook(program, store, out, "handle_invalid_message", (msg, sender)):
+    if run_hook(program, store, out, "handle_message", (msg, sender), threads):
+        return out
+    if threads is not None and queue_message(program, threads, store.snapshot(), now, msg,
+                                             sender, out):   # for `receive` (sequences.py)
+        return out
+    if run_hook(program, store, out, "handle_invalid_message", (msg, sender), threads):
         return out
     what = ("no rule of handle_message accepts it" if ("handle_message", 2)
             in program.act_rules else "the program defines no handle_message")
@@ -164,6 +170,7 @@ class Agent:
         self.step7 = step7
         self.monitor = monitor or monitor_forced()
         self.failed: dict[str, str] = {}
+        self.threads = ActionThreads()    # suspended action sequences, the receive mailbox
         # what the last coordination update changed: changed for the next round's step 7
         self._coord_changed: frozenset[tuple[str, int]] = frozenset()
 
@@ -201,6 +208,7 @@ class Agent:
         if name in self.tasks:
             raise ValueError(f"a task named {name} exists already")
         self.tasks[name] = Evaluator(self.program, call, step7=self.step7)
+        self.tasks[name].threads = self.threads
         self.arbiter.add_task(name)
 
     def kill_task(self, name: str) -> list[Control]:
@@ -209,6 +217,7 @@ class Agent:
             raise ValueError(f"no task named {name}"
                              f"{' (tasks: ' + ', '.join(self.tasks) + ')' if self.tasks else ''}")
         ev = self.tasks.pop(name)
+        self.threads.notes += self.threads.drop(ev)
         self.arbiter.remove_task(name, "Kill")
         stops = compute_controls(ev.last_actions, [], discrete=frozenset(self.program.discrete))
         ev.last_actions = []
@@ -216,13 +225,13 @@ class Agent:
 
     # -- hooks and messages
     def _hook(self, out: AgentRound, name: str, args: tuple[Term, ...]) -> bool:
-        return run_hook(self.program, self.store, out, name, args)
+        return run_hook(self.program, self.store, out, name, args, self.threads)
 
     def message(self, now: float, msg: Term, sender: Term) -> AgentRound:
         """A message arrives: ``handle_message(Msg, From)`` decides what it means.  The
         returned round holds the hook's belief updates (for the caller to apply as the next
         update) and its messages."""
-        out = deliver(self.program, self.store, now, msg, sender)
+        out = deliver(self.program, self.store, now, msg, sender, self.threads)
         self._task_requests(out, [r for _, r in out.hooks])
         return out
 
@@ -271,7 +280,7 @@ class Agent:
                 out.rounds[name] = r
                 if r.error is not None:
                     self.failed[name] = f"[{r.error.code}] {r.error.message}"
-                    self.tasks.pop(name)
+                    self.threads.notes += self.threads.drop(self.tasks.pop(name))
                     self.arbiter.remove_task(name, "Fail")  # its resources are released
                     out.sequence.append((name, "Fail", None))
                     continue
@@ -279,6 +288,7 @@ class Agent:
                     # the task never reached a decision point
                     self._record(out, name, self.arbiter.respond(name, None))
         self._task_requests(out)
+        out.notes += self.threads.take_notes()
         self._acting(out)
         if self.monitor:
             bad = self.arbiter.check_invariants() + self.unsafe(out)

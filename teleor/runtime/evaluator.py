@@ -38,6 +38,7 @@ from teleor.logic.terms import Atom, Struct, Term, Var, deref, is_ground, list_i
     term_text, undo
 from teleor.runtime import actions as qulog_actions
 from teleor.runtime.controls import Control, action_key, compute_controls
+from teleor.runtime.sequences import ActionThreads, complete
 
 MAX_CALL_DEPTH = 100
 """The paper's MaxDp: more nested procedure calls than this is a call-depth-reached error."""
@@ -417,7 +418,8 @@ class Evaluator:
         self.step7 = step7
         self.skipped = 0     # calls kept by step 7 without evaluating their guards
         self.evaluated = 0   # calls whose guards were evaluated
-        self.mailbox: list[tuple[Term, Term]] = []   # messages a `receive` may take
+        # its suspended action sequences and the `receive` mailbox (the agent's, shared)
+        self.threads = ActionThreads()
 
     # -- rule testing
     def _ctx(self, facts: Mapping[Any, Any], globals_: Mapping[str, int | float]) -> Context:
@@ -582,7 +584,9 @@ class Evaluator:
         g = dict(globals_ if globals_ is not None else getattr(facts, "globals", {}) or {})
         ctx = self._ctx(facts, g)
         try:
-            return self._step(ctx, now, g, changed if self.step7 else None, gate)
+            r = self._step(ctx, now, g, changed if self.step7 else None, gate)
+            self.threads.resume(self, facts, g, now, r)  # sequences waiting since earlier rounds
+            return r
         except TaskError as err:
             return self._fail(err)
         except EvalError as err:
@@ -727,7 +731,7 @@ class Evaluator:
             if not e.firing.aux_done:
                 e.firing.aux_done = True
                 if e.proc.rules[e.firing.rule].aux:
-                    self._run_aux(e, ctx, out, globals_)
+                    self._run_aux(e, ctx, out, globals_, now)
         return out
 
     def _wait(self, stack: list[Entry], wants: frozenset[Term], now: float,
@@ -778,128 +782,28 @@ class Evaluator:
         return sends, remember
 
     # -- ++ actions
-    def _run_aux(self, e: Entry, ctx: Context, out: Round, globals_: dict[str, int | float]) -> None:
+    def _run_aux(self, e: Entry, ctx: Context, out: Round, globals_: dict[str, int | float],
+                 now: float = 0.0) -> None:
         rule = e.proc.rules[e.firing.rule]
         frame = list(e.firing.frame)
-        self._do_actions(rule.aux, rule.scope, frame, ctx, out, globals_, depth=0)
+        self.threads.run(lambda c, o: qulog_actions.do_actions(self, rule.aux, rule.scope,
+                                                               frame, c, o, globals_, 0),
+                         ctx, globals_, now, out, f"++ of {term_text(e.call)}", self)
 
     def _do_actions(self, acts: Sequence[A.Action], scope: Scope, frame: list[Any],
                     ctx: Context, out: Round, globals_: dict[str, int | float],
                     depth: int) -> None:
-        db = self.program.db
-        if depth > 50:
-            raise TaskError("eval-error", "action rules call each other too deeply")
-
-        def value_of(e: A.Expr) -> Term:
-            tmpl = db.term(e, scope)
-            if len(frame) < scope.size:  # `_` in an action gets a slot of its own
-                frame.extend([None] * (scope.size - len(frame)))
-            return resolve(build(tmpl, frame, ctx))
-
-        for act in acts:
-            if isinstance(act, A.Send):
-                out.messages.append((value_of(act.message), value_of(act.to)))
-            elif isinstance(act, A.GlobalUpdate):
-                value = deref(value_of(act.value))
-                if type(value) not in (int, float):
-                    raise TaskError("eval-error", f"global `{act.name}` needs a number, not "
-                                    f"`{term_text(value)}`")
-                old = globals_.get(act.name, 0)
-                new = value if act.op == ":=" else (old + value if act.op == "+:="  # type: ignore[operator]
-                                                    else old - value)  # type: ignore[operator]
-                globals_[act.name] = new  # type: ignore[assignment]
-                out.globals[act.name] = new  # type: ignore[assignment]
-            elif isinstance(act, qulog_actions.QULOG_NODES):
-                frame = qulog_actions.run(self, act, scope, frame, ctx, out, globals_, depth)
-            elif isinstance(act, A.Call) and act.name == "start_task" and len(act.args) >= 2 \
-                    and isinstance(act.args[1], A.Var) and act.args[1].name != "_":
-                self._call_action(value_of(act), ctx, out, globals_, depth)
-                frame[scope.slot(act.args[1].name).i] = out.tasks[-1][2]   # the name: an output
-            elif isinstance(act, A.ForallAct):
-                goal = db.goal(act.cond, scope)
-                work = list(frame) + [None] * max(0, scope.size - len(frame))
-                answers = []
-                for _ in goal(work, ctx):
-                    answers.append([resolve(v) if v is not None else None for v in work])
-                undo(ctx.trail, 0)
-                for ans in answers:
-                    self._do_actions(act.actions, scope, ans, ctx, out, globals_, depth + 1)
-            else:
-                outs = self._call_action(value_of(act), ctx, out, globals_, depth)
-                if outs is not None and isinstance(act, A.Call):
-                    # `?` arguments an action rule bound: the caller's variables get them
-                    for a, v in zip(act.args, outs):
-                        if isinstance(a, A.Var) and a.name != "_" and is_ground(v):
-                            i = scope.slot(a.name).i
-                            if len(frame) <= i:
-                                frame.extend([None] * (i + 1 - len(frame)))
-                            if frame[i] is None or type(deref(frame[i])) is Var:
-                                frame[i] = v
+        """Run an action sequence to its end now (one that would wait is a would-block
+        error); :mod:`teleor.runtime.actions` is the action language."""
+        complete(qulog_actions.do_actions(self, acts, scope, frame, ctx, out, globals_, depth))
 
     def _call_action(self, term: Term, ctx: Context, out: Round,
                      globals_: dict[str, int | float], depth: int) -> tuple[Term, ...] | None:
-        """Do the action ``term``; for an action rule, its head's arguments as the rule
+        """Do the action ``term`` now; for an action rule, its head's arguments as the rule
         left them (the values of its `?` arguments), else None."""
-        t = deref(term)
-        name, args = ((t.name, t.args) if type(t) is Struct else
-                      (t.name, ()) if type(t) is Atom else (None, ()))
-        if (name, len(args)) in (("start_task", 3), ("start_task", 2),
-                                 ("start_named_task", 2)):
-            call, task_name = args[0], (args[1] if name == "start_named_task" else None)
-            if name == "start_task":
-                task_name = qulog_actions.start_task_name(args, ctx, out)
-            if not is_ground(call):
-                raise TaskError("eval-error", f"{name} needs a ground call, not "
-                                f"`{term_text(call)}`", term)
-            out.tasks.append(("start", call, task_name))
-            return None
-        if name == "kill_task" and len(args) == 1:
-            out.tasks.append(("kill", None, args[0]))
-            return None
-        if name in ("remember", "forget") and len(args) == 1:
-            items = list_items(args[0])
-            if items is None:
-                raise TaskError("eval-error", f"{name} needs a list of facts, not "
-                                f"`{term_text(args[0])}`")
-            (out.remember if name == "remember" else out.forget).extend(items)
-            return None
-        rules = self.program.act_rules.get((name, len(args))) if name else None
-        if not rules and name is not None and qulog_actions.builtin_action(self, name, args,
-                                                                            ctx, out):
-            return None
-        if not rules:
-            raise TaskError("eval-error", f"`{term_text(term)}` is not an action this agent "
-                            "can do", term)
-        db = self.program.db
-        for r in rules:
-            scope = Scope()
-            head_args = r.head.args if isinstance(r.head, A.Call) else ()
-            match = args_matcher(tuple(db.term(a, scope) for a in head_args))
-            guard = db.goal(r.guard, scope) if r.guard is not None else None
-            frame: list[Any] = [None] * scope.size
-            if not match(tuple(args), frame, ctx.trail, ctx):
-                undo(ctx.trail, 0)
-                continue
-            if guard is not None:
-                found = None
-                for _ in guard(frame, ctx):
-                    found = [resolve(v) if v is not None else None for v in frame]
-                    break
-                undo(ctx.trail, 0)
-                ctx.depth = 0
-                if found is None:
-                    continue
-                frame = found
-            else:
-                frame = [resolve(v) if v is not None else None for v in frame]
-                undo(ctx.trail, 0)
-            self._do_actions(r.actions, scope, frame, ctx, out, globals_, depth + 1)
-            tmpls = [db.term(a, scope) for a in head_args]   # (`_` gets a slot of its own)
-            if len(frame) < scope.size:
-                frame.extend([None] * (scope.size - len(frame)))
-            return tuple(resolve(build(t, frame, ctx)) for t in tmpls)
-        raise TaskError("eval-error", f"no rule of action {name}/{len(args)} applies to "
-                        f"`{term_text(term)}`", term)
+        result: tuple[Term, ...] | None = complete(
+            qulog_actions.call_action(self, term, ctx, out, globals_, depth))
+        return result
 
 
 class NoRuleApplies(TaskError):
@@ -908,18 +812,30 @@ class NoRuleApplies(TaskError):
 
 def run_action(program: Program, term: Term, facts: Mapping[Any, Any],
                globals_: Mapping[str, int | float],
-               mailbox: list[tuple[Term, Term]] | None = None) -> Round:
+               mailbox: list[tuple[Term, Term]] | None = None,
+               threads: ActionThreads | None = None, now: float = 0.0) -> Round:
     """Run the action rule call ``term`` (a hook: ``handle_message(M, F)``,
     ``resources_hook()``, ...) against the beliefs ``facts``; the belief updates, messages
     and task requests it makes are in the returned round.  Raises :class:`NoRuleApplies`
-    when no rule of the action matches, TaskError or EvalError on a fault."""
+    when no rule of the action matches, TaskError or EvalError on a fault.
+
+    With ``threads`` (the agent's), an action that has to wait suspends: the agent keeps
+    it and resumes it in later rounds (its ``receive`` reads that mailbox); without, it is
+    a ``would-block`` error, and ``receive`` reads ``mailbox``."""
     ev = Evaluator(program, term)
-    if mailbox is not None:
-        ev.mailbox = mailbox        # messages a `receive` in the action may take
+    if threads is not None:
+        ev.threads = threads
+    elif mailbox is not None:
+        ev.threads.mailbox = mailbox    # messages a `receive` in the action may take
     out = Round([], [], [])
     g = dict(globals_)
     try:
-        ev._call_action(term, ev._ctx(facts, g), out, g, 0)
+        ctx = ev._ctx(facts, g)
+        if threads is None:
+            complete(qulog_actions.call_action(ev, term, ctx, out, g, 0))
+        else:
+            threads.run(lambda c, o: qulog_actions.call_action(ev, term, c, o, g, 0),
+                        ctx, g, now, out, term_text(term), None)
     except TaskError as err:
         if err.message.startswith("no rule of action"):
             raise NoRuleApplies(err.code, err.message, err.call) from None

@@ -222,6 +222,8 @@ class Replay:
                                 f"{kind}_task{'' if task is None else ' ' + term_text(task)} "
                                 "ignored: a single-task run cannot start or kill tasks"})
             self.wakeup = r.wakeup
+            for note in self.task.threads.take_notes():   # suspended sequences' faults
+                self.sink.emit({"event": "note", "time": round(now, 6), "note": note})
             if r.error is not None or not (r.remember or r.forget or r.globals):
                 return
             change = self.store.apply(Update(remember=r.remember, forget=r.forget,
@@ -275,7 +277,7 @@ class Replay:
         now = self.clock.now()
         self.sink.emit({"event": "message", "time": round(now, 6), "message": term_text(msg),
                         "from": term_text(sender)})
-        out = deliver(self.program, self.store, now, msg, sender)
+        out = deliver(self.program, self.store, now, msg, sender, self.task.threads)
         remember: list[Term] = []
         forget: list[Term] = []
         globals_: dict[str, int | float] = {}

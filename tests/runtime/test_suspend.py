@@ -1,0 +1,151 @@
+"""Action sequences that wait between rounds (wait, thread_sleep, receive, wait_case):
+the sequence is suspended, the agent goes on with its rounds and tasks, and the sequence
+resumes when its condition holds, its time has passed or a message comes."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from teleor.facts import term_of
+from teleor.lang import consult
+from teleor.lang.parser import parse_query, parse_text
+from teleor.logic.terms import Atom, Term, term_text
+from teleor.runtime import sequences
+from teleor.runtime.evaluator import Program
+from teleor.runtime.replay import AgentReplay, Replay, ScriptLine
+from teleor.runtime.trace import ListSink
+
+CORPUS = Path(__file__).parent.parent / "corpus"
+
+
+def clerk() -> Program:
+    result = consult.load_file(str(CORPUS / "waiting.qlg"))
+    assert result.ok
+    return Program(result.program)
+
+
+def t(p: Program, text: str) -> Term:
+    return term_of(parse_query(text), p.db)  # type: ignore[arg-type]
+
+
+def ledger(store: object) -> list[str]:
+    return [term_text(f) for f in store.snapshot().all_facts()  # type: ignore[attr-defined]
+            if term_text(f).startswith("ledger(")]
+
+
+def actions(sink: ListSink) -> list[tuple[float, list[str]]]:
+    return [(e["time"], e["actions"]) for e in sink.events if e["event"] == "round"]
+
+
+def test_a_waiting_sequence_resumes_while_the_task_goes_on() -> None:
+    p = clerk()
+    sink = ListSink()
+    r = Replay(p, t(p, "clerk()"), sink)
+    r.feed(ScriptLine(1, 0.0, "percepts", []))
+    assert ledger(r.store) == [] and len(r.task.threads.suspended) == 1   # wait(arrived(P))
+    r.feed(ScriptLine(2, 1.0, "delta", [t(p, "arrived(box)")]))
+    # the task fired its next rule at once, and the sequence went on to thread_sleep(2)
+    assert ledger(r.store) == ["ledger(got(box))"]
+    assert r.wakeup == pytest.approx(3.0)           # the sleep's end is a timer round
+    r.feed(ScriptLine(3, 2.5, "time"))
+    assert ledger(r.store) == ["ledger(got(box))"]  # still asleep
+    r.feed(ScriptLine(4, 3.5, "time"))             # the timer at 3.0 woke it: now receive
+    assert ledger(r.store) == ["ledger(got(box))", "ledger(slept(box))"]
+    # a message handle_message accepts is not for receive; the next one is
+    r.feed(ScriptLine(5, 4.0, "message", message=t(p, "hello()"), sender=Atom("ann")))
+    assert len(r.task.threads.suspended) == 1
+    r.feed(ScriptLine(6, 4.5, "message", message=t(p, "pay(0)"), sender=Atom("bob")))
+    assert [term_text(m) for m, _ in r.task.threads.mailbox] == ["pay(0)"]  # the test fails
+    r.feed(ScriptLine(7, 5.0, "message", message=t(p, "pay(7)"), sender=Atom("bob")))
+    assert ledger(r.store)[-2:] == ["ledger(paid(bob, 7))", "ledger(closed())"]
+    assert r.store.snapshot().globals["served"] == 7
+    assert r.task.threads.suspended == [] and [term_text(m) for m, _ in
+                                               r.task.threads.mailbox] == ["pay(0)"]
+    acts = actions(sink)
+    assert acts[0][1] == ["idle()"] and ["ring(box)"] in [a for _, a in acts]
+    assert acts[-1][1] == []                       # ledger(closed()): the goal rule
+    notes = [e["note"] for e in sink.events if e["event"] == "note"]
+    assert any("pay(0)" in n and "waits for a receive" in n for n in notes)
+
+
+def test_a_receive_timeout_runs_when_its_time_has_passed() -> None:
+    p = clerk()
+    r = Replay(p, t(p, "clerk()"), ListSink())
+    r.feed(ScriptLine(1, 0.0, "percepts", [t(p, "arrived(crate)")]))
+    # the guard `arrived(P)` fires ring(crate); the ++ of `true` never ran
+    assert r.task.threads.suspended == []
+    r2 = Replay(p, t(p, "clerk()"), ListSink())
+    r2.feed(ScriptLine(1, 0.0, "percepts", []))
+    r2.feed(ScriptLine(2, 1.0, "delta", [t(p, "arrived(crate)")]))
+    r2.finish(until=4.0)                          # slept at 3.0; receive waits to 8.0
+    assert ledger(r2.store)[-1] == "ledger(slept(crate))"
+    r2.finish(until=7.9)
+    assert ledger(r2.store)[-1] == "ledger(slept(crate))"
+    r2.finish(until=9.0)
+    assert ledger(r2.store)[-2:] == ["ledger(unpaid(crate))", "ledger(closed())"]
+
+
+AGENT = """
+dyn go(), seen(atom), done(atom)
+tel_action tick(atom)
+tel_start worker(atom)
+worker(W) {
+  done(W) ~> ()
+  true ~> tick(W) ++ {wait(go()) ; remember([seen(W)]) ; wait_case {
+      seen(other) & seen(W) ~> remember([done(W)])
+      timeout 1 ~> remember([done(W), seen(late)])
+  }}
+}
+act handle_message(!term, !agent_handle)
+handle_message(start(), _) ~> remember([go()])
+"""
+
+
+def test_suspended_sequences_of_several_tasks_resume_under_the_agent() -> None:
+    res = parse_text(AGENT)
+    assert res.ok, [d.message for d in res.diagnostics]
+    p = Program(res.program)
+    sink = ListSink()
+    r = AgentReplay(p, [("a", t(p, "worker(other)")), ("b", t(p, "worker(me)"))], sink)
+    r.feed(ScriptLine(1, 0.0, "percepts", []))
+    assert len(r.agent.threads.suspended) == 2
+    r.feed(ScriptLine(2, 1.0, "message", message=t(p, "start()"), sender=Atom("boss")))
+    facts = sorted(term_text(f) for f in r.agent.store.snapshot().all_facts()
+                   if term_text(f).split("(")[0] in ("seen", "done"))
+    assert facts == ["done(me)", "done(other)", "seen(me)", "seen(other)"]
+    assert r.agent.threads.suspended == []
+    ticks = [e["actions"] for e in sink.events if e["event"] == "round" and e["actions"]]
+    assert ["tick(other)"] in ticks and ["tick(me)"] in ticks
+
+
+def test_without_an_agent_a_wait_is_still_a_would_block_error() -> None:
+    from teleor.runtime.evaluator import TaskError, run_action
+    p = clerk()
+    prog = parse_text("act nap()\nnap() ~> thread_sleep(1)\n").program
+    with pytest.raises(TaskError) as err:
+        run_action(Program(prog), Atom("nap"), {}, {})
+    assert err.value.code == "would-block" and "thread_sleep(1)" in err.value.message
+    assert p is not None
+
+
+def test_the_number_of_suspended_sequences_is_bounded() -> None:
+    from teleor.runtime.evaluator import TaskError, run_action
+    prog = Program(parse_text("dyn never()\nact hang()\nhang() ~> wait(never())\n").program)
+    threads = sequences.ActionThreads()
+    for _ in range(sequences.MAX_SUSPENDED):
+        run_action(prog, Atom("hang"), {}, {}, threads=threads)
+    with pytest.raises(TaskError) as err:
+        run_action(prog, Atom("hang"), {}, {}, threads=threads)
+    assert err.value.code == "too-many-suspended"
+    assert len(threads.suspended) == sequences.MAX_SUSPENDED
+
+
+def test_the_mailbox_keeps_arrival_order_and_is_bounded() -> None:
+    threads = sequences.ActionThreads()
+    for i in range(sequences.MAX_MAILBOX):
+        assert sequences.post(threads, Atom(f"m{i}"), Atom("x")) is None
+    note = sequences.post(threads, Atom("last"), Atom("x"))
+    assert note is not None and "m0" in note
+    assert term_text(threads.mailbox[0][0]) == "m1" and term_text(threads.mailbox[-1][0]) == "last"
