@@ -770,6 +770,7 @@ class Database:
         self.global_keys: set[Key] = set()   # `int count := 0` reads as the relation count/1
         self._gen_counter = 0
         self.generated = True
+        self.memo: dict[Key, Any] = {}       # mrel / mfun memo tables (teleor/logic/memo.py)
 
     # -- loading
     @staticmethod
@@ -807,6 +808,8 @@ class Database:
             db.funs[_head_key(fr.head)].rules.append(db._compile_fun_rule(fr))
         for pred in db.preds.values() if generate else ():
             pred.generate()
+        from teleor.logic.memo import install   # mrel / mfun: their memo tables
+        db.memo = install(db, prog)
         return db
 
     def _compile_clause(self, rr: A.RelRule) -> Clause:
