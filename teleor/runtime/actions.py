@@ -1,17 +1,20 @@
-"""The QuLog action language, run inside one evaluation round.
+"""The QuLog action language: action sequences, their blocking actions, the built-ins.
 
 An action sequence (an action rule's body, a rule's ``++`` part, a directive, a message
-handler) runs to its end within the round that fired it, against the beliefs of that
-round: its belief updates, messages and task requests are collected in the round's
-:class:`~teleor.runtime.evaluator.Round` and take effect after it, as ``++`` actions do.
-So a condition inside the sequence (``case``, ``?(C)``, ``until``) sees the beliefs as they
-were when the sequence started, and the global numbers as the sequence has set them.
+handler) is run by :func:`do_actions`, a *generator*: it runs the actions in order and
+yields a :class:`~teleor.runtime.sequences.Block` whenever an action has to wait --
+``wait(C)`` whose condition does not hold, ``receive`` / ``Msg from Addr`` with no
+matching message, ``wait_case`` with no alternative holding, ``thread_sleep(T)``.  The
+agent's :class:`~teleor.runtime.sequences.ActionThreads` keeps a sequence that yielded and
+resumes it in later rounds, where the waiting action tests again (docs/semantics.md,
+section 12); where nothing can resume it (:func:`teleor.runtime.sequences.complete`), a wait
+is a ``would-block`` error and a ``timeout`` is reached at once.
 
-An action that would have to *block* -- ``wait(C)`` whose condition does not hold,
-``receive`` with no matching message waiting and no ``timeout``, ``thread_sleep`` -- stops
-the sequence with a ``would-block`` error naming it: an agent here never suspends a
-sequence between rounds.  ``receive`` takes messages from the evaluator's mailbox (the
-messages handed to the agent and not yet handled).
+A sequence runs against the beliefs of the round it runs in, with its own belief updates
+applied as it makes them (:func:`teleor.runtime.sequences.updated`); its updates, messages
+and task requests are collected in its round (:class:`~teleor.runtime.evaluator.Round`) and
+take effect after that round, as ``++`` actions do.  ``receive`` takes messages from the
+agent's mailbox (``ev.threads.mailbox``: the messages no ``handle_message`` rule accepted).
 
 The built-in actions of the TeleoR 1.0 listing run here are in :data:`BUILTIN_ACTIONS`.
 """
@@ -33,7 +36,8 @@ if TYPE_CHECKING:
     from teleor.runtime.evaluator import Evaluator, Round, TaskError
 
 MAX_REPEAT = 10_000
-"""``repeat`` loops at most this many times in one round (then a ``repeat-limit`` error)."""
+"""``repeat`` loops at most this many times in a row without waiting (then a
+``repeat-limit`` error); an iteration that waits starts the count again."""
 
 QULOG_NODES = (A.Block, A.Case, A.WaitCond, A.Try, A.Repeat, A.AtomicAction, A.QueryAct,
                A.ReceiveOne, A.Apply, A.Str)
@@ -171,7 +175,7 @@ def run(ev: "Evaluator", act: Any, scope: Scope, frame: list[Any], ctx: Context,
             del getattr(out, name)[max(0, at - taken.get(name, 0)):]
         fields = ("messages", "remember", "forget", "tasks", "output")
         marks = {f: mark(f) for f in fields}
-        saved = (dict(out.globals), dict(globals_), ctx.facts)
+        saved = (dict(out.globals), dict(globals_), ctx.facts, getattr(out, "slices", 0))
         try:
             yield from do_actions(ev, [act.action], scope, frame, ctx, out, globals_, depth + 1)
             return frame
@@ -181,12 +185,13 @@ def run(ev: "Evaluator", act: Any, scope: Scope, frame: list[Any], ctx: Context,
                 exc = Struct("action_failure", (err.message,))
             for f in fields:
                 cut(f, marks[f])
-            out.globals.clear()
-            out.globals.update(saved[0])
-            globals_.clear()
-            globals_.update(saved[1])
-            if ctx.facts is not saved[2] and marks == {f: mark(f) for f in fields}:
-                ctx.facts = saved[2]   # (updates handed on already stay seen)
+            if getattr(out, "slices", 0) == saved[3]:
+                # (after a wait, what took effect in an earlier round stays)
+                out.globals.clear()
+                out.globals.update(saved[0])
+                globals_.clear()
+                globals_.update(saved[1])
+                ctx.facts = saved[2]
             for h in act.handlers:
                 found = _match(ev, h.cond, exc, scope, frame, ctx, h.test)  # type: ignore[arg-type]
                 if found is not None:

@@ -158,20 +158,18 @@ def updated(ctx: Context, out: Any, remember: list[Term], forget: list[Term]) ->
     now on its conditions see them.  A forget also cancels the sequence's own pending
     remembers it matches, so that the update the store applies after the round (forgets
     before remembers) leaves what the sequence saw."""
-    facts = ctx.facts
-    if not isinstance(facts, Overlay):
-        facts = Overlay(facts)
-        ctx.facts = facts
-    pending = getattr(out, "remember", None)
-    start = getattr(out, "taken", {}).get("remember", 0)
+    old = ctx.facts
+    facts = Overlay(old.base if isinstance(old, Overlay) else old)
+    if isinstance(old, Overlay):      # a new view each time: a `try` can go back to one
+        facts.tables = dict(old.tables)
+    ctx.facts = facts
+    pending = getattr(out, "remember", None)   # (what was handed on already is applied)
     for f in forget:
         facts.forget(f)
         if pending is not None and _key(f) is not None:
             pat = _row(f)
-            keep = [r for r in pending[start:]
-                    if not (_key(r) == _key(f) and _matches(pat, _row(r)))]
-            del pending[start:]
-            pending.extend(keep)
+            pending[:] = [r for r in pending
+                          if not (_key(r) == _key(f) and _matches(pat, _row(r)))]
     for f in remember:
         facts.remember(f)
 
@@ -201,6 +199,7 @@ def new_out(now: float, suspendable: bool) -> Any:
     out.now = now                   # type: ignore[attr-defined]
     out.suspendable = suspendable   # type: ignore[attr-defined]
     out.taken = {}                  # type: ignore[attr-defined]
+    out.slices = 0                  # type: ignore[attr-defined]   # times it was resumed
     return out
 
 
@@ -314,6 +313,7 @@ class ActionThreads:
         seq.globals_.clear()
         seq.globals_.update(globals_)
         seq.out.now = now
+        seq.out.slices += 1
         try:
             blk = seq.gen.send(None)
         except StopIteration:

@@ -59,7 +59,7 @@ write_op_term
 
 STATUSES = ("supported", "partly", "not supported")
 # provided by the evaluator and the agent themselves (not in a registry of built-ins)
-EVALUATOR = {"remember", "forget", "start_task", "start_named_task", "kill_task", "type",
+EVALUATOR = {"remember", "forget", "thread_sleep", "start_task", "start_named_task", "kill_task", "type",
              "true", "false", "in", "call", "task", "running", "waiting",
              "get_active_resources", "get_waiting_resources", "time_", "to_thread", "union",
              "diff", "inter"}

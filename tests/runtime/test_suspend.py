@@ -149,3 +149,103 @@ def test_the_mailbox_keeps_arrival_order_and_is_bounded() -> None:
     note = sequences.post(threads, Atom("last"), Atom("x"))
     assert note is not None and "m0" in note
     assert term_text(threads.mailbox[0][0]) == "m1" and term_text(threads.mailbox[-1][0]) == "last"
+
+
+SERVER = """
+dyn asked(term), flag()
+tel_action serve()
+tel_start server()
+server() {
+  asked(stop()) ~> ()
+  true ~> serve() ++ {
+      repeat {Q from Who ; remember([asked(Q)]) ; answer(Q) to Who} until asked(stop())
+  }
+}
+act handle_message(!term, !agent_handle)
+handle_message(ping(), From) ~> pong() to From
+"""
+
+
+def replay(text: str, call: str) -> tuple[Program, Replay, ListSink]:
+    res = parse_text(text)
+    assert res.ok, [d.message for d in res.diagnostics]
+    p = Program(res.program)
+    sink = ListSink()
+    return p, Replay(p, t(p, call), sink), sink
+
+
+def test_a_server_loop_takes_each_message_as_it_comes() -> None:
+    p, r, sink = replay(SERVER, "server()")
+    r.feed(ScriptLine(1, 0.0, "percepts", []))
+    for i, (msg, who) in enumerate([("q(1)", "ann"), ("ping()", "bob"), ("q(2)", "cat"),
+                                    ("stop()", "ann")]):
+        r.feed(ScriptLine(2 + i, 1.0 + i, "message", message=t(p, msg), sender=Atom(who)))
+    sent = [(term_text(m.message), term_text(m.to)) for m in r.router.sent]  # type: ignore[attr-defined]
+    assert sent == [("answer(q(1))", "ann"), ("pong()", "bob"), ("answer(q(2))", "cat"),
+                    ("answer(stop())", "ann")]
+    assert r.task.threads.suspended == [] and r.task.threads.mailbox == []
+    assert [e["actions"] for e in sink.events if e["event"] == "round"][-1] == []
+
+
+UPDATES = """
+dyn job(atom), did(atom), flag()
+tel_action work()
+tel_start boss()
+boss() {
+  did(_) ~> ()
+  true ~> work() ++ {
+      remember([job(a), job(b)]) ;
+      forget([job(a)]) ;
+      case {
+        job(a) ~> remember([did(wrong)])
+        job(b) ~> remember([did(right)])
+      } ;
+      try { remember([flag()]) ; raise(oops()) } except { oops() ~> {} } ;
+      case { flag() ~> remember([did(flag_kept)])  true ~> {} }
+  }
+}
+"""
+
+
+def test_a_sequence_sees_its_own_updates_and_the_store_ends_as_it_saw() -> None:
+    p, r, _ = replay(UPDATES, "boss()")
+    r.feed(ScriptLine(1, 0.0, "percepts", []))
+    got = sorted(term_text(f) for f in r.store.snapshot().all_facts()
+                 if term_text(f).split("(")[0] in ("job", "did", "flag"))
+    # job(a) was remembered then forgotten (not left in the store); the try undid flag()
+    assert got == ["did(right)", "job(b)"]
+
+
+FAULTY = """
+dyn go()
+tel_action idle()
+tel_start t()
+t() {
+  true ~> idle() ++ {wait(go()) ; ?(false)}
+}
+"""
+
+
+def test_a_resumed_sequence_that_faults_fails_its_task_with_a_readable_error() -> None:
+    p, r, sink = replay(FAULTY, "t()")
+    r.feed(ScriptLine(1, 0.0, "percepts", []))
+    assert r.task.failed is None
+    r.feed(ScriptLine(2, 1.0, "delta", [t(p, "go()")]))
+    assert r.task.failed is not None and r.task.failed.code == "action-failure"
+
+
+def test_a_sequence_waits_across_a_try_and_its_handler_runs_after_the_wait() -> None:
+    text = """
+dyn go(), seen(term)
+tel_action idle()
+tel_start t()
+t() {
+  seen(_) ~> ()
+  true ~> idle() ++ {try {wait(go()) ; raise(late())} except {late() ~> remember([seen(late)])}}
+}
+"""
+    p, r, _ = replay(text, "t()")
+    r.feed(ScriptLine(1, 0.0, "percepts", []))
+    r.feed(ScriptLine(2, 1.0, "delta", [t(p, "go()")]))
+    assert [term_text(f) for f in r.store.snapshot().all_facts()
+            if term_text(f).startswith("seen(")] == ["seen(late)"]
