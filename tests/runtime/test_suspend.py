@@ -249,3 +249,21 @@ t() {
     r.feed(ScriptLine(2, 1.0, "delta", [t(p, "go()")]))
     assert [term_text(f) for f in r.store.snapshot().all_facts()
             if term_text(f).startswith("seen(")] == ["seen(late)"]
+
+
+def test_teleor_trace_shows_the_clerk_waiting_sleeping_and_paid(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from teleor import cli
+    script = tmp_path / "shop.jsonl"
+    script.write_text('{"t": 0, "percepts": []}\n{"t": 1, "add": ["arrived(box)"]}\n'
+                      '{"t": 4, "message": "pay(7)", "from": "bob"}\n')
+    code = cli.main(["trace", str(CORPUS / "waiting.qlg"), "--task", "clerk()",
+                     "--percepts", str(script)])
+    out = capsys.readouterr().out
+    assert code == 0, out
+    lines = [ln.split() for ln in out.splitlines()]
+    assert ["1.00s", "clerk()#2", "stop(idle())", "start(ring(box))", "remember",
+            "ledger(got(box))"] in lines
+    assert ["3.00s", "clerk()#2", "remember", "ledger(slept(box))"] in lines
+    assert any(ln[:3] == ["4.00s", "hook", "receive"] and "ledger(closed())" in ln
+               for ln in lines)
