@@ -267,3 +267,16 @@ def test_teleor_trace_shows_the_clerk_waiting_sleeping_and_paid(
     assert ["3.00s", "clerk()#2", "remember", "ledger(slept(box))"] in lines
     assert any(ln[:3] == ["4.00s", "hook", "receive"] and "ledger(closed())" in ln
                for ln in lines)
+
+
+def test_killing_a_task_drops_its_suspended_sequence_with_a_note() -> None:
+    res = parse_text(AGENT)
+    p = Program(res.program)
+    sink = ListSink()
+    r = AgentReplay(p, [("a", t(p, "worker(other)")), ("b", t(p, "worker(me)"))], sink)
+    r.feed(ScriptLine(1, 0.0, "percepts", []))
+    r.agent.kill_task("a")
+    assert len(r.agent.threads.suspended) == 1
+    r.feed(ScriptLine(2, 0.5, "time"))
+    notes = [e["note"] for e in sink.events if e["event"] == "note"]
+    assert any("worker(other)" in n and "dropped" in n for n in notes)
