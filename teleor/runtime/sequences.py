@@ -224,7 +224,7 @@ class ActionThreads:
         self.mailbox: list[tuple[Term, Term]] = []
         self.suspended: list[Suspended] = []
         self.notes: list[str] = []      # faults of sequences no task owns, for the driver
-        self._round_key: tuple[float, int] | None = None
+        self._round_key: tuple[float, object] | None = None
         self._done: dict[int, Any] = {}   # this round's resumed output, per owner
 
     # -- starting
@@ -272,8 +272,9 @@ class ActionThreads:
         gets the first step's resumed output again rather than resuming twice.  A fault of
         an owned sequence is raised (it fails the task, as a fault in its ``++`` does);
         one of an unowned sequence is a note."""
-        key = (now, id(facts))
-        if self._round_key != key:
+        key = (now, facts)          # (the facts themselves: an id could be reused)
+        if self._round_key is None or self._round_key[0] != now \
+                or self._round_key[1] is not facts:
             self._round_key = key
             self._done = {}
             unowned = True
