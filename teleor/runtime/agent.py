@@ -144,8 +144,10 @@ def percept_batch(program: Program, store: BeliefStore, upd: Update,
 def deliver(program: Program, store: BeliefStore, now: float, msg: Term,
             sender: Term, threads: ActionThreads | None = None) -> AgentRound:
     """A message arrives (single- and multi-task alike): ``handle_message(Msg, From)``
-    decides; a message no rule of it accepts goes to ``handle_invalid_message(Msg, From)``;
-    without either it is a note, never dropped silently.  The hooks' belief updates,
+    decides; a message no rule of it accepts goes, in a program that uses ``receive``, to
+    the agent's mailbox (``threads``, teleor/runtime/sequences.py), else to
+    ``handle_invalid_message(Msg, From)``; without either it is a note, never dropped
+    silently.  The hooks' belief updates,
     messages and task requests are in the returned round, for the caller to carry out."""
     out = AgentRound(now)
     if run_hook(program, store, out, "handle_message", (msg, sender), threads):
