@@ -126,6 +126,9 @@ class Table:
         self.key = key
         self.inputs = inputs            # the positions of the `!` arguments
         self.deps = deps
+        order = sorted(deps) if deps is not None else []
+        self._facts = tuple(k for k in order if not k[0].startswith("$"))
+        self._globals = tuple(k[0][1:] for k in order if k[0].startswith("$"))
         self.entries: dict[tuple[Term, ...], tuple[Any, Any]] = {}
         self.hits = 0
         self.misses = 0
@@ -135,13 +138,9 @@ class Table:
         dependency (by identity) and the value of each global one."""
         if self.deps is None:
             return (id(ctx.facts),)
-        out = []
-        for k in sorted(self.deps):
-            if k[0].startswith("$"):
-                out.append(ctx.globals.get(k[0][1:]))
-            else:
-                out.append(id(ctx.facts.get(k)))
-        return tuple(out)
+        facts, g = ctx.facts, ctx.globals
+        return (tuple([id(facts.get(k)) for k in self._facts]),
+                tuple([g.get(n) for n in self._globals]))
 
     def lookup(self, pattern: tuple[Term, ...], ctx: "Context") -> tuple[bool, Any, Any]:
         state = self.state(ctx)
