@@ -280,3 +280,25 @@ def test_killing_a_task_drops_its_suspended_sequence_with_a_note() -> None:
     r.feed(ScriptLine(2, 0.5, "time"))
     notes = [e["note"] for e in sink.events if e["event"] == "note"]
     assert any("worker(other)" in n and "dropped" in n for n in notes)
+
+
+def test_a_handler_s_sequence_that_faults_after_waiting_is_a_note() -> None:
+    text = """
+dyn ready()
+tel_action idle()
+tel_start t()
+t() {
+  true ~> idle()
+}
+act handle_message(!term, !agent_handle)
+handle_message(go(), _) ~> wait(ready()) ; ?(false)
+"""
+    p, r, sink = replay(text, "t()")
+    r.feed(ScriptLine(1, 0.0, "percepts", []))
+    r.feed(ScriptLine(2, 1.0, "message", message=t(p, "go()"), sender=Atom("ann")))
+    assert len(r.task.threads.suspended) == 1
+    r.feed(ScriptLine(3, 2.0, "delta", [t(p, "ready()")]))
+    assert r.task.failed is None and r.task.threads.suspended == []
+    notes = [e["note"] for e in sink.events if e["event"] == "note"]
+    assert any(n.startswith("handle_message(go(), ann), resumed after wait(...), failed: "
+                            "[action-failure]") for n in notes), notes
