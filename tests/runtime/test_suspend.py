@@ -302,3 +302,20 @@ handle_message(go(), _) ~> wait(ready()) ; ?(false)
     notes = [e["note"] for e in sink.events if e["event"] == "note"]
     assert any(n.startswith("handle_message(go(), ann), resumed after wait(...), failed: "
                             "[action-failure]") for n in notes), notes
+
+
+def test_in_the_shell_a_wait_is_a_readable_would_block_error_and_updates_are_seen() -> None:
+    import io
+
+    from teleor.shell import Shell
+    out = io.StringIO()
+    sh = Shell(out)
+    assert sh.load(str(CORPUS / "waiting.qlg"))
+    sh.run(iter(["do thread_sleep(1)", "do wait(arrived(box))",
+                 'do remember([arrived(box)]) ; wait(arrived(P)) ; write_list(["got ", P, nl_])',
+                 "arrived(X)"]))
+    got = out.getvalue().splitlines()[1:]
+    assert got[0].startswith("error: thread_sleep(1): it would have to wait")
+    assert got[1].startswith("error: wait(...): it would have to wait")
+    # the sequence sees its own remember: its wait goes on at once
+    assert got[2:] == ["got box", "X = box"]
