@@ -20,7 +20,9 @@ anything: its entries are valid only against the very beliefs they were computed
 Impure calls (``now()``, ``random_num()``, action escapes) are not tracked, as in 1.0:
 do not memoise definitions that make them.
 
-A call whose ``!`` arguments are not ground is run without the table.  Each definition
+A call whose ``!`` arguments are not ground (a mixed mode such as ``!list(?int)``, which
+1.0 forbids in ``mrel``), or whose pattern has answers that are not ground, is run without
+the table.  Each definition
 keeps at most :data:`MAX_ENTRIES` patterns (then its table starts afresh).
 
 The one hook in the engine: :func:`install`, called at the end of
@@ -189,6 +191,8 @@ def memo_relation(table: Table, solve: Callable[[tuple[Term, ...], "Context"], I
             for _ in solve(call, ctx):
                 found.append(tuple(resolve(a) for a in call))
             undo(trail, mark)
+            if not all(is_ground(a) for ans in found for a in ans):
+                return solve(args, ctx)    # answers with variables: not kept (shared vars)
             answers = (tuple(found), _keep_alive(state, ctx, table.deps))
             table.store(given, state, answers)
         return _answer(args, answers[0], ctx)

@@ -98,3 +98,11 @@ def test_a_call_with_an_unbound_input_runs_without_the_table() -> None:
     table = engine.db.memo[("p", 2)]
     assert ask(engine, store, "p(A, 4)") == ["A = 2"]
     assert table.entries == {}
+
+
+def test_answers_with_variables_are_not_kept() -> None:
+    prog = parser.parse("mrel pair(!int, ??term)\npair(N, f(N, _))\n")
+    engine = Engine(prog)
+    assert [a.text() for a in engine.query("pair(1, f(1, 2))").answers({})] == ["true"]
+    assert [a.text() for a in engine.query("pair(1, f(1, 3))").answers({})] == ["true"]
+    assert engine.db.memo[("pair", 2)].entries == {}
