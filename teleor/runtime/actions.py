@@ -273,138 +273,32 @@ def _case(ev: "Evaluator", act: A.Case, scope: Scope, frame: list[Any], ctx: Con
     return frame
 
 
-# ---------------------------------------------------------------- action sequences
+def sleep(secs_term: Term, term: Term, out: "Round") -> Seq:
+    """``thread_sleep(T)``: wait T seconds (a ``would-block`` error where nothing can
+    resume the sequence)."""
+    from teleor.runtime.evaluator import TaskError
+    secs = deref(secs_term)
+    if type(secs) not in (int, float):
+        raise TaskError("eval-error", f"thread_sleep needs a number of seconds, not "
+                        f"`{term_text(secs)}`", term)
+    yield from _until(out, f"thread_sleep({term_text(secs)})", lambda: None,
+                      max(0.0, float(secs)), sleep=True)  # type: ignore[arg-type]
+
+
 def do_actions(ev: "Evaluator", acts: Sequence[A.Action], scope: Scope, frame: list[Any],
                ctx: Context, out: "Round", globals_: dict[str, int | float],
                depth: int) -> Seq:
-    """Run an action sequence (a generator: it yields whenever an action must wait)."""
-    from teleor.runtime.evaluator import TaskError
-    db = ev.program.db
-    if depth > 50:
-        raise TaskError("eval-error", "action rules call each other too deeply")
-
-    def value_of(e: A.Expr) -> Term:
-        tmpl = db.term(e, scope)
-        if len(frame) < scope.size:  # `_` in an action gets a slot of its own
-            frame.extend([None] * (scope.size - len(frame)))
-        return resolve(build(tmpl, frame, ctx))
-
-    for act in acts:
-        if isinstance(act, A.Send):
-            out.messages.append((value_of(act.message), value_of(act.to)))
-        elif isinstance(act, A.GlobalUpdate):
-            value = deref(value_of(act.value))
-            if type(value) not in (int, float):
-                raise TaskError("eval-error", f"global `{act.name}` needs a number, not "
-                                f"`{term_text(value)}`")
-            old = globals_.get(act.name, 0)
-            new = value if act.op == ":=" else (old + value if act.op == "+:="  # type: ignore[operator]
-                                                else old - value)  # type: ignore[operator]
-            globals_[act.name] = new  # type: ignore[assignment]
-            out.globals[act.name] = new  # type: ignore[assignment]
-        elif isinstance(act, QULOG_NODES):
-            frame = yield from run(ev, act, scope, frame, ctx, out, globals_, depth)
-        elif isinstance(act, A.Call) and act.name == "start_task" and len(act.args) >= 2 \
-                and isinstance(act.args[1], A.Var) and act.args[1].name != "_":
-            yield from call_action(ev, value_of(act), ctx, out, globals_, depth)
-            frame[scope.slot(act.args[1].name).i] = out.tasks[-1][2]   # the name: an output
-        elif isinstance(act, A.ForallAct):
-            goal = db.goal(act.cond, scope)
-            work = list(frame) + [None] * max(0, scope.size - len(frame))
-            answers = []
-            for _ in goal(work, ctx):
-                answers.append([resolve(v) if v is not None else None for v in work])
-            undo(ctx.trail, 0)
-            for ans in answers:
-                yield from do_actions(ev, act.actions, scope, ans, ctx, out, globals_, depth + 1)
-        else:
-            outs = yield from call_action(ev, value_of(act), ctx, out, globals_, depth)
-            if outs is not None and isinstance(act, A.Call):
-                # `?` arguments an action rule bound: the caller's variables get them
-                for a, v in zip(act.args, outs):
-                    if isinstance(a, A.Var) and a.name != "_" and is_ground(v):
-                        i = scope.slot(a.name).i
-                        if len(frame) <= i:
-                            frame.extend([None] * (i + 1 - len(frame)))
-                        if frame[i] is None or type(deref(frame[i])) is Var:
-                            frame[i] = v
+    """Run an action sequence (:func:`teleor.runtime.action_runner.do_actions`)."""
+    from teleor.runtime import action_runner
+    return (yield from action_runner.do_actions(ev, acts, scope, frame, ctx, out, globals_,
+                                                depth))
 
 
 def call_action(ev: "Evaluator", term: Term, ctx: Context, out: "Round",
                 globals_: dict[str, int | float], depth: int) -> Seq:
-    """Do the action ``term``; for an action rule, its head's arguments as the rule
-    left them (the values of its `?` arguments), else None."""
-    from teleor.runtime.evaluator import TaskError
-    t = deref(term)
-    name, args = ((t.name, t.args) if type(t) is Struct else
-                  (t.name, ()) if type(t) is Atom else (None, ()))
-    if (name, len(args)) in (("start_task", 3), ("start_task", 2),
-                             ("start_named_task", 2)):
-        call, task_name = args[0], (args[1] if name == "start_named_task" else None)
-        if name == "start_task":
-            task_name = start_task_name(args, ctx, out)
-        if not is_ground(call):
-            raise TaskError("eval-error", f"{name} needs a ground call, not "
-                            f"`{term_text(call)}`", term)
-        out.tasks.append(("start", call, task_name))
-        return None
-    if name == "kill_task" and len(args) == 1:
-        out.tasks.append(("kill", None, args[0]))
-        return None
-    if name in ("remember", "forget") and len(args) == 1:
-        items = list_items(args[0])
-        if items is None:
-            raise TaskError("eval-error", f"{name} needs a list of facts, not "
-                            f"`{term_text(args[0])}`")
-        items = [resolve(f) for f in items]
-        (out.remember if name == "remember" else out.forget).extend(items)
-        updated(ctx, out, items if name == "remember" else [],
-                items if name == "forget" else [])
-        return None
-    if name == "thread_sleep" and len(args) == 1:
-        secs = deref(args[0])
-        if type(secs) not in (int, float):
-            raise TaskError("eval-error", f"thread_sleep needs a number of seconds, not "
-                            f"`{term_text(secs)}`", term)
-        yield from _until(out, f"thread_sleep({term_text(secs)})", lambda: None,
-                          max(0.0, float(secs)), sleep=True)  # type: ignore[arg-type]
-        return None
-    rules = ev.program.act_rules.get((name, len(args))) if name else None
-    if not rules and name is not None and builtin_action(ev, name, args, ctx, out):
-        return None
-    if not rules:
-        raise TaskError("eval-error", f"`{term_text(term)}` is not an action this agent "
-                        "can do", term)
-    db = ev.program.db
-    for r in rules:
-        scope = Scope()
-        head_args = r.head.args if isinstance(r.head, A.Call) else ()
-        match = args_matcher(tuple(db.term(a, scope) for a in head_args))
-        guard = db.goal(r.guard, scope) if r.guard is not None else None
-        frame: list[Any] = [None] * scope.size
-        if not match(tuple(args), frame, ctx.trail, ctx):
-            undo(ctx.trail, 0)
-            continue
-        if guard is not None:
-            found = None
-            for _ in guard(frame, ctx):
-                found = [resolve(v) if v is not None else None for v in frame]
-                break
-            undo(ctx.trail, 0)
-            ctx.depth = 0
-            if found is None:
-                continue
-            frame = found
-        else:
-            frame = [resolve(v) if v is not None else None for v in frame]
-            undo(ctx.trail, 0)
-        yield from do_actions(ev, r.actions, scope, frame, ctx, out, globals_, depth + 1)
-        tmpls = [db.term(a, scope) for a in head_args]   # (`_` gets a slot of its own)
-        if len(frame) < scope.size:
-            frame.extend([None] * (scope.size - len(frame)))
-        return tuple(resolve(build(t, frame, ctx)) for t in tmpls)
-    raise TaskError("eval-error", f"no rule of action {name}/{len(args)} applies to "
-                    f"`{term_text(term)}`", term)
+    """Do one action (:func:`teleor.runtime.action_runner.call_action`)."""
+    from teleor.runtime import action_runner
+    return (yield from action_runner.call_action(ev, term, ctx, out, globals_, depth))
 
 
 # ---------------------------------------------------------------- built-in actions

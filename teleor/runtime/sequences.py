@@ -38,6 +38,7 @@ from typing import Any, Callable, Generator, Iterator, Mapping
 from teleor.logic.builtins import EvalError
 from teleor.logic.compile import Context, FactTable
 from teleor.logic.terms import Term, Var, deref, resolve, term_text, undo, unify
+from teleor.runtime.rounds import Round
 
 MAX_SUSPENDED = 64
 """Suspended action sequences one agent keeps at most; one more is a ``too-many-suspended``
@@ -190,16 +191,25 @@ class Suspended:
 FIELDS = ("remember", "forget", "messages", "tasks", "output")
 
 
+class SeqRound(Round):
+    """A sequence's own output round (see :func:`new_out`)."""
+    __slots__ = ("now", "suspendable", "taken", "slices")
+    now: float
+    suspendable: bool
+    taken: dict[str, int]
+    slices: int
+
+
 def new_out(now: float, suspendable: bool) -> Any:
     """A sequence's own output round: what it did since it last handed its output on
     (``taken`` counts what it handed on already, so that a ``try`` can still undo what
-    came after), the time (``now``), and whether it may suspend."""
-    from teleor.runtime.evaluator import Round
-    out = Round([], [], [])
-    out.now = now                   # type: ignore[attr-defined]
-    out.suspendable = suspendable   # type: ignore[attr-defined]
-    out.taken = {}                  # type: ignore[attr-defined]
-    out.slices = 0                  # type: ignore[attr-defined]   # times it was resumed
+    came after), the time (``now``), whether it may suspend, and how many times it was
+    resumed (``slices``)."""
+    out = SeqRound([], [], [])
+    out.now = now
+    out.suspendable = suspendable
+    out.taken = {}
+    out.slices = 0
     return out
 
 

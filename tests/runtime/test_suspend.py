@@ -44,23 +44,23 @@ def test_a_waiting_sequence_resumes_while_the_task_goes_on() -> None:
     sink = ListSink()
     r = Replay(p, t(p, "clerk()"), sink)
     r.feed(ScriptLine(1, 0.0, "percepts", []))
-    assert ledger(r.store) == [] and len(r.task.threads.suspended) == 1   # wait(arrived(P))
+    assert ledger(r.agent.store) == [] and len(r.task.threads.suspended) == 1   # wait(arrived(P))
     r.feed(ScriptLine(2, 1.0, "delta", [t(p, "arrived(box)")]))
     # the task fired its next rule at once, and the sequence went on to thread_sleep(2)
-    assert ledger(r.store) == ["ledger(got(box))"]
+    assert ledger(r.agent.store) == ["ledger(got(box))"]
     assert r.wakeup == pytest.approx(3.0)           # the sleep's end is a timer round
     r.feed(ScriptLine(3, 2.5, "time"))
-    assert ledger(r.store) == ["ledger(got(box))"]  # still asleep
+    assert ledger(r.agent.store) == ["ledger(got(box))"]  # still asleep
     r.feed(ScriptLine(4, 3.5, "time"))             # the timer at 3.0 woke it: now receive
-    assert ledger(r.store) == ["ledger(got(box))", "ledger(slept(box))"]
+    assert ledger(r.agent.store) == ["ledger(got(box))", "ledger(slept(box))"]
     # a message handle_message accepts is not for receive; the next one is
     r.feed(ScriptLine(5, 4.0, "message", message=t(p, "hello()"), sender=Atom("ann")))
     assert len(r.task.threads.suspended) == 1
     r.feed(ScriptLine(6, 4.5, "message", message=t(p, "pay(0)"), sender=Atom("bob")))
     assert [term_text(m) for m, _ in r.task.threads.mailbox] == ["pay(0)"]  # the test fails
     r.feed(ScriptLine(7, 5.0, "message", message=t(p, "pay(7)"), sender=Atom("bob")))
-    assert ledger(r.store)[-2:] == ["ledger(paid(bob, 7))", "ledger(closed())"]
-    assert r.store.snapshot().globals["served"] == 7
+    assert ledger(r.agent.store)[-2:] == ["ledger(paid(bob, 7))", "ledger(closed())"]
+    assert r.agent.store.snapshot().globals["served"] == 7
     assert r.task.threads.suspended == [] and [term_text(m) for m, _ in
                                                r.task.threads.mailbox] == ["pay(0)"]
     acts = actions(sink)
@@ -80,11 +80,11 @@ def test_a_receive_timeout_runs_when_its_time_has_passed() -> None:
     r2.feed(ScriptLine(1, 0.0, "percepts", []))
     r2.feed(ScriptLine(2, 1.0, "delta", [t(p, "arrived(crate)")]))
     r2.finish(until=4.0)                          # slept at 3.0; receive waits to 8.0
-    assert ledger(r2.store)[-1] == "ledger(slept(crate))"
+    assert ledger(r2.agent.store)[-1] == "ledger(slept(crate))"
     r2.finish(until=7.9)
-    assert ledger(r2.store)[-1] == "ledger(slept(crate))"
+    assert ledger(r2.agent.store)[-1] == "ledger(slept(crate))"
     r2.finish(until=9.0)
-    assert ledger(r2.store)[-2:] == ["ledger(unpaid(crate))", "ledger(closed())"]
+    assert ledger(r2.agent.store)[-2:] == ["ledger(unpaid(crate))", "ledger(closed())"]
 
 
 AGENT = """
@@ -210,7 +210,7 @@ boss() {
 def test_a_sequence_sees_its_own_updates_and_the_store_ends_as_it_saw() -> None:
     p, r, _ = replay(UPDATES, "boss()")
     r.feed(ScriptLine(1, 0.0, "percepts", []))
-    got = sorted(term_text(f) for f in r.store.snapshot().all_facts()
+    got = sorted(term_text(f) for f in r.agent.store.snapshot().all_facts()
                  if term_text(f).split("(")[0] in ("job", "did", "flag"))
     # job(a) was remembered then forgotten (not left in the store); the try undid flag()
     assert got == ["did(right)", "job(b)"]
@@ -247,7 +247,7 @@ t() {
     p, r, _ = replay(text, "t()")
     r.feed(ScriptLine(1, 0.0, "percepts", []))
     r.feed(ScriptLine(2, 1.0, "delta", [t(p, "go()")]))
-    assert [term_text(f) for f in r.store.snapshot().all_facts()
+    assert [term_text(f) for f in r.agent.store.snapshot().all_facts()
             if term_text(f).startswith("seen(")] == ["seen(late)"]
 
 
