@@ -29,7 +29,7 @@ import threading
 import time
 from typing import Any
 
-from teleor.logic.terms import Atom, Struct, deref
+from teleor.logic.terms import Atom, Struct, deref, term_text
 from teleor.net.address import Address, AddressError, Topics, robot_name
 from teleor.net.mqtt import Broker, BrokerError, Link, Presence, presence_record
 from teleor.net.wire import (Seen, WireControl, WireError, bare_parser, decode_control,
@@ -132,15 +132,16 @@ class Served:
             arm = deref(act.args[0]).name      # type: ignore[union-attr]
             if arm in w.arms:
                 self.owner[arm] = sender
-        if item.kind == "start":
-            self.sim.start(item.action)
-        elif item.kind == "stop":
-            self.sim.stop(item.action)
-        elif item.kind == "modify":
-            assert item.old is not None
-            self.sim.modify(item.old, item.action)
-        else:
-            self.sim.do(item.action)
+        match item.kind:                    # the wire's control kinds (teleor.net.wire)
+            case "start":
+                self.sim.start(item.action)
+            case "stop":
+                self.sim.stop(item.action)
+            case "modify":
+                assert item.old is not None
+                self.sim.modify(item.old, item.action)
+            case _:
+                self.sim.do(item.action)
 
     def state(self) -> dict[str, Any]:
         w = self.world
@@ -188,7 +189,7 @@ class Served:
         batch = self.sensor.poll()
         if batch is not None:
             self.link.publish(self.topics.robot(self.name, "percepts"),
-                              encode_percepts(w.time, batch))
+                              encode_percepts(w.time, [term_text(f) for f in batch]))
             if self.lockstep:
                 self._await_answers()
 

@@ -7,14 +7,62 @@ Later passes never mutate nodes; they keep their results in side tables.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
-from typing import Iterator, Union
+from enum import StrEnum
+from typing import Iterator, Union, assert_never
 
 from teleor.diagnostics import NO_SPAN, Span
 
 
 def _span() -> Span:
     return field(default=NO_SPAN, compare=False, repr=False)
+
+
+# ---------------------------------------------------------------- kinds
+class _Kind(StrEnum):
+    """A kind spelt as in the program.  A member is its word (``DeclKind.REL == "rel"``,
+    ``str()`` and ``format()`` give the word) and its ``repr`` is the word's, so the AST's
+    repr and every printed form are as they were with plain strings."""
+
+    def __repr__(self) -> str:
+        return repr(self.value)
+
+
+class DeclKind(_Kind):
+    """What a :class:`Decl` declares."""
+    PERCEPT = "percept"
+    DURATIVE = "durative"
+    DISCRETE = "discrete"
+    TEL = "tel"
+    TEL_START = "tel_start"
+    TEL_ATOMIC = "tel_atomic"
+    REL = "rel"
+    FUN = "fun"
+    ACT = "act"
+    DYN = "dyn"
+
+
+class CodeKind(_Kind):
+    """The higher-order type of a :class:`CodeType`."""
+    REL = "rel"
+    DYN = "dyn"
+    ACT = "act"
+    TEL = "tel"
+    FUN = "fun"
+
+
+class CaseKind(_Kind):
+    """Which choice a :class:`Case` action is."""
+    CASE = "case"
+    WAIT_CASE = "wait_case"
+    RECEIVE = "receive"
+
+
+class ConsultKind(_Kind):
+    """``consult`` or ``pconsult`` (:class:`Consult`)."""
+    CONSULT = "consult"
+    PCONSULT = "pconsult"
 
 
 # ---------------------------------------------------------------- terms / expressions
@@ -232,30 +280,39 @@ Cond = Union[Conj, Not, Once, NotExists, Forall, Compare, Call, Atom, Var, Exist
              PatternMatch, QueryAt, Apply]
 
 
+_COND_TYPES: tuple[type, ...] = (Conj, Not, Once, NotExists, Forall, Compare, Call, Atom, Var,
+                                 Exists, PatternMatch, QueryAt, Apply)
+
+
 def condition_atoms(cond: "Cond") -> "list[Compare | Call | Atom | Var | PatternMatch | Apply | QueryAt]":
     """The atomic conditions inside a condition (through ``&``, ``not``, ``once``,
     ``exists``, ``not exists`` and ``forall``; also inside ``not(C)``/``once(C)`` written as
     calls).  A ``=?`` match is one atomic condition; the tests of its segments follow it.
     A ``query_at`` is one atomic condition: another agent answers its condition."""
     out: list[Compare | Call | Atom | Var | PatternMatch | Apply | QueryAt] = []
-    stack: list[object] = [cond]
+    stack: list[Cond] = [cond]
     while stack:
         x = stack.pop()
-        if isinstance(x, Conj):
-            stack.extend(reversed(x.items))
-        elif isinstance(x, (Not, Once, NotExists, Exists)):
-            stack.append(x.cond)
-        elif isinstance(x, QueryAt):
-            out.append(x)        # its condition is the other agent's to answer
-        elif isinstance(x, PatternMatch):
-            out.append(x)
-            stack.extend(reversed([s.test for s in x.segments if s.test is not None]))
-        elif isinstance(x, Forall):
-            stack.extend([x.then, x.cond])
-        elif isinstance(x, Call) and x.name in ("not", "once") and len(x.args) == 1:
-            stack.append(x.args[0])
-        elif isinstance(x, (Compare, Call, Atom, Var, Apply)):
-            out.append(x)
+        match x:
+            case Conj():
+                stack.extend(reversed(x.items))
+            case Not() | Once() | NotExists() | Exists():
+                stack.append(x.cond)
+            case QueryAt():
+                out.append(x)        # its condition is the other agent's to answer
+            case PatternMatch():
+                out.append(x)
+                stack.extend(reversed([s.test for s in x.segments if s.test is not None]))
+            case Forall():
+                stack.extend([x.then, x.cond])
+            case Call() if x.name in ("not", "once") and len(x.args) == 1:
+                inner = x.args[0]
+                if isinstance(inner, _COND_TYPES):  # `not(3)` holds no atomic condition
+                    stack.append(inner)  # type: ignore[arg-type]
+            case Compare() | Call() | Atom() | Var() | Apply():
+                out.append(x)
+            case _:
+                assert_never(x)
     return out
 
 
@@ -317,7 +374,7 @@ class TypeConst:
 class CodeType:
     """A higher-order type: ``rel(!T, ?T)``, ``dyn(T)``, ``act(!T)``, ``tel(T)`` and
     ``fun(T1) -> T2``."""
-    kind: str                      # rel | dyn | act | tel | fun
+    kind: CodeKind
     params: tuple["ArgType", ...]
     result: "TypeExpr | None" = None
     span: Span = _span()
@@ -364,8 +421,7 @@ class TypeDef:
     span: Span = _span()
 
 
-DECL_KINDS = ("percept", "durative", "discrete", "tel", "tel_start", "tel_atomic",
-              "rel", "fun", "act", "dyn")
+DECL_KINDS = tuple(DeclKind)
 
 
 @dataclass(frozen=True, slots=True)
@@ -464,7 +520,7 @@ class Case:
     """``case {C1 ~> A1 ...}``: the actions of the first alternative whose condition holds
     (``wait_case``: wait until one holds, with an optional ``timeout T ~> A``);
     ``receive {M from H ~> A ...}``: take the first matching message."""
-    kind: str                            # case | wait_case | receive
+    kind: CaseKind
     alts: tuple[CaseAlt, ...]
     timeout: "Expr | None" = None
     timeout_actions: tuple["Action", ...] = ()
@@ -609,7 +665,7 @@ class Directive:
 class Consult:
     """``?- [file]``, ``?- consult file`` / ``pconsult file``: load another program file."""
     path: str
-    kind: str = "consult"                # consult | pconsult
+    kind: ConsultKind = ConsultKind.CONSULT
     span: Span = _span()
 
 
@@ -629,3 +685,77 @@ class Program:
     items: tuple[Item, ...]
     comments: tuple[Comment, ...] = field(default=(), compare=False, repr=False)
     path: str = field(default="<input>", compare=False, repr=False)
+
+
+# ---------------------------------------------------------------- the unions and the walker
+# The expression grammar is shared by terms and conditions: a printer or walker over it
+# dispatches over both.
+ExprOrCond = Union[Var, Atom, Num, Str, Call, ListExpr, TupleExpr, BinOp, Neg, GlobalRef, Handle,
+                   Comprehension, SetExpr, SetComprehension, UnOp, Apply, Conj, Not, Once,
+                   NotExists, Forall, Compare, Exists, PatternMatch, QueryAt]
+
+Node = Union[
+    # terms and conditions
+    Var, Atom, Num, Str, Call, ListExpr, TupleExpr, BinOp, Neg, GlobalRef, Handle,
+    Comprehension, SetExpr, SetComprehension, UnOp, Apply, Conj, Not, Once, NotExists, Forall,
+    Compare, Exists, PatternMatch, QueryAt, PatSeg,
+    # types
+    TypeName, TypeApp, TupleType, TypeVar, TypeConst, CodeType, ArgType, Range, Alternatives,
+    # actions
+    Send, GlobalUpdate, ForallAct, Block, CaseAlt, Case, WaitCond, Try, Repeat, AtomicAction,
+    QueryAct, ReceiveOne,
+    # procedures and items
+    Inhibit, Actions, TimedStep, TimedSeq, WaitRepeat, TRRule, TypeDef, Decl, GlobalDecl,
+    RelRule, FunRule, ActRule, Procedure, Directive, Consult, Comment, Program,
+]
+"""Every AST node class."""
+
+NODE_TYPES: tuple[type, ...] = Node.__args__  # type: ignore[attr-defined]
+
+# The fields of each node class that may hold nodes: all but the span, from the dataclass
+# fields, so a new node class is walked as soon as it is listed in ``Node``.
+_CHILD_FIELDS: dict[type, tuple[str, ...]] = {
+    cls: tuple(f.name for f in dataclasses.fields(cls) if f.name != "span")
+    for cls in NODE_TYPES
+}
+
+
+def children(node: Node) -> Iterator[Node]:
+    """The child nodes of ``node``, in field order.  Tuples of nodes (and tuples of
+    tuples, such as :attr:`QueryAt.vars`) are entered; ``None``, names, operators, numbers
+    and spans are not nodes.  A program's children are its items, then its comments."""
+    try:
+        names = _CHILD_FIELDS[type(node)]
+    except KeyError:
+        raise TypeError(f"not an AST node: {node!r}") from None
+    for name in names:
+        value = getattr(node, name)
+        if type(value) in _CHILD_FIELDS:
+            yield value
+        elif isinstance(value, tuple):
+            yield from _nodes_in(value)
+
+
+def _nodes_in(values: tuple[object, ...]) -> Iterator[Node]:
+    stack = [iter(values)]
+    while stack:
+        for value in stack[-1]:
+            if type(value) in _CHILD_FIELDS:
+                yield value  # type: ignore[misc]
+            elif isinstance(value, tuple):
+                stack.append(iter(value))
+                break
+        else:
+            stack.pop()
+
+
+def walk(node: Node) -> Iterator[Node]:
+    """``node`` and every node below it, parents before children, children in field order
+    (iterative: deep terms do not exhaust the Python stack)."""
+    stack: list[Node] = [node]
+    while stack:
+        x = stack.pop()
+        yield x
+        kids = list(children(x))
+        kids.reverse()
+        stack.extend(kids)

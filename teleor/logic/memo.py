@@ -92,7 +92,8 @@ def dependencies(prog: A.Program, key: Key, defined: set[Key]) -> frozenset[Key]
                 (d.guard, d.result, d.head)
             if _meta(parts[:2]):
                 return ANY
-            for c in parts[:2]:
+            conds = parts[:2] if isinstance(d, A.RelRule) else parts[:1]   # (not a result)
+            for c in conds:
                 if c is not None and any(isinstance(a, A.Var) for a in A.condition_atoms(c)):
                     return ANY
             stack: list[Any] = [parts[0], parts[1]]
