@@ -202,7 +202,6 @@ UNSUPPORTED_ACTIONS: dict[Key, str] = {
     ("get_line", 1): "reading standard input would block the agent's evaluation loop",
     ("get_line", 2): "reading standard input would block the agent's evaluation loop",
     ("close", 1): "streams other than stdout/stderr are not provided",
-    ("thread_sleep", 1): "it would block the agent's evaluation loop",
     ("remember_for", 2): "a belief that expires is not provided",
     ("start_agent", 2): "an agent here cannot start another agent process",
 }
