@@ -374,6 +374,10 @@ def _random_seed(ev: "Evaluator", args: tuple[Term, ...], ctx: Context, out: "Ro
         random.seed(term_text(seed))
 
 
+def _error_raise(code: str, message: str) -> None:
+    raise _error(code, message)
+
+
 def _noop(ev: "Evaluator", args: tuple[Term, ...], ctx: Context, out: "Round") -> None:
     return None
 
@@ -398,6 +402,10 @@ BUILTIN_ACTIONS: dict[tuple[str, int], Callable[["Evaluator", tuple[Term, ...], 
     ("raise", 1): _raise,
     ("random_seed", 1): _random_seed,
     ("flush_output", 0): _noop,
+    # (call_action runs thread_sleep itself, as a wait: see sleep(); this entry is reached
+    # only by a caller that cannot wait)
+    ("thread_sleep", 1): lambda ev, args, ctx, out: _error_raise(
+        "would-block", f"thread_sleep({term_text(deref(args[0]))}): it would have to wait"),
     ("flush_output", 1): _noop,
     ("remember_for", 2): _unsupported("remember_for (a belief that expires) is not provided; "
                                       "remember the fact with a time and forget it in a rule"),
