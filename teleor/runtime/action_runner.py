@@ -6,6 +6,17 @@ Action rules are compiled once by the :class:`~teleor.runtime.program.Program`; 
 whose rules all fail to match raises :class:`~teleor.runtime.rounds.NoRuleApplies` where
 that is found.  :func:`run_action` runs a hook (``handle_message(M, F)``, ...) outside any
 task's round.
+
+:func:`do_actions` and :func:`call_action` are generators: they yield a
+:class:`~teleor.runtime.sequences.Block` whenever an action has to wait (``wait``,
+``receive``, ``thread_sleep``, ...), and the agent's
+:class:`~teleor.runtime.sequences.ActionThreads` resumes them in later rounds; where nothing
+can, :func:`teleor.runtime.sequences.complete` makes a wait a ``would-block`` error.
+
+Action rules are compiled once by the :class:`~teleor.runtime.program.Program`; an action
+whose rules all fail to match raises :class:`~teleor.runtime.rounds.NoRuleApplies` where
+that is found.  :func:`run_action` runs a hook (``handle_message(M, F)``, ...) outside any
+task's round.
 """
 
 from __future__ import annotations
@@ -20,6 +31,7 @@ from teleor.model.registry import EVALUATOR_ACTIONS
 from teleor.runtime import actions as qulog_actions
 from teleor.runtime.answers import all_answers, first_answer
 from teleor.runtime.rounds import NoRuleApplies, Round, TaskError
+from teleor.runtime.sequences import ActionThreads, Seq, complete, updated
 
 if TYPE_CHECKING:
     from teleor.runtime.evaluator import Evaluator
@@ -33,7 +45,7 @@ _TASK_ACTIONS = frozenset(k for k in EVALUATOR_ACTIONS if k[0] in ("start_task",
 
 
 def do_actions(ev: "Evaluator", acts: Sequence[A.Action], scope: Scope, frame: list[Any],
-               ctx: Context, out: Round, globals_: dict[str, int | float], depth: int) -> None:
+               ctx: Context, out: Round, globals_: dict[str, int | float], depth: int) -> Seq:
     """Run the actions ``acts`` of a rule (scope ``scope``) in order, with ``frame`` its
     bindings; what they produce goes into ``out``."""
     program = ev.program
@@ -64,16 +76,18 @@ def do_actions(ev: "Evaluator", acts: Sequence[A.Action], scope: Scope, frame: l
                 goal = program.goal(act.cond, scope)
                 work = list(frame) + [None] * max(0, scope.size - len(frame))
                 for ans in all_answers(ctx, work, goal):
-                    do_actions(ev, act.actions, scope, ans, ctx, out, globals_, depth + 1)
+                    yield from do_actions(ev, act.actions, scope, ans, ctx, out, globals_,
+                                          depth + 1)
             case (A.Block() | A.Case() | A.WaitCond() | A.Try() | A.Repeat() | A.AtomicAction()
                   | A.QueryAct() | A.ReceiveOne() | A.Apply()):
-                frame = qulog_actions.run(ev, act, scope, frame, ctx, out, globals_, depth)
+                frame = yield from qulog_actions.run(ev, act, scope, frame, ctx, out,
+                                                     globals_, depth)
             case A.Call() if act.name == "start_task" and len(act.args) >= 2 \
                     and isinstance(act.args[1], A.Var) and act.args[1].name != "_":
-                call_action(ev, value_of(act), ctx, out, globals_, depth)
+                yield from call_action(ev, value_of(act), ctx, out, globals_, depth)
                 frame[scope.slot(act.args[1].name).i] = out.tasks[-1][2]  # the name: an output
             case A.Call() | A.Atom() | A.Var():
-                outs = call_action(ev, value_of(act), ctx, out, globals_, depth)
+                outs = yield from call_action(ev, value_of(act), ctx, out, globals_, depth)
                 if outs is not None and isinstance(act, A.Call):
                     # `?` arguments an action rule bound: the caller's variables get them
                     for a, v in zip(act.args, outs):
@@ -84,25 +98,25 @@ def do_actions(ev: "Evaluator", acts: Sequence[A.Action], scope: Scope, frame: l
                             if frame[i] is None or type(deref(frame[i])) is Var:
                                 frame[i] = v
             case _:
-                frame = _not_an_action(ev, act, value_of, scope, frame, ctx, out, globals_,
-                                       depth)
+                frame = yield from _not_an_action(ev, act, value_of, scope, frame, ctx, out,
+                                                  globals_, depth)
 
 
 def _not_an_action(ev: "Evaluator", act: Never, value_of: Callable[[A.Expr], Term],
                    scope: Scope, frame: list[Any], ctx: Context, out: Round,
-                   globals_: dict[str, int | float], depth: int) -> list[Any]:
+                   globals_: dict[str, int | float], depth: int) -> Seq:
     """A node outside the Action union where an action goes (a string, a number, a list):
     typed ``Never``, so mypy names :func:`do_actions`' match when an action form is added
     and not handled there.  At run time it is a fault the user can read."""
     node: Any = act
     if isinstance(node, qulog_actions.QULOG_NODES):   # a string: "is not an action"
-        return qulog_actions.run(ev, node, scope, frame, ctx, out, globals_, depth)
-    call_action(ev, value_of(node), ctx, out, globals_, depth)   # "not an action ... can do"
+        return (yield from qulog_actions.run(ev, node, scope, frame, ctx, out, globals_, depth))
+    yield from call_action(ev, value_of(node), ctx, out, globals_, depth)   # "not an action ... can do"
     return frame
 
 
 def call_action(ev: "Evaluator", term: Term, ctx: Context, out: Round,
-                globals_: dict[str, int | float], depth: int) -> tuple[Term, ...] | None:
+                globals_: dict[str, int | float], depth: int) -> Seq:
     """Do the action ``term``; for an action rule, its head's arguments as the rule
     left them (the values of its `?` arguments), else None."""
     t = deref(term)
@@ -125,7 +139,14 @@ def call_action(ev: "Evaluator", term: Term, ctx: Context, out: Round,
         if items is None:
             raise TaskError("eval-error", f"{name} needs a list of facts, not "
                             f"`{term_text(args[0])}`")
+        items = [resolve(f) for f in items]
         (out.remember if name == "remember" else out.forget).extend(items)
+        # the rest of the sequence sees the update at once (sequences.updated)
+        updated(ctx, out, items if name == "remember" else [],
+                items if name == "forget" else [])
+        return None
+    if name == "thread_sleep" and len(args) == 1:
+        yield from qulog_actions.sleep(args[0], term, out)
         return None
     rules = ev.program.action_rules((name, len(args))) if name is not None else None
     if not rules and name is not None and qulog_actions.builtin_action(ev, name, args,
@@ -140,7 +161,7 @@ def call_action(ev: "Evaluator", term: Term, ctx: Context, out: Round,
         frame = first_answer(ctx, [None] * scope.size, r.guard, r.match, targs)
         if frame is None:
             continue
-        do_actions(ev, r.actions, scope, frame, ctx, out, globals_, depth + 1)
+        yield from do_actions(ev, r.actions, scope, frame, ctx, out, globals_, depth + 1)
         if len(frame) < scope.size:
             frame.extend([None] * (scope.size - len(frame)))
         return tuple(resolve(build(o, frame, ctx)) for o in r.outputs)
@@ -150,16 +171,28 @@ def call_action(ev: "Evaluator", term: Term, ctx: Context, out: Round,
 
 def run_action(program: "Program", term: Term, facts: Mapping[Any, Any],
                globals_: Mapping[str, int | float],
-               mailbox: list[tuple[Term, Term]] | None = None) -> Round:
+               mailbox: list[tuple[Term, Term]] | None = None,
+               threads: ActionThreads | None = None, now: float = 0.0) -> Round:
     """Run the action rule call ``term`` (a hook: ``handle_message(M, F)``,
     ``resources_hook()``, ...) against the beliefs ``facts``; the belief updates, messages
     and task requests it makes are in the returned round.  Raises :class:`NoRuleApplies`
-    when no rule of the action matches, TaskError or EvalError on a fault."""
+    when no rule of the action matches, TaskError or EvalError on a fault.
+
+    With ``threads`` (the agent's), an action that has to wait suspends: the agent keeps
+    it and resumes it in later rounds (its ``receive`` reads that mailbox); without, it is
+    a ``would-block`` error, and ``receive`` reads ``mailbox``."""
     from teleor.runtime.evaluator import Evaluator
     ev = Evaluator(program, term)
-    if mailbox is not None:
-        ev.mailbox = mailbox        # messages a `receive` in the action may take
+    if threads is not None:
+        ev.threads = threads
+    elif mailbox is not None:
+        ev.threads.mailbox = mailbox    # messages a `receive` in the action may take
     out = Round([], [], [])
     g = dict(globals_)
-    call_action(ev, term, ev._ctx(facts, g), out, g, 0)
+    ctx = ev._ctx(facts, g)
+    if threads is None:
+        complete(call_action(ev, term, ctx, out, g, 0))
+    else:
+        threads.run(lambda c, o: call_action(ev, term, c, o, g, 0), ctx, g, now, out,
+                    term_text(term), None)
     return out

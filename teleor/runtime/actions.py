@@ -1,17 +1,20 @@
-"""The QuLog action language, run inside one evaluation round.
+"""The QuLog action language: action sequences, their blocking actions, the built-ins.
 
 An action sequence (an action rule's body, a rule's ``++`` part, a directive, a message
-handler) runs to its end within the round that fired it, against the beliefs of that
-round: its belief updates, messages and task requests are collected in the round's
-:class:`~teleor.runtime.evaluator.Round` and take effect after it, as ``++`` actions do.
-So a condition inside the sequence (``case``, ``?(C)``, ``until``) sees the beliefs as they
-were when the sequence started, and the global numbers as the sequence has set them.
+handler) is run by :func:`do_actions`, a *generator*: it runs the actions in order and
+yields a :class:`~teleor.runtime.sequences.Block` whenever an action has to wait --
+``wait(C)`` whose condition does not hold, ``receive`` / ``Msg from Addr`` with no
+matching message, ``wait_case`` with no alternative holding, ``thread_sleep(T)``.  The
+agent's :class:`~teleor.runtime.sequences.ActionThreads` keeps a sequence that yielded and
+resumes it in later rounds, where the waiting action tests again (docs/semantics.md,
+section 12); where nothing can resume it (:func:`teleor.runtime.sequences.complete`), a wait
+is a ``would-block`` error and a ``timeout`` is reached at once.
 
-An action that would have to *block* -- ``wait(C)`` whose condition does not hold,
-``receive`` with no matching message waiting and no ``timeout``, ``thread_sleep`` -- stops
-the sequence with a ``would-block`` error naming it: an agent here never suspends a
-sequence between rounds.  ``receive`` takes messages from the evaluator's mailbox (the
-messages handed to the agent and not yet handled).
+A sequence runs against the beliefs of the round it runs in, with its own belief updates
+applied as it makes them (:func:`teleor.runtime.sequences.updated`); its updates, messages
+and task requests are collected in its round (:class:`~teleor.runtime.evaluator.Round`) and
+take effect after that round, as ``++`` actions do.  ``receive`` takes messages from the
+agent's mailbox (``ev.threads.mailbox``: the messages no ``handle_message`` rule accepted).
 
 The built-in actions of the TeleoR 1.0 listing run here are in :data:`BUILTIN_ACTIONS`.
 """
@@ -19,20 +22,22 @@ The built-in actions of the TeleoR 1.0 listing run here are in :data:`BUILTIN_AC
 from __future__ import annotations
 
 import random
-from typing import TYPE_CHECKING, Any, Callable
+from typing import TYPE_CHECKING, Any, Callable, Sequence
 
 from teleor.lang import ast as A
 from teleor.logic import qulog as Q
 from teleor.logic.builtins import EvalError
-from teleor.logic.compile import Context, Scope
-from teleor.logic.terms import (Atom, Struct, Term, Var, deref, list_items, resolve, term_text,
-                                undo, unify)
+from teleor.logic.compile import Context, Scope, args_matcher, build
+from teleor.logic.terms import (Atom, Struct, Term, Var, deref, is_ground, list_items, resolve,
+                                term_text, undo, unify)
+from teleor.runtime.sequences import EPS, Block, Seq, updated
 
 if TYPE_CHECKING:
     from teleor.runtime.evaluator import Evaluator, Round, TaskError
 
 MAX_REPEAT = 10_000
-"""``repeat`` loops at most this many times in one round (then a ``repeat-limit`` error)."""
+"""``repeat`` loops at most this many times in a row without waiting (then a
+``repeat-limit`` error); an iteration that waits starts the count again."""
 
 QULOG_NODES = (A.Block, A.Case, A.WaitCond, A.Try, A.Repeat, A.AtomicAction, A.QueryAct,
                A.ReceiveOne, A.Apply, A.Str)
@@ -86,74 +91,137 @@ def _match(ev: "Evaluator", pattern: A.Expr, value: Term, scope: Scope, frame: l
     return result
 
 
+def _until(out: "Round", what: str, test: Callable[[], Any],
+           timeout: float | None = None, sleep: bool = False) -> Seq:
+    """Wait until ``test()`` gives something (its value is the result) or, with a timeout
+    of T seconds, until T seconds have passed since the wait began (the result is None).
+    In a sequence that may suspend, waiting is yielding a Block (the agent resumes the
+    sequence in later rounds); elsewhere a ``timeout`` is reached at once (nothing can
+    change within the round), and any other wait (a ``thread_sleep``: ``sleep``) is a
+    ``would-block`` error."""
+    now = getattr(out, "now", 0.0)
+    deadline = None if timeout is None else now + timeout
+    while True:
+        found = test()
+        if found is not None:
+            return found
+        now = getattr(out, "now", 0.0)
+        if deadline is not None and (now + EPS >= deadline or (
+                not sleep and not getattr(out, "suspendable", False))):
+            return None
+        if not getattr(out, "suspendable", False):
+            raise _error("would-block", f"{what}: it would have to wait, and no agent runs "
+                         "this action sequence between rounds")
+        yield Block(what, deadline)
+
+
+def _seconds(ev: "Evaluator", expr: Any, scope: Scope, frame: list[Any], ctx: Context,
+             what: str) -> float:
+    v = deref(_build(ev.program.db.term(expr, scope), frame, ctx)) \
+        if not isinstance(expr, (int, float)) else expr
+    if type(v) not in (int, float):
+        raise _error("eval-error", f"{what} must be a number of seconds, not `{term_text(v)}`")
+    return max(0.0, float(v))  # type: ignore[arg-type]
+
+
 def run(ev: "Evaluator", act: Any, scope: Scope, frame: list[Any], ctx: Context,
-        out: "Round", globals_: dict[str, int | float], depth: int) -> list[Any]:
+        out: "Round", globals_: dict[str, int | float], depth: int) -> Seq:
     """Run one QuLog action; return the frame as the action leaves it (``?(C)``,
     ``wait(C)`` and received messages bind variables for the actions after them)."""
     from teleor.runtime.evaluator import TaskError
-    do = ev._do_actions
     if isinstance(act, A.Block):
-        do(act.actions, scope, frame, ctx, out, globals_, depth + 1)
+        yield from do_actions(ev, act.actions, scope, frame, ctx, out, globals_, depth + 1)
         return frame
     if isinstance(act, A.AtomicAction):
-        # a round is atomic already: no other task's updates come in between
-        do([act.action], scope, frame, ctx, out, globals_, depth + 1)
+        # a round is atomic already, and a sequence sees its own updates at once: no
+        # other task's updates come in between (a wait inside it still suspends it)
+        yield from do_actions(ev, [act.action], scope, frame, ctx, out, globals_, depth + 1)
         return frame
-    if isinstance(act, (A.QueryAct, A.WaitCond)):
+    if isinstance(act, A.QueryAct):
         found = _first(ev, act.cond, scope, frame, ctx)
         if found is None:
-            if isinstance(act, A.QueryAct):
-                raise _error("action-failure", "`?(...)`: the condition does not hold",
-                             Struct("action_failure", ("?(...) failed",)))
-            raise _error("would-block", "`wait(...)`: the condition does not hold, and an "
-                         "agent here cannot suspend an action sequence until it does")
+            raise _error("action-failure", "`?(...)`: the condition does not hold",
+                         Struct("action_failure", ("?(...) failed",)))
+        frame[:] = found
+        return frame
+    if isinstance(act, A.WaitCond):
+        found = yield from _until(out, "wait(...)",
+                                  lambda: _first(ev, act.cond, scope, frame, ctx))
         frame[:] = found
         return frame
     if isinstance(act, A.Case):
-        return _case(ev, act, scope, frame, ctx, out, globals_, depth)
+        return (yield from _case(ev, act, scope, frame, ctx, out, globals_, depth))
     if isinstance(act, A.ReceiveOne):
-        for i, (msg, sender) in enumerate(ev.mailbox):
-            found = _match(ev, act.message, msg, scope, frame, ctx, act.test, act.sender,
-                           sender)
-            if found is not None:
-                del ev.mailbox[i]
-                frame[:] = found
-                return frame
-        raise _error("would-block", "receive: no matching message is waiting, and an agent "
-                     "here cannot suspend an action sequence until one comes")
+        def take() -> list[Any] | None:
+            box = ev.threads.mailbox
+            for i, (msg, sender) in enumerate(box):
+                found = _match(ev, act.message, msg, scope, frame, ctx, act.test,
+                               act.sender, sender)
+                if found is not None:
+                    del box[i]
+                    return found
+            return None
+        kw = "from_thread" if act.thread else "from"
+        got = yield from _until(out, f"`Msg {kw} Addr` (no matching message)", take)
+        frame[:] = got
+        return frame
     if isinstance(act, A.Try):
-        marks = (len(out.messages), len(out.remember), len(out.forget), len(out.tasks),
-                 len(out.output), dict(out.globals), dict(globals_))
+        taken: dict[str, int] = getattr(out, "taken", {})
+
+        def mark(name: str) -> int:
+            return taken.get(name, 0) + len(getattr(out, name))
+
+        def cut(name: str, at: int) -> None:
+            del getattr(out, name)[max(0, at - taken.get(name, 0)):]
+        fields = ("messages", "remember", "forget", "tasks", "output")
+        marks = {f: mark(f) for f in fields}
+        saved = (dict(out.globals), dict(globals_), ctx.facts, getattr(out, "slices", 0))
         try:
-            do([act.action], scope, frame, ctx, out, globals_, depth + 1)
+            yield from do_actions(ev, [act.action], scope, frame, ctx, out, globals_, depth + 1)
             return frame
         except (TaskError, EvalError) as err:
             exc = getattr(err, "exception", None)
             if exc is None:
                 exc = Struct("action_failure", (err.message,))
-            del out.messages[marks[0]:], out.remember[marks[1]:], out.forget[marks[2]:]
-            del out.tasks[marks[3]:], out.output[marks[4]:]
-            out.globals.clear()
-            out.globals.update(marks[5])
-            globals_.clear()
-            globals_.update(marks[6])
+            for f in fields:
+                cut(f, marks[f])
+            if getattr(out, "slices", 0) == saved[3]:
+                # (after a wait, what took effect in an earlier round stays)
+                out.globals.clear()
+                out.globals.update(saved[0])
+                globals_.clear()
+                globals_.update(saved[1])
+                ctx.facts = saved[2]
             for h in act.handlers:
                 found = _match(ev, h.cond, exc, scope, frame, ctx, h.test)  # type: ignore[arg-type]
                 if found is not None:
-                    do(h.actions, scope, found, ctx, out, globals_, depth + 1)
+                    yield from do_actions(ev, h.actions, scope, found, ctx, out, globals_,
+                                          depth + 1)
                     return frame
             raise
     if isinstance(act, A.Repeat):
-        for _ in range(MAX_REPEAT):
-            do([act.action], scope, list(frame), ctx, out, globals_, depth + 1)
+        n = 0
+        while True:
+            waited = False
+            body = do_actions(ev, [act.action], scope, list(frame), ctx, out, globals_,
+                              depth + 1)
+            while True:
+                try:
+                    blk = next(body)
+                except StopIteration:
+                    break
+                waited = True
+                yield blk
+            n = 0 if waited else n + 1   # MAX_REPEAT counts iterations with no wait
             if act.until is not None and _first(ev, act.until, scope, frame, ctx) is not None:
                 return frame
-        raise _error("repeat-limit", f"`repeat` ran {MAX_REPEAT} times in one round without "
-                     "its `until` condition holding")
+            if n >= MAX_REPEAT:
+                raise _error("repeat-limit", f"`repeat` ran {MAX_REPEAT} times without "
+                             "waiting and without its `until` condition holding")
     if isinstance(act, A.Apply):
         db = ev.program.db
         tmpl = db.term(act, scope)
-        ev._call_action(resolve(_build(tmpl, frame, ctx)), ctx, out, globals_, depth)
+        yield from call_action(ev, resolve(_build(tmpl, frame, ctx)), ctx, out, globals_, depth)
         return frame
     if isinstance(act, A.Str):
         raise _error("eval-error", f"the string {term_text(act.value)} is not an action")
@@ -166,34 +234,71 @@ def _build(tmpl: Any, frame: list[Any], ctx: Context) -> Term:
 
 
 def _case(ev: "Evaluator", act: A.Case, scope: Scope, frame: list[Any], ctx: Context,
-          out: "Round", globals_: dict[str, int | float], depth: int) -> list[Any]:
-    do = ev._do_actions
+          out: "Round", globals_: dict[str, int | float], depth: int) -> Seq:
     if act.kind == "receive":
-        for i, (msg, sender) in enumerate(ev.mailbox):
-            for alt in act.alts:
-                found = _match(ev, alt.cond, msg, scope, frame, ctx,  # type: ignore[arg-type]
-                               alt.test, alt.sender, sender)
-                if found is not None:
-                    del ev.mailbox[i]
-                    do(alt.actions, scope, found, ctx, out, globals_, depth + 1)
-                    return frame
+        def pick() -> tuple[A.CaseAlt, list[Any]] | None:
+            box = ev.threads.mailbox
+            for i, (msg, sender) in enumerate(box):   # oldest message first
+                for alt in act.alts:                  # then the alternatives in order
+                    found = _match(ev, alt.cond, msg, scope, frame, ctx,  # type: ignore[arg-type]
+                                   alt.test, alt.sender, sender)
+                    if found is not None:
+                        del box[i]
+                        return alt, found
+            return None
     else:
-        for alt in act.alts:
-            found = _first(ev, alt.cond, scope, frame, ctx)  # type: ignore[arg-type]
-            if found is not None:
-                do(alt.actions, scope, found, ctx, out, globals_, depth + 1)
-                return frame
-    if act.timeout is not None:
-        # nothing can change within a round: the timeout is reached now
-        do(act.timeout_actions, scope, frame, ctx, out, globals_, depth + 1)
-        return frame
+        def pick() -> tuple[A.CaseAlt, list[Any]] | None:
+            for alt in act.alts:
+                found = _first(ev, alt.cond, scope, frame, ctx)  # type: ignore[arg-type]
+                if found is not None:
+                    return alt, found
+            return None
     if act.kind == "case":
-        raise _error("action-failure", "`case`: no alternative's condition holds",
-                     Struct("action_failure", ("no case alternative holds",)))
-    what = "no matching message is waiting" if act.kind == "receive" else \
-        "no alternative's condition holds"
-    raise _error("would-block", f"`{act.kind}`: {what}, and there is no `timeout`; an agent "
-                 "here cannot suspend an action sequence")
+        chosen = pick()
+        if chosen is None:
+            raise _error("action-failure", "`case`: no alternative's condition holds",
+                         Struct("action_failure", ("no case alternative holds",)))
+    else:
+        timeout = None if act.timeout is None else _seconds(
+            ev, act.timeout, scope, frame, ctx, f"a `{act.kind}` timeout")
+        what = ("`receive` (no matching message)" if act.kind == "receive"
+                else "`wait_case` (no alternative's condition holds)")
+        chosen = yield from _until(out, what, pick, timeout)
+        if chosen is None:     # the timeout: its actions
+            yield from do_actions(ev, act.timeout_actions, scope, frame, ctx, out, globals_,
+                                  depth + 1)
+            return frame
+    alt, found = chosen
+    yield from do_actions(ev, alt.actions, scope, found, ctx, out, globals_, depth + 1)
+    return frame
+
+
+def sleep(secs_term: Term, term: Term, out: "Round") -> Seq:
+    """``thread_sleep(T)``: wait T seconds (a ``would-block`` error where nothing can
+    resume the sequence)."""
+    from teleor.runtime.evaluator import TaskError
+    secs = deref(secs_term)
+    if type(secs) not in (int, float):
+        raise TaskError("eval-error", f"thread_sleep needs a number of seconds, not "
+                        f"`{term_text(secs)}`", term)
+    yield from _until(out, f"thread_sleep({term_text(secs)})", lambda: None,
+                      max(0.0, float(secs)), sleep=True)  # type: ignore[arg-type]
+
+
+def do_actions(ev: "Evaluator", acts: Sequence[A.Action], scope: Scope, frame: list[Any],
+               ctx: Context, out: "Round", globals_: dict[str, int | float],
+               depth: int) -> Seq:
+    """Run an action sequence (:func:`teleor.runtime.action_runner.do_actions`)."""
+    from teleor.runtime import action_runner
+    return (yield from action_runner.do_actions(ev, acts, scope, frame, ctx, out, globals_,
+                                                depth))
+
+
+def call_action(ev: "Evaluator", term: Term, ctx: Context, out: "Round",
+                globals_: dict[str, int | float], depth: int) -> Seq:
+    """Do one action (:func:`teleor.runtime.action_runner.call_action`)."""
+    from teleor.runtime import action_runner
+    return (yield from action_runner.call_action(ev, term, ctx, out, globals_, depth))
 
 
 # ---------------------------------------------------------------- built-in actions
@@ -244,7 +349,10 @@ def _forget_remember(ev: "Evaluator", args: tuple[Term, ...], ctx: Context,
         if items is None:
             raise _error("eval-error", f"forget_remember needs lists of facts, not "
                          f"`{term_text(t)}`")
+        items = [resolve(f) for f in items]
         (out.forget if which == "forget" else out.remember).extend(items)
+        updated(ctx, out, items if which == "remember" else [],
+                items if which == "forget" else [])
 
 
 def _kill_agent(ev: "Evaluator", args: tuple[Term, ...], ctx: Context, out: "Round") -> None:
@@ -264,6 +372,10 @@ def _random_seed(ev: "Evaluator", args: tuple[Term, ...], ctx: Context, out: "Ro
         random.seed(value)
     else:
         random.seed(term_text(seed))
+
+
+def _error_raise(code: str, message: str) -> None:
+    raise _error(code, message)
 
 
 def _noop(ev: "Evaluator", args: tuple[Term, ...], ctx: Context, out: "Round") -> None:
@@ -290,9 +402,11 @@ BUILTIN_ACTIONS: dict[tuple[str, int], Callable[["Evaluator", tuple[Term, ...], 
     ("raise", 1): _raise,
     ("random_seed", 1): _random_seed,
     ("flush_output", 0): _noop,
+    # (call_action runs thread_sleep itself, as a wait: see sleep(); this entry is reached
+    # only by a caller that cannot wait)
+    ("thread_sleep", 1): lambda ev, args, ctx, out: _error_raise(
+        "would-block", f"thread_sleep({term_text(deref(args[0]))}): it would have to wait"),
     ("flush_output", 1): _noop,
-    ("thread_sleep", 1): _unsupported("thread_sleep would block the agent's evaluation loop; "
-                                      "use a rule's min_time or a timed sequence instead"),
     ("remember_for", 2): _unsupported("remember_for (a belief that expires) is not provided; "
                                       "remember the fact with a time and forget it in a rule"),
     ("fork", 2): _unsupported("fork: threads are not provided; start a task instead"),

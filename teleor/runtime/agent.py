@@ -46,6 +46,7 @@ from teleor.runtime.controls import Control, action_key, compute_controls
 from teleor.runtime.evaluator import Entry, Evaluator, NoRuleApplies, Program, Round, TaskError, run_action
 from teleor.runtime.faults import fault_round
 from teleor.runtime.rules import ActionsRhs
+from teleor.runtime.sequences import ActionThreads, queue_message
 
 
 class MonitorError(AssertionError):
@@ -74,7 +75,7 @@ class AgentRound:
 
 
 def run_hook(program: Program, store: BeliefStore, out: AgentRound, name: str,
-             args: tuple[Term, ...]) -> bool:
+             args: tuple[Term, ...], threads: ActionThreads | None = None) -> bool:
     """Run the action rule ``name(args)`` if the program has one, against the store's
     current beliefs; what it did goes into ``out.hooks`` (a fault into ``out.notes``).
     False if no rule of it applies (or it does not exist)."""
@@ -83,7 +84,8 @@ def run_hook(program: Program, store: BeliefStore, out: AgentRound, name: str,
     call: Term = Struct(name, args) if args else Atom(name)
     snap = store.snapshot()
     try:
-        out.hooks.append((name, run_action(program, call, snap, snap.globals)))
+        out.hooks.append((name, run_action(program, call, snap, snap.globals, threads=threads,
+                                           now=out.time)))
     except NoRuleApplies:
         return False
     except (TaskError, EvalError) as err:
@@ -141,14 +143,20 @@ def percept_batch(program: Program, store: BeliefStore, upd: Update,
 
 
 def deliver(program: Program, store: BeliefStore, now: float, msg: Term,
-            sender: Term) -> AgentRound:
+            sender: Term, threads: ActionThreads | None = None) -> AgentRound:
     """A message arrives (single- and multi-task alike): ``handle_message(Msg, From)``
-    decides; a message no rule of it accepts goes to ``handle_invalid_message(Msg, From)``;
-    without either it is a note, never dropped silently.  The hooks' belief updates,
+    decides; a message no rule of it accepts goes, in a program that uses ``receive``, to
+    the agent's mailbox (``threads``, teleor/runtime/sequences.py), else to
+    ``handle_invalid_message(Msg, From)``; without either it is a note, never dropped
+    silently.  The hooks' belief updates,
     messages and task requests are in the returned round, for the caller to carry out."""
     out = AgentRound(now)
-    if run_hook(program, store, out, "handle_message", (msg, sender)) or \
-            run_hook(program, store, out, "handle_invalid_message", (msg, sender)):
+    if run_hook(program, store, out, "handle_message", (msg, sender), threads):
+        return out
+    if threads is not None and queue_message(program, threads, store.snapshot(), now, msg,
+                                             sender, out):   # for `receive` (sequences.py)
+        return out
+    if run_hook(program, store, out, "handle_invalid_message", (msg, sender), threads):
         return out
     what = ("no rule of handle_message accepts it" if ("handle_message", 2)
             in program.act_rules else "the program defines no handle_message")
@@ -165,6 +173,7 @@ class Agent:
         self.step7 = step7
         self.monitor = monitor or monitor_forced()
         self.failed: dict[str, str] = {}
+        self.threads = ActionThreads()    # suspended action sequences, the receive mailbox
         # what the last coordination update changed: changed for the next round's step 7
         self._coord_changed: frozenset[tuple[str, int]] = frozenset()
         # step 7 at the task level (:meth:`_kept`): each task's last round and the wants it
@@ -212,6 +221,7 @@ class Agent:
         if name in self.tasks:
             raise ValueError(f"a task named {name} exists already")
         self.tasks[name] = Evaluator(self.program, call, step7=self.step7)
+        self.tasks[name].threads = self.threads
         self._last.pop(name, None)
         self._wants.pop(name, None)
         self.arbiter.add_task(name)
@@ -222,6 +232,7 @@ class Agent:
             raise ValueError(f"no task named {name}"
                              f"{' (tasks: ' + ', '.join(self.tasks) + ')' if self.tasks else ''}")
         ev = self.tasks.pop(name)
+        self.threads.notes += self.threads.drop(ev)
         self._last.pop(name, None)
         self.arbiter.remove_task(name, "Kill")
         stops = compute_controls(ev.last_actions, [], discrete=frozenset(self.program.discrete))
@@ -230,13 +241,13 @@ class Agent:
 
     # -- hooks and messages
     def _hook(self, out: AgentRound, name: str, args: tuple[Term, ...]) -> bool:
-        return run_hook(self.program, self.store, out, name, args)
+        return run_hook(self.program, self.store, out, name, args, self.threads)
 
     def message(self, now: float, msg: Term, sender: Term) -> AgentRound:
         """A message arrives: ``handle_message(Msg, From)`` decides what it means.  The
         returned round holds the hook's belief updates (for the caller to apply as the next
         update) and its messages."""
-        out = deliver(self.program, self.store, now, msg, sender)
+        out = deliver(self.program, self.store, now, msg, sender, self.threads)
         self.hook_tasks(out)
         return out
 
@@ -295,7 +306,7 @@ class Agent:
                 out.rounds[name] = self._last[name] = r
                 if r.error is not None:
                     self.failed[name] = f"[{r.error.code}] {r.error.message}"
-                    self.tasks.pop(name)
+                    self.threads.notes += self.threads.drop(self.tasks.pop(name))
                     self.arbiter.remove_task(name, "Fail")  # its resources are released
                     out.sequence.append((name, "Fail", None))
                     continue
@@ -304,6 +315,7 @@ class Agent:
                     self._wants[name] = None
                     self._record(out, name, self.arbiter.respond(name, None))
         self._task_requests(out)
+        out.notes += self.threads.take_notes()
         self._acting(out)
         if self.monitor:
             bad = self.arbiter.check_invariants() + self.unsafe(out)
@@ -319,7 +331,8 @@ class Agent:
         """Step 7 at the task level: the task's round when nothing its call can read
         changed, without evaluating it; None when it must be evaluated.
 
-        Its last round did not fail, it has no timer, no message waits in its mailbox, and
+        Its last round did not fail, it has no timer, no message waits in its mailbox, no
+        action sequence is suspended (it must be resumed: teleor/runtime/sequences.py), and
         every call on its stack is one the evaluator's own step 7 keeps
         (:meth:`Evaluator._unaffected`); a task that waited at its atomic call also needs
         that call's rules to read nothing that changed.  Then an evaluation would keep
@@ -328,8 +341,9 @@ class Agent:
         one it gave last time (go on; wait) the round is the kept one.  If the answer
         differs (the waiter may acquire now), the task is evaluated, with that answer."""
         last = self._last.get(name)
-        if last is None or last.error is not None or last.wakeup is not None or ev.mailbox \
-                or not ev.stack or not ev.step7 or name not in self._wants:
+        if last is None or last.error is not None or last.wakeup is not None \
+                or ev.threads.mailbox or ev.threads.suspended or not ev.stack or not ev.step7 \
+                or name not in self._wants:
             return None
         if not all(ev._unaffected(e.proc, e.firing, changed) for e in ev.stack):
             return None

@@ -43,6 +43,7 @@ from teleor.logic.terms import Atom, Struct, Term, deref, is_ground, resolve, te
 from teleor.runtime.action_runner import call_action, do_actions, run_action
 from teleor.runtime.answers import first_answer, holds
 from teleor.runtime.controls import Control, action_key, compute_controls
+from teleor.runtime.sequences import ActionThreads, complete
 from teleor.runtime.program import Program
 from teleor.runtime.rounds import (EPS, MAX_CALL_DEPTH, Entry, Firing, NoRuleApplies, Round,
                                    TaskError, describe_stack)
@@ -99,7 +100,8 @@ class Evaluator:
         self.step7 = step7
         self.skipped = 0     # calls kept by step 7 without evaluating their guards
         self.evaluated = 0   # calls whose guards were evaluated
-        self.mailbox: list[tuple[Term, Term]] = []   # messages a `receive` may take
+        # its suspended action sequences and the `receive` mailbox (the agent's, shared)
+        self.threads = ActionThreads()
         self._steady: _Steady | None = None
         self._tables: Mapping[tuple[str, int], Any] = {}   # the round's fact tables
 
@@ -249,14 +251,16 @@ class Evaluator:
         steady = self._steady
         if steady is not None and changed is not None and self.step7 \
                 and steady.stack is self.stack and self.last_actions == steady.last \
-                and steady.reads.isdisjoint(changed):
-            return self._keep(steady, gate)
+                and steady.reads.isdisjoint(changed) and not self.threads.suspended:
+            return self._keep(steady, gate)   # (a suspended sequence must be resumed)
         self._steady = None
         self._tables = getattr(facts, "tables", facts)
         g = dict(globals_ if globals_ is not None else getattr(facts, "globals", {}) or {})
         ctx = self._ctx(facts, g)
         try:
-            return self._step(ctx, now, g, changed if self.step7 else None, gate)
+            r = self._step(ctx, now, g, changed if self.step7 else None, gate)
+            self.threads.resume(self, facts, g, now, r)  # sequences waiting since earlier rounds
+            return r
         except TaskError as err:
             return self._fail(err)
         except EvalError as err:
@@ -423,7 +427,7 @@ class Evaluator:
             if not e.firing.aux_done:
                 e.firing.aux_done = True
                 if e.proc.rules[e.firing.rule].aux:
-                    self._run_aux(e, ctx, out, globals_)
+                    self._run_aux(e, ctx, out, globals_, now)
         if steady:
             self._steady = _Steady.of(new_stack, self.last_actions, actions)
         return out
@@ -449,18 +453,24 @@ class Evaluator:
 
 
     # -- ++ actions
-    def _run_aux(self, e: Entry, ctx: Context, out: Round, globals_: dict[str, int | float]) -> None:
+    def _run_aux(self, e: Entry, ctx: Context, out: Round, globals_: dict[str, int | float],
+                 now: float = 0.0) -> None:
         rule = e.proc.rules[e.firing.rule]
         frame = list(e.firing.frame)
-        self._do_actions(rule.aux, rule.scope, frame, ctx, out, globals_, depth=0)
+        self.threads.run(lambda c, o: do_actions(self, rule.aux, rule.scope,
+                                                 frame, c, o, globals_, 0),
+                         ctx, globals_, now, out, f"++ of {term_text(e.call)}", self)
 
     def _do_actions(self, acts: Sequence[A.Action], scope: Scope, frame: list[Any],
                     ctx: Context, out: Round, globals_: dict[str, int | float],
                     depth: int) -> None:
-        """Run actions in this task's round (see :func:`action_runner.do_actions`)."""
-        do_actions(self, acts, scope, frame, ctx, out, globals_, depth)
+        """Run actions in this task's round to their end now (one that would wait is a
+        would-block error; see :func:`action_runner.do_actions`)."""
+        complete(do_actions(self, acts, scope, frame, ctx, out, globals_, depth))
 
     def _call_action(self, term: Term, ctx: Context, out: Round,
                      globals_: dict[str, int | float], depth: int) -> tuple[Term, ...] | None:
-        """Do one action in this task's round (see :func:`action_runner.call_action`)."""
-        return call_action(self, term, ctx, out, globals_, depth)
+        """Do one action in this task's round now (see :func:`action_runner.call_action`)."""
+        result: tuple[Term, ...] | None = complete(
+            call_action(self, term, ctx, out, globals_, depth))
+        return result
