@@ -34,6 +34,7 @@ def check_seed(seed: int) -> int:
     prog = parse(gp.source)
     fast = Database.load(prog)
     ref = Database.load(prog, generate=False)
+    assert not fast.codegen_fallbacks, fast.codegen_fallbacks
     generated = sum(getattr(p.solve, "__name__", "") == "solve" and
                     "generate" not in repr(p.solve) for p in fast.preds.values())
     given = facts(*[

@@ -1,0 +1,489 @@
+"""The code generator: relations as generated Python source, on top of the closures.
+
+* :func:`args_matcher`: one function unifying all head arguments with a call's arguments,
+  as straight-line code.
+* :func:`generate_clause`: one generator per clause: its head match, then its body goals
+  (the goal representation of :mod:`teleor.logic.goals`) as nested loops, calls of
+  relations and fact tables and ``not`` of them inline, any other goal through its closure,
+  body terms that repeat a head subterm reusing the matched term.
+* :func:`generate_pred`: a whole relation as one generator, its clauses inline, chosen by
+  the first-argument index.
+
+Source is written through an :class:`Emitter` (blocks, not indentation by hand).  A
+generation failure is never silent: a :class:`CodegenError` carries the reason; the
+database keeps the closures (the reference semantics) for that relation and records the
+reason in ``Database.codegen_fallbacks``.
+"""
+
+from __future__ import annotations
+
+from contextlib import contextmanager
+from typing import TYPE_CHECKING, Any, Callable, Iterator
+
+from teleor.logic.builtins import EvalError
+from teleor.logic.context import MAX_DEPTH, Context
+from teleor.logic.goals import CallKind, GCall, GNot, GoalIR
+from teleor.logic.templates import (ArgsFn, SEval, SFun, Slot, build, closure_matcher, fresh_var,
+                                    tkey)
+from teleor.logic.terms import NIL, Atom, Struct, Term, Var, is_ground, occurs, undo, unify
+
+if TYPE_CHECKING:
+    from teleor.logic.context import Goal
+    from teleor.logic.relations import Clause, Pred
+
+Closures = Callable[[GoalIR], "Goal"]
+"""The closure back end (``Database.run_ir``): how a goal not written inline runs."""
+
+
+class CodegenError(Exception):
+    """Generated source that could not be compiled (or templates too deep to generate)."""
+
+    def __init__(self, reason: str, source: str = "") -> None:
+        super().__init__(reason)
+        self.reason = reason
+        self.source = source
+
+
+class Emitter:
+    """Python source built line by line: ``block`` opens an indented block for a ``with``;
+    ``open`` opens one that stays open (nested goals) until ``close_to`` closes it, writing
+    the block's trailer lines (``undo`` after a loop) at the right depth."""
+
+    def __init__(self, env: dict[str, Any] | None = None) -> None:
+        self.env: dict[str, Any] = env if env is not None else {}
+        self.lines: list[str] = []
+        self.depth = 0
+        self._open: list[tuple[int, list[str], list[str]]] = []
+        self._n = 0
+
+    def line(self, text: str) -> None:
+        self.lines.append("    " * self.depth + text)
+
+    @contextmanager
+    def block(self, header: str) -> Iterator[None]:
+        self.line(header)
+        self.depth += 1
+        try:
+            yield
+        finally:
+            self.depth -= 1
+
+    def open(self, header: str, trailer: list[str] | None = None,
+             after: list[str] | None = None) -> None:
+        """Open a block; ``trailer`` ends its body, ``after`` follows it (when closed)."""
+        self.line(header)
+        self.depth += 1
+        self._open.append((self.depth, trailer or [], after or []))
+
+    def close_to(self, depth: int) -> None:
+        while self._open and self._open[-1][0] > depth:
+            d, trailer, after = self._open.pop()
+            self.depth = d
+            for text in trailer:
+                self.line(text)
+            self.depth = d - 1
+            for text in after:
+                self.line(text)
+        self.depth = depth
+
+    def fresh(self, prefix: str) -> str:
+        self._n += 1
+        return f"{prefix}{self._n}"
+
+    def const(self, value: Any, prefix: str = "k") -> str:
+        name = self.fresh(prefix)
+        self.env[name] = value
+        return name
+
+    def source(self) -> str:
+        return "\n".join(self.lines) + "\n"
+
+    def define(self, name: str, what: str) -> Any:
+        """Compile the source and return the function ``name`` it defines."""
+        src = self.source()
+        try:
+            code = compile(src, f"<teleor generated: {what}>", "exec")
+        except (SyntaxError, RecursionError, MemoryError) as err:
+            raise CodegenError(f"generated code for {what} does not compile: "
+                               f"{type(err).__name__}: {err}", src) from None
+        exec(code, self.env)  # noqa: S102 - generated from compiled templates only
+        return self.env[name]
+
+
+def _base_env() -> dict[str, Any]:
+    return {"Var": Var, "Struct": Struct, "NIL": NIL, "unify": unify, "build": build,
+            "occurs": occurs, "undo": undo, "fresh_var": fresh_var, "is_ground": is_ground,
+            "MAX_DEPTH": MAX_DEPTH, "EvalError": EvalError}
+
+
+# ---------------------------------------------------------------- heads
+def emit_head_match(em: Emitter, templates: tuple[Any, ...], fail: str, seen: set[int],
+                    shared: dict[Any, str] | None = None) -> None:
+    """Straight-line code unifying head templates with ``args[i]``; ``fail`` is the
+    statement run on a mismatch.  Fills ``seen`` with the slots it sets and, if given,
+    ``shared`` with the local variable holding each compound subterm's value."""
+
+    def assign(parent: str, kids: list[tuple[int, Any]]) -> None:
+        for j, (cname, ckids) in kids:
+            em.line(f"{cname} = {parent}.args[{j}]")
+            assign(cname, ckids)
+
+    def emit(t: Any, src: str) -> tuple[str, list[tuple[int, Any]]] | None:
+        """Code matching template ``t`` against ``src``; for a compound, the local holding
+        its value and those of its compound subterms (``(name, [(j, child), ...])``)."""
+        tt = type(t)
+        if tt is Slot:
+            if t.i not in seen:
+                seen.add(t.i)
+                em.line(f"frame[{t.i}] = {src}")
+            else:
+                em.line(f"if not unify(frame[{t.i}], {src}, trail): {fail}")
+            return None
+        if tt is SEval:
+            em.line(f"if not unify({em.const(t.fn)}(frame, ctx), {src}, trail): {fail}")
+            return None
+        if tt is Struct:
+            em.line(f"if not unify({em.const(t)}, {src}, trail): {fail}")
+            return None
+        x = em.fresh("x")
+        em.line(f"{x} = {src}")
+        em.line(f"while type({x}) is Var and {x}.ref is not None: {x} = {x}.ref")
+        k = em.const(t)
+        if tt is SFun:
+            a = em.fresh("a")
+            children: list[tuple[int, Any]] = []
+            with em.block(f"if type({x}) is Struct and {x}.name == {t.name!r} "
+                          f"and len({x}.args) == {len(t.args)}:"):
+                em.line(f"{a} = {x}.args")
+                for j, sub in enumerate(t.args):
+                    child = emit(sub, f"{a}[{j}]")
+                    if child is not None:
+                        children.append((j, child))
+            with em.block(f"elif type({x}) is Var:"):
+                b = em.fresh("b")
+                em.line(f"{b} = build({k}, frame, ctx)")
+                em.line(f"if occurs({x}, {b}): {fail}")
+                em.line(f"{x}.ref = {b}")
+                em.line(f"trail.append({x})")
+                em.line(f"{x} = {b}")
+                # the locals of the compound subterms hold their values on this path too
+                # (the body may reuse them: `s(f(_, g(B))) <= t(g(B))` called with `s(L)`)
+                assign(x, children)
+            with em.block("else:"):
+                em.line(fail)
+            if shared is not None:
+                shared.setdefault(tkey(t), x)
+            return (x, children)
+        with em.block(f"if type({x}) is Var:"):
+            em.line(f"{x}.ref = {k}")
+            em.line(f"trail.append({x})")
+        if tt is Atom:
+            em.line(f"elif {x} is not {k}: {fail}")
+        else:
+            tn = em.const(tt, "T")
+            em.line(f"elif type({x}) is not {tn} or {x} != {k}: {fail}")
+        return None
+
+    for i, t in enumerate(templates):
+        emit(t, f"args[{i}]")
+
+
+def args_matcher(templates: tuple[Any, ...]) -> ArgsFn:
+    """One function unifying all head arguments with a call's arguments, generated as
+    straight-line Python for this head.  A head too deep to generate (Python's recursion
+    limit while generating or compiling) gets the closures, which do the same."""
+    fn, _ = matcher_with_reason(templates)
+    return fn
+
+
+def matcher_with_reason(templates: tuple[Any, ...]) -> tuple[ArgsFn, str | None]:
+    """:func:`args_matcher`, and why the closures were used instead (None: generated)."""
+    em = Emitter(_base_env())
+    try:
+        with em.block("def match(args, frame, trail, ctx):"):
+            emit_head_match(em, templates, "return False", set())
+            em.line("return True")
+        return em.define("match", "a clause head"), None
+    except RecursionError:
+        return closure_matcher(templates), "a head too deep to generate"
+    except CodegenError as err:
+        return closure_matcher(templates), err.reason
+
+
+# ---------------------------------------------------------------- clauses
+def _inline(g: GoalIR) -> GCall | None:
+    """The call a body goal makes, if the generator writes it inline."""
+    if isinstance(g, GCall) and g.kind in (CallKind.PRED, CallKind.FACTS):
+        return g
+    return None
+
+
+def tail_call(pred: "Pred", clause: "Clause") -> bool:
+    """Does the clause end in a call of its own relation that can run as a loop?  The
+    goals before it must leave no choice point the generator cannot see (fact tables, whose
+    rows it counts, negations, ``true``): then, when the clause is the last candidate, the
+    call is the last thing this level does, and the relation's loop takes it in place."""
+    goals = clause.goals
+    if not goals:
+        return False
+    last = goals[-1]
+    if not (isinstance(last, GCall) and last.kind is CallKind.PRED and last.pred is pred):
+        return False
+    return all(isinstance(g, GNot) or (isinstance(g, GCall) and g.kind is CallKind.FACTS)
+               for g in goals[:-1])
+
+
+def emit_clause(em: Emitter, clause: "Clause", closure: Closures,
+                tail: str | None = None) -> None:
+    """A clause's head match and body goals, at the emitter's depth: each answer is a
+    ``yield`` with its bindings on the trail, undone when the clause is done; a goal the
+    generator does not write inline runs through ``closure(goal)``.  With ``tail`` (the
+    name of the relation's key constant; see :func:`tail_call`), the last call of the
+    clause sets ``tail`` to its arguments and leaves the clause instead, when nothing is
+    left to try at this level."""
+    assert clause.goals is not None
+    counters: list[tuple[str, str]] = []     # (rows seen, rows in all) of the fact loops
+    bound: set[int] = set()
+    shared: dict[Any, str] = {}
+    base = em.depth
+    em.line(f"frame = [None] * {max(clause.nvars, 1)}")
+    em.line("mark = len(trail)")
+    em.open("while True:")
+    emit_head_match(em, clause.head, "break", bound, shared)
+
+    def expr(t: Any) -> str:
+        tt = type(t)
+        if tt is Slot:
+            if t.i in bound:
+                return f"frame[{t.i}]"
+            bound.add(t.i)
+            return f"fresh_var(frame, {t.i}, {t.name!r})"
+        if tt is SFun:
+            same = shared.get(tkey(t))
+            if same is not None:
+                return same
+            inner = ", ".join(expr(a) for a in t.args)
+            return f"Struct({t.name!r}, ({inner}{',' if len(t.args) == 1 else ''}))"
+        if tt is SEval:
+            # evaluation reads slots; any slot it mentions gets created by build()
+            return f"{em.const(t.fn, 'e')}(frame, ctx)"
+        return em.const(t)
+
+    def tuple_text(items: list[str]) -> str:
+        return "(" + ", ".join(items) + ("," if len(items) == 1 else "") + ")"
+
+    for gi, g in enumerate(clause.goals):
+        neg = _inline(g.inner) if isinstance(g, GNot) else None
+        if neg is not None:
+            # `not p(...)` of a relation or fact table: inline, no closures
+            argtext = tuple_text([expr(t) for t in neg.args])
+            found, nm, nd = em.fresh("found"), em.fresh("nm"), em.fresh("nd")
+            if neg.kind is CallKind.PRED:
+                gen = f"{em.const(neg.pred, 'P')}.solve({argtext}, ctx)"
+            else:
+                # the arguments are built whether or not the table exists: a slot they
+                # mention first is created here, and later goals read it
+                na, nt = em.fresh("na"), em.fresh("nt")
+                em.line(f"{na} = {argtext}")
+                em.line(f"{nt} = ctx.facts.get({neg.key!r})")
+                gen = f"({nt}.solve({na}, trail) if {nt} is not None else ())"
+            em.line(f"{nm} = len(trail)")
+            em.line(f"{nd} = ctx.depth")
+            em.line(f"{found} = False")
+            with em.block(f"for _ in {gen}:"):
+                em.line(f"{found} = True")
+                em.line("break")
+            with em.block(f"if {found}:"):
+                em.line(f"undo(trail, {nm})")
+                em.line(f"ctx.depth = {nd}")
+            em.open("else:")
+            continue
+        call = _inline(g)
+        if call is not None and call.kind is CallKind.PRED:
+            argtext = tuple_text([expr(t) for t in call.args])
+            if tail is not None and gi == len(clause.goals) - 1:
+                ta = em.fresh("ta")
+                em.line(f"{ta} = {argtext}")
+                last = " and ".join(["ci == lastci"] + [f"{n} == {t}" for n, t in counters]
+                                    + [f"ctx.facts.get({tail}) is None"])
+                with em.block(f"if {last}:"):
+                    em.line(f"tail = {ta}")
+                    em.line("break")
+                argtext = ta
+            em.open(f"for _ in {em.const(call.pred, 'P')}.solve({argtext}, ctx):")
+            continue
+        if call is not None:
+            counted = em.fresh("ri"), em.fresh("rn")
+            _emit_facts(em, call, [expr(t) for t in call.args],
+                        counted if tail is not None else None)
+            if tail is not None:
+                counters.append(counted)
+            continue
+        # any other goal: its closure, on the same frame (its slots may stay unset: later
+        # uses go through fresh_var)
+        em.open(f"for _ in {em.const(closure(g), 'g')}(frame, ctx):")
+    em.line("yield")
+    em.close_to(base + 1)
+    em.line("break")
+    em.close_to(base)
+    em.line("if tail is None and len(trail) > mark: undo(trail, mark)" if tail is not None
+            else "if len(trail) > mark: undo(trail, mark)")
+
+
+def _emit_facts(em: Emitter, call: GCall, argexprs: list[str],
+                counted: tuple[str, str] | None = None) -> None:
+    """A call of a fact table: the first argument's index when it is bound, else the
+    table's own choice of candidates; rows unified in place.  With ``counted``, the rows
+    are counted (the first local: rows seen, the second: rows in all), and a ``tail`` set
+    inside the loop leaves it."""
+    tab = em.fresh("t")
+    em.line(f"{tab} = ctx.facts.get({call.key!r})")
+    em.open(f"if {tab} is not None:")
+    if not argexprs:
+        em.open(f"for _ in {tab}.rows:")
+        return
+    qs = [em.fresh("q") for _ in argexprs]
+    for q, e_ in zip(qs, argexprs):
+        em.line(f"{q} = {e_}")
+    q0 = qs[0]
+    ix, rows, skip, m = em.fresh("ix"), em.fresh("rows"), em.fresh("skip"), em.fresh("m")
+    with em.block(f"while type({q0}) is Var:"):
+        em.line(f"r = {q0}.ref")
+        em.line("if r is None: break")
+        em.line(f"{q0} = r")
+    with em.block(f"if type({q0}) is not Var and (type({q0}) is not Struct or is_ground({q0})):"):
+        em.line(f"{ix} = {tab}._index.get(0)")
+        em.line(f"if {ix} is None: {ix} = {tab}.index(0)")
+        em.line(f"{rows} = {ix}.get({q0}, ())")
+        em.line(f"{skip} = True")
+    with em.block("else:"):
+        em.line(f"{rows} = {tab}.candidates(({', '.join(qs)},))")
+        em.line(f"{skip} = False")
+    conds = [f"(type(row[0]) is type({q0}) if {skip} else unify({q0}, row[0], trail))"]
+    conds += [f"({q} is row[{i}] or unify({q}, row[{i}], trail))"
+              for i, q in enumerate(qs) if i]
+    if counted is None:
+        em.open(f"for row in {rows}:", trailer=[f"undo(trail, {m})"])
+    else:
+        ri, rn = counted
+        em.line(f"{ri} = 0")
+        em.line(f"{rn} = len({rows})")
+        em.open(f"for row in {rows}:", trailer=[f"undo(trail, {m})"],
+                after=["if tail is not None: break"])
+        em.line(f"{ri} += 1")
+    em.line(f"{m} = len(trail)")
+    em.open(f"if {' and '.join(conds)}:")
+
+
+def generate_clause(clause: "Clause", closure: Closures) -> Callable[[tuple[Term, ...], Context], Iterator[None]]:
+    """One generator for a clause (raises :class:`CodegenError` when it cannot)."""
+    em = Emitter(_base_env())
+    try:
+        with em.block("def run(args, ctx):"):
+            em.line("trail = ctx.trail")
+            emit_clause(em, clause, closure)
+    except RecursionError:
+        raise CodegenError("a clause too deep to generate") from None
+    return em.define("run", "a clause")  # type: ignore[no-any-return]
+
+
+# ---------------------------------------------------------------- relations
+def generate_pred(pred: "Pred", closure: Closures) -> Callable[[tuple[Term, ...], Context], Iterator[None]]:
+    """The whole relation as one generator: depth accounting, the first-argument index,
+    every clause inline, then the facts of the same name (raises :class:`CodegenError`)."""
+    clauses = pred.clauses
+    missing = [i for i, c in enumerate(clauses) if c.goals is None]
+    if not clauses or missing:
+        raise CodegenError("a clause with a `::` commit is run by the closures"
+                           if clauses else "no clauses")
+    by = pred.index_table()
+    pos = {id(c): i for i, c in enumerate(clauses)}
+    env = _base_env()
+    env.update({"KEY": pred.key, "IDX_ALL": list(range(len(clauses))),
+                "IDX_BY": {k: [pos[id(c)] for c in v] for k, v in by.items()},
+                "IDX_VAR": [pos[id(c)] for c in pred.var_first()]})
+    tails = [tail_call(pred, c) for c in clauses]
+    em = Emitter(env)
+    try:
+        with em.block("def solve(args, ctx):"):
+            em.line("depth = ctx.depth = ctx.depth + 1")
+            with em.block("if depth > MAX_DEPTH:"):
+                em.line("ctx.depth -= 1")
+                em.line(_TOO_DEEP)
+            em.line("trail = ctx.trail")
+            if any(tails):
+                _emit_looping(em, pred, closure, tails)
+            else:
+                _emit_choice(em, pred)
+                with em.block("for ci in chosen:"):
+                    for i, c in enumerate(clauses):
+                        with em.block(f"{'if' if i == 0 else 'elif'} ci == {i}:"):
+                            emit_clause(em, c, closure)
+                em.line("table = ctx.facts.get(KEY)")
+                with em.block("if table is not None:"):
+                    em.line("yield from table.solve(args, trail)")
+                em.line("ctx.depth -= 1")
+    except RecursionError:
+        raise CodegenError("a relation too deep to generate") from None
+    return em.define("solve", f"{pred.key[0]}/{pred.key[1]}")  # type: ignore[no-any-return]
+
+
+_TOO_DEEP = ("raise EvalError(f'calls nested deeper than {MAX_DEPTH} (in "
+             "{KEY[0]}/{KEY[1]}): runaway recursion?')")
+
+
+def _emit_looping(em: Emitter, pred: "Pred", closure: Closures, tails: list[bool]) -> None:
+    """The relation's body as a loop: a clause whose last call of the relation is all
+    that is left at its level (:func:`tail_call`) hands its arguments back as ``tail``,
+    and the loop runs the call in place (one more level counted in ``ctx.depth``, as the
+    nested call would be; its bindings undone when the loop ends)."""
+    em.line("base = len(trail)")
+    em.line("levels = 1")
+    with em.block("while True:"):
+        em.line("tail = None")
+        _emit_choice(em, pred)
+        em.line("lastci = chosen[-1] if chosen else -1")
+        with em.block("for ci in chosen:"):
+            for i, c in enumerate(pred.clauses):
+                with em.block(f"{'if' if i == 0 else 'elif'} ci == {i}:"):
+                    emit_clause(em, c, closure, "KEY" if tails[i] else None)
+            em.line("if tail is not None: break")
+        with em.block("if tail is not None:"):
+            em.line("args = tail")
+            em.line("levels += 1")
+            em.line("depth = ctx.depth = ctx.depth + 1")
+            with em.block("if depth > MAX_DEPTH:"):
+                em.line("ctx.depth -= 1")
+                em.line(_TOO_DEEP)
+            em.line("continue")
+        em.line("table = ctx.facts.get(KEY)")
+        with em.block("if table is not None:"):
+            em.line("yield from table.solve(args, trail)")
+        em.line("break")
+    em.line("if levels > 1: undo(trail, base)")
+    em.line("ctx.depth -= levels")
+
+
+def _emit_choice(em: Emitter, pred: "Pred") -> None:
+    """``chosen``: the clauses (by position) the first argument's index leaves."""
+    if pred.no_index() or not pred.key[1]:
+        em.line("chosen = IDX_ALL")
+        return
+    em.line("a = args[0]")
+    with em.block("while type(a) is Var:"):
+        em.line("r = a.ref")
+        em.line("if r is None: break")
+        em.line("a = r")
+    em.line("if type(a) is Var: chosen = IDX_ALL")
+    with em.block("elif type(a) is Struct:"):
+        em.line("k = ('$s', a.name, len(a.args))")
+        with em.block("if a.name == '.' and len(a.args) == 2:"):
+            em.line("tl = a.args[1]")
+            with em.block("while type(tl) is Var:"):
+                em.line("r = tl.ref")
+                em.line("if r is None: break")
+                em.line("tl = r")
+            em.line("if tl is NIL: k = k + ('nil',)")
+            em.line("elif type(tl) is Struct and tl.name == '.': k = k + ('cons',)")
+        em.line("chosen = IDX_BY.get(k, IDX_VAR)")
+    em.line("else: chosen = IDX_BY.get(a, IDX_VAR)")

@@ -1,0 +1,138 @@
+"""A program's relations, functions and types, compiled: :class:`Database`.
+
+:meth:`Database.load` compiles every clause once: its head to templates, its body to the
+goal representation, and that to closures (the reference semantics,
+:mod:`teleor.logic.interp`) and, unless ``generate=False``, to generated Python source
+(:mod:`teleor.logic.codegen`).  :meth:`Database.first` and :meth:`Database.holds` are the
+one place a caller takes a goal's first answer and puts the trail and depth back.
+"""
+
+from __future__ import annotations
+
+import sys
+from typing import Any
+
+from teleor.lang import ast as A
+from teleor.logic import builtins as B
+from teleor.logic.codegen import CodegenError, generate_clause, generate_pred, matcher_with_reason
+from teleor.logic.context import RECURSION_LIMIT, Context, Goal, Key, first_answer, holds
+from teleor.logic.goals import GoalIR, conjuncts
+from teleor.logic.interp import ClosureCompiler, head_args, head_key
+from teleor.logic.relations import Clause, Fun, FunRuleC, Pred
+from teleor.logic.templates import ArgsFn, Scope, closure_matcher
+
+DYNAMIC_KINDS = ("percept", "dyn")
+
+
+class Database(ClosureCompiler):
+    """A program's relations, functions and types, compiled.  Build with :meth:`load`."""
+
+    def __init__(self, types: B.TypeTable) -> None:
+        self.types = types
+        self.preds: dict[Key, Pred] = {}
+        self.funs: dict[Key, Fun] = {}
+        self.fun_names: set[Key] = set()
+        self.dynamic: set[Key] = set()
+        self.declared: dict[Key, A.Decl] = {}
+        self.global_keys: set[Key] = set()   # `int count := 0` reads as the relation count/1
+        self.generated = True
+        # where the code generator gave up and the closures run instead, and why
+        self.codegen_fallbacks: list[tuple[Key, str]] = []
+
+    # -- loading
+    @staticmethod
+    def load(prog: A.Program, generate: bool = True) -> "Database":
+        """Compile ``prog``.  ``generate=False`` keeps to the reference closures (no
+        generated Python source): the property tests compare the two."""
+        # Search nests Python generators (a few frames per call level): make room for
+        # about MAX_DEPTH levels; beyond that, callers turn RecursionError into too_deep().
+        if sys.getrecursionlimit() < RECURSION_LIMIT:
+            sys.setrecursionlimit(RECURSION_LIMIT)
+        db = Database(B.TypeTable.from_program(prog))
+        db.generated = generate
+        rel_rules = [it for it in prog.items if isinstance(it, A.RelRule)]
+        fun_rules = [it for it in prog.items if isinstance(it, A.FunRule)]
+        for it in prog.items:
+            if isinstance(it, A.Decl) and it.params is not None:
+                key = (it.name, len(it.params))
+                db.declared[key] = it
+                if it.kind in DYNAMIC_KINDS:
+                    db.dynamic.add(key)
+                if it.kind == "fun":
+                    db.fun_names.add(key)
+        for fr in fun_rules:
+            db.fun_names.add(head_key(fr.head))
+        db.global_keys = {(it.name, 1) for it in prog.items if isinstance(it, A.GlobalDecl)}
+        for key in db.fun_names:
+            db.funs[key] = Fun(key)
+        for rr in rel_rules:
+            key = head_key(rr.head)
+            if key not in db.preds:
+                db.preds[key] = Pred(key)
+        for rr in rel_rules:
+            db.preds[head_key(rr.head)].add(db._compile_clause(rr))
+        for fr in fun_rules:
+            db.funs[head_key(fr.head)].rules.append(db._compile_fun_rule(fr))
+        for pred in db.preds.values() if generate else ():
+            db._generate(pred)
+        return db
+
+    def _matcher(self, key: Key, head: tuple[Any, ...]) -> ArgsFn:
+        if not self.generated:
+            return closure_matcher(head)
+        fn, why = matcher_with_reason(head)
+        if why is not None:
+            self.codegen_fallbacks.append((key, why))
+        return fn
+
+    def _compile_clause(self, rr: A.RelRule) -> Clause:
+        scope = Scope()
+        key = head_key(rr.head)
+        head = tuple(self.term(a, scope) for a in head_args(rr.head))
+        commit = self.goal(rr.commit, scope) if rr.commit is not None else None
+        body = None
+        goals: list[GoalIR] | None = [] if rr.commit is None else None
+        if rr.body is not None:
+            ir = self.ir(rr.body, scope)
+            body = self.run_ir(ir)
+            if rr.commit is None:
+                goals = conjuncts(ir)
+        clause = Clause(scope.size, head, commit, body, rr.span, goals=goals)
+        clause.match = self._matcher(key, head)
+        if self.generated and goals is not None:
+            try:
+                clause.run = generate_clause(clause, self.run_ir)
+            except CodegenError as err:
+                self.codegen_fallbacks.append((key, err.reason))
+        return clause
+
+    def _generate(self, pred: Pred) -> None:
+        if any(c.goals is None for c in pred.clauses):
+            return      # a `::` commit: the closures run the relation (by design)
+        try:
+            pred.solve = generate_pred(pred, self.run_ir)  # type: ignore[method-assign,assignment]
+            pred.generated = True
+        except CodegenError as err:
+            self.codegen_fallbacks.append((pred.key, err.reason))
+
+    def _compile_fun_rule(self, fr: A.FunRule) -> FunRuleC:
+        scope = Scope()
+        head = tuple(self.term(a, scope) for a in head_args(fr.head))
+        guard = self.goal(fr.guard, scope) if fr.guard is not None else None
+        result = self.term(fr.result, scope)
+        rule = FunRuleC(scope.size, head, guard, result, fr.span)
+        rule.match = self._matcher(head_key(fr.head), head)
+        return rule
+
+    # -- answers
+    @staticmethod
+    def first(goal: Goal, frame: list[Any], ctx: Context,
+              size: int | None = None) -> list[Any] | None:
+        """The first answer of ``goal`` on a copy of ``frame`` (extended to ``size``
+        slots): the resolved frame, or None; the trail and ``ctx.depth`` are put back."""
+        return first_answer(goal, frame, ctx, size)
+
+    @staticmethod
+    def holds(goal: Goal, frame: list[Any], ctx: Context) -> bool:
+        """Has ``goal`` an answer on a copy of ``frame``?  Trail and depth put back."""
+        return holds(goal, frame, ctx)

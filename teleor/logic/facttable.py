@@ -1,0 +1,104 @@
+"""The facts of dynamic predicates (percepts, beliefs, facts given at run time): rows in
+insertion order, indexed lazily on every argument; a call uses the smallest candidate list
+among its bound arguments."""
+
+from __future__ import annotations
+
+from typing import Iterable, Iterator
+
+from teleor.logic.terms import Struct, Term, Var, is_ground, undo, unify
+
+_NONE: tuple[()] = ()
+
+
+class FactTable:
+    """The facts of one dynamic predicate, in insertion order, indexed on every argument."""
+
+    __slots__ = ("rows", "_index")
+
+    def __init__(self, rows: Iterable[tuple[Term, ...]]) -> None:
+        self.rows: tuple[tuple[Term, ...], ...] = tuple(rows)
+        self._index: dict[int, dict[Term, list[tuple[Term, ...]]]] = {}
+
+    def __len__(self) -> int:
+        return len(self.rows)
+
+    def index(self, i: int) -> dict[Term, list[tuple[Term, ...]]]:
+        idx = self._index.get(i)
+        if idx is None:
+            idx = {}
+            for row in self.rows:
+                idx.setdefault(row[i], []).append(row)
+            self._index[i] = idx
+        return idx
+
+    def candidates(self, args: tuple[Term, ...]) -> Iterable[tuple[Term, ...]]:
+        best: Iterable[tuple[Term, ...]] | None = None
+        best_n = len(self.rows)
+        for i, a in enumerate(args):
+            while type(a) is Var:
+                r = a.ref
+                if r is None:
+                    break
+                a = r
+            ta = type(a)
+            if ta is Var or (ta is Struct and not is_ground(a)):
+                continue
+            lst = self.index(i).get(a, _NONE)
+            n = len(lst)
+            if n < best_n or best is None:
+                best, best_n = lst, n
+                if n == 0:
+                    return _NONE
+        return self.rows if best is None else best
+
+    def solve(self, args: tuple[Term, ...], trail: list[Var]) -> Iterator[None]:
+        if len(args) == 2:
+            return self._solve2(args[0], args[1], trail)
+        return self._solve(args, trail)
+
+    def _solve2(self, a0: Term, a1: Term, trail: list[Var]) -> Iterator[None]:
+        """The common case, two arguments: use the index of whichever is bound, and skip
+        unifying the argument the index already matched."""
+        while type(a0) is Var:
+            r = a0.ref
+            if r is None:
+                break
+            a0 = r
+        if type(a0) is not Var and (type(a0) is not Struct or is_ground(a0)):
+            rows = self.index(0).get(a0, _NONE)
+            for row in rows:
+                if type(a0) is not type(row[0]):  # 1 and 1.0 share an index entry
+                    continue
+                mark = len(trail)
+                if unify(a1, row[1], trail):
+                    yield
+                undo(trail, mark)
+            return
+        b = a1
+        while type(b) is Var:
+            r = b.ref
+            if r is None:
+                break
+            b = r
+        if type(b) is not Var and (type(b) is not Struct or is_ground(b)):
+            for row in self.index(1).get(b, _NONE):
+                if type(b) is not type(row[1]):
+                    continue
+                mark = len(trail)
+                if unify(a0, row[0], trail):
+                    yield
+                undo(trail, mark)
+            return
+        yield from self._solve((a0, a1), trail)
+
+    def _solve(self, args: tuple[Term, ...], trail: list[Var]) -> Iterator[None]:
+        for row in self.candidates(args):
+            mark = len(trail)
+            for a, v in zip(args, row):
+                if not unify(a, v, trail):
+                    break
+            else:
+                yield
+            undo(trail, mark)
+

@@ -1,0 +1,191 @@
+"""The two back ends of the engine against each other: generated programs (program facts,
+dynamic facts, rules over lists and integers, recursion, negation, `once`, list
+comprehensions) run through the closure interpreter (``Database.load(p, generate=False)``,
+the reference semantics) and through the generated code (``Database.load(p)``) give the
+same answers in the same order, or stop with the same evaluation error after the same
+answers.  A deliberately broken code generator (clauses tried in the wrong order) is caught."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from hypothesis import HealthCheck, find, given, settings
+from hypothesis import strategies as st
+
+from teleor.lang.parser import parse, parse_query
+from teleor.logic.builtins import EvalError
+from teleor.logic.compile import Database, FactTable
+from teleor.logic.solve import Query
+
+LIMIT = 20
+VARS = ["X", "Y", "Z"]
+
+
+def _term(draw: st.DrawFn, depth: int, vars_: list[str]) -> str:
+    choice = draw(st.integers(0, 6 if depth > 0 else 2))
+    if choice == 0:
+        return draw(st.sampled_from(vars_ + ["_"]))
+    if choice == 1:
+        return str(draw(st.integers(0, 3)))
+    if choice == 2:
+        return draw(st.sampled_from(vars_ + ["[]"]))
+    if choice == 3:
+        return f"[{_term(draw, depth - 1, vars_)}, ..{draw(st.sampled_from(vars_))}]"
+    if choice == 4:
+        items = [_term(draw, depth - 1, vars_) for _ in range(draw(st.integers(1, 2)))]
+        return "[" + ", ".join(items) + "]"
+    if choice == 5:
+        return f"f({_term(draw, depth - 1, vars_)})"
+    return draw(st.sampled_from(vars_))
+
+
+@st.composite
+def programs(draw: st.DrawFn) -> tuple[str, list[str], dict[tuple[str, int], FactTable]]:
+    lines: list[str] = []
+    for n in sorted(draw(st.sets(st.integers(0, 4), min_size=1, max_size=4))):
+        lines.append(f"num({n})")
+    for items in draw(st.lists(st.lists(st.integers(0, 3), max_size=3), min_size=1, max_size=3)):
+        lines.append(f"lst([{', '.join(map(str, items))}])")
+    edges = draw(st.lists(st.tuples(st.integers(0, 3), st.integers(0, 3)), max_size=5))
+    given_facts = {("e", 2): FactTable([(a, b) for a, b in edges])}
+    callable_: list[tuple[str, int]] = [("num", 1), ("lst", 1), ("e", 2)]
+    for i in range(draw(st.integers(1, 3))):
+        name = f"p{i}"
+        arity = draw(st.integers(1, 2))
+        lower = list(callable_)
+        if draw(st.booleans()):
+            # a recursive list relation: a base case and a step on the list's tail
+            rest = ", ".join(VARS[1:arity]) if arity > 1 else ""
+            base_rest = ", ".join(_term(draw, 1, VARS) for _ in range(arity - 1))
+            lines.append(f"{name}([]{', ' + base_rest if base_rest else ''})")
+            body = [f"{name}(T{', ' + rest if rest else ''})"]
+            body += [_goal(draw, lower, ["H", "T"] + VARS[1:arity])
+                     for _ in range(draw(st.integers(0, 2)))]
+            if draw(st.booleans()):
+                body.reverse()
+            lines.append(f"{name}([H, ..T]{', ' + rest if rest else ''}) <= {' & '.join(body)}")
+        for _ in range(draw(st.integers(1, 3))):
+            head = ", ".join(_term(draw, 1, VARS) for _ in range(arity))
+            goals = [_goal(draw, lower, VARS) for _ in range(draw(st.integers(0, 3)))]
+            lines.append(f"{name}({head})" + (f" <= {' & '.join(goals)}" if goals else ""))
+        callable_.append((name, arity))
+    queries = []
+    for name, arity in callable_[3:]:
+        for _ in range(2):
+            args = ", ".join(_term(draw, 2, ["A", "B"]) for _ in range(arity))
+            queries.append(f"{name}({args})")
+    return "\n".join(lines) + "\n", queries, given_facts
+
+
+def _goal(draw: st.DrawFn, callable_: list[tuple[str, int]], vars_: list[str]) -> str:
+    kind = draw(st.integers(0, 9))
+    name, arity = draw(st.sampled_from(callable_))
+    call = f"{name}({', '.join(_term(draw, 1, vars_) for _ in range(arity))})"
+    if kind <= 3:
+        return call
+    if kind == 4:
+        return f"not {call}"
+    if kind == 5:
+        return f"once {call}" if draw(st.booleans()) else f"once({call})"
+    if kind == 6:
+        return f"{draw(st.sampled_from(vars_))} = {_term(draw, 2, vars_)}"
+    if kind == 7:
+        v, w = draw(st.sampled_from(vars_)), draw(st.sampled_from(vars_))
+        return f"num({v}) & {w} = {v} + 1"
+    if kind == 8:
+        v = draw(st.sampled_from(vars_))
+        return f"{v} = [W :: {name}({', '.join(['W'] + ['_'] * (arity - 1))})]"
+    return f"num({draw(st.sampled_from(vars_))}) & {draw(st.sampled_from(vars_))} < 3"
+
+
+def outcome(db: Database, text: str, given: dict[tuple[str, int], FactTable]
+            ) -> tuple[list[str], str | None]:
+    """The first LIMIT answers, in order, and the evaluation error that ended the search."""
+    got: list[str] = []
+    try:
+        for answer in Query(db, parse_query(text)).answers(given, limit=LIMIT):
+            got.append(answer.text())
+    except EvalError as err:
+        return got, err.message
+    return got, None
+
+
+def disagreement(case: tuple[str, list[str], dict[tuple[str, int], FactTable]],
+                 generated: Database | None = None) -> str | None:
+    src, queries, given = case
+    prog = parse(src)
+    ref = Database.load(prog, generate=False)
+    fast = generated if generated is not None else Database.load(prog)
+    assert not fast.codegen_fallbacks, fast.codegen_fallbacks
+    for q in queries:
+        a, a_err = outcome(fast, q, given)
+        b, b_err = outcome(ref, q, given)
+        if a_err is not None and b_err is not None and "nested" in a_err + b_err:
+            # runaway recursion: the depth at which each back end stops may differ
+            short, long_ = (a, b) if len(a) <= len(b) else (b, a)
+            if long_[:len(short)] != short:
+                return f"{q}: {a} / {b}"
+        elif (a, a_err) != (b, b_err):
+            return f"{q}: generated {a} {a_err} / closures {b} {b_err}"
+    return None
+
+
+@settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(programs())
+def test_generated_code_and_closures_give_the_same_answers_in_the_same_order(case: Any) -> None:
+    assert disagreement(case) is None, case[0]
+
+
+def _reverse_clause_order(db: Database) -> Database:
+    """A broken code generator: every generated relation tries its clauses bottom up."""
+    for pred in db.preds.values():
+        if pred.generated:
+            env = pred.solve.__globals__
+            env["IDX_ALL"].reverse()
+            for v in env["IDX_BY"].values():
+                v.reverse()
+            env["IDX_VAR"].reverse()
+    return db
+
+
+def test_the_comparison_catches_a_code_generator_that_breaks_clause_order() -> None:
+    def broken(case: Any) -> bool:
+        return disagreement(case, _reverse_clause_order(Database.load(parse(case[0])))) is not None
+    found = find(programs(), broken, settings=settings(max_examples=500, deadline=None,
+                                                       database=None))
+    assert found is not None
+
+
+def test_the_generated_code_runs_for_every_generated_relation() -> None:
+    src = "app([], L, L)\napp([H, ..T], L, [H, ..R]) <= app(T, L, R)\nq(X) <= not app(X, _, [])\n"
+    db = Database.load(parse(src))
+    assert all(p.generated for p in db.preds.values()) and not db.codegen_fallbacks
+    got, err = outcome(db, "app(A, B, [1, 2])", {})
+    assert (got, err) == (["A = [], B = [1, 2]", "A = [1], B = [2]", "A = [1, 2], B = []"], None)
+
+
+def test_a_generation_failure_is_recorded_and_the_closures_answer(monkeypatch: Any) -> None:
+    from teleor.logic import codegen
+
+    def broken_emit(em: codegen.Emitter, clause: Any, closure: Any) -> None:
+        em.line("frame = = 1")      # a generator bug: source that does not compile
+    monkeypatch.setattr(codegen, "emit_clause", broken_emit)
+    db = Database.load(parse("p(1)\np(2)\nq(X) <= p(X) & not X = 1\n"))
+    reasons = dict(db.codegen_fallbacks)
+    assert set(reasons) == {("p", 1), ("q", 1)}
+    assert all("does not compile" in r and "SyntaxError" in r for r in reasons.values())
+    assert not any(p.generated for p in db.preds.values())
+    assert outcome(db, "q(X)", {}) == (["X = 2"], None)
+
+
+def test_the_emitter_says_why_source_does_not_compile() -> None:
+    from teleor.logic.codegen import CodegenError, Emitter
+    em = Emitter()
+    with em.block("def f(x):"):
+        em.line("return x +")
+    try:
+        em.define("f", "a test")
+    except CodegenError as err:
+        assert "a test" in err.reason and "def f(x):\n    return x +" in err.source
+    else:
+        raise AssertionError("no CodegenError")
