@@ -7,7 +7,10 @@
 Each figure is the median over repeated batches.  SWI-Prolog (`swipl`, Debian's
 swi-prolog-nox) runs the same program; the bench installs it with apt-get if it is missing
 and the machine allows, and otherwise prints our figures alone.
-Target (issue: engine): a tower guard over 10 blocks in <= 20 us median.
+Targets (issue 21, ratios measured in this one run): the tower guard within 5x of
+SWI-Prolog over 10 and over 100 blocks; linear: its ratio at 1000 blocks at most 1.5x its
+ratio at 10; naive reverse within 50x of SWI.  Each is printed as `target ...: met` or
+`NOT met` (bench/summary.py collects them), with the medians it compares.
 """
 
 from __future__ import annotations
@@ -151,10 +154,34 @@ def main() -> None:
     if s:
         line += f"; SWI {s * 1e6:.1f} us/call = {496 / s / 1e6:.1f}M LIPS; ours/SWI {t / s:.0f}x slower"
     print(line)
-    t10 = mine[("tower", 10)]
-    print(f"inference: target tower guard over 10 blocks <= 20 us: "
-          f"{'met' if t10 <= 20e-6 else 'NOT met'} ({t10 * 1e6:.1f} us)")
+    for line in targets(mine, theirs):
+        print(line)
 
+
+def targets(mine: dict[tuple[str, int], float], theirs: dict[tuple[str, int], float]
+            ) -> list[str]:
+    """One `inference: target ...: met / NOT met (figures)` line per target of issue 21."""
+    if not theirs:
+        return ["inference: target tower guard within 5x of SWI-Prolog: NOT met "
+                "(SWI-Prolog is not available to compare with)"]
+
+    def verdict(ok: bool) -> str:
+        return "met" if ok else "NOT met"
+    out = []
+    ratio = {n: mine[("tower", n)] / theirs[("tower", n)] for n in SIZES}
+    for n in (10, 100):
+        out.append(f"inference: target tower guard over {n} blocks within 5x of SWI: "
+                   f"{verdict(ratio[n] <= 5)} (ours {mine[('tower', n)] * 1e6:.2f} us, "
+                   f"SWI {theirs[('tower', n)] * 1e6:.2f} us, {ratio[n]:.1f}x)")
+    growth = ratio[1000] / ratio[10]
+    out.append(f"inference: target tower guard linear (ratio at 1000 <= 1.5x ratio at 10): "
+               f"{verdict(growth <= 1.5)} ({ratio[1000]:.1f}x at 1000 blocks, "
+               f"{ratio[10]:.1f}x at 10: {growth:.2f})")
+    t, s = mine[("nrev", 30)], theirs[("nrev", 30)]
+    out.append(f"inference: target naive reverse within 50x of SWI: {verdict(t / s <= 50)} "
+               f"(ours {496 / t / 1e6:.2f}M LIPS, SWI {496 / s / 1e6:.1f}M LIPS, "
+               f"{t / s:.0f}x)")
+    return out
 
 if __name__ == "__main__":
     main()

@@ -86,6 +86,21 @@ class Emitter:
                 self.line(text)
         self.depth = depth
 
+    def mark_prologue(self) -> None:
+        """Where :meth:`hoist` puts its lines (at the depth of this point)."""
+        self._prologue = (len(self.lines), self.depth)
+        self._hoisted: dict[str, str] = {}
+
+    def hoist(self, expr: str, prefix: str) -> str:
+        """A local computed once at the prologue (the same expression: the same local)."""
+        name = self._hoisted.get(expr)
+        if name is None:
+            name = self._hoisted[expr] = self.fresh(prefix)
+            at, depth = self._prologue
+            self.lines.insert(at, "    " * depth + f"{name} = {expr}")
+            self._prologue = (at + 1, depth)
+        return name
+
     def fresh(self, prefix: str) -> str:
         self._n += 1
         return f"{prefix}{self._n}"
@@ -304,8 +319,9 @@ def emit_clause(em: Emitter, clause: "Clause", closure: Closures,
             if tail is not None and gi == len(clause.goals) - 1:
                 ta = em.fresh("ta")
                 em.line(f"{ta} = {argtext}")
+                own = em.hoist(f"ctx.facts.get({tail})", "t")
                 last = " and ".join(["ci == lastci"] + [f"{n} == {t}" for n, t in counters]
-                                    + [f"ctx.facts.get({tail}) is None"])
+                                    + [f"{own} is None"])
                 with em.block(f"if {last}:"):
                     em.line(f"tail = {ta}")
                     em.line("break")
@@ -336,8 +352,8 @@ def _emit_facts(em: Emitter, call: GCall, argexprs: list[str],
     table's own choice of candidates; rows unified in place.  With ``counted``, the rows
     are counted (the first local: rows seen, the second: rows in all), and a ``tail`` set
     inside the loop leaves it."""
-    tab = em.fresh("t")
-    em.line(f"{tab} = ctx.facts.get({call.key!r})")
+    # the facts are those of the call's context, the same throughout it: looked up once
+    tab = em.hoist(f"ctx.facts.get({call.key!r})", "t")
     em.open(f"if {tab} is not None:")
     if not argexprs:
         em.open(f"for _ in {tab}.rows:")
@@ -381,6 +397,7 @@ def generate_clause(clause: "Clause", closure: Closures) -> Callable[[tuple[Term
     try:
         with em.block("def run(args, ctx):"):
             em.line("trail = ctx.trail")
+            em.mark_prologue()
             emit_clause(em, clause, closure)
     except RecursionError:
         raise CodegenError("a clause too deep to generate") from None
@@ -402,6 +419,9 @@ def generate_pred(pred: "Pred", closure: Closures) -> Callable[[tuple[Term, ...]
     env.update({"KEY": pred.key, "IDX_ALL": list(range(len(clauses))),
                 "IDX_BY": {k: [pos[id(c)] for c in v] for k, v in by.items()},
                 "IDX_VAR": [pos[id(c)] for c in pred.var_first()]})
+    for name, k in (("IDX_NIL", ("$s", ".", 2, "nil")), ("IDX_CONS", ("$s", ".", 2, "cons")),
+                    ("IDX_LIST", ("$s", ".", 2))):
+        env[name] = env["IDX_BY"].get(k, env["IDX_VAR"])
     tails = [tail_call(pred, c) for c in clauses]
     em = Emitter(env)
     try:
@@ -411,6 +431,7 @@ def generate_pred(pred: "Pred", closure: Closures) -> Callable[[tuple[Term, ...]
                 em.line("ctx.depth -= 1")
                 em.line(_TOO_DEEP)
             em.line("trail = ctx.trail")
+            em.mark_prologue()
             if any(tails):
                 _emit_looping(em, pred, closure, tails)
             else:
@@ -476,14 +497,15 @@ def _emit_choice(em: Emitter, pred: "Pred") -> None:
         em.line("a = r")
     em.line("if type(a) is Var: chosen = IDX_ALL")
     with em.block("elif type(a) is Struct:"):
-        em.line("k = ('$s', a.name, len(a.args))")
+        # lists (the common case) by precomputed choices: `[]` tail, cons tail, open tail
         with em.block("if a.name == '.' and len(a.args) == 2:"):
             em.line("tl = a.args[1]")
             with em.block("while type(tl) is Var:"):
                 em.line("r = tl.ref")
                 em.line("if r is None: break")
                 em.line("tl = r")
-            em.line("if tl is NIL: k = k + ('nil',)")
-            em.line("elif type(tl) is Struct and tl.name == '.': k = k + ('cons',)")
-        em.line("chosen = IDX_BY.get(k, IDX_VAR)")
+            em.line("if tl is NIL: chosen = IDX_NIL")
+            em.line("elif type(tl) is Struct and tl.name == '.': chosen = IDX_CONS")
+            em.line("else: chosen = IDX_LIST")
+        em.line("else: chosen = IDX_BY.get(('$s', a.name, len(a.args)), IDX_VAR)")
     em.line("else: chosen = IDX_BY.get(a, IDX_VAR)")
