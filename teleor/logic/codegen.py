@@ -165,6 +165,7 @@ def emit_head_match(em: Emitter, templates: tuple[Any, ...], fail: str, seen: se
         em.line(f"while type({x}) is Var and {x}.ref is not None: {x} = {x}.ref")
         k = em.const(t)
         if tt is SFun:
+            before = set(seen)
             a = em.fresh("a")
             children: list[tuple[int, Any]] = []
             with em.block(f"if type({x}) is Struct and {x}.name == {t.name!r} "
@@ -176,8 +177,13 @@ def emit_head_match(em: Emitter, templates: tuple[Any, ...], fail: str, seen: se
                         children.append((j, child))
             with em.block(f"elif type({x}) is Var:"):
                 b = em.fresh("b")
-                em.line(f"{b} = build({k}, frame, ctx)")
-                em.line(f"if occurs({x}, {b}): {fail}")
+                value, reads = _build_expr(em, t, before)
+                em.line(f"{b} = {value}")
+                # only the values of slots set before can hold the variable (a slot met
+                # here first is a new variable, a constant is ground)
+                for test in (f"occurs({x}, {b})",) if reads is None else \
+                        (f"occurs({x}, frame[{i}])" for i in reads):
+                    em.line(f"if {test}: {fail}")
                 em.line(f"{x}.ref = {b}")
                 em.line(f"trail.append({x})")
                 em.line(f"{x} = {b}")
@@ -201,6 +207,33 @@ def emit_head_match(em: Emitter, templates: tuple[Any, ...], fail: str, seen: se
 
     for i, t in enumerate(templates):
         emit(t, f"args[{i}]")
+
+
+def _build_expr(em: Emitter, t: Any, before: set[int]) -> tuple[str, list[int] | None]:
+    """An expression building template ``t`` in place (as :func:`build` would), and the
+    slots set before it that it reads (None: it evaluates a function, so any part of the
+    value may be the caller's)."""
+    reads: list[int] = []
+    evaluated = False
+
+    def expr(t: Any) -> str:
+        nonlocal evaluated
+        tt = type(t)
+        if tt is Slot:
+            if t.i in before:
+                if t.i not in reads:
+                    reads.append(t.i)
+                return f"frame[{t.i}]"
+            return f"fresh_var(frame, {t.i}, {t.name!r})"
+        if tt is SFun:
+            inner = ", ".join(expr(x) for x in t.args)
+            return f"Struct({t.name!r}, ({inner}{',' if len(t.args) == 1 else ''}))"
+        if tt is SEval:
+            evaluated = True
+            return f"{em.const(t.fn, 'e')}(frame, ctx)"
+        return em.const(t)
+    text = expr(t)
+    return text, None if evaluated else reads
 
 
 def args_matcher(templates: tuple[Any, ...]) -> ArgsFn:
