@@ -12,10 +12,12 @@ import time
 from typing import TYPE_CHECKING, Any, Callable, Iterable, Mapping
 
 from teleor.logic.builtins import EvalError
-from teleor.logic.terms import Var, resolve, undo
+from teleor.logic.terms import Term, Var, resolve, undo
 
 if TYPE_CHECKING:
     from teleor.logic.facttable import FactTable
+
+ArgsFn = Callable[[tuple[Term, ...], list[Any], list[Var], "Context"], bool]
 
 Goal = Callable[[list[Any], "Context"], Iterable[None]]
 Key = tuple[str, int]
@@ -55,27 +57,33 @@ class Context:
         return self.clock() if self.clock is not None else time.time()
 
 
-def first_answer(goal: Goal, frame: list[Any], ctx: Context,
-                 size: int | None = None) -> list[Any] | None:
-    """The first answer of ``goal`` run on a copy of ``frame`` (extended with unset slots to
-    ``size``): that copy with every slot's value resolved (unset slots stay ``None``), or
+def first_answer(goal: Goal | None, frame: list[Any], ctx: Context, size: int | None = None,
+                 match: ArgsFn | None = None, args: tuple[Term, ...] = (),
+                 copy: bool = True) -> list[Any] | None:
+    """The first answer to "``match`` the head with ``args``, then ``goal``" (either may be
+    absent) in ``frame`` -- a copy of it unless ``copy=False``, extended with unset slots to
+    ``size``: that frame with every slot's value resolved (unset slots stay ``None``), or
     ``None`` when there is no answer.  Either way the trail is undone to where it was and
     ``ctx.depth`` restored, so the caller's bindings and depth are as before the call."""
-    work = list(frame)
+    work = list(frame) if copy else frame
     if size is not None and size > len(work):
         work.extend([None] * (size - len(work)))
     trail = ctx.trail
     mark = len(trail)
     depth = ctx.depth
-    found: list[Any] | None = None
     try:
-        for _ in goal(work, ctx):
-            found = [resolve(v) if v is not None else None for v in work]
-            break
+        if match is not None and not match(args, work, trail, ctx):
+            return None
+        if goal is not None:
+            for _ in goal(work, ctx):
+                break
+            else:
+                return None
+        return [resolve(v) if v is not None else None for v in work]
     finally:
-        undo(trail, mark)
+        if len(trail) > mark:
+            undo(trail, mark)
         ctx.depth = depth
-    return found
 
 
 def holds(goal: Goal, frame: list[Any], ctx: Context) -> bool:

@@ -20,6 +20,7 @@ from teleor.logic.goals import GoalIR, conjuncts
 from teleor.logic.interp import ClosureCompiler, head_args, head_key
 from teleor.logic.relations import Clause, Fun, FunRuleC, Pred
 from teleor.logic.templates import ArgsFn, Scope, closure_matcher
+from teleor.logic.terms import Term
 
 DYNAMIC_KINDS = ("percept", "dyn")
 
@@ -126,11 +127,13 @@ class Database(ClosureCompiler):
 
     # -- answers
     @staticmethod
-    def first(goal: Goal, frame: list[Any], ctx: Context,
-              size: int | None = None) -> list[Any] | None:
-        """The first answer of ``goal`` on a copy of ``frame`` (extended to ``size``
-        slots): the resolved frame, or None; the trail and ``ctx.depth`` are put back."""
-        return first_answer(goal, frame, ctx, size)
+    def first(goal: Goal | None, frame: list[Any], ctx: Context, size: int | None = None,
+              match: ArgsFn | None = None, args: tuple[Term, ...] = (),
+              copy: bool = True) -> list[Any] | None:
+        """The first answer of "``match`` the head with ``args``, then ``goal``" on (a copy
+        of) ``frame`` extended to ``size`` slots: the resolved frame, or None; the trail and
+        ``ctx.depth`` are put back (:func:`teleor.logic.context.first_answer`)."""
+        return first_answer(goal, frame, ctx, size, match, args, copy)
 
     @staticmethod
     def holds(goal: Goal, frame: list[Any], ctx: Context) -> bool:

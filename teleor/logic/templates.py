@@ -16,6 +16,7 @@ from __future__ import annotations
 from typing import TYPE_CHECKING, Any, Callable
 
 from teleor.diagnostics import Span
+from teleor.logic.context import ArgsFn as ArgsFn
 from teleor.logic.terms import CONS, NIL, Atom, Struct, Term, Var, occurs, unify
 
 if TYPE_CHECKING:
@@ -97,7 +98,6 @@ def unify_head(t: Any, term: Term, frame: list[Any], trail: list[Var], ctx: "Con
 
 
 HeadFn = Callable[[Term, list[Any], list[Var], "Context"], bool]
-ArgsFn = Callable[[tuple[Term, ...], list[Any], list[Var], "Context"], bool]
 
 
 def head_matcher(t: Any, seen: set[int]) -> HeadFn:

@@ -65,3 +65,18 @@ def test_holds_and_an_error_both_put_trail_and_depth_back(db: Database) -> None:
     with pytest.raises((EvalError, RecursionError)):
         db.first(db.goal(parse_query("X = 1 & loop(X)"), scope), [None] * scope.size, ctx)
     assert ctx.trail == [] and ctx.depth == 0
+
+
+def test_first_matches_a_head_then_runs_the_goal_in_the_callers_frame(db: Database) -> None:
+    from teleor.logic.compile import args_matcher
+    scope = Scope()
+    head = (db.term(parse_query("f(A, B)").args[0], scope),  # type: ignore[attr-defined]
+            db.term(parse_query("f(A, B)").args[1], scope))  # type: ignore[attr-defined]
+    goal = db.goal(parse_query("app(A, [2], B)"), scope)
+    match = args_matcher(head)
+    ctx = Context({})
+    frame: list[Any] = [None] * scope.size
+    found = db.first(goal, frame, ctx, match=match, args=(make_list([1]), Var()), copy=False)
+    assert found is not None and term_text(found[scope.slots["B"]]) == "[1, 2]"
+    assert ctx.trail == [] and ctx.depth == 0
+    assert db.first(goal, [None] * scope.size, ctx, match=match, args=(1, 2)) is None
