@@ -2,19 +2,22 @@
 
 Every question the runtime asks the engine -- a TeleoR rule's head and guard, a
 ``while``/``until`` condition, an action rule's head and guard, a ``forall`` action's
-condition -- goes through :func:`first_answer` or :func:`all_answers`: they alone touch the
-context's trail and depth, and leave both as they found them.  (Lane logic's engine offers a
-"first answer" call of its own; :func:`first_answer`'s body is the one place to swap for it.)
+condition -- goes through :func:`first_answer`, :func:`holds` or :func:`all_answers`, which
+hand it to the engine's own calls (:mod:`teleor.logic.context`: ``Database.first``,
+``Database.holds``): they alone touch the context's trail and depth, and leave both as they
+found them.
 """
 
 from __future__ import annotations
 
 from typing import Any
 
+from teleor.logic import context as engine
 from teleor.logic.compile import ArgsFn, Context, Goal
-from teleor.logic.terms import Term, resolve, undo
+from teleor.logic.terms import Term
 
 NO_ARGS: tuple[Term, ...] = ()
+_first = engine.first_answer
 
 
 def first_answer(ctx: Context, frame: list[Any], goal: Goal | None,
@@ -24,37 +27,15 @@ def first_answer(ctx: Context, frame: list[Any], goal: Goal | None,
     (either may be absent), as a copy of the frame with every binding resolved; ``None``
     when there is none.  ``frame`` is worked in (its free slots get variables); the trail is
     undone and the depth restored before returning."""
-    trail = ctx.trail
-    mark = len(trail)
-    depth = ctx.depth
-    try:
-        if match is not None and not match(args, frame, trail, ctx):
-            return None
-        if goal is not None:
-            for _ in goal(frame, ctx):
-                break
-            else:
-                return None
-        return [None if v is None else resolve(v) for v in frame]
-    finally:
-        if len(trail) > mark:
-            undo(trail, mark)
-        ctx.depth = depth
+    return _first(goal, frame, ctx, None, match, args, False)
 
 
 def holds(ctx: Context, frame: list[Any], goal: Goal) -> bool:
     """Does ``goal`` have an answer in (a copy of) ``frame``?"""
-    return first_answer(ctx, list(frame), goal) is not None
+    return engine.holds(goal, frame, ctx)
 
 
 def all_answers(ctx: Context, frame: list[Any], goal: Goal) -> list[list[Any]]:
     """Every answer of ``goal`` in ``frame``, in order, each as a resolved copy of the frame;
     the trail undone and the depth restored afterwards."""
-    trail = ctx.trail
-    mark = len(trail)
-    depth = ctx.depth
-    try:
-        return [[None if v is None else resolve(v) for v in frame] for _ in goal(frame, ctx)]
-    finally:
-        undo(trail, mark)
-        ctx.depth = depth
+    return engine.all_answers(goal, frame, ctx)
