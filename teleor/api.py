@@ -28,7 +28,7 @@ from teleor.logic.builtins import EvalError
 from teleor.logic.terms import CONS, NIL, TUPLE, Atom, Struct, Term, Var, deref, is_ground, \
     term_text
 from teleor.runtime.beliefs import BeliefStore
-from teleor.runtime.controls import Control
+from teleor.runtime.controls import Control, ControlKind
 from teleor.runtime.evaluator import Program
 
 Fact = Union[str, Term, "Compound"]
@@ -259,7 +259,7 @@ class _ActionRobot:
 
     def _note(self, kind: str, action: Term, old: Term | None = None) -> None:
         if self.sent is not None:
-            self.sent.append(Command(Control(kind, action, old)))
+            self.sent.append(Command(Control(ControlKind(kind), action, old)))
 
     def start(self, action: Term) -> None:
         self._note("start", action)

@@ -1,6 +1,6 @@
 """From the last tuple of robot actions to the new one: the controls to send.
 
-LANGUAGE.md section 6: actions no longer present are *stopped*, new ones *started*; a
+docs/semantics.md section 5: actions no longer present are *stopped*, new ones *started*; a
 durative action whose name and resource arguments are unchanged but whose other arguments
 changed (``move(4.5)`` to ``move(4.0)``) is *modified*; a change of a resource argument
 (``pickup(arm1, b)`` to ``pickup(arm2, b)``) is another action: a *stop* and a *start*; a
@@ -14,18 +14,29 @@ order.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Mapping, Protocol, Sequence
+from enum import StrEnum
+from typing import Mapping, Protocol, Sequence, assert_never
 
 from teleor.logic.terms import Atom, Struct, Term, deref, term_text
 
 Key = tuple[str, int]
 
 
+class ControlKind(StrEnum):
+    """What a control asks of the robot (each equal to its word, as traces write it)."""
+
+    START = "start"
+    STOP = "stop"
+    MODIFY = "modify"
+    DO = "do"
+    REDO = "redo"
+
+
 @dataclass(frozen=True)
 class Control:
     """``start``/``stop``/``do``/``redo`` an action, or ``modify`` ``old`` into ``action``."""
 
-    kind: str
+    kind: ControlKind
     action: Term
     old: Term | None = None
 
@@ -91,19 +102,19 @@ def compute_controls(last: Sequence[Term], new: Sequence[Term], *,
     for a in old_dur:
         old_by_id.setdefault(_identity(a, res), a)
     new_ids = {_identity(a, res) for a in new_dur}
-    stops = [Control("stop", a) for ident, a in old_by_id.items() if ident not in new_ids]
+    stops = [Control(ControlKind.STOP, a) for ident, a in old_by_id.items() if ident not in new_ids]
     modifies: list[Control] = []
     starts: list[Control] = []
     for a in new_dur:
         old = old_by_id.get(_identity(a, res))
         if old is None:
-            starts.append(Control("start", a))
+            starts.append(Control(ControlKind.START, a))
         elif old != a:
-            modifies.append(Control("modify", a, old))
+            modifies.append(Control(ControlKind.MODIFY, a, old))
     started = {_identity(c.action, res) for c in starts}
-    redos = [Control("redo", a) for a in redo if action_key(a) not in discrete
+    redos = [Control(ControlKind.REDO, a) for a in redo if action_key(a) not in discrete
              and _identity(a, res) in new_ids and _identity(a, res) not in started]
-    dos = [Control("do", a) for a in new_discrete if action_key(a) in discrete]
+    dos = [Control(ControlKind.DO, a) for a in new_discrete if action_key(a) in discrete]
     return stops + modifies + starts + redos + dos
 
 
@@ -120,16 +131,17 @@ def redo(robot: RobotInterface, action: Term) -> None:
 
 def send(robot: RobotInterface, controls: Sequence[Control]) -> None:
     for c in controls:
-        if c.kind == "start":
-            robot.start(c.action)
-        elif c.kind == "stop":
-            robot.stop(c.action)
-        elif c.kind == "modify":
-            assert c.old is not None
-            robot.modify(c.old, c.action)
-        elif c.kind == "do":
-            robot.do(c.action)
-        elif c.kind == "redo":
-            redo(robot, c.action)
-        else:
-            raise ValueError(f"unknown control {c.kind!r}")
+        match c.kind:
+            case ControlKind.START:
+                robot.start(c.action)
+            case ControlKind.STOP:
+                robot.stop(c.action)
+            case ControlKind.MODIFY:
+                assert c.old is not None
+                robot.modify(c.old, c.action)
+            case ControlKind.DO:
+                robot.do(c.action)
+            case ControlKind.REDO:
+                redo(robot, c.action)
+            case _:
+                assert_never(c.kind)

@@ -1,4 +1,4 @@
-"""Each construct of LANGUAGE.md sections 1-5 and 8, read into the AST it means."""
+"""Each construct of docs/language.md sections 1-8, read into the AST it means."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The TR evaluator, one scripted scenario per rule of LANGUAGE.md section 6."""
+"""The TR evaluator, one scripted scenario per rule of docs/semantics.md sections 1-5."""
 
 from __future__ import annotations
 

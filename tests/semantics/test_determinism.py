@@ -1,5 +1,5 @@
 """Point 12 of issue 13: the same program and script give the same trace bytes whatever
-the hash seed (docs/trace.md; DESIGN.md, determinism).  The percept event of a single-task
+the hash seed (docs/trace.md; README, reliability).  The percept event of a single-task
 run lists every fact, read from a store whose tables are keyed by predicate: their order
 must not follow the hash seed."""
 

@@ -1,4 +1,4 @@
-"""Point 1 of issue 13 (paper section 3; LANGUAGE.md section 6, multi-tasking): a
+"""Point 1 of issue 13 (paper section 3; docs/semantics.md section 7): a
 task-atomic call that still has a firing on the stack -- an ``until`` firing kept ahead of
 a goal that holds -- is still entered and keeps its resources.  The run-time monitor's
 safety invariant ("no robot action with a resource argument runs for a task that does not
