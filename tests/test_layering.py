@@ -107,13 +107,13 @@ def test_layer_of_names_the_longest_matching_layer(name: str, expect: str | None
 
 
 def test_an_arrow_back_up_is_found(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    """The check itself: a logic module that imports the runtime is reported."""
-    fake = ROOT / "teleor" / "logic" / "_layering_probe.py"
-    monkeypatch.setattr("tests.test_layering.sources", lambda: [fake])
-    fake.write_text("def f() -> None:\n    from teleor.runtime import agent\n",
-                    encoding="utf-8")
-    try:
-        found = violations()
-    finally:
-        fake.unlink()
+    """The check itself: a logic module that imports the runtime (inside a function) is
+    reported.  The probe is a file of its own, read as if it were teleor/logic/_probe.py."""
+    probe = tmp_path / "_probe.py"
+    probe.write_text("def f() -> None:\n    from teleor.runtime import agent\n",
+                     encoding="utf-8")
+    monkeypatch.setattr("tests.test_layering.sources", lambda: [probe])
+    monkeypatch.setattr("tests.test_layering.module_name",
+                        lambda path: "teleor.logic._probe" if path == probe else "")
+    found = violations()
     assert found and "a layer above it" in found[0]

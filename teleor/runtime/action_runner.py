@@ -13,10 +13,6 @@ task's round.
 :class:`~teleor.runtime.sequences.ActionThreads` resumes them in later rounds; where nothing
 can, :func:`teleor.runtime.sequences.complete` makes a wait a ``would-block`` error.
 
-Action rules are compiled once by the :class:`~teleor.runtime.program.Program`; an action
-whose rules all fail to match raises :class:`~teleor.runtime.rounds.NoRuleApplies` where
-that is found.  :func:`run_action` runs a hook (``handle_message(M, F)``, ...) outside any
-task's round.
 """
 
 from __future__ import annotations

@@ -30,6 +30,7 @@ from teleor.logic.builtins import EvalError
 from teleor.logic.compile import Context, Scope, args_matcher, build
 from teleor.logic.terms import (Atom, Struct, Term, Var, deref, is_ground, list_items, resolve,
                                 term_text, undo, unify)
+from teleor.runtime.answers import first_answer
 from teleor.runtime.sequences import EPS, Block, Seq, updated
 
 if TYPE_CHECKING:
@@ -52,43 +53,30 @@ def _error(code: str, message: str, exception: Term | None = None) -> "TaskError
 
 def _first(ev: "Evaluator", cond: A.Cond, scope: Scope, frame: list[Any],
            ctx: Context) -> list[Any] | None:
-    """The frame extended by the first answer of ``cond``, or None."""
-    goal = ev.program.db.goal(cond, scope)
+    """The frame extended by the first answer of ``cond``, or None (through the runtime's
+    one access to the engine: the trail and depth are left as they were)."""
+    goal = ev.program.goal(cond, scope)       # (compiling it may give the scope new slots)
     work = list(frame) + [None] * max(0, scope.size - len(frame))
-    found = None
-    mark = len(ctx.trail)
-    for _ in goal(work, ctx):
-        found = [resolve(v) if v is not None else None for v in work]
-        break
-    undo(ctx.trail, mark)
-    ctx.depth = 0
-    return found
+    return first_answer(ctx, work, goal)
 
 
 def _match(ev: "Evaluator", pattern: A.Expr, value: Term, scope: Scope, frame: list[Any],
            ctx: Context, test: A.Cond | None = None, sender: A.Expr | None = None,
            from_: Term | None = None) -> list[Any] | None:
-    db = ev.program.db
-    tmpl = db.term(pattern, scope)
-    stmpl = db.term(sender, scope) if sender is not None else None
+    """The frame extended by matching ``pattern`` (and ``sender``) against a message, then
+    the first answer of ``test``; or None."""
+    program = ev.program
+    tmpl = program.template(pattern, scope)
+    stmpl = program.template(sender, scope) if sender is not None else None
+
+    def head(_: tuple[Term, ...], work: list[Any], trail: list[Var], c: Context) -> bool:
+        if not unify(build(tmpl, work, c), value, trail):
+            return False
+        return stmpl is None or from_ is None or unify(build(stmpl, work, c), from_, trail)
+
+    goal = program.goal(test, scope) if test is not None else None
     work = list(frame) + [None] * max(0, scope.size - len(frame))
-    mark = len(ctx.trail)
-    from teleor.logic.compile import build
-    ok = unify(build(tmpl, work, ctx), value, ctx.trail)
-    if ok and stmpl is not None and from_ is not None:
-        ok = unify(build(stmpl, work, ctx), from_, ctx.trail)
-    result = None
-    if ok:
-        if test is None:
-            result = [resolve(v) if v is not None else None for v in work]
-        else:
-            goal = db.goal(test, scope)
-            for _ in goal(work, ctx):
-                result = [resolve(v) if v is not None else None for v in work]
-                break
-    undo(ctx.trail, mark)
-    ctx.depth = 0
-    return result
+    return first_answer(ctx, work, goal, head)
 
 
 def _until(out: "Round", what: str, test: Callable[[], Any],

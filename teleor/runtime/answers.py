@@ -4,8 +4,9 @@ Every question the runtime asks the engine -- a TeleoR rule's head and guard, a
 ``while``/``until`` condition, an action rule's head and guard, a ``forall`` action's
 condition -- goes through :func:`first_answer`, :func:`holds` or :func:`all_answers`, which
 hand it to the engine's own calls (:mod:`teleor.logic.context`: ``Database.first``,
-``Database.holds``): they alone touch the context's trail and depth, and leave both as they
-found them.
+``Database.holds``), which leave the context's trail and depth as they found them.  (A
+suspended action sequence's own context is reset when it resumes:
+:mod:`teleor.runtime.sequences`.)
 """
 
 from __future__ import annotations

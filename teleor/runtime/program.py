@@ -24,6 +24,12 @@ _ALL = frozenset({Atom("all__")})
 _NONE: frozenset[Term] = frozenset()
 
 
+def _declared(prog: A.Program, kind: str) -> set[Key]:
+    """Every key some declaration of ``prog`` gives the kind ``kind``."""
+    return {(it.name, len(it.params)) for it in prog.items
+            if isinstance(it, A.Decl) and it.kind == kind and it.params is not None}
+
+
 class Program:
     """A program's TeleoR procedures compiled for evaluation (relations via the engine)."""
 
@@ -32,9 +38,11 @@ class Program:
         self.db = Database.load(prog)
         self.model = model = Model.of(prog)
         self.procs: dict[Key, ProcC] = {}
-        self.discrete: set[Key] = model.keys_of_kind("discrete")
-        self.durative: set[Key] = model.keys_of_kind("durative")
-        self.act_rules: dict[Key, list[A.ActRule]] = model.act_rules
+        # every declaration counts (a key may also be declared as something else, e.g. a
+        # global: the robot-action kinds are not only the model's first declaration)
+        self.discrete: set[Key] = _declared(prog, "discrete")
+        self.durative: set[Key] = _declared(prog, "durative")
+        self.act_rules: dict[Key, list[A.ActRule]] = dict(model.act_rules)
         self._act_compiled: dict[Key, list[ActRuleC]] = {}
         self._templates: dict[tuple[int, int], tuple[Any, Scope, object]] = {}
         self._goals: dict[tuple[int, int], tuple[Goal, Scope, object]] = {}
@@ -88,11 +96,14 @@ class Program:
         one definition (:meth:`teleor.model.Model.resource_positions`: the parameter's type
         lies inside the resource types), which the checker uses too.  With task_atomic
         procedures but no resource type, the whole agent is one implicit resource."""
+        positions = model.resource_positions()
         self.resource_types = model.resource_types
-        self.atomic: dict[Key, tuple[int, ...]] = model.atomic_resources()
-        self.action_resources: dict[Key, tuple[int, ...]] = model.action_resources()
-        self.implicit_resource = model.implicit_resource
-        self.arbitrated = model.arbitrated
+        self.atomic: dict[Key, tuple[int, ...]] = {
+            k: positions.get(k, ()) for k in sorted(_declared(self.ast, "tel_atomic"))}
+        self.action_resources: dict[Key, tuple[int, ...]] = {
+            k: positions[k] for k in sorted(self.discrete | self.durative) if positions.get(k)}
+        self.implicit_resource = bool(self.atomic) and not self.resource_types
+        self.arbitrated = bool(self.atomic) or bool(self.resource_types)
 
     def resources_used(self, action: Term) -> frozenset[Term]:
         """The resources a robot action uses: its resource-typed arguments (the implicit

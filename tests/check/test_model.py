@@ -21,15 +21,6 @@ from teleor.model import (BUILTINS, COORDINATION_RELATIONS, UNSUPPORTED_ACTIONS,
 EMPTY = parse("", "<empty>")
 
 
-def _stage_relations() -> set[tuple[str, int]]:
-    """Every relation some stage names as built in, from that stage's own table."""
-    from teleor.logic.compile import CONTROL_RELATIONS
-    from teleor.runtime.agent import COORDINATION
-    return (set(S.BUILTIN_RELATIONS) | set(B.LIST_RELATIONS) | set(CONTROL_RELATIONS)
-            | set(COORDINATION) | set(M.BUILTIN_FUNCTIONS) | set(S.BUILTIN_ACTIONS)
-            | {("call", n) for n in range(1, 6)})
-
-
 def test_checker_tables_are_the_registry() -> None:
     assert S.BUILTIN_RELATIONS == BUILTINS.relations
     assert S.BUILTIN_FUNCTIONS == BUILTINS.functions
@@ -40,15 +31,25 @@ def test_checker_tables_are_the_registry() -> None:
     assert not (BUILTINS.relations & BUILTINS.actions)
 
 
+def _engine_relations() -> set[tuple[str, int]]:
+    """The relations the engine implements itself, from its own tables (not the registry):
+    the list built-ins, the meta calls, true/false, and the constructs its goal compiler
+    handles (type/2, not/1, once/1 called through a variable)."""
+    from teleor.logic.goals import CONTROL_RELATIONS, META_CALLS
+    return (set(B.LIST_RELATIONS) | set(META_CALLS) | set(CONTROL_RELATIONS)
+            | {("type", 2), ("not", 1), ("once", 1)})
+
+
 def test_every_engine_relation_is_known_to_the_engine_and_back() -> None:
     db = Database.load(EMPTY)
     engine = BUILTINS.keys(BuiltinKind.RELATION, Runs.ENGINE)
-    missing = sorted(k for k in engine if not db.knows(k))
-    assert not missing, f"the registry says the engine solves these, Database.knows does not: {missing}"
-    # and every relation the engine solves itself is in the registry, as the engine's
-    solved = set(B.LIST_RELATIONS) | {k for k in _stage_relations() if db.knows(k)}
-    unknown = sorted(k for k in solved if k not in engine)
+    own = _engine_relations()
+    missing = sorted(k for k in engine if k not in own)
+    assert not missing, f"the registry says the engine solves these, the engine does not: {missing}"
+    unknown = sorted(k for k in own if k not in engine)
     assert not unknown, f"the engine solves these but the registry does not list them: {unknown}"
+    # and Database.knows (which asks the registry) answers for every one of them
+    assert all(db.knows(k) for k in own)
 
 
 def test_coordination_relations_are_the_agents() -> None:
@@ -59,10 +60,12 @@ def test_coordination_relations_are_the_agents() -> None:
 
 def test_every_builtin_function_is_evaluated_by_the_engine_and_back() -> None:
     db = Database.load(EMPTY)
-    missing = sorted(k for k in BUILTINS.functions if not db.is_function(*k))
-    assert not missing, f"the checker accepts these functions, the engine does not evaluate them: {missing}"
+    # the engine's own tables of evaluated functions, not the registry it consults
     engine = set(B.BUILTIN_FUNCTIONS) | set(Q.TERM_FUNCTIONS) | set(Q.CONTEXT_FUNCTIONS)
+    missing = sorted(BUILTINS.functions - engine)
+    assert not missing, f"the checker accepts these functions, the engine does not evaluate them: {missing}"
     assert not sorted(engine - BUILTINS.functions)
+    assert all(db.is_function(*k) for k in engine)
     numeric = {b.key for b in BUILTINS if b.numeric}
     assert numeric == set(B.BUILTIN_FUNCTIONS)
 
