@@ -37,6 +37,8 @@ from typing import TYPE_CHECKING, Any, Callable, Iterable, Iterator
 
 from teleor.lang import ast as A
 from teleor.logic.terms import Term, Var, is_ground, resolve, undo, unify
+from teleor.model.keys import key_of
+from teleor.model.reads import direct_reads
 
 if TYPE_CHECKING:
     from teleor.logic.compile import Context, Database
@@ -51,10 +53,6 @@ ANY = None
 
 
 # ---------------------------------------------------------------- dependencies
-def _key_of(head: Any) -> Key:
-    return (head.name, len(head.args)) if isinstance(head, A.Call) else (head.name, 0)
-
-
 def _meta(node: Any) -> bool:
     """Does a subtree call through a variable (so that it may read anything)?"""
     stack = [node]
@@ -75,7 +73,7 @@ def dependencies(prog: A.Program, key: Key, defined: set[Key]) -> frozenset[Key]
     defs: dict[Key, list[Any]] = {}
     for it in prog.items:
         if isinstance(it, (A.RelRule, A.FunRule)):
-            defs.setdefault(_key_of(it.head), []).append(it)
+            defs.setdefault(key_of(it.head), []).append(it)
     reads: set[Key] = set()
     seen: set[Key] = set()
     todo = [key]
@@ -96,27 +94,11 @@ def dependencies(prog: A.Program, key: Key, defined: set[Key]) -> frozenset[Key]
             for c in conds:
                 if c is not None and any(isinstance(a, A.Var) for a in A.condition_atoms(c)):
                     return ANY
-            stack: list[Any] = [parts[0], parts[1]]
-            if isinstance(d, A.FunRule):
-                stack.append(d.head)
-            while stack:
-                x = stack.pop()
-                if isinstance(x, A.Call):
-                    ck = (x.name, len(x.args))
-                    if ck in defs or ck in defined:
-                        todo.append(ck)
-                    reads.add(ck)
-                    if len(x.args) == 1:
-                        reads.add(("$" + x.name, 0))   # `count(C)` may read a global
-                    stack.extend(x.args)
-                elif isinstance(x, A.Atom):
-                    reads.add((x.name, 0))
-                elif isinstance(x, A.GlobalRef):
-                    reads.add(("$" + x.name, 0))
-                elif isinstance(x, (tuple, list)):
-                    stack.extend(x)
-                elif hasattr(x, "__dataclass_fields__") and not isinstance(x, A.Var):
-                    stack.extend(getattr(x, f) for f in x.__dataclass_fields__ if f != "span")
+            walked = (parts[0], parts[1], d.head) if isinstance(d, A.FunRule) else \
+                (parts[0], parts[1])
+            facts, uses = direct_reads(walked, defs.keys() | defined)
+            reads |= facts | uses
+            todo.extend(uses)
     return frozenset(reads)
 
 

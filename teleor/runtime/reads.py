@@ -11,6 +11,7 @@ from __future__ import annotations
 from typing import Any
 
 from teleor.lang import ast as A
+from teleor.model.reads import direct_reads
 from teleor.runtime.rules import head_key
 
 Key = tuple[str, int]
@@ -57,28 +58,7 @@ def procedure_reads(prog: A.Program) -> dict[Key, Reads]:
 
     def direct(node: Any) -> tuple[set[Key], set[Key]]:
         """(facts read, definitions used) of a subtree, not following definitions."""
-        reads: set[Key] = set()
-        uses: set[Key] = set()
-        stack = [node]
-        while stack:
-            x = stack.pop()
-            if isinstance(x, A.Call):
-                key = (x.name, len(x.args))
-                (uses if key in defs else reads).add(key)
-                if len(x.args) == 1:
-                    reads.add(("$" + x.name, 0))   # `count(C)` may read a global
-                stack.extend(x.args)
-            elif isinstance(x, A.Atom):
-                reads.add((x.name, 0))
-            elif isinstance(x, A.GlobalRef):
-                reads.add(("$" + x.name, 0))
-            elif isinstance(x, (tuple, list)):
-                stack.extend(x)
-            elif hasattr(x, "__dataclass_fields__") and not isinstance(x, A.Var):
-                for f in x.__dataclass_fields__:
-                    if f != "span":
-                        stack.append(getattr(x, f))
-        return reads, uses
+        return direct_reads(node, defs)
 
     def closure(start: Any) -> Reads:
         reads, uses = direct(start)
