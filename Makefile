@@ -45,9 +45,10 @@ test: $(STAMP) checkers
 	$(BIN)/mypy
 	$(BIN)/pytest
 
-# The slow suites (.ci/run runs them too).
+# The slow suites (.ci/run runs them too), one test file per pytest process.
 test-slow: $(STAMP) checkers
-	$(BIN)/pytest -m slow
+	@files=$$($(BIN)/pytest -m slow --collect-only -q 2>/dev/null | sed -n 's/^\(tests\/[^:]*\.py\): [0-9]*$$/\1/p'); \
+	for f in $$files; do echo "$(BIN)/pytest -m slow $$f"; $(BIN)/pytest -m slow "$$f" || exit $$?; done
 
 # The main job: check the two-arm tower program, run its three tower tasks in the sim2d
 # world (blocks start on the other arm's table, so they cross through shared), write
