@@ -179,11 +179,10 @@ def emit_head_match(em: Emitter, templates: tuple[Any, ...], fail: str, seen: se
                 b = em.fresh("b")
                 value, reads = _build_expr(em, t, before)
                 em.line(f"{b} = {value}")
-                # only the values of slots set before can hold the variable (a slot met
-                # here first is a new variable, a constant is ground)
-                for test in (f"occurs({x}, {b})",) if reads is None else \
-                        (f"occurs({x}, frame[{i}])" for i in reads):
-                    em.line(f"if {test}: {fail}")
+                # the occurs check over the whole value built (checking only the slots set
+                # before missed a variable bound earlier in this head: seed 2037 of the slow
+                # generated-code suite built a cyclic term)
+                em.line(f"if occurs({x}, {b}): {fail}")
                 em.line(f"{x}.ref = {b}")
                 em.line(f"trail.append({x})")
                 em.line(f"{x} = {b}")
