@@ -90,3 +90,10 @@ def test_a_slot_first_met_in_a_negated_call_of_a_missing_table_exists_afterwards
                  "s0(W) <= not u([c, ..Z], X) & r1(X)\n")
     for db in (Database.load(prog), Database.load(prog, generate=False)):
         assert outcome(db, "s0(Q)", {})[0][:2] == ["true", "true"]
+
+
+def test_a_head_match_that_would_build_a_cyclic_term_fails_on_both_back_ends() -> None:
+    # found by the slow suite (seed 2037): `s0(Q3, g(Q1), Q1)` against a head that binds a
+    # variable and then builds a compound holding it; the generated code's occurs check
+    # looked only at slots set before and built a cyclic term (memory ran out)
+    check_seed(2037)
