@@ -47,6 +47,7 @@ from teleor.runtime.evaluator import Entry, Evaluator, NoRuleApplies, Program, R
 from teleor.runtime.faults import fault_round
 from teleor.runtime.rules import ActionsRhs
 from teleor.runtime.sequences import ActionThreads, queue_message
+from teleor.runtime.shared import GuardMemo
 
 
 class MonitorError(AssertionError):
@@ -182,6 +183,9 @@ class Agent:
         self._last: dict[str, Round] = {}
         self._wants: dict[str, frozenset[Term] | None] = {}
         self.kept = 0
+        # the tasks of an update share their guards' answers (teleor/runtime/shared.py)
+        self.shared = True
+        self.memo: GuardMemo | None = None
         # the coordination facts' inputs last time, and the terms made for them
         self._coord_sig: object = None
         self._atoms: dict[object, Atom] = {}
@@ -270,6 +274,7 @@ class Agent:
         before = self._resources()
         self.arbiter.percept_update()
         snap = self.store.snapshot()
+        memo = self.memo = GuardMemo(snap, snap.globals) if self.shared else None
         changed = None if change is None else change.changed | self._coord_changed
         self._coord_changed = frozenset()
         # The arbiter's response order, then again for the tasks that left their atomic
@@ -281,6 +286,7 @@ class Agent:
                 if name not in self.tasks or self.arbiter.responded(name):
                     continue
                 ev = self.tasks[name]
+                ev.memo = memo
 
                 def gate(wants: frozenset[Term] | None, name: str = name) -> bool:
                     self._wants[name] = wants
@@ -314,6 +320,9 @@ class Agent:
                     # the task never reached a decision point
                     self._wants[name] = None
                     self._record(out, name, self.arbiter.respond(name, None))
+        for ev in self.tasks.values():
+            ev.memo = None
+        self.memo = None
         self._task_requests(out)
         out.notes += self.threads.take_notes()
         self._acting(out)

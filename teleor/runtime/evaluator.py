@@ -44,6 +44,7 @@ from teleor.runtime.action_runner import call_action, do_actions, run_action
 from teleor.runtime.answers import first_answer, holds
 from teleor.runtime.controls import Control, action_key, compute_controls
 from teleor.runtime.sequences import ActionThreads, complete
+from teleor.runtime.shared import Answer, GuardMemo
 from teleor.runtime.program import Program
 from teleor.runtime.rounds import (EPS, MAX_CALL_DEPTH, Entry, Firing, NoRuleApplies, Round,
                                    TaskError, describe_stack)
@@ -104,6 +105,10 @@ class Evaluator:
         self.threads = ActionThreads()
         self._steady: _Steady | None = None
         self._tables: Mapping[tuple[str, int], Any] = {}   # the round's fact tables
+        # the update's guard answers shared with the other tasks (the agent's; used only
+        # against the snapshot it was made for): teleor/runtime/shared.py
+        self.memo: GuardMemo | None = None
+        self._answers: GuardMemo | None = None
 
     # -- rule testing
     def _ctx(self, facts: Mapping[Any, Any], globals_: Mapping[str, int | float]) -> Context:
@@ -114,13 +119,32 @@ class Evaluator:
         return number(tmpl, frame, ctx, what)
 
     def _try_rule(self, rule: RuleC, args: tuple[Term, ...], ctx: Context,
-                  now: float) -> Firing | None:
+                  now: float, memo: GuardMemo | None = None) -> Firing | None:
+        """The rule's firing for the call's arguments, or None; with ``memo`` (the
+        arguments are its canonical ones) the answer is shared with the update's other
+        tasks when the rule's guard is pure."""
         key = rule.needs
         if key is not None:
             # the guard starts with a query of a percept or belief with no facts: no answer
             table = self._tables.get(key)
             if table is None or (not rule.builds and not table.rows):
                 return None
+        if memo is None or not rule.shared:
+            answer = self._solve(rule, args, ctx)
+        else:   # asked once per update for all the tasks (teleor/runtime/shared.py)
+            found, answer = memo.get(id(rule), args)
+            if not found:
+                answer = self._solve(rule, args, ctx)
+                memo.put(id(rule), args, answer)
+        if answer is None:
+            return None
+        frame, theta, values = answer
+        return Firing(rule.index, list(frame), theta, now, values=values)
+
+    @staticmethod
+    def _solve(rule: RuleC, args: tuple[Term, ...], ctx: Context) -> Answer:
+        """The rule's first answer for the call's arguments: (frame, instance, computed
+        values), or None."""
         snap = first_answer(ctx, [None] * rule.nvars, rule.guard, rule.match, args)
         if snap is None:
             return None
@@ -129,7 +153,7 @@ class Evaluator:
         if rule.computed:  # function values in the action are part of the instance
             values = tuple(resolve(build(t, list(snap), ctx)) for t in rule.computed)
             theta += values
-        return Firing(rule.index, snap, theta, now, values=values)
+        return tuple(snap), theta, values
 
     @staticmethod
     def _instance_frame(rule: RuleC, prev: Firing) -> list[Any]:
@@ -156,6 +180,13 @@ class Evaluator:
     def _choose(self, proc: ProcC, call: Term, prev: Firing | None, ctx: Context,
                 now: float) -> Firing:
         args = tuple(deref(call).args) if type(deref(call)) is Struct else ()  # type: ignore[union-attr]
+        memo = self._answers
+        if memo is not None:
+            canon = memo.canon(args)
+            if canon is None:
+                memo = None
+            else:
+                args = canon
         if prev is not None:
             pr = proc.rules[prev.rule]
             if pr.commit is not None and self._inhib_holds(pr.commit, prev, ctx, now, pr):
@@ -193,7 +224,7 @@ class Evaluator:
                 table = tables.get(key)
                 if table is None or (not rule.builds and not table.rows):
                     continue
-            f = try_rule(rule, args, ctx, now)
+            f = try_rule(rule, args, ctx, now, memo)
             if f is not None:
                 if prev is not None and f.same(prev):
                     return prev
@@ -255,6 +286,8 @@ class Evaluator:
             return self._keep(steady, gate)   # (a suspended sequence must be resumed)
         self._steady = None
         self._tables = getattr(facts, "tables", facts)
+        memo = self.memo
+        self._answers = memo if memo is not None and memo.valid(facts, globals_) else None
         g = dict(globals_ if globals_ is not None else getattr(facts, "globals", {}) or {})
         ctx = self._ctx(facts, g)
         try:
@@ -321,7 +354,11 @@ class Evaluator:
         rules = proc.rules
         if prev is None:
             args = tuple(deref(call).args) if type(deref(call)) is Struct else ()  # type: ignore[union-attr]
-            goal = rules[0].is_goal and self._try_rule(rules[0], args, ctx, now) is not None
+            memo = self._answers
+            canon = memo.canon(args) if memo is not None else None
+            goal = rules[0].is_goal and self._try_rule(
+                rules[0], args if canon is None else canon, ctx, now,
+                memo if canon is not None else None) is not None
             return (None if goal else self.program.resources_of(call)), None
         firing = self._fire(proc, call, prev, ctx, now, changed_keys)
         done = firing.rule == 0 and rules[0].is_goal

@@ -17,6 +17,7 @@ from teleor.logic.compile import Database, Goal, Scope
 from teleor.logic.terms import Atom, Struct, Term, deref, resolve
 from teleor.model import Model
 from teleor.runtime.reads import Reads, procedure_reads
+from teleor.runtime.shared import pure
 from teleor.runtime.rules import ActRuleC, ProcC, compile_action_rule, compile_procedure
 
 Key = tuple[str, int]
@@ -56,6 +57,9 @@ class Program:
         for key, proc in self.procs.items():
             if not proc.while_timer and key not in self.atomic:
                 proc.steady_reads = self.reads.get(key)
+            if pure(self.reads.get(key)):
+                for rule in proc.rules:
+                    rule.shared = True
 
     # -- QuLog action rules and action templates: compiled once
     def action_rules(self, key: Key) -> list[ActRuleC] | None:

@@ -152,6 +152,8 @@ class RuleC:
     # with no facts of it, the rule cannot fire (and nothing is evaluated to find that out)
     builds: bool = True           # that first query's arguments compute something (a
     # function call): an empty, present table is then asked as usual (it may raise)
+    shared: bool = False          # its guard is pure, so the tasks of one update may share
+    # its answers (teleor/runtime/shared.py); set by the Program
 
     @property
     def is_goal(self) -> bool:

@@ -1,0 +1,78 @@
+"""Guard answers shared by the tasks of one update.
+
+In a multi-task agent every task of an update is evaluated against the same BeliefStore
+snapshot and the same globals, so a rule's guard asked with the same (ground) call
+arguments has the same first answer in every task: the agent hands its evaluators one
+:class:`GuardMemo` per update, and each distinct (rule, arguments) is solved once.  Only
+the rules of procedures whose guards are *pure* are shared: everything they can read
+(followed through relation and function definitions, as for step 7) is known, and none of
+it is a built-in whose value is not a function of the beliefs -- the clock, random
+numbers, or a function applied through a term (``map``/``filter``).  A guard that raises
+is not remembered (the next task asks it again and meets the same fault).
+"""
+
+from __future__ import annotations
+
+from typing import Any, Mapping
+
+from teleor.logic.terms import Term, is_ground
+
+Key = tuple[str, int]
+
+IMPURE: frozenset[Key] = frozenset({
+    ("now", 0), ("exec_time", 0), ("start_time", 0), ("random_num", 0), ("random_int", 2),
+    ("map", 2), ("filter", 2), ("filter_map", 3)})
+"""Built-ins whose value is not a function of the beliefs and globals (the clock, random
+numbers), or that call a function named by a term (what it reads is not followed)."""
+
+Answer = tuple[tuple[Any, ...], tuple[Any, ...], tuple[Term, ...]] | None
+"""A rule's first answer for some arguments: (frame, instance, computed values), or None
+when the guard has no answer."""
+
+
+def pure(reads: frozenset[Key] | None) -> bool:
+    """Are a procedure's guards a function of the beliefs and globals alone?"""
+    return reads is not None and reads.isdisjoint(IMPURE)
+
+
+class GuardMemo:
+    """One update's shared guard answers: valid for the very snapshot (and globals
+    mapping) it was made for, and only for it."""
+
+    __slots__ = ("facts", "globals", "answers", "calls", "hits", "misses")
+
+    def __init__(self, facts: object, globals_: Mapping[str, int | float] | None) -> None:
+        self.facts = facts
+        self.globals = globals_
+        self.answers: dict[tuple[int, tuple[Term, ...]], Answer] = {}
+        self.calls: dict[tuple[Term, ...], tuple[Term, ...] | None] = {}
+        self.hits = 0
+        self.misses = 0
+
+    def valid(self, facts: object, globals_: Mapping[str, int | float] | None) -> bool:
+        return facts is self.facts and globals_ is self.globals
+
+    def canon(self, args: tuple[Term, ...]) -> tuple[Term, ...] | None:
+        """The one tuple of this update equal to a call's arguments, or None when they are
+        not ground (a variable in them could be bound otherwise next time: not shared).
+        The tasks' calls are equal terms built apart, so each rule's lookup would compare
+        them deeply; with the one tuple it compares them by identity."""
+        calls = self.calls
+        if args in calls:
+            return calls[args]
+        out = calls[args] = args if all(is_ground(a) for a in args) else None
+        return out
+
+    def get(self, rule_id: int, args: tuple[Term, ...]) -> tuple[bool, Answer]:
+        """(found, answer) for a rule (by identity) and its call's (canonical) arguments."""
+        key = (rule_id, args)
+        answers = self.answers
+        if key in answers:
+            self.hits += 1
+            return True, answers[key]
+        self.misses += 1
+        return False, None
+
+    def put(self, rule_id: int, args: tuple[Term, ...], answer: Answer) -> None:
+        """Remember an answer for canonical arguments."""
+        self.answers[(rule_id, args)] = answer

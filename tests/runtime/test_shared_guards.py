@@ -1,0 +1,176 @@
+"""Guard answers shared by the tasks of one update (teleor/runtime/shared.py): a rule of a
+procedure whose guards are pure is solved once per update for every task that asks it
+with the same arguments.  It must never change what runs: every trace (rounds, controls,
+arbiter events) is the same with sharing and without it, with and without step 7 at the
+task level, over the semantic suite's programs, the two-arm tower world with duplicated
+tasks and generated percept batches; a guard that reads the clock or random numbers is
+never shared."""
+
+from __future__ import annotations
+
+import random
+import textwrap
+from pathlib import Path
+from typing import Any
+
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from teleor.lang.parser import parse_text
+from teleor.logic.terms import Term, term_text
+from teleor.runtime.beliefs import Update
+from teleor.runtime.evaluator import Program
+from teleor.runtime.replay import AgentReplay, ScriptLine, read_script
+from teleor.runtime.shared import GuardMemo
+from teleor.runtime.trace import ListSink
+from tests.runtime.test_incremental import FACTS, WATCH, call, case_runs
+from tests.semantics.test_cases import CASES
+
+ROOT = Path(__file__).resolve().parent.parent.parent
+
+
+def run(program: Program, tasks: list[tuple[str, Term]], lines: list[ScriptLine],
+        shared: bool, incremental: bool = True, until: float | None = None
+        ) -> tuple[list[dict[str, Any]], int]:
+    """The trace, and how many guard answers were shared (memo hits)."""
+    sink = ListSink()
+    rep = AgentReplay(program, tasks, sink, monitor=True)
+    rep.agent.shared = shared
+    rep.agent.incremental = incremental
+    hits = 0
+    original = GuardMemo.get
+
+    def get(self: GuardMemo, rule_id: int, args: tuple[Term, ...]) -> Any:
+        nonlocal hits
+        found, answer = original(self, rule_id, args)
+        hits += found
+        return found, answer
+    GuardMemo.get = get  # type: ignore[method-assign]
+    try:
+        for line in lines:
+            rep.feed(line)
+        rep.finish(until)
+    finally:
+        GuardMemo.get = original  # type: ignore[method-assign]
+    return sink.events, hits
+
+
+def test_the_semantic_suite_runs_the_same_with_and_without_sharing(tmp_path: Path) -> None:
+    compared = 0
+    shared_total = 0
+    for case in CASES:
+        if "check" in case.sections:
+            continue
+        for program, tasks, lines, until in case_runs(case, tmp_path):
+            for incremental in (True, False):
+                with_sharing, hits = run(program, tasks, lines, True, incremental, until)
+                without, none = run(program, tasks, lines, False, incremental, until)
+                assert none == 0
+                assert with_sharing == without, (case.name, incremental)
+                shared_total += hits
+                compared += 1
+    assert compared >= 80
+    assert shared_total > 0
+
+
+def test_the_tower_world_with_duplicated_tasks_runs_the_same_with_and_without_sharing() -> None:
+    program = Program(parse_text((ROOT / "examples" / "towers_two_arm.tr").read_text(),
+                                 "towers_two_arm.tr").program)
+    lines = read_script(str(ROOT / "examples" / "towers_percepts.jsonl"), program)
+    calls = ["makeTower(arm1, [3, 1], table1)", "makeTower(arm2, [5, 2], table2)"]
+    tasks = [(f"t{i}", call(program, calls[i % 2])) for i in range(6)]
+    for incremental in (True, False):
+        with_sharing, hits = run(program, tasks, lines, True, incremental)
+        assert with_sharing == run(program, tasks, lines, False, incremental)[0]
+        assert hits > 0     # the duplicated tasks did share answers
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.lists(st.tuples(st.booleans(),
+                          st.lists(st.sampled_from(FACTS), max_size=5, unique=True)),
+                min_size=1, max_size=10))
+def test_generated_batches_run_the_same_with_and_without_sharing(
+        batches: list[tuple[bool, list[str]]]) -> None:
+    program = Program(parse_text(WATCH, "watch.tr").program)
+    tasks = [("ta", call(program, "watch_a()")), ("tb", call(program, "watch_b()")),
+             ("tc", call(program, "watch_c()")), ("tb2", call(program, "watch_b()")),
+             ("ta2", call(program, "watch_a()"))]
+    lines = []
+    for i, (full, facts) in enumerate(batches):
+        terms = [call(program, f) for f in facts]
+        lines.append(ScriptLine(i + 1, float(i), "percepts" if full else "delta", terms))
+    assert run(program, tasks, lines, True)[0] == run(program, tasks, lines, False)[0]
+
+
+IMPURE = """
+percept s: (num)
+durative go: (num)
+rel pick(?num)
+pick(X) <= s(N) & X = random_int(1, 1000000) + N
+rel fresh(?num)
+fresh(X) <= s(_) & X = now()
+task_start p: ()
+p() {
+  pick(X) ~> go(X)
+}
+task_start q: ()
+q() {
+  fresh(T) & T < 0 ~> go(T)
+  s(N) ~> go(N)
+}
+"""
+
+
+def test_guards_that_read_random_numbers_or_the_clock_are_not_shared() -> None:
+    program = Program(parse_text(IMPURE, "impure.tr").program)
+    assert not any(r.shared for r in program.procs[("p", 0)].rules)
+    assert not any(r.shared for r in program.procs[("q", 0)].rules)
+    assert all(r.shared for r in Program(parse_text(WATCH, "watch.tr").program)
+               .procs[("watch_a", 0)].rules)
+    from teleor.runtime.agent import Agent
+    random.seed(7)
+    agent = Agent(program)
+    for i in range(4):
+        agent.start_task(f"t{i}", call(program, "p()"))
+    change = agent.store.apply(Update(percepts=[call(program, "s(1)")], time=0.0,
+                                      new_percepts=True))
+    out = agent.step(0.0, change)
+    # each task drew its own random number: four tasks, (almost surely) four values
+    picked = {term_text(out.rounds[f"t{i}"].actions[0]) for i in range(4)}
+    assert len(picked) == 4
+
+
+def solved_guards(shared: bool) -> tuple[int, list[str]]:
+    """Five tasks of one call, one update: how many guards were solved, and the steps."""
+    from teleor.runtime.agent import Agent
+    from teleor.runtime.evaluator import Evaluator
+    program = Program(parse_text(textwrap.dedent(WATCH), "watch.tr").program)
+    agent = Agent(program)
+    agent.shared = shared
+    for i in range(5):
+        agent.start_task(f"t{i}", call(program, "watch_c()"))
+    solved = 0
+    original = Evaluator._solve
+
+    def solve(rule: Any, args: Any, ctx: Any) -> Any:
+        nonlocal solved
+        solved += 1
+        return original(rule, args, ctx)
+    Evaluator._solve = staticmethod(solve)  # type: ignore[method-assign]
+    try:
+        change = agent.store.apply(Update(percepts=[call(program, "seen_c(4)")], time=0.0,
+                                          new_percepts=True))
+        out = agent.step(0.0, change)
+    finally:
+        Evaluator._solve = staticmethod(original)  # type: ignore[method-assign]
+    return solved, sorted(out.steps.values())
+
+
+def test_duplicated_tasks_solve_each_guard_once_per_update() -> None:
+    alone, steps = solved_guards(False)
+    together, same_steps = solved_guards(True)
+    assert steps == same_steps == ["IdleEnter"] + ["IdleWait"] * 4
+    # each task asks watch_c's first rule and probe(c, 4)'s goal rule, the one that enters
+    # also probe's second rule (its goal again, while choosing): 12; shared, each of the
+    # three distinct questions is solved once for all five
+    assert (alone, together) == (12, 3)
