@@ -38,7 +38,7 @@ from typing import Any, Callable, Mapping, Sequence, assert_never
 
 from teleor.lang import ast as A
 from teleor.logic.builtins import EvalError
-from teleor.logic.compile import Context, Scope, build
+from teleor.logic.compile import Context, Goal, Scope, build
 from teleor.logic.terms import Atom, Struct, Term, deref, is_ground, resolve, term_text
 from teleor.runtime.action_runner import call_action, do_actions, run_action
 from teleor.runtime.answers import first_answer, holds
@@ -167,7 +167,7 @@ class Evaluator:
         return frame
 
     def _inhib_holds(self, inh: Inhib, prev: Firing, ctx: Context, now: float,
-                     rule: RuleC | None = None) -> bool:
+                     rule: RuleC | None = None, memo: GuardMemo | None = None) -> bool:
         """Does a while/commit_while part keep ``prev`` going: its min time has not run out,
         or its condition holds with the firing's instance?"""
         if inh.min_time is not None:
@@ -175,7 +175,21 @@ class Evaluator:
                                                        "a min time"):
                 return True
         frame = prev.frame if rule is None else self._instance_frame(rule, prev)
-        return inh.cond is not None and holds(ctx, frame, inh.cond)
+        return inh.cond is not None and self._holds(ctx, frame, inh.cond, rule, memo)
+
+    @staticmethod
+    def _holds(ctx: Context, frame: list[Any], goal: Goal, rule: RuleC | None,
+               memo: GuardMemo | None) -> bool:
+        """Does ``goal`` hold in ``frame``?  Shared with the update's other tasks (``memo``)
+        when the rule's conditions are pure."""
+        if memo is None or rule is None or not rule.shared:
+            return holds(ctx, frame, goal)
+        key = (id(goal), tuple(frame))
+        conds = memo.conds
+        out = conds.get(key)
+        if out is None:
+            out = conds[key] = holds(ctx, frame, goal)
+        return out
 
     def _choose(self, proc: ProcC, call: Term, prev: Firing | None, ctx: Context,
                 now: float) -> Firing:
@@ -189,7 +203,7 @@ class Evaluator:
                 args = canon
         if prev is not None:
             pr = proc.rules[prev.rule]
-            if pr.commit is not None and self._inhib_holds(pr.commit, prev, ctx, now, pr):
+            if pr.commit is not None and self._inhib_holds(pr.commit, prev, ctx, now, pr, memo):
                 return prev
             if pr.until is not None:
                 # until U == commit_while (Guard & not U), with its min time
@@ -200,8 +214,8 @@ class Evaluator:
                 # the guard and U with the firing's instance (not the guard's other
                 # variables: `see(_, D) until U` goes on while some see(_, D) holds)
                 frame = self._instance_frame(pr, prev)
-                if holds(ctx, frame, pr.guard) and (
-                        u.cond is None or not holds(ctx, frame, u.cond)):
+                if self._holds(ctx, frame, pr.guard, pr, memo) and (
+                        u.cond is None or not self._holds(ctx, frame, u.cond, pr, memo)):
                     return prev
         try_rule = self._try_rule
         tables = self._tables
@@ -216,8 +230,9 @@ class Evaluator:
             # win: they were tried first
             if rule.index == held:
                 assert prev is not None and rule.while_ is not None
-                if self._inhib_holds(rule.while_, prev, ctx, now, rule) \
-                        or holds(ctx, self._instance_frame(rule, prev), rule.guard):
+                if self._inhib_holds(rule.while_, prev, ctx, now, rule, memo) \
+                        or self._holds(ctx, self._instance_frame(rule, prev), rule.guard,
+                                       rule, memo):
                     return prev
             key = rule.needs
             if key is not None:   # as in _try_rule, without the call
@@ -244,7 +259,17 @@ class Evaluator:
         rhs = rule.rhs
         match rhs:
             case ActionsRhs(actions) | WaitRhs(actions, _, _):
-                return [self._action(rule, f, a, frame, ctx) for a in actions], None, None
+                memo = self._answers
+                if memo is None or not rule.shared:
+                    return [self._action(rule, f, a, frame, ctx) for a in actions], None, None
+                # shared with the update's other tasks: equal firings, the same (identical)
+                # terms, so that the calls they make are compared by identity
+                key = (id(rule), tuple(frame), f.values)
+                built = memo.actions.get(key)
+                if built is None:
+                    built = memo.actions[key] = [self._action(rule, f, a, frame, ctx)
+                                                 for a in actions]
+                return list(built), None, None
             case TimedRhs(steps):
                 i, nxt, step_id = rhs.element_at(f.started, frame, ctx, now)
                 return ([self._action(rule, f, a, frame, ctx) for a in steps[i].actions],
@@ -300,6 +325,8 @@ class Evaluator:
             return self._fail(TaskError("eval-error", err.message, None))
         except RecursionError:
             return self._fail(TaskError("eval-error", "inference nested too deeply", None))
+        finally:
+            self._answers = None   # valid for this round's snapshot only
 
     def _keep(self, steady: "_Steady", gate: Callable[[frozenset[Term] | None], bool] | None
               ) -> Round:

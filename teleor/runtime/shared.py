@@ -39,13 +39,17 @@ class GuardMemo:
     """One update's shared guard answers: valid for the very snapshot (and globals
     mapping) it was made for, and only for it."""
 
-    __slots__ = ("facts", "globals", "answers", "calls", "hits", "misses")
+    __slots__ = ("facts", "globals", "answers", "calls", "conds", "actions", "hits",
+                 "misses")
 
     def __init__(self, facts: object, globals_: Mapping[str, int | float] | None) -> None:
         self.facts = facts
         self.globals = globals_
         self.answers: dict[tuple[int, tuple[Term, ...]], Answer] = {}
         self.calls: dict[tuple[Term, ...], tuple[Term, ...] | None] = {}
+        # (condition, frame) -> does it hold; (rule, frame, computed values) -> actions
+        self.conds: dict[tuple[int, tuple[Any, ...]], bool] = {}
+        self.actions: dict[tuple[int, tuple[Any, ...], tuple[Term, ...]], list[Term]] = {}
         self.hits = 0
         self.misses = 0
 
