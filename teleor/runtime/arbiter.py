@@ -15,9 +15,11 @@ reachable state graph with the model checker's.
 
 from __future__ import annotations
 
+import heapq
 from dataclasses import dataclass
 from functools import partial
-from typing import Callable, Hashable, Iterable, Iterator, Mapping
+from itertools import count
+from typing import Callable, Generic, Hashable, Iterable, Iterator, Mapping, TypeVar
 
 Task = Hashable
 Resource = Hashable
@@ -29,6 +31,29 @@ ABSENT = "absent"   # the spec's status of a task that is not live: here, not in
 Frozen = tuple[tuple[tuple[Task, str, RSet, RSet, int, int], ...], int, bool]
 Overlap = Callable[[Resource, Resource], bool]
 REMOVALS = ("End", "Kill", "Fail")
+
+
+V = TypeVar("V")
+
+
+class _Table(dict[Task, V], Generic[V]):
+    """A state table (``status``, ``need``, ``holds``, ``order``, ``seen_``): a dict that
+    tells its arbiter which task's entry changed, for the incremental bookkeeping behind
+    the helpers (:meth:`Arbiter._changed`); reading it is a plain dict's."""
+
+    __slots__ = ("_tell",)
+
+    def __init__(self, tell: Callable[[Task], None]) -> None:
+        super().__init__()
+        self._tell = tell
+
+    def __setitem__(self, k: Task, v: V) -> None:
+        super().__setitem__(k, v)
+        self._tell(k)
+
+    def __delitem__(self, k: Task) -> None:
+        super().__delitem__(k)
+        self._tell(k)
 
 
 class ArbiterError(Exception):
@@ -49,7 +74,16 @@ class Arbiter:
     ``overlap(a, b)`` (the spec's ``Overlap``; the program's ``overlapping_resources``)
     says whether two distinct resources clash; without it only equal resources do.
     The live tasks are the keys of the tables; a task that is not live (the spec's
-    status ``"absent"``) is in none of them."""
+    status ``"absent"``) is in none of them.
+
+    Incremental bookkeeping (not in the spec; it only answers the spec's helpers faster):
+    the tables tell the arbiter which task's entry changed, and it keeps (a) per task
+    whether it has yet to respond, with counts of those that are running or idle and of
+    those that wait, and a heap of their places in the wait order (``may_respond`` without
+    scanning the tasks); (b) until a status, need, holding or place changes, ``in_use``,
+    the union of the waiters' needs and, per place in the wait order, the union of the
+    needs of the waiters before it (``Clash`` of a set with each of several sets is
+    ``Clash`` with their union, so ``can_acquire`` and ``can_enter`` ask one clash)."""
 
     def __init__(self, tasks: Iterable[Task], resources: Iterable[Resource] = (),
                  needs: Mapping[Task, Iterable[RSet]] | None = None,
@@ -59,14 +93,98 @@ class Arbiter:
         self.needs = ({t: [frozenset(s) for s in v] for t, v in needs.items()}
                       if needs is not None else None)
         self.overlap = overlap
+        self._fresh_tables()
         # Init
-        self.status: dict[Task, str] = {t: IDLE for t in self.tasks}
-        self.need: dict[Task, RSet] = {t: frozenset() for t in self.tasks}
-        self.holds: dict[Task, RSet] = {t: frozenset() for t in self.tasks}
-        self.order: dict[Task, int] = {t: 0 for t in self.tasks}
+        for t in self.tasks:
+            self.status[t] = IDLE
+            self.need[t] = frozenset()
+            self.holds[t] = frozenset()
+            self.order[t] = 0
+            self.seen_[t] = 0
         self.time_ = 0
-        self.seen_: dict[Task, int] = {t: 0 for t in self.tasks}
         self.jumped = False
+
+    # ------------------------------------------------------------ bookkeeping
+    def _fresh_tables(self) -> None:
+        """Empty state tables, and bookkeeping for no task."""
+        self._time = 0
+        self._derived: tuple[RSet, RSet, dict[int, RSet]] | None = None
+        self._pending: dict[Task, tuple[bool, bool, int]] = {}
+        self._first = 0     # tasks yet to respond that are running or idle
+        self._waits = 0     # tasks yet to respond that wait
+        self._places: list[tuple[int, int, Task]] = []   # (order, tie, task), lazily pruned
+        self._tie = count()
+        self.status: dict[Task, str] = _Table(self._changed)
+        self.need: dict[Task, RSet] = _Table(self._changed)
+        self.holds: dict[Task, RSet] = _Table(self._changed)
+        self.order: dict[Task, int] = _Table(self._changed)
+        self.seen_: dict[Task, int] = _Table(self._pending_changed)
+
+    @property
+    def time_(self) -> int:
+        return self._time
+
+    @time_.setter
+    def time_(self, value: int) -> None:
+        self._time = value
+        for t in list(self._pending):   # who has responded is asked afresh
+            self._pending_changed(t)
+        for t in self.status:
+            if t not in self._pending:
+                self._pending_changed(t)
+
+    def _changed(self, t: Task) -> None:
+        self._derived = None
+        self._pending_changed(t)
+
+    def _pending_changed(self, t: Task) -> None:
+        """Task ``t``'s entry changed: whether (and as what) it has yet to respond."""
+        old = self._pending.pop(t, None)
+        if old is not None:
+            self._first -= old[0]
+            self._waits -= old[1]
+        if t in self.status and t in self.seen_ and t in self.order:
+            pending = self.seen_[t] != self._time
+            st = self.status[t]
+            place = self.order[t] if pending and self.order[t] > 0 else 0
+            new = (pending and st in (RUNNING, IDLE), pending and st == WAITING, place)
+            self._pending[t] = new
+            self._first += new[0]
+            self._waits += new[1]
+            if place:
+                heapq.heappush(self._places, (place, next(self._tie), t))
+
+    def _first_pending_place(self) -> int:
+        """The smallest place in the wait order of a task yet to respond (0: none)."""
+        places = self._places
+        while places:
+            place, _, t = places[0]
+            p = self._pending.get(t)
+            if p is not None and p[2] == place:
+                return place
+            heapq.heappop(places)
+        return 0
+
+    def _derive(self) -> tuple[RSet, RSet, dict[int, RSet]]:
+        """(in_use, the waiters' needs, per place in the wait order the needs of the
+        waiters before it), made again after a status, need, holding or place changed."""
+        d = self._derived
+        if d is None:
+            used: RSet = frozenset()
+            for t in self.tasks:
+                used |= self.holds[t]
+            awaited: RSet = frozenset()
+            for w in self.waiting():
+                awaited |= self.need[w]
+            before: dict[int, RSet] = {}
+            acc: RSet = frozenset()
+            for place in sorted({self.order[e] for e in self.tasks if self.order[e] > 0}):
+                before[place] = acc
+                for e in self.tasks:
+                    if self.order[e] == place:
+                        acc |= self.need[e]
+            d = self._derived = (used, awaited, before)
+        return d
 
     # ------------------------------------------------------------ tasks come and go
     def add_task(self, t: Task) -> None:
@@ -108,10 +226,8 @@ class Arbiter:
         return [t for t in self.tasks if self.status[t] == RUNNING]
 
     def in_use(self) -> RSet:
-        out: RSet = frozenset()
-        for t in self.tasks:
-            out |= self.holds[t]
-        return out
+        """InUse: the union of what every task holds."""
+        return self._derive()[0]
 
     def earlier_waiters(self, t: Task) -> list[Task]:
         return [e for e in self.tasks if 0 < self.order[e] < self.order[t]]
@@ -131,23 +247,30 @@ class Arbiter:
         return ov is not None and any(ov(x, y) for x in a for y in b)
 
     def can_acquire(self, t: Task, s: RSet) -> bool:
-        return not self.clash(s, self.in_use()) and all(not self.clash(self.need[e], s)
-                                                        for e in self.earlier_waiters(t))
+        """CanAcquire(t, S): S clashes with nothing in use, nor with the needs of any
+        earlier waiter (their union)."""
+        used, _, before = self._derive()
+        return not self.clash(s, used) and not self.clash(
+            before.get(self.order[t], frozenset()), s)
 
     def can_enter(self, t: Task, s: RSet) -> bool:
-        return not self.clash(s, self.in_use()) and all(not self.clash(self.need[w], s)
-                                                        for w in self.waiting())
+        """CanEnter(t, S): S clashes with nothing in use, nor with the needs of any waiter
+        (their union)."""
+        used, awaited, _ = self._derive()
+        return not self.clash(s, used) and not self.clash(awaited, s)
 
     def may_respond(self, t: Task) -> bool:
+        """MayRespond(t): it has yet to respond; a waiter only after every running and
+        idle task and every earlier waiter has; a task that left only after every waiter
+        has (the counts and the heap of the bookkeeping)."""
         if t not in self.status or self.responded(t):
             return False
         st = self.status[t]
         if st == WAITING:
-            return (all(self.responded(r) for r in self.tasks
-                        if self.status[r] in (RUNNING, IDLE))
-                    and all(self.responded(e) for e in self.earlier_waiters(t)))
+            first = self._first_pending_place()
+            return self._first == 0 and not (0 < first < self.order[t])
         if st == LEFT:
-            return all(self.responded(w) for w in self.waiting())
+            return self._waits == 0
         return True
 
     # ------------------------------------------------------------ internal
@@ -357,9 +480,10 @@ class Arbiter:
         return rows, self.time_, self.jumped
 
     def thaw(self, state: Frozen) -> None:
-        rows, self.time_, self.jumped = state
+        rows, time_, self.jumped = state
         self.tasks = [row[0] for row in rows]
-        self.status, self.need, self.holds, self.order, self.seen_ = {}, {}, {}, {}, {}
+        self._fresh_tables()
+        self._time = time_
         for t, st, nd, hd, od, sn in rows:
             self.status[t], self.need[t], self.holds[t] = st, nd, hd
             self.order[t], self.seen_[t] = od, sn
