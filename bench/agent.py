@@ -8,9 +8,11 @@ contend with both neighbours.  A third, generated program has 8 watcher procedur
 reading its own sensor, under one atomic call over 8 resources; each batch changes one
 sensor, so step 7 at the task level (a task whose call reads nothing the batch changed
 keeps its round unevaluated) applies to the other tasks: measured with it and without it,
-in the same run.  Median and p99 over 200 rounds.  Targets: under 1 ms median for 4 tasks
-of the tower program; 64 tower tasks at most 3 ms median, and at most 12x the 4-task time
-(issue #21).
+in the same run.  The tower tasks are four calls, each run by a quarter of the tasks: the
+tasks of an update share the answers of their pure guards (teleor/runtime/shared.py), so
+the tower figures are measured with that sharing and, interleaved, without it.  Median and
+p99 over 200 rounds.  Targets: under 1 ms median for 4 tasks of the tower program; 64 tower
+tasks at most 3 ms median, and at most 12x the 4-task time (issue #21).
 """
 
 from __future__ import annotations
@@ -31,9 +33,10 @@ CALLS = ["makeTower(arm1, [3, 1], table1)", "makeTower(arm2, [5, 2], table2)",
          "makeTower(arm1, [6, 4], table1)", "makeTower(arm2, [8, 7], table2)"]
 
 
-def measure(n_tasks: int, rounds: int = 200) -> tuple[float, float]:
+def measure(n_tasks: int, rounds: int = 200, shared: bool = True) -> tuple[float, float]:
     program = Program(parse_file(str(ROOT / "examples" / "towers_two_arm.tr")).program)
     agent = Agent(program)
+    agent.shared = shared
     for i in range(n_tasks):
         agent.start_task(f"t{i}", term_of(parse_query(CALLS[i % len(CALLS)]), program.db))  # type: ignore[arg-type]
     worlds = [
@@ -120,17 +123,23 @@ def measure_watch(n_tasks: int, incremental: bool, rounds: int = 200) -> tuple[f
     return time_rounds(agent, batches, rounds)
 
 
-def steady(n_tasks: int, repeats: int = 5) -> tuple[float, float]:
-    """Median of the per-run medians (and of the p99s): this VM's timer noise is large."""
-    runs = [measure(n_tasks) for _ in range(repeats)]
-    return (statistics.median(m for m, _ in runs), statistics.median(p for _, p in runs))
+def steady(n_tasks: int, repeats: int = 5) -> tuple[tuple[float, float], tuple[float, float]]:
+    """Median of the per-run medians (and of the p99s), with the guards' answers shared
+    and without, the runs interleaved: this VM's timer noise is large."""
+    on, off = [], []
+    for _ in range(repeats):
+        on.append(measure(n_tasks))
+        off.append(measure(n_tasks, shared=False))
+    return ((statistics.median(m for m, _ in on), statistics.median(p for _, p in on)),
+            (statistics.median(m for m, _ in off), statistics.median(p for _, p in off)))
 
 
 def main() -> None:
-    results = {n: steady(n) if n < 64 else steady(n, 3) for n in (4, 16, 64)}
-    for n, (med, p99) in results.items():
+    both = {n: steady(n) if n < 64 else steady(n, 3) for n in (4, 16, 64)}
+    results = {n: on for n, (on, _) in both.items()}
+    for n, ((med, p99), (med_off, _)) in both.items():
         print(f"agent: {n:3d} tasks, 5 resources: median {med:7.3f} ms, p99 {p99:7.3f} ms "
-              "per percept batch")
+              f"per percept batch ({med_off:7.3f} ms without shared guard answers)")
     for n in (4, 16, 64):
         med, p99 = measure_ring(n)
         print(f"agent: {n:3d} tasks, 8 resources (ring): median {med:7.3f} ms, p99 "

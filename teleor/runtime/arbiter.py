@@ -95,19 +95,18 @@ class Arbiter:
         self.overlap = overlap
         self._fresh_tables()
         # Init
+        self.time_ = 0
         for t in self.tasks:
             self.status[t] = IDLE
             self.need[t] = frozenset()
             self.holds[t] = frozenset()
             self.order[t] = 0
             self.seen_[t] = 0
-        self.time_ = 0
         self.jumped = False
 
     # ------------------------------------------------------------ bookkeeping
     def _fresh_tables(self) -> None:
-        """Empty state tables, and bookkeeping for no task."""
-        self._time = 0
+        """Empty state tables, and bookkeeping for no task (``time_`` is set next)."""
         self._derived: tuple[RSet, RSet, dict[int, RSet]] | None = None
         self._pending: dict[Task, tuple[bool, bool, int]] = {}
         self._first = 0     # tasks yet to respond that are running or idle
@@ -154,16 +153,17 @@ class Arbiter:
             if place:
                 heapq.heappush(self._places, (place, next(self._tie), t))
 
-    def _first_pending_place(self) -> int:
-        """The smallest place in the wait order of a task yet to respond (0: none)."""
+    def _earlier_pending(self, t: Task) -> bool:
+        """Has a task before ``t`` in the wait order yet to respond?  (The heap's smallest
+        place of such a task, stale entries dropped on the way.)"""
         places = self._places
         while places:
-            place, _, t = places[0]
-            p = self._pending.get(t)
+            place, _, u = places[0]
+            p = self._pending.get(u)
             if p is not None and p[2] == place:
-                return place
+                return place < self.order[t]
             heapq.heappop(places)
-        return 0
+        return False
 
     def _derive(self) -> tuple[RSet, RSet, dict[int, RSet]]:
         """(in_use, the waiters' needs, per place in the wait order the needs of the
@@ -267,8 +267,7 @@ class Arbiter:
             return False
         st = self.status[t]
         if st == WAITING:
-            first = self._first_pending_place()
-            return self._first == 0 and not (0 < first < self.order[t])
+            return self._first == 0 and not self._earlier_pending(t)
         if st == LEFT:
             return self._waits == 0
         return True
@@ -483,7 +482,7 @@ class Arbiter:
         rows, time_, self.jumped = state
         self.tasks = [row[0] for row in rows]
         self._fresh_tables()
-        self._time = time_
+        self.time_ = time_
         for t, st, nd, hd, od, sn in rows:
             self.status[t], self.need[t], self.holds[t] = st, nd, hd
             self.order[t], self.seen_[t] = od, sn

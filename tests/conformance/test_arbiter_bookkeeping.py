@@ -75,11 +75,25 @@ def agrees(arb: Arbiter) -> None:
     set and a task that is not live."""
     assert arb.in_use() == in_use(arb)
     for t in arb.tasks:
+        assert arb.earlier_waiters(t) == earlier(arb, t)
         assert arb.may_respond(t) == may_respond(arb, t), (t, arb.freeze())
         for s in SETS:
             assert arb.can_acquire(t, s) == can_acquire(arb, t, s), (t, s, arb.freeze())
             assert arb.can_enter(t, s) == can_enter(arb, s), (t, s, arb.freeze())
     assert not arb.may_respond("nobody")
+
+
+def test_init_is_the_specs_initial_state() -> None:
+    """Init: every task idle, needing and holding nothing, not waiting, has seen update 0;
+    no jump yet; the bookkeeping agrees from the start."""
+    arb = Arbiter(["x", "y"], overlap=neighbours)
+    assert arb.freeze() == ((("x", IDLE, frozenset(), frozenset(), 0, 0),
+                             ("y", IDLE, frozenset(), frozenset(), 0, 0)), 0, False)
+    agrees(arb)
+    assert [arb.may_respond(t) for t in arb.tasks] == [False, False]
+    arb.percept_update()
+    agrees(arb)
+    assert arb.time_ == 1 and [arb.may_respond(t) for t in arb.tasks] == [True, True]
 
 
 # ---------------------------------------------------------------- arbitrary states
