@@ -44,7 +44,7 @@ from teleor.runtime.action_runner import call_action, do_actions, run_action
 from teleor.runtime.answers import first_answer, holds
 from teleor.runtime.controls import Control, action_key, compute_controls
 from teleor.runtime.sequences import ActionThreads, complete
-from teleor.runtime.shared import Answer, GuardMemo
+from teleor.runtime.shared import Answer, GuardMemo, same_terms
 from teleor.runtime.program import Program
 from teleor.runtime.rounds import (EPS, MAX_CALL_DEPTH, Entry, Firing, NoRuleApplies, Round,
                                    TaskError, describe_stack)
@@ -186,10 +186,14 @@ class Evaluator:
             return holds(ctx, frame, goal)
         key = (id(goal), tuple(frame))
         conds = memo.conds
-        out = conds.get(key)
-        if out is None:
-            out = conds[key] = holds(ctx, frame, goal)
-        return out
+        hit = conds.get(key)
+        if hit is None:
+            out = holds(ctx, frame, goal)
+            conds[key] = (key[1], out)
+            return out
+        if not same_terms(hit[0], key[1]):   # equal, of other number types
+            return holds(ctx, frame, goal)
+        return hit[1]
 
     def _choose(self, proc: ProcC, call: Term, prev: Firing | None, ctx: Context,
                 now: float) -> Firing:
@@ -265,10 +269,12 @@ class Evaluator:
                 # shared with the update's other tasks: equal firings, the same (identical)
                 # terms, so that the calls they make are compared by identity
                 key = (id(rule), tuple(frame), f.values)
-                built = memo.actions.get(key)
-                if built is None:
-                    built = memo.actions[key] = [self._action(rule, f, a, frame, ctx)
-                                                 for a in actions]
+                hit = memo.actions.get(key)
+                if hit is not None and same_terms(hit[0], key[1] + key[2]):
+                    return list(hit[1]), None, None
+                built = [self._action(rule, f, a, frame, ctx) for a in actions]
+                if hit is None:
+                    memo.actions[key] = (key[1] + key[2], built)
                 return list(built), None, None
             case TimedRhs(steps):
                 i, nxt, step_id = rhs.element_at(f.started, frame, ctx, now)

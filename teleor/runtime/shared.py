@@ -15,7 +15,7 @@ from __future__ import annotations
 
 from typing import Any, Mapping
 
-from teleor.logic.terms import Term, is_ground
+from teleor.logic.terms import Struct, Term, is_ground
 
 Key = tuple[str, int]
 
@@ -28,6 +28,28 @@ numbers), or that call a function named by a term (what it reads is not followed
 Answer = tuple[tuple[Any, ...], tuple[Any, ...], tuple[Term, ...]] | None
 """A rule's first answer for some arguments: (frame, instance, computed values), or None
 when the guard has no answer."""
+
+
+def same_terms(a: tuple[Any, ...], b: tuple[Any, ...]) -> bool:
+    """Are two tuples of terms the same, types included (``1`` and ``1.0`` are equal as
+    dict keys, but do not unify)?  Elements that are one object are not looked into."""
+    if len(a) != len(b):
+        return False
+    stack = list(zip(a, b))
+    while stack:
+        x, y = stack.pop()
+        if x is y:
+            continue
+        tx = type(x)
+        if tx is not type(y):
+            return False
+        if tx is Struct:
+            if x.name != y.name or len(x.args) != len(y.args):
+                return False
+            stack.extend(zip(x.args, y.args))
+        elif x != y:
+            return False
+    return True
 
 
 def pure(reads: frozenset[Key] | None) -> bool:
@@ -47,9 +69,12 @@ class GuardMemo:
         self.globals = globals_
         self.answers: dict[tuple[int, tuple[Term, ...]], Answer] = {}
         self.calls: dict[tuple[Term, ...], tuple[Term, ...] | None] = {}
-        # (condition, frame) -> does it hold; (rule, frame, computed values) -> actions
-        self.conds: dict[tuple[int, tuple[Any, ...]], bool] = {}
-        self.actions: dict[tuple[int, tuple[Any, ...], tuple[Term, ...]], list[Term]] = {}
+        # (condition, frame) -> (the frame, does it hold); (rule, frame, computed values) ->
+        # (the frame and values, the actions); a hit is used only if the frame is the same
+        # types included (:func:`same_terms`)
+        self.conds: dict[tuple[int, tuple[Any, ...]], tuple[tuple[Any, ...], bool]] = {}
+        self.actions: dict[tuple[int, tuple[Any, ...], tuple[Term, ...]],
+                           tuple[tuple[Any, ...], list[Term]]] = {}
         self.hits = 0
         self.misses = 0
 
@@ -63,7 +88,9 @@ class GuardMemo:
         them deeply; with the one tuple it compares them by identity."""
         calls = self.calls
         if args in calls:
-            return calls[args]
+            out = calls[args]
+            # an equal key of other number types (1 for 1.0) is another call: not shared
+            return out if out is None or out is args or same_terms(out, args) else None
         out = calls[args] = args if all(is_ground(a) for a in args) else None
         return out
 

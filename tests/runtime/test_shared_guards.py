@@ -174,3 +174,32 @@ def test_duplicated_tasks_solve_each_guard_once_per_update() -> None:
     # also probe's second rule (its goal again, while choosing): 12; shared, each of the
     # three distinct questions is solved once for all five
     assert (alone, together) == (12, 3)
+
+
+NUMBERS = """
+percept s: (num)
+durative go: (num)
+task_start p: (num)
+p(X) {
+  s(Y) & Y > X ~> go(X)
+  true ~> go(X)
+}
+"""
+
+
+def test_calls_equal_as_keys_but_of_other_number_types_are_not_shared() -> None:
+    """``p(1)`` and ``p(1.0)`` are equal dict keys, but 1 and 1.0 do not unify: each task
+    gets its own answer and its own action."""
+    from teleor.runtime.agent import Agent
+    program = Program(parse_text(NUMBERS, "numbers.tr").program)
+    texts = {}
+    for shared in (True, False):
+        agent = Agent(program)
+        agent.shared = shared
+        for i, c in enumerate(["p(1)", "p(1.0)", "p(1)", "p(1.0)"]):
+            agent.start_task(f"t{i}", call(program, c))
+        change = agent.store.apply(Update(percepts=[call(program, "s(5)")], time=0.0,
+                                          new_percepts=True))
+        out = agent.step(0.0, change)
+        texts[shared] = [term_text(out.rounds[f"t{i}"].actions[0]) for i in range(4)]
+    assert texts[True] == texts[False] == ["go(1)", "go(1.0)", "go(1)", "go(1.0)"]
