@@ -27,13 +27,14 @@ import signal
 import sys
 import threading
 import time
-from typing import Any
+from typing import Any, assert_never
 
 from teleor.logic.terms import Atom, Struct, deref, term_text
 from teleor.net.address import Address, AddressError, Topics, robot_name
 from teleor.net.mqtt import Broker, BrokerError, Link, Presence, presence_record
-from teleor.net.wire import (Seen, WireControl, WireError, bare_parser, decode_control,
+from teleor.net.wire import (Seen, WireAck, WireControl, WireError, bare_parser, decode_control,
                              encode_percepts)
+from teleor.runtime.controls import ControlKind
 
 from sim2d.interface import SimRobot, towers
 from sim2d.options import PROFILES
@@ -66,7 +67,7 @@ class Served:
         self.late = 0
         self.parse = bare_parser()
         self.seen = Seen()
-        self.controls: queue.Queue[WireControl | str] = queue.Queue()
+        self.controls: queue.Queue[WireControl | WireAck | str] = queue.Queue()
         self.applied = 0
         self.refused = 0
         self.failsafes: list[str] = []
@@ -99,7 +100,7 @@ class Served:
             self.controls.put(address)      # a fail-safe check, in the world's thread
 
     # -- the world's thread
-    def _apply(self, item: WireControl | str) -> None:
+    def _apply(self, item: WireControl | WireAck | str) -> None:
         w = self.world
         if isinstance(item, str):
             arms = sorted(a for a, owner in self.owner.items() if owner == item)
@@ -116,8 +117,8 @@ class Served:
                 self.failsafes.append(f"fail-safe: agent {item} went offline (arms idle)")
             return
         sender = str(item.sender)
-        if item.kind == "ack":
-            if item.t is not None and item.t >= self._await_t - 1e-9:
+        if isinstance(item, WireAck):
+            if item.t >= self._await_t - 1e-9:
                 self._awaiting.discard(sender)
             return
         if self.fixed and sender not in self.controllers:
@@ -133,15 +134,20 @@ class Served:
             if arm in w.arms:
                 self.owner[arm] = sender
         match item.kind:                    # the wire's control kinds (teleor.net.wire)
-            case "start":
+            case ControlKind.START:
                 self.sim.start(item.action)
-            case "stop":
+            case ControlKind.STOP:
                 self.sim.stop(item.action)
-            case "modify":
+            case ControlKind.MODIFY:
                 assert item.old is not None
                 self.sim.modify(item.old, item.action)
-            case _:
+            case ControlKind.DO:
                 self.sim.do(item.action)
+            case ControlKind.REDO:          # not on the wire: a redo is sent as stop, start
+                self.sim.stop(item.action)
+                self.sim.start(item.action)
+            case _:
+                assert_never(item.kind)
 
     def state(self) -> dict[str, Any]:
         w = self.world

@@ -33,6 +33,7 @@ from teleor.diagnostics import DiagnosticError
 from teleor.logic.builtins import EvalError
 from teleor.logic.terms import Atom, Struct, Term, deref, is_ground, term_text
 from teleor.net.address import PUBLISH_TO, Address, AddressError
+from teleor.runtime.controls import ControlKind
 
 from teleor.net.options import MAX_BYTES
 
@@ -202,15 +203,29 @@ def decode_percepts(payload: bytes, limit: int = MAX_BYTES * 16) -> PerceptBatch
     raise WireError(BAD_FIELD, 'a percept batch has "percepts" or "add"/"remove"')
 
 
+# The controls a robot's controls topic carries (a ``redo`` goes out as a stop and a start).
+WIRE_KINDS = frozenset({ControlKind.START, ControlKind.STOP, ControlKind.DO, ControlKind.MODIFY})
+
+
 @dataclass(frozen=True)
 class WireControl:
+    """A control for the robot: ``start``/``stop``/``do`` ``action``, or ``modify`` ``old``
+    into ``action``."""
     sender: Address
     id: str
     sent: float
-    kind: str                   # start, stop, modify, do; or "ack"
+    kind: ControlKind
     action: Term
-    old: Term | None
-    t: float | None = None      # an ack: the time of the percept batch answered
+    old: Term | None = None
+
+
+@dataclass(frozen=True)
+class WireAck:
+    """The agent has answered the percept batch of time ``t`` (its controls went before)."""
+    sender: Address
+    id: str
+    sent: float
+    t: float
 
 
 def encode_control(sender: Address, text: str) -> bytes:
@@ -224,7 +239,8 @@ def encode_ack(sender: Address, t: float) -> bytes:
                        "ack": t}).encode()
 
 
-def decode_control(payload: bytes, parse: TermParser, limit: int = MAX_BYTES) -> WireControl:
+def decode_control(payload: bytes, parse: TermParser, limit: int = MAX_BYTES
+                   ) -> WireControl | WireAck:
     obj = _load(payload, limit)
     unknown = set(obj) - {"from", "id", "sent", "control", "ack"}
     if unknown:
@@ -234,21 +250,21 @@ def decode_control(payload: bytes, parse: TermParser, limit: int = MAX_BYTES) ->
     except AddressError as err:
         raise WireError(BAD_FIELD, str(err)) from None
     if "ack" in obj and "control" not in obj:
-        return WireControl(sender, _str_field(obj, "id"), _time_field(obj, "sent"), "ack",
-                           Atom("ack"), None, _time_field(obj, "ack"))
+        return WireAck(sender, _str_field(obj, "id"), _time_field(obj, "sent"),
+                       _time_field(obj, "ack"))
     text = _str_field(obj, "control")
     try:
         c = deref(parse(text))
     except WireError as err:
         raise WireError(BAD_CONTROL, err.message) from None
-    ok = type(c) is Struct and ((c.name in ("start", "stop", "do") and len(c.args) == 1) or
-                                (c.name == "modify" and len(c.args) == 2))
+    ok = type(c) is Struct and c.name in WIRE_KINDS and (
+        len(c.args) == (2 if c.name == ControlKind.MODIFY else 1))
     if not ok or not is_ground(c):
         raise WireError(BAD_CONTROL, f"`{_short(text)}` is not start(A), stop(A), do(A) or "
                                      f"modify(Old, New) of ground actions")
     assert type(c) is Struct
-    kind = c.name
-    action, old = (c.args[1], c.args[0]) if kind == "modify" else (c.args[0], None)
+    kind = ControlKind(c.name)
+    action, old = (c.args[1], c.args[0]) if kind is ControlKind.MODIFY else (c.args[0], None)
     for a in (action, old):
         if a is not None and type(deref(a)) not in (Struct, Atom):
             raise WireError(BAD_CONTROL, f"`{term_text(a)}` is not an action")

@@ -107,3 +107,20 @@ def test_seen_drops_redeliveries_and_forgets_the_oldest() -> None:
     for x in "bcd":
         assert s.first(x)
     assert s.first("a")          # forgotten after three newer ids
+
+
+def test_a_control_has_a_control_kind_and_an_ack_is_not_a_control() -> None:
+    from teleor.net.wire import WireAck, WireControl, encode_ack
+    from teleor.runtime.controls import ControlKind
+    parse = bare_parser()
+    me = Address("a", "h")
+    for text, kind in (("start(go(1))", ControlKind.START), ("stop(go(1))", ControlKind.STOP),
+                       ("do(beep)", ControlKind.DO),
+                       ("modify(go(1), go(2))", ControlKind.MODIFY)):
+        c = decode_control(encode_control(me, text), parse)
+        assert isinstance(c, WireControl) and c.kind is kind, text
+    with pytest.raises(WireError) as err:
+        decode_control(encode_control(me, "redo(go(1))"), parse)   # sent as stop, start
+    assert err.value.code == "net-bad-control"
+    a = decode_control(encode_ack(me, 12.5), parse)
+    assert isinstance(a, WireAck) and a.t == 12.5 and a.sender == me
