@@ -39,7 +39,8 @@ UNSUPPORTED = {
     "watch": "watching beliefs change: use `step` and `bs`, or `teleor trace`",
     "unwatch": "watching beliefs change: use `step` and `bs`, or `teleor trace`",
     "watched": "watching beliefs change: use `step` and `bs`, or `teleor trace`",
-    "pconsult": "loading a file from another agent's host needs the messaging transport",
+    "pconsult": ("loading a file from another agent's host is not provided (the MQTT "
+                 "transport of `teleor agent` carries messages, not files)"),
 }
 HELP = """\
   Cond                       answers of a condition, one at a time (`;` for the next)

@@ -65,9 +65,10 @@ EVALUATOR = {"remember", "forget", "thread_sleep", "start_task", "start_named_ta
              "diff", "inter"}
 
 
-# the hooks the agent calls (others are only accepted as definitions)
+# the hooks the agent calls (others are only accepted as definitions); the arbiter asks
+# overlapping_resources (tests/semantics/test_overlapping_resources.py)
 CALLED_HOOKS = {("handle_message", 2), ("handle_invalid_message", 2), ("resources_hook", 0),
-                ("post_process_percepts", 2)}
+                ("post_process_percepts", 2), ("overlapping_resources", 2)}
 
 
 def rows(section: str) -> dict[str, list[str]]:
