@@ -22,6 +22,8 @@ IGNORED_HOOKS: dict[Key, str] = {
     ("control_device", 2): "controls go to the robot interface (RobotInterface)",
     ("handle_robotic_actions", 0): "controls go to the robot interface (RobotInterface)",
     ("poll_sensors", 1): "percept batches come from the robot interface or script",
+    ("qmain", 1): "it is the entry point of TeleoR 1.0's stand-alone programs; teleor "
+                  "starts tasks (`--task`, `start_task`) instead",
 }
 """A TeleoR 1.0 hook (name, arity) this runtime never calls, and what it does instead."""
 

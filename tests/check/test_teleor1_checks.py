@@ -76,6 +76,11 @@ def test_go_and_the_system_hooks_are_not_unused() -> None:
     assert found.count("unused-definition") == 1       # helper/0 only
 
 
+def test_qmain_is_an_entry_point_this_runtime_never_calls() -> None:
+    found = codes("act qmain(!list(string))\nqmain(_) ~> write_list([\"up\", nl_])\n")
+    assert found == ["ignored-hook"]
+
+
 def test_a_relation_passed_by_name_is_not_unused() -> None:
     prog = ("rel even(!int)\neven(N) <= N mod 2 = 0\n"
             "rel evens(?list(int))\nevens(L) <= L = filter(even, [1, 2])\n"
