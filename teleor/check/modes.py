@@ -16,6 +16,7 @@ from __future__ import annotations
 from typing import Any, Iterable, assert_never, cast
 
 from teleor import diagnostics as d
+from teleor.check.parts import term_parts
 from teleor.check.types import expr_text
 from teleor.diagnostics import Diagnostic, Span
 from teleor.lang import ast as A
@@ -53,14 +54,8 @@ class _Flow:
                                   f"may be unbound ({self.where})")
                 continue
             match x:
-                case A.Call():
-                    stack.extend(x.args)
-                case A.ListExpr():
-                    stack.extend(x.items)
-                    if x.tail is not None:
-                        stack.append(x.tail)
-                case A.TupleExpr():
-                    stack.extend(x.items)
+                case A.Call() | A.ListExpr() | A.TupleExpr():
+                    stack.extend(term_parts(x))
                 case (A.Var() | A.Atom() | A.Num() | A.Str() | A.BinOp() | A.Neg()
                       | A.GlobalRef() | A.Handle() | A.Comprehension() | A.SetExpr()
                       | A.SetComprehension() | A.UnOp() | A.Apply()):

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 from typing import Any, Iterable, assert_never, cast
 
 from teleor import diagnostics as d
+from teleor.check.parts import term_parts
 from teleor.diagnostics import Diagnostic, Span
 from teleor.lang import ast as A
 from teleor.model import BUILTIN_TYPE_NAMES, BUILTINS, Key, condition_atoms, key_of
@@ -190,14 +191,8 @@ class _Uses:
                 case A.Comprehension() | A.SetComprehension():
                     self.cond(x.cond)
                     stack.append(x.template)
-                case A.Call():
-                    stack.extend(x.args)
-                case A.ListExpr():
-                    stack.extend(x.items)
-                    if x.tail is not None:
-                        stack.append(x.tail)
-                case A.TupleExpr() | A.SetExpr():
-                    stack.extend(x.items)
+                case A.Call() | A.ListExpr() | A.TupleExpr() | A.SetExpr():
+                    stack.extend(term_parts(x))
                 case A.BinOp():
                     stack.extend([x.left, x.right])
                 case A.Neg() | A.UnOp():
