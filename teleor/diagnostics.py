@@ -116,6 +116,7 @@ ACTION_OUTSIDE_ATOMIC = register("action-outside-atomic", "A robot action betwee
 MISSING_TASK_START = register("missing-task-start", "Resources or task-atomic procedures without any task_start procedure", "resources")
 ATOMIC_WITHOUT_GOAL = register("atomic-without-goal", "A task-atomic procedure whose first rule is not its goal with ()", "resources")
 IGNORED_HOOK = register("ignored-hook", "A TeleoR 1.0 hook the program defines that this runtime never calls", "resources")
+IGNORED_DIRECTIVE = register("ignored-directive", "A `?-` directive of actions, which this runtime reads and checks but does not run", "resources")
 NOT_UNIVERSAL = register("not-universal", "A belief state in which no rule of a procedure fires", "guards")
 DEAD_RULE = register("dead-rule", "A rule whose guard implies an earlier rule's guard: it never fires", "guards")
 NO_REGRESSION = register("no-regression", "A called procedure's goal does not bring about an earlier rule of its caller", "guards")

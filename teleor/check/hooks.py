@@ -46,5 +46,14 @@ def hook_message(key: Key) -> str:
 
 
 def check_hooks(prog: A.Program, file: str) -> list[Diagnostic]:
-    return [Diagnostic.warning(d.IGNORED_HOOK, it.span, hook_message(key), file)
-            for key, it in defined_ignored_hooks(prog)]
+    """An ``ignored-hook`` warning for each ignored hook the program defines, and an
+    ``ignored-directive`` warning for each ``?- Actions`` directive (TeleoR 1.0 runs them
+    when the program loads; this runtime does not: ``?- [file]`` consults are loaded)."""
+    out = [Diagnostic.warning(d.IGNORED_HOOK, it.span, hook_message(key), file)
+           for key, it in defined_ignored_hooks(prog)]
+    out += [Diagnostic.warning(d.IGNORED_DIRECTIVE, it.span,
+                               "this runtime does not run `?-` directives of actions when "
+                               "the program loads: run them from a task or an action rule",
+                               file)
+            for it in prog.items if isinstance(it, A.Directive)]
+    return out

@@ -81,6 +81,12 @@ def test_qmain_is_an_entry_point_this_runtime_never_calls() -> None:
     assert found == ["ignored-hook"]
 
 
+def test_a_directive_of_actions_is_not_run_and_the_checker_says_so() -> None:
+    found = codes("dyn told(atom)\n?- remember([told(start)])\n")
+    assert found == ["ignored-directive"]
+    assert codes("dyn told(atom)\n") == []
+
+
 def test_a_relation_passed_by_name_is_not_unused() -> None:
     prog = ("rel even(!int)\neven(N) <= N mod 2 = 0\n"
             "rel evens(?list(int))\nevens(L) <= L = filter(even, [1, 2])\n"
