@@ -109,6 +109,7 @@ SINGLETON_VARIABLE = register("singleton-variable", "A variable that occurs only
 UNUSED_DEFINITION = register("unused-definition", "A relation, function, action or procedure nothing uses", "names")
 TYPE_MISMATCH = register("type-mismatch", "A value or variable used where its type cannot be", "types")
 UNBOUND_INPUT = register("unbound-input", "A `!` argument or an evaluated expression that may not be ground", "modes")
+MODE_ORDER = register("mode-order", "A mode inside a moded type more restrictive than the mode around it (`?list(!int)`)", "modes")
 MREL_MIXED_MODE = register("mrel-mixed-mode", "An `mrel` argument that mixes `!` and non-`!` modes (`!list(?int)`)", "modes")
 UNBOUND_ACTION_VAR = register("unbound-action-var", "An action of a rule that may not be ground when the rule fires", "modes")
 RESOURCE_ESCAPE = register("resource-escape", "A resource used inside a task-atomic call that is not one of its resource parameters", "resources")

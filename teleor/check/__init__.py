@@ -42,7 +42,7 @@ def check_program(prog: A.Program, file: str, z3: bool = True,
     from teleor.check import world as w
     from teleor.check.hooks import check_hooks
     from teleor.check.messages import check_messages
-    from teleor.check.memo_modes import check_memo_modes
+    from teleor.check.nested_modes import check_nested_modes
     from teleor.check.modes import check_modes
     from teleor.check.resources import check_resources
     from teleor.check.symbols import check_names, check_unused
@@ -57,7 +57,7 @@ def check_program(prog: A.Program, file: str, z3: bool = True,
         out.diagnostics += check_unused(prog, file)
         out.diagnostics += check_types(prog, file, model)
         out.diagnostics += check_modes(prog, file, model)
-        out.diagnostics += check_memo_modes(prog, file)
+        out.diagnostics += check_nested_modes(prog, file)
         out.diagnostics += check_resources(prog, file, model, ctx)
         out.diagnostics += check_hooks(prog, file)
         out.diagnostics += check_messages(prog, file, model)
