@@ -104,6 +104,7 @@ UNDEFINED_TYPE = register("undefined-type", "A type name that is not defined", "
 ARITY_MISMATCH = register("arity-mismatch", "A known name used with the wrong number of arguments", "names")
 DUPLICATE_DECLARATION = register("duplicate-declaration", "A name declared or defined twice", "names")
 MISSING_DECLARATION = register("missing-declaration", "A procedure without a type declaration", "names")
+UNSUPPORTED_BUILTIN = register("unsupported-builtin", "A call of a TeleoR 1.0 built-in action this runtime does not provide", "names")
 UNDECLARED_FUNCTION = register("undeclared-function", "A call used as a number that is no declared function", "names")
 SINGLETON_VARIABLE = register("singleton-variable", "A variable that occurs only once", "names")
 UNUSED_DEFINITION = register("unused-definition", "A relation, function, action or procedure nothing uses", "names")

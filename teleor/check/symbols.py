@@ -19,6 +19,7 @@ from teleor.check.parts import term_parts
 from teleor.diagnostics import Diagnostic, Span
 from teleor.lang import ast as A
 from teleor.model import BUILTIN_TYPE_NAMES, BUILTINS, Key, condition_atoms, key_of
+from teleor.model.registry import UNSUPPORTED_ACTIONS
 from teleor.model import NUMERIC_FUNCTIONS as MODEL_NUMERIC_FUNCTIONS
 
 __all__ = ["BUILTIN_ACTIONS", "BUILTIN_FUNCTIONS", "BUILTIN_RELATIONS", "BUILTIN_TYPES",
@@ -278,6 +279,11 @@ class _Uses:
                 key = key_of(a)
                 if key not in self.sym.actions and key not in BUILTIN_ACTIONS:
                     self.unknown(d.UNDEFINED_ACTION, "action", a, [self.sym.actions])
+                elif key not in self.sym.actions and key in UNSUPPORTED_ACTIONS:
+                    self.diags.append(Diagnostic.warning(
+                        d.UNSUPPORTED_BUILTIN, a.span, f"`{key[0]}/{key[1]}` is a TeleoR 1.0 "
+                        f"action this runtime does not provide ({UNSUPPORTED_ACTIONS[key]}): "
+                        "running it raises an `unsupported` error", self.file))
                 if isinstance(a, A.Call):
                     for x in a.args:
                         self.term(x)

@@ -87,6 +87,14 @@ def test_a_directive_of_actions_is_not_run_and_the_checker_says_so() -> None:
     assert codes("dyn told(atom)\n") == []
 
 
+def test_an_unsupported_builtin_action_is_a_warning_unless_the_program_defines_it() -> None:
+    call = "dyn seen(atom)\nact go()\ngo() ~> remember_for([seen(a)], 5)\n"
+    assert codes(call) == ["unsupported-builtin"]
+    own = ("act close(atom)\nclose(X) ~> write_list([X, nl_])\n"
+           "act go()\ngo() ~> close(door)\n")
+    assert "unsupported-builtin" not in codes(own)
+
+
 def test_a_relation_passed_by_name_is_not_unused() -> None:
     prog = ("rel even(!int)\neven(N) <= N mod 2 = 0\n"
             "rel evens(?list(int))\nevens(L) <= L = filter(even, [1, 2])\n"
