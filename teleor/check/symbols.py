@@ -15,9 +15,11 @@ from dataclasses import dataclass, field
 from typing import Any, Iterable, assert_never, cast
 
 from teleor import diagnostics as d
+from teleor.check.parts import term_parts
 from teleor.diagnostics import Diagnostic, Span
 from teleor.lang import ast as A
 from teleor.model import BUILTIN_TYPE_NAMES, BUILTINS, Key, condition_atoms, key_of
+from teleor.model.registry import UNSUPPORTED_ACTIONS
 from teleor.model import NUMERIC_FUNCTIONS as MODEL_NUMERIC_FUNCTIONS
 
 __all__ = ["BUILTIN_ACTIONS", "BUILTIN_FUNCTIONS", "BUILTIN_RELATIONS", "BUILTIN_TYPES",
@@ -190,14 +192,8 @@ class _Uses:
                 case A.Comprehension() | A.SetComprehension():
                     self.cond(x.cond)
                     stack.append(x.template)
-                case A.Call():
-                    stack.extend(x.args)
-                case A.ListExpr():
-                    stack.extend(x.items)
-                    if x.tail is not None:
-                        stack.append(x.tail)
-                case A.TupleExpr() | A.SetExpr():
-                    stack.extend(x.items)
+                case A.Call() | A.ListExpr() | A.TupleExpr() | A.SetExpr():
+                    stack.extend(term_parts(x))
                 case A.BinOp():
                     stack.extend([x.left, x.right])
                 case A.Neg() | A.UnOp():
@@ -283,6 +279,11 @@ class _Uses:
                 key = key_of(a)
                 if key not in self.sym.actions and key not in BUILTIN_ACTIONS:
                     self.unknown(d.UNDEFINED_ACTION, "action", a, [self.sym.actions])
+                elif key not in self.sym.actions and key in UNSUPPORTED_ACTIONS:
+                    self.diags.append(Diagnostic.warning(
+                        d.UNSUPPORTED_BUILTIN, a.span, f"`{key[0]}/{key[1]}` is a TeleoR 1.0 "
+                        f"action this runtime does not provide ({UNSUPPORTED_ACTIONS[key]}): "
+                        "running it raises an `unsupported` error", self.file))
                 if isinstance(a, A.Call):
                     for x in a.args:
                         self.term(x)
