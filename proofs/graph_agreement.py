@@ -1,145 +1,183 @@
 """The Z3 transition relation of arbiter_induction.py is the TLA+ spec's, edge for edge,
 on a small model.
 
-The model checker (tla-checker, `.tools/bin/tla`) exports the whole state graph of
-spec/MCTaskArbiter2.cfg (2 tasks, 2 resources, both tasks start and stop: every action of
-the spec occurs).  The Z3 relation is instantiated on the same finite model (the sorts
-Task and Res the model's values (enumeration sorts), Overlap the identity, each action's set S one of
-the model's Needs[t]; the ghost pred of s its
-value there, the joining rank's witness free) and, for
-every state s of the graph, every successor Z3 admits is enumerated (a model, then a
-blocking clause, until unsat).  The two successor sets must be equal for every s: each
-edge of the graph is a step of the Z3 relation, and the Z3 relation has no step the spec
-lacks.  `--mutant NAME` runs the same check on a mutant of the Z3 relation (the MUTANTS of
-arbiter_induction.py); `make check` expects those rows to FAIL.
+The model checker tla-checker (`.tools/bin/tla`) exports the whole reachable state graph
+of spec/MCTaskArbiter2.cfg (2 tasks, 2 resources, both tasks start and stop: every action
+of the spec occurs).  The Z3 relation of arbiter_induction.py (the same code that the
+induction proof uses, not a copy) is instantiated on the same finite model: the sorts
+Task and Res are the model's values (enumeration sorts), Overlap is the model's relation,
+each action's task t is a value of Task (Start and the removals only for a task of the
+model's Dynamic) and its set S one of the model's Needs[t]; the ghost pred of a state is
+its value there, and the joining rank's witnesses are free.  Every quantifier of the
+relation ranges over a finite sort, so it is replaced by the conjunction (or disjunction)
+of its instances: the relation becomes quantifier-free and Z3 decides it at once.
 
-Exit status 0 iff the relation agrees with the graph on every state, 1 if it disagrees
-somewhere, 2 if Z3 could not decide an edge (a timeout: not a verdict).  Prints
-"checked N edges".
+Then, for every state s of the graph, with s substituted into the relation:
+
+  1. every edge s -> s' of the graph is a step of the Z3 relation (one satisfiability
+     check per edge, s' pinned);
+  2. the Z3 relation has no step from s to a state that is not a successor of s in the
+     graph (one check: the relation and "s' is none of them" must be unsatisfiable);
+
+and, for Init, 3. every initial state of the Z3 encoding is a state of the graph and every
+state of the graph is reached from one along the graph's edges.  With 1 and 2 the graph's
+successor sets are the relation's; with 3 the graph is exactly the set of states the Z3
+encoding (init and relation) reaches.
+
+`--mutant NAME` runs the same check on a mutant of the relation (the MUTANTS of
+arbiter_induction.py, each one rule switched off), which must disagree; `--mutants` (what
+`make check` runs) checks the relation, then each mutant of CAUGHT_MUTANTS: the mutants
+this model tells apart from the spec.  (no_earlier_waiter is not among them: its bug
+needs a third task, running, to hold what the first waiter lacks.)
+
+Prints a line per relation checked ("checked N edges ...: AGREES" or "DISAGREES", with
+the first disagreements found).  Exit status 0 iff the relation agrees and every mutant
+checked disagrees, 1 otherwise, 2 if Z3 could not decide a check (not a verdict).
 """
 
 from __future__ import annotations
 
 import argparse
 import os
-import re
-import subprocess
 import sys
 import tempfile
 import time
+from functools import cache
+from itertools import product
 from pathlib import Path
 
-from z3 import (And, Const, Distinct, ForAll, Int, IntVal, K, Not, Or, Select, Solver, Store, is_true,
-                sat, unsat)
+from z3 import (And, BoolVal, Const, ExprRef, Int, IntVal, K, Not, Or, Select, Solver, Store,
+                is_app, is_quantifier, is_true, sat, simplify, substitute, substitute_vars,
+                unsat)
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-# the constants of MCTaskArbiter2 (spec/MCTaskArbiter.tla: Tasks2, Resources2, Needs2)
+# the constants of MCTaskArbiter2 (spec/MCTaskArbiter.tla: Tasks2, Resources2, Needs2,
+# Overlap2 (the identity); Dynamic is Tasks2)
+CFG = "MCTaskArbiter2"
 TASKS = ["t1", "t2"]
 RES = ["r1", "r2"]
+NEEDS = {t: [frozenset({"r1"}), frozenset({"r1", "r2"}), frozenset({"r2"})] for t in TASKS}
+OVERLAP = {(r, r) for r in RES}
+DYNAMIC = set(TASKS)
 os.environ["ARBITER_FINITE"] = ",".join(TASKS) + ";" + ",".join(RES)
 import arbiter_induction as A  # noqa: E402
+
+from teleor.runtime.specgraph import ExportError, SpecState, export_graph  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 SPEC = ROOT / "spec"
 TLA = ROOT / ".tools" / "bin" / "tla"
-CFG = "MCTaskArbiter2"
-NEEDS = {t: [frozenset({"r1"}), frozenset({"r1", "r2"}), frozenset({"r2"})] for t in TASKS}
+# the mutants of the Z3 relation that this model tells apart from the spec (make check
+# expects each to fail this check); the others need more tasks than the model has
+CAUGHT_MUTANTS = [m for m in A.MUTANTS if m != "no_earlier_waiter"]
 
+# a state: ((task, status, need, holds, order, seen_) for each task, time_, jumped)
 State = tuple
-_ENTRY = re.compile(r'(\w+) :> ("[^"]*"|\{[^}]*\}|-?\d+)')
-
-
-def _fun(text: str) -> dict:
-    out: dict = {}
-    for name, value in _ENTRY.findall(text):
-        if value.startswith('"'):
-            out[name] = value.strip('"')
-        elif value.startswith("{"):
-            inner = value[1:-1].strip()
-            out[name] = frozenset(x.strip() for x in inner.split(",")) if inner else frozenset()
-        else:
-            out[name] = int(value)
-    return out
-
-
-def exported_graph() -> dict[State, set[State]]:
-    """Every state of the model checker's graph and its successors."""
-    cfg = (SPEC / f"{CFG}.cfg").read_text()
-    cfg = re.sub(r"^(INVARIANT|PROPERTY).*$", "", cfg, flags=re.M)
-    with tempfile.TemporaryDirectory() as tmp:
-        d = Path(tmp)
-        for name in ("TaskArbiter.tla", "MCTaskArbiter.tla"):
-            (d / name).write_text((SPEC / name).read_text())
-        (d / "G.cfg").write_text(cfg)
-        proc = subprocess.run([str(TLA), "MCTaskArbiter.tla", "--config", "G.cfg",
-                               "--export-dot", "g.dot", "--dot-mode", "full"], cwd=d,
-                              capture_output=True, text=True, timeout=600)
-        if proc.returncode != 0:
-            raise SystemExit(f"tla-checker failed:\n{proc.stdout[-2000:]}{proc.stderr[-2000:]}")
-        dot = (d / "g.dot").read_text()
-    nodes: dict[str, State] = {}
-    graph: dict[State, set[State]] = {}
-    for line in dot.splitlines():
-        m = re.match(r'\s*(s\d+) \[label="(.*)"\];$', line)
-        if m:
-            f = dict(p.split("=", 1) for p in m.group(2).replace('\\"', '"').split("\\n"))
-            st, need, holds = _fun(f["status"]), _fun(f["need"]), _fun(f["holds"])
-            order, seen = _fun(f["order"]), _fun(f["seen_"])
-            rows = tuple((t, st[t], need[t], holds[t], order[t], seen[t]) for t in TASKS)
-            nodes[m.group(1)] = (rows, int(f["time_"]), f["jumped"] == "true")
-            graph.setdefault(nodes[m.group(1)], set())
-            continue
-        m = re.match(r"\s*(s\d+) -> (s\d+)", line)
-        if m:
-            graph[nodes[m.group(1)]].add(nodes[m.group(2)])
-    return graph
-
-
-UNKNOWN: list[State] = []     # states where Z3 could not decide "no other successor"
 TC = dict(zip(TASKS, A.TASK_VALUES))
 RC = dict(zip(RES, A.RES_VALUES))
 STATUS = {"idle": A.IDLE, "waiting": A.WAITING, "running": A.RUNNING, "left": A.LEFT,
           "absent": A.ABSENT}
 
 
-def rset(names: frozenset) -> object:
+def as_state(s: SpecState) -> State:
+    rows = tuple((t, s.status[t], s.need[t], s.holds[t], s.order[t], s.seen[t]) for t in TASKS)
+    return rows, s.time, s.jumped
+
+
+def exported_graph() -> dict[State, set[State]]:
+    """Every state of the model checker's graph and its successors."""
+    with tempfile.TemporaryDirectory() as tmp:
+        try:
+            g = export_graph(SPEC, CFG, TLA, Path(tmp), timeout=600)
+        except ExportError as err:
+            raise SystemExit(str(err))
+    graph: dict[State, set[State]] = {as_state(s): set() for s in g.states.values()}
+    for a, b in g.edges:
+        graph[as_state(g.states[a])].add(as_state(g.states[b]))
+    return graph
+
+
+# ---------------------------------------------------------------- finite instantiation
+def _values(sort: object) -> list[ExprRef]:
+    return [sort.constructor(i)() for i in range(sort.num_constructors())]
+
+
+def ground(e: ExprRef, memo: dict[int, tuple[ExprRef, ExprRef]]) -> ExprRef:
+    """`e` without quantifiers: over an enumeration sort, ForAll is the conjunction of its
+    instances, Exists their disjunction, and a Lambda the array of its values (exactly
+    equivalent, since a value of the sort is one of its constructors)."""
+    hit = memo.get(e.get_id())
+    if hit is not None:
+        return hit[1]
+    out = e
+    if is_quantifier(e):
+        n = e.num_vars()
+        combos = list(product(*[_values(e.var_sort(i)) for i in range(n)]))
+        # the body's variable 0 is the last bound one
+        insts = [ground(substitute_vars(e.body(), *reversed(c)), memo) for c in combos]
+        if e.is_forall():
+            out = And(insts)
+        elif e.is_exists():
+            out = Or(insts)
+        else:
+            assert n == 1, "a Lambda of one variable"
+            out = K(e.var_sort(0), insts[0])
+            for (value,), inst in zip(combos[1:], insts[1:]):
+                out = Store(out, value, inst)
+    elif is_app(e) and e.num_args() > 0:
+        kids = [ground(c, memo) for c in e.children()]
+        if any(not k.eq(c) for k, c in zip(kids, e.children())):
+            out = e.decl()(*kids)
+    memo[e.get_id()] = (e, out)
+    return out
+
+
+@cache
+def rset(names: frozenset) -> ExprRef:
     out = A.EMPTY
     for r in sorted(names):
         out = Store(out, RC[r], True)
     return out
 
 
-def pin(s: A.S, state: State, ghost: bool = False, full: bool = False) -> object:
-    """s is this concrete state (with the closure axioms, arrays are determined)."""
-    rows, time_, jumped = state
-    parts = [s.time == time_, s.jumped == jumped]
-    # the ghost pred: the task one rank before each waiter (any task for the others)
-    pred = K(A.Task, TC[TASKS[0]])
+def table(default: ExprRef, values: dict[str, ExprRef]) -> ExprRef:
+    out = K(A.Task, default)
+    for t in TASKS:
+        out = Store(out, TC[t], values[t])
+    return out
+
+
+def ghost_pred(state: State) -> ExprRef:
+    """The ghost pred of a state: the task one rank before each waiter (any task for
+    the others)."""
+    rows = state[0]
+    pred = {t: TC[TASKS[0]] for t in TASKS}
     for t, *_, order, _seen in rows:
         for u, *_, o2, _s2 in rows:
             if order > 1 and o2 == order - 1:
-                pred = Store(pred, TC[t], TC[u])
-    for t, st, need, holds, order, seen in rows:
-        x = TC[t]
-        parts += [Select(s.status, x) == STATUS[st], Select(s.order, x) == order,
-                  Select(s.seen, x) == seen]
-        for r in RES:
-            parts += [Select(Select(s.need, x), RC[r]) == (r in need),
-                      Select(Select(s.holds, x), RC[r]) == (r in holds)]
-    if ghost or full:
-        # the whole arrays, as constants (Z3 then needs no search for them)
-        def table(default: object, value: object) -> object:
-            out = K(A.Task, default)
-            for row in rows:
-                out = Store(out, TC[row[0]], value(row))
-            return out
-        parts = [s.time == time_, s.jumped == jumped, *([s.pred == pred] if ghost else []),
-                 s.status == table(A.ABSENT, lambda row: STATUS[row[1]]),
-                 s.need == table(A.EMPTY, lambda row: rset(row[2])),
-                 s.holds == table(A.EMPTY, lambda row: rset(row[3])),
-                 s.order == table(IntVal(0), lambda row: IntVal(row[4])),
-                 s.seen == table(IntVal(0), lambda row: IntVal(row[5]))]
-    return And(*parts)
+                pred[t] = TC[u]
+    return table(TC[TASKS[0]], pred)
+
+
+@cache
+def concrete(tag: str, state: State) -> list[tuple[ExprRef, ExprRef]]:
+    """The substitution that makes the state A.state(tag) this state (with its ghost
+    pred)."""
+    s = A.state(tag)
+    rows, time_, jumped = state
+    col = {row[0]: row for row in rows}
+    return [(s.status, table(A.ABSENT, {t: STATUS[col[t][1]] for t in TASKS})),
+            (s.need, table(A.EMPTY, {t: rset(col[t][2]) for t in TASKS})),
+            (s.holds, table(A.EMPTY, {t: rset(col[t][3]) for t in TASKS})),
+            (s.order, table(IntVal(0), {t: IntVal(col[t][4]) for t in TASKS})),
+            (s.seen, table(IntVal(0), {t: IntVal(col[t][5]) for t in TASKS})),
+            (s.time, IntVal(time_)), (s.jumped, BoolVal(jumped)), (s.pred, ghost_pred(state))]
+
+
+@cache
+def pin(tag: str, state: State) -> ExprRef:
+    """A.state(tag) is this state (its spec variables; the ghost is left free)."""
+    return And(*[var == value for var, value in concrete(tag, state)[:-1]])
 
 
 def read(m: object, s: A.S) -> State:
@@ -155,75 +193,145 @@ def read(m: object, s: A.S) -> State:
     return tuple(rows), m.eval(s.time, True).as_long(), is_true(m.eval(s.jumped, True))
 
 
-def z3_successors(rules: A.Rules, graph: dict[State, set[State]],
-                  stop_early: bool = False) -> dict[State, set[State]]:
-    s, s2 = A.state(""), A.state("'")
-    t, S_, k = Const("t", A.Task), Const("S", A.SetR), Int("k")
-    solvers = []
-    for act in A.actions(rules).values():       # one solver per action and task: easier
-        for x in TASKS:
-            solver = Solver()
-            solver.set("timeout", 60_000)
-            solver.add(ForAll([A.r, A.r2], A.Overlap(A.r, A.r2) == (A.r == A.r2)))
-            solver.add(Or(*[S_ == rset(ns) for ns in NEEDS[x]]))
-            solver.add(act(s, s2, TC[x], S_, k))
-            solvers.append(solver)
-    out: dict[State, set[State]] = {}
-    for state in graph:
-        found: set[State] = set()
-        for solver in solvers:
-            solver.push()
-            solver.add(pin(s, state, ghost=True))
-            # each of the graph's successors: is it a step of this action?
-            for nxt in graph[state]:
-                solver.push()
-                solver.add(pin(s2, nxt, full=True))
-                res = solver.check()
-                solver.pop()
-                if res == sat:
-                    found.add(nxt)
-                elif res != unsat:
-                    print(f"z3 gave up ({res}) on the edge {state} -> {nxt}")
-                    raise SystemExit(2)     # undecided: neither agreement nor a disagreement
-            # and no other successor
-            solver.add(*[Not(pin(s2, nxt)) for nxt in graph[state]])
-            res = solver.check()
-            if res == sat:
-                found.add(read(solver.model(), s2))
-            elif res != unsat:
-                UNKNOWN.append(state)
-            solver.pop()
-        out[state] = found
-        if stop_early and found != graph[state]:
-            break               # a mutant: one state that disagrees is enough
+def overlap_facts() -> ExprRef:
+    return And(*[A.Overlap(RC[a], RC[b]) == ((a, b) in OVERLAP) for a in RES for b in RES])
+
+
+def relation(rules: A.Rules, s: A.S, s2: A.S) -> ExprRef:
+    """The Z3 relation on the model: some action of some task (and set S) steps s to s2."""
+    k = Int("k")
+    steps = []
+    for name, act in A.actions(rules).items():
+        # PerceptUpdate is no task's step; Start and the removals only of Dynamic's
+        tasks = TASKS[:1] if name == "PerceptUpdate" else \
+            [x for x in TASKS if x in DYNAMIC] if name in ("Start", "Remove") else TASKS
+        for x in tasks:
+            # the actions with a parameter S (the others do not read it)
+            sets = NEEDS[x] if name in ("WaitChange", "Acquire", "IdleEnter", "IdleWait") \
+                else [frozenset()]
+            steps += [act(s, s2, TC[x], rset(S), k) for S in sets]
+    return ground(And(overlap_facts(), Or(*steps)), {})
+
+
+class Undecided(Exception):
+    pass
+
+
+def check(solver: Solver) -> bool:
+    res = solver.check()
+    if res not in (sat, unsat):
+        raise Undecided(str(res))
+    return res == sat
+
+
+def initial_states() -> set[State]:
+    """Every initial state of the Z3 encoding (A.init) on the model (a task outside
+    Dynamic starts live), enumerated."""
+    s = A.state("0")
+    solver = Solver()
+    solver.add(ground(A.init(s), {}))
+    for t in TASKS:
+        if t not in DYNAMIC:
+            solver.add(Select(s.status, TC[t]) == A.IDLE)
+    out: set[State] = set()
+    while check(solver):
+        st = read(solver.model(), s)
+        out.add(st)
+        solver.add(Not(pin("0", st)))
     return out
 
 
-def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--mutant", choices=sorted(A.MUTANTS), help="check a mutant relation")
-    args = ap.parse_args(argv)
-    rules = A.MUTANTS[args.mutant] if args.mutant else A.Rules()
+def agreement(rules: A.Rules, graph: dict[State, set[State]], stop_early: bool = False
+              ) -> tuple[list[tuple[State, State]], list[tuple[State, State]]]:
+    """(graph edges the relation does not allow, relation steps the graph lacks)."""
+    s, s2 = A.state(""), A.state("'")
+    rel = relation(rules, s, s2)
+    missing: list[tuple[State, State]] = []
+    extra: list[tuple[State, State]] = []
+    for state, succ in graph.items():
+        solver = Solver()
+        solver.set("timeout", 60_000)
+        solver.add(simplify(substitute(rel, *concrete("", state))))
+        for nxt in succ:                    # 1. each edge is a step
+            solver.push()
+            solver.add(pin("'", nxt))
+            if not check(solver):
+                missing.append((state, nxt))
+            solver.pop()
+        solver.add(*[Not(pin("'", nxt)) for nxt in succ])
+        if check(solver):                   # 2. and there is no other
+            extra.append((state, read(solver.model(), s2)))
+        if stop_early and (missing or extra):
+            break                           # a mutant: one state that disagrees is enough
+    return missing, extra
+
+
+def unreached(graph: dict[State, set[State]], init: set[State]) -> set[State]:
+    seen = set(init & graph.keys())
+    todo = list(seen)
+    while todo:
+        for nxt in graph[todo.pop()]:
+            if nxt not in seen:
+                seen.add(nxt)
+                todo.append(nxt)
+    return graph.keys() - seen
+
+
+def report(graph: dict[State, set[State]], init: set[State], rules: A.Rules,
+           mutant: str | None) -> bool:
+    """Check one relation (the real one, or a mutant: then stop at the first state where
+    it disagrees) and print its line; whether it agrees with the graph."""
     t0 = time.perf_counter()
-    graph = exported_graph()
-    edges = sum(len(v) for v in graph.values())
-    z3 = z3_successors(rules, graph, stop_early=bool(args.mutant))
-    missing = [(a, b) for a in z3 for b in graph[a] - z3[a]]
-    extra = [(a, b) for a in z3 for b in z3[a] - graph[a]]
+    missing, extra = agreement(rules, graph, stop_early=mutant is not None)
+    not_init = init - graph.keys()
+    cut_off = unreached(graph, init)
     for what, pairs in (("an edge of the model checker's graph that the Z3 relation does "
                          "not allow", missing),
                         ("a step of the Z3 relation that the spec does not have", extra)):
         for a, b in pairs[:3]:
             print(f"{what}:\n    from {a}\n    to   {b}")
-    for a in UNKNOWN[:3]:
-        print(f"z3 could not show that the Z3 relation has no other step from {a}")
-    if UNKNOWN and not missing and not extra:
+    for st in sorted(not_init)[:3]:
+        print(f"an initial state of the Z3 encoding that the graph lacks: {st}")
+    for st in sorted(cut_off)[:3]:
+        print(f"a state of the graph not reached from the Z3 initial states: {st}")
+    ok = not (missing or extra or not_init or cut_off)
+    edges = sum(len(v) for v in graph.values())
+    verdict = ("AGREES: the Z3 relation is the spec's" if ok else
+               f"DISAGREES: {len(missing)} edges missing, {len(extra)} states with an extra "
+               f"step, {len(not_init)} initial states missing, {len(cut_off)} states "
+               f"unreached" + (" (stopped at the first state that disagrees)" if mutant else ""))
+    print(f"graph agreement{' (mutant ' + mutant + ')' if mutant else ''}: checked {edges} "
+          f"edges of {len(graph)} states of {CFG} and {len(init)} initial states: {verdict} "
+          f"({time.perf_counter() - t0:.1f} s)", flush=True)
+    return ok
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--mutant", action="append", default=[], choices=sorted(A.MUTANTS),
+                    help="check this mutant relation instead (repeatable): it must disagree")
+    ap.add_argument("--mutants", action="store_true",
+                    help="check the relation, then each mutant of CAUGHT_MUTANTS")
+    ap.add_argument("--list-mutants", action="store_true",
+                    help="print CAUGHT_MUTANTS and exit")
+    args = ap.parse_args(argv)
+    if args.list_mutants:
+        print("\n".join(CAUGHT_MUTANTS))
+        return 0
+    runs: list[str | None] = list(args.mutant) or [None]
+    if args.mutants:
+        runs = [None, *CAUGHT_MUTANTS]
+    graph = exported_graph()
+    ok = True
+    try:
+        init = initial_states()
+        for mutant in runs:
+            rules = A.MUTANTS[mutant] if mutant else A.Rules()
+            agrees = report(graph, init, rules, mutant)
+            ok &= agrees == (mutant is None)
+    except Undecided as err:
+        print(f"z3 could not decide a check ({err}): no verdict")
         return 2
-    ok = not missing and not extra
-    print(f"graph agreement{' (mutant ' + args.mutant + ')' if args.mutant else ''}: "
-          f"checked {edges} edges of {len(graph)} states of {CFG}: "
-          f"{'the Z3 relation is the spec' if ok else f'{len(missing)} edges missing, {len(extra)} extra'}"
-          f" ({time.perf_counter() - t0:.0f} s)")
     return 0 if ok else 1
 
 

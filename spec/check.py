@@ -2,22 +2,28 @@
 
 Runs, and prints one line per row as it finishes:
   * every model (MCTaskArbiter*.cfg but the reachability one): must pass; every ASSUME of
-    the spec is checked on it too (tla-checker ignores ASSUME, so this script turns each
-    into an invariant of the model: a false assumption is the row's verdict);
+    the spec is checked on it too (TLC checks ASSUME itself; tla-checker ignores ASSUME, so
+    for it this script checks each as an invariant of the model's initial states, in a
+    run of its own before the model's: a false assumption is the row's verdict);
   * each invariant of MCTaskArbiterReachability.cfg on its own: must be VIOLATED (the model
     reaches a running task, contention, a queue jump, a re-entry and a task that stops:
     it is not vacuous);
   * every mutant in spec/mutants (EXPECTED lists them): must violate its property, checked
     alone on the mutant's model (so that the verdict names it whichever checker runs);
-  * every script in proofs/: must succeed (its own docstring says what it proves);
-  * with --full (`make check-full`), the slow models of spec/full/ too (must pass), and
-    proofs/graph_agreement.py (must succeed; on each mutant of SLOW_PROOFS, must fail).
+  * every script in proofs/: must succeed (its own docstring says what it proves); for
+    proofs/graph_agreement.py, a row for the Z3 relation (must agree with the model
+    checker's graph) and one for each mutant of the relation it tells apart (must not);
+  * with --full (`make check-full`), the slow models of spec/full/ too (must pass).
 Each model, reachability and mutant row runs under every checker found: TLC (the
 reference) and tla-checker.  When both ran, their verdicts must agree, and so must their
 state counts on a row that passes (a violation stops each checker at a point of its own
 search, so counts of violated rows are not compared).  Exit status 0 only if every row got
 what it expected and the checkers agree; otherwise the checker's output for each
 unexpected row (with its counterexample) is printed.
+
+The runs go to --jobs worker threads (default: one per core), the longest first (EXPECTED_SECONDS),
+so that the longest run (tla-checker on MCTaskArbiter4) starts at once and the
+others fill the other core.
 
 TLC: java with TLA2TOOLS_JAR, or ../shared/tools/tla2tools.jar, or tools/tla2tools.jar (which
 `make tlc` fetches).  tla-checker: `tla` in .tools/bin (`make setup`) or on PATH.  Every
@@ -27,6 +33,7 @@ TLC: java with TLA2TOOLS_JAR, or ../shared/tools/tla2tools.jar, or tools/tla2too
 from __future__ import annotations
 
 import argparse
+import functools
 import os
 import re
 import shutil
@@ -37,6 +44,7 @@ import threading
 import time
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field
+from typing import Callable
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -44,9 +52,27 @@ SPEC_DIR = ROOT / "spec"
 TOOLS = ROOT / ".tools" / "bin"
 MAX_STATES = "20000000"
 TIMEOUT = 1800
-# proofs too slow for make check's 3 minutes (run with --full), each with the mutants of
-# its relation that must make it fail
-SLOW_PROOFS = {"graph_agreement": ["acquire_without_free_check", "keep_resources_after_leaving"]}
+# the seconds a run takes here (2 cores, nothing else running), roughly: only the order in
+# which the runs start depends on it (the longest first); a run not named takes 3 s
+EXPECTED_SECONDS = {
+    ("MCTaskArbiter4", "tla-checker"): 105, ("MCTaskArbiter3", "tla-checker"): 20,
+    ("MCTaskArbiterOverlap", "tla-checker"): 18, ("MCTaskArbiterPaper", "tla-checker"): 12,
+    ("mutant first_waiter_only (MCTaskArbiter4)", "tla-checker"): 20,
+    ("mutant no_earlier_waiter (MCTaskArbiter3Live)", "tla-checker"): 25,
+    ("mutant no_earlier_waiter (MCTaskArbiter3Live)", "TLC"): 18,
+    ("mutant idle_entry_ignores_waiters (MCTaskArbiter3Live)", "tla-checker"): 18,
+    ("mutant idle_entry_ignores_waiters (MCTaskArbiter3Live)", "TLC"): 15,
+    ("MCTaskArbiter4", "TLC"): 14, ("MCTaskArbiter3Live", "tla-checker"): 7,
+    ("proof arbiter_induction", "z3"): 35, ("proof graph_agreement", "z3"): 25,
+    ("MCTaskArbiter4LiveChanges", "TLC"): 480, ("MCTaskArbiter4LiveChanges", "tla-checker"): 480,
+}
+# the proof scripts that print a row per relation they check (the real one and its
+# mutants): the script's flag for it, and the pattern of each row's line
+MULTI_ROW_PROOFS = {
+    "graph_agreement": ("--mutants", re.compile(
+        r"^graph agreement(?: \(mutant (\w+)\))?: checked (\d+) edges.*: (AGREES|DISAGREES)",
+        re.M)),
+}
 
 
 @dataclass
@@ -70,6 +96,8 @@ class Row:
     cfg_text: str
     expected: str
     outcomes: dict[str, Outcome] = field(default_factory=dict)
+    mc_text: str | None = None      # the MC module (default: spec/'s)
+    assume: bool = False            # check the spec's ASSUMEs on the row's model too
 
 
 def find_jar() -> str | None:
@@ -128,23 +156,42 @@ def assumptions(spec_text: str) -> list[str]:
     return out
 
 
-def with_assumptions(mc_text: str, cfg_text: str, spec_text: str) -> tuple[str, str]:
-    """The model with each ASSUME as an invariant CheckAssumeK (true in every state iff
-    true)."""
+def assumption_model(mc_text: str, cfg_text: str, spec_text: str) -> tuple[str, str] | None:
+    """The model that checks each ASSUME of the spec on the constants of a model's config:
+    each ASSUME an invariant CheckAssumeK (a constant: true in every state iff true),
+    checked on the initial states only (the next-state action stutters); None if the spec
+    has no ASSUME."""
     exprs = assumptions(spec_text)
     if not exprs:
-        return mc_text, cfg_text
+        return None
     defs = "".join(f"CheckAssume{k} ==\n    {e}\n" for k, e in enumerate(exprs, 1))
+    defs += "AssumeNext == UNCHANGED vars\n"
     end = mc_text.rindex("====")
     end = mc_text.rindex("\n", 0, end) + 1
     mc = mc_text[:end] + defs + mc_text[end:]
+    kept = [ln for ln in cfg_text.split("\n")
+            if not ln.startswith(("SPECIFICATION", "INIT", "NEXT", "INVARIANT", "PROPERTY"))]
     names = " ".join(f"CheckAssume{k}" for k in range(1, len(exprs) + 1))
-    if re.search(r"^INVARIANT", cfg_text, re.M):
-        cfg = re.sub(r"^INVARIANT(.*)$", lambda m: f"INVARIANT{m.group(1)} {names}", cfg_text,
-                     count=1, flags=re.M)
-    else:
-        cfg = cfg_text + f"\nINVARIANT {names}\n"
+    cfg = "\n".join(kept).rstrip("\n") + f"\nINIT Init\nNEXT AssumeNext\nINVARIANT {names}\n"
     return mc, cfg
+
+
+def run_model(checker: Checker, spec_text: str, cfg_text: str,
+              mc_text: str | None = None) -> Outcome:
+    """A model row: the model checked, and every ASSUME of the spec on its constants.
+    TLC checks ASSUME itself (and stops: "Assumption ... is false"); for tla-checker,
+    which ignores ASSUME, the assumptions are checked first, in a run of their own
+    (assumption_model): its verdict if one is false, else the model's."""
+    mc = mc_text if mc_text is not None else (SPEC_DIR / "MCTaskArbiter.tla").read_text()
+    pre = None if checker.name == "TLC" else assumption_model(mc, cfg_text, spec_text)
+    if pre is not None:
+        first = run_checker(checker, spec_text, pre[1], pre[0])
+        if first.result != "pass":
+            return first
+    o = run_checker(checker, spec_text, cfg_text, mc)
+    if pre is not None:
+        o.seconds += first.seconds
+    return o
 
 
 # ---------------------------------------------------------------- running a checker
@@ -256,6 +303,45 @@ def agreement(row: Row) -> str | None:
     return None
 
 
+def run_proof(argv: list[str]) -> tuple[subprocess.CompletedProcess[str], float]:
+    t0 = time.perf_counter()
+    proc = subprocess.run([sys.executable, *argv], capture_output=True, text=True,
+                          timeout=TIMEOUT)
+    return proc, time.perf_counter() - t0
+
+
+@functools.cache
+def multi_row_names(stem: str) -> list[str]:
+    """The mutants a multi-row proof checks (its `--list-mutants`)."""
+    proc = subprocess.run([sys.executable, str(ROOT / "proofs" / f"{stem}.py"),
+                           "--list-mutants"], capture_output=True, text=True, timeout=120)
+    return proc.stdout.split()
+
+
+def proof_results(name: str, proc: subprocess.CompletedProcess[str]
+                  ) -> list[tuple[str, str, str, str]]:
+    """The rows of a proof's run: (row, expected, got, count).  A proof script proves
+    (exit 0) or fails (exit 1; any other status: undecided).  A multi-row proof prints a
+    line per relation it checks: the real one must agree, each mutant must not."""
+    stem = name.split()[1]
+    multi = MULTI_ROW_PROOFS.get(stem)
+    if multi is None:
+        got = {0: "proved", 1: "FAILED"}.get(proc.returncode, "undecided")
+        m = re.search(r"checked (\d+) (?:obligations|edges)", proc.stdout)
+        return [(name, "proved", got, m.group(1) if m else "-")]
+    out = []
+    undecided = proc.returncode not in (0, 1)
+    found = {m.group(1): m for m in multi[1].finditer(proc.stdout)}
+    for mutant in [None, *multi_row_names(stem)]:
+        m = found.get(mutant)
+        row = name if mutant is None else f"{name} --mutant {mutant}"
+        expected = "proved" if mutant is None else "FAILED"
+        got = ("undecided" if undecided or m is None else
+               "proved" if m.group(3) == "AGREES" else "FAILED")
+        out.append((row, expected, got, m.group(2) if m else "-"))
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     global SPEC_DIR
     ap = argparse.ArgumentParser(description="model-check spec/, run mutants and proofs")
@@ -267,7 +353,8 @@ def main(argv: list[str] | None = None) -> int:
                     help="use only this checker (repeatable; default: every one found)")
     ap.add_argument("--full", action="store_true",
                     help="also check the slow models of spec/full/ (`make check-full`)")
-    ap.add_argument("--jobs", type=int, default=2, help="checker runs at once (default 2)")
+    ap.add_argument("--jobs", type=int, default=os.cpu_count() or 2,
+                    help="checker runs at once (default: one per core)")
     args = ap.parse_args(argv)
     SPEC_DIR = args.spec_dir.resolve()
     started = time.perf_counter()
@@ -287,7 +374,7 @@ def main(argv: list[str] | None = None) -> int:
     lock = threading.Lock()
 
     def line(*cells: str) -> None:
-        widths = (46, 12, 9, 8, 28)
+        widths = (60, 12, 9, 8, 28)
         text = "  ".join(c.ljust(w) for c, w in zip(cells, widths)) + "  " + cells[-1] \
             if len(cells) > len(widths) else "  ".join(cells)
         print(text.rstrip(), flush=True)
@@ -310,17 +397,16 @@ def main(argv: list[str] | None = None) -> int:
 
     spec = (SPEC_DIR / "TaskArbiter.tla").read_text()
     mc = (SPEC_DIR / "MCTaskArbiter.tla").read_text()
-    rows: list[tuple[Row, str]] = []     # (row, MC module text)
+    rows: list[Row] = []
     slow = sorted((SPEC_DIR / "full").glob("MCTaskArbiter*.cfg")) if args.full else []
     for cfg in sorted(SPEC_DIR.glob("MCTaskArbiter*.cfg")) + slow:
         if cfg.stem.endswith("Reachability") or not wanted(cfg.stem):
             continue
-        m2, c2 = with_assumptions(mc, cfg.read_text(), spec)
-        rows.append((Row(cfg.stem, spec, c2, "pass"), m2))
+        rows.append(Row(cfg.stem, spec, cfg.read_text(), "pass", mc_text=mc, assume=True))
     reach = SPEC_DIR / "MCTaskArbiterReachability.cfg"
     for inv, text in reach_configs(reach.read_text()):
         if wanted(f"reach {inv}"):
-            rows.append((Row(f"reach {inv}", spec, text, f"violated: {inv}"), mc))
+            rows.append(Row(f"reach {inv}", spec, text, f"violated: {inv}", mc_text=mc))
     for entry in (SPEC_DIR / "mutants" / "EXPECTED").read_text().split("\n"):
         if not entry.strip():
             continue
@@ -329,7 +415,7 @@ def main(argv: list[str] | None = None) -> int:
         if wanted(label):
             text = (SPEC_DIR / "mutants" / f"{name}.tla").read_text()
             cfg_text = only_property((SPEC_DIR / f"{model}.cfg").read_text(), prop)
-            rows.append((Row(label, text, cfg_text, f"violated: {prop}"), mc))
+            rows.append(Row(label, text, cfg_text, f"violated: {prop}", mc_text=mc))
 
     def done(row: Row, checker: Checker, fut: Future[Outcome]) -> None:
         o = fut.result()
@@ -348,35 +434,49 @@ def main(argv: list[str] | None = None) -> int:
             line(row.name, checker.name, o.states, f"{o.seconds:.1f}", row.expected,
                  o.result + mark)
 
+    def proof_done(name: str, fut: Future[tuple[subprocess.CompletedProcess[str], float]]
+                   ) -> None:
+        proc, seconds = fut.result()
+        results = proof_results(name, proc)
+        with lock:
+            for row_name, expected, got, count in results:
+                line(row_name, "z3", count, f"{seconds:.1f}", expected,
+                     got + ("" if got == expected else "   <-- UNEXPECTED"))
+                if got != expected:
+                    failures.append((row_name, proc.stdout + proc.stderr))
+
+    jobs: list[tuple[float, int, Callable[[], None]]] = []     # (seconds, rank, submit)
     with ThreadPoolExecutor(max_workers=max(1, args.jobs)) as pool:
-        for row, mc_text in rows:
+        def model_job(row: Row, c: Checker) -> Callable[[], None]:
+            def submit() -> None:
+                run = run_model if row.assume else run_checker
+                fut = pool.submit(run, c, row.spec_text, row.cfg_text, row.mc_text)
+                fut.add_done_callback(lambda f: done(row, c, f))
+            return submit
+
+        def proof_job(name: str, argv: list[str]) -> Callable[[], None]:
+            def submit() -> None:
+                fut = pool.submit(run_proof, argv)
+                fut.add_done_callback(lambda f: proof_done(name, f))
+            return submit
+
+        for row in rows:
             n_rows += 1
             for c in checkers:
-                fut = pool.submit(run_checker, c, row.spec_text, row.cfg_text, mc_text)
-                fut.add_done_callback(lambda f, r=row, c=c: done(r, c, f))
-
-    proof_rows: list[tuple[str, list[str], str]] = []     # (row, argv, expected)
-    for proof in sorted((ROOT / "proofs").glob("*.py")):
-        if proof.stem in SLOW_PROOFS and not args.full:
-            continue
-        proof_rows.append((f"proof {proof.stem}", [str(proof)], "proved"))
-        for mutant in SLOW_PROOFS.get(proof.stem, []):
-            proof_rows.append((f"proof {proof.stem} --mutant {mutant}",
-                               [str(proof), "--mutant", mutant], "FAILED"))
-    for name, proof_argv, expected in proof_rows:
-        if not wanted(name):
-            continue
-        n_rows += 1
-        t0 = time.perf_counter()
-        proc = subprocess.run([sys.executable, *proof_argv], capture_output=True, text=True,
-                              timeout=TIMEOUT)
-        seconds = time.perf_counter() - t0
-        got = {0: "proved", 1: "FAILED"}.get(proc.returncode, "undecided")
-        m = re.search(r"checked (\d+) (?:obligations|edges)", proc.stdout)
-        line(name, "z3", m.group(1) if m else "-", f"{seconds:.1f}",
-             expected, got + ("" if got == expected else "   <-- UNEXPECTED"))
-        if got != expected:
-            failures.append((name, proc.stdout + proc.stderr))
+                jobs.append((EXPECTED_SECONDS.get((row.name, c.name), 3.0), len(jobs),
+                             model_job(row, c)))
+        for proof in sorted((ROOT / "proofs").glob("*.py")):
+            name = f"proof {proof.stem}"
+            multi = MULTI_ROW_PROOFS.get(proof.stem)
+            if not (wanted(name) or (multi and any(name in o for o in args.only))):
+                continue
+            argv = [str(proof), *([multi[0]] if multi else [])]
+            n_rows += 1 + (len(multi_row_names(proof.stem)) if multi else 0)
+            jobs.append((EXPECTED_SECONDS.get((name, "z3"), 3.0), len(jobs),
+                         proof_job(name, argv)))
+        # the longest first: the last to start then are short, and the cores end together
+        for _, _, submit in sorted(jobs, key=lambda j: (-j[0], j[1])):
+            submit()
 
     for what, output in failures:
         print(f"\n===== {what}: the checker said:\n{output.strip()[-6000:]}")

@@ -10,14 +10,13 @@ from __future__ import annotations
 
 import itertools
 import random
-import re
-import subprocess
 from collections import deque
 from pathlib import Path
 
 import pytest
 
 from teleor.runtime.arbiter import LEFT, RUNNING, WAITING, Arbiter
+from teleor.runtime.specgraph import export_graph
 from teleor.runtime.tracecheck import Replayed, run_tlatools, tlatools_job
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -117,49 +116,12 @@ def python_graph(model: str) -> tuple[dict[State, object], set[tuple[State, Stat
     return states, edges
 
 
-_ENTRY = re.compile(r'(\w+) :> ("[^"]*"|\{[^}]*\}|-?\d+)')
-
-
-def _fun(text: str) -> dict:
-    out = {}
-    for name, value in _ENTRY.findall(text):
-        if value.startswith('"'):
-            out[name] = value.strip('"')
-        elif value.startswith("{"):
-            inner = value[1:-1].strip()
-            out[name] = frozenset(x.strip() for x in inner.split(",")) if inner else frozenset()
-        else:
-            out[name] = int(value)
-    return out
-
-
 def checker_graph(model: str, tmp: Path) -> tuple[set[State], set[tuple[State, State]]]:
     cfg_name, tasks, _, _, _ = MODELS[model]
-    cfg = (SPEC / f"{cfg_name}.cfg").read_text()
-    cfg = re.sub(r"^(INVARIANT|PROPERTY).*$", "", cfg, flags=re.M)
-    for name in ("TaskArbiter.tla", "MCTaskArbiter.tla"):
-        (tmp / name).write_text((SPEC / name).read_text())
-    (tmp / "G.cfg").write_text(cfg)
-    proc = subprocess.run([str(TLA), "MCTaskArbiter.tla", "--config", "G.cfg",
-                           "--export-dot", "g.dot", "--dot-mode", "full",
-                           "--max-states", "5000000"], cwd=tmp, capture_output=True, text=True,
-                          timeout=1800)
-    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
-    nodes: dict[str, State] = {}
-    edges = set()
-    for line in (tmp / "g.dot").read_text().splitlines():
-        m = re.match(r'\s*(s\d+) \[label="(.*)"\];$', line)
-        if m:
-            fields = dict(part.split("=", 1) for part in m.group(2).replace('\\"', '"').split("\\n"))
-            nodes[m.group(1)] = canon(tasks, _fun(fields["status"]), _fun(fields["need"]),
-                                      _fun(fields["holds"]), _fun(fields["order"]),
-                                      int(fields["time_"]), _fun(fields["seen_"]),
-                                      fields["jumped"] == "true")
-            continue
-        m = re.match(r"\s*(s\d+) -> (s\d+)", line)
-        if m:
-            edges.add((m.group(1), m.group(2)))
-    return set(nodes.values()), {(nodes[a], nodes[b]) for a, b in edges}
+    graph = export_graph(SPEC, cfg_name, TLA, tmp)
+    nodes = {name: canon(tasks, s.status, s.need, s.holds, s.order, s.time, s.seen, s.jumped)
+             for name, s in graph.states.items()}
+    return set(nodes.values()), {(nodes[a], nodes[b]) for a, b in graph.edges}
 
 
 # the model checker's state counts (a graph this small would mean a broken export)

@@ -87,19 +87,31 @@ def test_breaking_the_acquire_rule_fails_the_check(tmp_path: Path, checker: obje
     assert "Counterexample" in out or "State 1:" in out   # tla-checker, TLC
 
 
-def test_a_false_assume_fails_the_model_row(checker: object, tmp_path: Path) -> None:
-    """tla-checker ignores ASSUME; check.py turns every ASSUME into an invariant."""
+@pytest.mark.parametrize("which", ["TLC", "tla-checker"])
+def test_a_false_assume_fails_the_model_row(which: str) -> None:
+    """TLC checks ASSUME itself; tla-checker ignores ASSUME, so check.py checks each on the
+    model's initial states in a run of its own: under either checker, a model whose
+    constants break an ASSUME fails its row, and the model itself passes."""
+    found = {c.name: c for c in check.find_checkers()}
+    if which not in found:
+        pytest.skip(f"{which} is not installed here")
     cfg = (SPEC / "MCTaskArbiterOverlap.cfg").read_text()
     mc = (SPEC / "MCTaskArbiter.tla").read_text().replace(
         "OverlapOverlap == Identity(Resources3) \\cup {<<r1, r2>>, <<r2, r1>>}",
         "OverlapOverlap == Identity(Resources3) \\cup {<<r1, r2>>}")   # not symmetric
+    assert "{<<r1, r2>>}" in mc
     spec = (SPEC / "TaskArbiter.tla").read_text()
     assert len(check.assumptions(spec)) >= 4
-    m2, c2 = check.with_assumptions(mc, cfg, spec)
-    o = check.run_checker(checker, spec, c2, m2)
+    o = check.run_model(found[which], spec, cfg, mc)
     assert o.result == "violated: ASSUME", o.output[-2000:]
-    m3, c3 = check.with_assumptions((SPEC / "MCTaskArbiter.tla").read_text(), cfg, spec)
-    assert check.run_checker(checker, spec, c3, m3).result == "pass"
+    # an empty set among a task's needs breaks the first ASSUME
+    mc2 = (SPEC / "MCTaskArbiter.tla").read_text().replace(
+        "NeedsOverlap == [t \\in Tasks3 |-> {{r1}, {r2}, {r3}}]",
+        "NeedsOverlap == [t \\in Tasks3 |-> {{r1}, {}, {r3}}]")
+    assert "{{r1}, {}, {r3}}" in mc2
+    assert check.run_model(found[which], spec, cfg, mc2).result == "violated: ASSUME"
+    o = check.run_model(found[which], spec, cfg, (SPEC / "MCTaskArbiter.tla").read_text())
+    assert o.result == "pass" and o.states == "12944", o.output[-2000:]
 
 
 def test_tlcs_temporal_violation_is_named_after_the_configs_temporal_property() -> None:
