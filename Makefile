@@ -65,7 +65,9 @@ demo: $(STAMP)
 	$(BIN)/teleor plot demo/trace.jsonl -o demo/timeline.png
 
 # Model-check spec/ (every model, the reachability checks, every mutant) and run the Z3
-# proofs; prints a line per row and exits 1 if anything is not as expected.  Runs every row
+# proofs (the induction, and the Z3 relation against the model checker's graph of
+# MCTaskArbiter2, with its mutants); prints a line per row (wall and CPU seconds) and exits 1
+# if anything is not as expected.  Runs every row
 # under TLC (TLA2TOOLS_JAR, else ../shared/tools/tla2tools.jar, else tools/tla2tools.jar:
 # see `make tlc`) and tla-checker (.tools/bin/tla) when both exist, and fails when they
 # disagree.

@@ -45,10 +45,11 @@ import time
 from functools import cache
 from itertools import product
 from pathlib import Path
+from typing import Callable
 
-from z3 import (And, BoolVal, Const, ExprRef, Int, IntVal, K, Not, Or, Select, Solver, Store,
-                is_app, is_quantifier, is_true, sat, simplify, substitute, substitute_vars,
-                unsat)
+from z3 import (And, Bool, BoolVal, Const, ExprRef, Int, IntVal, K, Not, Or, Select, Solver,
+                Store, is_app, is_array, is_distinct, is_eq, is_quantifier, is_true, sat,
+                simplify, substitute, substitute_vars, unsat)
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 # the constants of MCTaskArbiter2 (spec/MCTaskArbiter.tla: Tasks2, Resources2, Needs2,
@@ -124,12 +125,40 @@ def ground(e: ExprRef, memo: dict[int, tuple[ExprRef, ExprRef]]) -> ExprRef:
             out = K(e.var_sort(0), insts[0])
             for (value,), inst in zip(combos[1:], insts[1:]):
                 out = Store(out, value, inst)
+    elif (is_eq(e) or (is_distinct(e) and e.num_args() == 2)) and is_array(e.arg(0)):
+        # extensionality over a finite domain: equal arrays agree at each of its values
+        a, b = e.arg(0), e.arg(1)
+        same = And([ground(Select(a, v) == Select(b, v), memo) for v in _values(a.domain())])
+        out = same if is_eq(e) else Not(same)
     elif is_app(e) and e.num_args() > 0:
         kids = [ground(c, memo) for c in e.children()]
         if any(not k.eq(c) for k, c in zip(kids, e.children())):
             out = e.decl()(*kids)
     memo[e.get_id()] = (e, out)
     return out
+
+
+def scalar_state(tag: str) -> A.S:
+    """A state of the model made of one Z3 constant per task (and resource): each array
+    the Store chain of its values (the solver then needs no array reasoning)."""
+    def fn(name: str, values: Callable[[str], ExprRef], default: ExprRef) -> ExprRef:
+        out = K(A.Task, default)
+        for x in TASKS:
+            out = Store(out, TC[x], values(x))
+        return out
+
+    def rs(name: str, x: str) -> ExprRef:
+        out = A.EMPTY
+        for r in RES:
+            out = Store(out, RC[r], Bool(f"{name}{tag}_{x}_{r}"))
+        return out
+    return A.S(fn("status", lambda x: Const(f"status{tag}_{x}", A.St), A.ABSENT),
+               fn("need", lambda x: rs("need", x), A.EMPTY),
+               fn("holds", lambda x: rs("holds", x), A.EMPTY),
+               fn("order", lambda x: Int(f"order{tag}_{x}"), IntVal(0)),
+               fn("seen", lambda x: Int(f"seen{tag}_{x}"), IntVal(0)),
+               Int(f"time{tag}"), Bool(f"jumped{tag}"),
+               fn("pred", lambda x: Const(f"pred{tag}_{x}", A.Task), TC[TASKS[0]]))
 
 
 @cache
@@ -176,21 +205,28 @@ def concrete(tag: str, state: State) -> list[tuple[ExprRef, ExprRef]]:
 
 @cache
 def pin(tag: str, state: State) -> ExprRef:
-    """A.state(tag) is this state (its spec variables; the ghost is left free)."""
-    return And(*[var == value for var, value in concrete(tag, state)[:-1]])
+    """scalar_state(tag) is this state (its spec variables; the ghost is left free)."""
+    rows, time_, jumped = state
+    parts = [Int(f"time{tag}") == time_, Bool(f"jumped{tag}") == jumped]
+    for x, st, need, holds, order, seen in rows:
+        parts += [Const(f"status{tag}_{x}", A.St) == STATUS[st], Int(f"order{tag}_{x}") == order,
+                  Int(f"seen{tag}_{x}") == seen]
+        parts += [Bool(f"need{tag}_{x}_{r}") == (r in need) for r in RES]
+        parts += [Bool(f"holds{tag}_{x}_{r}") == (r in holds) for r in RES]
+    return And(*parts)
 
 
-def read(m: object, s: A.S) -> State:
+def read(m: object, tag: str) -> State:
+    """The state of scalar_state(tag) in the model m."""
+    def val(e: ExprRef) -> ExprRef:
+        return m.eval(e, True)
     rows = []
-    for t in TASKS:
-        x = TC[t]
-        st = str(m.eval(Select(s.status, x), True))
-        need = frozenset(r for r in RES if is_true(m.eval(Select(Select(s.need, x), RC[r]), True)))
-        holds = frozenset(r for r in RES
-                          if is_true(m.eval(Select(Select(s.holds, x), RC[r]), True)))
-        rows.append((t, st, need, holds, m.eval(Select(s.order, x), True).as_long(),
-                     m.eval(Select(s.seen, x), True).as_long()))
-    return tuple(rows), m.eval(s.time, True).as_long(), is_true(m.eval(s.jumped, True))
+    for x in TASKS:
+        need = frozenset(r for r in RES if is_true(val(Bool(f"need{tag}_{x}_{r}"))))
+        holds = frozenset(r for r in RES if is_true(val(Bool(f"holds{tag}_{x}_{r}"))))
+        rows.append((x, str(val(Const(f"status{tag}_{x}", A.St))), need, holds,
+                     val(Int(f"order{tag}_{x}")).as_long(), val(Int(f"seen{tag}_{x}")).as_long()))
+    return tuple(rows), val(Int(f"time{tag}")).as_long(), is_true(val(Bool(f"jumped{tag}")))
 
 
 def overlap_facts() -> ExprRef:
@@ -210,7 +246,7 @@ def relation(rules: A.Rules, s: A.S, s2: A.S) -> ExprRef:
             sets = NEEDS[x] if name in ("WaitChange", "Acquire", "IdleEnter", "IdleWait") \
                 else [frozenset()]
             steps += [act(s, s2, TC[x], rset(S), k) for S in sets]
-    return ground(And(overlap_facts(), Or(*steps)), {})
+    return simplify(ground(And(overlap_facts(), Or(*steps)), {}))
 
 
 class Undecided(Exception):
@@ -227,7 +263,7 @@ def check(solver: Solver) -> bool:
 def initial_states() -> set[State]:
     """Every initial state of the Z3 encoding (A.init) on the model (a task outside
     Dynamic starts live), enumerated."""
-    s = A.state("0")
+    s = scalar_state("0")
     solver = Solver()
     solver.add(ground(A.init(s), {}))
     for t in TASKS:
@@ -235,7 +271,7 @@ def initial_states() -> set[State]:
             solver.add(Select(s.status, TC[t]) == A.IDLE)
     out: set[State] = set()
     while check(solver):
-        st = read(solver.model(), s)
+        st = read(solver.model(), "0")
         out.add(st)
         solver.add(Not(pin("0", st)))
     return out
@@ -244,7 +280,7 @@ def initial_states() -> set[State]:
 def agreement(rules: A.Rules, graph: dict[State, set[State]], stop_early: bool = False
               ) -> tuple[list[tuple[State, State]], list[tuple[State, State]]]:
     """(graph edges the relation does not allow, relation steps the graph lacks)."""
-    s, s2 = A.state(""), A.state("'")
+    s, s2 = A.state(""), scalar_state("'")
     rel = relation(rules, s, s2)
     missing: list[tuple[State, State]] = []
     extra: list[tuple[State, State]] = []
@@ -260,7 +296,7 @@ def agreement(rules: A.Rules, graph: dict[State, set[State]], stop_early: bool =
             solver.pop()
         solver.add(*[Not(pin("'", nxt)) for nxt in succ])
         if check(solver):                   # 2. and there is no other
-            extra.append((state, read(solver.model(), s2)))
+            extra.append((state, read(solver.model(), "'")))
         if stop_early and (missing or extra):
             break                           # a mutant: one state that disagrees is enough
     return missing, extra

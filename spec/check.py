@@ -63,7 +63,7 @@ EXPECTED_SECONDS = {
     ("mutant idle_entry_ignores_waiters (MCTaskArbiter3Live)", "tla-checker"): 18,
     ("mutant idle_entry_ignores_waiters (MCTaskArbiter3Live)", "TLC"): 15,
     ("MCTaskArbiter4", "TLC"): 14, ("MCTaskArbiter3Live", "tla-checker"): 7,
-    ("proof arbiter_induction", "z3"): 35, ("proof graph_agreement", "z3"): 25,
+    ("proof arbiter_induction", "z3"): 35, ("proof graph_agreement", "z3"): 10,
     ("MCTaskArbiter4LiveChanges", "TLC"): 480, ("MCTaskArbiter4LiveChanges", "tla-checker"): 480,
 }
 # the proof scripts that print a row per relation they check (the real one and its
@@ -87,6 +87,7 @@ class Outcome:
     states: str
     seconds: float
     output: str
+    cpu: float = 0.0     # CPU seconds
 
 
 @dataclass
@@ -191,6 +192,7 @@ def run_model(checker: Checker, spec_text: str, cfg_text: str,
     o = run_checker(checker, spec_text, cfg_text, mc)
     if pre is not None:
         o.seconds += first.seconds
+        o.cpu += first.cpu
     return o
 
 
@@ -209,15 +211,41 @@ def run_checker(checker: Checker, spec_text: str, cfg_text: str,
         else:
             argv = checker.argv + ["MCTaskArbiter.tla", "--config", "MC.cfg",
                                    "--max-states", MAX_STATES, "--max-depth", "10000"]
-        t0 = time.perf_counter()
-        try:
-            proc = subprocess.run(argv, cwd=d, capture_output=True, text=True, timeout=TIMEOUT)
-            out, code = proc.stdout + proc.stderr, proc.returncode
-        except subprocess.TimeoutExpired as err:
-            out, code = f"timed out after {TIMEOUT} s\n{err.stdout or ''}", -1
-        seconds = time.perf_counter() - t0
-    return Outcome(classify(checker, out, code, cfg_text, spec_text), count_states(out),
-                   seconds, out)
+        r = run_timed(argv, d)
+    return Outcome(classify(checker, r.out, r.code, cfg_text, spec_text),
+                   count_states(r.out), r.seconds, r.out, r.cpu)
+
+
+@dataclass
+class Run:
+    out: str         # stdout and stderr
+    code: int
+    seconds: float   # wall time
+    cpu: float       # user + system CPU seconds of the process and its children
+
+
+def run_timed(argv: list[str], cwd: Path | None = None) -> Run:
+    """Run a command to its end (killed after TIMEOUT s) and measure its wall and CPU time
+    (the CPU time does not grow when other work shares the cores, the wall time does)."""
+    t0 = time.perf_counter()
+    with subprocess.Popen(argv, cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                          text=True) as proc:
+        timed_out = threading.Event()
+
+        def kill() -> None:
+            timed_out.set()
+            proc.kill()
+        timer = threading.Timer(TIMEOUT, kill)
+        timer.daemon = True
+        timer.start()
+        assert proc.stdout is not None
+        out = proc.stdout.read()
+        _, status, usage = os.wait4(proc.pid, 0)      # reaps it, with its resource usage
+        timer.cancel()
+        proc.returncode = code = os.waitstatus_to_exitcode(status)
+    if timed_out.is_set():
+        out, code = f"timed out after {TIMEOUT} s\n{out}", -1
+    return Run(out, code, time.perf_counter() - t0, usage.ru_utime + usage.ru_stime)
 
 
 def temporal_properties(cfg_text: str, spec_text: str) -> list[str]:
@@ -303,11 +331,8 @@ def agreement(row: Row) -> str | None:
     return None
 
 
-def run_proof(argv: list[str]) -> tuple[subprocess.CompletedProcess[str], float]:
-    t0 = time.perf_counter()
-    proc = subprocess.run([sys.executable, *argv], capture_output=True, text=True,
-                          timeout=TIMEOUT)
-    return proc, time.perf_counter() - t0
+def run_proof(argv: list[str]) -> Run:
+    return run_timed([sys.executable, *argv])
 
 
 @functools.cache
@@ -318,20 +343,19 @@ def multi_row_names(stem: str) -> list[str]:
     return proc.stdout.split()
 
 
-def proof_results(name: str, proc: subprocess.CompletedProcess[str]
-                  ) -> list[tuple[str, str, str, str]]:
+def proof_results(name: str, proc: Run) -> list[tuple[str, str, str, str]]:
     """The rows of a proof's run: (row, expected, got, count).  A proof script proves
     (exit 0) or fails (exit 1; any other status: undecided).  A multi-row proof prints a
     line per relation it checks: the real one must agree, each mutant must not."""
     stem = name.split()[1]
     multi = MULTI_ROW_PROOFS.get(stem)
     if multi is None:
-        got = {0: "proved", 1: "FAILED"}.get(proc.returncode, "undecided")
-        m = re.search(r"checked (\d+) (?:obligations|edges)", proc.stdout)
+        got = {0: "proved", 1: "FAILED"}.get(proc.code, "undecided")
+        m = re.search(r"checked (\d+) (?:obligations|edges)", proc.out)
         return [(name, "proved", got, m.group(1) if m else "-")]
     out = []
-    undecided = proc.returncode not in (0, 1)
-    found = {m.group(1): m for m in multi[1].finditer(proc.stdout)}
+    undecided = proc.code not in (0, 1)
+    found = {m.group(1): m for m in multi[1].finditer(proc.out)}
     for mutant in [None, *multi_row_names(stem)]:
         m = found.get(mutant)
         row = name if mutant is None else f"{name} --mutant {mutant}"
@@ -370,11 +394,12 @@ def main(argv: list[str] | None = None) -> int:
     print("check: model checkers: " + ", ".join(c.name for c in checkers)
           + ("" if len(checkers) > 1 else " (only one: no cross-check)"), flush=True)
     failures: list[tuple[str, str]] = []
+    cpu: list[tuple[float, str]] = []       # (CPU seconds, run) of every run
     n_rows = 0
     lock = threading.Lock()
 
     def line(*cells: str) -> None:
-        widths = (60, 12, 9, 8, 28)
+        widths = (60, 12, 9, 8, 6, 28)
         text = "  ".join(c.ljust(w) for c, w in zip(cells, widths)) + "  " + cells[-1] \
             if len(cells) > len(widths) else "  ".join(cells)
         print(text.rstrip(), flush=True)
@@ -382,13 +407,13 @@ def main(argv: list[str] | None = None) -> int:
     tlatools = find_tlatools()
     files = [SPEC_DIR / "TaskArbiter.tla", SPEC_DIR / "MCTaskArbiter.tla",
              *sorted((SPEC_DIR / "mutants").glob("*.tla"))]
-    line("row", "checker", "states", "seconds", "expected", "got")
+    line("row", "checker", "states", "seconds", "cpu", "expected", "got")
     if tlatools and wanted("parse all .tla"):
         proc = subprocess.run([tlatools, "parse", *map(str, files)], capture_output=True,
                               text=True)
         ok = proc.returncode == 0
         n_rows += 1
-        line("parse all .tla", "tlatools", str(len(files)), "0.0", "ok",
+        line("parse all .tla", "tlatools", str(len(files)), "0.0", "-", "ok",
              "ok" if ok else "error   <-- UNEXPECTED")
         if not ok:
             failures.append(("tlatools parse", proc.stdout + proc.stderr))
@@ -431,19 +456,20 @@ def main(argv: list[str] | None = None) -> int:
                     failures.append((f"{row.name}: the checkers disagree", why))
                 elif len(checkers) > 1:
                     mark += "   (checkers agree)"
-            line(row.name, checker.name, o.states, f"{o.seconds:.1f}", row.expected,
-                 o.result + mark)
+            cpu.append((o.cpu, f"{row.name} ({checker.name})"))
+            line(row.name, checker.name, o.states, f"{o.seconds:.1f}", f"{o.cpu:.1f}",
+                 row.expected, o.result + mark)
 
-    def proof_done(name: str, fut: Future[tuple[subprocess.CompletedProcess[str], float]]
-                   ) -> None:
-        proc, seconds = fut.result()
+    def proof_done(name: str, fut: Future[Run]) -> None:
+        proc = fut.result()
         results = proof_results(name, proc)
         with lock:
+            cpu.append((proc.cpu, name))
             for row_name, expected, got, count in results:
-                line(row_name, "z3", count, f"{seconds:.1f}", expected,
-                     got + ("" if got == expected else "   <-- UNEXPECTED"))
+                line(row_name, "z3", count, f"{proc.seconds:.1f}", f"{proc.cpu:.1f}",
+                     expected, got + ("" if got == expected else "   <-- UNEXPECTED"))
                 if got != expected:
-                    failures.append((row_name, proc.stdout + proc.stderr))
+                    failures.append((row_name, proc.out))
 
     jobs: list[tuple[float, int, Callable[[], None]]] = []     # (seconds, rank, submit)
     with ThreadPoolExecutor(max_workers=max(1, args.jobs)) as pool:
@@ -484,6 +510,14 @@ def main(argv: list[str] | None = None) -> int:
     print(f"\ncheck: {n_rows} rows, {len(failures)} unexpected; "
           f"{time.perf_counter() - started:.0f} s wall time on {os.cpu_count()} cores "
           f"(load average {load:.1f})")
+    if cpu:
+        # what the runs would take alone: the cores shared by nothing else, the wall time
+        # is at least the longest run's CPU time and the total CPU time over the cores
+        total, (longest, which) = sum(c for c, _ in cpu), max(cpu)
+        jobs = max(1, min(args.jobs, os.cpu_count() or 1))
+        print(f"check: {total:.0f} s of CPU in {len(cpu)} runs, the longest {longest:.0f} s "
+              f"({which}); alone on {jobs} cores, at least {max(longest, total / jobs):.0f} "
+              f"s of wall time")
     return 0 if not failures else 1
 
 

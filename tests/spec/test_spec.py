@@ -135,3 +135,39 @@ def test_checkers_that_disagree_fail_the_row() -> None:
     assert "verdicts differ" in (check.agreement(row) or "")
     row.outcomes["tla-checker"] = check.Outcome("pass", "100", 1.0, "")
     assert check.agreement(row) is None
+
+
+def test_the_z3_relation_agrees_with_the_graph_and_its_mutants_do_not() -> None:
+    """proofs/graph_agreement.py: the Z3 relation has exactly the model checker's edges on
+    MCTaskArbiter2; a mutant of it (keeping resources after leaving) does not."""
+    if not (ROOT / ".tools" / "bin" / "tla").exists():
+        pytest.skip("tla-checker is not installed (make setup)")
+    script = str(ROOT / "proofs" / "graph_agreement.py")
+    proc = subprocess.run([sys.executable, script], capture_output=True, text=True,
+                          timeout=600)
+    assert proc.returncode == 0, proc.stdout[-3000:]
+    assert "checked 2172 edges of 444 states" in proc.stdout and "AGREES" in proc.stdout
+    proc = subprocess.run([sys.executable, script, "--mutant", "keep_resources_after_leaving"],
+                          capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stdout[-3000:]       # it disagrees, as it must
+    assert "DISAGREES" in proc.stdout
+    assert "a step of the Z3 relation that the spec does not have" in proc.stdout
+
+
+def test_a_multi_row_proof_fails_its_row_when_a_mutant_agrees() -> None:
+    names = check.multi_row_names("graph_agreement")
+    assert "acquire_without_free_check" in names and "keep_resources_after_leaving" in names
+    head = "graph agreement: checked 10 edges of 4 states of M and 1 initial states: AGREES: x\n"
+    lines = "".join(f"graph agreement (mutant {n}): checked 10 edges of 4 states: DISAGREES: y\n"
+                    for n in names)
+    rows = check.proof_results("proof graph_agreement", check.Run(head + lines, 0, 1.0, 1.0))
+    assert [got for _, _, got, _ in rows] == ["proved"] + ["FAILED"] * len(names)
+    assert all(got == expected for _, expected, got, _ in rows)
+    # a mutant that agrees with the graph is a row that did not get what it expected
+    agreeing = lines.replace(f"(mutant {names[0]}): checked 10 edges of 4 states: DISAGREES",
+                             f"(mutant {names[0]}): checked 10 edges of 4 states: AGREES")
+    rows = check.proof_results("proof graph_agreement", check.Run(head + agreeing, 1, 1.0, 1.0))
+    assert rows[1][0].endswith(names[0]) and rows[1][2] == "proved" != rows[1][1]
+    # a mutant whose line is missing (the script stopped) is undecided, not caught
+    rows = check.proof_results("proof graph_agreement", check.Run(head, 2, 1.0, 1.0))
+    assert all(got == "undecided" for _, _, got, _ in rows)
