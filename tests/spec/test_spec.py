@@ -87,19 +87,31 @@ def test_breaking_the_acquire_rule_fails_the_check(tmp_path: Path, checker: obje
     assert "Counterexample" in out or "State 1:" in out   # tla-checker, TLC
 
 
-def test_a_false_assume_fails_the_model_row(checker: object, tmp_path: Path) -> None:
-    """tla-checker ignores ASSUME; check.py turns every ASSUME into an invariant."""
+@pytest.mark.parametrize("which", ["TLC", "tla-checker"])
+def test_a_false_assume_fails_the_model_row(which: str) -> None:
+    """TLC checks ASSUME itself; tla-checker ignores ASSUME, so check.py checks each on the
+    model's initial states in a run of its own: under either checker, a model whose
+    constants break an ASSUME fails its row, and the model itself passes."""
+    found = {c.name: c for c in check.find_checkers()}
+    if which not in found:
+        pytest.skip(f"{which} is not installed here")
     cfg = (SPEC / "MCTaskArbiterOverlap.cfg").read_text()
     mc = (SPEC / "MCTaskArbiter.tla").read_text().replace(
         "OverlapOverlap == Identity(Resources3) \\cup {<<r1, r2>>, <<r2, r1>>}",
         "OverlapOverlap == Identity(Resources3) \\cup {<<r1, r2>>}")   # not symmetric
+    assert "{<<r1, r2>>}" in mc
     spec = (SPEC / "TaskArbiter.tla").read_text()
     assert len(check.assumptions(spec)) >= 4
-    m2, c2 = check.with_assumptions(mc, cfg, spec)
-    o = check.run_checker(checker, spec, c2, m2)
+    o = check.run_model(found[which], spec, cfg, mc)
     assert o.result == "violated: ASSUME", o.output[-2000:]
-    m3, c3 = check.with_assumptions((SPEC / "MCTaskArbiter.tla").read_text(), cfg, spec)
-    assert check.run_checker(checker, spec, c3, m3).result == "pass"
+    # an empty set among a task's needs breaks the first ASSUME
+    mc2 = (SPEC / "MCTaskArbiter.tla").read_text().replace(
+        "NeedsOverlap == [t \\in Tasks3 |-> {{r1}, {r2}, {r3}}]",
+        "NeedsOverlap == [t \\in Tasks3 |-> {{r1}, {}, {r3}}]")
+    assert "{{r1}, {}, {r3}}" in mc2
+    assert check.run_model(found[which], spec, cfg, mc2).result == "violated: ASSUME"
+    o = check.run_model(found[which], spec, cfg, (SPEC / "MCTaskArbiter.tla").read_text())
+    assert o.result == "pass" and o.states == "12944", o.output[-2000:]
 
 
 def test_tlcs_temporal_violation_is_named_after_the_configs_temporal_property() -> None:
@@ -123,3 +135,39 @@ def test_checkers_that_disagree_fail_the_row() -> None:
     assert "verdicts differ" in (check.agreement(row) or "")
     row.outcomes["tla-checker"] = check.Outcome("pass", "100", 1.0, "")
     assert check.agreement(row) is None
+
+
+def test_the_z3_relation_agrees_with_the_graph_and_its_mutants_do_not() -> None:
+    """proofs/graph_agreement.py: the Z3 relation has exactly the model checker's edges on
+    MCTaskArbiter2; a mutant of it (keeping resources after leaving) does not."""
+    if not (ROOT / ".tools" / "bin" / "tla").exists():
+        pytest.skip("tla-checker is not installed (make setup)")
+    script = str(ROOT / "proofs" / "graph_agreement.py")
+    proc = subprocess.run([sys.executable, script], capture_output=True, text=True,
+                          timeout=600)
+    assert proc.returncode == 0, proc.stdout[-3000:]
+    assert "checked 2172 edges of 444 states" in proc.stdout and "AGREES" in proc.stdout
+    proc = subprocess.run([sys.executable, script, "--mutant", "keep_resources_after_leaving"],
+                          capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stdout[-3000:]       # it disagrees, as it must
+    assert "DISAGREES" in proc.stdout
+    assert "a step of the Z3 relation that the spec does not have" in proc.stdout
+
+
+def test_a_multi_row_proof_fails_its_row_when_a_mutant_agrees() -> None:
+    names = check.multi_row_names("graph_agreement")
+    assert "acquire_without_free_check" in names and "keep_resources_after_leaving" in names
+    head = "graph agreement: checked 10 edges of 4 states of M and 1 initial states: AGREES: x\n"
+    lines = "".join(f"graph agreement (mutant {n}): checked 10 edges of 4 states: DISAGREES: y\n"
+                    for n in names)
+    rows = check.proof_results("proof graph_agreement", check.Run(head + lines, 0, 1.0, 1.0))
+    assert [got for _, _, got, _ in rows] == ["proved"] + ["FAILED"] * len(names)
+    assert all(got == expected for _, expected, got, _ in rows)
+    # a mutant that agrees with the graph is a row that did not get what it expected
+    agreeing = lines.replace(f"(mutant {names[0]}): checked 10 edges of 4 states: DISAGREES",
+                             f"(mutant {names[0]}): checked 10 edges of 4 states: AGREES")
+    rows = check.proof_results("proof graph_agreement", check.Run(head + agreeing, 1, 1.0, 1.0))
+    assert rows[1][0].endswith(names[0]) and rows[1][2] == "proved" != rows[1][1]
+    # a mutant whose line is missing (the script stopped) is undecided, not caught
+    rows = check.proof_results("proof graph_agreement", check.Run(head, 2, 1.0, 1.0))
+    assert all(got == "undecided" for _, _, got, _ in rows)
