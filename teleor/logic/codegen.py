@@ -128,15 +128,19 @@ class Emitter:
 def _base_env() -> dict[str, Any]:
     return {"Var": Var, "Struct": Struct, "NIL": NIL, "unify": unify, "build": build,
             "occurs": occurs, "undo": undo, "fresh_var": fresh_var, "is_ground": is_ground,
-            "MAX_DEPTH": MAX_DEPTH, "EvalError": EvalError}
+            "MAX_DEPTH": MAX_DEPTH, "EvalError": EvalError,
+            "VS": (Var, Struct)}
 
 
 # ---------------------------------------------------------------- heads
 def emit_head_match(em: Emitter, templates: tuple[Any, ...], fail: str, seen: set[int],
-                    shared: dict[Any, str] | None = None) -> None:
+                    shared: dict[Any, str] | None = None, first: str | None = None,
+                    new_frame: bool = False) -> None:
     """Straight-line code unifying head templates with ``args[i]``; ``fail`` is the
     statement run on a mismatch.  Fills ``seen`` with the slots it sets and, if given,
-    ``shared`` with the local variable holding each compound subterm's value."""
+    ``shared`` with the local variable holding each compound subterm's value.  ``first``:
+    a local already holding ``args[0]`` dereferenced (the index's choice read it);
+    ``new_frame``: the frame was just allocated (every slot not yet set is ``None``)."""
 
     def assign(parent: str, kids: list[tuple[int, Any]]) -> None:
         for j, (cname, ckids) in kids:
@@ -161,8 +165,11 @@ def emit_head_match(em: Emitter, templates: tuple[Any, ...], fail: str, seen: se
             em.line(f"if not unify({em.const(t)}, {src}, trail): {fail}")
             return None
         x = em.fresh("x")
-        em.line(f"{x} = {src}")
-        em.line(f"while type({x}) is Var and {x}.ref is not None: {x} = {x}.ref")
+        if src == "args[0]" and first is not None:
+            em.line(f"{x} = {first}")
+        else:
+            em.line(f"{x} = {src}")
+            em.line(f"while type({x}) is Var and {x}.ref is not None: {x} = {x}.ref")
         k = em.const(t)
         if tt is SFun:
             before = set(seen)
@@ -177,12 +184,16 @@ def emit_head_match(em: Emitter, templates: tuple[Any, ...], fail: str, seen: se
                         children.append((j, child))
             with em.block(f"elif type({x}) is Var:"):
                 b = em.fresh("b")
-                value, reads = _build_expr(em, t, before)
+                value, reads = _build_expr(em, t, before, new_frame)
                 em.line(f"{b} = {value}")
-                # the occurs check over the whole value built (checking only the slots set
-                # before missed a variable bound earlier in this head: seed 2037 of the slow
-                # generated-code suite built a cyclic term)
-                em.line(f"if occurs({x}, {b}): {fail}")
+                # the occurs check: only the values of slots set before can hold the
+                # variable (a slot met here first is a new variable, a constant is ground);
+                # such a value may be a variable bound since (seed 2037 of the slow
+                # generated-code suite: `occurs` looks through it)
+                if reads is None:
+                    em.line(f"if occurs({x}, {b}): {fail}")
+                for i in reads or ():
+                    em.line(f"if type(frame[{i}]) in VS and occurs({x}, frame[{i}]): {fail}")
                 em.line(f"{x}.ref = {b}")
                 em.line(f"trail.append({x})")
                 em.line(f"{x} = {b}")
@@ -208,11 +219,14 @@ def emit_head_match(em: Emitter, templates: tuple[Any, ...], fail: str, seen: se
         emit(t, f"args[{i}]")
 
 
-def _build_expr(em: Emitter, t: Any, before: set[int]) -> tuple[str, list[int] | None]:
+def _build_expr(em: Emitter, t: Any, before: set[int],
+                new_frame: bool = False) -> tuple[str, list[int] | None]:
     """An expression building template ``t`` in place (as :func:`build` would), and the
     slots set before it that it reads (None: it evaluates a function, so any part of the
-    value may be the caller's)."""
+    value may be the caller's).  With ``new_frame`` (a slot not in ``before`` is unset),
+    the new variables are made by lines written before the expression."""
     reads: list[int] = []
+    made: set[int] = set()
     evaluated = False
 
     def expr(t: Any) -> str:
@@ -222,6 +236,11 @@ def _build_expr(em: Emitter, t: Any, before: set[int]) -> tuple[str, list[int] |
             if t.i in before:
                 if t.i not in reads:
                     reads.append(t.i)
+                return f"frame[{t.i}]"
+            if new_frame:
+                if t.i not in made:
+                    made.add(t.i)
+                    em.line(f"frame[{t.i}] = Var({t.name!r})")
                 return f"frame[{t.i}]"
             return f"fresh_var(frame, {t.i}, {t.name!r})"
         if tt is SFun:
@@ -281,7 +300,7 @@ def tail_call(pred: "Pred", clause: "Clause") -> bool:
 
 
 def emit_clause(em: Emitter, clause: "Clause", closure: Closures,
-                tail: str | None = None) -> None:
+                tail: str | None = None, first: str | None = None) -> None:
     """A clause's head match and body goals, at the emitter's depth: each answer is a
     ``yield`` with its bindings on the trail, undone when the clause is done; a goal the
     generator does not write inline runs through ``closure(goal)``.  With ``tail`` (the
@@ -296,7 +315,7 @@ def emit_clause(em: Emitter, clause: "Clause", closure: Closures,
     em.line(f"frame = [None] * {max(clause.nvars, 1)}")
     em.line("mark = len(trail)")
     em.open("while True:")
-    emit_head_match(em, clause.head, "break", bound, shared)
+    emit_head_match(em, clause.head, "break", bound, shared, first, new_frame=True)
 
     def expr(t: Any) -> str:
         tt = type(t)
@@ -333,7 +352,9 @@ def emit_clause(em: Emitter, clause: "Clause", closure: Closures,
                 na, nt = em.fresh("na"), em.fresh("nt")
                 em.line(f"{na} = {argtext}")
                 em.line(f"{nt} = ctx.facts.get({neg.key!r})")
-                gen = f"({nt}.solve({na}, trail) if {nt} is not None else ())"
+                # a fact table answers `not` without a generator (its trail restored)
+                em.open(f"if {nt} is None or not {nt}.exists({na}, trail):")
+                continue
             em.line(f"{nm} = len(trail)")
             em.line(f"{nd} = ctx.depth")
             em.line(f"{found} = False")
@@ -408,18 +429,22 @@ def _emit_facts(em: Emitter, call: GCall, argexprs: list[str],
         em.line(f"{rows} = {tab}.candidates(({', '.join(qs)},))")
         em.line(f"{skip} = False")
     conds = [f"(type(row[0]) is type({q0}) if {skip} else unify({q0}, row[0], trail))"]
-    conds += [f"({q} is row[{i}] or unify({q}, row[{i}], trail))"
+    # equal values (numbers past the small-int cache are not the same object) need no
+    # unification: `==` on terms holds only where unifying binds nothing
+    conds += [f"({q} is row[{i}] or (type({q}) is type(row[{i}]) and {q} == row[{i}]) "
+              f"or unify({q}, row[{i}], trail))"
               for i, q in enumerate(qs) if i]
+    # every row starts from the trail as it was before the loop: one mark for all
+    em.line(f"{m} = len(trail)")
+    undo_row = f"if len(trail) > {m}: undo(trail, {m})"
     if counted is None:
-        em.open(f"for row in {rows}:", trailer=[f"undo(trail, {m})"])
+        em.open(f"for row in {rows}:", trailer=[undo_row])
     else:
         ri, rn = counted
         em.line(f"{ri} = 0")
         em.line(f"{rn} = len({rows})")
-        em.open(f"for row in {rows}:", trailer=[f"undo(trail, {m})"],
-                after=["if tail is not None: break"])
+        em.open(f"for row in {rows}:", trailer=[undo_row], after=["if tail is not None: break"])
         em.line(f"{ri} += 1")
-    em.line(f"{m} = len(trail)")
     em.open(f"if {' and '.join(conds)}:")
 
 
@@ -467,11 +492,11 @@ def generate_pred(pred: "Pred", closure: Closures) -> Callable[[tuple[Term, ...]
             if any(tails):
                 _emit_looping(em, pred, closure, tails)
             else:
-                _emit_choice(em, pred)
+                first = _emit_choice(em, pred)
                 with em.block("for ci in chosen:"):
                     for i, c in enumerate(clauses):
                         with em.block(f"{'if' if i == 0 else 'elif'} ci == {i}:"):
-                            emit_clause(em, c, closure)
+                            emit_clause(em, c, closure, None, first)
                 em.line("table = ctx.facts.get(KEY)")
                 with em.block("if table is not None:"):
                     em.line("yield from table.solve(args, trail)")
@@ -494,12 +519,12 @@ def _emit_looping(em: Emitter, pred: "Pred", closure: Closures, tails: list[bool
     em.line("levels = 1")
     with em.block("while True:"):
         em.line("tail = None")
-        _emit_choice(em, pred)
+        first = _emit_choice(em, pred)
         em.line("lastci = chosen[-1] if chosen else -1")
         with em.block("for ci in chosen:"):
             for i, c in enumerate(pred.clauses):
                 with em.block(f"{'if' if i == 0 else 'elif'} ci == {i}:"):
-                    emit_clause(em, c, closure, "KEY" if tails[i] else None)
+                    emit_clause(em, c, closure, "KEY" if tails[i] else None, first)
             em.line("if tail is not None: break")
         with em.block("if tail is not None:"):
             em.line("args = tail")
@@ -517,11 +542,12 @@ def _emit_looping(em: Emitter, pred: "Pred", closure: Closures, tails: list[bool
     em.line("ctx.depth -= levels")
 
 
-def _emit_choice(em: Emitter, pred: "Pred") -> None:
-    """``chosen``: the clauses (by position) the first argument's index leaves."""
+def _emit_choice(em: Emitter, pred: "Pred") -> str | None:
+    """``chosen``: the clauses (by position) the first argument's index leaves; the local
+    then holding ``args[0]`` dereferenced (None: the index is not consulted)."""
     if pred.no_index() or not pred.key[1]:
         em.line("chosen = IDX_ALL")
-        return
+        return None
     em.line("a = args[0]")
     with em.block("while type(a) is Var:"):
         em.line("r = a.ref")
@@ -541,3 +567,4 @@ def _emit_choice(em: Emitter, pred: "Pred") -> None:
             em.line("else: chosen = IDX_LIST")
         em.line("else: chosen = IDX_BY.get(('$s', a.name, len(a.args)), IDX_VAR)")
     em.line("else: chosen = IDX_BY.get(a, IDX_VAR)")
+    return "a"

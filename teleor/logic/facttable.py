@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from typing import Iterable, Iterator
 
-from teleor.logic.terms import Struct, Term, Var, is_ground, undo, unify
+from teleor.logic.terms import Struct, Term, Var, deref, is_ground, undo, unify
 
 _NONE: tuple[()] = ()
 
@@ -60,37 +60,40 @@ class FactTable:
     def _solve2(self, a0: Term, a1: Term, trail: list[Var]) -> Iterator[None]:
         """The common case, two arguments: use the index of whichever is bound, and skip
         unifying the argument the index already matched."""
-        while type(a0) is Var:
-            r = a0.ref
-            if r is None:
-                break
-            a0 = r
+        a0 = deref(a0)
         if type(a0) is not Var and (type(a0) is not Struct or is_ground(a0)):
-            rows = self.index(0).get(a0, _NONE)
-            for row in rows:
-                if type(a0) is not type(row[0]):  # 1 and 1.0 share an index entry
-                    continue
-                mark = len(trail)
-                if unify(a1, row[1], trail):
-                    yield
-                undo(trail, mark)
-            return
-        b = a1
-        while type(b) is Var:
-            r = b.ref
-            if r is None:
-                break
-            b = r
+            return self._indexed(0, a0, a1, trail)
+        b = deref(a1)
         if type(b) is not Var and (type(b) is not Struct or is_ground(b)):
-            for row in self.index(1).get(b, _NONE):
-                if type(b) is not type(row[1]):
-                    continue
-                mark = len(trail)
-                if unify(a0, row[0], trail):
-                    yield
+            return self._indexed(1, b, a0, trail)
+        return self._solve((a0, a1), trail)
+
+    def _indexed(self, i: int, key: Term, other: Term, trail: list[Var]) -> Iterator[None]:
+        """The rows whose argument ``i`` is ``key`` (ground), the other argument unified
+        with ``other``."""
+        j = 1 - i
+        tk = type(key)
+        for row in self.index(i).get(key, _NONE):
+            if type(row[i]) is not tk:  # 1 and 1.0 share an index entry
+                continue
+            mark = len(trail)
+            if unify(other, row[j], trail):
+                yield
+            undo(trail, mark)
+
+    def exists(self, args: tuple[Term, ...], trail: list[Var]) -> bool:
+        """Does some row unify with ``args``?  (What ``not`` asks: no generator, and the
+        trail is as before whatever the answer.)"""
+        mark = len(trail)
+        for row in self.candidates(args):
+            for a, v in zip(args, row):
+                if not unify(a, v, trail):
+                    break
+            else:
                 undo(trail, mark)
-            return
-        yield from self._solve((a0, a1), trail)
+                return True
+            undo(trail, mark)
+        return False
 
     def _solve(self, args: tuple[Term, ...], trail: list[Var]) -> Iterator[None]:
         for row in self.candidates(args):

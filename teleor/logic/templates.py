@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING, Any, Callable
 
 from teleor.diagnostics import Span
 from teleor.logic.context import ArgsFn as ArgsFn
-from teleor.logic.terms import CONS, NIL, Atom, Struct, Term, Var, occurs, unify
+from teleor.logic.terms import CONS, NIL, Atom, Struct, Term, Var, deref, occurs, unify
 
 if TYPE_CHECKING:
     from teleor.logic.context import Context
@@ -73,16 +73,9 @@ def unify_head(t: Any, term: Term, frame: list[Any], trail: list[Var], ctx: "Con
             frame[t.i] = term
             return True
         return unify(v, term, trail)
-    while type(term) is Var:
-        r = term.ref
-        if r is None:
-            value = build(t, frame, ctx)
-            if occurs(term, value):
-                return False
-            trail.append(term)
-            term.ref = value
-            return True
-        term = r
+    term = deref(term)
+    if type(term) is Var:
+        return _bind_built(term, t, frame, trail, ctx)
     if tt is SFun:
         if type(term) is not Struct or term.name != t.name or len(term.args) != len(t.args):
             return False
@@ -98,6 +91,17 @@ def unify_head(t: Any, term: Term, frame: list[Any], trail: list[Var], ctx: "Con
 
 
 HeadFn = Callable[[Term, list[Any], list[Var], "Context"], bool]
+
+
+def _bind_built(var: Var, tmpl: Any, frame: list[Any], trail: list[Var], ctx: "Context") -> bool:
+    """Bind the unbound ``var`` to template ``tmpl`` built in ``frame`` (a head's compound
+    met by an unbound argument), unless the value holds ``var`` (the occurs check)."""
+    value = build(tmpl, frame, ctx)
+    if occurs(var, value):
+        return False
+    var.ref = value
+    trail.append(var)
+    return True
 
 
 def head_matcher(t: Any, seen: set[int]) -> HeadFn:
@@ -124,16 +128,9 @@ def head_matcher(t: Any, seen: set[int]) -> HeadFn:
             s0, s1 = subs
 
             def match2(term: Term, frame: list[Any], trail: list[Var], ctx: Context) -> bool:
-                while type(term) is Var:
-                    r = term.ref
-                    if r is None:
-                        value = build(tmpl, frame, ctx)
-                        if occurs(term, value):
-                            return False
-                        term.ref = value
-                        trail.append(term)
-                        return True
-                    term = r
+                term = deref(term)
+                if type(term) is Var:
+                    return _bind_built(term, tmpl, frame, trail, ctx)
                 if type(term) is not Struct or term.name != name or len(term.args) != 2:
                     return False
                 args = term.args
@@ -141,16 +138,9 @@ def head_matcher(t: Any, seen: set[int]) -> HeadFn:
             return match2
 
         def match(term: Term, frame: list[Any], trail: list[Var], ctx: Context) -> bool:
-            while type(term) is Var:
-                r = term.ref
-                if r is None:
-                    value = build(tmpl, frame, ctx)
-                    if occurs(term, value):
-                        return False
-                    term.ref = value
-                    trail.append(term)
-                    return True
-                term = r
+            term = deref(term)
+            if type(term) is Var:
+                return _bind_built(term, tmpl, frame, trail, ctx)
             if type(term) is not Struct or term.name != name or len(term.args) != n:
                 return False
             for sub, a in zip(subs, term.args):

@@ -187,9 +187,17 @@ def unify(a: Term, b: Term, trail: list[Var]) -> bool:
 
 
 def occurs(v: Var, t: Term) -> bool:
-    """Does the unbound variable ``v`` occur in ``t`` (the occurs check)?"""
+    """Does the unbound variable ``v`` occur in ``t`` (the occurs check)?  ``t`` may be a
+    bound variable: its value is searched (a variable bound to ``f(v)`` holds ``v``)."""
+    while type(t) is Var:
+        if t is v:
+            return True
+        r = t.ref
+        if r is None:
+            return False
+        t = r
     if type(t) is not Struct:
-        return deref(t) is v
+        return False
     stack: list[Term] = [t]
     pop = stack.pop
     push = stack.extend

@@ -167,7 +167,7 @@ def test_the_generated_code_runs_for_every_generated_relation() -> None:
 def test_a_generation_failure_is_recorded_and_the_closures_answer(monkeypatch: Any) -> None:
     from teleor.logic import codegen
 
-    def broken_emit(em: codegen.Emitter, clause: Any, closure: Any) -> None:
+    def broken_emit(em: codegen.Emitter, clause: Any, closure: Any, *_: Any) -> None:
         em.line("frame = = 1")      # a generator bug: source that does not compile
     monkeypatch.setattr(codegen, "emit_clause", broken_emit)
     db = Database.load(parse("p(1)\np(2)\nq(X) <= p(X) & not X = 1\n"))
