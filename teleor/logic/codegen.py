@@ -21,7 +21,7 @@ from contextlib import contextmanager
 from typing import TYPE_CHECKING, Any, Callable, Iterator
 
 from teleor.logic.builtins import EvalError
-from teleor.logic.context import MAX_DEPTH, Context
+from teleor.logic.context import MAX_DEPTH, NONE, ONE, Context
 from teleor.logic.goals import CallKind, GCall, GNot, GoalIR
 from teleor.logic.templates import (ArgsFn, SEval, SFun, Slot, build, closure_matcher, fresh_var,
                                     tkey)
@@ -129,7 +129,7 @@ def _base_env() -> dict[str, Any]:
     return {"Var": Var, "Struct": Struct, "NIL": NIL, "unify": unify, "build": build,
             "occurs": occurs, "undo": undo, "fresh_var": fresh_var, "is_ground": is_ground,
             "MAX_DEPTH": MAX_DEPTH, "EvalError": EvalError,
-            "VS": (Var, Struct)}
+            "VS": (Var, Struct), "ONE": ONE, "NONE": NONE}
 
 
 # ---------------------------------------------------------------- heads
@@ -300,14 +300,25 @@ def tail_call(pred: "Pred", clause: "Clause") -> bool:
 
 
 def emit_clause(em: Emitter, clause: "Clause", closure: Closures,
-                tail: str | None = None, first: str | None = None) -> None:
+                tail: str | None = None, first: str | None = None,
+                det: "Det | None" = None) -> None:
     """A clause's head match and body goals, at the emitter's depth: each answer is a
     ``yield`` with its bindings on the trail, undone when the clause is done; a goal the
     generator does not write inline runs through ``closure(goal)``.  With ``tail`` (the
     name of the relation's key constant; see :func:`tail_call`), the last call of the
     clause sets ``tail`` to its arguments and leaves the clause instead, when nothing is
-    left to try at this level."""
+    left to try at this level.
+
+    ``det`` (see :func:`generate_det`): the clause of a deterministic entry, whose every
+    goal gives at most one answer: the answer is ``return True`` (its bindings left on
+    the trail for the caller), a goal that could give more gives up (``return None``), a
+    call of the relation itself as the last goal continues the entry's loop.  Calls of
+    relations in ``det.relations`` try their deterministic entry first, in either mode."""
     assert clause.goals is not None
+    detset = det.relations if det is not None else frozenset()
+    det_mode = det is not None and det.pred is not None
+    own_tail = det is not None and det.pred is not None and bool(clause.goals) and \
+        _is_self_call(clause.goals[-1], det.pred)
     counters: list[tuple[str, str]] = []     # (rows seen, rows in all) of the fact loops
     bound: set[int] = set()
     shared: dict[Any, str] = {}
@@ -345,7 +356,26 @@ def emit_clause(em: Emitter, clause: "Clause", closure: Closures,
             argtext = tuple_text([expr(t) for t in neg.args])
             found, nm, nd = em.fresh("found"), em.fresh("nm"), em.fresh("nd")
             if neg.kind is CallKind.PRED:
-                gen = f"{em.const(neg.pred, 'P')}.solve({argtext}, ctx)"
+                pn = em.const(neg.pred, 'P')
+                gen = f"{pn}.solve({argtext}, ctx)"
+                if id(neg.pred) in detset:
+                    # the deterministic entry answers when it can (no generator)
+                    na, dn = em.fresh("na"), em.fresh("d")
+                    em.line(f"{na} = {argtext}")
+                    em.line(f"{nm} = len(trail)")
+                    em.line(f"{nd} = ctx.depth")
+                    em.line(f"{dn} = {pn}.det({na}, ctx)")
+                    with em.block(f"if {dn} is None:"):
+                        em.line(f"{found} = False")
+                        with em.block(f"for _ in {pn}.solve({na}, ctx):"):
+                            em.line(f"{found} = True")
+                            em.line("break")
+                    em.line(f"else: {found} = {dn}")
+                    with em.block(f"if {found}:"):
+                        em.line(f"undo(trail, {nm})")
+                        em.line(f"ctx.depth = {nd}")
+                    em.open("else:")
+                    continue
             else:
                 # the arguments are built whether or not the table exists: a slot they
                 # mention first is created here, and later goals read it
@@ -367,6 +397,44 @@ def emit_clause(em: Emitter, clause: "Clause", closure: Closures,
             em.open("else:")
             continue
         call = _inline(g)
+        if det_mode and call is not None and call.kind is CallKind.PRED:
+            ta, dn = em.fresh("ta"), em.fresh("d")
+            em.line(f"{ta} = {tuple_text([expr(t) for t in call.args])}")
+            if own_tail and gi == len(clause.goals) - 1:
+                em.line(f"tail = {ta}")
+                em.line("break")
+                continue
+            em.line(f"{dn} = {em.const(call.pred, 'P')}.det({ta}, ctx)")
+            with em.block(f"if {dn} is None:"):
+                _give_up(em)
+            em.open(f"if {dn}:")
+            continue
+        if det_mode and call is not None:
+            _emit_det_facts(em, call, [expr(t) for t in call.args])
+            continue
+        if det_mode:
+            # a negation the generator does not write inline: at most one answer, and no
+            # bindings
+            ok = em.fresh("ok")
+            em.line(f"{ok} = False")
+            with em.block(f"for _ in {em.const(closure(g), 'g')}(frame, ctx):"):
+                em.line(f"{ok} = True")
+                em.line("break")
+            em.open(f"if {ok}:")
+            continue
+        if call is not None and call.kind is CallKind.PRED and id(call.pred) in detset \
+                and not (tail is not None and gi == len(clause.goals) - 1):
+            # its deterministic entry first: one answer (or none) with no generator; the
+            # bindings it leaves are undone after the goals that follow it
+            ta, dn, dm = em.fresh("ta"), em.fresh("d"), em.fresh("dm")
+            pn = em.const(call.pred, 'P')
+            em.line(f"{ta} = {tuple_text([expr(t) for t in call.args])}")
+            em.line(f"{dm} = len(trail)")
+            em.line(f"{dn} = {pn}.det({ta}, ctx)")
+            em.open(f"for _ in ((ONE if {dn} else NONE) if {dn} is not None "
+                    f"else {pn}.solve({ta}, ctx)):",
+                    after=[f"if len(trail) > {dm}: undo(trail, {dm})"])
+            continue
         if call is not None and call.kind is CallKind.PRED:
             argtext = tuple_text([expr(t) for t in call.args])
             if tail is not None and gi == len(clause.goals) - 1:
@@ -391,10 +459,17 @@ def emit_clause(em: Emitter, clause: "Clause", closure: Closures,
         # any other goal: its closure, on the same frame (its slots may stay unset: later
         # uses go through fresh_var)
         em.open(f"for _ in {em.const(closure(g), 'g')}(frame, ctx):")
-    em.line("yield")
+    if det_mode:
+        if not own_tail:
+            em.line("ctx.depth -= levels")
+            em.line("return True")
+    else:
+        em.line("yield")
     em.close_to(base + 1)
     em.line("break")
     em.close_to(base)
+    if det_mode:
+        return      # a failed clause: the entry fails (its bindings undone there)
     em.line("if tail is None and len(trail) > mark: undo(trail, mark)" if tail is not None
             else "if len(trail) > mark: undo(trail, mark)")
 
@@ -405,17 +480,54 @@ def _emit_facts(em: Emitter, call: GCall, argexprs: list[str],
     table's own choice of candidates; rows unified in place.  With ``counted``, the rows
     are counted (the first local: rows seen, the second: rows in all), and a ``tail`` set
     inside the loop leaves it."""
-    # the facts are those of the call's context, the same throughout it: looked up once
     tab = em.hoist(f"ctx.facts.get({call.key!r})", "t")
     em.open(f"if {tab} is not None:")
     if not argexprs:
         em.open(f"for _ in {tab}.rows:")
         return
+    rows, conds = _fact_rows(em, tab, argexprs)
+    m = em.fresh("m")
+    # every row starts from the trail as it was before the loop: one mark for all
+    em.line(f"{m} = len(trail)")
+    undo_row = f"if len(trail) > {m}: undo(trail, {m})"
+    if counted is None:
+        em.open(f"for row in {rows}:", trailer=[undo_row])
+    else:
+        ri, rn = counted
+        em.line(f"{ri} = 0")
+        em.line(f"{rn} = len({rows})")
+        em.open(f"for row in {rows}:", trailer=[undo_row], after=["if tail is not None: break"])
+        em.line(f"{ri} += 1")
+    em.open(f"if {conds}:")
+
+
+def _emit_det_facts(em: Emitter, call: GCall, argexprs: list[str]) -> None:
+    """A call of a fact table in a deterministic entry: no candidate row fails, one is
+    unified in place, more give up (the entry cannot tell how many will unify)."""
+    tab = em.hoist(f"ctx.facts.get({call.key!r})", "t")
+    em.open(f"if {tab} is not None:")
+    if not argexprs:
+        with em.block(f"if len({tab}.rows) > 1:"):
+            _give_up(em)
+        em.open(f"if {tab}.rows:")
+        return
+    rows, conds = _fact_rows(em, tab, argexprs)
+    with em.block(f"if len({rows}) > 1:"):
+        _give_up(em)
+    em.open(f"if {rows}:")
+    em.line(f"row = {rows}[0]")
+    em.open(f"if {conds}:")
+
+
+def _fact_rows(em: Emitter, tab: str, argexprs: list[str]) -> tuple[str, str]:
+    """Lines choosing a fact table's candidate rows for a call (the first argument's index
+    when it is bound, else the table's own choice); the local holding them and the
+    condition unifying one ``row`` with the call."""
     qs = [em.fresh("q") for _ in argexprs]
     for q, e_ in zip(qs, argexprs):
         em.line(f"{q} = {e_}")
     q0 = qs[0]
-    ix, rows, skip, m = em.fresh("ix"), em.fresh("rows"), em.fresh("skip"), em.fresh("m")
+    ix, rows, skip = em.fresh("ix"), em.fresh("rows"), em.fresh("skip")
     with em.block(f"while type({q0}) is Var:"):
         em.line(f"r = {q0}.ref")
         em.line("if r is None: break")
@@ -434,18 +546,7 @@ def _emit_facts(em: Emitter, call: GCall, argexprs: list[str],
     conds += [f"({q} is row[{i}] or (type({q}) is type(row[{i}]) and {q} == row[{i}]) "
               f"or unify({q}, row[{i}], trail))"
               for i, q in enumerate(qs) if i]
-    # every row starts from the trail as it was before the loop: one mark for all
-    em.line(f"{m} = len(trail)")
-    undo_row = f"if len(trail) > {m}: undo(trail, {m})"
-    if counted is None:
-        em.open(f"for row in {rows}:", trailer=[undo_row])
-    else:
-        ri, rn = counted
-        em.line(f"{ri} = 0")
-        em.line(f"{rn} = len({rows})")
-        em.open(f"for row in {rows}:", trailer=[undo_row], after=["if tail is not None: break"])
-        em.line(f"{ri} += 1")
-    em.open(f"if {' and '.join(conds)}:")
+    return rows, " and ".join(conds)
 
 
 def generate_clause(clause: "Clause", closure: Closures) -> Callable[[tuple[Term, ...], Context], Iterator[None]]:
@@ -462,7 +563,8 @@ def generate_clause(clause: "Clause", closure: Closures) -> Callable[[tuple[Term
 
 
 # ---------------------------------------------------------------- relations
-def generate_pred(pred: "Pred", closure: Closures) -> Callable[[tuple[Term, ...], Context], Iterator[None]]:
+def generate_pred(pred: "Pred", closure: Closures, relations: frozenset[int] = frozenset()
+                  ) -> Callable[[tuple[Term, ...], Context], Iterator[None]]:
     """The whole relation as one generator: depth accounting, the first-argument index,
     every clause inline, then the facts of the same name (raises :class:`CodegenError`)."""
     clauses = pred.clauses
@@ -490,13 +592,14 @@ def generate_pred(pred: "Pred", closure: Closures) -> Callable[[tuple[Term, ...]
             em.line("trail = ctx.trail")
             em.mark_prologue()
             if any(tails):
-                _emit_looping(em, pred, closure, tails)
+                _emit_looping(em, pred, closure, tails, relations)
             else:
                 first = _emit_choice(em, pred)
                 with em.block("for ci in chosen:"):
                     for i, c in enumerate(clauses):
                         with em.block(f"{'if' if i == 0 else 'elif'} ci == {i}:"):
-                            emit_clause(em, c, closure, None, first)
+                            emit_clause(em, c, closure, None, first,
+                                        Det(None, relations) if relations else None)
                 em.line("table = ctx.facts.get(KEY)")
                 with em.block("if table is not None:"):
                     em.line("yield from table.solve(args, trail)")
@@ -510,7 +613,8 @@ _TOO_DEEP = ("raise EvalError(f'calls nested deeper than {MAX_DEPTH} (in "
              "{KEY[0]}/{KEY[1]}): runaway recursion?')")
 
 
-def _emit_looping(em: Emitter, pred: "Pred", closure: Closures, tails: list[bool]) -> None:
+def _emit_looping(em: Emitter, pred: "Pred", closure: Closures, tails: list[bool],
+                  relations: frozenset[int] = frozenset()) -> None:
     """The relation's body as a loop: a clause whose last call of the relation is all
     that is left at its level (:func:`tail_call`) hands its arguments back as ``tail``,
     and the loop runs the call in place (one more level counted in ``ctx.depth``, as the
@@ -524,7 +628,8 @@ def _emit_looping(em: Emitter, pred: "Pred", closure: Closures, tails: list[bool
         with em.block("for ci in chosen:"):
             for i, c in enumerate(pred.clauses):
                 with em.block(f"{'if' if i == 0 else 'elif'} ci == {i}:"):
-                    emit_clause(em, c, closure, "KEY" if tails[i] else None, first)
+                    emit_clause(em, c, closure, "KEY" if tails[i] else None, first,
+                                Det(None, relations) if relations else None)
             em.line("if tail is not None: break")
         with em.block("if tail is not None:"):
             em.line("args = tail")
@@ -568,3 +673,126 @@ def _emit_choice(em: Emitter, pred: "Pred") -> str | None:
         em.line("else: chosen = IDX_BY.get(('$s', a.name, len(a.args)), IDX_VAR)")
     em.line("else: chosen = IDX_BY.get(a, IDX_VAR)")
     return "a"
+
+
+# ---------------------------------------------------------------- deterministic entries
+class Det:
+    """What :func:`emit_clause` needs for deterministic entries: the relation whose entry
+    is being generated (None: the generator of a relation), and the relations (by ``id``)
+    that have an entry worth trying."""
+
+    __slots__ = ("pred", "relations")
+
+    def __init__(self, pred: "Pred | None", relations: frozenset[int]) -> None:
+        self.pred = pred
+        self.relations = relations
+
+
+def _is_self_call(g: GoalIR, pred: "Pred") -> bool:
+    return isinstance(g, GCall) and g.kind is CallKind.PRED and g.pred is pred
+
+
+def _give_up(em: Emitter) -> None:
+    """A deterministic entry that cannot tell: its bindings undone, its levels uncounted,
+    ``None`` (the caller runs the relation's generator instead, from the start)."""
+    em.line("if len(trail) > base: undo(trail, base)")
+    em.line("ctx.depth -= levels")
+    em.line("return None")
+
+
+def _det_goal(g: GoalIR, relations: set[int]) -> bool:
+    """Can goal ``g`` run in a deterministic entry (at most one answer, or it can tell at
+    run time that it may have more)?"""
+    if isinstance(g, GNot):
+        return True
+    if isinstance(g, GCall):
+        if g.kind is CallKind.FACTS:
+            return True
+        return g.kind is CallKind.PRED and id(g.pred) in relations
+    return False
+
+
+def det_clause(clause: "Clause", relations: set[int]) -> bool:
+    return clause.goals is not None and all(_det_goal(g, relations) for g in clause.goals)
+
+
+def det_relations(preds: "list[Pred]") -> frozenset[int]:
+    """The relations (by ``id``) given a deterministic entry: every clause without a
+    commit, and some clause whose goals can all run deterministically (negations, fact
+    tables, calls of such relations).  The greatest such set, so that recursion (`nrev`
+    calling `nrev`) stays in; at run time the entry checks what it assumes."""
+    out = {id(p) for p in preds if p.clauses and all(c.goals is not None for c in p.clauses)}
+    changed = True
+    while changed:
+        changed = False
+        for p in preds:
+            if id(p) in out and not any(det_clause(c, out) for c in p.clauses):
+                out.discard(id(p))
+                changed = True
+    return frozenset(out)
+
+
+def generate_det(pred: "Pred", closure: Closures, relations: frozenset[int]
+                 ) -> Callable[[tuple[Term, ...], Context], bool | None]:
+    """The relation's deterministic entry: ``det(args, ctx)`` is True when the call has
+    exactly one answer (its bindings left on the trail, for the caller to undo), False
+    when it has none (trail as before), None when it cannot tell without search (trail
+    and depth as before: the caller runs ``solve``).  It can tell when no facts of the
+    relation's own name exist, the first-argument index leaves one clause, and each goal
+    of that clause gives one answer or none: a negation, a fact table with at most one
+    candidate row, a relation whose own entry tells; a last call of the relation itself
+    runs in the entry's loop.  ``ctx.depth`` counts its levels as ``solve`` would, so
+    runaway recursion stops at the same depth (raises :class:`CodegenError`)."""
+    clauses = pred.clauses
+    ok = [det_clause(c, set(relations)) for c in clauses]
+    by = pred.index_table()
+    pos = {id(c): i for i, c in enumerate(clauses)}
+    env = _base_env()
+    env.update({"KEY": pred.key, "IDX_ALL": list(range(len(clauses))),
+                "IDX_BY": {k: [pos[id(c)] for c in v] for k, v in by.items()},
+                "IDX_VAR": [pos[id(c)] for c in pred.var_first()]})
+    for name, k in (("IDX_NIL", ("$s", ".", 2, "nil")), ("IDX_CONS", ("$s", ".", 2, "cons")),
+                    ("IDX_LIST", ("$s", ".", 2))):
+        env[name] = env["IDX_BY"].get(k, env["IDX_VAR"])
+    em = Emitter(env)
+    info = Det(pred, relations)
+    try:
+        with em.block("def det(args, ctx):"):
+            em.line("if ctx.facts.get(KEY) is not None: return None")
+            em.line("depth = ctx.depth = ctx.depth + 1")
+            with em.block("if depth > MAX_DEPTH:"):
+                em.line("ctx.depth -= 1")
+                em.line(_TOO_DEEP)
+            em.line("trail = ctx.trail")
+            em.mark_prologue()
+            em.line("base = len(trail)")
+            em.line("levels = 1")
+            with em.block("while True:"):
+                em.line("tail = None")
+                first = _emit_choice(em, pred)
+                with em.block("if len(chosen) != 1:"):
+                    with em.block("if chosen:"):
+                        _give_up(em)
+                    em.line("break")
+                em.line("ci = chosen[0]")
+                for i, c in enumerate(clauses):
+                    with em.block(f"{'if' if i == 0 else 'elif'} ci == {i}:"):
+                        if ok[i]:
+                            emit_clause(em, c, closure, None, first, info)
+                        else:
+                            _give_up(em)
+                with em.block("if tail is not None:"):
+                    em.line("args = tail")
+                    em.line("levels += 1")
+                    em.line("depth = ctx.depth = ctx.depth + 1")
+                    with em.block("if depth > MAX_DEPTH:"):
+                        em.line("ctx.depth -= 1")
+                        em.line(_TOO_DEEP)
+                    em.line("continue")
+                em.line("break")
+            em.line("if len(trail) > base: undo(trail, base)")
+            em.line("ctx.depth -= levels")
+            em.line("return False")
+    except RecursionError:
+        raise CodegenError("a relation too deep to generate") from None
+    return em.define("det", f"{pred.key[0]}/{pred.key[1]} (deterministic entry)")  # type: ignore[no-any-return]

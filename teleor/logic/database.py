@@ -14,7 +14,8 @@ from typing import Any
 
 from teleor.lang import ast as A
 from teleor.logic import builtins as B
-from teleor.logic.codegen import CodegenError, generate_clause, generate_pred, matcher_with_reason
+from teleor.logic.codegen import (CodegenError, det_relations, generate_clause, generate_det,
+                                  generate_pred, matcher_with_reason)
 from teleor.logic.context import RECURSION_LIMIT, Context, Goal, Key, first_answer, holds
 from teleor.logic.goals import GoalIR, conjuncts
 from teleor.logic.interp import ClosureCompiler, head_args, head_key
@@ -76,8 +77,10 @@ class Database(ClosureCompiler):
             db.preds[head_key(rr.head)].add(db._compile_clause(rr))
         for fr in fun_rules:
             db.funs[head_key(fr.head)].rules.append(db._compile_fun_rule(fr))
-        for pred in db.preds.values() if generate else ():
-            db._generate(pred)
+        if generate:
+            dets = det_relations(list(db.preds.values()))
+            for pred in db.preds.values():
+                db._generate(pred, dets)
         from teleor.logic.memo import install   # mrel / mfun: their memo tables
         db.memo = install(db, prog)
         return db
@@ -111,12 +114,14 @@ class Database(ClosureCompiler):
                 self.codegen_fallbacks.append((key, err.reason))
         return clause
 
-    def _generate(self, pred: Pred) -> None:
+    def _generate(self, pred: Pred, dets: frozenset[int] = frozenset()) -> None:
         if any(c.goals is None for c in pred.clauses):
             return      # a `::` commit: the closures run the relation (by design)
         try:
-            pred.solve = generate_pred(pred, self.run_ir)  # type: ignore[method-assign,assignment]
+            pred.solve = generate_pred(pred, self.run_ir, dets)  # type: ignore[method-assign,assignment]
             pred.generated = True
+            if id(pred) in dets:
+                pred.det = generate_det(pred, self.run_ir, dets)
         except CodegenError as err:
             self.codegen_fallbacks.append((pred.key, err.reason))
 

@@ -39,6 +39,7 @@ from teleor.lang import ast as A
 from teleor.logic.terms import Term, Var, is_ground, resolve, undo, unify
 from teleor.model.keys import key_of
 from teleor.model.reads import direct_reads
+from teleor.logic.relations import never_det
 
 if TYPE_CHECKING:
     from teleor.logic.compile import Context, Database
@@ -227,5 +228,6 @@ def install(db: "Database", prog: A.Program) -> dict[Key, Table]:
             inputs = tuple(i for i, p in enumerate(it.params) if p.mode == "!")
             table = Table(key, inputs, deps)
             pred.solve = memo_relation(table, pred.solve)  # type: ignore[method-assign, assignment]
+            pred.det = never_det    # its answers come through the memo table
             tables[key] = table
     return tables

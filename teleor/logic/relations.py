@@ -42,6 +42,9 @@ class Pred:
         self._var_first: list[Clause] = []
         self._no_index = False
         self.generated = False     # is `solve` the generated code (codegen.generate_pred)?
+        # the deterministic entry (codegen.generate_det): True / False when the call has one
+        # answer / none (its bindings left on the trail), None when only `solve` can tell
+        self.det: Callable[[tuple[Term, ...], Context], bool | None] = never_det
 
     def add(self, clause: Clause) -> None:
         self.clauses.append(clause)
@@ -150,6 +153,11 @@ class Pred:
         if table is not None:
             yield from table.solve(args, trail)
         ctx.depth -= 1
+
+
+def never_det(args: tuple[Term, ...], ctx: Context) -> bool | None:
+    """The deterministic entry of a relation that has none: it cannot tell."""
+    return None
 
 
 @dataclass
