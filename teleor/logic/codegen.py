@@ -55,6 +55,13 @@ class Emitter:
         self.depth = 0
         self._open: list[tuple[int, list[str], list[str]]] = []
         self._n = 0
+        # a clause's slots as Python locals (`s3`) instead of the frame list (`frame[3]`):
+        # for a clause no closure reads (see :func:`_plain`)
+        self.local_slots = False
+
+    def slot(self, i: int) -> str:
+        """The expression holding slot ``i`` of the clause being written."""
+        return f"s{i}" if self.local_slots else f"frame[{i}]"
 
     def line(self, text: str) -> None:
         self.lines.append("    " * self.depth + text)
@@ -154,9 +161,9 @@ def emit_head_match(em: Emitter, templates: tuple[Any, ...], fail: str, seen: se
         if tt is Slot:
             if t.i not in seen:
                 seen.add(t.i)
-                em.line(f"frame[{t.i}] = {src}")
+                em.line(f"{em.slot(t.i)} = {src}")
             else:
-                em.line(f"if not unify(frame[{t.i}], {src}, trail): {fail}")
+                em.line(f"if not unify({em.slot(t.i)}, {src}, trail): {fail}")
             return None
         if tt is SEval:
             em.line(f"if not unify({em.const(t.fn)}(frame, ctx), {src}, trail): {fail}")
@@ -193,7 +200,8 @@ def emit_head_match(em: Emitter, templates: tuple[Any, ...], fail: str, seen: se
                 if reads is None:
                     em.line(f"if occurs({x}, {b}): {fail}")
                 for i in reads or ():
-                    em.line(f"if type(frame[{i}]) in VS and occurs({x}, frame[{i}]): {fail}")
+                    v = em.slot(i)
+                    em.line(f"if type({v}) in VS and occurs({x}, {v}): {fail}")
                 em.line(f"{x}.ref = {b}")
                 em.line(f"trail.append({x})")
                 em.line(f"{x} = {b}")
@@ -236,12 +244,12 @@ def _build_expr(em: Emitter, t: Any, before: set[int],
             if t.i in before:
                 if t.i not in reads:
                     reads.append(t.i)
-                return f"frame[{t.i}]"
+                return em.slot(t.i)
             if new_frame:
                 if t.i not in made:
                     made.add(t.i)
-                    em.line(f"frame[{t.i}] = Var({t.name!r})")
-                return f"frame[{t.i}]"
+                    em.line(f"{em.slot(t.i)} = Var({t.name!r})")
+                return em.slot(t.i)
             return f"fresh_var(frame, {t.i}, {t.name!r})"
         if tt is SFun:
             inner = ", ".join(expr(x) for x in t.args)
@@ -323,8 +331,11 @@ def emit_clause(em: Emitter, clause: "Clause", closure: Closures,
     bound: set[int] = set()
     shared: dict[Any, str] = {}
     base = em.depth
-    em.line(f"frame = [None] * {max(clause.nvars, 1)}")
-    em.line("mark = len(trail)")
+    em.local_slots = _plain(clause)
+    if not em.local_slots:
+        em.line(f"frame = [None] * {max(clause.nvars, 1)}")
+    if not det_mode:
+        em.line("mark = len(trail)")
     em.open("while True:")
     emit_head_match(em, clause.head, "break", bound, shared, first, new_frame=True)
 
@@ -332,8 +343,10 @@ def emit_clause(em: Emitter, clause: "Clause", closure: Closures,
         tt = type(t)
         if tt is Slot:
             if t.i in bound:
-                return f"frame[{t.i}]"
+                return em.slot(t.i)
             bound.add(t.i)
+            if em.local_slots:
+                return f"(s{t.i} := Var({t.name!r}))"
             return f"fresh_var(frame, {t.i}, {t.name!r})"
         if tt is SFun:
             same = shared.get(tkey(t))
@@ -468,10 +481,32 @@ def emit_clause(em: Emitter, clause: "Clause", closure: Closures,
     em.close_to(base + 1)
     em.line("break")
     em.close_to(base)
+    em.local_slots = False
     if det_mode:
         return      # a failed clause: the entry fails (its bindings undone there)
     em.line("if tail is None and len(trail) > mark: undo(trail, mark)" if tail is not None
             else "if len(trail) > mark: undo(trail, mark)")
+
+
+def _has_eval(t: Any) -> bool:
+    """Does template ``t`` compute something (an evaluator reads the frame)?"""
+    tt = type(t)
+    if tt is SEval:
+        return True
+    return tt is SFun and any(_has_eval(a) for a in t.args)
+
+
+def _plain(clause: "Clause") -> bool:
+    """Does nothing but the generated code read the clause's slots (no evaluated term, no
+    goal run by a closure)?  Then they can be Python locals."""
+    assert clause.goals is not None
+    if any(_has_eval(t) for t in clause.head):
+        return False
+    for g in clause.goals:
+        call = _inline(g.inner) if isinstance(g, GNot) else _inline(g)
+        if call is None or any(_has_eval(t) for t in call.args):
+            return False
+    return True
 
 
 def _emit_facts(em: Emitter, call: GCall, argexprs: list[str],
