@@ -16,6 +16,9 @@ from teleor.lang.parser import parse_query
 from teleor.logic.builtins import EvalError
 from teleor.logic.compile import (Context, Database, FactSource, FactTable, Goal, Key, Scope,
                                   too_deep)
+from teleor.logic.goals import CallKind, GCall
+from teleor.logic.relations import Pred
+from teleor.logic.templates import build
 from teleor.logic.terms import Term, Var, resolve, term_text, undo
 
 __all__ = ["Answer", "Engine", "EvalError", "Query", "facts_from"]
@@ -39,8 +42,15 @@ class Query:
         self.db = db
         self.cond = cond
         self.scope = Scope()
-        self.goal: Goal = db.goal(cond, self.scope)
+        ir = db.ir(cond, self.scope)
+        self.goal: Goal = db.run_ir(ir)
         self.names = [n for n in self.scope.slots if not n.startswith("_")]
+        # a query that is one call of a generated relation: `holds` asks its deterministic
+        # entry first (no generator when the call has one answer or none)
+        self.call: tuple[Pred, tuple[Any, ...]] | None = None
+        if isinstance(ir, GCall) and ir.kind is CallKind.PRED and ir.pred is not None \
+                and ir.pred.generated:
+            self.call = (ir.pred, ir.args)
 
     def answers(self, facts: FactSource, globals: Mapping[str, int | float] | None = None,
                 limit: int | None = None) -> Iterator[Answer]:
@@ -80,6 +90,17 @@ class Query:
         ctx = Context(facts, globals)
         frame: list[Any] = [None] * self.scope.size
         try:
+            if self.call is not None:
+                pred, tmpls = self.call
+                args = tuple([build(t, frame, ctx) for t in tmpls])
+                found = pred.det(args, ctx)
+                if found is None:
+                    found = False
+                    for _ in pred.solve(args, ctx):
+                        found = True
+                        break
+                undo(ctx.trail, 0)
+                return found
             for _ in self.goal(frame, ctx):
                 undo(ctx.trail, 0)
                 return True
