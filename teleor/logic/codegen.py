@@ -368,28 +368,7 @@ def emit_clause(em: Emitter, clause: "Clause", closure: Closures,
             # `not p(...)` of a relation or fact table: inline, no closures
             argtext = tuple_text([expr(t) for t in neg.args])
             found, nm, nd = em.fresh("found"), em.fresh("nm"), em.fresh("nd")
-            if neg.kind is CallKind.PRED:
-                pn = em.const(neg.pred, 'P')
-                gen = f"{pn}.solve({argtext}, ctx)"
-                if id(neg.pred) in detset:
-                    # the deterministic entry answers when it can (no generator)
-                    na, dn = em.fresh("na"), em.fresh("d")
-                    em.line(f"{na} = {argtext}")
-                    em.line(f"{nm} = len(trail)")
-                    em.line(f"{nd} = ctx.depth")
-                    em.line(f"{dn} = {pn}.det({na}, ctx)")
-                    with em.block(f"if {dn} is None:"):
-                        em.line(f"{found} = False")
-                        with em.block(f"for _ in {pn}.solve({na}, ctx):"):
-                            em.line(f"{found} = True")
-                            em.line("break")
-                    em.line(f"else: {found} = {dn}")
-                    with em.block(f"if {found}:"):
-                        em.line(f"undo(trail, {nm})")
-                        em.line(f"ctx.depth = {nd}")
-                    em.open("else:")
-                    continue
-            else:
+            if neg.kind is not CallKind.PRED:
                 # the arguments are built whether or not the table exists: a slot they
                 # mention first is created here, and later goals read it
                 na, nt = em.fresh("na"), em.fresh("nt")
@@ -398,12 +377,23 @@ def emit_clause(em: Emitter, clause: "Clause", closure: Closures,
                 # a fact table answers `not` without a generator (its trail restored)
                 em.open(f"if {nt} is None or not {nt}.exists({na}, trail):")
                 continue
+            pn, na = em.const(neg.pred, 'P'), em.fresh("na")
+            em.line(f"{na} = {argtext}")
             em.line(f"{nm} = len(trail)")
             em.line(f"{nd} = ctx.depth")
+            outer = em.depth
+            if id(neg.pred) in detset:
+                # the deterministic entry answers when it can; the search only if not
+                dn = em.fresh("d")
+                em.line(f"{dn} = {pn}.det({na}, ctx)")
+                em.line(f"{found} = {dn}")
+                em.line(f"if {dn} is None:")
+                em.depth += 1
             em.line(f"{found} = False")
-            with em.block(f"for _ in {gen}:"):
+            with em.block(f"for _ in {pn}.solve({na}, ctx):"):
                 em.line(f"{found} = True")
                 em.line("break")
+            em.depth = outer
             with em.block(f"if {found}:"):
                 em.line(f"undo(trail, {nm})")
                 em.line(f"ctx.depth = {nd}")
@@ -607,25 +597,12 @@ def generate_pred(pred: "Pred", closure: Closures, relations: frozenset[int] = f
     if not clauses or missing:
         raise CodegenError("a clause with a `::` commit is run by the closures"
                            if clauses else "no clauses")
-    by = pred.index_table()
-    pos = {id(c): i for i, c in enumerate(clauses)}
-    env = _base_env()
-    env.update({"KEY": pred.key, "IDX_ALL": list(range(len(clauses))),
-                "IDX_BY": {k: [pos[id(c)] for c in v] for k, v in by.items()},
-                "IDX_VAR": [pos[id(c)] for c in pred.var_first()]})
-    for name, k in (("IDX_NIL", ("$s", ".", 2, "nil")), ("IDX_CONS", ("$s", ".", 2, "cons")),
-                    ("IDX_LIST", ("$s", ".", 2))):
-        env[name] = env["IDX_BY"].get(k, env["IDX_VAR"])
+    env = _pred_env(pred)
     tails = [tail_call(pred, c) for c in clauses]
     em = Emitter(env)
     try:
         with em.block("def solve(args, ctx):"):
-            em.line("depth = ctx.depth = ctx.depth + 1")
-            with em.block("if depth > MAX_DEPTH:"):
-                em.line("ctx.depth -= 1")
-                em.line(_TOO_DEEP)
-            em.line("trail = ctx.trail")
-            em.mark_prologue()
+            _emit_entry(em)
             if any(tails):
                 _emit_looping(em, pred, closure, tails, relations)
             else:
@@ -642,6 +619,46 @@ def generate_pred(pred: "Pred", closure: Closures, relations: frozenset[int] = f
     except RecursionError:
         raise CodegenError("a relation too deep to generate") from None
     return em.define("solve", f"{pred.key[0]}/{pred.key[1]}")  # type: ignore[no-any-return]
+
+
+def _pred_env(pred: "Pred") -> dict[str, Any]:
+    """The constants a relation's generated code reads: its key and the first-argument
+    index's choices, by clause position."""
+    clauses = pred.clauses
+    by = pred.index_table()
+    pos = {id(c): i for i, c in enumerate(clauses)}
+    env = _base_env()
+    env.update({"KEY": pred.key, "IDX_ALL": list(range(len(clauses))),
+                "IDX_BY": {k: [pos[id(c)] for c in v] for k, v in by.items()},
+                "IDX_VAR": [pos[id(c)] for c in pred.var_first()]})
+    for name, k in (("IDX_NIL", ("$s", ".", 2, "nil")), ("IDX_CONS", ("$s", ".", 2, "cons")),
+                    ("IDX_LIST", ("$s", ".", 2))):
+        env[name] = env["IDX_BY"].get(k, env["IDX_VAR"])
+    return env
+
+
+def _emit_entry(em: Emitter) -> None:
+    """A relation's code begins: one level deeper (or the runaway-recursion error), the
+    trail in a local, the place of the lines hoisted out of the clauses."""
+    em.line("depth = ctx.depth = ctx.depth + 1")
+    with em.block("if depth > MAX_DEPTH:"):
+        em.line("ctx.depth -= 1")
+        em.line(_TOO_DEEP)
+    em.line("trail = ctx.trail")
+    em.mark_prologue()
+
+
+def _emit_deeper(em: Emitter) -> None:
+    """Run the call ``tail`` in place: one more level, counted in ``ctx.depth`` as the
+    nested call would be."""
+    with em.block("if tail is not None:"):
+        em.line("args = tail")
+        em.line("levels += 1")
+        em.line("depth = ctx.depth = ctx.depth + 1")
+        with em.block("if depth > MAX_DEPTH:"):
+            em.line("ctx.depth -= 1")
+            em.line(_TOO_DEEP)
+        em.line("continue")
 
 
 _TOO_DEEP = ("raise EvalError(f'calls nested deeper than {MAX_DEPTH} (in "
@@ -666,14 +683,7 @@ def _emit_looping(em: Emitter, pred: "Pred", closure: Closures, tails: list[bool
                     emit_clause(em, c, closure, "KEY" if tails[i] else None, first,
                                 Det(None, relations) if relations else None)
             em.line("if tail is not None: break")
-        with em.block("if tail is not None:"):
-            em.line("args = tail")
-            em.line("levels += 1")
-            em.line("depth = ctx.depth = ctx.depth + 1")
-            with em.block("if depth > MAX_DEPTH:"):
-                em.line("ctx.depth -= 1")
-                em.line(_TOO_DEEP)
-            em.line("continue")
+        _emit_deeper(em)
         em.line("table = ctx.facts.get(KEY)")
         with em.block("if table is not None:"):
             em.line("yield from table.solve(args, trail)")
@@ -780,26 +790,13 @@ def generate_det(pred: "Pred", closure: Closures, relations: frozenset[int]
     runaway recursion stops at the same depth (raises :class:`CodegenError`)."""
     clauses = pred.clauses
     ok = [det_clause(c, set(relations)) for c in clauses]
-    by = pred.index_table()
-    pos = {id(c): i for i, c in enumerate(clauses)}
-    env = _base_env()
-    env.update({"KEY": pred.key, "IDX_ALL": list(range(len(clauses))),
-                "IDX_BY": {k: [pos[id(c)] for c in v] for k, v in by.items()},
-                "IDX_VAR": [pos[id(c)] for c in pred.var_first()]})
-    for name, k in (("IDX_NIL", ("$s", ".", 2, "nil")), ("IDX_CONS", ("$s", ".", 2, "cons")),
-                    ("IDX_LIST", ("$s", ".", 2))):
-        env[name] = env["IDX_BY"].get(k, env["IDX_VAR"])
+    env = _pred_env(pred)
     em = Emitter(env)
     info = Det(pred, relations)
     try:
         with em.block("def det(args, ctx):"):
             em.line("if ctx.facts.get(KEY) is not None: return None")
-            em.line("depth = ctx.depth = ctx.depth + 1")
-            with em.block("if depth > MAX_DEPTH:"):
-                em.line("ctx.depth -= 1")
-                em.line(_TOO_DEEP)
-            em.line("trail = ctx.trail")
-            em.mark_prologue()
+            _emit_entry(em)
             em.line("base = len(trail)")
             em.line("levels = 1")
             with em.block("while True:"):
@@ -816,14 +813,7 @@ def generate_det(pred: "Pred", closure: Closures, relations: frozenset[int]
                             emit_clause(em, c, closure, None, first, info)
                         else:
                             _give_up(em)
-                with em.block("if tail is not None:"):
-                    em.line("args = tail")
-                    em.line("levels += 1")
-                    em.line("depth = ctx.depth = ctx.depth + 1")
-                    with em.block("if depth > MAX_DEPTH:"):
-                        em.line("ctx.depth -= 1")
-                        em.line(_TOO_DEEP)
-                    em.line("continue")
+                _emit_deeper(em)
                 em.line("break")
             em.line("if len(trail) > base: undo(trail, base)")
             em.line("ctx.depth -= levels")
