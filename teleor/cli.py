@@ -125,7 +125,7 @@ def cmd_query(args: argparse.Namespace) -> int:
     if not ok:
         return 2
     engine = Engine(result.program)
-    store = BeliefStore(result.program)
+    store = BeliefStore(result.program, *engine.db.initial_facts())
     if args.facts:
         loaded = factfiles.load_facts_file(args.facts, engine.db, store)
         _emit(loaded.diagnostics, loaded.source, sys.stderr)

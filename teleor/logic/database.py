@@ -20,8 +20,8 @@ from teleor.logic.context import RECURSION_LIMIT, Context, Goal, Key, first_answ
 from teleor.logic.goals import GoalIR, conjuncts
 from teleor.logic.interp import ClosureCompiler, head_args, head_key
 from teleor.logic.relations import Clause, Fun, FunRuleC, Pred
-from teleor.logic.templates import ArgsFn, Scope, closure_matcher
-from teleor.logic.terms import Term
+from teleor.logic.templates import ArgsFn, Scope, build, closure_matcher
+from teleor.logic.terms import Term, resolve
 from teleor.model import Model
 
 DYNAMIC_KINDS = ("percept", "dyn")
@@ -42,6 +42,10 @@ class Database(ClosureCompiler):
         self.memo: dict[Key, Any] = {}       # mrel / mfun memo tables (teleor/logic/memo.py)
         # where the code generator gave up and the closures run instead, and why
         self.codegen_fallbacks: list[tuple[Key, str]] = []
+        # facts of declared dyn / percept relations written in the program text: the
+        # BeliefStore's initial beliefs (TeleoR 1.0 manual 4.10.2.1: dynamic relations are
+        # defined by facts that actions update), not fixed clauses (:meth:`initial_facts`)
+        self.initial_heads: list[A.Call | A.Atom] = []
 
     # -- loading
     @staticmethod
@@ -69,6 +73,9 @@ class Database(ClosureCompiler):
         db.global_keys = {(it.name, 1) for it in prog.items if isinstance(it, A.GlobalDecl)}
         for key in db.fun_names:
             db.funs[key] = Fun(key)
+        initial = [rr for rr in rel_rules if db._initial_fact(rr)]
+        db.initial_heads = [rr.head for rr in initial]
+        rel_rules = [rr for rr in rel_rules if not any(rr is x for x in initial)]
         for rr in rel_rules:
             key = head_key(rr.head)
             if key not in db.preds:
@@ -84,6 +91,26 @@ class Database(ClosureCompiler):
         from teleor.logic.memo import install   # mrel / mfun: their memo tables
         db.memo = install(db, prog)
         return db
+
+    def _initial_fact(self, rr: A.RelRule) -> bool:
+        """Is ``rr`` a variable-free fact of a declared dyn or percept relation (not a
+        global's): an initial belief rather than a clause?"""
+        key = head_key(rr.head)
+        return (rr.body is None and rr.commit is None and key in self.dynamic
+                and key not in self.global_keys
+                and not any(isinstance(n, A.Var) for n in A.walk(rr.head)))
+
+    def initial_facts(self) -> tuple[list[Term], list[Term]]:
+        """The program text's facts of dyn relations and of percept relations, as ground
+        terms (arithmetic in them evaluated): the BeliefStore starts with them, so
+        ``forget`` removes them and a percept batch replaces the percept ones."""
+        beliefs: list[Term] = []
+        percepts: list[Term] = []
+        for head in self.initial_heads:
+            fact = resolve(build(self.term(head, Scope()), [], Context({})))
+            decl = self.declared.get(head_key(head))
+            (percepts if decl is not None and decl.kind == "percept" else beliefs).append(fact)
+        return beliefs, percepts
 
     def _matcher(self, key: Key, head: tuple[Any, ...]) -> ArgsFn:
         if not self.generated:

@@ -168,7 +168,7 @@ def deliver(program: Program, store: BeliefStore, now: float, msg: Term,
 class Agent:
     def __init__(self, program: Program, step7: bool = True, monitor: bool = True) -> None:
         self.program = program
-        self.store = BeliefStore(program.ast)
+        self.store = BeliefStore(program.ast, *program.db.initial_facts())
         self.arbiter = Arbiter([], overlap=self._overlap_hook())
         self.tasks: dict[str, Evaluator] = {}
         self.step7 = step7

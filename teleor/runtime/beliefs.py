@@ -118,7 +118,14 @@ class Update:
 
 
 class BeliefStore:
-    def __init__(self, program: A.Program | None = None) -> None:
+    """The agent's beliefs: percept facts, remembered facts, coordination facts and the
+    globals.  ``beliefs`` and ``percepts`` are its initial facts: the program text's facts
+    of its dyn and percept relations (``Database.initial_facts``), so that ``forget``
+    removes them and a percept batch replaces the percept ones.  An initial fact the store
+    refuses is reported in the next update's ``rejected``, never dropped in silence."""
+
+    def __init__(self, program: A.Program | None = None, beliefs: Sequence[Fact] = (),
+                 percepts: Sequence[Fact] = ()) -> None:
         self._lock = threading.Lock()
         self.types = TypeTable.from_program(program) if program is not None else TypeTable({})
         self.percept_decls: dict[Key, A.Decl] = {}
@@ -136,7 +143,14 @@ class BeliefStore:
         self._beliefs: dict[Key, list[Row]] = {}
         self._coord: dict[Key, list[Row]] = {}
         self._update = 0
-        self._snap = Snapshot({}, globals_, 0, 0.0)
+        rejected: list[Rejected] = []
+        _add_checked(self._beliefs, beliefs, self._check_belief, rejected, set())
+        _add_checked(self._percepts, percepts, self.check_percept, rejected, set(),
+                     self._percept_row_ok)
+        self._pending = tuple(rejected)
+        tables = {key: FactTable(self._percepts.get(key, []) + self._beliefs.get(key, []))
+                  for key in set(self._percepts) | set(self._beliefs)}
+        self._snap = Snapshot(tables, globals_, 0, 0.0)
 
     # ---- reading
     def snapshot(self) -> Snapshot:
@@ -262,7 +276,8 @@ class BeliefStore:
             self._percepts, self._beliefs, self._coord, self._update = (
                 percepts, beliefs, coord, update_no)
             self._snap = Snapshot(tables, globals_, update_no, time)
-            return ChangeSet(update_no, time, frozenset(changed), tuple(rejected))
+            pending, self._pending = self._pending, ()
+            return ChangeSet(update_no, time, frozenset(changed), pending + tuple(rejected))
 
     # ---- conveniences
     def perceive(self, facts: Sequence[Fact], time: float | None = None) -> ChangeSet:

@@ -256,13 +256,14 @@ class SpecMachine:
 def program_needs(path: str | Path) -> tuple[set[RSet], set[tuple[str, str]]]:
     """The resource sets the program's task-atomic calls may need (each resource-typed
     parameter over the values of its declared type), and the pairs of distinct resources
-    its ``overlapping_resources`` relation makes clash (asked of one-element lists, with
-    no beliefs).  ValueError if the program does not load or a type's values cannot be
+    its ``overlapping_resources`` relation makes clash (asked of one-element lists,
+    against the program's initial beliefs).  ValueError if the program does not load or a type's values cannot be
     listed."""
     from teleor.lang import ast as A
     from teleor.lang.parser import parse_file, parse_query
     from teleor.logic.solve import Query
     from teleor.logic.terms import term_text
+    from teleor.runtime.beliefs import BeliefStore
     from teleor.runtime.evaluator import Program
 
     res = parse_file(str(path))
@@ -311,10 +312,12 @@ def program_needs(path: str | Path) -> tuple[set[RSet], set[tuple[str, str]]]:
                   and it.head.name == "overlapping_resources" for it in res.program.items)
     if defined:
         resources = sorted({r for s in sets for r in s})
+        # asked of the program's own initial beliefs (its dyn facts), as the agent starts
+        snap = BeliefStore(prog.ast, *prog.db.initial_facts()).snapshot()
         for a in resources:
             for b in resources:
                 if a != b and Query(prog.db, parse_query(
-                        f"overlapping_resources([{a}], [{b}])")).holds({}):
+                        f"overlapping_resources([{a}], [{b}])")).holds(snap, snap.globals):
                     overlap |= {(a, b), (b, a)}
         _ = term_text
     return sets, overlap
