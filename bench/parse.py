@@ -51,13 +51,13 @@ def generate(lines: int) -> str:
 
 
 def _time(text: str, fast: bool) -> tuple[float, float, parser.ParseResult]:
-    parser.FAST_PATH = fast
+    parser.FAST_PATH = parser.PAUSE_GC = fast
     try:
         w0, c0 = time.perf_counter(), time.process_time()
         result = parser.parse_text(text, "bench.tr")
         return time.perf_counter() - w0, time.process_time() - c0, result
     finally:
-        parser.FAST_PATH = True
+        parser.FAST_PATH = parser.PAUSE_GC = True
 
 
 def main() -> None:

@@ -13,6 +13,7 @@ the repeat count).  ``tests/lang/test_grammar.py`` pins that list.
 
 from __future__ import annotations
 
+import gc
 import threading
 from pathlib import Path
 from typing import Any, Callable, Sequence
@@ -59,6 +60,13 @@ def _get_fast() -> lalr.FastLALR:
 
 FAST_PATH = True
 """Parse good items with :mod:`teleor.lang.lalr` (off: every item goes through lark's tree)."""
+
+PAUSE_GC = True
+"""Pause Python's cyclic garbage collector while a file is parsed.  The parser allocates a
+node per reduction and keeps most of them (the AST), which made the collector walk the
+growing tree over and over: about a third of the parse time.  The AST is acyclic, so
+reference counting frees everything the parser drops; the collector is switched back on
+(if it was on) when the file is done."""
 
 
 def _parse_item(parser: Lark, chunk: str, start: str, build: _Build) -> Any:
@@ -410,36 +418,47 @@ def parse_text(text: str, file: str = "<input>") -> ParseResult:
         diag = Diagnostic.error(d.BINARY_FILE, Span(line, col, line, col + 1),
                                 "the file contains a NUL byte: this is not program text", file)
         return ParseResult(A.Program((), (), file), [diag], text)
+    with _lock:
+        paused = PAUSE_GC and gc.isenabled()
+        if paused:
+            gc.disable()
+        try:
+            return _parse_text(text, file)
+        finally:
+            if paused:
+                gc.enable()
+
+
+def _parse_text(text: str, file: str) -> ParseResult:
     lay = layout.split_items(text, file)
     diags = list(lay.diagnostics)
     items: list[A.Item] = []
-    with _lock:
-        parser = _get_parser()
-        for it in lay.items:
-            if it.failed:
-                continue
-            if len(diags) >= MAX_ERRORS:
-                diags.append(Diagnostic.error(
-                    d.TOO_MANY_ERRORS, Span(it.line, it.column, it.line, it.column + 1),
-                    f"too many errors ({len(diags)}); the rest of the file, from here on, "
-                    "was not parsed", file))
-                break
-            chunk = text[it.start:it.end]
-            build = _Build(file, it.line, it.column)
-            build.last_span = _last_char_span(text, it)
-            build.chunk = chunk
-            try:
-                node = _parse_item(parser, chunk, "start", build)
-            except UnexpectedInput as err:
-                diags.append(_syntax_diagnostic(err, it, build, parser))
-                continue
-            except DiagnosticError as err:
-                diags.extend(err.diagnostics)
-                continue
-            if isinstance(node, list):
-                items.extend(node)
-            else:
-                items.append(node)
+    parser = _get_parser()
+    for it in lay.items:
+        if it.failed:
+            continue
+        if len(diags) >= MAX_ERRORS:
+            diags.append(Diagnostic.error(
+                d.TOO_MANY_ERRORS, Span(it.line, it.column, it.line, it.column + 1),
+                f"too many errors ({len(diags)}); the rest of the file, from here on, "
+                "was not parsed", file))
+            break
+        chunk = text[it.start:it.end]
+        build = _Build(file, it.line, it.column)
+        build.last_span = _last_char_span(text, it)
+        build.chunk = chunk
+        try:
+            node = _parse_item(parser, chunk, "start", build)
+        except UnexpectedInput as err:
+            diags.append(_syntax_diagnostic(err, it, build, parser))
+            continue
+        except DiagnosticError as err:
+            diags.extend(err.diagnostics)
+            continue
+        if isinstance(node, list):
+            items.extend(node)
+        else:
+            items.append(node)
     merged, more = _merge_atomic_markers(items, file)
     diags.extend(more)
     diags.sort(key=lambda x: (x.span.line, x.span.column))
