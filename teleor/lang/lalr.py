@@ -34,7 +34,8 @@ children to the parent (lark's ``__anon`` repetition rules); or is ``?rule: x`` 
 
 _UNSET: Any = object()
 sre_parse: Any = importlib.import_module("re._parser")  # the regular-expression parser of `re`
-_new_token: Callable[..., Token] = getattr(Token, "_future_new", Token)
+_WS = re.compile(r"[ \t\f\r\n]+")
+_BLANKS = frozenset(" \t\f\r\n")
 
 
 class Fallback(Exception):
@@ -164,6 +165,12 @@ class FastLALR:
         self._lexers: dict[int, _Lex] = {}
         self._by_lexer: dict[int, _Lex] = {}
         self._handler_fn = handler
+        # blanks are skipped without the state's lexer only if they are lark's ignored WS
+        ws = [t for t in lark.terminals if t.name == "WS"]
+        plain_ws = (len(ws) == 1 and "WS" in lark.lexer_conf.ignore
+                    and str(sre_parse.parse(ws[0].pattern.to_regexp()))
+                    == str(sre_parse.parse(_WS.pattern)))
+        self._blanks = _BLANKS if plain_ws else frozenset()
         self._chains: dict[tuple[int, int, str], int] = {}
 
     def _rule(self, rule: Any, handler: Callable[[str], Handler]) -> _Rule:
@@ -245,7 +252,9 @@ class FastLALR:
         handlers = self._handlers
         max_depth = self._max_depth
         end_state = self._end[start]
-        new_token = _new_token
+        str_new = str.__new__
+        blanks = self._blanks
+        ws_match = _WS.match
         sstack = [self._start[start]]
         vstack: list[tuple[Any, Any, Any, int]] = []
         pos = 0
@@ -258,8 +267,20 @@ class FastLALR:
         while True:
             # ---- the next token, lexed in the state the parser is in (a contextual lexer)
             if pos < n:
-                st = sstack[-1]
                 ch = text[pos]
+                if ch in blanks:
+                    # white space (WS, ignored in every state and the only terminal that
+                    # starts with a blank): skipped without a token
+                    end = ws_match(text, pos).end()
+                    nl = text.count("\n", pos, end)
+                    if nl:
+                        line += nl
+                        line_start = text.rindex("\n", pos, end) + 1
+                    pos = end
+                    if pos >= n:
+                        continue
+                    ch = text[pos]
+                st = sstack[-1]
                 ent = by_state[st].get(ch, _UNSET)
                 if ent is _UNSET:
                     ent = self._entry(st, ch)
@@ -285,8 +306,16 @@ class FastLALR:
                 kw = keywords.get(typ)
                 if kw is not None:
                     typ = kw.get(value, typ)
-                tok = new_token(typ, value, start_pos, start_line, col, line,
-                                pos - line_start + 1, pos)
+                # a lark Token, its slots set here (lark's constructor is a Python call)
+                tok = str_new(Token, value)
+                tok.type = typ
+                tok.start_pos = start_pos
+                tok.value = value
+                tok.line = start_line
+                tok.column = col
+                tok.end_line = line
+                tok.end_column = pos - line_start + 1
+                tok.end_pos = pos
             else:
                 typ = "$END"
                 at_end = True
