@@ -12,6 +12,8 @@ from dataclasses import dataclass, field
 from enum import Enum
 from typing import Sequence
 
+from teleor.frozen import fast_init
+
 
 @dataclass(frozen=True, slots=True)
 class Span:
@@ -33,6 +35,8 @@ class Span:
     def __str__(self) -> str:
         return f"{self.line + 1}:{self.column + 1}"
 
+
+fast_init(Span)  # the parser makes one per node: the faster initialiser (teleor/frozen.py)
 
 NO_SPAN = Span(0, 0, 0, 0)
 

@@ -13,6 +13,7 @@ from enum import StrEnum
 from typing import Iterator, Union, assert_never
 
 from teleor.diagnostics import NO_SPAN, Span
+from teleor.frozen import fast_init
 
 
 def _span() -> Span:
@@ -759,3 +760,9 @@ def walk(node: Node) -> Iterator[Node]:
         kids = list(children(x))
         kids.reverse()
         stack.extend(kids)
+
+
+# every node class gets the faster initialiser of frozen dataclasses (teleor/frozen.py)
+for _cls in list(globals().values()):
+    if isinstance(_cls, type) and dataclasses.is_dataclass(_cls) and _cls.__module__ == __name__:
+        fast_init(_cls)

@@ -271,7 +271,7 @@ class FastLALR:
                 if ch in blanks:
                     # white space (WS, ignored in every state and the only terminal that
                     # starts with a blank): skipped without a token
-                    end = ws_match(text, pos).end()
+                    end = ws_match(text, pos).end()  # type: ignore[union-attr]
                     nl = text.count("\n", pos, end)
                     if nl:
                         line += nl
