@@ -28,14 +28,19 @@ from lark.parsers.lalr_analysis import Shift
 Handler = Callable[[Any, Any, list[Any]], Any]
 """A builder callback: ``(builder, meta, children) -> value``."""
 
-_NODE, _EXPAND1, _SPLICE, _UNIT = 0, 1, 2, 3
+_NODE, _EXPAND1, _SPLICE, _UNIT, _NODE1 = 0, 1, 2, 3, 4
 """A reduction builds a node; builds one unless it has one child (``?rule``); hands its
-children to the parent (lark's ``__anon`` repetition rules); or is ``?rule: x`` (a unit)."""
+children to the parent (lark's ``__anon`` repetition rules); is ``?rule: x`` (a unit); or
+builds a node of its one child, a kept symbol (``var: VAR``)."""
 
 _UNSET: Any = object()
 sre_parse: Any = importlib.import_module("re._parser")  # the regular-expression parser of `re`
 _WS = re.compile(r"[ \t\f\r\n]+")
 _BLANKS = frozenset(" \t\f\r\n")
+
+
+def _no_builder(build: Any, meta: Any, kids: list[Any]) -> Any:
+    raise AssertionError("a rule with no builder built a node")
 
 
 class Fallback(Exception):
@@ -57,9 +62,9 @@ class Meta:
             self.end_column = last.end_column
 
 
-# A reduction: (size, goto symbol, mode, handler name, children to keep as (index, splice?)
-# or None when every child is kept as it is)
-_Rule = tuple[int, str, int, str, "tuple[tuple[int, bool], ...] | None"]
+# A reduction: (size, goto symbol, mode, its builder, children to keep as
+# (index, splice?))
+_Rule = tuple[int, str, int, Handler, "tuple[tuple[int, bool], ...]"]
 # A state's lexer: (alternation by first character, keyword maps by terminal, ignored
 # terminals, terminals that may span lines, terminals as (name, regexp, first characters))
 _Lex = tuple[dict[str, "_Char | None"], dict[str, dict[str, str]], frozenset[str],
@@ -164,7 +169,6 @@ class FastLALR:
         self._by_state: list[dict[str, _Char | None]] = [{} for _ in self._rows]
         self._lexers: dict[int, _Lex] = {}
         self._by_lexer: dict[int, _Lex] = {}
-        self._handler_fn = handler
         # blanks are skipped without the state's lexer only if they are lark's ignored WS
         ws = [t for t in lark.terminals if t.name == "WS"]
         plain_ws = (len(ws) == 1 and "WS" in lark.lexer_conf.ignore
@@ -185,17 +189,29 @@ class FastLALR:
             keep.append((i, splice))
         origin = rule.origin.name
         name = rule.alias or origin
+        fn: Handler = _no_builder
         if origin.startswith("_"):
             mode = _SPLICE
         elif rule.options.expand1 and not rule.alias:
             mode = _EXPAND1
+            try:  # a `?rule` needs a builder only if it can have more than one child
+                fn = self._builder(name, handler)
+            except AttributeError:
+                fn = _no_builder
         else:
             mode = _NODE
-            if name not in self._handlers:
-                self._handlers[name] = handler(name)
+            fn = self._builder(name, handler)
         if mode == _EXPAND1 and len(rule.expansion) == 1 and plain:
             mode = _UNIT
-        return (len(rule.expansion), origin, mode, name, None if plain else tuple(keep))
+        elif mode == _NODE and len(rule.expansion) == 1 and plain:
+            mode = _NODE1
+        return (len(rule.expansion), origin, mode, fn, tuple(keep))
+
+    def _builder(self, name: str, handler: Callable[[str], Handler]) -> Handler:
+        fn = self._handlers.get(name)
+        if fn is None:
+            fn = self._handlers[name] = handler(name)
+        return fn
 
     def _lex_info(self, state: int) -> _Lex:
         lexer = self._lexer.lexers[state]
@@ -249,7 +265,6 @@ class FastLALR:
         rows = self._rows
         chains = self._chains
         by_state = self._by_state
-        handlers = self._handlers
         max_depth = self._max_depth
         end_state = self._end[start]
         str_new = str.__new__
@@ -330,7 +345,7 @@ class FastLALR:
                     sstack.append(act)
                     vstack.append((tok, tok, tok, 0))
                     break
-                size, origin, mode, name, keep = act  # type: ignore[misc]
+                size, origin, mode, fn, keep = act  # type: ignore[misc]
                 if mode == _UNIT:
                     # `?rule: x` with one child: the child stands for the rule, and only the
                     # top state changes; a run of these (`expr: conj: neg: cmp: sum: ...`)
@@ -340,6 +355,13 @@ class FastLALR:
                     if top is None:
                         top = self._chain(key)
                     sstack[-1] = top
+                elif mode == _NODE1:
+                    # a node of one child (`var: VAR`, a third of the reductions): in place
+                    v, first, last, deep = vstack[-1]
+                    if deep >= max_depth:
+                        raise Fallback
+                    vstack[-1] = (fn(build, (first, last), [v]), first, last, deep + 1)
+                    sstack[-1] = rows[sstack[-2]][origin]  # type: ignore[assignment]
                 else:
                     if size:
                         ents = vstack[-size:]
@@ -348,37 +370,23 @@ class FastLALR:
                     else:
                         ents = []
                     kids: list[Any] = []
-                    first: Any = None
-                    last: Any = None
+                    first = last = None
                     deep = 0
-                    if keep is None:
-                        for v, f, la, dp in ents:
+                    for i, splice in keep:
+                        v, f, la, dp = ents[i]
+                        if splice:
+                            kids.extend(v)
+                        else:
                             kids.append(v)
-                            if f is not None:
-                                if first is None:
-                                    first = f
-                                last = la
-                            if dp > deep:
-                                deep = dp
-                    else:
-                        for i, splice in keep:
-                            v, f, la, dp = ents[i]
-                            if splice:
-                                kids.extend(v)
-                            else:
-                                kids.append(v)
-                            if f is not None:
-                                if first is None:
-                                    first = f
-                                last = la
-                            if dp > deep:
-                                deep = dp
+                        if f is not None:
+                            if first is None:
+                                first = f
+                            last = la
+                        if dp > deep:
+                            deep = dp
                     if mode == _NODE or (mode == _EXPAND1 and len(kids) != 1):
                         if deep >= max_depth:
                             raise Fallback
-                        fn = handlers.get(name)
-                        if fn is None:
-                            fn = self._handler_of(name)
                         entry = (fn(build, (first, last), kids), first, last, deep + 1)
                     elif mode == _SPLICE:
                         entry = (kids, first, last, deep)
@@ -405,7 +413,3 @@ class FastLALR:
                 break
         self._chains[key] = top
         return top
-
-    def _handler_of(self, name: str) -> Handler:
-        fn = self._handlers[name] = self._handler_fn(name)
-        return fn
