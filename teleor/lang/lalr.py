@@ -135,9 +135,11 @@ def _first_item(op: str, av: Any) -> tuple[frozenset[int] | None, bool]:
 
 
 # How a state reads a token that starts with a given character: (the alternation of the
-# terminals that can start with it, ignored terminals, terminals that may span lines, the
-# keyword map of each terminal that has keywords)
-_Char = tuple["re.Pattern[str]", frozenset[str], frozenset[str], dict[str, dict[str, str]]]
+# terminals that can start with it, the terminals that are ignored or may span lines, the
+# ignored ones, the ones that may span lines, the keyword map of each terminal that has
+# keywords)
+_Char = tuple["re.Pattern[str]", frozenset[str], frozenset[str], frozenset[str],
+              dict[str, dict[str, str]]]
 
 
 class FastLALR:
@@ -252,7 +254,8 @@ class FastLALR:
         cached: Any = info[0].get(ch, _UNSET)
         if cached is _UNSET:
             pattern = self._pattern(info, ch)
-            cached = None if pattern is None else (pattern, info[2], info[3], info[1])
+            cached = None if pattern is None else (pattern, info[2] | info[3], info[2],
+                                                   info[3], info[1])
             if ord(ch) < 128:
                 info[0][ch] = cached
         if ord(ch) < 128:
@@ -301,7 +304,7 @@ class FastLALR:
                     ent = self._entry(st, ch)
                 if ent is None:
                     raise Fallback
-                mre, ignore, multi, keywords = ent
+                mre, special, ignore, multi, keywords = ent
                 m = mre.match(text, pos)
                 if m is None:
                     raise Fallback
@@ -311,13 +314,14 @@ class FastLALR:
                 start_line = line
                 col = pos - line_start + 1
                 pos += len(value)
-                if typ in multi:
-                    nl = value.count("\n")
-                    if nl:
-                        line += nl
-                        line_start = start_pos + value.rindex("\n") + 1
-                if typ in ignore:
-                    continue
+                if typ in special:  # ignored (a comment or marker) or may span lines
+                    if typ in multi:
+                        nl = value.count("\n")
+                        if nl:
+                            line += nl
+                            line_start = start_pos + value.rindex("\n") + 1
+                    if typ in ignore:
+                        continue
                 kw = keywords.get(typ)
                 if kw is not None:
                     typ = kw.get(value, typ)
