@@ -73,20 +73,22 @@ def split_items(text: str, file: str = "<input>") -> Layout:
     line = 0
     line_start = 0  # offset of the current line's first character
     cur: ItemText | None = None
-    stack: list[tuple[str, Span]] = []
+    stack: list[tuple[str, int, int]] = []  # open brackets: (bracket, line, column)
+    braces = 0  # how many of them are `{`
     last_code_line = -1  # the last line on which a token (not a comment) was seen
 
     last_line = last_end = 0  # where the current item's last token ends (made a Span at the end)
 
     def close_item(end: int) -> None:
-        nonlocal cur, stack
+        nonlocal cur, stack, braces
         if cur is not None:
             cur.end = end
-            cur.unclosed = list(stack)
+            cur.unclosed = [(br, Span(ln, c, ln, c + 1)) for br, ln, c in stack]
             cur.last = Span(last_line, last_end - 1, last_line, last_end)
             items.append(cur)
         cur = None
         stack = []
+        braces = 0
 
     for m in _SCAN.finditer(text):
         kind = m.lastgroup
@@ -129,7 +131,7 @@ def split_items(text: str, file: str = "<input>") -> Layout:
             width = len(m.group())
         # A token: does it start a new item?
         at_col0 = col == 0
-        if cur is None or (at_col0 and not any(b == "{" for b, _ in stack)):
+        if cur is None or (at_col0 and not braces):
             if cur is not None:
                 close_item(pos)
             cur = ItemText(pos, len(text), line, col)
@@ -146,7 +148,9 @@ def split_items(text: str, file: str = "<input>") -> Layout:
             continue
         if kind == "open":
             br = m.group()
-            stack.append((br, Span(line, col, line, col + 1)))
+            stack.append((br, line, col))
+            if br == "{":
+                braces += 1
             if len(stack) > MAX_DEPTH and not cur.failed:
                 diags.append(Diagnostic.error(
                     d.TOO_DEEP, Span(line, col, line, col + 1),
@@ -157,11 +161,13 @@ def split_items(text: str, file: str = "<input>") -> Layout:
         if kind == "close":
             br = m.group()
             if stack and _CLOSER[stack[-1][0]] == br:
-                stack.pop()
+                if stack.pop()[0] == "{":
+                    braces -= 1
             elif not cur.failed:
                 span = Span(line, col, line, col + 1)
                 if stack:
-                    opener, ospan = stack[-1]
+                    opener, oline, ocol = stack[-1]
+                    ospan = Span(oline, ocol, oline, ocol + 1)
                     msg = (f"`{br}` does not close `{opener}` opened at {ospan}; "
                            f"expected `{_CLOSER[opener]}`")
                 else:
