@@ -60,19 +60,20 @@ class BuildBase:
         first and last tokens."""
         if type(meta) is tuple:
             first, last = meta
-            if first is None:
-                return Span(self.line0, self.col0, self.line0, self.col0)
-            line = first.line - 1
-            end_line = last.end_line - 1
-            col = first.column - 1
-            end_col = last.end_column - 1
-        elif getattr(meta, "empty", True):
+            if first is not None:  # the common case, in one expression
+                line = first.line
+                end_line = last.end_line
+                return Span(line - 1 + self.line0,
+                            first.column - 1 + (self.col0 if line == 1 else 0),
+                            end_line - 1 + self.line0,
+                            last.end_column - 1 + (self.col0 if end_line == 1 else 0))
             return Span(self.line0, self.col0, self.line0, self.col0)
-        else:
-            line = meta.line - 1
-            end_line = meta.end_line - 1
-            col = meta.column - 1
-            end_col = meta.end_column - 1
+        if getattr(meta, "empty", True):
+            return Span(self.line0, self.col0, self.line0, self.col0)
+        line = meta.line - 1
+        end_line = meta.end_line - 1
+        col = meta.column - 1
+        end_col = meta.end_column - 1
         if line == 0:
             col += self.col0
         if end_line == 0:

@@ -139,7 +139,7 @@ def _first_item(op: str, av: Any) -> tuple[frozenset[int] | None, bool]:
 # ignored ones, the ones that may span lines, the keyword map of each terminal that has
 # keywords)
 _Char = tuple["re.Pattern[str]", frozenset[str], frozenset[str], frozenset[str],
-              dict[str, dict[str, str]]]
+              "dict[str, dict[str, str]] | None"]
 
 
 class FastLALR:
@@ -254,8 +254,11 @@ class FastLALR:
         cached: Any = info[0].get(ch, _UNSET)
         if cached is _UNSET:
             pattern = self._pattern(info, ch)
-            cached = None if pattern is None else (pattern, info[2] | info[3], info[2],
-                                                   info[3], info[1])
+            if pattern is None:
+                cached = None
+            else:  # the keyword maps of the terminals in the pattern (none: no map)
+                kws = {t: kw for t, kw in info[1].items() if t in pattern.groupindex}
+                cached = (pattern, info[2] | info[3], info[2], info[3], kws or None)
             if ord(ch) < 128:
                 info[0][ch] = cached
         if ord(ch) < 128:
@@ -289,14 +292,17 @@ class FastLALR:
                 if ch in blanks:
                     # white space (WS, ignored in every state and the only terminal that
                     # starts with a blank): skipped without a token
-                    end = ws_match(text, pos).end()  # type: ignore[union-attr]
-                    nl = text.count("\n", pos, end)
-                    if nl:
-                        line += nl
-                        line_start = text.rindex("\n", pos, end) + 1
-                    pos = end
-                    if pos >= n:
-                        continue
+                    if ch == " " and pos + 1 < n and text[pos + 1] not in blanks:
+                        pos += 1  # a lone space, the common case
+                    else:
+                        end = ws_match(text, pos).end()  # type: ignore[union-attr]
+                        nl = text.count("\n", pos, end)
+                        if nl:
+                            line += nl
+                            line_start = text.rindex("\n", pos, end) + 1
+                        pos = end
+                        if pos >= n:
+                            continue
                     ch = text[pos]
                 st = sstack[-1]
                 ent = by_state[st].get(ch, _UNSET)
@@ -322,9 +328,10 @@ class FastLALR:
                             line_start = start_pos + value.rindex("\n") + 1
                     if typ in ignore:
                         continue
-                kw = keywords.get(typ)
-                if kw is not None:
-                    typ = kw.get(value, typ)
+                if keywords is not None:
+                    kw = keywords.get(typ)
+                    if kw is not None:
+                        typ = kw.get(value, typ)
                 # a lark Token, its slots set here (lark's constructor is a Python call)
                 tok = str_new(Token, value)
                 tok.type = typ
