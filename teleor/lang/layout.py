@@ -43,6 +43,7 @@ _SCAN = re.compile(
 )
 
 _CLOSER = {"(": ")", "[": "]", "{": "}"}
+_BLANKS = " \t\r\f"  # the blanks a word may start or end with (not newlines)
 
 
 @dataclass(slots=True)
@@ -94,41 +95,46 @@ def split_items(text: str, file: str = "<input>") -> Layout:
         kind = m.lastgroup
         pos = m.start()
         col = pos - line_start
-        if kind == "nl":
+        if kind == "word":  # the common kinds first
+            # a run of ordinary characters and blanks: find the token in it, if any
+            word = m[0]
+            if word[0] in _BLANKS:
+                stripped = word.lstrip(_BLANKS)
+                if not stripped:
+                    continue
+                lead = len(word) - len(stripped)
+                pos += lead
+                col += lead
+                word = stripped
+            if word[-1] in _BLANKS:
+                word = word.rstrip(_BLANKS)
+            width = len(word)
+        elif kind == "open" or kind == "close":
+            width = 1
+        elif kind == "nl":
             line += 1
             line_start = pos + 1
             continue
-        if kind == "marker" or kind == "lc":
-            comments.append(Comment(m.group().strip(), line, last_code_line != line))
+        elif kind == "marker" or kind == "lc":
+            comments.append(Comment(m[0].strip(), line, last_code_line != line))
             continue
-        if kind == "bc":
-            body = m.group()
+        elif kind == "bc":
+            body = m[0]
             comments.append(Comment(body, line, last_code_line != line))
             nls = body.count("\n")
             if nls:
                 line += nls
                 line_start = pos + body.rfind("\n") + 1
             continue
-        if kind == "bcu":
+        elif kind == "bcu":
             diags.append(Diagnostic.error(d.UNTERMINATED_COMMENT, Span(line, col, line, col + 2),
                                           "unterminated comment: `/*` is never closed by `*/`", file))
             if cur is not None:
                 cur.failed = True
             close_item(pos)
             break
-        if kind == "word":
-            # a run of ordinary characters and blanks: find the token in it, if any
-            word = m.group()
-            stripped = word.lstrip(" \t\r\f")
-            if not stripped:
-                continue
-            lead = len(word) - len(stripped)
-            pos += lead
-            col += lead
-            stripped = stripped.rstrip(" \t\r\f")
-            width = len(stripped)
         else:
-            width = len(m.group())
+            width = len(m[0])
         # A token: does it start a new item?
         at_col0 = col == 0
         if cur is None or (at_col0 and not braces):
