@@ -38,6 +38,9 @@ _PLAIN_ATOM = re.compile(r"[a-z][A-Za-z0-9_]*\Z")
 
 # precedence levels (higher binds tighter)
 P_CONJ, P_NOT, P_CMP, P_SUM, P_PROD, P_POW, P_UNARY, P_PRIMARY = 1, 2, 3, 4, 5, 6, 7, 8
+_PREFIX_WORD: dict[type, str] = {A.Not: "not", A.Once: "once"}
+"""The word a prefix condition is printed with."""
+
 _OP_PREC = {"+": P_SUM, "-": P_SUM, "<>": P_SUM, "++": P_SUM, "/\\": P_SUM, "\\/": P_SUM,
             "union": P_SUM, "diff": P_SUM, "*": P_PROD, "/": P_PROD, "mod": P_PROD,
             "//": P_PROD, "rem": P_PROD, "inter": P_PROD, "<<": P_PROD, ">>": P_PROD,
@@ -155,12 +158,12 @@ class Printer:
                 return f"{e.op}{self.sub(e.operand, P_PRIMARY if e.op == '#' else P_UNARY)}"
             case A.SetExpr():
                 return f"{{{self.args(e.items)}}}"
-            case A.SetComprehension():
-                return f"{{{self.expr(e.template)} :: {self.expr(e.cond)}}}"
+            case A.SetComprehension() | A.Comprehension():
+                return self.comprehension(e)
             case A.Apply():
                 return f"{self.expr(e.fn)}({self.args(e.args)})"
-            case A.Exists():
-                return f"exists {self.vars(e.vars)} {self.sub(e.cond, P_NOT)}"
+            case A.Exists() | A.NotExists():
+                return self.quantified(e)
             case A.PatternMatch():
                 segs = f" {e.op} ".join(self.pat_seg(s) for s in e.segments)
                 return f"{self.sub(e.subject, P_SUM)} =? {segs}"
@@ -182,16 +185,10 @@ class Printer:
             case A.Handle():
                 base = f"{e.name}@{e.host}"
                 return f"{e.thread}:{base}" if e.thread else base
-            case A.Comprehension():
-                return f"[{self.expr(e.template)} :: {self.expr(e.cond)}]"
             case A.Conj():
                 return " & ".join(self.sub(c, P_NOT) for c in e.items)
-            case A.Not():
-                return f"not {self.sub(e.cond, P_NOT)}"
-            case A.Once():
-                return f"once {self.sub(e.cond, P_NOT)}"
-            case A.NotExists():
-                return f"not exists {self.vars(e.vars)} ({self.expr(e.cond)})"
+            case A.Not() | A.Once():
+                return f"{_PREFIX_WORD[type(e)]} {self.sub(e.cond, P_NOT)}"
             case A.Forall():
                 return f"forall {self.vars(e.vars)} ({self.expr(e.cond)} => {self.expr(e.then)})"
             case A.Compare():
@@ -207,6 +204,17 @@ class Printer:
             test = self.expr(s.test)
             text += " :: " + (test if isinstance(s.test, (A.Call, A.Atom)) else f"({test})")
         return text
+
+    def comprehension(self, e: A.Comprehension | A.SetComprehension) -> str:
+        """``[T :: C]`` (a list) or ``{T :: C}`` (a set)."""
+        opener, closer = ("[", "]") if isinstance(e, A.Comprehension) else ("{", "}")
+        return f"{opener}{self.expr(e.template)} :: {self.expr(e.cond)}{closer}"
+
+    def quantified(self, e: A.Exists | A.NotExists) -> str:
+        """``exists X C`` or ``not exists X (C)``."""
+        if isinstance(e, A.Exists):
+            return f"exists {self.vars(e.vars)} {self.sub(e.cond, P_NOT)}"
+        return f"not exists {self.vars(e.vars)} ({self.expr(e.cond)})"
 
     def args(self, items: Sequence[object]) -> str:
         return ", ".join(self.expr(a) for a in items)
