@@ -38,12 +38,13 @@ from typing import Any, Callable, Mapping, Sequence, assert_never
 
 from teleor.lang import ast as A
 from teleor.logic.builtins import EvalError
-from teleor.logic.compile import Context, Scope, build
+from teleor.logic.compile import Context, Goal, Scope, build
 from teleor.logic.terms import Atom, Struct, Term, deref, is_ground, resolve, term_text
 from teleor.runtime.action_runner import call_action, do_actions, run_action
 from teleor.runtime.answers import first_answer, holds
 from teleor.runtime.controls import Control, action_key, compute_controls
 from teleor.runtime.sequences import ActionThreads, complete
+from teleor.runtime.shared import Answer, GuardMemo, same_terms
 from teleor.runtime.program import Program
 from teleor.runtime.rounds import (EPS, MAX_CALL_DEPTH, Entry, Firing, NoRuleApplies, Round,
                                    TaskError, describe_stack)
@@ -104,6 +105,10 @@ class Evaluator:
         self.threads = ActionThreads()
         self._steady: _Steady | None = None
         self._tables: Mapping[tuple[str, int], Any] = {}   # the round's fact tables
+        # the update's guard answers shared with the other tasks (the agent's; used only
+        # against the snapshot it was made for): teleor/runtime/shared.py
+        self.memo: GuardMemo | None = None
+        self._answers: GuardMemo | None = None
 
     # -- rule testing
     def _ctx(self, facts: Mapping[Any, Any], globals_: Mapping[str, int | float]) -> Context:
@@ -114,13 +119,32 @@ class Evaluator:
         return number(tmpl, frame, ctx, what)
 
     def _try_rule(self, rule: RuleC, args: tuple[Term, ...], ctx: Context,
-                  now: float) -> Firing | None:
+                  now: float, memo: GuardMemo | None = None) -> Firing | None:
+        """The rule's firing for the call's arguments, or None; with ``memo`` (the
+        arguments are its canonical ones) the answer is shared with the update's other
+        tasks when the rule's guard is pure."""
         key = rule.needs
         if key is not None:
             # the guard starts with a query of a percept or belief with no facts: no answer
             table = self._tables.get(key)
             if table is None or (not rule.builds and not table.rows):
                 return None
+        if memo is None or not rule.shared:
+            answer = self._solve(rule, args, ctx)
+        else:   # asked once per update for all the tasks (teleor/runtime/shared.py)
+            found, answer = memo.get(id(rule), args)
+            if not found:
+                answer = self._solve(rule, args, ctx)
+                memo.put(id(rule), args, answer)
+        if answer is None:
+            return None
+        frame, theta, values = answer
+        return Firing(rule.index, list(frame), theta, now, values=values)
+
+    @staticmethod
+    def _solve(rule: RuleC, args: tuple[Term, ...], ctx: Context) -> Answer:
+        """The rule's first answer for the call's arguments: (frame, instance, computed
+        values), or None."""
         snap = first_answer(ctx, [None] * rule.nvars, rule.guard, rule.match, args)
         if snap is None:
             return None
@@ -129,7 +153,7 @@ class Evaluator:
         if rule.computed:  # function values in the action are part of the instance
             values = tuple(resolve(build(t, list(snap), ctx)) for t in rule.computed)
             theta += values
-        return Firing(rule.index, snap, theta, now, values=values)
+        return tuple(snap), theta, values
 
     @staticmethod
     def _instance_frame(rule: RuleC, prev: Firing) -> list[Any]:
@@ -143,7 +167,7 @@ class Evaluator:
         return frame
 
     def _inhib_holds(self, inh: Inhib, prev: Firing, ctx: Context, now: float,
-                     rule: RuleC | None = None) -> bool:
+                     rule: RuleC | None = None, memo: GuardMemo | None = None) -> bool:
         """Does a while/commit_while part keep ``prev`` going: its min time has not run out,
         or its condition holds with the firing's instance?"""
         if inh.min_time is not None:
@@ -151,14 +175,39 @@ class Evaluator:
                                                        "a min time"):
                 return True
         frame = prev.frame if rule is None else self._instance_frame(rule, prev)
-        return inh.cond is not None and holds(ctx, frame, inh.cond)
+        return inh.cond is not None and self._holds(ctx, frame, inh.cond, rule, memo)
+
+    @staticmethod
+    def _holds(ctx: Context, frame: list[Any], goal: Goal, rule: RuleC | None,
+               memo: GuardMemo | None) -> bool:
+        """Does ``goal`` hold in ``frame``?  Shared with the update's other tasks (``memo``)
+        when the rule's conditions are pure."""
+        if memo is None or rule is None or not rule.shared:
+            return holds(ctx, frame, goal)
+        key = (id(goal), tuple(frame))
+        conds = memo.conds
+        hit = conds.get(key)
+        if hit is None:
+            out = holds(ctx, frame, goal)
+            conds[key] = (key[1], out)
+            return out
+        if not same_terms(hit[0], key[1]):   # equal, of other number types
+            return holds(ctx, frame, goal)
+        return hit[1]
 
     def _choose(self, proc: ProcC, call: Term, prev: Firing | None, ctx: Context,
                 now: float) -> Firing:
         args = tuple(deref(call).args) if type(deref(call)) is Struct else ()  # type: ignore[union-attr]
+        memo = self._answers
+        if memo is not None:
+            canon = memo.canon(args)
+            if canon is None:
+                memo = None
+            else:
+                args = canon
         if prev is not None:
             pr = proc.rules[prev.rule]
-            if pr.commit is not None and self._inhib_holds(pr.commit, prev, ctx, now, pr):
+            if pr.commit is not None and self._inhib_holds(pr.commit, prev, ctx, now, pr, memo):
                 return prev
             if pr.until is not None:
                 # until U == commit_while (Guard & not U), with its min time
@@ -169,8 +218,8 @@ class Evaluator:
                 # the guard and U with the firing's instance (not the guard's other
                 # variables: `see(_, D) until U` goes on while some see(_, D) holds)
                 frame = self._instance_frame(pr, prev)
-                if holds(ctx, frame, pr.guard) and (
-                        u.cond is None or not holds(ctx, frame, u.cond)):
+                if self._holds(ctx, frame, pr.guard, pr, memo) and (
+                        u.cond is None or not self._holds(ctx, frame, u.cond, pr, memo)):
                     return prev
         try_rule = self._try_rule
         tables = self._tables
@@ -185,15 +234,16 @@ class Evaluator:
             # win: they were tried first
             if rule.index == held:
                 assert prev is not None and rule.while_ is not None
-                if self._inhib_holds(rule.while_, prev, ctx, now, rule) \
-                        or holds(ctx, self._instance_frame(rule, prev), rule.guard):
+                if self._inhib_holds(rule.while_, prev, ctx, now, rule, memo) \
+                        or self._holds(ctx, self._instance_frame(rule, prev), rule.guard,
+                                       rule, memo):
                     return prev
             key = rule.needs
             if key is not None:   # as in _try_rule, without the call
                 table = tables.get(key)
                 if table is None or (not rule.builds and not table.rows):
                     continue
-            f = try_rule(rule, args, ctx, now)
+            f = try_rule(rule, args, ctx, now, memo)
             if f is not None:
                 if prev is not None and f.same(prev):
                     return prev
@@ -213,7 +263,19 @@ class Evaluator:
         rhs = rule.rhs
         match rhs:
             case ActionsRhs(actions) | WaitRhs(actions, _, _):
-                return [self._action(rule, f, a, frame, ctx) for a in actions], None, None
+                memo = self._answers
+                if memo is None or not rule.shared:
+                    return [self._action(rule, f, a, frame, ctx) for a in actions], None, None
+                # shared with the update's other tasks: equal firings, the same (identical)
+                # terms, so that the calls they make are compared by identity
+                key = (id(rule), tuple(frame), f.values)
+                hit = memo.actions.get(key)
+                if hit is not None and same_terms(hit[0], key[1] + key[2]):
+                    return list(hit[1]), None, None
+                built = [self._action(rule, f, a, frame, ctx) for a in actions]
+                if hit is None:
+                    memo.actions[key] = (key[1] + key[2], built)
+                return list(built), None, None
             case TimedRhs(steps):
                 i, nxt, step_id = rhs.element_at(f.started, frame, ctx, now)
                 return ([self._action(rule, f, a, frame, ctx) for a in steps[i].actions],
@@ -255,6 +317,8 @@ class Evaluator:
             return self._keep(steady, gate)   # (a suspended sequence must be resumed)
         self._steady = None
         self._tables = getattr(facts, "tables", facts)
+        memo = self.memo
+        self._answers = memo if memo is not None and memo.valid(facts, globals_) else None
         g = dict(globals_ if globals_ is not None else getattr(facts, "globals", {}) or {})
         ctx = self._ctx(facts, g)
         try:
@@ -267,6 +331,8 @@ class Evaluator:
             return self._fail(TaskError("eval-error", err.message, None))
         except RecursionError:
             return self._fail(TaskError("eval-error", "inference nested too deeply", None))
+        finally:
+            self._answers = None   # valid for this round's snapshot only
 
     def _keep(self, steady: "_Steady", gate: Callable[[frozenset[Term] | None], bool] | None
               ) -> Round:
@@ -321,7 +387,11 @@ class Evaluator:
         rules = proc.rules
         if prev is None:
             args = tuple(deref(call).args) if type(deref(call)) is Struct else ()  # type: ignore[union-attr]
-            goal = rules[0].is_goal and self._try_rule(rules[0], args, ctx, now) is not None
+            memo = self._answers
+            canon = memo.canon(args) if memo is not None else None
+            goal = rules[0].is_goal and self._try_rule(
+                rules[0], args if canon is None else canon, ctx, now,
+                memo if canon is not None else None) is not None
             return (None if goal else self.program.resources_of(call)), None
         firing = self._fire(proc, call, prev, ctx, now, changed_keys)
         done = firing.rule == 0 and rules[0].is_goal
