@@ -43,6 +43,7 @@ _SCAN = re.compile(
 )
 
 _CLOSER = {"(": ")", "[": "]", "{": "}"}
+_BLANKS = " \t\r\f"  # the blanks a word may start or end with (not newlines)
 
 
 @dataclass(slots=True)
@@ -73,63 +74,70 @@ def split_items(text: str, file: str = "<input>") -> Layout:
     line = 0
     line_start = 0  # offset of the current line's first character
     cur: ItemText | None = None
-    stack: list[tuple[str, Span]] = []
+    stack: list[tuple[str, int, int]] = []  # open brackets: (bracket, line, column)
+    braces = 0  # how many of them are `{`
     last_code_line = -1  # the last line on which a token (not a comment) was seen
 
     last_line = last_end = 0  # where the current item's last token ends (made a Span at the end)
 
     def close_item(end: int) -> None:
-        nonlocal cur, stack
+        nonlocal cur, stack, braces
         if cur is not None:
             cur.end = end
-            cur.unclosed = list(stack)
+            cur.unclosed = [(br, Span(ln, c, ln, c + 1)) for br, ln, c in stack]
             cur.last = Span(last_line, last_end - 1, last_line, last_end)
             items.append(cur)
         cur = None
         stack = []
+        braces = 0
 
     for m in _SCAN.finditer(text):
         kind = m.lastgroup
         pos = m.start()
         col = pos - line_start
-        if kind == "nl":
+        if kind == "word":  # the common kinds first
+            # a run of ordinary characters and blanks: find the token in it, if any
+            word = m[0]
+            if word[0] in _BLANKS:
+                stripped = word.lstrip(_BLANKS)
+                if not stripped:
+                    continue
+                lead = len(word) - len(stripped)
+                pos += lead
+                col += lead
+                word = stripped
+            if word[-1] in _BLANKS:
+                word = word.rstrip(_BLANKS)
+            width = len(word)
+        elif kind == "open" or kind == "close":
+            width = 1
+        elif kind == "nl":
             line += 1
             line_start = pos + 1
             continue
-        if kind == "marker" or kind == "lc":
-            comments.append(Comment(m.group().strip(), line, last_code_line != line))
+        elif kind == "marker" or kind == "lc":
+            comments.append(Comment(m[0].strip(), line, last_code_line != line))
             continue
-        if kind == "bc":
-            body = m.group()
+        elif kind == "bc":
+            body = m[0]
             comments.append(Comment(body, line, last_code_line != line))
             nls = body.count("\n")
             if nls:
                 line += nls
                 line_start = pos + body.rfind("\n") + 1
             continue
-        if kind == "bcu":
+        elif kind == "bcu":
             diags.append(Diagnostic.error(d.UNTERMINATED_COMMENT, Span(line, col, line, col + 2),
                                           "unterminated comment: `/*` is never closed by `*/`", file))
             if cur is not None:
                 cur.failed = True
             close_item(pos)
             break
-        if kind == "word":
-            # a run of ordinary characters and blanks: find the token in it, if any
-            word = m.group()
-            stripped = word.lstrip(" \t\r\f")
-            if not stripped:
-                continue
-            lead = len(word) - len(stripped)
-            pos += lead
-            col += lead
-            stripped = stripped.rstrip(" \t\r\f")
-            width = len(stripped)
         else:
-            width = len(m.group())
+            width = len(m[0])
         # A token: does it start a new item?
         at_col0 = col == 0
-        if cur is None or (at_col0 and not any(b == "{" for b, _ in stack)):
+        if cur is None or (at_col0 and not braces):
             if cur is not None:
                 close_item(pos)
             cur = ItemText(pos, len(text), line, col)
@@ -146,7 +154,9 @@ def split_items(text: str, file: str = "<input>") -> Layout:
             continue
         if kind == "open":
             br = m.group()
-            stack.append((br, Span(line, col, line, col + 1)))
+            stack.append((br, line, col))
+            if br == "{":
+                braces += 1
             if len(stack) > MAX_DEPTH and not cur.failed:
                 diags.append(Diagnostic.error(
                     d.TOO_DEEP, Span(line, col, line, col + 1),
@@ -157,11 +167,13 @@ def split_items(text: str, file: str = "<input>") -> Layout:
         if kind == "close":
             br = m.group()
             if stack and _CLOSER[stack[-1][0]] == br:
-                stack.pop()
+                if stack.pop()[0] == "{":
+                    braces -= 1
             elif not cur.failed:
                 span = Span(line, col, line, col + 1)
                 if stack:
-                    opener, ospan = stack[-1]
+                    opener, oline, ocol = stack[-1]
+                    ospan = Span(oline, ocol, oline, ocol + 1)
                     msg = (f"`{br}` does not close `{opener}` opened at {ospan}; "
                            f"expected `{_CLOSER[opener]}`")
                 else:
