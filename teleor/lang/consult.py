@@ -49,8 +49,8 @@ def _expand(prog: A.Program, path: str, seen: set[str], diags: list[Diagnostic],
         if it.kind == "pconsult":
             diags.append(Diagnostic.error(
                 d.CONSULT_FAILED, it.span, f"`pconsult {it.path}` loads a file from another "
-                "agent's host; that needs the messaging transport, which this agent does not "
-                "have", path))
+                "agent's host; the messaging transport (`teleor agent` over MQTT) carries "
+                "messages, not files: copy the file and consult it", path))
             continue
         target = resolve_path(path, it.path)
         if target is None:

@@ -574,7 +574,8 @@ def query_at_goal(db: "Database", c: A.QueryAt, scope: "Scope") -> "Goal":
         ask = REMOTE_AGENTS.get(handle)
         if ask is None:
             raise EvalError(f"`query_at {handle}`: no agent {handle} answers queries in this "
-                            "process, and remote queries need the messaging transport", span)
+                            "process (`teleor agent` over MQTT carries messages, not queries: ask with a "
+                            "message and answer in its handler)", span)
         limit = None
         if count is not None:
             n = deref(build(count, frame, ctx))

@@ -149,7 +149,7 @@ def test_a_missing_or_remote_consulted_file_is_an_error(tmp_path: Path) -> None:
     result = consult.load_file(str(f))
     got = [(d.code.code, d.span.line) for d in result.diagnostics]
     assert got == [("consult-failed", 0), ("consult-failed", 1)]
-    assert "messaging transport" in result.diagnostics[1].message
+    assert "carries messages, not files" in result.diagnostics[1].message
 
 
 def test_a_consulted_file_s_definitions_are_loaded(tmp_path: Path) -> None:
