@@ -70,11 +70,12 @@ def test_an_exception_no_handler_matches_goes_on_up() -> None:
     assert "bad(1)" in err.value.message
 
 
-def test_query_at_without_a_transport_is_a_clear_error() -> None:
+def test_query_at_an_agent_no_one_here_serves_is_a_clear_error() -> None:
     engine = Engine(parser.parse("rel far(?int)\nfar(X) <= here(X) query_at base@lab\n"))
     with pytest.raises(EvalError) as err:
         list(engine.query("far(X)").answers({}))
-    assert "query_at" in err.value.message and "messaging" in err.value.message
+    assert "query_at base@lab" in err.value.message
+    assert "carries messages, not queries" in err.value.message
 
 
 def test_query_at_is_answered_by_an_agent_of_this_process() -> None:
