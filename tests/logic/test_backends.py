@@ -3,22 +3,43 @@ dynamic facts, rules over lists and integers, recursion, negation, `once`, list
 comprehensions) run through the closure interpreter (``Database.load(p, generate=False)``,
 the reference semantics) and through the generated code (``Database.load(p)``) give the
 same answers in the same order, or stop with the same evaluation error after the same
-answers.  A deliberately broken code generator (clauses tried in the wrong order) is caught."""
+answers.  A deliberately broken code generator (clauses tried in the wrong order) is caught.
+
+Many generated programs recurse without end (a recursive list relation called with an
+unbound list), and some of those yield answers at every level, collect them in a list
+comprehension, or test a term that grows with the depth: the work before the depth limit
+stops them grows as the square (or more) of the limit, tens of seconds a query at the
+engine's MAX_DEPTH of 2000.  These tests therefore run both back ends under a depth limit
+of DEPTH, the same for both, and Hypothesis draws the same examples on every run."""
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Iterator
 
+import pytest
 from hypothesis import HealthCheck, find, given, settings
 from hypothesis import strategies as st
 
 from teleor.lang.parser import parse, parse_query
+from teleor.logic import codegen, relations
 from teleor.logic.builtins import EvalError
 from teleor.logic.compile import Database, FactTable
 from teleor.logic.solve import Query
 
 LIMIT = 20
 VARS = ["X", "Y", "Z"]
+DEPTH = 200
+"""The depth limit both back ends run under here (the engine's is MAX_DEPTH, 2000)."""
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _shallow_depth_limit() -> Iterator[None]:
+    """The closure interpreter reads ``relations.MAX_DEPTH`` at each call; the generated code
+    gets ``codegen.MAX_DEPTH`` when the program is loaded (``Database.load``)."""
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(relations, "MAX_DEPTH", DEPTH)
+        mp.setattr(codegen, "MAX_DEPTH", DEPTH)
+        yield
 
 
 def _term(draw: st.DrawFn, depth: int, vars_: list[str]) -> str:
@@ -130,7 +151,8 @@ def disagreement(case: tuple[str, list[str], dict[tuple[str, int], FactTable]],
     return None
 
 
-@settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=120, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.too_slow])
 @given(programs())
 def test_generated_code_and_closures_give_the_same_answers_in_the_same_order(case: Any) -> None:
     assert disagreement(case) is None, case[0]
@@ -152,8 +174,18 @@ def test_the_comparison_catches_a_code_generator_that_breaks_clause_order() -> N
     def broken(case: Any) -> bool:
         return disagreement(case, _reverse_clause_order(Database.load(parse(case[0])))) is not None
     found = find(programs(), broken, settings=settings(max_examples=500, deadline=None,
-                                                       database=None))
+                                                       database=None, derandomize=True))
     assert found is not None
+
+
+def test_both_back_ends_run_under_the_tests_depth_limit() -> None:
+    """The limit above reaches both back ends (if it did not, the random programs would run
+    to the engine's own limit, as slowly as the module docstring says)."""
+    src = "p([]) <= p(_)\np([_, ..T]) <= p(T)\n"
+    for generate in (False, True):
+        db = Database.load(parse(src), generate=generate)
+        assert outcome(db, "p(A)", {}) == ([], f"calls nested deeper than {DEPTH} (in p/1): "
+                                               "runaway recursion?"), generate
 
 
 def test_the_generated_code_runs_for_every_generated_relation() -> None:
