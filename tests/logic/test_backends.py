@@ -10,10 +10,16 @@ unbound list), and some of those yield answers at every level, collect them in a
 comprehension, or test a term that grows with the depth: the work before the depth limit
 stops them grows as the square (or more) of the limit, tens of seconds a query at the
 engine's MAX_DEPTH of 2000.  These tests therefore run both back ends under a depth limit
-of DEPTH, the same for both, and Hypothesis draws the same examples on every run."""
+of DEPTH, the same for both, and Hypothesis draws the same examples on every run.  A lower
+limit does not bound them all: a recursive relation with two answers for each answer of its
+recursive call (`p([H, ..T]) <= p(T) & e(1, H)`) has 2^k answers at nesting k, and a query
+whose every answer fails later (`p([[0, ..A], ..B])`) runs through them all before the
+recursion gets deep, so each query also runs on a budget of BUDGET Python calls per back
+end (counted with sys.setprofile); a query that runs out on either is not compared."""
 
 from __future__ import annotations
 
+import sys
 from typing import Any, Iterator
 
 import pytest
@@ -30,6 +36,13 @@ LIMIT = 20
 VARS = ["X", "Y", "Z"]
 DEPTH = 200
 """The depth limit both back ends run under here (the engine's is MAX_DEPTH, 2000)."""
+BUDGET = 300_000
+"""Python calls (a generator's resumption counts as one) a query may make on one back end."""
+OVER_BUDGET = f"more than {BUDGET} calls"
+
+
+class _OverBudget(BaseException):
+    """Raised from the profile hook: not an Exception, so the engine cannot catch it."""
 
 
 @pytest.fixture(autouse=True, scope="module")
@@ -123,11 +136,26 @@ def outcome(db: Database, text: str, given: dict[tuple[str, int], FactTable]
             ) -> tuple[list[str], str | None]:
     """The first LIMIT answers, in order, and the evaluation error that ended the search."""
     got: list[str] = []
+    calls = 0
+
+    def count(frame: Any, event: str, arg: Any) -> None:
+        nonlocal calls
+        if event == "call":
+            calls += 1
+            if calls > BUDGET:
+                raise _OverBudget
+    query = Query(db, parse_query(text))
+    previous = sys.getprofile()
+    sys.setprofile(count)
     try:
-        for answer in Query(db, parse_query(text)).answers(given, limit=LIMIT):
+        for answer in query.answers(given, limit=LIMIT):
             got.append(answer.text())
     except EvalError as err:
         return got, err.message
+    except _OverBudget:
+        return got, OVER_BUDGET
+    finally:
+        sys.setprofile(previous)
     return got, None
 
 
@@ -141,6 +169,8 @@ def disagreement(case: tuple[str, list[str], dict[tuple[str, int], FactTable]],
     for q in queries:
         a, a_err = outcome(fast, q, given)
         b, b_err = outcome(ref, q, given)
+        if OVER_BUDGET in (a_err, b_err):
+            continue
         if a_err is not None and b_err is not None and "nested" in a_err + b_err:
             # runaway recursion: the depth at which each back end stops may differ
             short, long_ = (a, b) if len(a) <= len(b) else (b, a)
@@ -186,6 +216,19 @@ def test_both_back_ends_run_under_the_tests_depth_limit() -> None:
         db = Database.load(parse(src), generate=generate)
         assert outcome(db, "p(A)", {}) == ([], f"calls nested deeper than {DEPTH} (in p/1): "
                                                "runaway recursion?"), generate
+
+
+def test_a_query_that_runs_out_of_budget_is_not_compared() -> None:
+    """The exponential search the module docstring describes (found by a random run): it
+    runs out of the budget on both back ends, quickly, and the case counts as agreeing."""
+    src = ("p([])\np([H, ..T]) <= p(T) & not e(H, T) & e(1, H)\np([Z, ..X])\n"
+           "p([[]]) <= X = Z & X = [W :: e(W, _)] & Z = _\n")
+    given = {("e", 2): FactTable([(1, 0), (1, 1)])}
+    for generate in (False, True):
+        got, err = outcome(Database.load(parse(src), generate=generate), "p([[0, ..A], ..B])",
+                           given)
+        assert (got, err) == ([], OVER_BUDGET), generate
+    assert disagreement((src, ["p([[0, ..A], ..B])", "p(f(1))"], given)) is None
 
 
 def test_the_generated_code_runs_for_every_generated_relation() -> None:
