@@ -143,7 +143,14 @@ def outcome(db: Database, text: str, given: dict[tuple[str, int], FactTable]
         if event == "call":
             calls += 1
             if calls > BUDGET:
-                raise _OverBudget
+                # not in a generator closed by its deallocation (no caller leads here):
+                # the exception would be ignored there, and the hook removed
+                f = frame
+                while f is not None and f is not here:
+                    f = f.f_back
+                if f is here:
+                    raise _OverBudget
+    here = sys._getframe()
     query = Query(db, parse_query(text))
     previous = sys.getprofile()
     sys.setprofile(count)
