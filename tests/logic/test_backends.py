@@ -3,22 +3,56 @@ dynamic facts, rules over lists and integers, recursion, negation, `once`, list
 comprehensions) run through the closure interpreter (``Database.load(p, generate=False)``,
 the reference semantics) and through the generated code (``Database.load(p)``) give the
 same answers in the same order, or stop with the same evaluation error after the same
-answers.  A deliberately broken code generator (clauses tried in the wrong order) is caught."""
+answers.  A deliberately broken code generator (clauses tried in the wrong order) is caught.
+
+Many generated programs recurse without end (a recursive list relation called with an
+unbound list), and some of those yield answers at every level, collect them in a list
+comprehension, or test a term that grows with the depth: the work before the depth limit
+stops them grows as the square (or more) of the limit, tens of seconds a query at the
+engine's MAX_DEPTH of 2000.  These tests therefore run both back ends under a depth limit
+of DEPTH, the same for both, and Hypothesis draws the same examples on every run.  A lower
+limit does not bound them all: a recursive relation with two answers for each answer of its
+recursive call (`p([H, ..T]) <= p(T) & e(1, H)`) has 2^k answers at nesting k, and a query
+whose every answer fails later (`p([[0, ..A], ..B])`) runs through them all before the
+recursion gets deep, so each query also runs on a budget of BUDGET Python calls per back
+end (counted with sys.setprofile); a query that runs out on either is not compared."""
 
 from __future__ import annotations
 
-from typing import Any
+import sys
+from typing import Any, Iterator
 
+import pytest
 from hypothesis import HealthCheck, find, given, settings
 from hypothesis import strategies as st
 
 from teleor.lang.parser import parse, parse_query
+from teleor.logic import codegen, relations
 from teleor.logic.builtins import EvalError
 from teleor.logic.compile import Database, FactTable
 from teleor.logic.solve import Query
 
 LIMIT = 20
 VARS = ["X", "Y", "Z"]
+DEPTH = 200
+"""The depth limit both back ends run under here (the engine's is MAX_DEPTH, 2000)."""
+BUDGET = 300_000
+"""Python calls (a generator's resumption counts as one) a query may make on one back end."""
+OVER_BUDGET = f"more than {BUDGET} calls"
+
+
+class _OverBudget(BaseException):
+    """Raised from the profile hook: not an Exception, so the engine cannot catch it."""
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _shallow_depth_limit() -> Iterator[None]:
+    """The closure interpreter reads ``relations.MAX_DEPTH`` at each call; the generated code
+    gets ``codegen.MAX_DEPTH`` when the program is loaded (``Database.load``)."""
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(relations, "MAX_DEPTH", DEPTH)
+        mp.setattr(codegen, "MAX_DEPTH", DEPTH)
+        yield
 
 
 def _term(draw: st.DrawFn, depth: int, vars_: list[str]) -> str:
@@ -102,11 +136,33 @@ def outcome(db: Database, text: str, given: dict[tuple[str, int], FactTable]
             ) -> tuple[list[str], str | None]:
     """The first LIMIT answers, in order, and the evaluation error that ended the search."""
     got: list[str] = []
+    calls = 0
+
+    def count(frame: Any, event: str, arg: Any) -> None:
+        nonlocal calls
+        if event == "call":
+            calls += 1
+            if calls > BUDGET:
+                # not in a generator closed by its deallocation (no caller leads here):
+                # the exception would be ignored there, and the hook removed
+                f = frame
+                while f is not None and f is not here:
+                    f = f.f_back
+                if f is here:
+                    raise _OverBudget
+    here = sys._getframe()
+    query = Query(db, parse_query(text))
+    previous = sys.getprofile()
+    sys.setprofile(count)
     try:
-        for answer in Query(db, parse_query(text)).answers(given, limit=LIMIT):
+        for answer in query.answers(given, limit=LIMIT):
             got.append(answer.text())
     except EvalError as err:
         return got, err.message
+    except _OverBudget:
+        return got, OVER_BUDGET
+    finally:
+        sys.setprofile(previous)
     return got, None
 
 
@@ -120,6 +176,8 @@ def disagreement(case: tuple[str, list[str], dict[tuple[str, int], FactTable]],
     for q in queries:
         a, a_err = outcome(fast, q, given)
         b, b_err = outcome(ref, q, given)
+        if OVER_BUDGET in (a_err, b_err):
+            continue
         if a_err is not None and b_err is not None and "nested" in a_err + b_err:
             # runaway recursion: the depth at which each back end stops may differ
             short, long_ = (a, b) if len(a) <= len(b) else (b, a)
@@ -130,7 +188,8 @@ def disagreement(case: tuple[str, list[str], dict[tuple[str, int], FactTable]],
     return None
 
 
-@settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=120, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.too_slow])
 @given(programs())
 def test_generated_code_and_closures_give_the_same_answers_in_the_same_order(case: Any) -> None:
     assert disagreement(case) is None, case[0]
@@ -152,8 +211,31 @@ def test_the_comparison_catches_a_code_generator_that_breaks_clause_order() -> N
     def broken(case: Any) -> bool:
         return disagreement(case, _reverse_clause_order(Database.load(parse(case[0])))) is not None
     found = find(programs(), broken, settings=settings(max_examples=500, deadline=None,
-                                                       database=None))
+                                                       database=None, derandomize=True))
     assert found is not None
+
+
+def test_both_back_ends_run_under_the_tests_depth_limit() -> None:
+    """The limit above reaches both back ends (if it did not, the random programs would run
+    to the engine's own limit, as slowly as the module docstring says)."""
+    src = "p([]) <= p(_)\np([_, ..T]) <= p(T)\n"
+    for generate in (False, True):
+        db = Database.load(parse(src), generate=generate)
+        assert outcome(db, "p(A)", {}) == ([], f"calls nested deeper than {DEPTH} (in p/1): "
+                                               "runaway recursion?"), generate
+
+
+def test_a_query_that_runs_out_of_budget_is_not_compared() -> None:
+    """The exponential search the module docstring describes (found by a random run): it
+    runs out of the budget on both back ends, quickly, and the case counts as agreeing."""
+    src = ("p([])\np([H, ..T]) <= p(T) & not e(H, T) & e(1, H)\np([Z, ..X])\n"
+           "p([[]]) <= X = Z & X = [W :: e(W, _)] & Z = _\n")
+    given = {("e", 2): FactTable([(1, 0), (1, 1)])}
+    for generate in (False, True):
+        got, err = outcome(Database.load(parse(src), generate=generate), "p([[0, ..A], ..B])",
+                           given)
+        assert (got, err) == ([], OVER_BUDGET), generate
+    assert disagreement((src, ["p([[0, ..A], ..B])", "p(f(1))"], given)) is None
 
 
 def test_the_generated_code_runs_for_every_generated_relation() -> None:
