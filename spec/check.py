@@ -206,8 +206,12 @@ def run_checker(checker: Checker, spec_text: str, cfg_text: str,
         (d / "MCTaskArbiter.tla").write_text(mc)
         (d / "MC.cfg").write_text(cfg_text)
         if checker.name == "TLC":
-            argv = checker.argv + ["-config", "MC.cfg", "-workers", "1", "-cleanup",
-                                   "-metadir", str(d / "states"), "MCTaskArbiter"]
+            # TLC writes its standard modules (Naturals.tla, TLC.tla, ...) into
+            # java.io.tmpdir when it starts: each run gets its own, so that two runs
+            # starting together never read each other's half-written files
+            argv = (checker.argv[:1] + [f"-Djava.io.tmpdir={d}"] + checker.argv[1:]
+                    + ["-config", "MC.cfg", "-workers", "1", "-cleanup",
+                       "-metadir", str(d / "states"), "MCTaskArbiter"])
         else:
             argv = checker.argv + ["MCTaskArbiter.tla", "--config", "MC.cfg",
                                    "--max-states", MAX_STATES, "--max-depth", "10000"]

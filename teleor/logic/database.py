@@ -93,12 +93,27 @@ class Database(ClosureCompiler):
         return db
 
     def _initial_fact(self, rr: A.RelRule) -> bool:
-        """Is ``rr`` a variable-free fact of a declared dyn or percept relation (not a
-        global's): an initial belief rather than a clause?"""
+        """Is ``rr`` a fact of a declared dyn or percept relation (not a global's) whose
+        arguments are plain data (no variable, global, arithmetic or function call, so
+        its value is known at load time): an initial belief rather than a clause?"""
         key = head_key(rr.head)
         return (rr.body is None and rr.commit is None and key in self.dynamic
-                and key not in self.global_keys
-                and not any(isinstance(n, A.Var) for n in A.walk(rr.head)))
+                and key not in self.global_keys and all(map(self._plain, head_args(rr.head))))
+
+    def _plain(self, e: A.Expr) -> bool:
+        """Is ``e`` a data term: atoms, numbers, strings, handles, and lists, tuples and
+        compounds of them (a compound whose name is a function is a call, not data)?"""
+        match e:
+            case A.Atom() | A.Num() | A.Str() | A.Handle():
+                return True
+            case A.Call():
+                return not self.is_function(e.name, len(e.args)) and all(map(self._plain, e.args))
+            case A.ListExpr():
+                return all(map(self._plain, e.items)) and (e.tail is None or self._plain(e.tail))
+            case A.TupleExpr():
+                return all(map(self._plain, e.items))
+            case _:
+                return False
 
     def initial_facts(self) -> tuple[list[Term], list[Term]]:
         """The program text's facts of dyn relations and of percept relations, as ground

@@ -11,7 +11,7 @@ from __future__ import annotations
 from typing import Any
 
 from teleor.lang import ast as A
-from teleor.model.reads import direct_reads
+from teleor.model.reads import by_name, direct_reads
 from teleor.runtime.rules import head_key
 
 Key = tuple[str, int]
@@ -20,7 +20,8 @@ Reads = frozenset[Key] | None
 
 def has_meta_call(node: Any) -> bool:
     """Does a condition (or the guards and inhibitions of TeleoR rules, or a tuple of
-    either) use a variable as a condition, so that it may read anything?"""
+    either) use a variable as a condition, call through a term, or ask another agent
+    (`query_at`), so that it may read anything?"""
     conds: list[Any] = []
     stack = [node]
     while stack:
@@ -35,12 +36,14 @@ def has_meta_call(node: Any) -> bool:
             conds.append(x)
     if any(isinstance(a, A.Var) for c in conds for a in A.condition_atoms(c)):
         return True
-    # a call through a term (`R(X)`, `f(X)(Y)`, `call(C)` of a variable) may read anything
+    # a call through a term (`R(X)`, `f(X)(Y)`, `call(C)` of a variable) may read anything;
+    # so may `query_at` (another agent's beliefs, which change when they change)
     stack = list(conds)
     while stack:
         x = stack.pop()
-        if isinstance(x, A.Apply) or (isinstance(x, A.Call) and x.name == "call"
-                                      and x.args and isinstance(x.args[0], A.Var)):
+        if isinstance(x, (A.Apply, A.QueryAt)) or (
+                isinstance(x, A.Call) and x.name == "call" and x.args
+                and isinstance(x.args[0], A.Var)):
             return True
         if isinstance(x, (tuple, list)):
             stack.extend(x)
@@ -56,9 +59,11 @@ def procedure_reads(prog: A.Program) -> dict[Key, Reads]:
         if isinstance(it, (A.RelRule, A.FunRule)):
             defs.setdefault(head_key(it.head), []).append(it)
 
+    names = by_name(defs)
+
     def direct(node: Any) -> tuple[set[Key], set[Key]]:
         """(facts read, definitions used) of a subtree, not following definitions."""
-        return direct_reads(node, defs)
+        return direct_reads(node, defs, names)
 
     def closure(start: Any) -> Reads:
         reads, uses = direct(start)

@@ -74,3 +74,18 @@ def test_an_initial_fact_the_store_refuses_is_reported_not_dropped() -> None:
     change = store.perceive([Struct("seen", (1,))])
     assert [r.fact for r in change.rejected] == ['seen("x")']
     assert store.perceive([]).rejected == ()
+
+
+def test_a_fact_that_computes_its_arguments_stays_a_clause_and_is_asked(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    # `p($lim + 1)` needs the globals: it is not evaluated at load (it once crashed every
+    # agent), it is a clause asked with the agent's globals, beside the beliefs
+    prog = tmp_path / "g.qlg"
+    prog.write_text("int lim := 3\ndyn p(int)\np($lim + 1)\np(7)\ndurative act(int)\n"
+                    "tel go()\ngo() {\n  p(X) ~> act(X)\n  true ~> ()\n}\n")
+    script = tmp_path / "s.jsonl"
+    script.write_text('{"t": 0.0, "percepts": []}\n')
+    assert main(["trace", str(prog), "--task", "go()", "--percepts", str(script)]) == 0
+    assert "start(act(4))" in capsys.readouterr().out
+    assert main(["query", str(prog), "p(X)", "--all"]) == 0
+    assert capsys.readouterr().out.split("\n")[:2] == ["X = 4", "X = 7"]
