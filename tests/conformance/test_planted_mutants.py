@@ -19,8 +19,9 @@ TESTS = [ROOT / "tests" / "conformance" / "test_arbiter_rules.py",
 # name: (text of arbiter.py, the bug)
 MUTANTS = {
     "a waiter checked only against the first waiter": (
-        "for e in self.earlier_waiters(t))\n\n    def can_enter",
-        "for e in self.earlier_waiters(t) if self.order[e] == 1)\n\n    def can_enter"),
+        "                    if self.order[e] == place:\n                        acc |= self.need[e]",
+        "                    if self.order[e] == place == 1:\n"
+        "                        acc |= self.need[e]"),
     "a running task whose wish shrinks keeps the rest": (
         "            if wants == self.holds[t]:\n                self.run_stay(t)",
         "            if wants is not None and wants <= self.holds[t]:\n"
