@@ -1,10 +1,13 @@
 """Parse throughput: a generated 5,000-line TeleoR program, median of repeated runs.
 
 Target (issue #21): parsing at >= 20,000 lines/s, that is the 5,000-line file in <= 0.25 s.
-The machine is shared, so the script also parses the file the way round 1 did (lark's parse
-tree, then the tree walker: ``parser.FAST_PATH = False``) interleaved with the fast path in
-the same process, and prints the speed-up; round 1 measured 5,700 lines/s on this machine,
-so the target is a speed-up of 20,000 / 5,700 = 3.5x over that path.  Medians of wall-clock
+The script also parses the file through lark's parse tree and the tree walker
+(``parser.FAST_PATH = False``, the path round 1 had) interleaved with the fast path in the
+same process, and prints the speed-up as context.  It is not the machine-independent form
+of the target: the grammar and builders grew in round 2, and that path in the current code
+is slower than round 1's own parser.  Round 1 measured 5,700 lines/s, so the target is
+20,000 / 5,700 = 3.5x round 1's code; bench/round1.py exports round 1's code and times the
+same file with it in the same run.  Medians of wall-clock
 time and of process CPU time are both printed (CPU time is less disturbed by other load).
 """
 
@@ -90,9 +93,9 @@ def main() -> None:
     print(f"target parse >= {TARGET_LINES_PER_S:,} lines/s ({n_lines} lines <= {TARGET_S} s): "
           f"{'met' if best <= TARGET_S else 'NOT met'} (median {med[True]:.3f} s wall, "
           f"{cmed[True]:.3f} s CPU)")
-    print(f"target speed-up >= {need:.1f}x over round 1's path (same run): "
-          f"{'met' if max(speedup, cspeedup) >= need else 'NOT met'} "
-          f"(median {speedup:.2f}x wall, {cspeedup:.2f}x CPU)")
+    print(f"parse: (context, not the target: lark's tree inside the current code is slower "
+          f"than round 1's own parser; bench/round1.py times that code and holds the "
+          f">= {need:.1f}x target)")
 
 
 if __name__ == "__main__":

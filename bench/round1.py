@@ -1,17 +1,19 @@
-"""The agent against round 1's code, in the same run: issue #21's many-task target in a form
-that does not depend on the machine.
+"""Round 1's code in the same run: issue #21's many-task and parsing targets in a form that
+does not depend on the machine.
 
 Issue #21 measured a percept batch for 64 tower tasks at 9.9 ms on round 1's code and set
-the target at 3 ms, that is 3.3 times faster.  The machine this runs on need not be as
-fast as the one the issue was measured on (round 1's parse path ran at 5,700 lines/s there
-and at 3,700 on a quiet run here on 2026-12-23; SWI-Prolog's naive reverse at 57 M LIPS
-there and 39 M here), so this script exports round 1's last
-commit (``ROUND1``, with ``git archive``) and times the same workload -- each tree's own
-``bench/agent.py`` ``measure``: the tower program's tasks, two alternating percept batches,
-median over 200 batches -- in separate processes, the two trees interleaved.  Targets: 64
-tower tasks at least 3.3x faster than round 1 (median of the per-pair ratios); 4 tower
-tasks no slower than round 1 (issue #21: no regression elsewhere).  Without git or the
-commit (an export of the tree, a shallow clone) it says so and prints no target.
+the target at 3 ms, that is 3.3 times faster; it measured parsing at 5,700 lines/s and set
+the target at 20,000.  The machine this runs on need not be as fast as the one the issue
+was measured on (here, on 2026-12-23: round 1's code parsed at about 4,500 lines/s and ran
+64 tower tasks in about 14 ms; SWI-Prolog's naive reverse ran at 39 M LIPS against the
+issue's 57 M), so this script exports round 1's last commit (``ROUND1``, with ``git
+archive``) and times the same workloads with both trees, in separate processes,
+interleaved: each tree's own ``bench/agent.py`` ``measure`` (the tower program's tasks, two
+alternating percept batches, median over 200 batches) and a parse of ``bench/parse.py``'s
+5,000-line program (median of 3).  Targets, on the median of the per-pair ratios: 64 tower
+tasks at least 3.3x faster than round 1; the parse at least 20,000 / 5,700 = 3.5x faster;
+4 tower tasks no slower than round 1 (issue #21: no regression elsewhere).  Without git or
+the commit (an export of the tree, a shallow clone) it says so and prints no target.
 """
 
 from __future__ import annotations
@@ -25,16 +27,29 @@ import tarfile
 import tempfile
 from pathlib import Path
 
+from parse import generate  # bench/parse.py's program (this directory is on sys.path)
+
 ROOT = Path(__file__).resolve().parent.parent
 ROUND1 = "f4cbc0a"  # round 1's last commit (2026-12-14): the code issue #21's figures measured
 ISSUE_MS, TARGET_MS = 9.9, 3.0
+PARSE_NEED = 20_000 / 5_700  # issue #21: 5,700 lines/s on round 1's code, target 20,000
 PAIRS = 5
 
 SNIPPET = """
-import json, sys
+import json, statistics, sys, time
 sys.path.insert(0, "bench")
 import agent
-print(json.dumps({n: agent.measure(n)[0] for n in (4, 64)}))
+from teleor.lang import parser
+text = open(sys.argv[1], encoding="utf-8").read()
+parser.parse_text(text, "bench.tr")
+times = []
+for _ in range(3):
+    t0 = time.perf_counter()
+    parser.parse_text(text, "bench.tr")
+    times.append(time.perf_counter() - t0)
+out = {str(n): agent.measure(n)[0] for n in (4, 64)}
+out["parse"] = statistics.median(times) * 1000
+print(json.dumps(out))
 """
 
 
@@ -54,11 +69,13 @@ def export(dest: Path) -> str | None:
     return None
 
 
-def run(tree: Path) -> dict[int, float]:
+def run(tree: Path, program: Path) -> dict[str, float]:
+    """Milliseconds: the 4- and 64-task batches (``"4"``, ``"64"``) and a parse of
+    ``program`` (``"parse"``), with the code of ``tree``."""
     env = dict(os.environ, PYTHONPATH=str(tree))
-    proc = subprocess.run([sys.executable, "-c", SNIPPET], cwd=tree, env=env,
+    proc = subprocess.run([sys.executable, "-c", SNIPPET, str(program)], cwd=tree, env=env,
                           capture_output=True, text=True, check=True)
-    return {int(k): v for k, v in json.loads(proc.stdout.splitlines()[-1]).items()}
+    return json.loads(proc.stdout.splitlines()[-1])  # type: ignore[no-any-return]
 
 
 def main() -> None:
@@ -67,23 +84,29 @@ def main() -> None:
         if why is not None:
             print(f"round1: skipped: {why}")
             return
-        ours: dict[int, list[float]] = {4: [], 64: []}
-        theirs: dict[int, list[float]] = {4: [], 64: []}
+        program = Path(tmp) / "bench.tr"
+        program.write_text(generate(5000), encoding="utf-8")
+        keys = ("4", "64", "parse")
+        ours: dict[str, list[float]] = {k: [] for k in keys}
+        theirs: dict[str, list[float]] = {k: [] for k in keys}
         for _ in range(PAIRS):
-            for n, ms in run(ROOT).items():
-                ours[n].append(ms)
-            for n, ms in run(Path(tmp) / "tree").items():
-                theirs[n].append(ms)
-    ratio = {n: statistics.median(t / o for t, o in zip(theirs[n], ours[n])) for n in ours}
-    for n in (4, 64):
-        print(f"round1: {n:2d} tower tasks: now {statistics.median(ours[n]):7.3f} ms, round 1 "
-              f"{statistics.median(theirs[n]):7.3f} ms (medians of {PAIRS} runs, interleaved): "
-              f"round 1 / now {ratio[n]:.2f}")
+            for k, ms in run(ROOT, program).items():
+                ours[k].append(ms)
+            for k, ms in run(Path(tmp) / "tree", program).items():
+                theirs[k].append(ms)
+    ratio = {k: statistics.median(t / o for t, o in zip(theirs[k], ours[k])) for k in keys}
+    for k in keys:
+        what = "parse of bench/parse.py's 5,000 lines" if k == "parse" else f"{k:>2} tower tasks"
+        print(f"round1: {what}: now {statistics.median(ours[k]):7.3f} ms, round 1 "
+              f"{statistics.median(theirs[k]):7.3f} ms (medians of {PAIRS} runs, interleaved): "
+              f"round 1 / now {ratio[k]:.2f}")
     need = ISSUE_MS / TARGET_MS
     print(f"round1: target 64 tower tasks >= {need:.1f}x faster than round 1 (same run): "
-          f"{'met' if ratio[64] >= need else 'NOT met'} ({ratio[64]:.2f}x)")
+          f"{'met' if ratio['64'] >= need else 'NOT met'} ({ratio['64']:.2f}x)")
+    print(f"round1: target parse >= {PARSE_NEED:.1f}x faster than round 1 (same run): "
+          f"{'met' if ratio['parse'] >= PARSE_NEED else 'NOT met'} ({ratio['parse']:.2f}x)")
     print(f"round1: target 4 tower tasks no slower than round 1 (same run): "
-          f"{'met' if ratio[4] >= 1.0 else 'NOT met'} ({ratio[4]:.2f}x)")
+          f"{'met' if ratio['4'] >= 1.0 else 'NOT met'} ({ratio['4']:.2f}x)")
 
 
 if __name__ == "__main__":
