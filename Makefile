@@ -75,13 +75,13 @@ check: $(STAMP) checkers
 	$(BIN)/python spec/check.py
 
 # make check, and the models too slow for it (spec/full/: liveness on 4 tasks with changes
-# of mind, about 8 minutes under TLC); .ci/run runs this.
+# of mind, about 8 minutes under TLC); run by hand (.ci/run runs `make check`).
 check-full: $(STAMP) checkers
 	$(BIN)/python spec/check.py --full
 
 # Mutation testing of teleor/runtime/arbiter.py with mutmut (config: pyproject.toml's
 # [tool.mutmut]); each mutant runs the arbiter's rule, API and small-model graph tests.
-# Prints the score; the survivors and why each is equivalent: docs/mutation.md.
+# Prints the score; the survivors and why each is equivalent: README.md (the formal model).
 mutation: $(STAMP) checkers
 	rm -rf mutants
 	$(BIN)/mutmut run --max-children 2

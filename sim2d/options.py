@@ -62,6 +62,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--view", action="store_true", help="watch in a window (needs pygame)")
     p.add_argument("--quiet", action="store_true", help="no live status, only the summary")
     p.add_argument("--debug", action="store_true",
-                   help="assert the arbiter's MutualExclusion and NoHoldAndWait after every "
-                        "round (a violation stops the run with exit status 3)")
+                   help="assert the arbiter's MutualExclusion, NoHoldAndWait and WaitOrderOK, and "
+                        "that no robot action with a resource argument runs for a task that "
+                        "does not hold that resource, after every round (a violation stops "
+                        "the run with exit status 3)")
 

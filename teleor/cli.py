@@ -495,7 +495,7 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--no-step7", action="store_true",
                    help="re-evaluate every call each round (switch off the step-7 skip)")
     t.add_argument("--debug", action="store_true",
-                   help="assert the arbiter's MutualExclusion and NoHoldAndWait, and that no "
+                   help="assert the arbiter's MutualExclusion, NoHoldAndWait and WaitOrderOK, and that no "
                         "robot action with a resource argument runs for a task that does not "
                         "hold that resource, after every round (a violation stops the run "
                         "with exit status 3)")
