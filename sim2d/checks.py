@@ -1,6 +1,7 @@
-"""What ``teleor run`` checks before anything runs: task calls against the program's
-types, a layout's blocks against the types of the program's percepts, and the world's
-percepts against the program's percept declarations."""
+"""What ``teleor run`` checks before anything runs, besides the task calls' types
+(teleor.runtime.task_types, as every way of starting a task checks them): a layout's
+blocks against the types of the program's percepts, and the world's percepts against the
+program's percept declarations."""
 
 from __future__ import annotations
 
@@ -9,55 +10,17 @@ from typing import Iterable
 
 from teleor.lang import ast as A
 from teleor.logic.builtins import TypeTable
-from teleor.logic.terms import Struct, Term, deref, list_items, term_text
+from teleor.logic.terms import Term
 from teleor.runtime.evaluator import Program
+from teleor.runtime.task_types import type_def
 
 from sim2d.profiles import Profile, Signature, signature_text
-
-
-def _type_text(t: A.TypeExpr) -> str:
-    from teleor.lang.printer import Printer
-    return Printer("teleor1").type(t)
 
 
 def _decls(program: Program, kinds: Iterable[str]) -> dict[Signature, A.Decl]:
     ks = set(kinds)
     return {(it.name, len(it.params)): it for it in program.ast.items
             if isinstance(it, A.Decl) and it.kind in ks and it.params is not None}
-
-
-def _type_def(types: TypeTable, t: A.TypeExpr) -> str:
-    """`block` ::= 1..10, for a message (the type's definition when it has one)."""
-    if isinstance(t, A.TypeName) and t.name in types.defs:
-        td = types.defs[t.name]
-        body = td.body
-        if isinstance(body, A.Range):
-            return f"`{t.name}` ::= {body.lo}..{body.hi}"
-        return f"`{t.name}` ::= " + " | ".join(_type_text(x) for x in body.items)
-    return f"`{_type_text(t)}`"
-
-
-def check_task(program: Program, call: Term) -> str | None:
-    """Why the task call ``call`` does not fit its procedure's declared types, or None."""
-    c = deref(call)
-    if type(c) is not Struct:
-        return None
-    decl = _decls(program, ("tel", "tel_start", "tel_atomic")).get((c.name, len(c.args)))
-    if decl is None or decl.params is None:
-        return None
-    types = TypeTable.from_program(program.ast)
-    for i, (arg, p) in enumerate(zip(c.args, decl.params), start=1):
-        if not types.member(arg, p.type):
-            t = p.type
-            items = list_items(arg)
-            if isinstance(t, A.TypeApp) and t.name == "list" and items is not None:
-                bad = next(x for x in items if not types.member(x, t.args[0]))
-                return (f"`{term_text(c)}`: argument {i} `{term_text(arg)}` is not of type "
-                        f"`{_type_text(t)}`: `{term_text(bad)}` is not of type "
-                        f"{_type_def(types, t.args[0])}")
-            return (f"`{term_text(c)}`: argument {i} `{term_text(arg)}` is not of type "
-                    f"{_type_def(types, t)}")
-    return None
 
 
 _ARGS = re.compile(r"^([a-z_][A-Za-z0-9_]*)\((.*)\)$")
@@ -91,7 +54,7 @@ def check_things(program: Program, profile: Profile, kind: str,
             if bad:
                 return (f"the layout has {kind}s {', '.join(map(str, bad))} outside the "
                         f"program's types: argument {i + 1} of percept {signature_text(sig)} "
-                        f"is of type {_type_def(types, t)}")
+                        f"is of type {type_def(types, t)}")
     return None
 
 

@@ -160,7 +160,8 @@ def _world_hint(used: set[tuple[str, int]], kind: str) -> str:
 def run_command(args: argparse.Namespace, program: Program,
                 tasks: list[tuple[str, Term]] | None) -> int:
     """``teleor run``; ``tasks`` are the parsed --task calls (None: the scenario's)."""
-    from sim2d.checks import check_task, check_things
+    from sim2d.checks import check_things
+    from teleor.runtime.task_types import task_call_problem
     from sim2d.render import Recorder
     from sim2d.worlds import default_profile, profiles
 
@@ -219,7 +220,7 @@ def run_command(args: argparse.Namespace, program: Program,
         if not program.is_procedure_call(call):
             return _fail(f"{source}: `{term_text(call)}` is not a call of a procedure of "
                          f"{args.file}")
-        why = check_task(program, call)
+        why = task_call_problem(program, call)
         if why is not None:
             return _fail(f"{source} {name}: {why}")
     blocks = getattr(world, "blocks", None)

@@ -30,6 +30,7 @@ from teleor.logic.terms import CONS, NIL, TUPLE, Atom, Struct, Term, Var, deref,
 from teleor.runtime.beliefs import BeliefStore
 from teleor.runtime.controls import Control, ControlKind
 from teleor.runtime.evaluator import Program
+from teleor.runtime.task_types import task_call_problem
 
 Fact = Union[str, Term, "Compound"]
 """A fact, a call or a message as a user may give it: program text, a term, or a Compound."""
@@ -205,6 +206,9 @@ class Reader:
         if not is_ground(call) or not self.program.is_procedure_call(call):
             raise ValueError(f"task call `{_text(given)}` refused: it is not a ground call of "
                              "a procedure of the program")
+        why = task_call_problem(self.program, call)
+        if why is not None:
+            raise ValueError(f"task call refused: {why}")
         return call
 
     def message(self, given: Fact, what: str = "message") -> Term:

@@ -167,6 +167,7 @@ def _parse_tasks(program: Program, specs: Sequence[str],
     from teleor.lang.parser import parse_query
     from teleor.logic.builtins import EvalError
     from teleor.logic.terms import is_ground
+    from teleor.runtime.task_types import task_call_problem
 
     tasks: list[tuple[str, Term]] = []
     for i, spec in enumerate(specs, start=1):
@@ -185,6 +186,10 @@ def _parse_tasks(program: Program, specs: Sequence[str],
         if not is_ground(call) or not program.is_procedure_call(call):
             print(f"<task>: error: `{text}` is not a ground call of a procedure of "
                   f"{path}", file=sys.stderr)
+            return None
+        why = task_call_problem(program, call)
+        if why is not None:
+            print(f"<task>: error: {why}", file=sys.stderr)
             return None
         if any(name == other for other, _ in tasks):
             print(f"<task>: error: two tasks are named `{name}`: give each --task its own "

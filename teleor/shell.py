@@ -28,6 +28,7 @@ from teleor.lang import consult, printer
 from teleor.lang.parser import ParseResult, parse_query, parse_text
 from teleor.logic.builtins import EvalError
 from teleor.logic.terms import Term, term_text
+from teleor.runtime.task_types import task_call_problem
 
 PROMPT = "| ?? "
 UNSUPPORTED = {
@@ -204,6 +205,10 @@ class Shell:
             return
         if not self.program.is_procedure_call(call):
             self.say(f"error: `{term_text(call)}` is not a call of a procedure")
+            return
+        why = task_call_problem(self.program, call)
+        if why is not None:
+            self.say(f"error: {why}")
             return
         self.start_named(name, call)
 
