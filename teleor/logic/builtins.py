@@ -13,8 +13,8 @@ from typing import Any, Callable, Iterator, Mapping, Sequence
 from teleor.diagnostics import Span
 from teleor.lang import ast as A
 from teleor.logic.terms import (CONS, FALSE, TRUE, TUPLE, Atom, Struct, Term, Var, deref,
-                                is_ground, list_items, make_list, term_text, terms_text, undo,
-                                unify)
+                                is_ground, list_items, make_list, same_pairs, term_text, terms_text,
+                                undo, unify)
 from teleor.model import BASE_TYPES, Model
 from teleor.model import OPEN_TYPES as MODEL_OPEN_TYPES
 
@@ -187,22 +187,7 @@ def order_compare(op: str, a: Term, b: Term) -> bool:
 
 def identical(a: Term, b: Term) -> bool:
     """``==``: the same term without binding anything (numbers must agree in type)."""
-    stack = [(a, b)]
-    while stack:
-        x, y = stack.pop()
-        x, y = deref(x), deref(y)
-        if x is y:
-            continue
-        tx = type(x)
-        if tx is not type(y):
-            return False
-        if tx is Struct:
-            if x.name != y.name or len(x.args) != len(y.args):  # type: ignore[union-attr]
-                return False
-            stack.extend(zip(x.args, y.args))  # type: ignore[union-attr]
-        elif tx is Var or x != y:
-            return False
-    return True
+    return same_pairs([(a, b)], bound=True)
 
 
 # ---------------------------------------------------------------- standard order

@@ -55,28 +55,7 @@ class Struct:
 
     def __eq__(self, other: object) -> bool:
         """Structural equality (meant for ground terms: facts, table keys)."""
-        if self is other:
-            return True
-        if type(other) is not Struct:
-            return False
-        stack: list[tuple[object, object]] = [(self, other)]
-        while stack:
-            a, b = stack.pop()
-            if a is b:
-                continue
-            ta = type(a)
-            if ta is not type(b):
-                return False
-            if ta is Struct:
-                assert isinstance(a, Struct) and isinstance(b, Struct)
-                if a.name != b.name or len(a.args) != len(b.args):
-                    return False
-                stack.extend(zip(a.args, b.args))
-            elif ta is Var:
-                return False
-            elif a != b:
-                return False
-        return True
+        return self is other or (type(other) is Struct and same_pairs([(self, other)]))
 
     def __hash__(self) -> int:
         """Structural, and the same for equal terms however they were built: each
@@ -135,6 +114,30 @@ TUPLE = "()"
 
 
 # ---------------------------------------------------------------- binding
+def same_pairs(pairs: list[tuple[object, object]], bound: bool = False) -> bool:
+    """Are the two terms of every pair the same node for node, types included (``1`` is
+    not ``1.0``), a variable only itself?  With ``bound``, bound variables are followed
+    first (``==``); without, a term is compared as it is built (``Struct.__eq__``, the
+    runtime's shared answers).  ``pairs`` is consumed."""
+    while pairs:
+        a, b = pairs.pop()
+        if bound:
+            a, b = deref(a), deref(b)  # type: ignore[arg-type]
+        if a is b:
+            continue
+        ta = type(a)
+        if ta is not type(b):
+            return False
+        if ta is Struct:
+            assert isinstance(a, Struct) and isinstance(b, Struct)
+            if a.name != b.name or len(a.args) != len(b.args):
+                return False
+            pairs.extend(zip(a.args, b.args))
+        elif ta is Var or a != b:
+            return False
+    return True
+
+
 def deref(t: Term) -> Term:
     while type(t) is Var:
         r = t.ref

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 from typing import Any, Mapping
 
-from teleor.logic.terms import Struct, Term, is_ground
+from teleor.logic.terms import Term, is_ground, same_pairs
 
 Key = tuple[str, int]
 
@@ -33,23 +33,7 @@ when the guard has no answer."""
 def same_terms(a: tuple[Any, ...], b: tuple[Any, ...]) -> bool:
     """Are two tuples of terms the same, types included (``1`` and ``1.0`` are equal as
     dict keys, but do not unify)?  Elements that are one object are not looked into."""
-    if len(a) != len(b):
-        return False
-    stack = list(zip(a, b))
-    while stack:
-        x, y = stack.pop()
-        if x is y:
-            continue
-        tx = type(x)
-        if tx is not type(y):
-            return False
-        if tx is Struct:
-            if x.name != y.name or len(x.args) != len(y.args):
-                return False
-            stack.extend(zip(x.args, y.args))
-        elif x != y:
-            return False
-    return True
+    return len(a) == len(b) and same_pairs(list(zip(a, b)))
 
 
 def pure(reads: frozenset[Key] | None) -> bool:
