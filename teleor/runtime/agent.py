@@ -39,7 +39,7 @@ from typing import Callable, cast
 
 from teleor.lang.parser import parse_query
 from teleor.logic.builtins import EvalError
-from teleor.logic.terms import Atom, Struct, Term, deref, make_list, term_text
+from teleor.logic.terms import Atom, Struct, Term, deref, is_ground, make_list, term_text
 from teleor.runtime.arbiter import LEFT, RUNNING, WAITING, Arbiter, Step
 from teleor.runtime.beliefs import BeliefStore, ChangeSet, Update
 from teleor.runtime.controls import Control, action_key, compute_controls
@@ -47,7 +47,8 @@ from teleor.runtime.evaluator import Entry, Evaluator, NoRuleApplies, Program, R
 from teleor.runtime.faults import fault_round
 from teleor.runtime.rules import ActionsRhs
 from teleor.runtime.sequences import ActionThreads, queue_message
-from teleor.runtime.shared import GuardMemo
+from teleor.runtime.shared import GuardMemo, same_terms
+from teleor.runtime.twins import Before, Twins
 
 
 class MonitorError(AssertionError):
@@ -186,6 +187,12 @@ class Agent:
         # the tasks of an update share their guards' answers (teleor/runtime/shared.py)
         self.shared = True
         self.memo: GuardMemo | None = None
+        # tasks in the same state take over a round computed in full this update
+        # (teleor/runtime/twins.py); ``rounds_shared`` counts the rounds taken over
+        self.share_rounds = True
+        self.twins: Twins | None = None
+        self.rounds_shared = 0
+        self._roots: dict[Term, Term] = {}
         # the coordination facts' inputs last time, and the terms made for them
         self._coord_sig: object = None
         self._atoms: dict[object, Atom] = {}
@@ -224,11 +231,23 @@ class Agent:
     def start_task(self, name: str, call: Term) -> None:
         if name in self.tasks:
             raise ValueError(f"a task named {name} exists already")
-        self.tasks[name] = Evaluator(self.program, call, step7=self.step7)
+        self.tasks[name] = Evaluator(self.program, self._root(call), step7=self.step7)
         self.tasks[name].threads = self.threads
         self._last.pop(name, None)
         self._wants.pop(name, None)
         self.arbiter.add_task(name)
+
+    def _root(self, call: Term) -> Term:
+        """A task's call: a ground call equal (types included) to one an earlier task was
+        started with is that one term, so that tasks running the same call bind their
+        variables to the same subterms and their states compare by identity
+        (teleor/runtime/twins.py)."""
+        if not is_ground(call):
+            return call
+        if len(self._roots) > 10_000:
+            self._roots.clear()
+        known = self._roots.setdefault(call, call)
+        return known if known is call or same_terms((known,), (call,)) else call
 
     def kill_task(self, name: str) -> list[Control]:
         """End a task: its robot actions are stopped and its resources released."""
@@ -275,6 +294,7 @@ class Agent:
         self.arbiter.percept_update()
         snap = self.store.snapshot()
         memo = self.memo = GuardMemo(snap, snap.globals) if self.shared else None
+        twins = self.twins = Twins() if self.share_rounds else None
         changed = None if change is None else change.changed | self._coord_changed
         self._coord_changed = frozenset()
         # The arbiter's response order, then again for the tasks that left their atomic
@@ -305,10 +325,7 @@ class Agent:
                 r = (self._kept(name, ev, changed, out)
                      if not again and changed is not None and self.incremental else None)
                 if r is None:
-                    try:
-                        r = ev.step(snap, now, snap.globals, changed=changed, gate=gate)
-                    except Exception as err:  # an unexpected fault fails this task only
-                        r = fault_round(ev, err)
+                    r = self._evaluate(ev, now, changed, gate, None if again else twins)
                 out.rounds[name] = self._last[name] = r
                 if r.error is not None:
                     self.failed[name] = f"[{r.error.code}] {r.error.message}"
@@ -323,6 +340,9 @@ class Agent:
         for ev in self.tasks.values():
             ev.memo = None
         self.memo = None
+        if twins is not None:
+            self.rounds_shared += twins.shared
+        self.twins = None
         self._task_requests(out)
         out.notes += self.threads.take_notes()
         self._acting(out)
@@ -334,6 +354,53 @@ class Agent:
         if self._resources() != before and self._hook(out, "resources_hook", ()):
             self._task_requests(out, [r for _, r in out.hooks])
         return out
+
+    def _evaluate(self, ev: Evaluator, now: float, changed: frozenset[tuple[str, int]] | None,
+                  gate: Callable[[frozenset[Term] | None], bool], twins: Twins | None) -> Round:
+        """A task's round, evaluated -- or, with ``twins`` (this update's full rounds), taken
+        over from a task that was in the same state and got the same answer from the
+        arbiter (teleor/runtime/twins.py).  A round that another task may take over is
+        remembered."""
+        snap = self.store.snapshot()
+        if twins is None or ev.threads.suspended or ev.keeps_whole(changed):
+            try:
+                return ev.step(snap, now, snap.globals, changed=changed, gate=gate)
+            except Exception as err:  # an unexpected fault fails this task only
+                return fault_round(ev, err)
+        state = twins.find(ev)
+        asked: list[tuple[frozenset[Term] | None, bool]] = []
+        if state is None:
+            before = Before(ev)
+
+            def ask(wants: frozenset[Term] | None) -> bool:
+                answer = gate(wants)
+                asked.append((wants, answer))
+                return answer
+        else:
+            # the same state asks for the same resources: the arbiter's answer for this task
+            known = state
+            answer = gate(known.wants)
+            after = known.after.get(answer if known.wants is not None else True)
+            if after is not None:
+                twins.shared += 1
+                return after.adopt(ev, snap)
+            before = known.before
+
+            def ask(wants: frozenset[Term] | None) -> bool:   # answered already
+                if wants != known.wants:
+                    raise MonitorError(f"a task in a shared state asked for {wants}, "
+                                       f"not {known.wants}")
+                asked.append((wants, answer))
+                return answer
+        skipped, evaluated = ev.skipped, ev.evaluated
+        try:
+            r = ev.step(snap, now, snap.globals, changed=changed, gate=ask)
+        except Exception as err:  # an unexpected fault fails this task only
+            return fault_round(ev, err)
+        if len(asked) == 1:
+            twins.add(ev, before, asked[0][0], asked[0][1], r, ev.skipped - skipped,
+                      ev.evaluated - evaluated, state)
+        return r
 
     def _kept(self, name: str, ev: Evaluator, changed: frozenset[tuple[str, int]],
               out: AgentRound) -> Round | None:

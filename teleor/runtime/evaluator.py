@@ -109,6 +109,9 @@ class Evaluator:
         # against the snapshot it was made for): teleor/runtime/shared.py
         self.memo: GuardMemo | None = None
         self._answers: GuardMemo | None = None
+        # the last round evaluated only procedures whose rules are pure (RuleC.shared):
+        # it is a function of the task's state and the update (teleor/runtime/twins.py)
+        self.pure_round = False
 
     # -- rule testing
     def _ctx(self, facts: Mapping[Any, Any], globals_: Mapping[str, int | float]) -> Context:
@@ -311,16 +314,15 @@ class Evaluator:
         task waits: the stack stops above the call and its robot actions are stopped (the
         ``++`` actions of the firings above it wait for it)."""
         steady = self._steady
-        if steady is not None and changed is not None and self.step7 \
-                and steady.stack is self.stack and self.last_actions == steady.last \
-                and steady.reads.isdisjoint(changed) and not self.threads.suspended:
-            return self._keep(steady, gate)   # (a suspended sequence must be resumed)
+        if steady is not None and self.keeps_whole(changed):
+            return self._keep(steady, gate)
         self._steady = None
         self._tables = getattr(facts, "tables", facts)
         memo = self.memo
         self._answers = memo if memo is not None and memo.valid(facts, globals_) else None
         g = dict(globals_ if globals_ is not None else getattr(facts, "globals", {}) or {})
         ctx = self._ctx(facts, g)
+        self.pure_round = True
         try:
             r = self._step(ctx, now, g, changed if self.step7 else None, gate)
             self.threads.resume(self, facts, g, now, r)  # sequences waiting since earlier rounds
@@ -333,6 +335,30 @@ class Evaluator:
             return self._fail(TaskError("eval-error", "inference nested too deeply", None))
         finally:
             self._answers = None   # valid for this round's snapshot only
+
+    def keeps_whole(self, changed: frozenset[tuple[str, int]] | None) -> bool:
+        """Will the next round, given the update's change set, be step 7's keep of the
+        whole stack (:meth:`_keep`), without anything evaluated?"""
+        steady = self._steady
+        return steady is not None and changed is not None and self.step7 \
+            and steady.stack is self.stack and self.last_actions == steady.last \
+            and steady.reads.isdisjoint(changed) \
+            and not self.threads.suspended   # (a suspended sequence must be resumed)
+
+    @property
+    def steady(self) -> "_Steady | None":
+        """What step 7 may keep whole next round (set by a round that left no timer)."""
+        return self._steady
+
+    def settle(self, facts: Mapping[Any, Any], stack: list[Entry], last: list[Term],
+               actions: list[Term], steady: bool) -> None:
+        """Take the state another task's round (in this task's state, against the same
+        ``facts``) left (teleor/runtime/twins.py): the stack, the running actions, and,
+        if that round left a steady state, this task's own."""
+        self._tables = getattr(facts, "tables", facts)
+        self.stack = stack
+        self.last_actions = last
+        self._steady = _Steady.of(stack, last, actions) if steady else None
 
     def _keep(self, steady: "_Steady", gate: Callable[[frozenset[Term] | None], bool] | None
               ) -> Round:
@@ -422,6 +448,8 @@ class Evaluator:
             if proc is None:
                 raise TaskError("eval-error", f"`{term_text(call)}` is not a procedure call",
                                 call)
+            if not proc.pure:
+                self.pure_round = False
             prev = None
             if not changed and depth < len(self.stack) and self.stack[depth].call == call:
                 prev = self.stack[depth].firing

@@ -58,6 +58,7 @@ class Program:
             if not proc.while_timer and key not in self.atomic:
                 proc.steady_reads = self.reads.get(key)
             if pure(self.reads.get(key)):
+                proc.pure = True
                 for rule in proc.rules:
                     rule.shared = True
 

@@ -178,6 +178,9 @@ class ProcC:
     steady_reads: frozenset[Key] | None = None
     # what its rules can read, when step 7 may keep its firing whole (no `while ... min`
     # timer, not task-atomic, not reading "anything"); set by the Program
+    pure: bool = False
+    # its rules are shared (RuleC.shared): their answers are a function of the beliefs and
+    # globals alone; set by the Program
 
 
 @dataclass(frozen=True, slots=True)

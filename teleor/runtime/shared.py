@@ -13,7 +13,8 @@ is not remembered (the next task asks it again and meets the same fault).
 
 from __future__ import annotations
 
-from typing import Any, Mapping
+from operator import is_
+from typing import Any, Mapping, Sequence
 
 from teleor.logic.terms import Term, is_ground, same_pairs
 
@@ -30,10 +31,12 @@ Answer = tuple[tuple[Any, ...], tuple[Any, ...], tuple[Term, ...]] | None
 when the guard has no answer."""
 
 
-def same_terms(a: tuple[Any, ...], b: tuple[Any, ...]) -> bool:
-    """Are two tuples of terms the same, types included (``1`` and ``1.0`` are equal as
+def same_terms(a: Sequence[Any], b: Sequence[Any]) -> bool:
+    """Are two tuples (or lists) of terms the same, types included (``1`` and ``1.0`` are equal as
     dict keys, but do not unify)?  Elements that are one object are not looked into."""
-    return len(a) == len(b) and same_pairs(list(zip(a, b)))
+    if len(a) != len(b):
+        return False
+    return all(map(is_, a, b)) or same_pairs(list(zip(a, b)))
 
 
 def pure(reads: frozenset[Key] | None) -> bool:

@@ -147,6 +147,7 @@ def solved_guards(shared: bool) -> tuple[int, list[str]]:
     program = Program(parse_text(textwrap.dedent(WATCH), "watch.tr").program)
     agent = Agent(program)
     agent.shared = shared
+    agent.share_rounds = False   # the guards alone (whole rounds: test_shared_rounds.py)
     for i in range(5):
         agent.start_task(f"t{i}", call(program, "watch_c()"))
     solved = 0
