@@ -129,7 +129,10 @@ class BeliefStore:
         self._lock = threading.Lock()
         self.types = TypeTable.from_program(program) if program is not None else TypeTable({})
         self.percept_decls: dict[Key, A.Decl] = {}
-        self._row_tests: dict[Key, tuple[object, ...]] = {}
+        # per percept, per argument: the Python types of a built-in scalar type, or the
+        # declared type with the answers for the scalars asked so far (a scalar's
+        # membership of a declared type never changes)
+        self._row_tests: dict[Key, tuple[tuple[object, dict[object, bool] | None], ...]] = {}
         self.globals_decl: dict[str, str] = {}
         globals_: dict[str, int | float] = {}
         if program is not None:
@@ -188,15 +191,22 @@ class BeliefStore:
             if decl is None:
                 return False
             assert decl.params is not None
-            tests = self._row_tests[key] = tuple(_SCALAR_TYPES.get(
-                p.type.name if isinstance(p.type, A.TypeName) else "", p.type)
-                for p in decl.params)
-        member = self.types.member
-        for arg, test in zip(row, tests):
-            if type(test) is frozenset:
-                if type(arg) not in test:
+            tests = self._row_tests[key] = tuple(
+                (t, None if type(t) is frozenset else {}) for t in (_SCALAR_TYPES.get(
+                    p.type.name if isinstance(p.type, A.TypeName) else "", p.type)
+                    for p in decl.params))
+        for arg, (test, seen) in zip(row, tests):
+            if seen is None:
+                if type(arg) not in test:  # type: ignore[operator]
                     return False
-            elif not member(arg, test):  # type: ignore[arg-type]
+                continue
+            k = (type(arg), arg)     # (1 and 1.0 apart)
+            ok = seen.get(k)
+            if ok is None:
+                ok = self.types.member(arg, test)  # type: ignore[arg-type]
+                if len(seen) < 10_000:
+                    seen[k] = ok
+            if not ok:
                 return False
         return True
 
