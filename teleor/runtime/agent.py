@@ -48,7 +48,7 @@ from teleor.runtime.faults import fault_round
 from teleor.runtime.rules import ActionsRhs
 from teleor.runtime.sequences import ActionThreads, queue_message
 from teleor.runtime.shared import GuardMemo, same_terms
-from teleor.runtime.twins import Before, Twins
+from teleor.runtime.twins import Before, Twins, lineage
 
 
 class MonitorError(AssertionError):
@@ -367,7 +367,8 @@ class Agent:
                 return ev.step(snap, now, snap.globals, changed=changed, gate=gate)
             except Exception as err:  # an unexpected fault fails this task only
                 return fault_round(ev, err)
-        state = twins.find(ev)
+        line = lineage(ev)
+        state = twins.find(ev, line)
         asked: list[tuple[frozenset[Term] | None, bool]] = []
         if state is None:
             before = Before(ev)
@@ -398,7 +399,7 @@ class Agent:
         except Exception as err:  # an unexpected fault fails this task only
             return fault_round(ev, err)
         if len(asked) == 1:
-            twins.add(ev, before, asked[0][0], asked[0][1], r, ev.skipped - skipped,
+            twins.add(ev, before, line, asked[0][0], asked[0][1], r, ev.skipped - skipped,
                       ev.evaluated - evaluated, state)
         return r
 

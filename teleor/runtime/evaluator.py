@@ -93,6 +93,9 @@ class Evaluator:
                  step7: bool = True) -> None:
         self.program = program
         self.root = call
+        # every call a round evaluates below the root is ground (checked before it is
+        # entered): the guard memo need not check it again (teleor/runtime/shared.py)
+        self._root_ground = is_ground(call)
         self.stack: list[Entry] = []
         self.last_actions: list[Term] = []
         self.resource_args = dict(resource_args if resource_args is not None
@@ -112,6 +115,9 @@ class Evaluator:
         # the last round evaluated only procedures whose rules are pure (RuleC.shared):
         # it is a function of the task's state and the update (teleor/runtime/twins.py)
         self.pure_round = False
+        # (the shared round whose state after it this task is in, its stack and running
+        # actions then): teleor/runtime/twins.py
+        self.lineage: tuple[Any, list[Entry], list[Term]] | None = None
 
     # -- rule testing
     def _ctx(self, facts: Mapping[Any, Any], globals_: Mapping[str, int | float]) -> Context:
@@ -203,7 +209,7 @@ class Evaluator:
         args = tuple(deref(call).args) if type(deref(call)) is Struct else ()  # type: ignore[union-attr]
         memo = self._answers
         if memo is not None:
-            canon = memo.canon(args)
+            canon = memo.canon(args, call is not self.root or self._root_ground)
             if canon is None:
                 memo = None
             else:
@@ -384,10 +390,10 @@ class Evaluator:
 
     def _unaffected(self, proc: ProcC, f: Firing, changed: frozenset[tuple[str, int]]) -> bool:
         """Step 7: can nothing that changed alter this call's firing, and has it no timer?"""
-        if proc.while_timer or proc.rules[f.rule].timed:
-            return False
         reads = self.program.reads.get(proc.key)
-        return reads is not None and not (reads & changed)
+        if reads is None or not reads.isdisjoint(changed):
+            return False
+        return not (proc.while_timer or proc.rules[f.rule].timed)
 
     def _fire(self, proc: ProcC, call: Term, prev: Firing | None, ctx: Context, now: float,
               changed_keys: frozenset[tuple[str, int]] | None) -> Firing:
@@ -414,7 +420,8 @@ class Evaluator:
         if prev is None:
             args = tuple(deref(call).args) if type(deref(call)) is Struct else ()  # type: ignore[union-attr]
             memo = self._answers
-            canon = memo.canon(args) if memo is not None else None
+            canon = (memo.canon(args, call is not self.root or self._root_ground)
+                     if memo is not None else None)
             goal = rules[0].is_goal and self._try_rule(
                 rules[0], args if canon is None else canon, ctx, now,
                 memo if canon is not None else None) is not None

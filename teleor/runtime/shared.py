@@ -68,17 +68,19 @@ class GuardMemo:
     def valid(self, facts: object, globals_: Mapping[str, int | float] | None) -> bool:
         return facts is self.facts and globals_ is self.globals
 
-    def canon(self, args: tuple[Term, ...]) -> tuple[Term, ...] | None:
+    def canon(self, args: tuple[Term, ...], ground: bool = False
+              ) -> tuple[Term, ...] | None:
         """The one tuple of this update equal to a call's arguments, or None when they are
         not ground (a variable in them could be bound otherwise next time: not shared).
         The tasks' calls are equal terms built apart, so each rule's lookup would compare
-        them deeply; with the one tuple it compares them by identity."""
+        them deeply; with the one tuple it compares them by identity.  ``ground``: the
+        caller knows the arguments are ground."""
         calls = self.calls
         if args in calls:
             out = calls[args]
             # an equal key of other number types (1 for 1.0) is another call: not shared
             return out if out is None or out is args or same_terms(out, args) else None
-        out = calls[args] = args if all(is_ground(a) for a in args) else None
+        out = calls[args] = args if ground or all(is_ground(a) for a in args) else None
         return out
 
     def get(self, rule_id: int, args: tuple[Term, ...]) -> tuple[bool, Answer]:

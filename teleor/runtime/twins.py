@@ -116,6 +116,7 @@ class After:
         ev.settle(facts, stack, list(self.last), out.actions, self.steady)
         ev.skipped += self.skipped
         ev.evaluated += self.evaluated
+        ev.lineage = (self, ev.stack, ev.last_actions)
         return out
 
 
@@ -139,26 +140,46 @@ def plain(ev: "Evaluator", r: Round) -> bool:
         and not any(e.proc.rules[e.firing.rule].aux for e in r.stack)
 
 
-class Twins:
-    """One update's full rounds, by task call (valid for that update only)."""
+def lineage(ev: "Evaluator") -> After | None:
+    """The shared round whose state after it ``ev`` is still in: the one it took over or
+    gave, while its stack and running actions are the very lists that round left (every
+    round replaces them; a firing's marks change only in a round)."""
+    line = ev.lineage
+    if line is None:
+        return None
+    after, stack, last = line
+    return after if ev.stack is stack and ev.last_actions is last else None
 
-    __slots__ = ("states", "shared")
+
+class Twins:
+    """One update's full rounds, by task call (valid for that update only); and, by the
+    shared round of the last updates whose state after it they are in (:func:`lineage`),
+    the states of tasks known to be equal without comparing them."""
+
+    __slots__ = ("states", "lines", "shared")
 
     def __init__(self) -> None:
         self.states: dict[Term, list[State]] = {}
+        self.lines: dict[After, State] = {}
         self.shared = 0     # rounds taken over
 
-    def find(self, ev: "Evaluator") -> State | None:
+    def find(self, ev: "Evaluator", line: After | None) -> State | None:
+        """The state of this update that is ``ev``'s (``line``: its :func:`lineage`)."""
+        if line is not None:
+            s = self.lines.get(line)
+            if s is not None:
+                return s
         for s in self.states.get(ev.root, ()):
             if s.before.same(ev):
                 return s
         return None
 
-    def add(self, ev: "Evaluator", before: Before, wants: frozenset[Term] | None,
-            answer: bool, r: Round, skipped: int, evaluated: int,
-            state: State | None = None) -> None:
-        """Remember a plain full round of ``ev`` (from ``before``, asked ``wants``, given
-        ``answer``), in ``state`` if it is a known state's."""
+    def add(self, ev: "Evaluator", before: Before, line: After | None,
+            wants: frozenset[Term] | None, answer: bool, r: Round, skipped: int,
+            evaluated: int, state: State | None = None) -> None:
+        """Remember a plain full round of ``ev`` (from ``before``, whose lineage was
+        ``line``; asked ``wants``, given ``answer``), in ``state`` if it is a known
+        state's."""
         if not plain(ev, r):
             return
         if state is None:
@@ -167,4 +188,8 @@ class Twins:
                 return
             state = State(before, wants)
             states.append(state)
-        state.after[answer if wants is not None else True] = After(ev, r, skipped, evaluated)
+            if line is not None:
+                self.lines[line] = state
+        after = state.after[answer if wants is not None else True] = After(
+            ev, r, skipped, evaluated)
+        ev.lineage = (after, ev.stack, ev.last_actions)
