@@ -137,3 +137,16 @@ def test_updates_are_atomic_for_concurrent_readers_and_writers() -> None:
     assert not problems, problems[:3]
     assert store.snapshot().update == 1200
     assert reads[0] > 0
+
+
+def test_a_scalars_type_is_checked_alike_each_time_it_is_seen() -> None:
+    """Percept checks remember whether a scalar is of a declared type: the answers stay
+    the same batch after batch, and 1.0 is not taken for 1 (block is a range of ints)."""
+    store = BeliefStore(PROG)
+    for _ in range(3):
+        c = store.perceive([on(1, A("table1")), on(1.0, A("table1")), on(11, 1),
+                            on(2, A("table3")), on(2, 1.0), on(3, 2)], time=0.1)
+        assert sorted(r.fact for r in c.rejected) == [
+            "on(1.0, table1)", "on(11, 1)", "on(2, 1.0)", "on(2, table3)"]
+        assert sorted(store.snapshot().facts(("on", 2)), key=str) == sorted(
+            [on(1, A("table1")), on(3, 2)], key=str)
