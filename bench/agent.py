@@ -9,9 +9,11 @@ reading its own sensor, under one atomic call over 8 resources; each batch chang
 sensor, so step 7 at the task level (a task whose call reads nothing the batch changed
 keeps its round unevaluated) applies to the other tasks: measured with it and without it,
 in the same run.  The tower tasks are four calls, each run by a quarter of the tasks: the
-tasks of an update share the answers of their pure guards (teleor/runtime/shared.py), so
-the tower figures are measured with that sharing and, interleaved, without it.  Median and
-p99 over 200 rounds.  Targets: under 1 ms median for 4 tasks of the tower program; 64 tower
+tasks of an update share the answers of their pure guards (teleor/runtime/shared.py), and a
+task in the state of a task evaluated earlier in the update takes that round over when the
+arbiter answers it alike (teleor/runtime/twins.py): the tower figures are measured with
+both, and, interleaved, with the guard answers shared alone and with nothing shared.  Median
+and p99 over 200 rounds.  Targets: under 1 ms median for 4 tasks of the tower program; 64 tower
 tasks at most 3 ms median, and at most 12x the 4-task time (issue #21).
 """
 
@@ -33,10 +35,14 @@ CALLS = ["makeTower(arm1, [3, 1], table1)", "makeTower(arm2, [5, 2], table2)",
          "makeTower(arm1, [6, 4], table1)", "makeTower(arm2, [8, 7], table2)"]
 
 
-def measure(n_tasks: int, rounds: int = 200, shared: bool = True) -> tuple[float, float]:
+def measure(n_tasks: int, rounds: int = 200, shared: bool = True,
+            share_rounds: bool | None = None) -> tuple[float, float]:
+    """``shared``: guard answers shared; ``share_rounds`` (default: as ``shared``): whole
+    rounds shared."""
     program = Program(parse_file(str(ROOT / "examples" / "towers_two_arm.tr")).program)
     agent = Agent(program)
     agent.shared = shared
+    agent.share_rounds = shared if share_rounds is None else share_rounds
     for i in range(n_tasks):
         agent.start_task(f"t{i}", term_of(parse_query(CALLS[i % len(CALLS)]), program.db))  # type: ignore[arg-type]
     worlds = [
@@ -123,23 +129,29 @@ def measure_watch(n_tasks: int, incremental: bool, rounds: int = 200) -> tuple[f
     return time_rounds(agent, batches, rounds)
 
 
-def steady(n_tasks: int, repeats: int = 5) -> tuple[tuple[float, float], tuple[float, float]]:
-    """Median of the per-run medians (and of the p99s), with the guards' answers shared
-    and without, the runs interleaved: this VM's timer noise is large."""
-    on, off = [], []
+Figures = tuple[float, float]
+
+
+def steady(n_tasks: int, repeats: int = 5) -> tuple[Figures, Figures, Figures]:
+    """Median of the per-run medians (and of the p99s): everything shared, the guards'
+    answers alone, nothing; the runs interleaved: this VM's timer noise is large."""
+    runs: tuple[list[Figures], list[Figures], list[Figures]] = ([], [], [])
     for _ in range(repeats):
-        on.append(measure(n_tasks))
-        off.append(measure(n_tasks, shared=False))
-    return ((statistics.median(m for m, _ in on), statistics.median(p for _, p in on)),
-            (statistics.median(m for m, _ in off), statistics.median(p for _, p in off)))
+        runs[0].append(measure(n_tasks))
+        runs[1].append(measure(n_tasks, share_rounds=False))
+        runs[2].append(measure(n_tasks, shared=False))
+    on, guards, off = ((statistics.median(m for m, _ in r), statistics.median(p for _, p in r))
+                       for r in runs)
+    return on, guards, off
 
 
 def main() -> None:
     both = {n: steady(n) if n < 64 else steady(n, 3) for n in (4, 16, 64)}
-    results = {n: on for n, (on, _) in both.items()}
-    for n, ((med, p99), (med_off, _)) in both.items():
+    results = {n: on for n, (on, _, _) in both.items()}
+    for n, ((med, p99), (med_guards, _), (med_off, _)) in both.items():
         print(f"agent: {n:3d} tasks, 5 resources: median {med:7.3f} ms, p99 {p99:7.3f} ms "
-              f"per percept batch ({med_off:7.3f} ms without shared guard answers)")
+              f"per percept batch ({med_guards:7.3f} ms sharing guard answers only, "
+              f"{med_off:7.3f} ms sharing nothing)")
     for n in (4, 16, 64):
         med, p99 = measure_ring(n)
         print(f"agent: {n:3d} tasks, 8 resources (ring): median {med:7.3f} ms, p99 "

@@ -187,6 +187,7 @@ class Agent:
         # the tasks of an update share their guards' answers (teleor/runtime/shared.py)
         self.shared = True
         self.memo: GuardMemo | None = None
+        self.guard_hits = 0     # guard answers one task found asked by another
         # tasks in the same state take over a round computed in full this update
         # (teleor/runtime/twins.py); ``rounds_shared`` counts the rounds taken over
         self.share_rounds = True
@@ -339,6 +340,8 @@ class Agent:
                     self._record(out, name, self.arbiter.respond(name, None))
         for ev in self.tasks.values():
             ev.memo = None
+        if memo is not None:
+            self.guard_hits += memo.hits
         self.memo = None
         if twins is not None:
             self.rounds_shared += twins.shared
@@ -417,12 +420,14 @@ class Agent:
         actions: the task responds with those wants, and if the arbiter's answer is the
         one it gave last time (go on; wait) the round is the kept one.  If the answer
         differs (the waiter may acquire now), the task is evaluated, with that answer."""
+        if not ev.stack or not ev._unaffected(ev.stack[0].proc, ev.stack[0].firing, changed):
+            return None    # (the commonest reason first: the root call reads a change)
         last = self._last.get(name)
         if last is None or last.error is not None or last.wakeup is not None \
-                or ev.threads.mailbox or ev.threads.suspended or not ev.stack or not ev.step7 \
+                or ev.threads.mailbox or ev.threads.suspended or not ev.step7 \
                 or name not in self._wants:
             return None
-        if not all(ev._unaffected(e.proc, e.firing, changed) for e in ev.stack):
+        if not all(ev._unaffected(e.proc, e.firing, changed) for e in ev.stack[1:]):
             return None
         waited = last.waiting is not None
         if waited and not self._atomic_unaffected(ev, changed):

@@ -44,7 +44,7 @@ from teleor.runtime.action_runner import call_action, do_actions, run_action
 from teleor.runtime.answers import first_answer, holds
 from teleor.runtime.controls import Control, action_key, compute_controls
 from teleor.runtime.sequences import ActionThreads, complete
-from teleor.runtime.shared import Answer, GuardMemo, same_terms
+from teleor.runtime.shared import MISSING, Answer, GuardMemo, same_terms
 from teleor.runtime.program import Program
 from teleor.runtime.rounds import (EPS, MAX_CALL_DEPTH, Entry, Firing, NoRuleApplies, Round,
                                    TaskError, describe_stack)
@@ -131,24 +131,30 @@ class Evaluator:
                   now: float, memo: GuardMemo | None = None) -> Firing | None:
         """The rule's firing for the call's arguments, or None; with ``memo`` (the
         arguments are its canonical ones) the answer is shared with the update's other
-        tasks when the rule's guard is pure."""
-        key = rule.needs
-        if key is not None:
-            # the guard starts with a query of a percept or belief with no facts: no answer
-            table = self._tables.get(key)
-            if table is None or (not rule.builds and not table.rows):
-                return None
+        tasks when the rule's guard is pure.  (The caller has asked :meth:`_no_facts`.)"""
         if memo is None or not rule.shared:
             answer = self._solve(rule, args, ctx)
         else:   # asked once per update for all the tasks (teleor/runtime/shared.py)
-            found, answer = memo.get(id(rule), args)
-            if not found:
-                answer = self._solve(rule, args, ctx)
-                memo.put(id(rule), args, answer)
+            answers = memo.answers
+            k = (id(rule), args)
+            answer = answers.get(k, MISSING)
+            if answer is MISSING:
+                answer = answers[k] = self._solve(rule, args, ctx)
+            else:
+                memo.hits += 1
         if answer is None:
             return None
         frame, theta, values = answer
         return Firing(rule.index, list(frame), theta, now, values=values)
+
+    def _no_facts(self, rule: RuleC) -> bool:
+        """Does the rule's guard start with a query of a percept or belief that has no
+        facts (so it has no answer, and nothing need be evaluated to find that out)?"""
+        key = rule.needs
+        if key is None:
+            return False
+        table = self._tables.get(key)
+        return table is None or (not rule.builds and not table.rows)
 
     @staticmethod
     def _solve(rule: RuleC, args: tuple[Term, ...], ctx: Context) -> Answer:
@@ -248,7 +254,7 @@ class Evaluator:
                                        rule, memo):
                     return prev
             key = rule.needs
-            if key is not None:   # as in _try_rule, without the call
+            if key is not None:   # as in _no_facts, without the call
                 table = tables.get(key)
                 if table is None or (not rule.builds and not table.rows):
                     continue
@@ -422,7 +428,7 @@ class Evaluator:
             memo = self._answers
             canon = (memo.canon(args, call is not self.root or self._root_ground)
                      if memo is not None else None)
-            goal = rules[0].is_goal and self._try_rule(
+            goal = rules[0].is_goal and not self._no_facts(rules[0]) and self._try_rule(
                 rules[0], args if canon is None else canon, ctx, now,
                 memo if canon is not None else None) is not None
             return (None if goal else self.program.resources_of(call)), None
@@ -473,7 +479,9 @@ class Evaluator:
             if is_new:
                 changed = True
             new_stack.append(Entry(call, proc, firing, is_new))
-            wakeups.extend(self._deadlines(proc, firing, ctx, now))
+            fired = proc.rules[firing.rule]
+            if fired.while_ is not None or fired.until is not None or fired.commit is not None:
+                wakeups.extend(self._deadlines(proc, firing, ctx, now))
             actions, next_change, step_id = self._current(proc, firing, ctx, now)
             if next_change is not None:
                 wakeups.append(next_change)

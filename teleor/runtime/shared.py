@@ -26,6 +26,9 @@ IMPURE: frozenset[Key] = frozenset({
 """Built-ins whose value is not a function of the beliefs and globals (the clock, random
 numbers), or that call a function named by a term (what it reads is not followed)."""
 
+MISSING: Any = object()
+"""Not (yet) in a memo's table."""
+
 Answer = tuple[tuple[Any, ...], tuple[Any, ...], tuple[Term, ...]] | None
 """A rule's first answer for some arguments: (frame, instance, computed values), or None
 when the guard has no answer."""
@@ -48,12 +51,12 @@ class GuardMemo:
     """One update's shared guard answers: valid for the very snapshot (and globals
     mapping) it was made for, and only for it."""
 
-    __slots__ = ("facts", "globals", "answers", "calls", "conds", "actions", "hits",
-                 "misses")
+    __slots__ = ("facts", "globals", "answers", "calls", "conds", "actions", "hits")
 
     def __init__(self, facts: object, globals_: Mapping[str, int | float] | None) -> None:
         self.facts = facts
         self.globals = globals_
+        # (rule, canonical arguments) -> the rule's answer (the evaluator reads and writes it)
         self.answers: dict[tuple[int, tuple[Term, ...]], Answer] = {}
         self.calls: dict[tuple[Term, ...], tuple[Term, ...] | None] = {}
         # (condition, frame) -> (the frame, does it hold); (rule, frame, computed values) ->
@@ -62,8 +65,7 @@ class GuardMemo:
         self.conds: dict[tuple[int, tuple[Any, ...]], tuple[tuple[Any, ...], bool]] = {}
         self.actions: dict[tuple[int, tuple[Any, ...], tuple[Term, ...]],
                            tuple[tuple[Any, ...], list[Term]]] = {}
-        self.hits = 0
-        self.misses = 0
+        self.hits = 0     # rule answers found here (asked by an earlier task)
 
     def valid(self, facts: object, globals_: Mapping[str, int | float] | None) -> bool:
         return facts is self.facts and globals_ is self.globals
@@ -82,17 +84,3 @@ class GuardMemo:
             return out if out is None or out is args or same_terms(out, args) else None
         out = calls[args] = args if ground or all(is_ground(a) for a in args) else None
         return out
-
-    def get(self, rule_id: int, args: tuple[Term, ...]) -> tuple[bool, Answer]:
-        """(found, answer) for a rule (by identity) and its call's (canonical) arguments."""
-        key = (rule_id, args)
-        answers = self.answers
-        if key in answers:
-            self.hits += 1
-            return True, answers[key]
-        self.misses += 1
-        return False, None
-
-    def put(self, rule_id: int, args: tuple[Term, ...], answer: Answer) -> None:
-        """Remember an answer for canonical arguments."""
-        self.answers[(rule_id, args)] = answer

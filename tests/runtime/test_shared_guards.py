@@ -21,7 +21,6 @@ from teleor.logic.terms import Term, term_text
 from teleor.runtime.beliefs import Update
 from teleor.runtime.evaluator import Program
 from teleor.runtime.replay import AgentReplay, ScriptLine, read_script
-from teleor.runtime.shared import GuardMemo
 from teleor.runtime.trace import ListSink
 from tests.runtime.test_incremental import FACTS, WATCH, call, case_runs
 from tests.semantics.test_cases import CASES
@@ -37,22 +36,11 @@ def run(program: Program, tasks: list[tuple[str, Term]], lines: list[ScriptLine]
     rep = AgentReplay(program, tasks, sink, monitor=True)
     rep.agent.shared = shared
     rep.agent.incremental = incremental
-    hits = 0
-    original = GuardMemo.get
-
-    def get(self: GuardMemo, rule_id: int, args: tuple[Term, ...]) -> Any:
-        nonlocal hits
-        found, answer = original(self, rule_id, args)
-        hits += found
-        return found, answer
-    GuardMemo.get = get  # type: ignore[method-assign]
-    try:
-        for line in lines:
-            rep.feed(line)
-        rep.finish(until)
-    finally:
-        GuardMemo.get = original  # type: ignore[method-assign]
-    return sink.events, hits
+    rep.agent.share_rounds = False   # the guards alone (whole rounds: test_shared_rounds.py)
+    for line in lines:
+        rep.feed(line)
+    rep.finish(until)
+    return sink.events, rep.agent.guard_hits
 
 
 def test_the_semantic_suite_runs_the_same_with_and_without_sharing(tmp_path: Path) -> None:
