@@ -41,7 +41,7 @@ from teleor.lang.parser import parse_query
 from teleor.logic.builtins import EvalError
 from teleor.logic.terms import Atom, Struct, Term, deref, is_ground, make_list, term_text
 from teleor.runtime.arbiter import LEFT, RUNNING, WAITING, Arbiter, Step
-from teleor.runtime.beliefs import BeliefStore, ChangeSet, Update
+from teleor.runtime.beliefs import BeliefStore, ChangeSet, Snapshot, Update
 from teleor.runtime.controls import Control, action_key, compute_controls
 from teleor.runtime.evaluator import Entry, Evaluator, NoRuleApplies, Program, Round, TaskError, run_action
 from teleor.runtime.faults import fault_round
@@ -326,7 +326,8 @@ class Agent:
                 r = (self._kept(name, ev, changed, out)
                      if not again and changed is not None and self.incremental else None)
                 if r is None:
-                    r = self._evaluate(ev, now, changed, gate, None if again else twins)
+                    r = self._evaluate(ev, snap, now, changed, gate,
+                                       None if again else twins)
                 out.rounds[name] = self._last[name] = r
                 if r.error is not None:
                     self.failed[name] = f"[{r.error.code}] {r.error.message}"
@@ -358,13 +359,13 @@ class Agent:
             self._task_requests(out, [r for _, r in out.hooks])
         return out
 
-    def _evaluate(self, ev: Evaluator, now: float, changed: frozenset[tuple[str, int]] | None,
+    def _evaluate(self, ev: Evaluator, snap: Snapshot, now: float,
+                  changed: frozenset[tuple[str, int]] | None,
                   gate: Callable[[frozenset[Term] | None], bool], twins: Twins | None) -> Round:
-        """A task's round, evaluated -- or, with ``twins`` (this update's full rounds), taken
-        over from a task that was in the same state and got the same answer from the
-        arbiter (teleor/runtime/twins.py).  A round that another task may take over is
-        remembered."""
-        snap = self.store.snapshot()
+        """A task's round against the update's ``snap``, evaluated -- or, with ``twins``
+        (this update's full rounds), taken over from a task that was in the same state and
+        got the same answer from the arbiter (teleor/runtime/twins.py).  A round that
+        another task may take over is remembered."""
         if twins is None or ev.threads.suspended or ev.keeps_whole(changed):
             try:
                 return ev.step(snap, now, snap.globals, changed=changed, gate=gate)
