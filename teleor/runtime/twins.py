@@ -16,13 +16,16 @@ same (terms compared types included, :func:`teleor.runtime.shared.same_terms`) a
 arbiter for those resources; if its answer is one already seen (or no resources were
 asked: the answer is not used), it takes that round over -- its own copies of the new
 firings, its own continued firings updated as the round updated them -- exactly what its
-own evaluation would give.  If the answer is new, it is evaluated, with that answer.
+own evaluation would give.  If the answer is new, it is evaluated, with that answer.  A
+task still in the state such a round left it in (:func:`lineage`) is known to be in the
+state of every other task of that lineage, without comparing them, next update.
 
 Only plain rounds are shared: in full (not step 7's whole-stack keep), of procedures whose
 rules are all pure (:func:`teleor.runtime.shared.pure`: nothing of the clock, random
 numbers or a call through a term, so the round is a function of the state and the
-update), without a fault, no ``++`` part on the stack (it runs actions of its own), no suspended action sequence in the
-agent, nothing remembered, forgotten, sent, written or started.
+update), without a fault, no ``++`` part on the stack (it runs actions of its own), no
+suspended action sequence in the agent, nothing remembered, forgotten, sent, written or
+started.
 """
 
 from __future__ import annotations
@@ -134,8 +137,8 @@ class State:
 
 def plain(ev: "Evaluator", r: Round) -> bool:
     """May a round be taken over by a task in the same state?"""
-    return ev.pure_round and r.error is None and not (r.remember or r.forget or r.messages or r.globals
-                                    or r.tasks or r.output) \
+    return ev.pure_round and r.error is None \
+        and not (r.remember or r.forget or r.messages or r.globals or r.tasks or r.output) \
         and not ev.threads.suspended \
         and not any(e.proc.rules[e.firing.rule].aux for e in r.stack)
 
