@@ -262,3 +262,42 @@ def test_rounds_that_read_random_numbers_are_not_taken_over() -> None:
     for c in "pq":
         assert len({term_text(out.rounds[f"{c}{i}"].actions[0]) for i in range(4)}) == 4
     assert agent.rounds_shared == 0
+
+
+LINES = """
+percept s: (num)
+durative go: (num)
+task_start p: ()
+p() {
+  s(X) & X > 5 ~> go(X) ++ remember([seen(X)])
+  s(X) ~> go(X)
+  true ~> ()
+}
+"""
+
+
+def test_a_task_leaves_its_lineage_when_its_state_changes_otherwise() -> None:
+    """A task is in the lineage of the shared round it gave or took over only while its
+    stack and actions are the lists that round left: a round not shared (a ``++`` part
+    ran) or a driver replacing its actions takes it out, and its state is compared."""
+    from teleor.runtime.twins import lineage
+    program = Program(parse_text(LINES, "lines.tr").program)
+    agent = Agent(program)
+    for i in range(3):
+        agent.start_task(f"p{i}", call(program, "p()"))
+
+    def batch(v: int, t: float) -> None:
+        change = agent.store.apply(Update(percepts=[call(program, f"s({v})")], time=t,
+                                          new_percepts=True))
+        agent.step(t, change)
+    batch(1, 0.0)
+    lines = [lineage(ev) for ev in agent.tasks.values()]
+    assert lines[0] is not None and lines == [lines[0]] * 3 and agent.rounds_shared == 2
+    batch(7, 1.0)      # p's first rule runs its ++ part: no round is shared
+    assert [lineage(ev) for ev in agent.tasks.values()] == [None] * 3
+    assert agent.rounds_shared == 2
+    batch(2, 2.0)
+    assert all(lineage(ev) is not None for ev in agent.tasks.values())
+    agent.tasks["p1"].last_actions = []     # as a driver that stops its actions
+    assert lineage(agent.tasks["p1"]) is None
+    assert lineage(agent.tasks["p0"]) is not None
