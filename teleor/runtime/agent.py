@@ -39,15 +39,16 @@ from typing import Callable, cast
 
 from teleor.lang.parser import parse_query
 from teleor.logic.builtins import EvalError
-from teleor.logic.terms import Atom, Struct, Term, deref, make_list, term_text
+from teleor.logic.terms import Atom, Struct, Term, deref, is_ground, make_list, term_text
 from teleor.runtime.arbiter import LEFT, RUNNING, WAITING, Arbiter, Step
-from teleor.runtime.beliefs import BeliefStore, ChangeSet, Update
+from teleor.runtime.beliefs import BeliefStore, ChangeSet, Snapshot, Update
 from teleor.runtime.controls import Control, action_key, compute_controls
 from teleor.runtime.evaluator import Entry, Evaluator, NoRuleApplies, Program, Round, TaskError, run_action
 from teleor.runtime.faults import fault_round
 from teleor.runtime.rules import ActionsRhs
 from teleor.runtime.sequences import ActionThreads, queue_message
-from teleor.runtime.shared import GuardMemo
+from teleor.runtime.shared import GuardMemo, same_terms
+from teleor.runtime.twins import Before, Twins, lineage
 
 
 class MonitorError(AssertionError):
@@ -186,6 +187,13 @@ class Agent:
         # the tasks of an update share their guards' answers (teleor/runtime/shared.py)
         self.shared = True
         self.memo: GuardMemo | None = None
+        self.guard_hits = 0     # guard answers one task found asked by another
+        # tasks in the same state take over a round computed in full this update
+        # (teleor/runtime/twins.py); ``rounds_shared`` counts the rounds taken over
+        self.share_rounds = True
+        self.twins: Twins | None = None
+        self.rounds_shared = 0
+        self._roots: dict[Term, Term] = {}
         # the coordination facts' inputs last time, and the terms made for them
         self._coord_sig: object = None
         self._atoms: dict[object, Atom] = {}
@@ -224,11 +232,23 @@ class Agent:
     def start_task(self, name: str, call: Term) -> None:
         if name in self.tasks:
             raise ValueError(f"a task named {name} exists already")
-        self.tasks[name] = Evaluator(self.program, call, step7=self.step7)
+        self.tasks[name] = Evaluator(self.program, self._root(call), step7=self.step7)
         self.tasks[name].threads = self.threads
         self._last.pop(name, None)
         self._wants.pop(name, None)
         self.arbiter.add_task(name)
+
+    def _root(self, call: Term) -> Term:
+        """A task's call: a ground call equal (types included) to one an earlier task was
+        started with is that one term, so that tasks running the same call bind their
+        variables to the same subterms and their states compare by identity
+        (teleor/runtime/twins.py)."""
+        if not is_ground(call):
+            return call
+        if len(self._roots) > 10_000:
+            self._roots.clear()
+        known = self._roots.setdefault(call, call)
+        return known if known is call or same_terms((known,), (call,)) else call
 
     def kill_task(self, name: str) -> list[Control]:
         """End a task: its robot actions are stopped and its resources released."""
@@ -275,6 +295,7 @@ class Agent:
         self.arbiter.percept_update()
         snap = self.store.snapshot()
         memo = self.memo = GuardMemo(snap, snap.globals) if self.shared else None
+        twins = self.twins = Twins() if self.share_rounds else None
         changed = None if change is None else change.changed | self._coord_changed
         self._coord_changed = frozenset()
         # The arbiter's response order, then again for the tasks that left their atomic
@@ -305,10 +326,8 @@ class Agent:
                 r = (self._kept(name, ev, changed, out)
                      if not again and changed is not None and self.incremental else None)
                 if r is None:
-                    try:
-                        r = ev.step(snap, now, snap.globals, changed=changed, gate=gate)
-                    except Exception as err:  # an unexpected fault fails this task only
-                        r = fault_round(ev, err)
+                    r = self._evaluate(ev, snap, now, changed, gate,
+                                       None if again else twins)
                 out.rounds[name] = self._last[name] = r
                 if r.error is not None:
                     self.failed[name] = f"[{r.error.code}] {r.error.message}"
@@ -322,7 +341,12 @@ class Agent:
                     self._record(out, name, self.arbiter.respond(name, None))
         for ev in self.tasks.values():
             ev.memo = None
+        if memo is not None:
+            self.guard_hits += memo.hits
         self.memo = None
+        if twins is not None:
+            self.rounds_shared += twins.shared
+        self.twins = None
         self._task_requests(out)
         out.notes += self.threads.take_notes()
         self._acting(out)
@@ -334,6 +358,54 @@ class Agent:
         if self._resources() != before and self._hook(out, "resources_hook", ()):
             self._task_requests(out, [r for _, r in out.hooks])
         return out
+
+    def _evaluate(self, ev: Evaluator, snap: Snapshot, now: float,
+                  changed: frozenset[tuple[str, int]] | None,
+                  gate: Callable[[frozenset[Term] | None], bool], twins: Twins | None) -> Round:
+        """A task's round against the update's ``snap``, evaluated -- or, with ``twins``
+        (this update's full rounds), taken over from a task that was in the same state and
+        got the same answer from the arbiter (teleor/runtime/twins.py).  A round that
+        another task may take over is remembered."""
+        if twins is None or ev.threads.suspended or ev.keeps_whole(changed):
+            try:
+                return ev.step(snap, now, snap.globals, changed=changed, gate=gate)
+            except Exception as err:  # an unexpected fault fails this task only
+                return fault_round(ev, err)
+        line = lineage(ev)
+        state = twins.find(ev, line)
+        asked: list[tuple[frozenset[Term] | None, bool]] = []
+        if state is None:
+            before = Before(ev)
+
+            def ask(wants: frozenset[Term] | None) -> bool:
+                answer = gate(wants)
+                asked.append((wants, answer))
+                return answer
+        else:
+            # the same state asks for the same resources: the arbiter's answer for this task
+            known = state
+            answer = gate(known.wants)
+            after = known.after.get(answer if known.wants is not None else True)
+            if after is not None:
+                twins.shared += 1
+                return after.adopt(ev, snap)
+            before = known.before
+
+            def ask(wants: frozenset[Term] | None) -> bool:   # answered already
+                if wants != known.wants:
+                    raise MonitorError(f"a task in a shared state asked for {wants}, "
+                                       f"not {known.wants}")
+                asked.append((wants, answer))
+                return answer
+        skipped, evaluated = ev.skipped, ev.evaluated
+        try:
+            r = ev.step(snap, now, snap.globals, changed=changed, gate=ask)
+        except Exception as err:  # an unexpected fault fails this task only
+            return fault_round(ev, err)
+        if len(asked) == 1:
+            twins.add(ev, before, line, asked[0][0], asked[0][1], r, ev.skipped - skipped,
+                      ev.evaluated - evaluated, state)
+        return r
 
     def _kept(self, name: str, ev: Evaluator, changed: frozenset[tuple[str, int]],
               out: AgentRound) -> Round | None:
@@ -349,12 +421,14 @@ class Agent:
         actions: the task responds with those wants, and if the arbiter's answer is the
         one it gave last time (go on; wait) the round is the kept one.  If the answer
         differs (the waiter may acquire now), the task is evaluated, with that answer."""
+        if not ev.stack or not ev._unaffected(ev.stack[0].proc, ev.stack[0].firing, changed):
+            return None    # (the commonest reason first: the root call reads a change)
         last = self._last.get(name)
         if last is None or last.error is not None or last.wakeup is not None \
-                or ev.threads.mailbox or ev.threads.suspended or not ev.stack or not ev.step7 \
+                or ev.threads.mailbox or ev.threads.suspended or not ev.step7 \
                 or name not in self._wants:
             return None
-        if not all(ev._unaffected(e.proc, e.firing, changed) for e in ev.stack):
+        if not all(ev._unaffected(e.proc, e.firing, changed) for e in ev.stack[1:]):
             return None
         waited = last.waiting is not None
         if waited and not self._atomic_unaffected(ev, changed):

@@ -44,7 +44,7 @@ from teleor.runtime.action_runner import call_action, do_actions, run_action
 from teleor.runtime.answers import first_answer, holds
 from teleor.runtime.controls import Control, action_key, compute_controls
 from teleor.runtime.sequences import ActionThreads, complete
-from teleor.runtime.shared import Answer, GuardMemo, same_terms
+from teleor.runtime.shared import MISSING, Answer, GuardMemo, same_terms
 from teleor.runtime.program import Program
 from teleor.runtime.rounds import (EPS, MAX_CALL_DEPTH, Entry, Firing, NoRuleApplies, Round,
                                    TaskError, describe_stack)
@@ -93,6 +93,9 @@ class Evaluator:
                  step7: bool = True) -> None:
         self.program = program
         self.root = call
+        # every call a round evaluates below the root is ground (checked before it is
+        # entered): the guard memo need not check it again (teleor/runtime/shared.py)
+        self._root_ground = is_ground(call)
         self.stack: list[Entry] = []
         self.last_actions: list[Term] = []
         self.resource_args = dict(resource_args if resource_args is not None
@@ -109,6 +112,12 @@ class Evaluator:
         # against the snapshot it was made for): teleor/runtime/shared.py
         self.memo: GuardMemo | None = None
         self._answers: GuardMemo | None = None
+        # the last round evaluated only procedures whose rules are pure (RuleC.shared):
+        # it is a function of the task's state and the update (teleor/runtime/twins.py)
+        self.pure_round = False
+        # (the shared round whose state after it this task is in, its stack and running
+        # actions then): teleor/runtime/twins.py
+        self.lineage: tuple[Any, list[Entry], list[Term]] | None = None
 
     # -- rule testing
     def _ctx(self, facts: Mapping[Any, Any], globals_: Mapping[str, int | float]) -> Context:
@@ -122,24 +131,30 @@ class Evaluator:
                   now: float, memo: GuardMemo | None = None) -> Firing | None:
         """The rule's firing for the call's arguments, or None; with ``memo`` (the
         arguments are its canonical ones) the answer is shared with the update's other
-        tasks when the rule's guard is pure."""
-        key = rule.needs
-        if key is not None:
-            # the guard starts with a query of a percept or belief with no facts: no answer
-            table = self._tables.get(key)
-            if table is None or (not rule.builds and not table.rows):
-                return None
+        tasks when the rule's guard is pure.  (The caller has asked :meth:`_no_facts`.)"""
         if memo is None or not rule.shared:
             answer = self._solve(rule, args, ctx)
         else:   # asked once per update for all the tasks (teleor/runtime/shared.py)
-            found, answer = memo.get(id(rule), args)
-            if not found:
-                answer = self._solve(rule, args, ctx)
-                memo.put(id(rule), args, answer)
+            answers = memo.answers
+            k = (id(rule), args)
+            answer = answers.get(k, MISSING)
+            if answer is MISSING:
+                answer = answers[k] = self._solve(rule, args, ctx)
+            else:
+                memo.hits += 1
         if answer is None:
             return None
         frame, theta, values = answer
         return Firing(rule.index, list(frame), theta, now, values=values)
+
+    def _no_facts(self, rule: RuleC) -> bool:
+        """Does the rule's guard start with a query of a percept or belief that has no
+        facts (so it has no answer, and nothing need be evaluated to find that out)?"""
+        key = rule.needs
+        if key is None:
+            return False
+        table = self._tables.get(key)
+        return table is None or (not rule.builds and not table.rows)
 
     @staticmethod
     def _solve(rule: RuleC, args: tuple[Term, ...], ctx: Context) -> Answer:
@@ -200,7 +215,7 @@ class Evaluator:
         args = tuple(deref(call).args) if type(deref(call)) is Struct else ()  # type: ignore[union-attr]
         memo = self._answers
         if memo is not None:
-            canon = memo.canon(args)
+            canon = memo.canon(args, call is not self.root or self._root_ground)
             if canon is None:
                 memo = None
             else:
@@ -239,7 +254,7 @@ class Evaluator:
                                        rule, memo):
                     return prev
             key = rule.needs
-            if key is not None:   # as in _try_rule, without the call
+            if key is not None:   # as in _no_facts, without the call
                 table = tables.get(key)
                 if table is None or (not rule.builds and not table.rows):
                     continue
@@ -311,16 +326,15 @@ class Evaluator:
         task waits: the stack stops above the call and its robot actions are stopped (the
         ``++`` actions of the firings above it wait for it)."""
         steady = self._steady
-        if steady is not None and changed is not None and self.step7 \
-                and steady.stack is self.stack and self.last_actions == steady.last \
-                and steady.reads.isdisjoint(changed) and not self.threads.suspended:
-            return self._keep(steady, gate)   # (a suspended sequence must be resumed)
+        if steady is not None and self.keeps_whole(changed):
+            return self._keep(steady, gate)
         self._steady = None
         self._tables = getattr(facts, "tables", facts)
         memo = self.memo
         self._answers = memo if memo is not None and memo.valid(facts, globals_) else None
         g = dict(globals_ if globals_ is not None else getattr(facts, "globals", {}) or {})
         ctx = self._ctx(facts, g)
+        self.pure_round = True
         try:
             r = self._step(ctx, now, g, changed if self.step7 else None, gate)
             self.threads.resume(self, facts, g, now, r)  # sequences waiting since earlier rounds
@@ -333,6 +347,30 @@ class Evaluator:
             return self._fail(TaskError("eval-error", "inference nested too deeply", None))
         finally:
             self._answers = None   # valid for this round's snapshot only
+
+    def keeps_whole(self, changed: frozenset[tuple[str, int]] | None) -> bool:
+        """Will the next round, given the update's change set, be step 7's keep of the
+        whole stack (:meth:`_keep`), without anything evaluated?"""
+        steady = self._steady
+        return steady is not None and changed is not None and self.step7 \
+            and steady.stack is self.stack and self.last_actions == steady.last \
+            and steady.reads.isdisjoint(changed) \
+            and not self.threads.suspended   # (a suspended sequence must be resumed)
+
+    @property
+    def steady(self) -> "_Steady | None":
+        """What step 7 may keep whole next round (set by a round that left no timer)."""
+        return self._steady
+
+    def settle(self, facts: Mapping[Any, Any], stack: list[Entry], last: list[Term],
+               actions: list[Term], steady: bool) -> None:
+        """Take the state another task's round (in this task's state, against the same
+        ``facts``) left (teleor/runtime/twins.py): the stack, the running actions, and,
+        if that round left a steady state, this task's own."""
+        self._tables = getattr(facts, "tables", facts)
+        self.stack = stack
+        self.last_actions = last
+        self._steady = _Steady.of(stack, last, actions) if steady else None
 
     def _keep(self, steady: "_Steady", gate: Callable[[frozenset[Term] | None], bool] | None
               ) -> Round:
@@ -358,10 +396,10 @@ class Evaluator:
 
     def _unaffected(self, proc: ProcC, f: Firing, changed: frozenset[tuple[str, int]]) -> bool:
         """Step 7: can nothing that changed alter this call's firing, and has it no timer?"""
-        if proc.while_timer or proc.rules[f.rule].timed:
-            return False
         reads = self.program.reads.get(proc.key)
-        return reads is not None and not (reads & changed)
+        if reads is None or not reads.isdisjoint(changed):
+            return False
+        return not (proc.while_timer or proc.rules[f.rule].timed)
 
     def _fire(self, proc: ProcC, call: Term, prev: Firing | None, ctx: Context, now: float,
               changed_keys: frozenset[tuple[str, int]] | None) -> Firing:
@@ -388,8 +426,9 @@ class Evaluator:
         if prev is None:
             args = tuple(deref(call).args) if type(deref(call)) is Struct else ()  # type: ignore[union-attr]
             memo = self._answers
-            canon = memo.canon(args) if memo is not None else None
-            goal = rules[0].is_goal and self._try_rule(
+            canon = (memo.canon(args, call is not self.root or self._root_ground)
+                     if memo is not None else None)
+            goal = rules[0].is_goal and not self._no_facts(rules[0]) and self._try_rule(
                 rules[0], args if canon is None else canon, ctx, now,
                 memo if canon is not None else None) is not None
             return (None if goal else self.program.resources_of(call)), None
@@ -422,6 +461,8 @@ class Evaluator:
             if proc is None:
                 raise TaskError("eval-error", f"`{term_text(call)}` is not a procedure call",
                                 call)
+            if not proc.pure:
+                self.pure_round = False
             prev = None
             if not changed and depth < len(self.stack) and self.stack[depth].call == call:
                 prev = self.stack[depth].firing
@@ -438,7 +479,9 @@ class Evaluator:
             if is_new:
                 changed = True
             new_stack.append(Entry(call, proc, firing, is_new))
-            wakeups.extend(self._deadlines(proc, firing, ctx, now))
+            fired = proc.rules[firing.rule]
+            if fired.while_ is not None or fired.until is not None or fired.commit is not None:
+                wakeups.extend(self._deadlines(proc, firing, ctx, now))
             actions, next_change, step_id = self._current(proc, firing, ctx, now)
             if next_change is not None:
                 wakeups.append(next_change)

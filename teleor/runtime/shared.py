@@ -13,9 +13,10 @@ is not remembered (the next task asks it again and meets the same fault).
 
 from __future__ import annotations
 
-from typing import Any, Mapping
+from operator import is_
+from typing import Any, Mapping, Sequence
 
-from teleor.logic.terms import Struct, Term, is_ground
+from teleor.logic.terms import Term, is_ground, same_pairs
 
 Key = tuple[str, int]
 
@@ -25,31 +26,20 @@ IMPURE: frozenset[Key] = frozenset({
 """Built-ins whose value is not a function of the beliefs and globals (the clock, random
 numbers), or that call a function named by a term (what it reads is not followed)."""
 
+MISSING: Any = object()
+"""Not (yet) in a memo's table."""
+
 Answer = tuple[tuple[Any, ...], tuple[Any, ...], tuple[Term, ...]] | None
 """A rule's first answer for some arguments: (frame, instance, computed values), or None
 when the guard has no answer."""
 
 
-def same_terms(a: tuple[Any, ...], b: tuple[Any, ...]) -> bool:
-    """Are two tuples of terms the same, types included (``1`` and ``1.0`` are equal as
+def same_terms(a: Sequence[Any], b: Sequence[Any]) -> bool:
+    """Are two tuples (or lists) of terms the same, types included (``1`` and ``1.0`` are equal as
     dict keys, but do not unify)?  Elements that are one object are not looked into."""
     if len(a) != len(b):
         return False
-    stack = list(zip(a, b))
-    while stack:
-        x, y = stack.pop()
-        if x is y:
-            continue
-        tx = type(x)
-        if tx is not type(y):
-            return False
-        if tx is Struct:
-            if x.name != y.name or len(x.args) != len(y.args):
-                return False
-            stack.extend(zip(x.args, y.args))
-        elif x != y:
-            return False
-    return True
+    return all(map(is_, a, b)) or same_pairs(list(zip(a, b)))
 
 
 def pure(reads: frozenset[Key] | None) -> bool:
@@ -61,12 +51,12 @@ class GuardMemo:
     """One update's shared guard answers: valid for the very snapshot (and globals
     mapping) it was made for, and only for it."""
 
-    __slots__ = ("facts", "globals", "answers", "calls", "conds", "actions", "hits",
-                 "misses")
+    __slots__ = ("facts", "globals", "answers", "calls", "conds", "actions", "hits")
 
     def __init__(self, facts: object, globals_: Mapping[str, int | float] | None) -> None:
         self.facts = facts
         self.globals = globals_
+        # (rule, canonical arguments) -> the rule's answer (the evaluator reads and writes it)
         self.answers: dict[tuple[int, tuple[Term, ...]], Answer] = {}
         self.calls: dict[tuple[Term, ...], tuple[Term, ...] | None] = {}
         # (condition, frame) -> (the frame, does it hold); (rule, frame, computed values) ->
@@ -75,35 +65,22 @@ class GuardMemo:
         self.conds: dict[tuple[int, tuple[Any, ...]], tuple[tuple[Any, ...], bool]] = {}
         self.actions: dict[tuple[int, tuple[Any, ...], tuple[Term, ...]],
                            tuple[tuple[Any, ...], list[Term]]] = {}
-        self.hits = 0
-        self.misses = 0
+        self.hits = 0     # rule answers found here (asked by an earlier task)
 
     def valid(self, facts: object, globals_: Mapping[str, int | float] | None) -> bool:
         return facts is self.facts and globals_ is self.globals
 
-    def canon(self, args: tuple[Term, ...]) -> tuple[Term, ...] | None:
+    def canon(self, args: tuple[Term, ...], ground: bool = False
+              ) -> tuple[Term, ...] | None:
         """The one tuple of this update equal to a call's arguments, or None when they are
         not ground (a variable in them could be bound otherwise next time: not shared).
         The tasks' calls are equal terms built apart, so each rule's lookup would compare
-        them deeply; with the one tuple it compares them by identity."""
+        them deeply; with the one tuple it compares them by identity.  ``ground``: the
+        caller knows the arguments are ground."""
         calls = self.calls
         if args in calls:
             out = calls[args]
             # an equal key of other number types (1 for 1.0) is another call: not shared
             return out if out is None or out is args or same_terms(out, args) else None
-        out = calls[args] = args if all(is_ground(a) for a in args) else None
+        out = calls[args] = args if ground or all(is_ground(a) for a in args) else None
         return out
-
-    def get(self, rule_id: int, args: tuple[Term, ...]) -> tuple[bool, Answer]:
-        """(found, answer) for a rule (by identity) and its call's (canonical) arguments."""
-        key = (rule_id, args)
-        answers = self.answers
-        if key in answers:
-            self.hits += 1
-            return True, answers[key]
-        self.misses += 1
-        return False, None
-
-    def put(self, rule_id: int, args: tuple[Term, ...], answer: Answer) -> None:
-        """Remember an answer for canonical arguments."""
-        self.answers[(rule_id, args)] = answer
