@@ -335,16 +335,25 @@ class Evaluator:
         g = dict(globals_ if globals_ is not None else getattr(facts, "globals", {}) or {})
         ctx = self._ctx(facts, g)
         self.pure_round = True
+        # the robot actions running before this round: a round that faults is never sent,
+        # so these (not the ones it had chosen) are what its failure stops
+        before = self.last_actions
         try:
             r = self._step(ctx, now, g, changed if self.step7 else None, gate)
             self.threads.resume(self, facts, g, now, r)  # sequences waiting since earlier rounds
             return r
         except TaskError as err:
+            self.last_actions = before
             return self._fail(err)
         except EvalError as err:
+            self.last_actions = before
             return self._fail(TaskError("eval-error", err.message, None))
         except RecursionError:
+            self.last_actions = before
             return self._fail(TaskError("eval-error", "inference nested too deeply", None))
+        except Exception:
+            self.last_actions = before   # the caller's fault_round stops these
+            raise
         finally:
             self._answers = None   # valid for this round's snapshot only
 
