@@ -172,7 +172,10 @@ def emit_head_match(em: Emitter, templates: tuple[Any, ...], fail: str, seen: se
             em.line(f"if not unify({em.const(t)}, {src}, trail): {fail}")
             return None
         x = em.fresh("x")
-        if src == "args[0]" and first is not None:
+        # the first argument as the index saw it: bound, it has this compound's name and
+        # arity (the index chose this clause by them)
+        known = src == "args[0]" and first is not None
+        if known:
             em.line(f"{x} = {first}")
         else:
             em.line(f"{x} = {src}")
@@ -182,7 +185,8 @@ def emit_head_match(em: Emitter, templates: tuple[Any, ...], fail: str, seen: se
             before = set(seen)
             a = em.fresh("a")
             children: list[tuple[int, Any]] = []
-            with em.block(f"if type({x}) is Struct and {x}.name == {t.name!r} "
+            with em.block(f"if type({x}) is Struct:" if known else
+                          f"if type({x}) is Struct and {x}.name == {t.name!r} "
                           f"and len({x}.args) == {len(t.args)}:"):
                 em.line(f"{a} = {x}.args")
                 for j, sub in enumerate(t.args):
@@ -336,7 +340,9 @@ def emit_clause(em: Emitter, clause: "Clause", closure: Closures,
         em.line(f"frame = [None] * {max(clause.nvars, 1)}")
     if not det_mode:
         em.line("mark = len(trail)")
-    em.open("while True:")
+        em.open("while True:")
+    # a failed head or goal leaves the clause's `while` (in a deterministic entry, whose
+    # one clause is not wrapped, the entry's loop: the entry fails)
     emit_head_match(em, clause.head, "break", bound, shared, first, new_frame=True)
 
     def expr(t: Any) -> str:
@@ -402,11 +408,11 @@ def emit_clause(em: Emitter, clause: "Clause", closure: Closures,
         call = _inline(g)
         if det_mode and call is not None and call.kind is CallKind.PRED:
             ta, dn = em.fresh("ta"), em.fresh("d")
-            em.line(f"{ta} = {tuple_text([expr(t) for t in call.args])}")
             if own_tail and gi == len(clause.goals) - 1:
-                em.line(f"tail = {ta}")
-                em.line("break")
+                em.line(f"args = {tuple_text([expr(t) for t in call.args])}")
+                _emit_det_deeper(em)
                 continue
+            em.line(f"{ta} = {tuple_text([expr(t) for t in call.args])}")
             em.line(f"{dn} = {em.const(call.pred, 'P')}.det({ta}, ctx)")
             with em.block(f"if {dn} is None:"):
                 _give_up(em)
@@ -464,16 +470,16 @@ def emit_clause(em: Emitter, clause: "Clause", closure: Closures,
         em.open(f"for _ in {em.const(closure(g), 'g')}(frame, ctx):")
     if det_mode:
         if not own_tail:
-            em.line("ctx.depth -= levels")
+            em.line("ctx.depth = d0")
             em.line("return True")
-    else:
-        em.line("yield")
+        em.close_to(base)
+        em.local_slots = False
+        return      # a failed clause: the entry fails (its bindings undone there)
+    em.line("yield")
     em.close_to(base + 1)
     em.line("break")
     em.close_to(base)
     em.local_slots = False
-    if det_mode:
-        return      # a failed clause: the entry fails (its bindings undone there)
     em.line("if tail is None and len(trail) > mark: undo(trail, mark)" if tail is not None
             else "if len(trail) > mark: undo(trail, mark)")
 
@@ -661,6 +667,16 @@ def _emit_deeper(em: Emitter) -> None:
         em.line("continue")
 
 
+def _emit_det_deeper(em: Emitter) -> None:
+    """A deterministic entry runs its own last call (its arguments already in ``args``) in
+    place: one more level, counted in ``ctx.depth`` as the nested call would be."""
+    em.line("depth = ctx.depth = depth + 1")
+    with em.block("if depth > MAX_DEPTH:"):
+        em.line("ctx.depth = depth - 1")
+        em.line(_TOO_DEEP)
+    em.line("continue")
+
+
 _TOO_DEEP = ("raise EvalError(f'calls nested deeper than {MAX_DEPTH} (in "
              "{KEY[0]}/{KEY[1]}): runaway recursion?')")
 
@@ -721,6 +737,53 @@ def _emit_choice(em: Emitter, pred: "Pred") -> str | None:
 
 
 # ---------------------------------------------------------------- deterministic entries
+def _one(chosen: list[int]) -> int:
+    """A deterministic entry's choice: the one clause left, -1 none (the call fails), -2
+    several (the entry gives up)."""
+    return chosen[0] if len(chosen) == 1 else (-1 if not chosen else -2)
+
+
+def _emit_det_choice(em: Emitter, pred: "Pred") -> str | None:
+    """``ci``: the one clause (by position) the first argument's index leaves (as
+    :func:`_emit_choice` chooses them), else fail (none) or give up (several); the local
+    then holding ``args[0]`` dereferenced (None: the index is not consulted)."""
+    env = em.env
+    if pred.no_index() or not pred.key[1]:
+        em.line(f"ci = {_one(env['IDX_ALL'])}")
+        first = None
+    else:
+        env["DET_BY"] = {k: _one(v) for k, v in env["IDX_BY"].items()}
+        dvar = _one(env["IDX_VAR"])
+        em.line("a = args[0]")
+        with em.block("while type(a) is Var:"):
+            em.line("r = a.ref")
+            em.line("if r is None: break")
+            em.line("a = r")
+        em.line(f"if type(a) is Var: ci = {_one(env['IDX_ALL'])}")
+        with em.block("elif type(a) is Struct:"):
+            with em.block("if a.name == '.' and len(a.args) == 2:"):
+                nil, cons, open_ = (_one(env[k]) for k in ("IDX_NIL", "IDX_CONS", "IDX_LIST"))
+                if nil == cons == open_:
+                    em.line(f"ci = {nil}")      # the list's tail does not matter
+                else:
+                    em.line("tl = a.args[1]")
+                    with em.block("while type(tl) is Var:"):
+                        em.line("r = tl.ref")
+                        em.line("if r is None: break")
+                        em.line("tl = r")
+                    em.line(f"if tl is NIL: ci = {nil}")
+                    em.line(f"elif type(tl) is Struct and tl.name == '.': ci = {cons}")
+                    em.line(f"else: ci = {open_}")
+            em.line(f"else: ci = DET_BY.get(('$s', a.name, len(a.args)), {dvar})")
+        em.line(f"else: ci = DET_BY.get(a, {dvar})")
+        first = "a"
+    with em.block("if ci < 0:"):
+        with em.block("if ci == -2:"):
+            _give_up(em)
+        em.line("break")
+    return first
+
+
 class Det:
     """What :func:`emit_clause` needs for deterministic entries: the relation whose entry
     is being generated (None: the generator of a relation), and the relations (by ``id``)
@@ -741,7 +804,7 @@ def _give_up(em: Emitter) -> None:
     """A deterministic entry that cannot tell: its bindings undone, its levels uncounted,
     ``None`` (the caller runs the relation's generator instead, from the start)."""
     em.line("if len(trail) > base: undo(trail, base)")
-    em.line("ctx.depth -= levels")
+    em.line("ctx.depth = d0")
     em.line("return None")
 
 
@@ -796,27 +859,28 @@ def generate_det(pred: "Pred", closure: Closures, relations: frozenset[int]
     try:
         with em.block("def det(args, ctx):"):
             em.line("if ctx.facts.get(KEY) is not None: return None")
-            _emit_entry(em)
+            em.line("d0 = ctx.depth")
+            em.line("depth = ctx.depth = d0 + 1")
+            with em.block("if depth > MAX_DEPTH:"):
+                em.line("ctx.depth = d0")
+                em.line(_TOO_DEEP)
+            em.line("trail = ctx.trail")
+            em.mark_prologue()
             em.line("base = len(trail)")
-            em.line("levels = 1")
+            # each pass of the loop is one level: the chosen clause fails (`break`: the
+            # entry fails), answers (`return True`), gives up (`return None`) or runs its
+            # last call of the relation itself in place (`continue`)
             with em.block("while True:"):
-                em.line("tail = None")
-                first = _emit_choice(em, pred)
-                with em.block("if len(chosen) != 1:"):
-                    with em.block("if chosen:"):
-                        _give_up(em)
-                    em.line("break")
-                em.line("ci = chosen[0]")
+                first = _emit_det_choice(em, pred)
                 for i, c in enumerate(clauses):
                     with em.block(f"{'if' if i == 0 else 'elif'} ci == {i}:"):
                         if ok[i]:
                             emit_clause(em, c, closure, None, first, info)
                         else:
                             _give_up(em)
-                _emit_deeper(em)
                 em.line("break")
             em.line("if len(trail) > base: undo(trail, base)")
-            em.line("ctx.depth -= levels")
+            em.line("ctx.depth = d0")
             em.line("return False")
     except RecursionError:
         raise CodegenError("a relation too deep to generate") from None
