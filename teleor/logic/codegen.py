@@ -108,6 +108,12 @@ class Emitter:
             self._prologue = (at + 1, depth)
         return name
 
+    def index(self, tab: str, i: int) -> str:
+        """A local for argument ``i``'s index of the fact table in local ``tab`` (hoisted):
+        None until the code that uses it asks the table (``if ix is None: ix =
+        tab.index(i)``)."""
+        return self.hoist(f"{tab}._index.get({i}) if {tab} is not None else None", "ix")
+
     def fresh(self, prefix: str) -> str:
         self._n += 1
         return f"{prefix}{self._n}"
@@ -372,14 +378,42 @@ def emit_clause(em: Emitter, clause: "Clause", closure: Closures,
         neg = _inline(g.inner) if isinstance(g, GNot) else None
         if neg is not None:
             # `not p(...)` of a relation or fact table: inline, no closures
+            # (the positions of its arguments that are new variables met only there, when
+            # the clause's slots are known: its locals)
+            free = {i for i, t in enumerate(neg.args)
+                    if em.local_slots and type(t) is Slot and t.i not in bound
+                    and sum(type(u) is Slot and u.i == t.i for u in neg.args) == 1}
             argtext = tuple_text([expr(t) for t in neg.args])
             found, nm, nd = em.fresh("found"), em.fresh("nm"), em.fresh("nd")
             if neg.kind is not CallKind.PRED:
                 # the arguments are built whether or not the table exists: a slot they
                 # mention first is created here, and later goals read it
-                na, nt = em.fresh("na"), em.fresh("nt")
+                na = em.fresh("na")
                 em.line(f"{na} = {argtext}")
-                em.line(f"{nt} = ctx.facts.get({neg.key!r})")
+                nt = em.hoist(f"ctx.facts.get({neg.key!r})", "t")
+                if len(free) == len(neg.args) - 1 and neg.args:
+                    # one argument can rule rows out, the others are new variables: its
+                    # index answers when it is a constant (a row unifies with it when it
+                    # is equal and of the same type), the table's `exists` otherwise
+                    j = next(i for i in range(len(neg.args)) if i not in free)
+                    q, hit, ix = em.fresh("q"), em.fresh("hit"), em.index(nt, j)
+                    em.line(f"{q} = {na}[{j}]")
+                    with em.block(f"while type({q}) is Var:"):
+                        em.line(f"r = {q}.ref")
+                        em.line("if r is None: break")
+                        em.line(f"{q} = r")
+                    em.line(f"if {nt} is None: {hit} = False")
+                    em.line(f"elif type({q}) is Var or type({q}) is Struct: "
+                            f"{hit} = {nt}.exists({na}, trail)")
+                    with em.block("else:"):
+                        em.line(f"if {ix} is None: {ix} = {nt}.index({j})")
+                        em.line(f"{hit} = False")
+                        with em.block(f"for row in {ix}.get({q}, ()):"):
+                            with em.block(f"if type(row[{j}]) is type({q}):"):
+                                em.line(f"{hit} = True")
+                                em.line("break")
+                    em.open(f"if not {hit}:")
+                    continue
                 # a fact table answers `not` without a generator (its trail restored)
                 em.open(f"if {nt} is None or not {nt}.exists({na}, trail):")
                 continue
@@ -536,18 +570,45 @@ def _emit_det_facts(em: Emitter, call: GCall, argexprs: list[str]) -> None:
     """A call of a fact table in a deterministic entry: no candidate row fails, one is
     unified in place, more give up (the entry cannot tell how many will unify)."""
     tab = em.hoist(f"ctx.facts.get({call.key!r})", "t")
-    em.open(f"if {tab} is not None:")
     if not argexprs:
+        em.open(f"if {tab} is not None:")
         with em.block(f"if len({tab}.rows) > 1:"):
             _give_up(em)
         em.open(f"if {tab}.rows:")
         return
-    rows, conds = _fact_rows(em, tab, argexprs)
-    with em.block(f"if len({rows}) > 1:"):
-        _give_up(em)
-    em.open(f"if {rows}:")
-    em.line(f"row = {rows}[0]")
-    em.open(f"if {conds}:")
+    # the entry's clause is not in a loop of its own: `break` fails the entry, and the
+    # goals that follow are written at this depth
+    em.line(f"if {tab} is None: break")
+    qs = [em.fresh("q") for _ in argexprs]
+    for q, e_ in zip(qs, argexprs):
+        em.line(f"{q} = {e_}")
+    q0 = qs[0]
+    rows = em.fresh("rows")
+
+    def one_row() -> None:
+        with em.block(f"if len({rows}) != 1:"):
+            with em.block(f"if {rows}:"):
+                _give_up(em)
+            em.line("break")
+        em.line(f"row = {rows}[0]")
+    with em.block(f"while type({q0}) is Var:"):
+        em.line(f"r = {q0}.ref")
+        em.line("if r is None: break")
+        em.line(f"{q0} = r")
+    with em.block(f"if type({q0}) is not Var and (type({q0}) is not Struct or is_ground({q0})):"):
+        ix = em.index(tab, 0)
+        em.line(f"if {ix} is None: {ix} = {tab}.index(0)")
+        em.line(f"{rows} = {ix}.get({q0}, ())")
+        one_row()
+        em.line(f"if type(row[0]) is not type({q0}): break")
+    with em.block("else:"):
+        em.line(f"{rows} = {tab}.candidates(({', '.join(qs)},))")
+        one_row()
+        em.line(f"if not unify({q0}, row[0], trail): break")
+    for i, q in enumerate(qs):
+        if i:
+            em.line(f"if not ({q} is row[{i}] or (type({q}) is type(row[{i}]) and {q} == row[{i}]) "
+                    f"or unify({q}, row[{i}], trail)): break")
 
 
 def _fact_rows(em: Emitter, tab: str, argexprs: list[str]) -> tuple[str, str]:
@@ -558,13 +619,13 @@ def _fact_rows(em: Emitter, tab: str, argexprs: list[str]) -> tuple[str, str]:
     for q, e_ in zip(qs, argexprs):
         em.line(f"{q} = {e_}")
     q0 = qs[0]
-    ix, rows, skip = em.fresh("ix"), em.fresh("rows"), em.fresh("skip")
+    rows, skip = em.fresh("rows"), em.fresh("skip")
     with em.block(f"while type({q0}) is Var:"):
         em.line(f"r = {q0}.ref")
         em.line("if r is None: break")
         em.line(f"{q0} = r")
     with em.block(f"if type({q0}) is not Var and (type({q0}) is not Struct or is_ground({q0})):"):
-        em.line(f"{ix} = {tab}._index.get(0)")
+        ix = em.index(tab, 0)
         em.line(f"if {ix} is None: {ix} = {tab}.index(0)")
         em.line(f"{rows} = {ix}.get({q0}, ())")
         em.line(f"{skip} = True")
