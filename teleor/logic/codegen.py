@@ -347,6 +347,8 @@ def emit_clause(em: Emitter, clause: "Clause", closure: Closures,
     if not det_mode:
         em.line("mark = len(trail)")
         em.open("while True:")
+    elif not _quiet(clause, det.pred):   # type: ignore[union-attr,arg-type]
+        em.line("ctx.depth = depth")
     # a failed head or goal leaves the clause's `while` (in a deterministic entry, whose
     # one clause is not wrapped, the entry's loop: the entry fails)
     emit_head_match(em, clause.head, "break", bound, shared, first, new_frame=True)
@@ -504,7 +506,8 @@ def emit_clause(em: Emitter, clause: "Clause", closure: Closures,
         em.open(f"for _ in {em.const(closure(g), 'g')}(frame, ctx):")
     if det_mode:
         if not own_tail:
-            em.line("ctx.depth = d0")
+            if not det.quiet:   # type: ignore[union-attr]
+                em.line("ctx.depth = d0")
             em.line("return True")
         em.close_to(base)
         em.local_slots = False
@@ -731,7 +734,7 @@ def _emit_deeper(em: Emitter) -> None:
 def _emit_det_deeper(em: Emitter) -> None:
     """A deterministic entry runs its own last call (its arguments already in ``args``) in
     place: one more level, counted in ``ctx.depth`` as the nested call would be."""
-    em.line("depth = ctx.depth = depth + 1")
+    em.line("depth += 1")
     with em.block("if depth > MAX_DEPTH:"):
         em.line("ctx.depth = depth - 1")
         em.line(_TOO_DEEP)
@@ -850,11 +853,30 @@ class Det:
     is being generated (None: the generator of a relation), and the relations (by ``id``)
     that have an entry worth trying."""
 
-    __slots__ = ("pred", "relations")
+    __slots__ = ("pred", "relations", "quiet")
 
     def __init__(self, pred: "Pred | None", relations: frozenset[int]) -> None:
         self.pred = pred
         self.relations = relations
+        # (an entry) are all its clauses quiet (:func:`_quiet`): then it never writes
+        # `ctx.depth`, and need not put it back
+        self.quiet = pred is not None and all(_quiet(c, pred) for c in pred.clauses)
+
+
+def _quiet(clause: "Clause", pred: "Pred") -> bool:
+    """Does nothing a clause of ``pred``'s deterministic entry runs read ``ctx.depth``:
+    its slots are locals (no evaluation, no closure) and it calls no relation but
+    ``pred`` itself as its last goal (in place)?  The entry then counts its levels in the
+    local ``depth`` only; a clause that is not quiet sets ``ctx.depth`` first."""
+    if clause.goals is None or not _plain(clause):
+        return False
+    last = len(clause.goals) - 1
+    for gi, g in enumerate(clause.goals):
+        call = _inline(g.inner) if isinstance(g, GNot) else _inline(g)
+        if call is not None and call.kind is CallKind.PRED and \
+                not (gi == last and call.pred is pred and not isinstance(g, GNot)):
+            return False
+    return True
 
 
 def _is_self_call(g: GoalIR, pred: "Pred") -> bool:
@@ -920,10 +942,11 @@ def generate_det(pred: "Pred", closure: Closures, relations: frozenset[int]
     try:
         with em.block("def det(args, ctx):"):
             em.line("if ctx.facts.get(KEY) is not None: return None")
+            # the levels are counted in the local `depth`; `ctx.depth` is set from it
+            # where something may read it (see :func:`_quiet`)
             em.line("d0 = ctx.depth")
-            em.line("depth = ctx.depth = d0 + 1")
+            em.line("depth = d0 + 1")
             with em.block("if depth > MAX_DEPTH:"):
-                em.line("ctx.depth = d0")
                 em.line(_TOO_DEEP)
             em.line("trail = ctx.trail")
             em.mark_prologue()
@@ -941,7 +964,8 @@ def generate_det(pred: "Pred", closure: Closures, relations: frozenset[int]
                             _give_up(em)
                 em.line("break")
             em.line("if len(trail) > base: undo(trail, base)")
-            em.line("ctx.depth = d0")
+            if not info.quiet:
+                em.line("ctx.depth = d0")
             em.line("return False")
     except RecursionError:
         raise CodegenError("a relation too deep to generate") from None
