@@ -9,6 +9,7 @@ to its mark and restores ``ctx.depth``.
 from __future__ import annotations
 
 import time
+from types import MappingProxyType
 from typing import TYPE_CHECKING, Any, Callable, Iterable, Mapping
 
 from teleor.logic.builtins import EvalError
@@ -31,6 +32,9 @@ raises RecursionError (reported by callers as :func:`too_deep`) before the C sta
 8 MiB thread could overflow."""
 RECURSION_LIMIT = 18_000
 
+NO_GLOBALS: Mapping[str, int | float] = MappingProxyType({})
+"""The globals of a context given none (read only: a context never writes them)."""
+
 ONE = (None,)
 NONE: tuple[()] = ()
 
@@ -47,7 +51,7 @@ class Context:
     def __init__(self, facts: FactSource, globals: Mapping[str, int | float] | None = None,
                  clock: Callable[[], float] | None = None) -> None:
         self.facts = facts
-        self.globals = globals if globals is not None else {}
+        self.globals = globals if globals is not None else NO_GLOBALS
         self.trail: list[Var] = []
         self.depth = 0
         self.clock = clock          # the agent's clock for now(); wall time when not given

@@ -18,7 +18,7 @@ from teleor.logic.compile import (Context, Database, FactSource, FactTable, Goal
                                   too_deep)
 from teleor.logic.goals import CallKind, GCall
 from teleor.logic.relations import Pred
-from teleor.logic.templates import build
+from teleor.logic.templates import SEval, SFun, Slot, build
 from teleor.logic.terms import Term, Var, resolve, term_text, undo
 
 __all__ = ["Answer", "Engine", "EvalError", "Query", "facts_from"]
@@ -48,9 +48,13 @@ class Query:
         # a query that is one call of a generated relation: `holds` asks its deterministic
         # entry first (no generator when the call has one answer or none)
         self.call: tuple[Pred, tuple[Any, ...]] | None = None
+        # ... and its arguments, when they are constants (built once, here)
+        self.const_args: tuple[Term, ...] | None = None
         if isinstance(ir, GCall) and ir.kind is CallKind.PRED and ir.pred is not None \
                 and ir.pred.generated:
             self.call = (ir.pred, ir.args)
+            if not any(isinstance(t, (Slot, SFun, SEval)) for t in ir.args):
+                self.const_args = tuple(ir.args)
 
     def answers(self, facts: FactSource, globals: Mapping[str, int | float] | None = None,
                 limit: int | None = None) -> Iterator[Answer]:
@@ -92,14 +96,17 @@ class Query:
         try:
             if self.call is not None:
                 pred, tmpls = self.call
-                args = tuple([build(t, frame, ctx) for t in tmpls])
+                args = self.const_args
+                if args is None:
+                    args = tuple([build(t, frame, ctx) for t in tmpls])
                 found = pred.det(args, ctx)
                 if found is None:
                     found = False
                     for _ in pred.solve(args, ctx):
                         found = True
                         break
-                undo(ctx.trail, 0)
+                if ctx.trail:
+                    undo(ctx.trail, 0)
                 return found
             for _ in self.goal(frame, ctx):
                 undo(ctx.trail, 0)
