@@ -148,12 +148,16 @@ def _base_env() -> dict[str, Any]:
 # ---------------------------------------------------------------- heads
 def emit_head_match(em: Emitter, templates: tuple[Any, ...], fail: str, seen: set[int],
                     shared: dict[Any, str] | None = None, first: str | None = None,
-                    new_frame: bool = False) -> None:
+                    new_frame: bool = False, first_tail: str | None = None) -> None:
     """Straight-line code unifying head templates with ``args[i]``; ``fail`` is the
     statement run on a mismatch.  Fills ``seen`` with the slots it sets and, if given,
     ``shared`` with the local variable holding each compound subterm's value.  ``first``:
     a local already holding ``args[0]`` dereferenced (the index's choice read it);
-    ``new_frame``: the frame was just allocated (every slot not yet set is ``None``)."""
+    ``new_frame``: the frame was just allocated (every slot not yet set is ``None``);
+    ``first_tail``: a local holding the tail of ``args[0]`` dereferenced, a compound named
+    ``.`` (the index's choice read it: the clause is chosen only then)."""
+    # the expressions whose value the index's choice already read: the local holding it
+    known_src = {"args[0]": first} if first is not None else {}
 
     def assign(parent: str, kids: list[tuple[int, Any]]) -> None:
         for j, (cname, ckids) in kids:
@@ -180,9 +184,10 @@ def emit_head_match(em: Emitter, templates: tuple[Any, ...], fail: str, seen: se
         x = em.fresh("x")
         # the first argument as the index saw it: bound, it has this compound's name and
         # arity (the index chose this clause by them)
-        known = src == "args[0]" and first is not None
+        known = src in known_src
+        is_tail = known and src != "args[0]"
         if known:
-            em.line(f"{x} = {first}")
+            em.line(f"{x} = {known_src[src]}")
         else:
             em.line(f"{x} = {src}")
             em.line(f"while type({x}) is Var and {x}.ref is not None: {x} = {x}.ref")
@@ -191,10 +196,19 @@ def emit_head_match(em: Emitter, templates: tuple[Any, ...], fail: str, seen: se
             before = set(seen)
             a = em.fresh("a")
             children: list[tuple[int, Any]] = []
-            with em.block(f"if type({x}) is Struct:" if known else
-                          f"if type({x}) is Struct and {x}.name == {t.name!r} "
-                          f"and len({x}.args) == {len(t.args)}:"):
+            if is_tail:
+                test = f"if len({x}.args) == 2:"
+            elif known:
+                test = f"if type({x}) is Struct:"
+            else:
+                test = (f"if type({x}) is Struct and {x}.name == {t.name!r} "
+                        f"and len({x}.args) == {len(t.args)}:")
+            with em.block(test):
                 em.line(f"{a} = {x}.args")
+                if known and not is_tail and first_tail is not None and len(t.args) == 2:
+                    tail_t = t.args[1]
+                    if type(tail_t) is SFun and tail_t.name == "." and len(tail_t.args) == 2:
+                        known_src[f"{a}[1]"] = first_tail
                 for j, sub in enumerate(t.args):
                     child = emit(sub, f"{a}[{j}]")
                     if child is not None:
@@ -319,7 +333,7 @@ def tail_call(pred: "Pred", clause: "Clause") -> bool:
 
 def emit_clause(em: Emitter, clause: "Clause", closure: Closures,
                 tail: str | None = None, first: str | None = None,
-                det: "Det | None" = None) -> None:
+                det: "Det | None" = None, first_tail: str | None = None) -> None:
     """A clause's head match and body goals, at the emitter's depth: each answer is a
     ``yield`` with its bindings on the trail, undone when the clause is done; a goal the
     generator does not write inline runs through ``closure(goal)``.  With ``tail`` (the
@@ -351,7 +365,8 @@ def emit_clause(em: Emitter, clause: "Clause", closure: Closures,
         em.line("ctx.depth = depth")
     # a failed head or goal leaves the clause's `while` (in a deterministic entry, whose
     # one clause is not wrapped, the entry's loop: the entry fails)
-    emit_head_match(em, clause.head, "break", bound, shared, first, new_frame=True)
+    emit_head_match(em, clause.head, "break", bound, shared, first, new_frame=True,
+                    first_tail=first_tail)
 
     def expr(t: Any) -> str:
         tt = type(t)
@@ -807,11 +822,14 @@ def _one(chosen: list[int]) -> int:
     return chosen[0] if len(chosen) == 1 else (-1 if not chosen else -2)
 
 
-def _emit_det_choice(em: Emitter, pred: "Pred") -> str | None:
+def _emit_det_choice(em: Emitter, pred: "Pred") -> tuple[str | None, int]:
     """``ci``: the one clause (by position) the first argument's index leaves (as
     :func:`_emit_choice` chooses them), else fail (none) or give up (several); the local
-    then holding ``args[0]`` dereferenced (None: the index is not consulted)."""
+    then holding ``args[0]`` dereferenced (None: the index is not consulted), and the
+    clause chosen only for a list whose tail is a cons (``tl`` then holds that tail), or
+    -1."""
     env = em.env
+    cons_only = -1
     if pred.no_index() or not pred.key[1]:
         em.line(f"ci = {_one(env['IDX_ALL'])}")
         first = None
@@ -838,6 +856,12 @@ def _emit_det_choice(em: Emitter, pred: "Pred") -> str | None:
                     em.line(f"if tl is NIL: ci = {nil}")
                     em.line(f"elif type(tl) is Struct and tl.name == '.': ci = {cons}")
                     em.line(f"else: ci = {open_}")
+                    # (the list keys of DET_BY are not looked up: a list takes this branch)
+                    others = {nil, open_, _one(env["IDX_ALL"]), dvar,
+                              *(v for k, v in env["DET_BY"].items()
+                                if not (type(k) is tuple and k[:3] == ("$s", ".", 2)))}
+                    if cons >= 0 and cons not in others:
+                        cons_only = cons
             em.line(f"else: ci = DET_BY.get(('$s', a.name, len(a.args)), {dvar})")
         em.line(f"else: ci = DET_BY.get(a, {dvar})")
         first = "a"
@@ -845,7 +869,7 @@ def _emit_det_choice(em: Emitter, pred: "Pred") -> str | None:
         with em.block("if ci == -2:"):
             _give_up(em)
         em.line("break")
-    return first
+    return first, cons_only
 
 
 class Det:
@@ -955,11 +979,12 @@ def generate_det(pred: "Pred", closure: Closures, relations: frozenset[int]
             # entry fails), answers (`return True`), gives up (`return None`) or runs its
             # last call of the relation itself in place (`continue`)
             with em.block("while True:"):
-                first = _emit_det_choice(em, pred)
+                first, cons_only = _emit_det_choice(em, pred)
                 for i, c in enumerate(clauses):
                     with em.block(f"{'if' if i == 0 else 'elif'} ci == {i}:"):
                         if ok[i]:
-                            emit_clause(em, c, closure, None, first, info)
+                            emit_clause(em, c, closure, None, first, info,
+                                        "tl" if i == cons_only else None)
                         else:
                             _give_up(em)
                 em.line("break")
