@@ -391,6 +391,7 @@ def emit_clause(em: Emitter, clause: "Clause", closure: Closures,
     def tuple_text(items: list[str]) -> str:
         return "(" + ", ".join(items) + ("," if len(items) == 1 else "") + ")"
 
+    uses = _slot_uses(clause)
     for gi, g in enumerate(clause.goals):
         neg = _inline(g.inner) if isinstance(g, GNot) else None
         if neg is not None:
@@ -400,6 +401,34 @@ def emit_clause(em: Emitter, clause: "Clause", closure: Closures,
             free = {i for i, t in enumerate(neg.args)
                     if em.local_slots and type(t) is Slot and t.i not in bound
                     and sum(type(u) is Slot and u.i == t.i for u in neg.args) == 1}
+            if neg.kind is not CallKind.PRED and len(free) == len(neg.args) - 1 and neg.args \
+                    and all(uses[neg.args[i].i] == 1 for i in free):
+                # one argument can rule rows out, the others are new variables no other
+                # goal reads (not made unless the table's `exists` needs them): its index
+                # answers when it is a constant (a row unifies with it when it is equal and
+                # of the same type), the table's `exists` otherwise
+                nt = em.hoist(f"ctx.facts.get({neg.key!r})", "t")
+                j = next(i for i in range(len(neg.args)) if i not in free)
+                q, hit, ix = em.fresh("q"), em.fresh("hit"), em.index(nt, j)
+                em.line(f"{q} = {expr(neg.args[j])}")
+                with em.block(f"while type({q}) is Var:"):
+                    em.line(f"r = {q}.ref")
+                    em.line("if r is None: break")
+                    em.line(f"{q} = r")
+                full = tuple_text([q if i == j else f"Var({t.name!r})"
+                                   for i, t in enumerate(neg.args)])
+                em.line(f"if {nt} is None: {hit} = False")
+                em.line(f"elif type({q}) is Var or type({q}) is Struct: "
+                        f"{hit} = {nt}.exists({full}, trail)")
+                with em.block("else:"):
+                    em.line(f"if {ix} is None: {ix} = {nt}.index({j})")
+                    em.line(f"{hit} = False")
+                    with em.block(f"for row in {ix}.get({q}, ()):"):
+                        with em.block(f"if type(row[{j}]) is type({q}):"):
+                            em.line(f"{hit} = True")
+                            em.line("break")
+                em.open(f"if not {hit}:")
+                continue
             argtext = tuple_text([expr(t) for t in neg.args])
             found, nm, nd = em.fresh("found"), em.fresh("nm"), em.fresh("nd")
             if neg.kind is not CallKind.PRED:
@@ -408,29 +437,6 @@ def emit_clause(em: Emitter, clause: "Clause", closure: Closures,
                 na = em.fresh("na")
                 em.line(f"{na} = {argtext}")
                 nt = em.hoist(f"ctx.facts.get({neg.key!r})", "t")
-                if len(free) == len(neg.args) - 1 and neg.args:
-                    # one argument can rule rows out, the others are new variables: its
-                    # index answers when it is a constant (a row unifies with it when it
-                    # is equal and of the same type), the table's `exists` otherwise
-                    j = next(i for i in range(len(neg.args)) if i not in free)
-                    q, hit, ix = em.fresh("q"), em.fresh("hit"), em.index(nt, j)
-                    em.line(f"{q} = {na}[{j}]")
-                    with em.block(f"while type({q}) is Var:"):
-                        em.line(f"r = {q}.ref")
-                        em.line("if r is None: break")
-                        em.line(f"{q} = r")
-                    em.line(f"if {nt} is None: {hit} = False")
-                    em.line(f"elif type({q}) is Var or type({q}) is Struct: "
-                            f"{hit} = {nt}.exists({na}, trail)")
-                    with em.block("else:"):
-                        em.line(f"if {ix} is None: {ix} = {nt}.index({j})")
-                        em.line(f"{hit} = False")
-                        with em.block(f"for row in {ix}.get({q}, ()):"):
-                            with em.block(f"if type(row[{j}]) is type({q}):"):
-                                em.line(f"{hit} = True")
-                                em.line("break")
-                    em.open(f"if not {hit}:")
-                    continue
                 # a fact table answers `not` without a generator (its trail restored)
                 em.open(f"if {nt} is None or not {nt}.exists({na}, trail):")
                 continue
@@ -534,6 +540,27 @@ def emit_clause(em: Emitter, clause: "Clause", closure: Closures,
     em.local_slots = False
     em.line("if tail is None and len(trail) > mark: undo(trail, mark)" if tail is not None
             else "if len(trail) > mark: undo(trail, mark)")
+
+
+def _slot_uses(clause: "Clause") -> dict[int, int]:
+    """How often each slot is mentioned in the clause's head and in the arguments of its
+    inline goals (complete for a clause whose goals are all inline: see :func:`_plain`)."""
+    out: dict[int, int] = {}
+
+    def walk(t: Any) -> None:
+        tt = type(t)
+        if tt is Slot:
+            out[t.i] = out.get(t.i, 0) + 1
+        elif tt is SFun:
+            for a in t.args:
+                walk(a)
+    for t in clause.head:
+        walk(t)
+    for g in clause.goals or ():
+        call = _inline(g.inner) if isinstance(g, GNot) else _inline(g)
+        for t in call.args if call is not None else ():
+            walk(t)
+    return out
 
 
 def _has_eval(t: Any) -> bool:
@@ -822,17 +849,16 @@ def _one(chosen: list[int]) -> int:
     return chosen[0] if len(chosen) == 1 else (-1 if not chosen else -2)
 
 
-def _emit_det_choice(em: Emitter, pred: "Pred") -> tuple[str | None, int]:
+def _emit_det_choice(em: Emitter, pred: "Pred") -> tuple[str | None, int, int | None]:
     """``ci``: the one clause (by position) the first argument's index leaves (as
     :func:`_emit_choice` chooses them), else fail (none) or give up (several); the local
     then holding ``args[0]`` dereferenced (None: the index is not consulted), and the
     clause chosen only for a list whose tail is a cons (``tl`` then holds that tail), or
-    -1."""
+    -1; and the choice when it is the same for every call (no ``ci`` then), else None."""
     env = em.env
     cons_only = -1
     if pred.no_index() or not pred.key[1]:
-        em.line(f"ci = {_one(env['IDX_ALL'])}")
-        first = None
+        return None, -1, _one(env["IDX_ALL"])
     else:
         env["DET_BY"] = {k: _one(v) for k, v in env["IDX_BY"].items()}
         dvar = _one(env["IDX_VAR"])
@@ -869,7 +895,7 @@ def _emit_det_choice(em: Emitter, pred: "Pred") -> tuple[str | None, int]:
         with em.block("if ci == -2:"):
             _give_up(em)
         em.line("break")
-    return first, cons_only
+    return first, cons_only, None
 
 
 class Det:
@@ -979,8 +1005,14 @@ def generate_det(pred: "Pred", closure: Closures, relations: frozenset[int]
             # entry fails), answers (`return True`), gives up (`return None`) or runs its
             # last call of the relation itself in place (`continue`)
             with em.block("while True:"):
-                first, cons_only = _emit_det_choice(em, pred)
-                for i, c in enumerate(clauses):
+                first, cons_only, fixed = _emit_det_choice(em, pred)
+                if fixed is not None:
+                    # the one clause every call chooses (or: none, several)
+                    if fixed >= 0 and ok[fixed]:
+                        emit_clause(em, clauses[fixed], closure, None, None, info)
+                    elif fixed != -1:
+                        _give_up(em)
+                for i, c in enumerate(clauses if fixed is None else ()):
                     with em.block(f"{'if' if i == 0 else 'elif'} ci == {i}:"):
                         if ok[i]:
                             emit_clause(em, c, closure, None, first, info,
