@@ -31,19 +31,8 @@ from teleor.logic.compile import FactTable  # noqa: E402
 from teleor.logic.solve import Engine  # noqa: E402
 from teleor.logic.terms import Atom  # noqa: E402
 
-OURS = """
-tab(table1)
-tab(table2)
-tab(shared)
-sub_tower([B], T) <= on(B, T) & tab(T)
-sub_tower([B, Below, ..Bs], T) <= on(B, Below) & sub_tower([Below, ..Bs], T)
-clear(B) <= not on(_, B)
-tower([B, ..Bs], T) <= clear(B) & sub_tower([B, ..Bs], T)
-app([], L, L)
-app([H, ..T], L, [H, ..R]) <= app(T, L, R)
-nrev([], [])
-nrev([H, ..T], R) <= nrev(T, RT) & app(RT, [H], R)
-"""
+OURS = (Path(__file__).with_name("tower.qlg")).read_text()
+"""The program (bench/tower.qlg; tests/logic/test_det.py reads it too)."""
 
 SWI = r"""
 :- set_prolog_flag(stack_limit, 2_000_000_000).

@@ -42,6 +42,9 @@ class Database(ClosureCompiler):
         self.memo: dict[Key, Any] = {}       # mrel / mfun memo tables (teleor/logic/memo.py)
         # where the code generator gave up and the closures run instead, and why
         self.codegen_fallbacks: list[tuple[Key, str]] = []
+        # relations whose generated generator runs but whose deterministic entry could
+        # not be generated (every call then runs the generator), and why
+        self.det_fallbacks: list[tuple[Key, str]] = []
         # facts of declared dyn / percept relations written in the program text: the
         # BeliefStore's initial beliefs (TeleoR 1.0 manual 4.10.2.1: dynamic relations are
         # defined by facts that actions update), not fixed clauses (:meth:`initial_facts`)
@@ -162,10 +165,14 @@ class Database(ClosureCompiler):
         try:
             pred.solve = generate_pred(pred, self.run_ir, dets)  # type: ignore[method-assign,assignment]
             pred.generated = True
-            if id(pred) in dets:
-                pred.det = generate_det(pred, self.run_ir, dets)
         except CodegenError as err:
             self.codegen_fallbacks.append((pred.key, err.reason))
+            return
+        if id(pred) in dets:
+            try:
+                pred.det = generate_det(pred, self.run_ir, dets)
+            except CodegenError as err:
+                self.det_fallbacks.append((pred.key, err.reason))
 
     def _compile_fun_rule(self, fr: A.FunRule) -> FunRuleC:
         scope = Scope()

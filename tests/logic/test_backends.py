@@ -260,6 +260,22 @@ def test_a_generation_failure_is_recorded_and_the_closures_answer(monkeypatch: A
     assert outcome(db, "q(X)", {}) == (["X = 2"], None)
 
 
+def test_a_deterministic_entry_that_fails_to_generate_is_recorded_apart(monkeypatch: Any
+                                                                       ) -> None:
+    from teleor.logic import database
+    from teleor.logic.codegen import CodegenError
+
+    def broken_det(*_: Any) -> Any:
+        raise CodegenError("generated code for a test does not compile")
+    monkeypatch.setattr(database, "generate_det", broken_det)
+    db = Database.load(parse("app([], L, L)\napp([H, ..T], L, [H, ..R]) <= app(T, L, R)\n"))
+    # the generator was generated and runs: not a codegen fallback; the entry is missing
+    assert not db.codegen_fallbacks and db.preds[("app", 3)].generated
+    assert db.det_fallbacks == [(("app", 3), "generated code for a test does not compile")]
+    assert db.preds[("app", 3)].det.__name__ == "never_det"
+    assert outcome(db, "app([1], [2], R)", {}) == (["R = [1, 2]"], None)
+
+
 def test_the_emitter_says_why_source_does_not_compile() -> None:
     from teleor.logic.codegen import CodegenError, Emitter
     em = Emitter()

@@ -5,6 +5,7 @@ closure interpreter (the reference semantics)."""
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any
 
 import pytest
@@ -15,18 +16,8 @@ from teleor.logic.compile import Context, Database, FactTable
 from teleor.logic.solve import Query
 from teleor.logic.terms import Atom, Struct, Var, make_list, occurs, resolve, term_text
 
-TOWER = """
-tab(table1)
-tab(table2)
-sub_tower([B], T) <= on(B, T) & tab(T)
-sub_tower([B, Below, ..Bs], T) <= on(B, Below) & sub_tower([Below, ..Bs], T)
-clear(B) <= not on(_, B)
-tower([B, ..Bs], T) <= clear(B) & sub_tower([B, ..Bs], T)
-app([], L, L)
-app([H, ..T], L, [H, ..R]) <= app(T, L, R)
-nrev([], [])
-nrev([H, ..T], R) <= nrev(T, RT) & app(RT, [H], R)
-"""
+TOWER = (Path(__file__).parents[2] / "bench" / "tower.qlg").read_text()
+"""The program bench/inference.py times."""
 
 
 def on(rows: list[tuple[Any, Any]]) -> dict[tuple[str, int], FactTable]:
@@ -81,10 +72,11 @@ def test_a_call_that_may_have_several_answers_is_left_to_the_generator() -> None
     assert fast.preds[("tab", 1)].det((x,), ctx) is None
     assert not ctx.trail and ctx.depth == 0 and x.ref is None
     # facts of the relation's own name
-    own = {("tab", 1): FactTable([(Atom("shared"),)])}
+    own = {("tab", 1): FactTable([(Atom("table3"),)])}
     assert fast.preds[("tab", 1)].det((Atom("table1"),), Context(own)) is None
-    for db in (fast, ref):
-        assert answers(db, "tab(X)", own) == ["X = table1", "X = table2", "X = shared"]
+    for db in (fast, ref):   # the clauses' answers, then the facts'
+        assert answers(db, "tab(X)", own) == ["X = table1", "X = table2", "X = shared",
+                                              "X = table3"]
 
 
 def test_duplicate_rows_give_as_many_answers_on_both_back_ends() -> None:
