@@ -119,3 +119,39 @@ def test_runaway_recursion_through_an_entry_stops_with_the_same_error() -> None:
                 holds(db, text, {})
             msgs.append(str(err.value))
         assert msgs[0] == msgs[1] and "nested deeper" in msgs[0], text
+
+
+def test_the_tower_guard_nested_past_the_depth_limit_fails_with_the_same_error() -> None:
+    # sub_tower's entry counts its levels in a local (nothing it runs reads ctx.depth):
+    # the limit still stops it at the same level, with the same message
+    fast, ref = both(TOWER)
+    n = 2100
+    rows = [(1, Atom("table1"))] + [(i, i - 1) for i in range(2, n + 1)]
+    down = ", ".join(str(i) for i in range(n, 0, -1))
+    for text in (f"sub_tower([{down}], table1)", f"tower([{down}], table1)"):
+        msgs = []
+        for db in (fast, ref):
+            with pytest.raises(EvalError) as err:
+                holds(db, text, on(rows))
+            msgs.append(str(err.value))
+        assert msgs[0] == msgs[1] and "nested deeper than 2000 (in sub_tower/2)" in msgs[0]
+
+
+@pytest.mark.parametrize("text", [
+    "clear(1)", "clear(2)", "clear(2.0)", "clear(X)", "clear(f(1))", "clear(f(X))",
+    "clear(table1)", "clear(7)", "tower(L, T)", "tower([2, 1], T)", "tower([2.0, 1], T)",
+    "clear(B) & B = 2", "X = 2 & clear(X)", "sub_tower([2, 1 | T], table1)",
+    "sub_tower([3, 2 | T], X)", "sub_tower([X, Y | T], table1)", "sub_tower(L, table1)",
+    "sub_tower([2, f(1)], T)", "sub_tower([3, 2, 1, 0], T)", "sub_tower([1], T)",
+])
+def test_negated_facts_and_list_choices_agree_with_the_closures(text: str) -> None:
+    # `not on(_, B)` asks on/2's index of its second argument when B is a constant (a row
+    # of another type, 2.0 for 2, does not unify), the table otherwise; a list whose tail
+    # is a cons chooses sub_tower's second clause, whose head reads that tail as chosen
+    fast, ref = both(TOWER)
+    rows = [(1, Atom("table1")), (2, 1), (2.0, 1), (3, 2.0), (Struct("f", (1,)), 2),
+            (3, 2), (Struct("f", (Var("Z"),)), 3)]
+    for facts in (on(rows), {}, on([])):
+        got = answers(fast, text, facts)
+        assert got == answers(ref, text, facts), (text, facts)
+        assert holds(fast, text, facts) == bool(got), text
