@@ -198,6 +198,8 @@ def emit_head_match(em: Emitter, templates: tuple[Any, ...], fail: str, seen: se
             children: list[tuple[int, Any]] = []
             if is_tail:
                 test = f"if len({x}.args) == 2:"
+            elif known and first_tail is not None:
+                test = "if True:"       # the choice saw a list (compiled away)
             elif known:
                 test = f"if type({x}) is Struct:"
             else:
@@ -891,10 +893,6 @@ def _emit_det_choice(em: Emitter, pred: "Pred") -> tuple[str | None, int, int | 
             em.line(f"else: ci = DET_BY.get(('$s', a.name, len(a.args)), {dvar})")
         em.line(f"else: ci = DET_BY.get(a, {dvar})")
         first = "a"
-    with em.block("if ci < 0:"):
-        with em.block("if ci == -2:"):
-            _give_up(em)
-        em.line("break")
     return first, cons_only, None
 
 
@@ -1012,13 +1010,20 @@ def generate_det(pred: "Pred", closure: Closures, relations: frozenset[int]
                         emit_clause(em, clauses[fixed], closure, None, None, info)
                     elif fixed != -1:
                         _give_up(em)
-                for i, c in enumerate(clauses if fixed is None else ()):
-                    with em.block(f"{'if' if i == 0 else 'elif'} ci == {i}:"):
+                # the clauses that continue the loop tested first (one test a level), then
+                # several (-2: give up); none (-1) falls through (fails)
+                order = sorted(range(len(clauses) if fixed is None else 0),
+                               key=lambda i: not (ok[i] and tail_call(pred, clauses[i])))
+                for n, i in enumerate(order):
+                    with em.block(f"{'if' if n == 0 else 'elif'} ci == {i}:"):
                         if ok[i]:
-                            emit_clause(em, c, closure, None, first, info,
+                            emit_clause(em, clauses[i], closure, None, first, info,
                                         "tl" if i == cons_only else None)
                         else:
                             _give_up(em)
+                if fixed is None:
+                    with em.block("elif ci == -2:" if order else "if ci == -2:"):
+                        _give_up(em)
                 em.line("break")
             em.line("if len(trail) > base: undo(trail, base)")
             if not info.quiet:
