@@ -145,8 +145,12 @@ def deref(t: Term) -> Term:
 
 
 def undo(trail: list[Var], mark: int) -> None:
-    while len(trail) > mark:
-        trail.pop().ref = None
+    """Unbind the variables bound since ``mark`` (a length of the trail) and drop them
+    from the trail."""
+    if len(trail) > mark:
+        for v in trail[mark:]:
+            v.ref = None
+        del trail[mark:]
 
 
 def unify(a: Term, b: Term, trail: list[Var]) -> bool:
