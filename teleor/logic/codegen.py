@@ -58,6 +58,9 @@ class Emitter:
         # a clause's slots as Python locals (`s3`) instead of the frame list (`frame[3]`):
         # for a clause no closure reads (see :func:`_plain`)
         self.local_slots = False
+        # where argument i of the call is: the arguments tuple (`args[0]`), or (a
+        # deterministic entry) one local per argument (`g0`), set again by its own last call
+        self.argfmt = "args[{}]"
 
     def slot(self, i: int) -> str:
         """The expression holding slot ``i`` of the clause being written."""
@@ -157,7 +160,8 @@ def emit_head_match(em: Emitter, templates: tuple[Any, ...], fail: str, seen: se
     ``first_tail``: a local holding the tail of ``args[0]`` dereferenced, a compound named
     ``.`` (the index's choice read it: the clause is chosen only then)."""
     # the expressions whose value the index's choice already read: the local holding it
-    known_src = {"args[0]": first} if first is not None else {}
+    arg0 = em.argfmt.format(0)
+    known_src = {arg0: first} if first is not None else {}
 
     def assign(parent: str, kids: list[tuple[int, Any]]) -> None:
         for j, (cname, ckids) in kids:
@@ -185,7 +189,7 @@ def emit_head_match(em: Emitter, templates: tuple[Any, ...], fail: str, seen: se
         # the first argument as the index saw it: bound, it has this compound's name and
         # arity (the index chose this clause by them)
         known = src in known_src
-        is_tail = known and src != "args[0]"
+        is_tail = known and src != arg0
         if known:
             em.line(f"{x} = {known_src[src]}")
         else:
@@ -253,7 +257,7 @@ def emit_head_match(em: Emitter, templates: tuple[Any, ...], fail: str, seen: se
         return None
 
     for i, t in enumerate(templates):
-        emit(t, f"args[{i}]")
+        emit(t, em.argfmt.format(i))
 
 
 def _build_expr(em: Emitter, t: Any, before: set[int],
@@ -478,7 +482,10 @@ def emit_clause(em: Emitter, clause: "Clause", closure: Closures,
         if det_mode and call is not None and call.kind is CallKind.PRED:
             ta, dn = em.fresh("ta"), em.fresh("d")
             if own_tail and gi == len(clause.goals) - 1:
-                em.line(f"args = {tuple_text([expr(t) for t in call.args])}")
+                # the next level's arguments in the argument locals (no tuple)
+                names = [em.argfmt.format(i) for i in range(len(call.args))]
+                if names:
+                    em.line(f"{', '.join(names)} = {', '.join(expr(t) for t in call.args)}")
                 _emit_det_deeper(em)
                 continue
             em.line(f"{ta} = {tuple_text([expr(t) for t in call.args])}")
@@ -874,7 +881,7 @@ def _emit_det_choice(em: Emitter, pred: "Pred") -> tuple[str | None, int, int | 
     else:
         env["DET_BY"] = {k: _one(v) for k, v in env["IDX_BY"].items()}
         dvar = _one(env["IDX_VAR"])
-        em.line("a = args[0]")
+        em.line(f"a = {em.argfmt.format(0)}")
         with em.block("while type(a) is Var:"):
             em.line("r = a.ref")
             em.line("if r is None: break")
@@ -1009,6 +1016,10 @@ def generate_det(pred: "Pred", closure: Closures, relations: frozenset[int]
             em.line("trail = ctx.trail")
             em.mark_prologue()
             em.line("base = len(trail)")
+            em.argfmt = "g{}"
+            n = pred.key[1]
+            if n:
+                em.line(f"{', '.join(f'g{i}' for i in range(n))}{',' if n == 1 else ''} = args")
             # each pass of the loop is one level: the chosen clause fails (`break`: the
             # entry fails), answers (`return True`), gives up (`return None`) or runs its
             # last call of the relation itself in place (`continue`)
