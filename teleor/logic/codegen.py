@@ -12,7 +12,8 @@
 Source is written through an :class:`Emitter` (blocks, not indentation by hand).  A
 generation failure is never silent: a :class:`CodegenError` carries the reason; the
 database keeps the closures (the reference semantics) for that relation and records the
-reason in ``Database.codegen_fallbacks``.
+reason in ``Database.codegen_fallbacks`` (a deterministic entry that cannot be generated:
+in ``Database.det_fallbacks``, the relation's generator running every call).
 """
 
 from __future__ import annotations
@@ -997,7 +998,8 @@ def generate_det(pred: "Pred", closure: Closures, relations: frozenset[int]
     relation's own name exist, the first-argument index leaves one clause, and each goal
     of that clause gives one answer or none: a negation, a fact table with at most one
     candidate row, a relation whose own entry tells; a last call of the relation itself
-    runs in the entry's loop.  ``ctx.depth`` counts its levels as ``solve`` would, so
+    runs in the entry's loop.  Its levels are counted as ``solve`` counts them (in a local,
+    copied to ``ctx.depth`` before anything that may read it: see :func:`_quiet`), so
     runaway recursion stops at the same depth (raises :class:`CodegenError`)."""
     clauses = pred.clauses
     ok = [det_clause(c, set(relations)) for c in clauses]
