@@ -12,7 +12,8 @@
 Source is written through an :class:`Emitter` (blocks, not indentation by hand).  A
 generation failure is never silent: a :class:`CodegenError` carries the reason; the
 database keeps the closures (the reference semantics) for that relation and records the
-reason in ``Database.codegen_fallbacks``.
+reason in ``Database.codegen_fallbacks`` (a deterministic entry that cannot be generated:
+in ``Database.det_fallbacks``, the relation's generator running every call).
 """
 
 from __future__ import annotations
@@ -58,6 +59,9 @@ class Emitter:
         # a clause's slots as Python locals (`s3`) instead of the frame list (`frame[3]`):
         # for a clause no closure reads (see :func:`_plain`)
         self.local_slots = False
+        # where argument i of the call is: the arguments tuple (`args[0]`), or (a
+        # deterministic entry) one local per argument (`g0`), set again by its own last call
+        self.argfmt = "args[{}]"
 
     def slot(self, i: int) -> str:
         """The expression holding slot ``i`` of the clause being written."""
@@ -108,6 +112,12 @@ class Emitter:
             self._prologue = (at + 1, depth)
         return name
 
+    def index(self, tab: str, i: int) -> str:
+        """A local for argument ``i``'s index of the fact table in local ``tab`` (hoisted):
+        None until the code that uses it asks the table (``if ix is None: ix =
+        tab.index(i)``)."""
+        return self.hoist(f"{tab}._index.get({i}) if {tab} is not None else None", "ix")
+
     def fresh(self, prefix: str) -> str:
         self._n += 1
         return f"{prefix}{self._n}"
@@ -133,7 +143,7 @@ class Emitter:
 
 
 def _base_env() -> dict[str, Any]:
-    return {"Var": Var, "Struct": Struct, "NIL": NIL, "unify": unify, "build": build,
+    return {"Var": Var, "Struct": Struct, "new": object.__new__, "NIL": NIL, "unify": unify, "build": build,
             "occurs": occurs, "undo": undo, "fresh_var": fresh_var, "is_ground": is_ground,
             "MAX_DEPTH": MAX_DEPTH, "EvalError": EvalError,
             "VS": (Var, Struct), "ONE": ONE, "NONE": NONE}
@@ -142,12 +152,17 @@ def _base_env() -> dict[str, Any]:
 # ---------------------------------------------------------------- heads
 def emit_head_match(em: Emitter, templates: tuple[Any, ...], fail: str, seen: set[int],
                     shared: dict[Any, str] | None = None, first: str | None = None,
-                    new_frame: bool = False) -> None:
+                    new_frame: bool = False, first_tail: str | None = None) -> None:
     """Straight-line code unifying head templates with ``args[i]``; ``fail`` is the
     statement run on a mismatch.  Fills ``seen`` with the slots it sets and, if given,
     ``shared`` with the local variable holding each compound subterm's value.  ``first``:
     a local already holding ``args[0]`` dereferenced (the index's choice read it);
-    ``new_frame``: the frame was just allocated (every slot not yet set is ``None``)."""
+    ``new_frame``: the frame was just allocated (every slot not yet set is ``None``);
+    ``first_tail``: a local holding the tail of ``args[0]`` dereferenced, a compound named
+    ``.`` (the index's choice read it: the clause is chosen only then)."""
+    # the expressions whose value the index's choice already read: the local holding it
+    arg0 = em.argfmt.format(0)
+    known_src = {arg0: first} if first is not None else {}
 
     def assign(parent: str, kids: list[tuple[int, Any]]) -> None:
         for j, (cname, ckids) in kids:
@@ -172,8 +187,12 @@ def emit_head_match(em: Emitter, templates: tuple[Any, ...], fail: str, seen: se
             em.line(f"if not unify({em.const(t)}, {src}, trail): {fail}")
             return None
         x = em.fresh("x")
-        if src == "args[0]" and first is not None:
-            em.line(f"{x} = {first}")
+        # the first argument as the index saw it: bound, it has this compound's name and
+        # arity (the index chose this clause by them)
+        known = src in known_src
+        is_tail = known and src != arg0
+        if known:
+            em.line(f"{x} = {known_src[src]}")
         else:
             em.line(f"{x} = {src}")
             em.line(f"while type({x}) is Var and {x}.ref is not None: {x} = {x}.ref")
@@ -182,17 +201,32 @@ def emit_head_match(em: Emitter, templates: tuple[Any, ...], fail: str, seen: se
             before = set(seen)
             a = em.fresh("a")
             children: list[tuple[int, Any]] = []
-            with em.block(f"if type({x}) is Struct and {x}.name == {t.name!r} "
-                          f"and len({x}.args) == {len(t.args)}:"):
+            if is_tail:
+                test = f"if len({x}.args) == 2:"
+            elif known and first_tail is not None:
+                test = "if True:"       # the choice saw a list (compiled away)
+            elif known:
+                test = f"if type({x}) is Struct:"
+            else:
+                test = (f"if type({x}) is Struct and {x}.name == {t.name!r} "
+                        f"and len({x}.args) == {len(t.args)}:")
+            with em.block(test):
                 em.line(f"{a} = {x}.args")
+                if known and not is_tail and first_tail is not None and len(t.args) == 2:
+                    tail_t = t.args[1]
+                    if type(tail_t) is SFun and tail_t.name == "." and len(tail_t.args) == 2:
+                        known_src[f"{a}[1]"] = first_tail
                 for j, sub in enumerate(t.args):
                     child = emit(sub, f"{a}[{j}]")
                     if child is not None:
                         children.append((j, child))
             with em.block(f"elif type({x}) is Var:"):
                 b = em.fresh("b")
-                value, reads = _build_expr(em, t, before, new_frame)
-                em.line(f"{b} = {value}")
+                # made in place: object.__new__ and its slots, not the class's __init__
+                # (a third less time in CPython 3.11)
+                items, reads = _build_expr(em, t, before, new_frame, top=True)
+                em.line(f"{b} = new(Struct); {b}.name = {t.name!r}; {b}.args = {items}; "
+                        f"{b}._hash = None")
                 # the occurs check: only the values of slots set before can hold the
                 # variable (a slot met here first is a new variable, a constant is ground);
                 # such a value may be a variable bound since (seed 2037 of the slow
@@ -224,15 +258,16 @@ def emit_head_match(em: Emitter, templates: tuple[Any, ...], fail: str, seen: se
         return None
 
     for i, t in enumerate(templates):
-        emit(t, f"args[{i}]")
+        emit(t, em.argfmt.format(i))
 
 
 def _build_expr(em: Emitter, t: Any, before: set[int],
-                new_frame: bool = False) -> tuple[str, list[int] | None]:
+                new_frame: bool = False, top: bool = False) -> tuple[str, list[int] | None]:
     """An expression building template ``t`` in place (as :func:`build` would), and the
     slots set before it that it reads (None: it evaluates a function, so any part of the
     value may be the caller's).  With ``new_frame`` (a slot not in ``before`` is unset),
-    the new variables are made by lines written before the expression."""
+    the new variables are made by lines written before the expression.  With ``top``
+    (``t`` a compound), the expression is the tuple of its arguments."""
     reads: list[int] = []
     made: set[int] = set()
     evaluated = False
@@ -248,7 +283,9 @@ def _build_expr(em: Emitter, t: Any, before: set[int],
             if new_frame:
                 if t.i not in made:
                     made.add(t.i)
-                    em.line(f"{em.slot(t.i)} = Var({t.name!r})")
+                    v = em.slot(t.i)
+                    em.line(f"{v} = new(Var); {v}.ref = None; {v}.name = {t.name!r}"
+                            if em.local_slots else f"{v} = Var({t.name!r})")
                 return em.slot(t.i)
             return f"fresh_var(frame, {t.i}, {t.name!r})"
         if tt is SFun:
@@ -258,7 +295,11 @@ def _build_expr(em: Emitter, t: Any, before: set[int],
             evaluated = True
             return f"{em.const(t.fn, 'e')}(frame, ctx)"
         return em.const(t)
-    text = expr(t)
+    if top:
+        inner = ", ".join(expr(a) for a in t.args)
+        text = f"({inner}{',' if len(t.args) == 1 else ''})"
+    else:
+        text = expr(t)
     return text, None if evaluated else reads
 
 
@@ -309,7 +350,7 @@ def tail_call(pred: "Pred", clause: "Clause") -> bool:
 
 def emit_clause(em: Emitter, clause: "Clause", closure: Closures,
                 tail: str | None = None, first: str | None = None,
-                det: "Det | None" = None) -> None:
+                det: "Det | None" = None, first_tail: str | None = None) -> None:
     """A clause's head match and body goals, at the emitter's depth: each answer is a
     ``yield`` with its bindings on the trail, undone when the clause is done; a goal the
     generator does not write inline runs through ``closure(goal)``.  With ``tail`` (the
@@ -336,8 +377,13 @@ def emit_clause(em: Emitter, clause: "Clause", closure: Closures,
         em.line(f"frame = [None] * {max(clause.nvars, 1)}")
     if not det_mode:
         em.line("mark = len(trail)")
-    em.open("while True:")
-    emit_head_match(em, clause.head, "break", bound, shared, first, new_frame=True)
+        em.open("while True:")
+    elif not _quiet(clause, det.pred):   # type: ignore[union-attr,arg-type]
+        em.line("ctx.depth = depth")
+    # a failed head or goal leaves the clause's `while` (in a deterministic entry, whose
+    # one clause is not wrapped, the entry's loop: the entry fails)
+    emit_head_match(em, clause.head, "break", bound, shared, first, new_frame=True,
+                    first_tail=first_tail)
 
     def expr(t: Any) -> str:
         tt = type(t)
@@ -362,18 +408,52 @@ def emit_clause(em: Emitter, clause: "Clause", closure: Closures,
     def tuple_text(items: list[str]) -> str:
         return "(" + ", ".join(items) + ("," if len(items) == 1 else "") + ")"
 
+    uses = _slot_uses(clause)
     for gi, g in enumerate(clause.goals):
         neg = _inline(g.inner) if isinstance(g, GNot) else None
         if neg is not None:
             # `not p(...)` of a relation or fact table: inline, no closures
+            # (the positions of its arguments that are new variables met only there, when
+            # the clause's slots are known: its locals)
+            free = {i for i, t in enumerate(neg.args)
+                    if em.local_slots and type(t) is Slot and t.i not in bound
+                    and sum(type(u) is Slot and u.i == t.i for u in neg.args) == 1}
+            if neg.kind is not CallKind.PRED and len(free) == len(neg.args) - 1 and neg.args \
+                    and all(uses[neg.args[i].i] == 1 for i in free):
+                # one argument can rule rows out, the others are new variables no other
+                # goal reads (not made unless the table's `exists` needs them): its index
+                # answers when it is a constant (a row unifies with it when it is equal and
+                # of the same type), the table's `exists` otherwise
+                nt = em.hoist(f"ctx.facts.get({neg.key!r})", "t")
+                j = next(i for i in range(len(neg.args)) if i not in free)
+                q, hit, ix = em.fresh("q"), em.fresh("hit"), em.index(nt, j)
+                em.line(f"{q} = {expr(neg.args[j])}")
+                with em.block(f"while type({q}) is Var:"):
+                    em.line(f"r = {q}.ref")
+                    em.line("if r is None: break")
+                    em.line(f"{q} = r")
+                full = tuple_text([q if i == j else f"Var({t.name!r})"
+                                   for i, t in enumerate(neg.args)])
+                em.line(f"if {nt} is None: {hit} = False")
+                em.line(f"elif type({q}) is Var or type({q}) is Struct: "
+                        f"{hit} = {nt}.exists({full}, trail)")
+                with em.block("else:"):
+                    em.line(f"if {ix} is None: {ix} = {nt}.index({j})")
+                    em.line(f"{hit} = False")
+                    with em.block(f"for row in {ix}.get({q}, ()):"):
+                        with em.block(f"if type(row[{j}]) is type({q}):"):
+                            em.line(f"{hit} = True")
+                            em.line("break")
+                em.open(f"if not {hit}:")
+                continue
             argtext = tuple_text([expr(t) for t in neg.args])
             found, nm, nd = em.fresh("found"), em.fresh("nm"), em.fresh("nd")
             if neg.kind is not CallKind.PRED:
                 # the arguments are built whether or not the table exists: a slot they
                 # mention first is created here, and later goals read it
-                na, nt = em.fresh("na"), em.fresh("nt")
+                na = em.fresh("na")
                 em.line(f"{na} = {argtext}")
-                em.line(f"{nt} = ctx.facts.get({neg.key!r})")
+                nt = em.hoist(f"ctx.facts.get({neg.key!r})", "t")
                 # a fact table answers `not` without a generator (its trail restored)
                 em.open(f"if {nt} is None or not {nt}.exists({na}, trail):")
                 continue
@@ -402,11 +482,14 @@ def emit_clause(em: Emitter, clause: "Clause", closure: Closures,
         call = _inline(g)
         if det_mode and call is not None and call.kind is CallKind.PRED:
             ta, dn = em.fresh("ta"), em.fresh("d")
-            em.line(f"{ta} = {tuple_text([expr(t) for t in call.args])}")
             if own_tail and gi == len(clause.goals) - 1:
-                em.line(f"tail = {ta}")
-                em.line("break")
+                # the next level's arguments in the argument locals (no tuple)
+                names = [em.argfmt.format(i) for i in range(len(call.args))]
+                if names:
+                    em.line(f"{', '.join(names)} = {', '.join(expr(t) for t in call.args)}")
+                _emit_det_deeper(em)
                 continue
+            em.line(f"{ta} = {tuple_text([expr(t) for t in call.args])}")
             em.line(f"{dn} = {em.const(call.pred, 'P')}.det({ta}, ctx)")
             with em.block(f"if {dn} is None:"):
                 _give_up(em)
@@ -464,18 +547,40 @@ def emit_clause(em: Emitter, clause: "Clause", closure: Closures,
         em.open(f"for _ in {em.const(closure(g), 'g')}(frame, ctx):")
     if det_mode:
         if not own_tail:
-            em.line("ctx.depth -= levels")
+            if not det.quiet:   # type: ignore[union-attr]
+                em.line("ctx.depth = d0")
             em.line("return True")
-    else:
-        em.line("yield")
+        em.close_to(base)
+        em.local_slots = False
+        return      # a failed clause: the entry fails (its bindings undone there)
+    em.line("yield")
     em.close_to(base + 1)
     em.line("break")
     em.close_to(base)
     em.local_slots = False
-    if det_mode:
-        return      # a failed clause: the entry fails (its bindings undone there)
     em.line("if tail is None and len(trail) > mark: undo(trail, mark)" if tail is not None
             else "if len(trail) > mark: undo(trail, mark)")
+
+
+def _slot_uses(clause: "Clause") -> dict[int, int]:
+    """How often each slot is mentioned in the clause's head and in the arguments of its
+    inline goals (complete for a clause whose goals are all inline: see :func:`_plain`)."""
+    out: dict[int, int] = {}
+
+    def walk(t: Any) -> None:
+        tt = type(t)
+        if tt is Slot:
+            out[t.i] = out.get(t.i, 0) + 1
+        elif tt is SFun:
+            for a in t.args:
+                walk(a)
+    for t in clause.head:
+        walk(t)
+    for g in clause.goals or ():
+        call = _inline(g.inner) if isinstance(g, GNot) else _inline(g)
+        for t in call.args if call is not None else ():
+            walk(t)
+    return out
 
 
 def _has_eval(t: Any) -> bool:
@@ -530,18 +635,45 @@ def _emit_det_facts(em: Emitter, call: GCall, argexprs: list[str]) -> None:
     """A call of a fact table in a deterministic entry: no candidate row fails, one is
     unified in place, more give up (the entry cannot tell how many will unify)."""
     tab = em.hoist(f"ctx.facts.get({call.key!r})", "t")
-    em.open(f"if {tab} is not None:")
     if not argexprs:
+        em.open(f"if {tab} is not None:")
         with em.block(f"if len({tab}.rows) > 1:"):
             _give_up(em)
         em.open(f"if {tab}.rows:")
         return
-    rows, conds = _fact_rows(em, tab, argexprs)
-    with em.block(f"if len({rows}) > 1:"):
-        _give_up(em)
-    em.open(f"if {rows}:")
-    em.line(f"row = {rows}[0]")
-    em.open(f"if {conds}:")
+    # the entry's clause is not in a loop of its own: `break` fails the entry, and the
+    # goals that follow are written at this depth
+    em.line(f"if {tab} is None: break")
+    qs = [em.fresh("q") for _ in argexprs]
+    for q, e_ in zip(qs, argexprs):
+        em.line(f"{q} = {e_}")
+    q0 = qs[0]
+    rows = em.fresh("rows")
+
+    def one_row() -> None:
+        with em.block(f"if len({rows}) != 1:"):
+            with em.block(f"if {rows}:"):
+                _give_up(em)
+            em.line("break")
+        em.line(f"row = {rows}[0]")
+    with em.block(f"while type({q0}) is Var:"):
+        em.line(f"r = {q0}.ref")
+        em.line("if r is None: break")
+        em.line(f"{q0} = r")
+    with em.block(f"if type({q0}) is not Var and (type({q0}) is not Struct or is_ground({q0})):"):
+        ix = em.index(tab, 0)
+        em.line(f"if {ix} is None: {ix} = {tab}.index(0)")
+        em.line(f"{rows} = {ix}.get({q0}, ())")
+        one_row()
+        em.line(f"if type(row[0]) is not type({q0}): break")
+    with em.block("else:"):
+        em.line(f"{rows} = {tab}.candidates(({', '.join(qs)},))")
+        one_row()
+        em.line(f"if not unify({q0}, row[0], trail): break")
+    for i, q in enumerate(qs):
+        if i:
+            em.line(f"if not ({q} is row[{i}] or (type({q}) is type(row[{i}]) and {q} == row[{i}]) "
+                    f"or unify({q}, row[{i}], trail)): break")
 
 
 def _fact_rows(em: Emitter, tab: str, argexprs: list[str]) -> tuple[str, str]:
@@ -552,13 +684,13 @@ def _fact_rows(em: Emitter, tab: str, argexprs: list[str]) -> tuple[str, str]:
     for q, e_ in zip(qs, argexprs):
         em.line(f"{q} = {e_}")
     q0 = qs[0]
-    ix, rows, skip = em.fresh("ix"), em.fresh("rows"), em.fresh("skip")
+    rows, skip = em.fresh("rows"), em.fresh("skip")
     with em.block(f"while type({q0}) is Var:"):
         em.line(f"r = {q0}.ref")
         em.line("if r is None: break")
         em.line(f"{q0} = r")
     with em.block(f"if type({q0}) is not Var and (type({q0}) is not Struct or is_ground({q0})):"):
-        em.line(f"{ix} = {tab}._index.get(0)")
+        ix = em.index(tab, 0)
         em.line(f"if {ix} is None: {ix} = {tab}.index(0)")
         em.line(f"{rows} = {ix}.get({q0}, ())")
         em.line(f"{skip} = True")
@@ -661,6 +793,16 @@ def _emit_deeper(em: Emitter) -> None:
         em.line("continue")
 
 
+def _emit_det_deeper(em: Emitter) -> None:
+    """A deterministic entry runs its own last call (its arguments already in ``args``) in
+    place: one more level, counted in ``ctx.depth`` as the nested call would be."""
+    em.line("depth += 1")
+    with em.block("if depth > MAX_DEPTH:"):
+        em.line("ctx.depth = depth - 1")
+        em.line(_TOO_DEEP)
+    em.line("continue")
+
+
 _TOO_DEEP = ("raise EvalError(f'calls nested deeper than {MAX_DEPTH} (in "
              "{KEY[0]}/{KEY[1]}): runaway recursion?')")
 
@@ -721,16 +863,86 @@ def _emit_choice(em: Emitter, pred: "Pred") -> str | None:
 
 
 # ---------------------------------------------------------------- deterministic entries
+def _one(chosen: list[int]) -> int:
+    """A deterministic entry's choice: the one clause left, -1 none (the call fails), -2
+    several (the entry gives up)."""
+    return chosen[0] if len(chosen) == 1 else (-1 if not chosen else -2)
+
+
+def _emit_det_choice(em: Emitter, pred: "Pred") -> tuple[str | None, int, int | None]:
+    """``ci``: the one clause (by position) the first argument's index leaves (as
+    :func:`_emit_choice` chooses them), else fail (none) or give up (several); the local
+    then holding ``args[0]`` dereferenced (None: the index is not consulted), and the
+    clause chosen only for a list whose tail is a cons (``tl`` then holds that tail), or
+    -1; and the choice when it is the same for every call (no ``ci`` then), else None."""
+    env = em.env
+    cons_only = -1
+    if pred.no_index() or not pred.key[1]:
+        return None, -1, _one(env["IDX_ALL"])
+    else:
+        env["DET_BY"] = {k: _one(v) for k, v in env["IDX_BY"].items()}
+        dvar = _one(env["IDX_VAR"])
+        em.line(f"a = {em.argfmt.format(0)}")
+        with em.block("while type(a) is Var:"):
+            em.line("r = a.ref")
+            em.line("if r is None: break")
+            em.line("a = r")
+        em.line(f"if type(a) is Var: ci = {_one(env['IDX_ALL'])}")
+        with em.block("elif type(a) is Struct:"):
+            with em.block("if a.name == '.' and len(a.args) == 2:"):
+                nil, cons, open_ = (_one(env[k]) for k in ("IDX_NIL", "IDX_CONS", "IDX_LIST"))
+                if nil == cons == open_:
+                    em.line(f"ci = {nil}")      # the list's tail does not matter
+                else:
+                    em.line("tl = a.args[1]")
+                    with em.block("while type(tl) is Var:"):
+                        em.line("r = tl.ref")
+                        em.line("if r is None: break")
+                        em.line("tl = r")
+                    em.line(f"if tl is NIL: ci = {nil}")
+                    em.line(f"elif type(tl) is Struct and tl.name == '.': ci = {cons}")
+                    em.line(f"else: ci = {open_}")
+                    # (the list keys of DET_BY are not looked up: a list takes this branch)
+                    others = {nil, open_, _one(env["IDX_ALL"]), dvar,
+                              *(v for k, v in env["DET_BY"].items()
+                                if not (type(k) is tuple and k[:3] == ("$s", ".", 2)))}
+                    if cons >= 0 and cons not in others:
+                        cons_only = cons
+            em.line(f"else: ci = DET_BY.get(('$s', a.name, len(a.args)), {dvar})")
+        em.line(f"else: ci = DET_BY.get(a, {dvar})")
+        first = "a"
+    return first, cons_only, None
+
+
 class Det:
     """What :func:`emit_clause` needs for deterministic entries: the relation whose entry
     is being generated (None: the generator of a relation), and the relations (by ``id``)
     that have an entry worth trying."""
 
-    __slots__ = ("pred", "relations")
+    __slots__ = ("pred", "relations", "quiet")
 
     def __init__(self, pred: "Pred | None", relations: frozenset[int]) -> None:
         self.pred = pred
         self.relations = relations
+        # (an entry) are all its clauses quiet (:func:`_quiet`): then it never writes
+        # `ctx.depth`, and need not put it back
+        self.quiet = pred is not None and all(_quiet(c, pred) for c in pred.clauses)
+
+
+def _quiet(clause: "Clause", pred: "Pred") -> bool:
+    """Does nothing a clause of ``pred``'s deterministic entry runs read ``ctx.depth``:
+    its slots are locals (no evaluation, no closure) and it calls no relation but
+    ``pred`` itself as its last goal (in place)?  The entry then counts its levels in the
+    local ``depth`` only; a clause that is not quiet sets ``ctx.depth`` first."""
+    if clause.goals is None or not _plain(clause):
+        return False
+    last = len(clause.goals) - 1
+    for gi, g in enumerate(clause.goals):
+        call = _inline(g.inner) if isinstance(g, GNot) else _inline(g)
+        if call is not None and call.kind is CallKind.PRED and \
+                not (gi == last and call.pred is pred and not isinstance(g, GNot)):
+            return False
+    return True
 
 
 def _is_self_call(g: GoalIR, pred: "Pred") -> bool:
@@ -741,7 +953,7 @@ def _give_up(em: Emitter) -> None:
     """A deterministic entry that cannot tell: its bindings undone, its levels uncounted,
     ``None`` (the caller runs the relation's generator instead, from the start)."""
     em.line("if len(trail) > base: undo(trail, base)")
-    em.line("ctx.depth -= levels")
+    em.line("ctx.depth = d0")
     em.line("return None")
 
 
@@ -786,7 +998,8 @@ def generate_det(pred: "Pred", closure: Closures, relations: frozenset[int]
     relation's own name exist, the first-argument index leaves one clause, and each goal
     of that clause gives one answer or none: a negation, a fact table with at most one
     candidate row, a relation whose own entry tells; a last call of the relation itself
-    runs in the entry's loop.  ``ctx.depth`` counts its levels as ``solve`` would, so
+    runs in the entry's loop.  Its levels are counted as ``solve`` counts them (in a local,
+    copied to ``ctx.depth`` before anything that may read it: see :func:`_quiet`), so
     runaway recursion stops at the same depth (raises :class:`CodegenError`)."""
     clauses = pred.clauses
     ok = [det_clause(c, set(relations)) for c in clauses]
@@ -796,27 +1009,48 @@ def generate_det(pred: "Pred", closure: Closures, relations: frozenset[int]
     try:
         with em.block("def det(args, ctx):"):
             em.line("if ctx.facts.get(KEY) is not None: return None")
-            _emit_entry(em)
+            # the levels are counted in the local `depth`; `ctx.depth` is set from it
+            # where something may read it (see :func:`_quiet`)
+            em.line("d0 = ctx.depth")
+            em.line("depth = d0 + 1")
+            with em.block("if depth > MAX_DEPTH:"):
+                em.line(_TOO_DEEP)
+            em.line("trail = ctx.trail")
+            em.mark_prologue()
             em.line("base = len(trail)")
-            em.line("levels = 1")
+            em.argfmt = "g{}"
+            n = pred.key[1]
+            if n:
+                em.line(f"{', '.join(f'g{i}' for i in range(n))}{',' if n == 1 else ''} = args")
+            # each pass of the loop is one level: the chosen clause fails (`break`: the
+            # entry fails), answers (`return True`), gives up (`return None`) or runs its
+            # last call of the relation itself in place (`continue`)
             with em.block("while True:"):
-                em.line("tail = None")
-                first = _emit_choice(em, pred)
-                with em.block("if len(chosen) != 1:"):
-                    with em.block("if chosen:"):
+                first, cons_only, fixed = _emit_det_choice(em, pred)
+                if fixed is not None:
+                    # the one clause every call chooses (or: none, several)
+                    if fixed >= 0 and ok[fixed]:
+                        emit_clause(em, clauses[fixed], closure, None, None, info)
+                    elif fixed != -1:
                         _give_up(em)
-                    em.line("break")
-                em.line("ci = chosen[0]")
-                for i, c in enumerate(clauses):
-                    with em.block(f"{'if' if i == 0 else 'elif'} ci == {i}:"):
+                # the clauses that continue the loop tested first (one test a level), then
+                # several (-2: give up); none (-1) falls through (fails)
+                order = sorted(range(len(clauses) if fixed is None else 0),
+                               key=lambda i: not (ok[i] and tail_call(pred, clauses[i])))
+                for n, i in enumerate(order):
+                    with em.block(f"{'if' if n == 0 else 'elif'} ci == {i}:"):
                         if ok[i]:
-                            emit_clause(em, c, closure, None, first, info)
+                            emit_clause(em, clauses[i], closure, None, first, info,
+                                        "tl" if i == cons_only else None)
                         else:
                             _give_up(em)
-                _emit_deeper(em)
+                if fixed is None:
+                    with em.block("elif ci == -2:" if order else "if ci == -2:"):
+                        _give_up(em)
                 em.line("break")
             em.line("if len(trail) > base: undo(trail, base)")
-            em.line("ctx.depth -= levels")
+            if not info.quiet:
+                em.line("ctx.depth = d0")
             em.line("return False")
     except RecursionError:
         raise CodegenError("a relation too deep to generate") from None
