@@ -18,6 +18,7 @@ copier or comparison could finish).  Every term is therefore a finite tree.
 
 from __future__ import annotations
 
+import math
 import re
 from typing import Iterable, Union
 
@@ -114,11 +115,14 @@ TUPLE = "()"
 
 
 # ---------------------------------------------------------------- binding
-def same_pairs(pairs: list[tuple[object, object]], bound: bool = False) -> bool:
+def same_pairs(pairs: list[tuple[object, object]], bound: bool = False,
+               signed_zero: bool = False) -> bool:
     """Are the two terms of every pair the same node for node, types included (``1`` is
     not ``1.0``), a variable only itself?  With ``bound``, bound variables are followed
     first (``==``); without, a term is compared as it is built (``Struct.__eq__``, the
-    runtime's shared answers).  ``pairs`` is consumed."""
+    runtime's shared answers).  With ``signed_zero``, ``-0.0`` is not ``0.0`` either (the
+    runtime's sharing: one stands for the other only if nothing could tell them apart).
+    ``pairs`` is consumed."""
     while pairs:
         a, b = pairs.pop()
         if bound:
@@ -134,6 +138,9 @@ def same_pairs(pairs: list[tuple[object, object]], bound: bool = False) -> bool:
                 return False
             pairs.extend(zip(a.args, b.args))
         elif ta is Var or a != b:
+            return False
+        elif signed_zero and ta is float and a == 0.0 \
+                and math.copysign(1.0, a) != math.copysign(1.0, b):  # type: ignore[arg-type]
             return False
     return True
 

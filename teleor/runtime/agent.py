@@ -369,6 +369,8 @@ class Agent:
         if twins is None or ev.threads.suspended or ev.keeps_whole(changed):
             try:
                 return ev.step(snap, now, snap.globals, changed=changed, gate=gate)
+            except MonitorError:
+                raise                 # a broken safety check stops the agent
             except Exception as err:  # an unexpected fault fails this task only
                 return fault_round(ev, err)
         line = lineage(ev)
@@ -388,7 +390,10 @@ class Agent:
             after = known.after.get(answer if known.wants is not None else True)
             if after is not None:
                 twins.shared += 1
-                return after.adopt(ev, snap)
+                try:
+                    return after.adopt(ev, snap)
+                except Exception as err:  # an unexpected fault fails this task only
+                    return fault_round(ev, err)
             before = known.before
 
             def ask(wants: frozenset[Term] | None) -> bool:   # answered already
@@ -400,6 +405,8 @@ class Agent:
         skipped, evaluated = ev.skipped, ev.evaluated
         try:
             r = ev.step(snap, now, snap.globals, changed=changed, gate=ask)
+        except MonitorError:
+            raise                     # a broken safety check stops the agent
         except Exception as err:  # an unexpected fault fails this task only
             return fault_round(ev, err)
         if len(asked) == 1:
@@ -479,6 +486,8 @@ class Agent:
         try:
             return ev.step(snap, out.time, snap.globals, changed=None,
                            gate=lambda wants: running)
+        except MonitorError:
+            raise                     # a broken safety check stops the agent
         except Exception as err:
             return fault_round(ev, err)
 

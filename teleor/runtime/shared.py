@@ -36,10 +36,12 @@ when the guard has no answer."""
 
 def same_terms(a: Sequence[Any], b: Sequence[Any]) -> bool:
     """Are two tuples (or lists) of terms the same, types included (``1`` and ``1.0`` are equal as
-    dict keys, but do not unify)?  Elements that are one object are not looked into."""
+    dict keys, but do not unify) and the sign of a zero too (``-0.0`` and ``0.0`` are
+    equal numbers, but an action sent one must not be sent the other)?  Elements that are
+    one object are not looked into."""
     if len(a) != len(b):
         return False
-    return all(map(is_, a, b)) or same_pairs(list(zip(a, b)))
+    return all(map(is_, a, b)) or same_pairs(list(zip(a, b)), signed_zero=True)
 
 
 def pure(reads: frozenset[Key] | None) -> bool:

@@ -54,9 +54,10 @@ class Before:
     """A task's state before its round (stacks and action lists are replaced by a round,
     never changed in place; of a firing only :func:`marks` change, so they are copied)."""
 
-    __slots__ = ("root", "stack", "marks", "last", "step7", "resource_args")
+    __slots__ = ("kind", "root", "stack", "marks", "last", "step7", "resource_args")
 
     def __init__(self, ev: "Evaluator") -> None:
+        self.kind = type(ev)
         self.root = ev.root
         self.stack = ev.stack
         self.marks = [marks(e.firing) for e in ev.stack]
@@ -67,7 +68,7 @@ class Before:
     def same(self, ev: "Evaluator") -> bool:
         """Is ``ev``'s state this one?"""
         stack = ev.stack
-        if len(stack) != len(self.stack) or ev.step7 != self.step7 \
+        if len(stack) != len(self.stack) or ev.step7 != self.step7 or type(ev) is not self.kind \
                 or not same_terms(ev.last_actions, self.last) \
                 or not same_terms((ev.root,), (self.root,)) \
                 or (ev.resource_args is not self.resource_args

@@ -301,3 +301,61 @@ def test_a_task_leaves_its_lineage_when_its_state_changes_otherwise() -> None:
     agent.tasks["p1"].last_actions = []     # as a driver that stops its actions
     assert lineage(agent.tasks["p1"]) is None
     assert lineage(agent.tasks["p0"]) is not None
+
+
+def test_a_negative_zero_is_not_taken_for_a_zero() -> None:
+    """-0.0 == 0.0 as numbers, but a task started with one must send it, not the other:
+    the task-call, guard-answer and round sharing all tell them apart."""
+    program = Program(parse_text(textwrap.dedent("""\
+        durative go: (num)
+        task_start p: (num)
+        p(X) {
+          X > 1 ~> ()
+          true ~> go(X)
+        }
+        """), "zero.tr").program)
+    for shared in (True, False):
+        agent = Agent(program)
+        agent.shared = agent.share_rounds = shared
+        agent.start_task("a", call(program, "p(0.0)"))
+        agent.start_task("b", call(program, "p(-0.0)"))
+        out = agent.step(0.0, agent.store.apply(Update(time=0.0)))
+        sent = {n: [c.text() for c in r.controls] for n, r in out.rounds.items()}
+        assert sent == {"a": ["start(go(0.0))"], "b": ["start(go(-0.0))"]}, shared
+
+
+def test_a_shared_state_asking_other_resources_stops_the_agent(monkeypatch: Any) -> None:
+    """If two states were ever taken for one wrongly (planted here: every state matches
+    the first), the task that then asks the arbiter for other resources trips the
+    monitor, and the monitor stops the agent: it is not turned into a quiet task fault."""
+    import pytest
+
+    from teleor.runtime import twins
+    from teleor.runtime.agent import MonitorError
+
+    program = Program(parse_text(textwrap.dedent("""\
+        arm ::= arm1 | arm2
+        resource arm
+        percept s: (num)
+        durative go: (arm)
+        task_start a: (arm)
+        a(A) {
+          true ~> w(A)
+        }
+        task_atomic w: (arm)
+        w(A) {
+          s(1) ~> ()
+          true ~> go(A)
+        }
+        """), "planted.tr").program)
+
+    def first(self: Any, ev: Any, line: Any) -> Any:
+        return next((s for states in self.states.values() for s in states), None)
+
+    monkeypatch.setattr(twins.Before, "same", lambda self, ev: True)
+    monkeypatch.setattr(twins.Twins, "find", first)
+    agent = Agent(program)
+    agent.start_task("a1", call(program, "a(arm1)"))
+    agent.start_task("a2", call(program, "a(arm2)"))
+    with pytest.raises(MonitorError, match="shared state"):
+        agent.step(0.0, agent.store.apply(Update(percepts=[], time=0.0, new_percepts=True)))
