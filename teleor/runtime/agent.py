@@ -51,6 +51,10 @@ from teleor.runtime.shared import GuardMemo, same_terms
 from teleor.runtime.twins import Before, Twins, lineage
 
 
+MEMO_REST = 15
+"""Updates run without the guard memo after one in which it answered nothing."""
+
+
 class MonitorError(AssertionError):
     """The arbiter's safety invariants failed after a round (a bug, never a user error)."""
 
@@ -188,6 +192,11 @@ class Agent:
         self.shared = True
         self.memo: GuardMemo | None = None
         self.guard_hits = 0     # guard answers one task found asked by another
+        # an update whose tasks shared no guard answer makes the next MEMO_REST updates
+        # run without the memo (it only costs when nothing is shared); then it is tried
+        # again.  ``memo_updates`` counts the updates that had it.
+        self._memo_rest = 0
+        self.memo_updates = 0
         # tasks in the same state take over a round computed in full this update
         # (teleor/runtime/twins.py); ``rounds_shared`` counts the rounds taken over
         self.share_rounds = True
@@ -250,6 +259,16 @@ class Agent:
         known = self._roots.setdefault(call, call)
         return known if known is call or same_terms((known,), (call,)) else call
 
+    def _same_roots(self) -> bool:
+        """Do two tasks run the one call (one term: :meth:`_root`)?"""
+        seen: set[int] = set()
+        for ev in self.tasks.values():
+            key = id(ev.root)
+            if key in seen:
+                return True
+            seen.add(key)
+        return False
+
     def kill_task(self, name: str) -> list[Control]:
         """End a task: its robot actions are stopped and its resources released."""
         if name not in self.tasks:
@@ -294,8 +313,16 @@ class Agent:
         before = self._resources()
         self.arbiter.percept_update()
         snap = self.store.snapshot()
-        memo = self.memo = GuardMemo(snap, snap.globals) if self.shared else None
-        twins = self.twins = Twins() if self.share_rounds else None
+        memo = None
+        if self.shared:
+            if self._memo_rest:
+                self._memo_rest -= 1
+            else:
+                memo = GuardMemo(snap, snap.globals)
+                self.memo_updates += 1
+        self.memo = memo
+        # rounds can be shared only by tasks started with the one call (see _root)
+        twins = self.twins = Twins() if self.share_rounds and self._same_roots() else None
         changed = None if change is None else change.changed | self._coord_changed
         self._coord_changed = frozenset()
         # The arbiter's response order, then again for the tasks that left their atomic
@@ -343,6 +370,7 @@ class Agent:
             ev.memo = None
         if memo is not None:
             self.guard_hits += memo.hits
+            self._memo_rest = 0 if memo.hits else MEMO_REST
         self.memo = None
         if twins is not None:
             self.rounds_shared += twins.shared

@@ -192,3 +192,55 @@ def test_calls_equal_as_keys_but_of_other_number_types_are_not_shared() -> None:
         out = agent.step(0.0, change)
         texts[shared] = [term_text(out.rounds[f"t{i}"].actions[0]) for i in range(4)]
     assert texts[True] == texts[False] == ["go(1)", "go(1.0)", "go(1)", "go(1.0)"]
+
+
+def test_the_memo_rests_after_an_update_that_shared_nothing_and_is_tried_again() -> None:
+    """Tasks that ask nothing alike (different tower calls) share no guard answer: after
+    an update with the memo and no hit the next MEMO_REST updates run without it (it only
+    costs then), and the one after tries it again; an update with a hit keeps it on."""
+    from teleor.lang.parser import parse_file
+    from teleor.runtime.agent import MEMO_REST, Agent
+
+    program = Program(parse_file(str(ROOT / "examples" / "towers_two_arm.tr")).program)
+    common = ["on(1, table2)", "on(2, table1)", "on(3, table1)", "on(4, table2)",
+              "on(5, table2)"]
+    batches = [[call(program, f) for f in common + [last]]    # each update changes a percept
+               for last in ("on(6, table1)", "holding(arm1, 6)")]
+
+    def updates(agent: Agent, n: int) -> list[tuple[bool, int]]:
+        """Per update: did it have the memo, and how many hits."""
+        seen = []
+        for k in range(n):
+            used, hits = agent.memo_updates, agent.guard_hits
+            agent.step(float(k), agent.store.apply(Update(percepts=batches[k % 2],
+                                                          time=float(k), new_percepts=True)))
+            seen.append((agent.memo_updates > used, agent.guard_hits - hits))
+        return seen
+
+    def follows_the_rule(seen: list[tuple[bool, int]]) -> None:
+        assert seen[0][0]
+        k = 0
+        while k < len(seen) - 1:
+            used, hits = seen[k]
+            assert used, k
+            if hits:
+                k += 1
+                continue
+            rest = seen[k + 1:k + 1 + MEMO_REST]
+            assert all(not u and h == 0 for u, h in rest), k
+            k += 1 + MEMO_REST
+
+    distinct = Agent(program)
+    for i, c in enumerate(["makeTower(arm1, [3, 1], table1)", "makeTower(arm2, [5, 2], table2)"]):
+        distinct.start_task(f"t{i}", call(program, c))
+    seen = updates(distinct, 3 * MEMO_REST)
+    follows_the_rule(seen)
+    assert sum(u for u, _ in seen) <= 5            # it rested most of the time
+
+    alike = Agent(program)
+    alike.share_rounds = False        # the tasks' guards are shared, not their rounds
+    for i in range(3):
+        alike.start_task(f"t{i}", call(program, "makeTower(arm1, [3, 1], table1)"))
+    seen = updates(alike, 6)
+    follows_the_rule(seen)
+    assert all(u and h > 0 for u, h in seen)       # hits every update: never rests

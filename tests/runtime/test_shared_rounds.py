@@ -354,6 +354,7 @@ def test_a_shared_state_asking_other_resources_stops_the_agent(monkeypatch: Any)
 
     monkeypatch.setattr(twins.Before, "same", lambda self, ev: True)
     monkeypatch.setattr(twins.Twins, "find", first)
+    monkeypatch.setattr(Agent, "_same_roots", lambda self: True)
     agent = Agent(program)
     agent.start_task("a1", call(program, "a(arm1)"))
     agent.start_task("a2", call(program, "a(arm2)"))
