@@ -26,7 +26,8 @@ from teleor.logic.context import MAX_DEPTH, NONE, ONE, Context
 from teleor.logic.goals import CallKind, GCall, GNot, GoalIR
 from teleor.logic.templates import (ArgsFn, SEval, SFun, Slot, build, closure_matcher, fresh_var,
                                     tkey)
-from teleor.logic.terms import NIL, Atom, Struct, Term, Var, is_ground, occurs, undo, unify
+from teleor.logic.terms import NIL, Atom, Struct, Term, Var, index_key, is_ground, occurs, undo, \
+    unify
 
 if TYPE_CHECKING:
     from teleor.logic.context import Goal
@@ -145,6 +146,7 @@ class Emitter:
 def _base_env() -> dict[str, Any]:
     return {"Var": Var, "Struct": Struct, "new": object.__new__, "NIL": NIL, "unify": unify, "build": build,
             "occurs": occurs, "undo": undo, "fresh_var": fresh_var, "is_ground": is_ground,
+            "index_key": index_key,
             "MAX_DEPTH": MAX_DEPTH, "EvalError": EvalError,
             "VS": (Var, Struct), "ONE": ONE, "NONE": NONE}
 
@@ -660,10 +662,13 @@ def _emit_det_facts(em: Emitter, call: GCall, argexprs: list[str]) -> None:
         em.line(f"r = {q0}.ref")
         em.line("if r is None: break")
         em.line(f"{q0} = r")
-    with em.block(f"if type({q0}) is not Var and (type({q0}) is not Struct or is_ground({q0})):"):
+    # a compound key with a bound variable inside is resolved first (index_key)
+    key = em.fresh("key")
+    em.line(f"{key} = index_key({q0}) if type({q0}) is Struct else {q0}")
+    with em.block(f"if {key} is not None and type({key}) is not Var:"):
         ix = em.index(tab, 0)
         em.line(f"if {ix} is None: {ix} = {tab}.index(0)")
-        em.line(f"{rows} = {ix}.get({q0}, ())")
+        em.line(f"{rows} = {ix}.get({key}, ())")
         one_row()
         em.line(f"if type(row[0]) is not type({q0}): break")
     with em.block("else:"):
@@ -689,10 +694,12 @@ def _fact_rows(em: Emitter, tab: str, argexprs: list[str]) -> tuple[str, str]:
         em.line(f"r = {q0}.ref")
         em.line("if r is None: break")
         em.line(f"{q0} = r")
-    with em.block(f"if type({q0}) is not Var and (type({q0}) is not Struct or is_ground({q0})):"):
+    key = em.fresh("key")   # a compound key with a bound variable inside: resolved
+    em.line(f"{key} = index_key({q0}) if type({q0}) is Struct else {q0}")
+    with em.block(f"if {key} is not None and type({key}) is not Var:"):
         ix = em.index(tab, 0)
         em.line(f"if {ix} is None: {ix} = {tab}.index(0)")
-        em.line(f"{rows} = {ix}.get({q0}, ())")
+        em.line(f"{rows} = {ix}.get({key}, ())")
         em.line(f"{skip} = True")
     with em.block("else:"):
         em.line(f"{rows} = {tab}.candidates(({', '.join(qs)},))")

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from typing import Iterable, Iterator
 
-from teleor.logic.terms import Struct, Term, Var, deref, is_ground, undo, unify
+from teleor.logic.terms import Struct, Term, Var, deref, index_key, undo, unify
 
 _NONE: tuple[()] = ()
 
@@ -42,8 +42,13 @@ class FactTable:
                     break
                 a = r
             ta = type(a)
-            if ta is Var or (ta is Struct and not is_ground(a)):
+            if ta is Var:
                 continue
+            if ta is Struct:
+                key = index_key(a)   # a bound variable inside would miss the row
+                if key is None:
+                    continue
+                a = key
             lst = self.index(i).get(a, _NONE)
             n = len(lst)
             if n < best_n or best is None:
@@ -60,12 +65,12 @@ class FactTable:
     def _solve2(self, a0: Term, a1: Term, trail: list[Var]) -> Iterator[None]:
         """The common case, two arguments: use the index of whichever is bound, and skip
         unifying the argument the index already matched."""
-        a0 = deref(a0)
-        if type(a0) is not Var and (type(a0) is not Struct or is_ground(a0)):
-            return self._indexed(0, a0, a1, trail)
-        b = deref(a1)
-        if type(b) is not Var and (type(b) is not Struct or is_ground(b)):
-            return self._indexed(1, b, a0, trail)
+        k = index_key(a0)
+        if k is not None:
+            return self._indexed(0, k, a1, trail)
+        k = index_key(a1)
+        if k is not None:
+            return self._indexed(1, k, a0, trail)
         return self._solve((a0, a1), trail)
 
     def _indexed(self, i: int, key: Term, other: Term, trail: list[Var]) -> Iterator[None]:

@@ -283,6 +283,40 @@ def is_ground(t: Term) -> bool:
     return True
 
 
+def index_key(t: Term) -> Term | None:
+    """``t`` (dereferenced) as a key of a fact table's index: None when it is not ground;
+    itself when no variable occurs in it; else a copy with every bound variable replaced by
+    its value (``f(X)`` with ``X = 1`` neither hashes nor compares equal to the row
+    ``f(1)``: a variable hashes by identity and ``==`` on terms does not follow
+    bindings)."""
+    t = deref(t)
+    if type(t) is not Struct:
+        return None if type(t) is Var else t
+    stack: list[Term] = [t]
+    n = 0
+    bound = False
+    seen: set[int] | None = None
+    while stack:
+        x = stack.pop()
+        tx: type = type(x)
+        if tx is Var:
+            bound = True
+            x = deref(x)
+            tx = type(x)
+            if tx is Var:
+                return None
+        if tx is Struct:
+            n += 1
+            if n > _DAG_AFTER:
+                if seen is None:
+                    seen = set()
+                if id(x) in seen:
+                    continue
+                seen.add(id(x))
+            stack.extend(x.args)  # type: ignore[union-attr]
+    return resolve(t) if bound else t
+
+
 def resolve(t: Term) -> Term:
     """A copy of ``t`` with every bound variable replaced by its value (iterative)."""
     t = deref(t)
