@@ -10,14 +10,16 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from enum import Enum
-from typing import Sequence
-
-from teleor.frozen import fast_init
+from typing import NamedTuple, Sequence
 
 
-@dataclass(frozen=True, slots=True)
-class Span:
-    """A region of a source file: 0-based lines and columns, end exclusive."""
+class Span(NamedTuple):
+    """A region of a source file: 0-based lines and columns, end exclusive.
+
+    A named tuple, not a frozen dataclass: the parser makes one per AST node, and a tuple
+    is built in C (about a third of a frozen dataclass's time).  It is immutable and hashes
+    and compares by its four numbers, as the dataclass did (it also equals a plain tuple of
+    them, which nothing relies on)."""
 
     line: int
     column: int
@@ -35,8 +37,6 @@ class Span:
     def __str__(self) -> str:
         return f"{self.line + 1}:{self.column + 1}"
 
-
-fast_init(Span)  # the parser makes one per node: the faster initialiser (teleor/frozen.py)
 
 NO_SPAN = Span(0, 0, 0, 0)
 

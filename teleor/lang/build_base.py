@@ -15,6 +15,7 @@ from teleor.lang import ast as A
 _CONDS = (A.Conj, A.Not, A.Once, A.NotExists, A.Forall, A.Compare, A.Exists, A.PatternMatch,
           A.QueryAt)
 _COND_SET = frozenset(_CONDS)
+_new_span = tuple.__new__  # Span is a named tuple: built without its Python-level __new__
 _NOT_CONDS = (A.Num, A.Str, A.BinOp, A.Neg, A.ListExpr, A.TupleExpr, A.GlobalRef, A.Handle,
               A.Comprehension, A.SetExpr, A.SetComprehension, A.UnOp)
 
@@ -60,13 +61,13 @@ class BuildBase:
         first and last tokens."""
         if type(meta) is tuple:
             first, last = meta
-            if first is not None:  # the common case, in one expression
+            if first is not None:  # the common case, in one expression, the tuple built in C
                 line = first.line
                 end_line = last.end_line
-                return Span(line - 1 + self.line0,
-                            first.column - 1 + (self.col0 if line == 1 else 0),
-                            end_line - 1 + self.line0,
-                            last.end_column - 1 + (self.col0 if end_line == 1 else 0))
+                return _new_span(Span, (line - 1 + self.line0,
+                                        first.column - 1 + (self.col0 if line == 1 else 0),
+                                        end_line - 1 + self.line0,
+                                        last.end_column - 1 + (self.col0 if end_line == 1 else 0)))
             return Span(self.line0, self.col0, self.line0, self.col0)
         if getattr(meta, "empty", True):
             return Span(self.line0, self.col0, self.line0, self.col0)

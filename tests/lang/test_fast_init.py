@@ -38,19 +38,21 @@ def test_still_frozen_and_hashable() -> None:
     with pytest.raises(dataclasses.FrozenInstanceError):
         p.x = 2  # type: ignore[misc]
     assert hash(p) == hash(_Point(1, "a"))  # the span takes no part
-    s = Span(1, 2, 3, 4)
-    with pytest.raises(dataclasses.FrozenInstanceError):
+    s = Span(1, 2, 3, 4)  # a named tuple (built in C), as immutable
+    with pytest.raises(AttributeError):
         s.line = 0  # type: ignore[misc]
     assert s == Span(1, 2, 3, 4) and hash(s) == hash(Span(1, 2, 3, 4)) and str(s) == "2:3"
+    assert s != Span(1, 2, 3, 5) and Span.point(1, 2) == Span(1, 2, 1, 3)
+    assert repr(s) == "Span(line=1, column=2, end_line=3, end_column=4)"
 
 
 def test_every_ast_node_class_has_it() -> None:
-    """Every node class of the AST (and Span) uses the faster initialiser, and builds the
-    same node as the dataclass's own initialiser would."""
+    """Every node class of the AST uses the faster initialiser, and builds the same node
+    as the dataclass's own initialiser would."""
     classes = [c for c in vars(A).values() if isinstance(c, type)
                and dataclasses.is_dataclass(c) and c.__module__ == A.__name__]
     assert len(classes) >= 60
-    for cls in [*classes, Span]:
+    for cls in classes:
         init = cls.__dict__["__init__"]
         assert "__dataclass_builtins_object__" not in init.__code__.co_names, cls
     call = A.Call("f", (A.Var("X", Span(0, 2, 0, 3)), A.Num(1)), Span(0, 0, 0, 6))
