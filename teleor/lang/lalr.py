@@ -63,8 +63,10 @@ class Meta:
 
 
 # A reduction: (size, goto symbol, mode, its builder, children to keep as
-# (index, splice?))
-_Rule = tuple[int, str, int, Handler, "tuple[tuple[int, bool], ...]"]
+# (index, splice?), the generated function that pops its children and builds its entry)
+_Rule = tuple[int, str, int, Handler, "tuple[tuple[int, bool], ...]", "_Reducer | None"]
+_Reducer = Callable[[list[Any], list[int], Any], tuple[Any, Any, Any, int]]
+"""``(value stack, state stack, builder) -> the reduction's value-stack entry``."""
 # A state's lexer: (alternation by first character, keyword maps by terminal, ignored
 # terminals, terminals that may span lines, terminals as (name, regexp, first characters))
 _Lex = tuple[dict[str, "_Char | None"], dict[str, dict[str, str]], frozenset[str],
@@ -142,6 +144,68 @@ _Char = tuple["re.Pattern[str]", frozenset[str], frozenset[str], frozenset[str],
               "dict[str, dict[str, str]] | None"]
 
 
+_UNIT_ACT = "?unit"
+"""A ``?rule: x`` reduction in the driver's rows (the top state changes, nothing else)."""
+
+
+def _compact(act: "int | _Rule") -> Any:
+    """An action as the driver's rows hold it (see ``FastLALR.__init__``)."""
+    if type(act) is int:
+        return act
+    _size, origin, mode, fn, _keep, red = act  # type: ignore[misc]
+    if mode == _UNIT:
+        return _UNIT_ACT
+    if mode == _NODE1:
+        return (origin, fn)
+    return [origin, red]
+
+
+def _reducer(size: int, mode: int, fn: Handler, keep: tuple[tuple[int, bool], ...],
+             max_depth: int) -> _Reducer:
+    """The reduction of one rule shape as straight-line code: pop ``size`` entries, make the
+    children list (a splice child's list is spliced in), take the span from the first and
+    last kept children that have one, the depth from the deepest, and build the entry as
+    the rule's mode says (what a loop over ``keep`` would do, without the loop)."""
+    lines = ["def reduce(vstack, sstack, build):"]
+    names = []
+    for i, _splice in keep:
+        k = i - size  # the child's place from the top of the stack
+        lines.append(f"    v{i}, f{i}, l{i}, d{i} = vstack[{k}]")
+        names.append(i)
+    if size:
+        lines.append(f"    del vstack[-{size}:]")
+        lines.append(f"    del sstack[-{size}:]")
+    parts = [f"*v{i}" if splice else f"v{i}" for i, splice in keep]
+    lines.append(f"    kids = [{', '.join(parts)}]")
+    # first: the first kept child's first token that is not None; last: the last one's
+    first = "None"
+    for i in reversed(names):
+        first = f"(f{i} if f{i} is not None else {first})"
+    last = "None"
+    for i in names:
+        last = f"(l{i} if f{i} is not None else {last})"
+    lines.append(f"    first = {first}")
+    lines.append(f"    last = {last}")
+    lines.append(f"    deep = d{names[0]}" if names else "    deep = 0")
+    for i in names[1:]:
+        lines.append(f"    if d{i} > deep:")
+        lines.append(f"        deep = d{i}")
+    build_node = ["    if deep >= max_depth:", "        raise Fallback",
+                  "    return (fn(build, (first, last), kids), first, last, deep + 1)"]
+    if mode == _NODE:
+        lines += build_node
+    elif mode == _SPLICE:
+        lines.append("    return (kids, first, last, deep)")
+    else:  # _EXPAND1: a node unless it has one child, which then stands for the rule
+        lines.append("    if len(kids) == 1:")
+        lines.append("        return (kids[0], first, last, deep)")
+        lines += build_node
+    namespace: dict[str, Any] = {"fn": fn, "max_depth": max_depth, "Fallback": Fallback}
+    exec("\n".join(lines), namespace)  # noqa: S102 -- generated from the grammar's own rules
+    red: _Reducer = namespace["reduce"]
+    return red
+
+
 class FastLALR:
     """One driver per lark parser; :meth:`parse` is not re-entrant (the caller locks)."""
 
@@ -166,8 +230,12 @@ class FastLALR:
                         info = rules[id(arg)] = self._rule(arg, handler)
                     row[sym] = info
             self._states[state] = row
-        self._rows: list[dict[str, int | _Rule]] = [self._states.get(i, {}) for i in
-                                                    range(max(self._states) + 1)]
+        # the rows the driver reads: an action as its own type says what it is (a shift:
+        # the state; a `?rule: x` reduction: _UNIT_ACT; a one-child node: (goto, builder);
+        # any other reduction: [goto, reducer])
+        self._rows: list[dict[str, Any]] = [
+            {sym: _compact(act) for sym, act in self._states.get(i, {}).items()}
+            for i in range(max(self._states) + 1)]
         self._by_state: list[dict[str, _Char | None]] = [{} for _ in self._rows]
         self._lexers: dict[int, _Lex] = {}
         self._by_lexer: dict[int, _Lex] = {}
@@ -207,7 +275,10 @@ class FastLALR:
             mode = _UNIT
         elif mode == _NODE and len(rule.expansion) == 1 and plain:
             mode = _NODE1
-        return (len(rule.expansion), origin, mode, fn, tuple(keep))
+        size = len(rule.expansion)
+        red = None if mode in (_UNIT, _NODE1) else _reducer(size, mode, fn, tuple(keep),
+                                                            self._max_depth)
+        return (size, origin, mode, fn, tuple(keep), red)
 
     def _builder(self, name: str, handler: Callable[[str], Handler]) -> Handler:
         fn = self._handlers.get(name)
@@ -348,16 +419,13 @@ class FastLALR:
             # ---- feed it: reduce as the table says, then shift
             while True:
                 act = rows[sstack[-1]].get(typ)
-                if act is None:
-                    raise Fallback
                 if type(act) is int:
                     if at_end:
                         raise Fallback
                     sstack.append(act)
                     vstack.append((tok, tok, tok, 0))
                     break
-                size, origin, mode, fn, keep = act  # type: ignore[misc]
-                if mode == _UNIT:
+                if act is _UNIT_ACT:
                     # `?rule: x` with one child: the child stands for the rule, and only the
                     # top state changes; a run of these (`expr: conj: neg: cmp: sum: ...`)
                     # depends only on the two top states and the lookahead: remembered
@@ -366,44 +434,20 @@ class FastLALR:
                     if top is None:
                         top = self._chain(key)
                     sstack[-1] = top
-                elif mode == _NODE1:
+                elif type(act) is tuple:
                     # a node of one child (`var: VAR`, a third of the reductions): in place
+                    origin, fn = act
                     v, first, last, deep = vstack[-1]
                     if deep >= max_depth:
                         raise Fallback
                     vstack[-1] = (fn(build, (first, last), [v]), first, last, deep + 1)
-                    sstack[-1] = rows[sstack[-2]][origin]  # type: ignore[assignment]
+                    sstack[-1] = rows[sstack[-2]][origin]
+                elif act is None:
+                    raise Fallback
                 else:
-                    if size:
-                        ents = vstack[-size:]
-                        del vstack[-size:]
-                        del sstack[-size:]
-                    else:
-                        ents = []
-                    kids: list[Any] = []
-                    first = last = None
-                    deep = 0
-                    for i, splice in keep:
-                        v, f, la, dp = ents[i]
-                        if splice:
-                            kids.extend(v)
-                        else:
-                            kids.append(v)
-                        if f is not None:
-                            if first is None:
-                                first = f
-                            last = la
-                        if dp > deep:
-                            deep = dp
-                    if mode == _NODE or (mode == _EXPAND1 and len(kids) != 1):
-                        if deep >= max_depth:
-                            raise Fallback
-                        entry = (fn(build, (first, last), kids), first, last, deep + 1)
-                    elif mode == _SPLICE:
-                        entry = (kids, first, last, deep)
-                    else:
-                        entry = (kids[0], first, last, deep)
-                    sstack.append(rows[sstack[-1]][origin])  # type: ignore[arg-type]
+                    origin, red = act
+                    entry = red(vstack, sstack, build)
+                    sstack.append(rows[sstack[-1]][origin])
                     vstack.append(entry)
                 if at_end and sstack[-1] == end_state:
                     return vstack[-1][0]
@@ -416,7 +460,7 @@ class FastLALR:
             act = self._states[top].get(typ)
             if act is None or type(act) is int:
                 break
-            size, origin, mode, _name, keep = act  # type: ignore[misc]
+            size, origin, mode, _name, keep, _red = act  # type: ignore[misc]
             if mode != _UNIT:
                 break
             top = self._states[below][origin]  # type: ignore[assignment]
