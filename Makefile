@@ -3,6 +3,7 @@ PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
+NATIVE := teleor/lang/.native-built
 
 TOOLS  := .tools
 TLA_CHECKER_VERSION := 0.24.11
@@ -18,7 +19,7 @@ TLC_URL     := https://github.com/tlaplus/tlaplus/releases/download/v$(TLC_VERSI
 # Idempotent: (re)creates .venv and installs the pinned dependencies when pyproject.toml
 # changes (`make demo` needs only this); `checkers` builds the two TLA+ checkers
 # (tla-checker, tlatools) into .tools/ with cargo, once (`make check` and `make test` need them).
-setup: $(STAMP) checkers
+setup: $(STAMP) $(NATIVE) checkers
 
 # The command that asked for the checkers (named when cargo is missing).
 NEEDS_CHECKERS = make $(or $(firstword $(filter check test test-slow setup checkers,$(MAKECMDGOALS))),setup)
@@ -40,13 +41,20 @@ $(STAMP): pyproject.toml
 	@$(BIN)/python -m pip install --quiet -e '.[dev]'
 	@touch $@
 
+# The parser's driver compiled with mypyc beside teleor/lang/lalr.py (about 15 s; needs a C
+# compiler).  Without one, or if the build fails, the parser uses the pure Python driver,
+# which builds the same AST (teleor/lang/native.py).
+$(NATIVE): $(STAMP) teleor/lang/lalr.py teleor/lang/native.py
+	@$(BIN)/python -m teleor.lang.native build
+	@touch $@
+
 # Type-check (mypy, strict on teleor/ and sim2d/) and run the test suite (slow suites excluded).
-test: $(STAMP) checkers
+test: $(STAMP) $(NATIVE) checkers
 	$(BIN)/mypy
 	$(BIN)/pytest
 
 # The slow suites (.ci/run runs them too), one test file per pytest process.
-test-slow: $(STAMP) checkers
+test-slow: $(STAMP) $(NATIVE) checkers
 	@files=$$($(BIN)/pytest -m slow --collect-only -q 2>/dev/null | sed -n 's/^\(tests\/[^:]*\.py\): [0-9]*$$/\1/p'); \
 	for f in $$files; do echo "$(BIN)/pytest -m slow $$f"; $(BIN)/pytest -m slow "$$f" || exit $$?; done
 
@@ -56,7 +64,7 @@ test-slow: $(STAMP) checkers
 # steps against the TLA+ spec (with tlatools once `make check` has built it; until then the
 # project's own replay of the spec's actions, saying so), and draw demo/timeline.png.
 # Needs only the venv: never waits for the model checkers.
-demo: $(STAMP)
+demo: $(STAMP) $(NATIVE)
 	$(BIN)/teleor check examples/towers_two_arm.tr
 	@mkdir -p demo
 	$(BIN)/teleor run examples/towers_two_arm.tr --world two-arm --scenario demo --until-done \
@@ -102,4 +110,4 @@ bench: setup
 	$(BIN)/python bench/summary.py
 
 clean:
-	rm -rf $(VENV) $(TOOLS) .mypy_cache .pytest_cache .hypothesis
+	rm -rf $(VENV) $(TOOLS) .mypy_cache .pytest_cache .hypothesis $(NATIVE) teleor/lang/_lalr_native*.so

@@ -16,7 +16,7 @@ from __future__ import annotations
 import statistics
 import time
 
-from teleor.lang import parser
+from teleor.lang import native, parser
 
 TARGET_S = 0.25
 TARGET_LINES_PER_S = 20_000
@@ -79,7 +79,7 @@ def main() -> None:
     assert result.ok, [d.message for d in result.diagnostics[:3]]
     assert result.program == results[False].program, "the two parse paths disagree"
     print(f"parse: {n_lines} lines, {len(text) / 1024:.0f} KiB, {len(result.program.items)} items, "
-          f"{RUNS} runs of each path, interleaved")
+          f"{RUNS} runs of each path, interleaved; {native.status()}")
     med = {k: statistics.median(v) for k, v in wall.items()}
     cmed = {k: statistics.median(v) for k, v in cpu.items()}
     for fast, label in ((False, "lark tree + walker (round 1)"), (True, "fast LALR driver")):

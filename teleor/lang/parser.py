@@ -25,7 +25,7 @@ from lark.exceptions import (LarkError, UnexpectedCharacters, UnexpectedEOF, Une
 from teleor import diagnostics as d
 from teleor.diagnostics import Diagnostic, DiagnosticError, Span
 from teleor.lang import ast as A
-from teleor.lang import lalr, layout
+from teleor.lang import lalr, layout, native
 from teleor.lang.build_actions import ActionBuilders
 from teleor.lang.build_decls import DeclBuilders
 from teleor.lang.build_rules import RuleBuilders
@@ -40,6 +40,7 @@ MAX_ERRORS = 200
 
 _lock = threading.Lock()
 _parser: Lark | None = None
+_driver = native.load()  # lalr, or the same code compiled with mypyc (teleor/lang/native.py)
 _fast: lalr.FastLALR | None = None
 
 
@@ -54,7 +55,7 @@ def _get_parser() -> Lark:
 def _get_fast() -> lalr.FastLALR:
     global _fast
     if _fast is None:
-        _fast = lalr.FastLALR(_get_parser(), _handler, MAX_TREE_DEPTH)
+        _fast = _driver.FastLALR(_get_parser(), _handler, MAX_TREE_DEPTH)
     return _fast
 
 
@@ -75,7 +76,7 @@ def _parse_item(parser: Lark, chunk: str, start: str, build: _Build) -> Any:
     if FAST_PATH:
         try:
             return _get_fast().parse(chunk, start, build)
-        except (lalr.Fallback, DiagnosticError):
+        except (_driver.Fallback, DiagnosticError):
             pass
     return _transform(parser.parse(chunk, start=start), build)
 
