@@ -422,11 +422,15 @@ class TypeTable:
 
     def finite_set(self, name: str) -> frozenset[Term] | None:
         """The values of the finite type ``name`` as a set (memoised), or None."""
-        memo = self.__dict__.setdefault("_sets", {})
-        if name not in memo:
+        memo = self.__dict__.get("_sets")
+        if memo is None:
+            memo = self.__dict__["_sets"] = {}
+        try:
+            return memo[name]  # type: ignore[no-any-return]
+        except KeyError:
             vals = self.values(A.TypeName(name))
-            memo[name] = None if vals is None or len(vals) > 100_000 else frozenset(vals)
-        return memo[name]  # type: ignore[no-any-return]
+            out = memo[name] = None if vals is None or len(vals) > 100_000 else frozenset(vals)
+            return out
 
     def values(self, t: A.TypeExpr, depth: int = 0) -> list[Term] | None:
         """Every value of a finite type, in declaration order, or ``None`` if infinite."""
@@ -474,6 +478,15 @@ class TypeTable:
 def rel_type(types: TypeTable, args: Sequence[Term], trail: list[Var],
              span: Span | None) -> Iterator[None]:
     value, tname = args
+    tn = deref(tname)
+    if type(tn) is Atom:  # the common case, `type(X, block)`: a scalar of a finite type
+        v = deref(value)
+        if type(v) in (Atom, int):
+            fs = types.finite_set(tn.name)
+            if fs is not None and types.is_type(tn.name):
+                if v in fs:
+                    yield
+                return
     t = types.type_of_term(tname)
     if t is None:
         raise EvalError(f"type({term_text(value)}, {term_text(tname)}): "
