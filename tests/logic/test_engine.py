@@ -72,6 +72,15 @@ def test_type_checks_and_enumerates_finite_types() -> None:
     assert ask(src, "type(-1, nat)") == [] and ask(src, "type(-1, int)") == ["true"]
     with pytest.raises(EvalError, match="needs its first argument bound"):
         ask(src, "type(X, int)")
+    # a scalar against a name (the fast path) answers as the general one does
+    assert ask(src, "type(arm1, loc)") == [] and ask(src, "type(t2, loc)") == ["true"]
+    assert ask(src, "T = arm & type(arm2, T)") == ["T = arm"]
+    assert ask(src, "type(2.0, block)") == [] and ask(src, "type(2, num)") == ["true"]
+    for bad in ("type(1, nosuch)", "type(a, nosuch)", "T = nosuch & type(1, T)"):
+        with pytest.raises(EvalError, match="`nosuch` is not a declared type"):
+            ask(src, bad)
+    with pytest.raises(EvalError, match="is not a type"):
+        ask(src, "type(1, 3)")
 
 
 def test_commit_is_a_cut_after_the_test() -> None:
