@@ -90,7 +90,8 @@ def main() -> None:
     need = TARGET_LINES_PER_S / ROUND1_LINES_PER_S
     print(f"parse: speed-up over round 1's path {speedup:.2f}x wall, {cspeedup:.2f}x CPU")
     best = min(med[True], cmed[True])
-    print(f"target parse >= {TARGET_LINES_PER_S:,} lines/s ({n_lines} lines <= {TARGET_S} s): "
+    print(f"target parse >= {TARGET_LINES_PER_S:,} lines/s (absolute, machine-dependent; "
+          f"{n_lines} lines <= {TARGET_S} s): "
           f"{'met' if best <= TARGET_S else 'NOT met'} (median {med[True]:.3f} s wall, "
           f"{cmed[True]:.3f} s CPU)")
     print(f"parse: (context, not the target: lark's tree inside the current code is slower "
