@@ -16,7 +16,6 @@ from __future__ import annotations
 import re
 from bisect import bisect_right
 from dataclasses import dataclass, field
-from itertools import accumulate
 
 from teleor import diagnostics as d
 from teleor.diagnostics import Diagnostic, Span
@@ -56,6 +55,7 @@ two of these, looked at only where it matters (a word that starts an item after 
 stop, an item's last character, code before a comment); a word at the start of a line is
 seen (``w0``, zero width) because it may start an item."""
 
+_NEWLINE = re.compile("\n")
 _KIND = {"marker0": "marker", "w00": "w0"}  # the text's first line: the same kinds
 
 _CLOSER = {"(": ")", "[": "]", "{": "}"}
@@ -90,9 +90,7 @@ def split_items(text: str, file: str = "<input>") -> Layout:
     scan visits brackets, quotes, comments, full stops and line-starting words, not every
     word and newline."""
     starts = [0]
-    for n in accumulate(len(s) + 1 for s in text.split("\n")):
-        starts.append(n)
-    starts.pop()
+    starts += [m.end() for m in _NEWLINE.finditer(text)]
 
     def where(off: int) -> tuple[int, int]:
         ln = bisect_right(starts, off) - 1

@@ -7,7 +7,9 @@ built from the ``lalr.py`` that is here now, and ``lalr.py`` itself otherwise: w
 no C compiler, the build failed, the source changed since, or ``TELEOR_PURE_PARSER=1`` is
 set.  Both build the same AST (``tests/lang/test_native_parser.py``; ``.ci/run`` also runs
 the language tests on the pure driver); the compiled one runs in about 0.9 of the time.
-``python -m teleor.lang.native status`` says which one the parser uses, and why.
+``python -m teleor.lang.native status`` says which one the parser uses, and why; ``build``
+exits 1 when it could not compile (``make`` then carries on with the pure driver and tries
+again next time).
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ import os
 import shutil
 import subprocess
 import sys
+import sysconfig
 import tempfile
 from pathlib import Path
 from types import ModuleType
@@ -36,9 +39,10 @@ def source_hash() -> str:
     return hashlib.sha256(SOURCE.read_bytes()).hexdigest()
 
 
-def _compiled() -> tuple[ModuleType | None, str]:
-    """The compiled driver if it is usable, else None; and why."""
-    if os.environ.get(ENV_PURE, "") not in ("", "0"):
+def _compiled(honour_switch: bool = True) -> tuple[ModuleType | None, str]:
+    """The compiled driver if it is usable (and, with ``honour_switch``, not switched off
+    by ``TELEOR_PURE_PARSER``), else None; and why."""
+    if honour_switch and os.environ.get(ENV_PURE, "") not in ("", "0"):
         return None, f"{ENV_PURE} is set"
     try:
         mod = importlib.import_module(f"teleor.lang.{NAME}")
@@ -69,11 +73,22 @@ def _remove_built(dest: Path) -> None:
             path.unlink()
 
 
+def _compiler() -> str | None:
+    """The C compiler Python's build would call, if it is on the PATH."""
+    cc = (sysconfig.get_config_var("CC") or "cc").split()
+    return shutil.which(cc[0]) if cc else None
+
+
 def build() -> tuple[bool, str]:
     """Compile the driver beside this file; (done?, what happened).  A failure leaves no
     compiled module behind, so the parser uses the pure driver."""
     dest = SOURCE.parent
-    _remove_built(dest)
+    try:
+        _remove_built(dest)
+    except OSError as err:
+        return False, f"cannot replace the old build: {err}"
+    if _compiler() is None:
+        return False, f"no C compiler ({sysconfig.get_config_var('CC') or 'cc'}) on the PATH"
     digest = source_hash()
     with tempfile.TemporaryDirectory(prefix="teleor-native-") as tmp:
         pkg = Path(tmp, "teleor", "lang")
@@ -97,10 +112,14 @@ def build() -> tuple[bool, str]:
                  for p in pkg.glob(f"{NAME}*{suffix}")]
         if not built:
             return False, "mypyc produced no extension module"
-        for path in built:
-            shutil.copy2(path, dest / path.name)
+        try:
+            for path in built:
+                shutil.copy2(path, dest / path.name)
+        except OSError as err:
+            _remove_built(dest)
+            return False, f"cannot install the build: {err}"
     importlib.invalidate_caches()
-    mod, why = _compiled()
+    mod, why = _compiled(honour_switch=False)  # the build is checked even when switched off
     if mod is None:
         _remove_built(dest)
         return False, why
@@ -112,9 +131,9 @@ def main(argv: list[str]) -> int:
         done, why = build()
         if done:
             print(f"parser driver {why}")
-        else:
-            print(f"parser driver: not compiled ({why}); the pure Python driver is used")
-        return 0
+            return 0
+        print(f"parser driver: not compiled ({why}); the pure Python driver is used")
+        return 1
     if argv == ["status"]:
         print(status())
         return 0
