@@ -9,6 +9,7 @@ import pytest
 from teleor.lang import ast as A
 from teleor.lang import parser
 from teleor.logic.compile import RECURSION_LIMIT
+from tests.needs import in_ci, needs
 
 # the engine raises the limit when it loads a program; do it once, up front, so that
 # hypothesis does not warn that the limit changed during a test
@@ -30,3 +31,35 @@ def example_programs() -> dict[str, A.Program]:
         assert result.ok, [d.message for d in result.diagnostics]
         out[path.name] = result.program
     return out
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    config.addinivalue_line(
+        "markers", "needs(ok, what): the test needs a tool outside Python; skipped outside CI "
+        "(saying `what`) when `ok` is false, a failure in CI (tests/needs.py)")
+
+
+def pytest_runtest_setup(item: pytest.Item) -> None:
+    for mark in item.iter_markers("needs"):
+        needs(*mark.args, **mark.kwargs)
+
+
+_skipped: list[str] = []
+
+
+def pytest_runtest_logreport(report: pytest.TestReport) -> None:
+    if report.skipped and not hasattr(report, "wasxfail"):
+        _skipped.append(report.nodeid)
+
+
+def pytest_sessionfinish(session: pytest.Session, exitstatus: int) -> None:
+    """In CI a skipped test counts as not passing: the session fails, naming each."""
+    if in_ci() and _skipped and exitstatus == 0:
+        session.exitstatus = 1
+
+
+def pytest_terminal_summary(terminalreporter: pytest.TerminalReporter) -> None:
+    if in_ci() and _skipped:
+        terminalreporter.write_line(
+            f"TELEOR_CI: {len(_skipped)} test(s) skipped, which fails a CI run: "
+            + ", ".join(_skipped[:20]) + (" ..." if len(_skipped) > 20 else ""), red=True)

@@ -16,7 +16,7 @@ import pytest
 from teleor.cli import main
 from tests.conftest import ROOT
 
-needs_make = pytest.mark.skipif(shutil.which("make") is None, reason="needs make")
+needs_make = pytest.mark.needs(shutil.which("make") is not None, "make")
 
 
 def make(*args: str, path: str | None = None) -> subprocess.CompletedProcess[str]:

@@ -10,13 +10,14 @@ from typing import Iterator
 import pytest
 
 from tests.net.broker import BrokerProc, which_broker
+from tests.needs import needs
 
 
 @pytest.fixture(scope="session")
 def broker(tmp_path_factory: pytest.TempPathFactory) -> Iterator[BrokerProc]:
     if which_broker() is None:
-        pytest.skip("no MQTT broker: install mosquitto (apt-get install mosquitto) or "
-                    "pip install 'teleor[broker]' (amqtt)")
+        needs(False, "an MQTT broker: install mosquitto (apt-get install mosquitto) or "
+                     "pip install 'teleor[broker]' (amqtt)")
     b = BrokerProc(tmp_path_factory.mktemp("broker")).start()
     print(f"\nMQTT broker for tests/net: {b.kind} on 127.0.0.1:{b.port}")
     yield b
@@ -27,8 +28,8 @@ def broker(tmp_path_factory: pytest.TempPathFactory) -> Iterator[BrokerProc]:
 def own_broker(tmp_path: Path) -> Iterator[BrokerProc]:
     """A broker of the test's own (for tests that restart or reconfigure it)."""
     if which_broker() is None:
-        pytest.skip("no MQTT broker: install mosquitto (apt-get install mosquitto) or "
-                    "pip install 'teleor[broker]' (amqtt)")
+        needs(False, "an MQTT broker: install mosquitto (apt-get install mosquitto) or "
+                     "pip install 'teleor[broker]' (amqtt)")
     b = BrokerProc(tmp_path / "broker").start()
     yield b
     b.stop()

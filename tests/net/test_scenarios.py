@@ -146,9 +146,9 @@ def test_simulator_fail_safe_when_its_agent_dies(broker: BrokerProc, tmp_path: P
     watch.close()
 
 
-@pytest.mark.skipif(which_broker() != "mosquitto",
-                    reason="amqtt may forward the retained offline record ahead of the stops "
-                           "it acknowledged earlier (MQTT orders messages per topic only)")
+@pytest.mark.needs(which_broker() == "mosquitto",
+                   "mosquitto: amqtt may forward the retained offline record ahead of the stops "
+                   "it acknowledged earlier (MQTT orders messages per topic only)")
 def test_shutdown_stops_robot_actions_before_going_offline(broker: BrokerProc) -> None:
     robot = Peer(broker)
     robot.subscribe("teleor/robot/lamp2/controls")
@@ -167,8 +167,8 @@ def test_shutdown_stops_robot_actions_before_going_offline(broker: BrokerProc) -
     robot.close()
 
 
-@pytest.mark.skipif(which_broker() != "mosquitto",
-                    reason="a restart that keeps sessions needs mosquitto's persistence")
+@pytest.mark.needs(which_broker() == "mosquitto",
+                   "mosquitto: a restart that keeps sessions needs its persistence")
 def test_broker_restart_loses_and_duplicates_nothing(own_broker: BrokerProc,
                                                      tmp_path: Path) -> None:
     peer = Peer(own_broker, client_id="peer-restart", address="steady@test")

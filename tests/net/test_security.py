@@ -13,10 +13,10 @@ import pytest
 from tests.net.broker import (PY, ROOT, BrokerProc, Peer, Proc, agent, free_port, trace_events,
                               which_broker)
 
-pytestmark = pytest.mark.skipif(shutil.which("mosquitto_passwd") is None or
-                                which_broker() != "mosquitto",
-                                reason="needs mosquitto (its password file, ACL and TLS "
-                                       "listener configuration)")
+pytestmark = pytest.mark.needs(shutil.which("mosquitto_passwd") is not None and
+                               which_broker() == "mosquitto",
+                               "mosquitto (its password file, ACL and TLS listener "
+                               "configuration): apt-get install mosquitto")
 
 
 @pytest.fixture
@@ -77,7 +77,7 @@ def _certs(d: Path) -> tuple[Path, Path, Path]:
     return d / "ca.crt", d / "server.crt", d / "server.key"
 
 
-@pytest.mark.skipif(shutil.which("openssl") is None, reason="needs openssl for test certificates")
+@pytest.mark.needs(shutil.which("openssl") is not None, "openssl, for test certificates")
 def test_tls_connection(tmp_path: Path) -> None:
     ca, crt, key = _certs(tmp_path / "certs")
     tls_port = free_port()

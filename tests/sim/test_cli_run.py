@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib.util
 import json
 from pathlib import Path
 
@@ -10,6 +11,7 @@ from PIL import Image
 
 from teleor.cli import main
 from tests.conftest import ROOT
+from tests.needs import needs
 
 TOWERS = str(ROOT / "examples" / "towers_two_arm.tr")
 
@@ -125,7 +127,7 @@ def test_conform_accepts_a_run_and_rejects_a_corrupted_trace(
 
 def test_view_opens_a_window_when_pygame_is_installed(
         monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> None:
-    pytest.importorskip("pygame")          # the optional `view` extra
+    needs(importlib.util.find_spec("pygame"), "pygame (the `view` extra; `dev` installs it)")
     monkeypatch.setenv("SDL_VIDEODRIVER", "dummy")
     t0 = __import__("time").perf_counter()
     assert main(["run", TOWERS, "--scenario", "paper", "--view", "--quiet",

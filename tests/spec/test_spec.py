@@ -12,6 +12,8 @@ from types import ModuleType
 
 import pytest
 
+from tests.needs import needs
+
 ROOT = Path(__file__).resolve().parents[2]
 SPEC = ROOT / "spec"
 
@@ -94,7 +96,7 @@ def test_a_false_assume_fails_the_model_row(which: str) -> None:
     constants break an ASSUME fails its row, and the model itself passes."""
     found = {c.name: c for c in check.find_checkers()}
     if which not in found:
-        pytest.skip(f"{which} is not installed here")
+        needs(False, f"{which} (make setup builds it)")
     cfg = (SPEC / "MCTaskArbiterOverlap.cfg").read_text()
     mc = (SPEC / "MCTaskArbiter.tla").read_text().replace(
         "OverlapOverlap == Identity(Resources3) \\cup {<<r1, r2>>, <<r2, r1>>}",
@@ -141,7 +143,7 @@ def test_the_z3_relation_agrees_with_the_graph_and_its_mutants_do_not() -> None:
     """proofs/graph_agreement.py: the Z3 relation has exactly the model checker's edges on
     MCTaskArbiter2; a mutant of it (keeping resources after leaving) does not."""
     if not (ROOT / ".tools" / "bin" / "tla").exists():
-        pytest.skip("tla-checker is not installed (make setup)")
+        needs(False, "tla-checker (make setup builds it)")
     script = str(ROOT / "proofs" / "graph_agreement.py")
     proc = subprocess.run([sys.executable, script], capture_output=True, text=True,
                           timeout=600)
