@@ -52,7 +52,8 @@ def test_the_checkers_are_announced_and_a_missing_cargo_names_the_command(tmp_pa
     assert f"make {goal}: cargo not found" in r.stderr
     assert "make demo` does not need them" in r.stderr
     # with cargo there, the first line says what is coming (dry run: nothing is built)
-    plan = make("-n", goal, f"TOOLS={tmp_path / 'tools'}").stdout
+    plan = make("-n", goal, f"TOOLS={tmp_path / 'tools'}", f"STAMP={ROOT / 'pyproject.toml'}",
+                f"NATIVE={ROOT / 'pyproject.toml'}").stdout
     assert "building the TLA+ checkers, once, a few minutes" in plan
     assert "cargo install tla-checker" in plan and "cargo install tlatools" in plan
     assert "--quiet" not in plan  # cargo's progress is visible

@@ -133,7 +133,7 @@ def test_view_opens_a_window_when_pygame_is_installed(
     assert main(["run", TOWERS, "--scenario", "paper", "--view", "--quiet",
                  "--max-sim-time", "1"]) == 1
     assert __import__("time").perf_counter() - t0 >= 0.9      # paced to real time
-    assert "result: not done" in capsys.readouterr().out
+    assert "result: out of time" in capsys.readouterr().out
 
 
 def test_view_without_pygame_says_how_to_get_it(
