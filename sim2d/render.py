@@ -23,11 +23,11 @@ from typing import IO, Any, Iterator
 import pymunk
 from PIL import Image, ImageDraw, ImageFont
 
+from teleor import palette
+
 from sim2d.arm import FINGER, HALF_W
 from sim2d.geometry import FLOOR_Y, TABLE_THICK
 
-TASK_COLOURS = [(214, 39, 40), (31, 119, 180), (44, 160, 44), (148, 103, 189),
-                (255, 127, 14), (140, 86, 75)]
 BLOCK_COLOURS = [(238, 200, 120), (170, 210, 230), (200, 230, 170), (235, 180, 200),
                  (210, 200, 240), (240, 220, 160), (190, 220, 210), (230, 190, 160),
                  (200, 200, 200), (250, 240, 190)]
@@ -96,14 +96,22 @@ def _holders(state: dict[str, Any] | None) -> tuple[dict[str, str], dict[str, li
     return holder, waiters
 
 
+def colours(state: dict[str, Any] | None) -> dict[str, palette.RGB]:
+    """Each task's colour (teleor.palette): its place in the run's start order (the
+    state's ``calls``, then any other task of its arbiter state), so a task keeps its
+    colour when another one ends."""
+    st = state or {}
+    return palette.task_colours([*st.get("calls", {}), *st.get("tasks", {})])
+
+
 def frame(world: Any, state: dict[str, Any] | None = None,
           view: View | None = None) -> Image.Image:
     """One picture of the world; ``state`` is :func:`sim2d.interface.state_json`."""
-    tasks = sorted((state or {}).get("tasks", {}))
+    colour = colours(state)
+    tasks = [t for t in colour if t in (state or {}).get("tasks", {})]
     v = view or view_for(world, len(tasks))
-    img = Image.new("RGB", v.size, (250, 250, 247))
+    img = Image.new("RGB", v.size, palette.PAPER)
     d = ImageDraw.Draw(img)
-    colour = {t: TASK_COLOURS[i % len(TASK_COLOURS)] for i, t in enumerate(tasks)}
     if hasattr(world, "arena"):
         _bottles(d, v, world)
     else:
@@ -125,7 +133,7 @@ def _arms(d: ImageDraw.ImageDraw, v: View, world: Any, state: dict[str, Any] | N
         text = f"{r}: {who}" if who else r
         if waiters.get(r):
             text += " (" + ", ".join(waiters[r]) + " wait)"
-        return text, colour.get(who, (90, 90, 90)) if who else (90, 90, 90)
+        return text, colour.get(who, palette.FREE) if who else palette.FREE
 
     labels: list[tuple[tuple[float, float], str, tuple[int, int, int], int, str]] = []
     d.line([v.px(v.x0, FLOOR_Y), v.px(v.x1, FLOOR_Y)], fill=(120, 120, 120), width=2)
@@ -142,7 +150,7 @@ def _arms(d: ImageDraw.ImageDraw, v: View, world: Any, state: dict[str, Any] | N
         d.polygon(pts, fill=BLOCK_COLOURS[(lab - 1) % len(BLOCK_COLOURS)], outline=(60, 60, 60))
     for name, arm in world.arms.items():
         who = holder.get(name)
-        col = colour.get(who, (110, 110, 110)) if who else (110, 110, 110)
+        col = colour.get(who, palette.FREE) if who else palette.FREE
         for p, q in arm.links():
             d.line([v.px(*p), v.px(*q)], fill=col, width=4)
         bx, by = world.geometry.base[name]
@@ -184,7 +192,7 @@ def _bottles(d: ImageDraw.ImageDraw, v: View, world: Any) -> None:
                       fill=(120, 180, 90) if not b.collected else (200, 220, 190),
                       outline=(40, 80, 30))
     for i, r in enumerate(world.robots.values()):
-        col = TASK_COLOURS[i % len(TASK_COLOURS)]
+        col = palette.task_colour(i)
         body = r.body
         pts = [v.px(*body.local_to_world(p)) for p in r.shape.get_vertices()]
         d.polygon(pts, fill=col, outline=(30, 30, 30))
@@ -208,9 +216,9 @@ def _header(d: ImageDraw.ImageDraw, v: View, world: Any, state: dict[str, Any] |
     marks = [text for t, text in getattr(world, "marks", []) if 0 <= world.time - t < MARK_FOR]
     _text(d, (8, 4), top, (0, 0, 0), 15, box=False)
     if marks:
-        _text(d, (130, 4), "DISTURBANCE: " + "; ".join(marks), (200, 0, 0), 15)
+        _text(d, (130, 4), "DISTURBANCE: " + "; ".join(marks), palette.ALERT, 15)
     for ev in world.safety_events[-1:]:
-        _text(d, (480, 4), f"SAFETY: {ev.detail} at {ev.time:.2f}s", (200, 0, 0), 13)
+        _text(d, (480, 4), f"SAFETY: {ev.detail} at {ev.time:.2f}s", palette.SAFETY, 13)
     goals = (state or {}).get("goals", {})
     calls = (state or {}).get("calls", {})
     goal_texts = (state or {}).get("goal_texts", {})
@@ -226,7 +234,7 @@ def _header(d: ImageDraw.ImageDraw, v: View, world: Any, state: dict[str, Any] |
         line = f"{t} {calls.get(t, '')}: {mark}" + (f"   goal: {goal}" if goal else "")
         _text(d, (8, 4 + LINE * (i + 1)), line, colour[t], 13, box=False)
     if marks:
-        d.rectangle([1, 1, v.size[0] - 2, v.size[1] - 2], outline=(200, 0, 0), width=3)
+        d.rectangle([1, 1, v.size[0] - 2, v.size[1] - 2], outline=palette.ALERT, width=3)
 
 
 LOCK = "'$agent'"          # the agent-wide lock of programs with no resource types

@@ -1,6 +1,6 @@
 """The live status of ``teleor run`` (rich): one row per task, columns of fixed width.
 
-Each row: the task, its status (``running``, ``waiting #2`` with its place in the wait
+Each row: the task (in its colour, teleor.palette), its status (``running``, ``waiting #2`` with its place in the wait
 order, ``idle``, ``done`` once its goal holds, ``failed``), its start call, its goal (the
 first rule of the call's procedure, with the call's arguments in place), the procedures
 it has fired (``makeTower#4 > moveToLoc#2``), and the resources it holds and waits for.
@@ -15,6 +15,7 @@ from __future__ import annotations
 
 from typing import Any
 
+from teleor import palette
 from teleor.logic.terms import term_text
 
 from sim2d.goals import goal_text
@@ -34,6 +35,8 @@ class StatusView:
 
     def __init__(self, run: SimRun) -> None:
         self.goals = {name: goal_text(run.program.ast, call) for name, call in run.tasks}
+        self.colours = {name: palette.hex_colour(c) for name, c in
+                        palette.task_colours(name for name, _ in run.tasks).items()}
         self.calls = {name: term_text(call) for name, call in run.tasks}
         names = sorted(_resources(run), key=len)
         most = max([0, *map(len, run.program.atomic.values())])  # resources of one atomic call
@@ -77,8 +80,10 @@ class StatusView:
                 status = str(s["status"])
             holds = ", ".join(s["holds"]) if s else ""  # type: ignore[arg-type]
             need = ", ".join(s["need"]) if s and s["status"] == "waiting" else ""  # type: ignore[arg-type]
-            t.add_row(*(escape(c) for c in (name, status, self.calls[name], self.goals[name],
-                                             fired, holds, need)))
+            cells = [escape(c) for c in (name, status, self.calls[name], self.goals[name],
+                                         fired, holds, need)]
+            cells[0] = f"[bold {self.colours[name]}]{cells[0]}[/]"   # the task's colour
+            t.add_row(*cells)
         caption = "stacks (top first): " + stacks_text(towers(run.world))
         latest = latest_event(run)
         caption += "\n" + (f"latest: {latest}" if latest else "latest: no disturbance or failure")

@@ -27,6 +27,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterable, Sequence
 
+from teleor import palette
+
 FORMATS = (".png", ".svg")
 
 
@@ -237,7 +239,8 @@ def _arbiter_lanes(tl: Timeline, arbiter: list[dict[str, Any]], at: dict[str, An
 
 # ---------------------------------------------------------------------------- drawing
 
-_STATUS = {"idle": "#d9d9d9", "failed": "#f4a6a6"}
+_STATUS = {"idle": palette.hex_colour(palette.IDLE), "failed": palette.hex_colour(palette.FAILED),
+           "killed": palette.hex_colour(palette.KILLED)}
 
 
 def draw(tl: Timeline, out: str, title: str | None = None) -> None:
@@ -247,8 +250,7 @@ def draw(tl: Timeline, out: str, title: str | None = None) -> None:
     import matplotlib.pyplot as plt
     from matplotlib.patches import Patch
 
-    palette = [tuple(c) for c in plt.get_cmap("tab10")(range(10))]
-    colour = {name: palette[i % len(palette)] for i, name in enumerate(tl.tasks)}
+    colour = {name: palette.unit(c) for name, c in palette.task_colours(tl.tasks).items()}
     rows: list[tuple[str, str]] = [("events", "events")]
     rows += [("resource", r) for r in tl.resources]
     rows += [("task", t) for t in tl.tasks]
@@ -262,7 +264,8 @@ def draw(tl: Timeline, out: str, title: str | None = None) -> None:
         y = y_of[("resource", name)]
         for s in lane:
             ax.broken_barh([(s.start, s.end - s.start)], (y - 0.35, 0.7),
-                           facecolors=colour.get(s.value, "#888888"), edgecolor="none")
+                           facecolors=colour.get(s.value, palette.unit(palette.FREE)),
+                           edgecolor="none")
             if s.end - s.start > min_label:
                 ax.text((s.start + s.end) / 2, y, s.value, ha="center", va="center",
                         fontsize=7, color="white", clip_on=True)
@@ -281,26 +284,29 @@ def draw(tl: Timeline, out: str, title: str | None = None) -> None:
                             fontsize=7, clip_on=True)
             else:
                 ax.broken_barh([w], (y - 0.25, 0.5),
-                               facecolors=_STATUS.get(s.value, "#d9d9d9"), edgecolor="none")
+                               facecolors=_STATUS.get(s.value, _STATUS["idle"]), edgecolor="none")
         ticks = tl.rule_changes.get(name, [])
         if ticks:
             ax.vlines(ticks, y + 0.22, y + 0.45, colors="black", linewidth=0.7)
     ye = y_of[("events", "events")]
+    alert = palette.hex_colour(palette.ALERT)
     batches = [m.time for m in tl.marks if m.kind == "percepts"]
     if batches:
-        ax.vlines(batches, ye - 0.2, ye + 0.2, colors="#7f7f7f", linewidth=0.5)
+        ax.vlines(batches, ye - 0.2, ye + 0.2, colors=palette.hex_colour(palette.PERCEPTS),
+                  linewidth=0.5)
     bad = [m.time for m in tl.marks if m.kind == "rejected"]
     if bad:
-        ax.vlines(bad, ye - 0.3, ye + 0.3, colors="#d62728", linewidth=1.2)
+        ax.vlines(bad, ye - 0.3, ye + 0.3, colors=alert, linewidth=1.2)
     for m in tl.marks_of("disturbance"):
-        ax.axvline(m.time, color="#d62728", linestyle="--", linewidth=1)
-        ax.text(m.time, len(rows) - 0.45, " " + m.text, fontsize=7, color="#d62728",
+        ax.axvline(m.time, color=alert, linestyle="--", linewidth=1)
+        ax.text(m.time, len(rows) - 0.45, " " + m.text, fontsize=7, color=alert,
                 va="bottom", ha="left", clip_on=False)
     for m in tl.marks:
         if m.kind in ("failure", "safety", "fault"):
             y = y_of.get(("task", m.task), ye) if m.task else ye
             ax.plot([m.time], [y], marker="x" if m.kind != "fault" else "v",
-                    color="#b00000" if m.kind != "fault" else "#ff7f0e",
+                    color=palette.hex_colour(palette.SAFETY if m.kind != "fault"
+                                             else palette.FAULT),
                     markersize=8 if m.kind != "fault" else 5, mew=2, linestyle="none")
 
     labels = []

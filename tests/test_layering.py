@@ -1,7 +1,7 @@
 """The pipeline's layers (docs/architecture.md): every module imports only its own layer
 and the layers below it, at top level, inside functions and under TYPE_CHECKING alike.
 
-    base      teleor.diagnostics, teleor.validate, teleor.frozen
+    base      teleor.diagnostics, teleor.validate, teleor.frozen, teleor.palette
     lang      teleor.lang
     model     teleor.model                  (the one semantic model of a program)
     check     teleor.check                  logic  teleor.logic   (side by side)
@@ -21,7 +21,7 @@ import pytest
 ROOT = Path(__file__).resolve().parent.parent
 
 LAYERS: dict[str, int] = {
-    "teleor.diagnostics": 0, "teleor.validate": 0, "teleor.frozen": 0,
+    "teleor.diagnostics": 0, "teleor.validate": 0, "teleor.frozen": 0, "teleor.palette": 0,
     "teleor.lang": 1,
     "teleor.model": 2,
     "teleor.check": 3, "teleor.logic": 3,

@@ -6,6 +6,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from sim2d.interface import state_json
+from teleor import palette
 from sim2d.status import goal_text
 from sim2d.render import frame, view_for
 from sim2d.scenarios import DEMO
@@ -31,7 +32,7 @@ def test_frames_are_800_px_wide_and_mark_a_disturbance_for_a_second() -> None:
     assert state["goal_texts"]["task3"] == "tower([8, 9], table1)"
     img = frame(run.world, state)
     assert img.size[0] == 800
-    red = (200, 0, 0)
+    red = palette.ALERT                                               # teleor.palette
     assert img.getpixel((img.size[0] // 2, img.size[1] - 2)) == red     # the frame's border
     run.world.run_for(1.2)
     later = frame(run.world, state)
