@@ -203,7 +203,7 @@ def cmd_trace(args: argparse.Namespace) -> int:
     from teleor.diagnostics import DiagnosticError
     from teleor.runtime.evaluator import Program
     from teleor.runtime.replay import AgentReplay, read_script
-    from teleor.runtime.trace import JsonlSink, ListSink, text_line
+    from teleor.runtime.trace import TEXT_LEAVES_OUT, JsonlSink, ListSink, text_line
 
     result, ok = _load_program(args.file)
     if not ok:
@@ -231,7 +231,8 @@ def cmd_trace(args: argparse.Namespace) -> int:
     failed = replay.failed
     if args.format == "text":
         for event in events.events:
-            print(text_line(event))
+            if event["event"] not in TEXT_LEAVES_OUT:
+                print(text_line(event))
     for name, why in failed.items():
         print(f"{args.file}: task {name} failed: {why}", file=sys.stderr)
     return 1 if failed else 0

@@ -26,13 +26,13 @@ from collections import deque
 from typing import Iterable, Sequence
 
 from teleor.logic.terms import Struct, Term, deref, term_text
-from teleor.runtime.agent import Agent, AgentRound, percept_batch, ignored_hooks
-from teleor.runtime.beliefs import ChangeSet, Update
+from teleor.runtime.agent import COORDINATION, Agent, AgentRound, percept_batch, ignored_hooks
+from teleor.runtime.beliefs import ChangeSet, Snapshot, Update, fact_key
 from teleor.runtime.controls import Control, RobotInterface, send
 from teleor.runtime.evaluator import Program, Round
 from teleor.runtime.events import (ArbiterEvent, BeliefsEvent, Event, HookEvent, MessageEvent,
                                    NoteEvent, PerceptsEvent, RejectedFact, RoundEvent,
-                                   WarningEvent, emit)
+                                   StoreEvent, TaskEvent, WarningEvent, emit)
 from teleor.runtime.messages import InProcessRouter, Router
 from teleor.runtime.timers import SimClock
 from teleor.runtime.trace import NullSink, TraceSink
@@ -47,6 +47,12 @@ trace, without end.  Past it a ``warning`` event says so."""
 
 ROUND_WINDOW = 1000
 """The most recent task rounds a driver keeps (``round_count`` counts them all)."""
+
+
+def _fact(key: tuple[str, int], row: tuple[Term, ...]) -> Term:
+    """A stored fact as a term: a relation of no arguments as ``p()``, the way programs
+    declare and perceive it (the store keeps ``p`` and ``p()`` as one fact)."""
+    return Struct(key[0], row)
 
 
 def _pred(fact: Term) -> tuple[str, int]:
@@ -79,6 +85,11 @@ class Driver:
             self.names[name] = term_text(call)
         for message in ignored_hooks(program):
             self._emit(WarningEvent(0.0, None, message))
+        # the store as the trace last described it (its `store` events give the changes)
+        self._store_seen: Snapshot | None = None
+        self._percept_keys: set[tuple[str, int]] = set(self.agent.store.percept_decls)
+        if self._tracing:
+            self._store_event(0.0)
 
     @property
     def failed(self) -> dict[str, str]:
@@ -125,6 +136,9 @@ class Driver:
         change, hooks = percept_batch(self.program, self.agent.store, upd, now)
         self._emit(PerceptsEvent(change.update, now, given,
                                  [RejectedFact(r.fact, r.reason) for r in change.rejected]))
+        if self._tracing:
+            self._percept_keys.update(k for k in map(fact_key, given) if k is not None)
+            self._store_event(now)
         # post_process_percepts's belief updates are in the batch's update already
         self._hook_outputs(hooks, now, [], [], {})
         self.agent.hook_tasks(hooks)
@@ -145,6 +159,7 @@ class Driver:
         self._hook_tasks(out, now)
         change = self.agent.store.apply(Update(remember=remember, forget=forget,
                                                globals=globals_, time=now))
+        self._store_event(now)
         self._round("message", change)
 
     def remember(self, facts: Iterable[Term], time: float | None = None) -> None:
@@ -155,6 +170,7 @@ class Driver:
         change = self.agent.store.apply(Update(remember=told, time=now))
         self._emit(BeliefsEvent(now, told, [RejectedFact(r.fact, r.reason)
                                             for r in change.rejected]))
+        self._store_event(now)
         self._round("beliefs", change)
 
     def advance(self, time: float) -> None:
@@ -169,6 +185,8 @@ class Driver:
         self.names[name] = term_text(call)
         self._more_tasks()
         self._tasks_event(self.clock.now(), [(name, "Start", None)])
+        if not self.multi:
+            self._emit(TaskEvent(self.clock.now(), name, self.names[name], "start"))
 
     def kill_task(self, name: str) -> list[Control]:
         """End a task between rounds: its robot actions are stopped (sent to the robot and
@@ -176,6 +194,8 @@ class Driver:
         stops = self.agent.kill_task(name)
         self._send(stops)
         self._tasks_event(self.clock.now(), [(name, "Kill", None)])
+        if not self.multi:
+            self._emit(TaskEvent(self.clock.now(), name, self.names.get(name, name), "kill"))
         return stops
 
     def finish(self, until: float | None = None) -> None:
@@ -238,10 +258,43 @@ class Driver:
                 return
             change = self.agent.store.apply(Update(remember=remember, forget=forget,
                                                    globals=globals_, time=now))
+            self._store_event(now)
             cause = "beliefs"
         self._emit(WarningEvent(now, None if self.multi else self._only_call(),
                                 f"belief updates kept triggering rounds at t={now}; stopped "
                                 f"after {MAX_CHAINED}"))
+
+    def _store_event(self, now: float) -> None:
+        """A ``store`` event: what changed in the BeliefStore since the last one (percept
+        and remembered facts added and removed, globals set; the coordination facts left
+        out), if anything did.  Only when tracing: a table that changed is a new object in
+        the snapshot, so finding the changes costs a look at each table's identity."""
+        if not self._tracing:
+            return
+        new = self.agent.store.snapshot()
+        old = self._store_seen
+        if new is old:
+            return
+        self._store_seen = new
+        old_tables = old.tables if old is not None else {}
+        lists: dict[bool, tuple[list[Term], list[Term]]] = {True: ([], []), False: ([], [])}
+        for key in sorted(set(old_tables) | set(new.tables)):
+            before, after = old_tables.get(key), new.tables.get(key)
+            if before is after or key in COORDINATION:
+                continue
+            was = list(before.rows) if before is not None else []
+            now_rows = list(after.rows) if after is not None else []
+            gone, kept = set(now_rows), set(was)
+            added, removed = lists[key in self._percept_keys]
+            added += [_fact(key, r) for r in now_rows if r not in kept]
+            removed += [_fact(key, r) for r in was if r not in gone]
+        old_globals = old.globals if old is not None else {}
+        changed = {k: v for k, v in new.globals.items()
+                   if k not in old_globals or old_globals[k] != v
+                   or type(old_globals[k]) is not type(v)}
+        if any(lists[True]) or any(lists[False]) or changed:
+            self._emit(StoreEvent(new.update, now, lists[True][0], lists[True][1],
+                                  lists[False][0], lists[False][1], changed))
 
     def _only_call(self) -> str | None:
         return next(iter(self.names.values()), None)

@@ -14,6 +14,7 @@ from typing import Any, Union
 
 from teleor.logic.terms import Term, term_text
 from teleor.runtime.evaluator import Round, describe_stack
+from teleor.runtime.rounds import Entry
 
 
 def _t(time: float) -> float:
@@ -97,8 +98,32 @@ class BeliefsEvent:
     rejected: list[RejectedFact] = field(default_factory=list)
 
 
+@dataclass(frozen=True)
+class StoreEvent:
+    """What one update changed in the BeliefStore: percept facts and remembered facts
+    added and removed, globals set.  The coordination facts (``time_``, ``seen_``,
+    ``running_``, ...) are left out: the arbiter events say what they say."""
+    update: int
+    time: float
+    percepts_added: list[Term]
+    percepts_removed: list[Term]
+    beliefs_added: list[Term]
+    beliefs_removed: list[Term]
+    globals: dict[str, int | float]
+
+
+@dataclass(frozen=True)
+class TaskEvent:
+    """A task started or killed between rounds in a run without ``arbiter`` events (one
+    task of a program without task_atomic procedures: there the arbiter event says it)."""
+    time: float
+    task: str                   # the task's name
+    call: str                   # its start call
+    what: str                   # "start" or "kill"
+
+
 Event = Union[RoundEvent, ArbiterEvent, PerceptsEvent, MessageEvent, HookEvent, NoteEvent,
-              WarningEvent, BeliefsEvent]
+              WarningEvent, BeliefsEvent, StoreEvent, TaskEvent]
 
 
 def _messages(r: Round) -> list[dict[str, str]]:
@@ -109,6 +134,19 @@ def _rejected(rs: list[RejectedFact]) -> list[dict[str, str]]:
     return [{"fact": r.fact, "reason": r.reason} for r in rs]
 
 
+def _entry(call: str, rule: int, bindings: dict[str, str], e: Entry) -> dict[str, Any]:
+    """A stack entry; a new firing also gives its rule's text and line (a continued one
+    fires the rule the task's previous round gave them for)."""
+    out: dict[str, Any] = {"call": call, "rule": rule, "bindings": bindings, "new": e.new}
+    if e.new:
+        rc = e.proc.rules[e.firing.rule]
+        text = rc.text()
+        if text:
+            out["text"] = text
+            out["line"] = rc.line
+    return out
+
+
 def encode(ev: Event) -> dict[str, Any]:
     """The JSON object of an event (schema: docs/trace.md)."""
     if isinstance(ev, RoundEvent):
@@ -116,7 +154,7 @@ def encode(ev: Event) -> dict[str, Any]:
         out: dict[str, Any] = {
             "event": "round", "update": ev.update, "time": _t(ev.time), "task": ev.task,
             "cause": ev.cause,
-            "stack": [{"call": call, "rule": rule, "bindings": bindings, "new": e.new}
+            "stack": [_entry(call, rule, bindings, e)
                       for (call, rule, bindings), e in zip(describe_stack(r.stack), r.stack)],
             "actions": [term_text(a) for a in r.actions],
             "controls": [c.text() for c in r.controls],
@@ -156,6 +194,16 @@ def encode(ev: Event) -> dict[str, Any]:
         return {"event": "note", "time": _t(ev.time), "note": ev.note}
     if isinstance(ev, WarningEvent):
         return {"event": "warning", "time": _t(ev.time), "task": ev.task, "message": ev.message}
+    if isinstance(ev, StoreEvent):
+        return {"event": "store", "update": ev.update, "time": _t(ev.time),
+                "percepts": {"add": [term_text(f) for f in ev.percepts_added],
+                             "remove": [term_text(f) for f in ev.percepts_removed]},
+                "beliefs": {"add": [term_text(f) for f in ev.beliefs_added],
+                            "remove": [term_text(f) for f in ev.beliefs_removed]},
+                "globals": dict(sorted(ev.globals.items()))}
+    if isinstance(ev, TaskEvent):
+        return {"event": "task", "time": _t(ev.time), "task": ev.task, "call": ev.call,
+                "what": ev.what}
     return {"event": "beliefs", "time": _t(ev.time), "remember": [term_text(f) for f in ev.remember],
             "rejected": _rejected(ev.rejected)}
 

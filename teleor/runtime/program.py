@@ -48,9 +48,11 @@ class Program:
         self._templates: dict[tuple[int, int], tuple[Any, Scope, object]] = {}
         self._goals: dict[tuple[int, int], tuple[Goal, Scope, object]] = {}
         self.discrete_keys = frozenset(self.discrete)
+        # the spelling the trace prints rules in: TeleoR 1.0's for a .qlg file
+        dialect = "teleor1" if prog.path.endswith(".qlg") else "paper"
         for it in prog.items:
             if isinstance(it, A.Procedure):
-                proc = compile_procedure(self.db, it)
+                proc = compile_procedure(self.db, it, dialect)
                 self.procs[proc.key] = proc
         self.reads: dict[Key, Reads] = procedure_reads(prog)
         self._resources(model)

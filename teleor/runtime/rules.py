@@ -154,6 +154,25 @@ class RuleC:
     # function call): an empty, present table is then asked as usual (it may raise)
     shared: bool = False          # its guard is pure, so the tasks of one update may share
     # its answers (teleor/runtime/shared.py); set by the Program
+    source: A.TRRule | None = None  # the rule as read, for traces (its text and line)
+    dialect: str = "paper"        # the spelling its text is printed in (the program's)
+    _text: str | None = None      # that text, printed on first use
+
+    def text(self) -> str:
+        """The rule on one line, in its program's spelling (printed once, on first use:
+        traces show it where a firing is new)."""
+        if self._text is None:
+            if self.source is None:
+                self._text = ""
+            else:
+                from teleor.lang.printer import Printer
+                self._text = " ".join(Printer(self.dialect).tr_rule(self.source).split())
+        return self._text
+
+    @property
+    def line(self) -> int | None:
+        """The rule's first line in its file, counted from 1 (None: not known)."""
+        return None if self.source is None else self.source.span.line + 1
 
     @property
     def is_goal(self) -> bool:
@@ -256,7 +275,8 @@ def _compile_rhs(db: Database, rhs: A.RHS, scope: Scope) -> Rhs:
             assert_never(rhs)
 
 
-def compile_procedure(db: Database, p: A.Procedure) -> ProcC:
+def compile_procedure(db: Database, p: A.Procedure, dialect: str = "paper") -> ProcC:
+    """``p`` compiled; ``dialect`` is the spelling its rules' texts are printed in."""
     hargs = head_args(p.head)
     rules = []
     for i, r in enumerate(p.rules):
@@ -289,7 +309,8 @@ def compile_procedure(db: Database, p: A.Procedure) -> ProcC:
         computed = tuple(a for a in rhs_templates(rhs) if _computes(a))
         needs, builds = _first_query(db, r.guard, head)
         rules.append(RuleC(i, 0, args_matcher(head) if head else None, guard, rhs, tuple(r.aux), while_, until,
-                           commit, theta, scope, r.span, computed, keep, needs, builds))
+                           commit, theta, scope, r.span, computed, keep, needs, builds,
+                           source=r, dialect=dialect))
     for rc in rules:
         rc.nvars = rc.scope.size
     return ProcC(head_key(p.head), rules,

@@ -96,4 +96,22 @@ def text_line(event: dict[str, Any]) -> str:
         return f"{event['time']:8.2f}s  warning: {event['message']}"
     if event["event"] == "note":
         return f"{event['time']:8.2f}s  note: {event['note']}"
+    if event["event"] == "task":
+        return f"{event['time']:8.2f}s  {event['what']} task {event['task']}: {event['call']}"
+    if event["event"] == "store":
+        parts = [f"{event['time']:8.2f}s  store"]
+        for part in ("percepts", "beliefs"):
+            if event[part]["add"]:
+                parts.append(f"  {part} + " + ", ".join(event[part]["add"]))
+            if event[part]["remove"]:
+                parts.append(f"  {part} - " + ", ".join(event[part]["remove"]))
+        if event["globals"]:
+            parts.append("  globals " + ", ".join(f"${k} = {v}"
+                                                 for k, v in event["globals"].items()))
+        return "".join(parts)
     return json.dumps(event)
+
+
+TEXT_LEAVES_OUT = frozenset({"store"})
+"""Events the text form of ``teleor trace`` leaves out: a ``store`` event repeats, as
+changes, what the percepts, rounds and hooks before it say (the JSON-lines form has it)."""

@@ -101,7 +101,7 @@ def run(case: Case, source: str, dialect: str, tmp: Path, step7: bool) -> list[s
         for line in lines:
             multi.feed(line)
         multi.finish(until)
-    return [norm(text_line(e)) for e in sink.events if e["event"] != "percepts"]
+    return [norm(text_line(e)) for e in sink.events if e["event"] not in ("percepts", "store")]
 
 
 def matches(got: list[str], expected: list[str]) -> bool:
