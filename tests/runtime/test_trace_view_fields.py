@@ -35,11 +35,11 @@ def _driver(text: str = PROGRAM, path: str = "prog.tr") -> tuple[Driver, ListSin
     program = Program(parse(text, path))
     sink = ListSink()
     call = term_of(parse_query("go()"), program.db)
-    return Driver(program, [("main", call)], sink), sink, program   # type: ignore[list-item]
+    return Driver(program, [("main", call)], sink), sink, program 
 
 
 def _t(program: Program, text: str) -> Term:
-    return term_of(parse_query(text), program.db)  # type: ignore[arg-type]
+    return term_of(parse_query(text), program.db)
 
 
 def test_a_new_firing_gives_its_rule_s_text_and_line_a_continued_one_does_not() -> None:
