@@ -6,7 +6,8 @@ becomes a timeline:
 * one lane per resource, coloured by the task holding it (empty while free);
 * one lane per task: running (the task's colour: inside its task_atomic call, holding its
   resources, or asking for robot actions outside one), waiting (pale, hatched, with its
-  place in the wait order), idle (grey: no robot action asked for), failed (red); ticks on
+  place in the wait order), idle (grey: no robot action asked for), failed (red), killed
+  (dark grey, crossed); ticks on
   top where the task's fired rules change (another rule, or new bindings, somewhere in
   its call stack);
 * an events lane: a tick per percept batch (red if a fact was rejected), and marks for
@@ -15,7 +16,9 @@ becomes a timeline:
 
 A single-task trace has no arbiter events; its task is running while it asks for robot
 actions and idle otherwise.  :func:`timeline` reads the events into a :class:`Timeline`
-(plain data, what the tests look at); :func:`draw` renders it with matplotlib.
+(plain data, what the tests look at) through the browser view's fold
+(teleor/view/fold.py), so the page's live timeline and this picture are one reading of the
+trace; :func:`draw` renders it with matplotlib.
 """
 
 from __future__ import annotations
@@ -101,140 +104,31 @@ def read_events(text: str) -> list[dict[str, Any]]:
     return events
 
 
-def _add(lane: list[Segment], t0: float, t1: float, value: str | None, label: str = "") -> None:
-    """Append [t0, t1) with ``value`` (None: nothing there), merging with the last segment
-    when it has the same value and label and touches."""
-    if value is None or t1 <= t0:
-        return
-    if lane and lane[-1].value == value and lane[-1].label == label and lane[-1].end >= t0:
-        lane[-1].end = max(lane[-1].end, t1)
-        return
-    lane.append(Segment(t0, t1, value, label))
-
-
-def _proc(call: str) -> str:
-    return call.split("(", 1)[0]
-
-
 def timeline(events: Iterable[dict[str, Any]]) -> Timeline:
-    """The timeline of a trace's events (in trace order); TraceError naming the line of an
-    event whose fields are not as docs/trace.md gives them."""
-    evs = list(events)
-    at: dict[str, Any] = {}          # the event being read, for the message
-    try:
-        return _timeline(evs, at)
-    except TraceError:
-        raise
-    except (TypeError, AttributeError, KeyError, ValueError) as err:
-        raise TraceError(f"this `{at.get('kind', '?')}` event's fields are not as "
-                         f"docs/trace.md gives them ({type(err).__name__}: {err})",
-                         at.get("line")) from None
+    """The timeline of a trace's events (in trace order), as the browser view's fold
+    builds it (teleor/view/fold.py); TraceError naming the line of an event whose fields
+    are not as docs/trace.md gives them."""
+    from teleor.view.fold import Fold, problem
+    fold = Fold()
+    for ev in events:
+        why = problem(ev)
+        if why is not None:
+            line = ev.get("_line") if isinstance(ev, dict) else None
+            raise TraceError(why, line if isinstance(line, int) else None)
+        fold.apply(ev)
+    return _of_json(fold.timeline())
 
 
-def _timeline(evs: list[dict[str, Any]], at: dict[str, Any]) -> Timeline:
-    tl = Timeline()
-    times = [float(e["time"]) for e in evs]
-    tl.start, tl.end = min(times), max(times)
-    arbiter = [e for e in evs if e["event"] == "arbiter"]
-    tl.multi_task = bool(arbiter)
-    last_sig: dict[str, tuple[Any, ...]] = {}
-    failed_seen: set[str] = set()
-
-    def task(name: str, call: str | None = None) -> None:
-        if name not in tl.tasks:
-            tl.tasks.append(name)
-            tl.lanes[name] = []
-            tl.rule_changes[name] = []
-        if call and name not in tl.calls:
-            tl.calls[name] = call
-
-    single: list[tuple[float, str, str]] = []   # single-task status changes: (t, task, status)
-    acting: dict[str, bool] = {}                # whether a task's last round asked for actions
-    for e in evs:
-        kind, t = e["event"], float(e["time"])
-        at.update(line=e.get("_line"), kind=kind)
-        if kind == "round":
-            name = str(e.get("task_name") or e.get("task"))
-            task(name, e.get("task"))
-            stack = e.get("stack") or []
-            sig = tuple((s.get("call"), s.get("rule"), json.dumps(s.get("bindings"), sort_keys=True))
-                        for s in stack if isinstance(s, dict))
-            if sig and last_sig.get(name) != sig:      # another rule or other bindings
-                tl.rule_changes[name].append(t)
-            if sig:
-                last_sig[name] = sig
-            acting[name] = bool(e.get("actions"))
-            err = e.get("error")
-            if err:
-                code = err.get("code", "error") if isinstance(err, dict) else str(err)
-                tl.marks.append(Mark(t, "failure", f"{name}: {code}", name))
-                failed_seen.add(name)
-                single.append((t, name, "failed"))
-            elif not tl.multi_task:
-                single.append((t, name, "running" if e.get("actions") else "idle"))
-        elif kind == "percepts":
-            tl.updates += 1
-            rejected = e.get("rejected") or []
-            tl.marks.append(Mark(t, "rejected" if rejected else "percepts",
-                                 f"{len(rejected)} rejected" if rejected else ""))
-        elif kind == "disturbance":
-            tl.marks.append(Mark(t, "disturbance", str(e.get("disturbance", ""))))
-        elif kind == "safety":
-            tl.marks.append(Mark(t, "safety", f"{e.get('kind')}: {e.get('detail', '')}"))
-        elif kind == "world" and e.get("note"):
-            tl.marks.append(Mark(t, "fault", str(e["note"])))
-        elif kind == "arbiter":
-            tasks = e.get("tasks")
-            if not isinstance(tasks, dict):
-                raise TraceError("an arbiter event without `tasks` (docs/trace.md)", e["_line"])
-            for name in tasks:
-                task(str(name))
-            e["_acting"] = dict(acting)
-            for name in e.get("failed") or {}:
-                if name not in failed_seen:
-                    failed_seen.add(name)
-                    task(str(name))
-                    tl.marks.append(Mark(t, "failure", f"{name}: {e['failed'][name]}", name))
-    if tl.multi_task:
-        _arbiter_lanes(tl, arbiter, at)
-    else:
-        for i, (t, name, status) in enumerate(single):
-            nxt = next((u for u, n, _ in single[i + 1:] if n == name), tl.end)
-            _add(tl.lanes[name], t, nxt if status != "failed" else tl.end, status)
-    for name in tl.lanes:                        # what a lane shows at the very end
-        lane = tl.lanes[name]
-        if lane and lane[-1].end < tl.end and lane[-1].value == "failed":
-            lane[-1].end = tl.end
-    return tl
-
-
-def _arbiter_lanes(tl: Timeline, arbiter: list[dict[str, Any]], at: dict[str, Any]) -> None:
-    """Resource and task lanes from the arbiter events: each state holds from its event
-    to the next one (the last to the end of the trace)."""
-    for i, e in enumerate(arbiter):
-        at.update(line=e.get("_line"), kind="arbiter")
-        t0 = float(e["time"])
-        t1 = float(arbiter[i + 1]["time"]) if i + 1 < len(arbiter) else tl.end
-        if i + 1 == len(arbiter) and t1 <= t0:
-            t1 = t0 + max(1e-3, (tl.end - tl.start) * 1e-3)
-        tasks: dict[str, Any] = e["tasks"]
-        for name, st in tasks.items():
-            if not isinstance(st, dict):
-                raise TraceError(f"arbiter state of {name} is not an object", e["_line"])
-            status = str(st.get("status", "idle"))
-            if status == "idle" and e.get("_acting", {}).get(name):
-                status = "running"      # acting outside any task_atomic call
-            label = f"#{st.get('order')}" if status == "waiting" and st.get("order") else ""
-            _add(tl.lanes[str(name)], t0, t1, status, label)
-            for r in st.get("holds") or []:
-                lane = tl.resources.setdefault(str(r), [])
-                _add(lane, t0, t1, str(name))
-            for r in st.get("need") or []:
-                tl.resources.setdefault(str(r), [])
-        for name in e.get("failed") or {}:
-            if name not in tasks:
-                _add(tl.lanes.setdefault(str(name), []), t0, t1, "failed")
-    tl.resources = dict(sorted(tl.resources.items()))
+def _of_json(tl: dict[str, Any]) -> Timeline:
+    def lane(segs: list[list[Any]]) -> list[Segment]:
+        return [Segment(float(a), float(b), str(v), str(lab)) for a, b, v, lab in segs]
+    return Timeline(
+        start=tl["start"], end=tl["end"], tasks=list(tl["tasks"]), calls=dict(tl["calls"]),
+        resources={r: lane(v) for r, v in tl["resources"].items()},
+        lanes={n: lane(v) for n, v in tl["lanes"].items()},
+        rule_changes={n: list(v) for n, v in tl["rules"].items()},
+        marks=[Mark(float(t), str(k), str(x), n) for t, k, x, n in tl["marks"]],
+        updates=int(tl["updates"]), multi_task=bool(tl["multi"]))
 
 
 # ---------------------------------------------------------------------------- drawing
@@ -282,6 +176,9 @@ def draw(tl: Timeline, out: str, title: str | None = None) -> None:
                 if s.label and s.end - s.start > min_label / 2:
                     ax.text((s.start + s.end) / 2, y, s.label, ha="center", va="center",
                             fontsize=7, clip_on=True)
+            elif s.value == "killed":
+                ax.broken_barh([w], (y - 0.25, 0.5), facecolors=_STATUS["killed"],
+                               edgecolor="none", hatch="xx")
             else:
                 ax.broken_barh([w], (y - 0.25, 0.5),
                                facecolors=_STATUS.get(s.value, _STATUS["idle"]), edgecolor="none")
@@ -337,6 +234,8 @@ def draw(tl: Timeline, out: str, title: str | None = None) -> None:
     handles.append(Patch(facecolor=_STATUS["idle"], label="idle"))
     if tl.marks_of("failure"):
         handles.append(Patch(facecolor=_STATUS["failed"], label="failed (x)"))
+    if tl.marks_of("killed"):
+        handles.append(Patch(facecolor=_STATUS["killed"], hatch="xx", label="killed"))
     ax.set_title(title or "what the arbiter did", fontsize=10)
     fig.tight_layout()
     fig.legend(handles=handles, fontsize=7, loc="upper center", bbox_to_anchor=(0.5, 0.0),

@@ -79,7 +79,7 @@ def test_failures_started_and_killed_tasks_from_the_python_agent() -> None:
     tl = timeline(sink.events)
     assert tl.tasks == ["a", "b"]
     assert tl.value_at(tl.lanes["a"], 0.5).value == "running"  # type: ignore[union-attr]
-    assert tl.value_at(tl.lanes["a"], 2.5) is None             # killed: its lane ends
+    assert tl.value_at(tl.lanes["a"], 2.0 + 1e-9).value == "killed"   # (its lane ended, before)
     assert tl.value_at(tl.lanes["b"], 1.5).value == "waiting"  # type: ignore[union-attr]
     assert tl.value_at(tl.resources["arm1"], 2.0 + 1e-9).value == "b"  # type: ignore[union-attr]
 
