@@ -147,6 +147,7 @@ class Summary:
     stuck: dict[str, str] = field(default_factory=dict)   # task -> where and why
     world: str = "two-arm"
     max_time: float = 0.0
+    killed: dict[str, float] = field(default_factory=dict)   # task -> when it was killed
 
     def task_outcome(self, name: str) -> str:
         """``done``, ``failed: why``, ``stuck: why`` or ``not done``."""
@@ -171,6 +172,8 @@ class Summary:
                     f"(--max-sim-time)" for t in rest]
         else:
             why += [f"task {t}'s goal does not hold" for t in rest]
+        if self.outcome == "stopped" and not rest:
+            why.append("every task was killed")
         return "; ".join(why) or "not finished"
 
 
@@ -215,6 +218,7 @@ class SimRun:
     _seen: dict[object, float] = field(init=False, default_factory=dict)
     _changed_at: float = field(init=False, default=0.0)
     _batch: bool = field(init=False, default=False)
+    killed: dict[str, float] = field(init=False, default_factory=dict)  # task -> when
 
     def __post_init__(self) -> None:
         from sim2d.checks import vocabulary_notes
@@ -232,10 +236,32 @@ class SimRun:
             self._goal_texts = {n: goal_text(self.program.ast, c) for n, c in self.tasks}
         return self._goal_texts
 
+    def live_tasks(self) -> list[str]:
+        """The tasks not killed (in start order)."""
+        return [n for n, _ in self.tasks if n not in self.killed]
+
+    def start_task(self, name: str, call: Term) -> None:
+        """Start another task now (ValueError if a task of that name runs)."""
+        self.replay.start_task(name, call)
+        self.killed.pop(name, None)
+        self.tasks = [(n, c) for n, c in self.tasks if n != name] + [(name, call)]
+        self.__dict__.pop("_goal_texts", None)
+        self._changed_at = self.world.time
+
+    def kill_task(self, name: str) -> None:
+        """Kill a task now: its robot actions stop, its resources are released, and the
+        run no longer waits for its goal (ValueError if no task has that name)."""
+        self.replay.kill_task(name)
+        self.killed[name] = self.world.time
+        self._changed_at = self.world.time
+
     def goals(self) -> dict[str, bool]:
-        """Each task's goal (its first rule) held in its last round."""
+        """Each task's goal (its first rule) held in its last round (killed tasks left
+        out)."""
         out = {}
         for name, _ in self.tasks:
+            if name in self.killed:
+                continue
             r = self.replay.last.get(name)
             out[name] = bool(r is not None and r.error is None and r.stack
                              and r.stack[0].firing.rule == 0)
@@ -352,7 +378,7 @@ class SimRun:
         holders = self.holders()
         out: dict[str, str] = {}
         for name, call in self.tasks:
-            if goals.get(name) or name in self.replay.failed:
+            if goals.get(name, True) or name in self.replay.failed:
                 continue
             r = self.replay.last.get(name)
             where = ""
@@ -392,6 +418,9 @@ class SimRun:
                     n in self.replay.failed or ok for n, ok in self.goals().items()):
                 outcome = "failed"            # nothing that is left can change
                 break
+            if until_done and self.killed and not self.live_tasks():
+                outcome = "stopped"           # every task was killed
+                break
             if until_done and not self._pending:
                 if self.all_done():
                     done_since = self.world.time if done_since is None else done_since
@@ -408,7 +437,7 @@ class SimRun:
                 break
         goals = self.goals()
         failed = dict(self.replay.failed)
-        done = all(goals.values()) and not failed
+        done = all(goals.values()) and not failed and bool(goals or not self.killed)
         if done:
             outcome = "done"
         elif failed and outcome != "stuck":
@@ -420,12 +449,12 @@ class SimRun:
             notes=[f"t={t:.2f}s {n}" for t, n in self.world.notes],
             towers=towers(self.world), wall_time=wall.perf_counter() - t0,
             outcome=outcome, stuck=dict(self.stuck), world=str(self.world.kind),
-            max_time=max_time)
+            max_time=max_time, killed=dict(self.killed))
         self.sink.emit({"event": "summary", "time": round(self.world.time, 6),
                         "done": summary.done, "outcome": outcome, "goals": goals,
                         "failed": failed, "stuck": summary.stuck,
                         "waits": summary.waits, "safety": summary.safety,
-                        "towers": summary.towers})
+                        "towers": summary.towers, "killed": summary.killed})
         return summary
 
 

@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 
 from teleor.validate import positive, seconds
+from teleor.view.options import add_web_arguments
 
 PROFILES = ("paper", "teleor1")
 WORLDS = ("two-arm", "one-arm", "bottles")
@@ -60,6 +61,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="GIF frames per simulated second (played at twice real time)")
     p.add_argument("--trace", metavar="OUT.jsonl", help="write the JSONL trace")
     p.add_argument("--view", action="store_true", help="watch in a window (needs pygame)")
+    add_web_arguments(p)
+    p.add_argument("--web-linger", type=seconds, metavar="S",
+                   help="with --web: serve the page S seconds after the run ends (default: "
+                        "until Ctrl-C)")
+    p.add_argument("--speed", type=positive, metavar="X",
+                   help="run the world at X times real time (default: as fast as it goes; "
+                        "real time with --view or --web)")
     p.add_argument("--quiet", action="store_true", help="no live status, only the summary")
     p.add_argument("--debug", action="store_true",
                    help="assert the arbiter's MutualExclusion, NoHoldAndWait and WaitOrderOK, and "

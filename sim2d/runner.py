@@ -70,6 +70,8 @@ def print_summary(s: Summary, out: IO[str]) -> None:
         state = s.task_outcome(name)
         print(f"  {name}: {'goal holds' if ok else 'goal does not hold'}"
               + ("" if state in ("done", "not done") else f" ({state})"), file=out)
+    for name, when in s.killed.items():
+        print(f"  {name}: killed at {when:.1f} s", file=out)
     if s.towers:
         print("  stacks (top first): " + stacks_text(s.towers), file=out)
     print("  waits per resource: " + (", ".join(f"{r} {n}" for r, n in s.waits.items())
@@ -85,7 +87,7 @@ def print_summary(s: Summary, out: IO[str]) -> None:
     for note in s.notes:
         print(f"  note: {note}", file=out)
     label = {"done": "done", "stuck": "stuck", "failed": "failed",
-             "out of time": "out of time"}.get(s.outcome, "not done")
+             "out of time": "out of time", "stopped": "stopped"}.get(s.outcome, "not done")
     print(f"result: {label}: {s.reason()}", file=out)
 
 
@@ -230,10 +232,31 @@ def run_command(args: argparse.Namespace, program: Program,
             return _fail(f"{args.layout or 'the ' + args.world + ' layout'}: {why}")
     trace_file = open(args.trace, "w", encoding="utf-8") if args.trace else None
     sink: TraceSink = JsonlSink(trace_file) if trace_file else NullSink()
+    speed = args.speed if args.speed is not None else (1.0 if args.view or args.web else None)
+    session = None
+    if args.web is not None:           # the browser view: its hub is a sink of the events
+        from sim2d.web import WebSession
+        from teleor.view.hub import Tee
+        session = WebSession(args.web, args.web_control, {
+            "title": args.file, "program": args.file, "world": kind, "speed": speed,
+            "tasks": [n for n, _ in tasks]})
+        sink = Tee(sink, session.hub) if trace_file else session.hub
     sensor = Sensor(world, profile_name, rate=args.rate, noise=args.noise,
                     latency=args.latency, dropout=args.dropout, seed=args.seed)
     run = SimRun(program, tasks, world, sensor, sink, disturbances, monitor=args.debug,
                  stuck_after=args.stuck_after, source=args.file)
+    if session is not None:
+        try:
+            url = session.start(run, speed or 1.0)
+        except OSError as err:
+            return _fail(f"--web {args.web[0]}:{args.web[1]}: cannot serve the page there: "
+                         f"{err}")
+        print(f"the live view of the run is at {url}"
+              + (" (controls on: --web-control)" if args.web_control else ""), flush=True)
+    pacer = None
+    if speed is not None and session is None:
+        from sim2d.web import Pacer
+        pacer = Pacer(speed)
     for _t, note in world.notes:
         print(f"note: {note}", file=sys.stdout)
     recorder = Recorder(fps=args.fps) if args.record else None
@@ -241,7 +264,7 @@ def run_command(args: argparse.Namespace, program: Program,
     if args.view:
         try:
             from sim2d.window import Window
-            window = Window()
+            window = Window(speed or 1.0)
         except ImportError:
             return _fail("--view needs pygame: pip install 'teleor[view]'")
     status = Status(sys.stdout) if sys.stdout.isatty() and not args.quiet else None
@@ -253,6 +276,10 @@ def run_command(args: argparse.Namespace, program: Program,
             status.update(r)
         if window is not None:
             window.show(r)
+        if session is not None:
+            session.on_percepts(r)
+        elif pacer is not None:
+            pacer.pace(r.world.time)
     run.on_percepts = on_percepts
     until_done = not args.keep_running
     try:
@@ -275,4 +302,6 @@ def run_command(args: argparse.Namespace, program: Program,
         print(f"wrote {args.record} ({len(recorder.frames) if recorder else 0} frames)")
     if args.trace:
         print(f"wrote {args.trace}")
+    if session is not None:
+        session.ended(args.web_linger)
     return 0 if summary.done else 1

@@ -1,6 +1,7 @@
 """A live window onto a run (``teleor run --view``): pygame, the optional ``view`` extra.
 
-The window shows the same frames as ``--record`` and paces the run to real time.  Closing
+The window shows the same frames as ``--record`` and paces the run to real time (``--speed
+X``: X times real time).  Closing
 it ends the run's display, not the run.
 """
 
@@ -18,8 +19,9 @@ if TYPE_CHECKING:
 
 
 class Window:
-    def __init__(self) -> None:
+    def __init__(self, speed: float = 1.0) -> None:
         pygame.init()
+        self.speed = speed
         self.view: View | None = None
         self.screen: pygame.Surface | None = None
         self.open = True
@@ -36,7 +38,8 @@ class Window:
                 return
         if self.start_sim is None:
             self.start_sim = run.world.time
-        ahead = (run.world.time - self.start_sim) - (wall.perf_counter() - self.start_wall)
+        ahead = (run.world.time - self.start_sim) / self.speed - (wall.perf_counter()
+                                                                   - self.start_wall)
         if ahead > 0:
             wall.sleep(ahead)
         if self.view is None or self.screen is None:

@@ -161,41 +161,16 @@ def cmd_query(args: argparse.Namespace) -> int:
 def _parse_tasks(program: Program, specs: Sequence[str],
                  path: str) -> list[tuple[str, Term]] | None:
     """``[NAME=]CALL`` task options: (name, ground procedure call) each, or None after
-    printing what is wrong."""
-    from teleor.diagnostics import DiagnosticError
-    from teleor.facts import term_of
-    from teleor.lang.parser import parse_query
-    from teleor.logic.builtins import EvalError
-    from teleor.logic.terms import is_ground
-    from teleor.runtime.task_types import task_call_problem
+    printing what is wrong (teleor.tasks.parse_task, which the browser view uses too)."""
+    from teleor.tasks import TaskSpecError, parse_task
 
     tasks: list[tuple[str, Term]] = []
     for i, spec in enumerate(specs, start=1):
-        name, text = f"task{i}", spec
-        head = spec.split("=", 1)[0].strip()
-        if "=" in spec and head.isidentifier() and "(" not in head:
-            name, text = head, spec.split("=", 1)[1].strip()
         try:
-            call = term_of(parse_query(text, "<task>"), program.db)  # type: ignore[arg-type]
-        except DiagnosticError as err:
-            _emit(err.diagnostics, text, sys.stderr)
+            tasks.append(parse_task(program, spec, f"task{i}", path, [n for n, _ in tasks]))
+        except TaskSpecError as err:
+            print(err.text(), file=sys.stderr)
             return None
-        except EvalError as err:
-            print(f"<task>: error: {err.message}", file=sys.stderr)
-            return None
-        if not is_ground(call) or not program.is_procedure_call(call):
-            print(f"<task>: error: `{text}` is not a ground call of a procedure of "
-                  f"{path}", file=sys.stderr)
-            return None
-        why = task_call_problem(program, call)
-        if why is not None:
-            print(f"<task>: error: {why}", file=sys.stderr)
-            return None
-        if any(name == other for other, _ in tasks):
-            print(f"<task>: error: two tasks are named `{name}`: give each --task its own "
-                  f"name", file=sys.stderr)
-            return None
-        tasks.append((name, call))
     return tasks
 
 
@@ -533,6 +508,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     from teleor.plot import add_arguments as add_plot
     add_plot(sub)
+    from teleor.view.command import add_arguments as add_view
+    add_view(sub)
 
     a = sub.add_parser("agent", help="run an agent as a process on an MQTT broker",
                        description="Run PROGRAM's tasks as agent NAME@HOST on the broker: "

@@ -97,6 +97,28 @@ def loads(text: str) -> Any:
         raise JsonError(f"a number that cannot be read: {str(err).split(';')[0]}") from None
 
 
+DEFAULT_WEB_HOST = "127.0.0.1"
+
+
+def web_address(text: str) -> tuple[str, int]:
+    """``[HOST:]PORT`` for ``--web`` (an IPv6 host in brackets, ``[::1]:8765``); the host
+    defaults to the loopback address, so the page is served to this machine only."""
+    host, port = DEFAULT_WEB_HOST, text.strip()
+    if port.startswith("["):
+        end = port.find("]")
+        if end < 0 or port[end + 1:end + 2] != ":":
+            raise argparse.ArgumentTypeError(f"`{text}` is not [HOST:]PORT (an IPv6 host "
+                                             "is written in brackets: [::1]:8765)")
+        host, port = port[1:end], port[end + 2:]
+    elif ":" in port:
+        host, port = port.rsplit(":", 1)
+        host = host or DEFAULT_WEB_HOST
+    if not port.isdigit() or not 0 <= int(port) <= 65535:
+        raise argparse.ArgumentTypeError(f"`{text}` is not [HOST:]PORT: the port is a number "
+                                         "from 0 to 65535 (0: any free port)")
+    return host, int(port)
+
+
 def unwritable(path: str) -> str | None:
     """Why an output file cannot be written at ``path`` (a directory, a missing or
     read-only folder), or ``None`` if it can (checked before a long run, not after)."""

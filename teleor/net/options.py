@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import argparse
 
+from teleor.validate import web_address
+
 MAX_BYTES = 64 * 1024
 
 
@@ -46,5 +48,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--settle", type=float, default=1.0, metavar="S",
                    help="with --until-done: how long the goals must hold (default 1 s)")
     p.add_argument("--quiet", action="store_true", help="no live status")
+    p.add_argument("--web", type=web_address, metavar="[HOST:]PORT",
+                   help="serve a live view of the agent in the browser at http://HOST:PORT/ "
+                        "(HOST defaults to 127.0.0.1, this machine only; port 0: any free "
+                        "port); docs/view.md")
+    p.add_argument("--web-control", action="store_true",
+                   help="let the page start and kill tasks and send messages (off by "
+                        "default; anyone who can reach the page can then do so)")
     p.add_argument("--debug", action="store_true",
                    help="assert the arbiter's invariants after every round")

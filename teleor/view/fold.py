@@ -589,9 +589,99 @@ class Fold:
                 "updates": self._updates}
 
     def snapshot(self) -> JSON:
-        """The whole fold as the browser view's page keeps it: the number of events
-        folded, the state and the timeline."""
+        """What a page shows: the number of events folded, the state and the timeline."""
         return {"events": self.count, "state": self.state(), "timeline": self.timeline()}
+
+    def dump(self) -> JSON:
+        """Everything the fold keeps, as JSON data: :meth:`load` of it folds on exactly as
+        this fold would (the browser view sends it to a page that joins late or falls
+        behind; the page's fold.js loads it)."""
+        def segs(lanes: dict[str, list[Seg]]) -> JSON:
+            return {n: [[s.t0, s.t1, s.value, s.label] for s in lane] for n, lane in lanes.items()}
+        o = self._open
+        return {
+            "count": self.count, "time": self.time, "update": self.update, "multi": self.multi,
+            "order": list(self.order), "tasks": {n: t.json() for n, t in self.tasks.items()},
+            "holder": dict(self.holder), "waiters": {r: list(w) for r, w in self.waiters.items()},
+            "percepts": sorted(self.percepts), "beliefs": sorted(self.beliefs),
+            "globals": dict(self.globals), "changed": self.changed.json(), "exact": self.exact,
+            "notes": [[t, n] for t, n in self.notes], "summary": self.summary,
+            "start": self._start, "end": self._end, "calls": dict(self._calls),
+            "lanes": segs(self._lanes), "res": segs(self._res),
+            "rules": {n: list(v) for n, v in self._rules.items()},
+            "marks": [[t, k, x, n] for t, k, x, n in self._marks],
+            "percept_marks": self._percept_marks, "updates": self._updates,
+            "sig": dict(self._sig), "acting": dict(self._acting),
+            "failed_seen": sorted(self._failed_seen), "killed": sorted(self._killed),
+            "single": {n: [t, st] for n, (t, st) in self._single.items()},
+            "open": None if o is None else {"time": o.time, "tasks": o.tasks,
+                                             "failed": o.failed, "acting": o.acting,
+                                             "killed": o.killed},
+            "running": {n: list(v) for n, v in self._running.items()}}
+
+    @classmethod
+    def load(cls, d: JSON) -> "Fold":
+        """The fold :meth:`dump` described."""
+        f = cls()
+        f.count = _int(d["count"])
+        f.time = None if d["time"] is None else _float(d["time"])
+        f.update, f.multi = _int(d["update"]), bool(d["multi"])
+        f.order = _strs(d["order"])
+        for n, t in _obj(d["tasks"]).items():
+            t = _obj(t)
+            err = t["error"]
+            f.tasks[n] = Task(
+                None if t["call"] is None else _text(t["call"]), _text(t["status"]),
+                None if t["arbiter"] is None else _text(t["arbiter"]), _int(t["order"]),
+                _strs(t["holds"]), _strs(t["need"]),
+                [Frame(_text(e["call"]), _int(e["rule"]),
+                       {k: _text(v) for k, v in _obj(e["bindings"]).items()}, bool(e["new"]),
+                       None if e["text"] is None else _text(e["text"]),
+                       None if e["line"] is None else _int(e["line"]))
+                 for e in map(_obj, _list(t["stack"]))],
+                _strs(t["actions"]), _strs(t["durative"]),
+                None if err is None else {k: _text(v) for k, v in _obj(err).items()},
+                None if t["reason"] is None else _text(t["reason"]), bool(t["goal"]),
+                None if t["cause"] is None else _text(t["cause"]),
+                None if t["round"] is None else _float(t["round"]))
+        f.holder = {r: None if h is None else _text(h) for r, h in _obj(d["holder"]).items()}
+        f.waiters = {r: _strs(w) for r, w in _obj(d["waiters"]).items()}
+        f.percepts, f.beliefs = set(_strs(d["percepts"])), set(_strs(d["beliefs"]))
+        f.globals = dict(_obj(d["globals"]))
+        ch = _obj(d["changed"])
+        f.changed = Changed(None if ch["update"] is None else _int(ch["update"]),
+                            None if ch["time"] is None else _float(ch["time"]),
+                            _strs(ch["add"]), _strs(ch["remove"]), _strs(ch["globals"]))
+        f.exact = bool(d["exact"])
+        f.notes = [(_float(x[0]), _text(x[1])) for x in map(_list, _list(d["notes"]))]
+        f.summary = None if d["summary"] is None else _obj(d["summary"])
+        f._start = None if d["start"] is None else _float(d["start"])
+        f._end = None if d["end"] is None else _float(d["end"])
+        f._calls = {k: _text(v) for k, v in _obj(d["calls"]).items()}
+
+        def segs(x: object) -> dict[str, list[Seg]]:
+            return {n: [Seg(_float(s[0]), None if s[1] is None else _float(s[1]), _text(s[2]),
+                            _text(s[3])) for s in map(_list, _list(lane))]
+                    for n, lane in _obj(x).items()}
+        f._lanes, f._res = segs(d["lanes"]), segs(d["res"])
+        f._rules = {n: [_float(t) for t in _list(v)] for n, v in _obj(d["rules"]).items()}
+        f._marks = [(_float(m[0]), _text(m[1]), _text(m[2]), None if m[3] is None else _text(m[3]))
+                    for m in map(_list, _list(d["marks"]))]
+        f._percept_marks, f._updates = _int(d["percept_marks"]), _int(d["updates"])
+        f._sig = {k: _text(v) for k, v in _obj(d["sig"]).items()}
+        f._acting = {k: bool(v) for k, v in _obj(d["acting"]).items()}
+        f._failed_seen, f._killed = set(_strs(d["failed_seen"])), set(_strs(d["killed"]))
+        f._single = {n: (_float(v[0]), _text(v[1])) for n, v in
+                     ((n, _list(v)) for n, v in _obj(d["single"]).items())}
+        o = d["open"]
+        if o is not None:
+            oo = _obj(o)
+            f._open = _Open(_float(oo["time"]), {n: _obj(v) for n, v in _obj(oo["tasks"]).items()},
+                            _strs(oo["failed"]),
+                            {k: bool(v) for k, v in _obj(oo["acting"]).items()},
+                            _strs(oo["killed"]))
+        f._running = {n: _strs(v) for n, v in _obj(d["running"]).items()}
+        return f
 
 
 def _add(lane: list[Seg], t0: float, t1: float | None, value: str, label: str = "") -> None:

@@ -171,3 +171,18 @@ def test_a_fold_of_a_recorded_run_reads_the_demo_trace_format(tmp_path: Path) ->
     assert [n for _, n in st["notes"]] == [
         "disturbance 0.5: move 2 to table2: block 2 moved", "SAFETY contact: arm1 and arm2"]
     assert st["summary"]["outcome"] == "done" and st["time"] == 0.6
+
+
+def test_a_fold_loaded_from_its_dump_folds_on_as_the_fold_would(
+        capsys: pytest.CaptureFixture[str]) -> None:
+    """What a page that joins late gets (the snapshot) lets it go on as if it had seen
+    every event: dumped halfway, through JSON, loaded, and fed the rest."""
+    events = trace(capsys, "towers_two_arm.tr", "towers_percepts.jsonl", *TOWER_TASKS)
+    events += [{"event": "disturbance", "time": 20.0, "disturbance": "x", "result": "y"}]
+    whole = Fold().apply_all(events)
+    for cut in (0, 1, 7, len(events) // 2, len(events) - 1):
+        half = Fold().apply_all(events[:cut])
+        again = Fold.load(json.loads(json.dumps(half.dump())))
+        assert again.dump() == half.dump()
+        again.apply_all(events[cut:])
+        assert again.snapshot() == whole.snapshot() and again.dump() == whole.dump()
