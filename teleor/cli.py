@@ -252,7 +252,13 @@ def _cmd_agent(args: argparse.Namespace) -> int:
     tasks = _parse_tasks(program, args.task, args.file)
     if tasks is None:
         return 2
-    return agent_command(args, program, tasks)
+    watcher = None
+    if args.web is not None:            # the browser view (teleor.view.agent)
+        from teleor.view.agent import AgentWeb
+        watcher = AgentWeb(args.web, args.web_control, {
+            "title": f"{args.name}@{args.host or 'this host'}: {args.file}",
+            "program": args.file, "tasks": [n for n, _ in tasks]})
+    return agent_command(args, program, tasks, watcher)
 
 
 def cmd_conform(args: argparse.Namespace) -> int:

@@ -35,7 +35,7 @@ import signal
 import sys
 import threading
 import time
-from typing import IO, Any, Sequence
+from typing import IO, Any, Callable, Protocol, Sequence
 
 from teleor.lang import ast as A
 from teleor.logic.builtins import EvalError
@@ -65,6 +65,17 @@ class LockedSink:
             self.inner.emit(event)
         if self.tee is not None:
             self.tee(event)
+
+
+class Watcher(Protocol):
+    """What watches an agent process from outside (the browser view, teleor.view.agent):
+    it is given every trace event, then the running process, and is closed at the end."""
+
+    def emit(self, event: dict[str, Any]) -> None: ...
+
+    def attach(self, proc: "AgentProcess") -> str: ...
+
+    def close(self) -> None: ...
 
 
 class NetAgent(RealTimeAgent):
@@ -154,9 +165,11 @@ class AgentProcess:
                  subscribe: Sequence[str] = (), allow: list[str] | None = None,
                  trace: IO[str] | None = None, log: IO[str] = sys.stderr,
                  max_bytes: int = MAX_BYTES, monitor: bool = False,
-                 reconnect_max: float = 5.0) -> None:
+                 reconnect_max: float = 5.0,
+                 watch: Callable[[dict[str, Any]], None] | None = None) -> None:
         from teleor.runtime.trace import JsonlSink, NullSink
         self.program = program
+        self.watch = watch
         self.me = me
         self.topics = topics
         self.log = log
@@ -212,6 +225,8 @@ class AgentProcess:
                         "where": where, "message": message})
 
     def _tee(self, event: dict[str, Any]) -> None:
+        if self.watch is not None:
+            self.watch(event)
         if event.get("event") == "note":
             self._say(f"note: {event.get('note')}")
 
@@ -403,7 +418,8 @@ def _fail(msg: str) -> int:
 
 
 def agent_command(args: argparse.Namespace, program: Program,
-                  tasks: list[tuple[str, Term]]) -> int:
+                  tasks: list[tuple[str, Term]], watcher: Watcher | None = None) -> int:
+    """``teleor agent``; ``watcher`` (the browser view of ``--web``) sees it run."""
     try:
         me = Address.parse(f"{args.name}@{args.host or default_host()}")
         robot = None
@@ -422,7 +438,8 @@ def agent_command(args: argparse.Namespace, program: Program,
         try:
             proc = AgentProcess(program, tasks, me, broker, Topics(args.topic_root), robot,
                                 args.subscribe, args.allow, trace,
-                                max_bytes=args.max_message_bytes, monitor=args.debug)
+                                max_bytes=args.max_message_bytes, monitor=args.debug,
+                                watch=watcher.emit if watcher is not None else None)
         except ValueError as err:
             return _fail(str(err))
         signal.signal(signal.SIGTERM, proc.request_stop)
@@ -442,6 +459,12 @@ def agent_command(args: argparse.Namespace, program: Program,
         print(f"teleor agent {me}: online at {broker.url()}"
               + (f", robot {robot}" if robot else "")
               + f", {len(tasks)} task{'s' if len(tasks) != 1 else ''}", flush=True)
+        if watcher is not None:
+            try:
+                print(f"teleor agent {me}: {watcher.attach(proc)}", flush=True)
+            except OSError as err:
+                proc.shutdown()
+                return _fail(str(err))
         end = None if args.max_time is None else time.monotonic() + args.max_time
         live = None
         if sys.stdout.isatty() and not args.quiet:
@@ -485,4 +508,6 @@ def agent_command(args: argparse.Namespace, program: Program,
     finally:
         if trace is not None:
             trace.close()
+        if watcher is not None:
+            watcher.close()
 

@@ -84,6 +84,7 @@ class _Page:
     frame_sent: int = 0
     frame_acked: int = 0
     snapshots: int = 0
+    behind: bool = False            # it fell behind: its next message is a snapshot
     closed: bool = False
 
 
@@ -331,11 +332,14 @@ class ViewServer:
         told_end = False
         while not page.closed:
             now = time.monotonic()
-            behind = bool(page.unacked) and now - page.unacked[0][1] > BEHIND
-            if behind or self.hub.after(page.sent, 1) is None:
+            if (page.unacked and now - page.unacked[0][1] > BEHIND) \
+                    or self.hub.after(page.sent, 1) is None:
+                page.behind = True
+            if page.behind:
                 # wait until the page has taken what it was sent, then start it again
                 # from a snapshot
                 if page.acked >= page.sent:
+                    page.behind = False
                     await self._snapshot(page)
                 else:
                     await self._idle(page, 0.25)

@@ -406,4 +406,5 @@ document.addEventListener("keydown", (e) => {
 view.stateAt = (t) => (t === null ? view.fold.state() : stateAt(t));
 view.timeline = () => view.fold.timeline();
 view.goTo = goTo;
+view.sendRaw = (text) => ws.send(text);
 connect();
