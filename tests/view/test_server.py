@@ -176,8 +176,9 @@ def test_a_page_that_never_acknowledges_is_sent_no_more_than_a_second_of_events(
         t.join()
     sent_for = [m for m in c.got if m["kind"] == "events"]
     # sent during the first second, then nothing: the page is behind and has not caught
-    # up (events come at about 200 a second)
-    assert sent_for and len(c.events()) < 1.6 * 200 and hub.seq > 350
+    # up (in 2.5 s, 2.5 s of events were published)
+    rate = hub.seq / 2.5
+    assert sent_for and len(c.events()) < 1.6 * rate and hub.seq > 1.5 * len(c.events())
 
 
 def test_a_page_that_disconnects_leaves_the_others_served(live: Any) -> None:
