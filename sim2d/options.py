@@ -62,6 +62,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--trace", metavar="OUT.jsonl", help="write the JSONL trace")
     p.add_argument("--view", action="store_true", help="watch in a window (needs pygame)")
     add_web_arguments(p)
+    p.add_argument("--web-wait", action="store_true",
+                   help="with --web: start the world once a page has opened the view")
     p.add_argument("--web-linger", type=seconds, metavar="S",
                    help="with --web: serve the page S seconds after the run ends (default: "
                         "until Ctrl-C)")

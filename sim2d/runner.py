@@ -253,6 +253,9 @@ def run_command(args: argparse.Namespace, program: Program,
                          f"{err}")
         print(f"the live view of the run is at {url}"
               + (" (controls on: --web-control)" if args.web_control else ""), flush=True)
+        if args.web_wait:
+            print("waiting for a page to open it (--web-wait)", flush=True)
+            session.wait_for_page()
     pacer = None
     if speed is not None and session is None:
         from sim2d.web import Pacer

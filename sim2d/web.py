@@ -174,6 +174,11 @@ class WebSession:
         self.web = WebRun(run, self.hub, speed, controller=self.controller)
         return self.server.start()
 
+    def wait_for_page(self) -> None:
+        """Until a page has opened the view (``--web-wait``)."""
+        while self.hub.clients == 0:
+            wall.sleep(0.05)
+
     def on_percepts(self, run: "SimRun") -> None:
         if self.web is not None:
             self.web.on_percepts(run)

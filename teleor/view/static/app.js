@@ -143,15 +143,19 @@ function bounds() {
   return [tl.start, tl.end];
 }
 
-// the state after every event at or before t
+// the state at time t: after the events up to the last one at or before t (a percept
+// batch's time is written as given, the others to the microsecond, so times may step back
+// by less than a microsecond)
 function stateAt(t) {
+  const h = view.history;
   let fold = view.base, from = 0;
   for (const [i, c] of view.checkpoints) {
-    if (view.history[i - 1] && view.history[i - 1].time <= t) { fold = c; from = i; } else break;
+    if (h[i - 1] && h[i - 1].time <= t) { fold = c; from = i; } else break;
   }
-  if (fold === null) fold = new Fold();
-  fold = fold.light();
-  for (let i = from; i < view.history.length && view.history[i].time <= t; i++) fold.apply(view.history[i]);
+  let last = from - 1;
+  for (let i = from; i < h.length && h[i].time <= t + 1e-5; i++) if (h[i].time <= t) last = i;
+  fold = fold === null ? new Fold() : fold.light();
+  for (let i = from; i <= last; i++) fold.apply(h[i]);
   return fold.state();
 }
 
@@ -208,6 +212,14 @@ function paleOf(hex) {
 
 function draw() {
   if (!view.palette) return;
+  const t0 = performance.now();
+  drawAll();
+  view.drawMs = (view.drawMs || []);
+  view.drawMs.push(performance.now() - t0);
+  if (view.drawMs.length > 200) view.drawMs.shift();
+}
+
+function drawAll() {
   const tl = view.fold.timeline();
   const st = view.follow ? view.fold.state() : stateAt(view.at);
   view.shown = st;
