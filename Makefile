@@ -14,7 +14,7 @@ TLC_VERSION := 1.7.4
 TLC_SHA256  := 936a262061c914694dfd669a543be24573c45d5aa0ff20a8b96b23d01e050e88
 TLC_URL     := https://github.com/tlaplus/tlaplus/releases/download/v$(TLC_VERSION)/tla2tools.jar
 
-.PHONY: setup checkers test test-slow demo bench check check-full mutation tlc clean
+.PHONY: setup checkers test test-slow demo screenshot bench check check-full mutation tlc clean
 
 # Idempotent: (re)creates .venv and installs the pinned dependencies when pyproject.toml
 # changes (`make demo` needs only this); `checkers` builds the two TLA+ checkers
@@ -71,6 +71,11 @@ demo: $(STAMP) $(NATIVE)
 		--record demo/towers.gif --trace demo/trace.jsonl
 	$(BIN)/teleor conform demo/trace.jsonl --program examples/towers_two_arm.tr
 	$(BIN)/teleor plot demo/trace.jsonl -o demo/timeline.png
+
+# A picture of the browser view during the demo's run (README): the demo with --web, its
+# page in the headless Chromium the browser tests use, paused at 12.5 s and saved.
+screenshot: $(STAMP) $(NATIVE)
+	$(BIN)/python -m teleor.view.screenshot docs/view.png
 
 # Model-check spec/ (every model, the reachability checks, every mutant) and run the Z3
 # proofs (the induction, and the Z3 relation against the model checker's graph of

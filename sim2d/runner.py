@@ -246,6 +246,7 @@ def run_command(args: argparse.Namespace, program: Program,
     run = SimRun(program, tasks, world, sensor, sink, disturbances, monitor=args.debug,
                  stuck_after=args.stuck_after, source=args.file)
     if session is not None:
+        session.hub.info["goals"] = run.goal_texts()
         try:
             url = session.start(run, speed or 1.0)
         except OSError as err:

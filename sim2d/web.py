@@ -66,7 +66,7 @@ class SimController:
 class WebRun:
     """See the module's text."""
 
-    def __init__(self, run: "SimRun", hub: Hub, speed: float, fps: float = 10.0,
+    def __init__(self, run: "SimRun", hub: Hub, speed: float, fps: float = 5.0,
                  controller: SimController | None = None) -> None:
         self.run = run
         self.hub = hub

@@ -14,7 +14,8 @@ The WebSocket protocol (docs/view.md): the server sends text messages, JSON obje
 * ``snapshot``: ``{"seq": N, "fold": ...}``, the fold of every event up to number N
   (teleor.view.fold's dump: the page's fold.js loads it);
 * ``events``: ``{"seq": N, "wall": T, "events": [...]}``, the next trace events
-  (docs/trace.md) up to number N, the last of them published at wall-clock time T;
+  (docs/trace.md) up to number N, the first of them published at wall-clock time T (the
+  page measures its update latency from it);
 * ``loaded`` (trace mode: every event has been sent), ``ended`` (the run is over),
   ``reply`` (to a control request);
 
@@ -296,7 +297,7 @@ class ViewServer:
             return False
         last = entries[-1]
         await self._text(page, '{"kind":"events","seq":%d,"wall":%.6f,"events":[%s]}' % (
-            last.seq, last.wall, ",".join(e.text for e in entries)))
+            last.seq, entries[0].wall, ",".join(e.text for e in entries)))
         page.sent = last.seq
         page.unacked.append((last.seq, time.monotonic()))
         return True

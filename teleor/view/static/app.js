@@ -21,6 +21,8 @@ const view = {
   shown: null,                    // the state on show
   snapshots: 0, batches: 0, frames: 0, loaded: false, ended: false, connected: false,
   latencies: [],                  // ms from the server's publishing to the page's drawing
+  received: [],                   // ms from the server's publishing to the page's having folded it
+  arrived: [],                    // ms from the server's publishing to the page's receiving
   pending: [],                    // wall times of batches applied but not yet drawn
   replies: [], nextId: 1, paused: false, frameTime: null,
 };
@@ -95,6 +97,8 @@ function snapshot(msg) {
 }
 
 function events(msg) {
+  view.arrived.push((Date.now() / 1000 - msg.wall) * 1000);
+  if (view.arrived.length > 5000) view.arrived.splice(0, view.arrived.length - 5000);
   const f = view.fold;
   for (const ev of msg.events) {
     try {
@@ -110,6 +114,8 @@ function events(msg) {
   if (view.mode === "live" && view.history.length > HISTORY) trimHistory();
   view.batches += 1;
   view.pending.push(msg.wall);
+  view.received.push((Date.now() / 1000 - msg.wall) * 1000);
+  if (view.received.length > 5000) view.received.splice(0, view.received.length - 5000);
   send({kind: "ack", seq: msg.seq});
   scheduleDraw();
 }
@@ -193,7 +199,12 @@ function jump(dir) {
 }
 
 // ------------------------------------------------------------------- drawing
-let drawing = false;
+// set an element's HTML only when it changes (a panel that did not change costs nothing)
+function setHTML(el, html) {
+  if (el._html !== html) { el._html = html; el.innerHTML = html; }
+}
+
+let drawing = false, timelineAt = 0;
 function scheduleDraw() {
   if (drawing) return;
   drawing = true;
@@ -220,17 +231,22 @@ function draw() {
 }
 
 function drawAll() {
-  const tl = view.fold.timeline();
   const st = view.follow ? view.fold.state() : stateAt(view.at);
   view.shown = st;
   const t = view.follow ? st.time : view.at;
   $("clock").textContent = `t = ${t === null ? "–" : t.toFixed(2) + " s"}`;
   $("update").textContent = st.update ? `update ${st.update}` : "";
-  const slider = $("slider");
-  slider.min = tl.start; slider.max = tl.end; slider.value = view.follow ? tl.end : view.at;
-  $("slider-time").textContent = fmt(view.follow ? tl.end : view.at);
-  timeline.setData(tl);
-  timeline.setCursor(view.follow ? null : view.at);
+  // the timeline grows at most 5 times a second while following a run
+  const nowMs = performance.now();
+  if (!view.follow || view.mode !== "live" || nowMs - timelineAt > 200 || view.ended) {
+    timelineAt = nowMs;
+    const tl = view.fold.timeline();
+    const slider = $("slider");
+    slider.min = tl.start; slider.max = tl.end; slider.value = view.follow ? tl.end : view.at;
+    $("slider-time").textContent = fmt(view.follow ? tl.end : view.at);
+    timeline.cursor = view.follow ? null : view.at;
+    timeline.setData(tl);
+  } else scheduleLater();
   drawOutcome(st);
   drawTasks(st);
   drawResources(st);
@@ -241,6 +257,12 @@ function drawAll() {
   if (view.latencies.length > 5000) view.latencies.splice(0, view.latencies.length - 5000);
   view.pending = [];
   view.drawn = (view.drawn || 0) + 1;
+}
+
+// a draw soon, for the timeline skipped just now
+let later = null;
+function scheduleLater() {
+  if (later === null) later = setTimeout(() => { later = null; scheduleDraw(); }, 220);
 }
 
 function drawOutcome(st) {
@@ -282,6 +304,7 @@ function drawTasks(st) {
         <span class="status ${t.status}">${esc(statusText(t))}</span>
         ${t.goal ? '<span class="goal" title="its first rule, the goal, fires">✓ goal holds</span>' : ""}${kill}</div>
       ${t.call && t.call !== name ? `<div class="call">${esc(t.call)}</div>` : ""}
+      ${(view.info.goals || {})[name] ? `<div class="goal-text">goal: <code>${esc(view.info.goals[name])}</code></div>` : ""}
       ${held ? `<div class="res-line">holds ${held}</div>` : ""}
       ${wants ? `<div class="res-line">waits for ${wants}</div>` : ""}
       ${t.reason && (t.status === "failed") ? `<div class="error">${esc(t.reason)}</div>` : ""}
@@ -289,7 +312,7 @@ function drawTasks(st) {
       ${acts ? `<div class="actions">${acts}</div>` : ""}
     </div>`);
   }
-  box.innerHTML = html.join("") || '<div class="muted">no task yet</div>';
+  setHTML(box, html.join("") || '<div class="muted">no task yet</div>');
 }
 
 function drawResources(st) {
@@ -303,7 +326,7 @@ function drawResources(st) {
     }).join("");
     rows.push(`<tr data-resource="${esc(r)}"><td class="r">${esc(r)}</td><td class="h">${holder}</td><td class="w">${waiters}</td></tr>`);
   }
-  $("resources").querySelector("tbody").innerHTML = rows.join("");
+  setHTML($("resources").querySelector("tbody"), rows.join(""));
   $("no-resources").classList.toggle("hidden", rows.length > 0 || !st.order.length);
 }
 
@@ -334,10 +357,10 @@ function drawBeliefs(st) {
   const gl = Object.entries(st.globals).map(([k, v]) => [`$${k} = ${v}`, st.changed.globals.includes(k)]);
   const globals = gl.filter(([g]) => match(g)).map(([g, ch]) => `<li class="${ch ? "added" : ""}">${highlight(g, q)}</li>`).join("");
   const gone = st.changed.remove.filter((f) => !st.percepts.includes(f) && !st.beliefs.includes(f));
-  $("beliefs").innerHTML =
+  setHTML($("beliefs"),
     group("percepts", st.percepts) + group("remembered", st.beliefs) +
     (gl.length ? `<div class="group"><h3>globals <span class="muted">${gl.length}</span></h3><ul class="facts">${globals}</ul></div>` : "") +
-    (gone.length ? group(`gone in update ${st.changed.update}`, gone, "removed") : "");
+    (gone.length ? group(`gone in update ${st.changed.update}`, gone, "removed") : ""));
   $("belief-count").textContent = `${st.percepts.length + st.beliefs.length} facts`;
   const ch = st.changed;
   $("changes").textContent = ch.update === null ? "" :
@@ -347,9 +370,9 @@ function drawBeliefs(st) {
 
 function drawNotes(st) {
   const alert = (n) => /^(SAFETY|disturbance|world)/.test(n);
-  $("notes").innerHTML = st.notes.slice(-12).reverse().map(([t, n]) =>
+  setHTML($("notes"), st.notes.slice(-12).reverse().map(([t, n]) =>
     `<li class="${alert(n) ? "alert" : ""}"><span class="t">${t.toFixed(2)}</span>${esc(n)}</li>`).join("") ||
-    '<li class="muted">no disturbance, fault or warning</li>';
+    '<li class="muted">no disturbance, fault or warning</li>');
 }
 
 function showProblems() {
