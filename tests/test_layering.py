@@ -7,7 +7,7 @@ and the layers below it, at top level, inside functions and under TYPE_CHECKING 
     check     teleor.check                  logic  teleor.logic   (side by side)
     runtime   teleor.runtime
     net       teleor.net
-    tools     teleor.api, facts, shell, plot, plugins, cli, __init__, __main__
+    tools     teleor.api, facts, shell, plot, plugins, tasks, view, cli, __init__, __main__
     sim2d     sim2d                         (teleor never imports it: a plugin)
 """
 

@@ -1,5 +1,6 @@
-"""The browser view's command-line options, shared by ``teleor run``, ``teleor agent`` and
-``teleor view`` (free of heavy imports: every ``teleor`` command builds its parser)."""
+"""The browser view's options of ``teleor run`` (free of heavy imports: every ``teleor``
+command builds its parser; ``teleor agent``'s are in teleor.net.options, which may not
+import this layer)."""
 
 from __future__ import annotations
 
