@@ -298,7 +298,7 @@ function drawTasks(st) {
         (binds ? `<div class="bind">${binds}</div>` : "") + "</li>";
     }).join("");
     const acts = t.actions.map((a) => `<span class="action ${t.durative.includes(a) ? "durative" : "discrete"}" title="${t.durative.includes(a) ? "a durative action it is running" : "a discrete action"}">${esc(a)}</span>`).join("");
-    const kill = view.control && !["killed"].includes(t.status) ? `<button class="kill" data-task="${esc(name)}" title="kill ${esc(name)}">kill</button>` : "";
+    const kill = view.control && !["killed", "failed"].includes(t.status) ? `<button class="kill" data-task="${esc(name)}" title="kill ${esc(name)}">kill</button>` : "";
     html.push(`<div class="task ${t.status}" data-task="${esc(name)}" style="--c:${c};--cp:${paleOf(c)}">
       <div class="head"><span class="name">${esc(name)}</span>
         <span class="status ${t.status}">${esc(statusText(t))}</span>
