@@ -53,9 +53,13 @@ class SimController:
 
     def __init__(self) -> None:
         self.requests: queue.Queue[tuple[Request, Future[str]]] = queue.Queue(maxsize=100)
+        self.over = False               # the run has ended: nothing more can be done
 
     def submit(self, request: Request) -> "Future[str]":
         future: Future[str] = Future()
+        if self.over:
+            future.set_exception(Refused("the run is over"))
+            return future
         try:
             self.requests.put_nowait((request, future))
         except queue.Full:
@@ -189,6 +193,11 @@ class WebSession:
         import sys
         if self.web is not None:
             self.web.frame(force=True)
+        if self.controller is not None:
+            self.controller.over = True
+            while not self.controller.requests.empty():
+                _r, future = self.controller.requests.get_nowait()
+                future.set_exception(Refused("the run is over"))
         self.hub.end()
         say = out if out is not None else sys.stdout
         try:
