@@ -96,12 +96,15 @@ def _holders(state: dict[str, Any] | None) -> tuple[dict[str, str], dict[str, li
     return holder, waiters
 
 
-def colours(state: dict[str, Any] | None) -> dict[str, palette.RGB]:
+def colours(state: dict[str, object] | None) -> dict[str, palette.RGB]:
     """Each task's colour (teleor.palette): its place in the run's start order (the
     state's ``calls``, then any other task of its arbiter state), so a task keeps its
     colour when another one ends."""
     st = state or {}
-    return palette.task_colours([*st.get("calls", {}), *st.get("tasks", {})])
+
+    def names(x: object) -> list[str]:
+        return [str(k) for k in x] if isinstance(x, dict) else []
+    return palette.task_colours([*names(st.get("calls")), *names(st.get("tasks"))])
 
 
 def frame(world: Any, state: dict[str, Any] | None = None,

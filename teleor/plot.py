@@ -31,6 +31,7 @@ from pathlib import Path
 from typing import Any, Iterable, Sequence
 
 from teleor import palette
+from teleor.view.fold import Seg
 
 FORMATS = (".png", ".svg")
 
@@ -116,19 +117,16 @@ def timeline(events: Iterable[dict[str, Any]]) -> Timeline:
             line = ev.get("_line") if isinstance(ev, dict) else None
             raise TraceError(why, line if isinstance(line, int) else None)
         fold.apply(ev)
-    return _of_json(fold.timeline())
+    d = fold.timeline_data()
 
-
-def _of_json(tl: dict[str, Any]) -> Timeline:
-    def lane(segs: list[list[Any]]) -> list[Segment]:
-        return [Segment(float(a), float(b), str(v), str(lab)) for a, b, v, lab in segs]
-    return Timeline(
-        start=tl["start"], end=tl["end"], tasks=list(tl["tasks"]), calls=dict(tl["calls"]),
-        resources={r: lane(v) for r, v in tl["resources"].items()},
-        lanes={n: lane(v) for n, v in tl["lanes"].items()},
-        rule_changes={n: list(v) for n, v in tl["rules"].items()},
-        marks=[Mark(float(t), str(k), str(x), n) for t, k, x, n in tl["marks"]],
-        updates=int(tl["updates"]), multi_task=bool(tl["multi"]))
+    def lane(segs: Iterable[Seg]) -> list[Segment]:
+        return [Segment(s.t0, s.t1 if s.t1 is not None else d.end, s.value, s.label)
+                for s in segs]
+    return Timeline(start=d.start, end=d.end, tasks=d.tasks, calls=d.calls,
+                    resources={r: lane(v) for r, v in d.resources.items()},
+                    lanes={n: lane(v) for n, v in d.lanes.items()}, rule_changes=d.rules,
+                    marks=[Mark(t, k, x, n) for t, k, x, n in d.marks], updates=d.updates,
+                    multi_task=d.multi)
 
 
 # ---------------------------------------------------------------------------- drawing

@@ -71,7 +71,7 @@ class Watcher(Protocol):
     """What watches an agent process from outside (the browser view, teleor.view.agent):
     it is given every trace event, then the running process, and is closed at the end."""
 
-    def emit(self, event: dict[str, Any]) -> None: ...
+    def emit(self, event: dict[str, object]) -> None: ...
 
     def attach(self, proc: "AgentProcess") -> str: ...
 
@@ -166,7 +166,7 @@ class AgentProcess:
                  trace: IO[str] | None = None, log: IO[str] = sys.stderr,
                  max_bytes: int = MAX_BYTES, monitor: bool = False,
                  reconnect_max: float = 5.0,
-                 watch: Callable[[dict[str, Any]], None] | None = None) -> None:
+                 watch: Callable[[dict[str, object]], None] | None = None) -> None:
         from teleor.runtime.trace import JsonlSink, NullSink
         self.program = program
         self.watch = watch

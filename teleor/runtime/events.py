@@ -134,10 +134,10 @@ def _rejected(rs: list[RejectedFact]) -> list[dict[str, str]]:
     return [{"fact": r.fact, "reason": r.reason} for r in rs]
 
 
-def _entry(call: str, rule: int, bindings: dict[str, str], e: Entry) -> dict[str, Any]:
+def _entry(call: str, rule: int, bindings: dict[str, str], e: Entry) -> dict[str, object]:
     """A stack entry; a new firing also gives its rule's text and line (a continued one
     fires the rule the task's previous round gave them for)."""
-    out: dict[str, Any] = {"call": call, "rule": rule, "bindings": bindings, "new": e.new}
+    out: dict[str, object] = {"call": call, "rule": rule, "bindings": bindings, "new": e.new}
     if e.new:
         rc = e.proc.rules[e.firing.rule]
         text = rc.text()

@@ -193,6 +193,21 @@ class Seg:
 
 
 @dataclass
+class TimelineData:
+    """:meth:`Fold.timeline_data`: every segment's end is a time (no open ends)."""
+    start: float
+    end: float
+    multi: bool
+    tasks: list[str]
+    calls: dict[str, str]
+    resources: dict[str, list[Seg]]
+    lanes: dict[str, list[Seg]]
+    rules: dict[str, list[float]]
+    marks: list[tuple[float, str, str, str | None]]
+    updates: int
+
+
+@dataclass
 class _Open:
     """The last arbiter event's state, which holds until the next one."""
     time: float
@@ -555,12 +570,23 @@ class Fold:
             "summary": None if self.summary is None else dict(self.summary)}
 
     def timeline(self) -> JSON:
+        """:meth:`timeline_data` as JSON data."""
+        d = self.timeline_data()
+
+        def out(lanes: dict[str, list[Seg]]) -> JSON:
+            return {n: [[s.t0, s.t1, s.value, s.label] for s in lane] for n, lane in lanes.items()}
+        return {"start": d.start, "end": d.end, "multi": d.multi, "tasks": list(d.tasks),
+                "calls": dict(d.calls), "resources": out(d.resources), "lanes": out(d.lanes),
+                "rules": {n: list(v) for n, v in d.rules.items()},
+                "marks": [[t, k, x, n] for t, k, x, n in d.marks], "updates": d.updates}
+
+    def timeline_data(self) -> "TimelineData":
         """The timeline so far, each open segment drawn to the latest event's time (the
         last arbiter state at least a thousandth of the span long), as teleor plot draws
         it: ``start``, ``end``, ``multi``, ``tasks`` (in the order they appeared),
-        ``calls``, ``resources`` and ``lanes`` (segments ``[t0, t1, value, label]``),
-        ``rules`` (the times each task's fired rules changed), ``marks`` (``[t, kind,
-        text, task]``) and ``updates`` (percept batches)."""
+        ``calls``, ``resources`` and ``lanes`` (segments; in JSON ``[t0, t1, value,
+        label]``), ``rules`` (the times each task's fired rules changed), ``marks``
+        (``[t, kind, text, task]``) and ``updates`` (percept batches)."""
         start = self._start if self._start is not None else 0.0
         end = self._end if self._end is not None else 0.0
         lanes = {n: [Seg(s.t0, s.t1, s.value, s.label) for s in lane]
@@ -575,18 +601,16 @@ class Fold:
             for name, (t0, status) in self._single.items():
                 _add(lanes[name], t0, None, status)
 
-        def out(lane: list[Seg]) -> list[list[object]]:
-            segs = [[s.t0, end if s.t1 is None else s.t1, s.value, s.label] for s in lane]
-            if segs and segs[-1][2] == "failed" and _float(segs[-1][1]) < end:
-                segs[-1][1] = end
+        def out(lane: list[Seg]) -> list[Seg]:
+            segs = [Seg(s.t0, end if s.t1 is None else s.t1, s.value, s.label) for s in lane]
+            if segs and segs[-1].value == "failed" and (segs[-1].t1 or 0.0) < end:
+                segs[-1].t1 = end
             return segs
-        return {"start": start, "end": end, "multi": self.multi, "tasks": list(self.order),
-                "calls": dict(self._calls),
-                "resources": {r: out(lane) for r, lane in sorted(res.items())},
-                "lanes": {n: out(lane) for n, lane in lanes.items()},
-                "rules": {n: list(v) for n, v in self._rules.items()},
-                "marks": [[t, k, x, n] for t, k, x, n in self._marks],
-                "updates": self._updates}
+        return TimelineData(start, end, self.multi, list(self.order), dict(self._calls),
+                            {r: out(lane) for r, lane in sorted(res.items())},
+                            {n: out(lane) for n, lane in lanes.items()},
+                            {n: list(v) for n, v in self._rules.items()}, list(self._marks),
+                            self._updates)
 
     def snapshot(self) -> JSON:
         """What a page shows: the number of events folded, the state and the timeline."""
