@@ -250,6 +250,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--lockstep-timeout", type=float, default=5.0, metavar="S",
                    help="in lockstep, go on after S wall seconds without an answer")
     p.add_argument("--max-sim-time", type=float, metavar="S")
+    p.add_argument("--convention", choices=("all", "updates"), default="all",
+                   help="with --broker pedro://: the percept convention of TeleoR 1.0's "
+                        "robot interface the agents asked for (start_agent(Robot, all | "
+                        "updates)); default all")
+    p.add_argument("--state-file", metavar="FILE.json",
+                   help="with --broker pedro://: keep the world's state (stacks, arms, the "
+                        "safety record) in FILE.json")
     p.add_argument("--topic-root", default="teleor")
     p.add_argument("--username")
     p.add_argument("--password")
@@ -272,8 +279,10 @@ def main(argv: list[str] | None = None) -> int:
     try:
         name = robot_name(args.robot)
         agents = [str(Address.parse(a)) for a in args.agent] if args.agent else None
-        broker = Broker.parse(args.broker, args.username, args.password, args.cafile,
-                              args.certfile, args.keyfile, args.tls_insecure)
+        pedro = args.broker.startswith("pedro://")   # TeleoR 1.0's robot interface
+        broker = None if pedro else Broker.parse(args.broker, args.username, args.password,
+                                                 args.cafile, args.certfile, args.keyfile,
+                                                 args.tls_insecure)
         layout = load_layout(args.layout) if args.layout else SCENARIOS[args.scenario].layout
         world = World(layout, seed=args.seed)
     except (AddressError, BrokerError, LayoutError, ValueError) as err:
@@ -290,6 +299,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.lockstep and not agents:
         return fail("--lockstep needs --agent: the agents whose answers to wait for")
     sensor = Sensor(world, args.profile, rate=args.rate, seed=args.seed)
+    if broker is None:
+        from sim2d import pedro_robot
+        return pedro_robot.serve(args, world, sensor, name)
     served = Served(world, sensor, name, broker, Topics(args.topic_root), agents, args.speed,
                     lockstep=args.lockstep, lockstep_timeout=args.lockstep_timeout)
     try:

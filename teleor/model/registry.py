@@ -105,7 +105,9 @@ act remember_for(Facts: !list(term), Secs: !num)
 act start_agent(!term, !atom)
 act start_named_task(TR: !term, Name: !atom)
 act start_task(TR: !term, Name: ?atom, Root: !atom default task)
+act subscribe(Subscription: !string, ID: ?nat)
 act thread_sleep(!num)
+act unsubscribe(ID: !nat)
 act write_list(Items: !list(??term), Stream: !term default stdout)
 '''
 

@@ -21,6 +21,8 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass
 
+from teleor.logic.terms import Atom, Term, deref, term_text
+
 NAME = re.compile(r"^[a-z][A-Za-z0-9_]*$")
 HOST = re.compile(r"^[A-Za-z0-9_]+(\.[A-Za-z0-9_]+)*$")
 ROOT = "teleor"
@@ -86,6 +88,39 @@ class Topics:
     def robot(self, robot: str, what: str) -> str:
         """``what``: percepts, controls, presence or state."""
         return f"{self.root}/robot/{robot}/{what}"
+
+
+@dataclass(frozen=True)
+class Target:
+    """Where ``Msg to Handle`` goes: an agent (and, on Pedro, one of its threads), or every
+    subscriber (``address`` None: ``Msg to pedro``)."""
+    address: Address | None
+    thread: str | None = None
+
+
+def target(to: Term, me: Address) -> Target:
+    """The target of a send: ``pedro`` (a publication), ``name@host``,
+    ``thread:name@host``, or a bare ``name`` / ``thread:name``: an agent on this agent's
+    host.  AddressError if ``to`` is none of these."""
+    t = deref(to)
+    if type(t) is not Atom:
+        raise AddressError(f"`{term_text(t)}` is not an agent address name@host")
+    if t.name == PUBLISH_TO:
+        return Target(None)
+    text = t.name
+    thread = None
+    head = text.split("@", 1)[0]
+    if ":" in head:
+        thread, text = text.split(":", 1)
+        if not NAME.match(thread):
+            raise AddressError(f"`{t.name}`: the thread `{thread}` must start with a "
+                               f"lower-case letter and hold only letters, digits and _")
+    if "@" not in text:
+        if not NAME.match(text):
+            raise AddressError(f"`{t.name}` is not an agent address name@host (or a name "
+                               f"on this host)")
+        text = f"{text}@{me.host}"
+    return Target(Address.parse(text), thread)
 
 
 def robot_name(text: str) -> str:

@@ -1,4 +1,7 @@
-"""The MQTT link (paho-mqtt): one client per agent or robot process.
+"""The MQTT transport (paho-mqtt): one client per agent or robot process.
+
+:class:`MqttTransport` is :class:`teleor.net.transport.Transport` over a broker; the JSON
+payloads are :mod:`teleor.net.wire`'s, the topics :mod:`teleor.net.address`'s.
 
 - **Sessions**: the client id is the agent's address (or ``robot:NAME``), the session is
   persistent (``clean_session=False``) and every publication and subscription is QoS 1, so
@@ -13,7 +16,7 @@
   its presence topic and leaves a last will ``{"online": false, "reason": "connection
   lost"}`` that the broker publishes (retained) if the process dies; a clean shutdown
   publishes ``"reason": "shut down"`` itself.  :class:`Presence` follows every agent's
-  record, so :class:`MqttRouter` reports a send to an absent agent as a
+  record, so :class:`MqttTransport` reports a send to an absent agent as a
   ``send_failed(Msg, To)`` belief instead of letting it vanish.
 - **Security**: ``mqtt://user:password@host:port`` or ``--username/--password`` (the
   password also from ``TELEOR_MQTT_PASSWORD``); ``mqtts://`` for TLS with ``--cafile``,
@@ -35,11 +38,16 @@ import paho.mqtt.client as paho
 from paho.mqtt.enums import CallbackAPIVersion
 
 from teleor.logic.terms import Atom, Struct, Term, deref, term_text
-from teleor.net.address import PUBLISH_TO, Address, AddressError, Topics
-from teleor.net.wire import encode_message, new_id
+from teleor.net.address import Address, AddressError, Topics, target
+from teleor.net.options import MAX_BYTES
+from teleor.net.transport import (PUBLICATION_SENDER, Batch, Events, Incoming, TransportError)
+from teleor.net.wire import (BAD_PERCEPT, WRONG_ADDRESSEE, TermParser, WireError,
+                             decode_message, decode_percepts, encode_ack, encode_control,
+                             encode_message, new_id)
+from teleor.runtime.subscriptions import Subscription, Subscriptions
 
 
-class BrokerError(RuntimeError):
+class BrokerError(TransportError):
     """The broker cannot be reached or refused us: a message for the user."""
 
 
@@ -300,54 +308,229 @@ class Presence:
             return dict(self._state)
 
 
-class MqttRouter:
-    """The agent's Router (teleor.runtime.messages): ``Msg to name@host`` publishes to that
-    agent's inbox if its presence record says online, ``Msg to pedro`` publishes to the
-    subscribers of the message's functor; anything else calls ``on_failed(Msg, To, why)``
-    (the process makes it a ``send_failed(Msg, To)`` belief)."""
+class MqttTransport:
+    """The MQTT transport (teleor.net.transport): the agent's inbox topic, its retained
+    presence record and last will, every agent's presence, publications by functor and
+    arity (matched here against the program's subscriptions, Pedro's rules), and the robot
+    link on the robot's topics."""
 
-    def __init__(self, link: Link, me: Address, topics: Topics, presence: Presence,
-                 on_failed: Callable[[Term, Term, str], None],
-                 on_sent: Callable[[Term, Term, str], None] | None = None) -> None:
-        self.link = link
-        self.me = me
+    kind = "mqtt"
+    noun = "broker"
+
+    def __init__(self, me: Address, broker: Broker, topics: Topics, parse: TermParser,
+                 events: Events, max_bytes: int = MAX_BYTES,
+                 reconnect_max: float = 5.0) -> None:
+        self._me = me
+        self.broker = broker
         self.topics = topics
-        self.presence = presence
-        self.on_failed = on_failed
-        self.on_sent = on_sent
-        self.sent = 0
+        self.parse = parse
+        self.events = events
+        self.max_bytes = max_bytes
+        self.presence = Presence(topics)
+        self.presence.listeners.append(events.presence)
+        self.link = Link(f"agent:{me}", broker,
+                         will=(topics.presence(me),
+                               presence_record(str(me), False, "connection lost")),
+                         online=(topics.presence(me), presence_record(str(me), True)),
+                         reconnect_max=reconnect_max, on_event=self._link_event)
+        self.link.subscribe(topics.all_presence(), self.presence.on_record)
+        self.link.subscribe(topics.inbox(me), self._inbox)
+        self.subscriptions: Subscriptions | None = None
+        self._topics: set[str] = set()
+        self._robot: MqttRobot | None = None
+
+    # -- the interface
+    @property
+    def me(self) -> Address:
+        return self._me
+
+    @property
+    def connected(self) -> bool:
+        return self.link.connected
+
+    @property
+    def connects(self) -> int:
+        return self.link.connects
+
+    def url(self) -> str:
+        return self.broker.url()
+
+    def start(self, timeout: float = 10.0) -> None:
+        try:
+            self.link.start(timeout)
+        except BrokerError as err:
+            raise TransportError(str(err)) from None
+        self.link.wait_subscribed(timeout)
+        time.sleep(0.1)     # retained presence records follow the subscription's ack
+
+    def stop(self, timeout: float = 3.0) -> None:
+        self.link.stop(last=(self.topics.presence(self._me),
+                             presence_record(str(self._me), False, "shut down")),
+                       timeout=timeout)
+
+    def online(self, address: str) -> bool | None:
+        return self.presence.online(address)
+
+    def robot(self, name: str) -> "MqttRobot":
+        self._robot = MqttRobot(self.link, self._me, name, self.topics, self.parse,
+                                self.events)
+        return self._robot
+
+    def follow(self, subscriptions: Subscriptions) -> None:
+        self.subscriptions = subscriptions
+        subscriptions.listeners.append(self._changed)
+        for sub in subscriptions.current():
+            self._changed("add", sub)
 
     def send(self, message: Term, to: Term, sender: Term | None = None) -> None:
-        t = deref(to)
-        if type(t) is Atom and t.name == PUBLISH_TO:
-            m = deref(message)
-            functor, arity = ((m.name, len(m.args)) if type(m) is Struct else
-                              (m.name, 0) if type(m) is Atom else ("", -1))
-            if arity < 0:
-                self.on_failed(message, to, "only atoms and compound terms can be published")
-                return
-            mid = new_id(str(self.me))
-            self.link.publish(self.topics.publication(functor, arity),
-                              encode_message(self.me, None, message, mid))
-            self._sent(message, to, mid)
-            return
+        """``Msg to name@host`` publishes to that agent's inbox if its presence record says
+        it is online, ``Msg to pedro`` to the subscribers of the message's functor; any
+        other send is ``send_failed``."""
         try:
-            if type(t) is not Atom:
-                raise AddressError(f"`{term_text(t)}` is not an agent address name@host")
-            addr = Address.parse(t.name)
+            where = target(to, self._me)
         except AddressError as err:
-            self.on_failed(message, to, str(err))
+            self.events.send_failed(message, to, str(err))
             return
+        if where.address is None:
+            m = deref(message)
+            if isinstance(m, Struct):
+                functor, arity = m.name, len(m.args)
+            elif isinstance(m, Atom):
+                functor, arity = m.name, 0
+            else:
+                self.events.send_failed(message, to,
+                                        "only atoms and compound terms can be published")
+                return
+            mid = new_id(str(self._me))
+            self.link.publish(self.topics.publication(functor, arity),
+                              encode_message(self._me, None, message, mid))
+            self.events.sent(message, to, mid)
+            return
+        addr = where.address
         state = self.presence.online(str(addr))
         if state is not True:
-            self.on_failed(message, to, f"{addr} is " + ("offline" if state is False else
-                                                         "unknown (never online)"))
+            self.events.send_failed(message, to, f"{addr} is " + (
+                "offline" if state is False else "unknown (never online)"))
             return
-        mid = new_id(str(self.me))
-        self.link.publish(self.topics.inbox(addr), encode_message(self.me, addr, message, mid))
-        self._sent(message, to, mid)
+        mid = new_id(str(self._me))
+        self.link.publish(self.topics.inbox(addr), encode_message(self._me, addr, message, mid))
+        self.events.sent(message, to, mid)
 
-    def _sent(self, message: Term, to: Term, mid: str) -> None:
+    # -- inside
+    def _link_event(self, what: str, detail: str) -> None:
+        self.events.connection(what, detail)
+
+    def _changed(self, what: str, sub: Subscription) -> None:
+        if what != "add":
+            return      # the topic stays: publications are matched against what is current
+        key = sub.key
+        topic = (self.topics.publication(*key) if key is not None
+                 else f"{self.topics.root}/pub/#")
+        if topic not in self._topics:
+            self._topics.add(topic)
+            self.link.subscribe(topic, self._publication)
+
+    def _inbox(self, topic: str, payload: bytes) -> None:
+        self._take(topic, payload, publication=False)
+
+    def _publication(self, topic: str, payload: bytes) -> None:
+        self._take(topic, payload, publication=True)
+
+    def _take(self, topic: str, payload: bytes, publication: bool) -> None:
+        try:
+            wm = decode_message(payload, self.max_bytes)
+            if publication and wm.to is not None:
+                raise WireError(WRONG_ADDRESSEE, f"a publication is addressed to pedro, not "
+                                                 f"{wm.to}")
+            if not publication and wm.to != self._me:
+                raise WireError(WRONG_ADDRESSEE, f"addressed to {wm.to}, not to {self._me}: "
+                                                 f"no agent of that name here")
+            msg = self.parse(wm.text)
+        except WireError as err:
+            self.events.fault(err.code, topic, err.message)
+            return
+        if not publication:
+            self.events.message(Incoming(msg, str(wm.sender), wm.id, wm.sent, str(wm.sender),
+                                         topic))
+            return
+        subs = self.subscriptions
+        # Pedro's rule: one delivery per subscription the message reaches
+        for sid in (subs.matching(msg) if subs is not None else []):
+            self.events.message(Incoming(msg, PUBLICATION_SENDER, f"{wm.id}#{sid}", wm.sent,
+                                         str(wm.sender), topic, publication=True))
+
+
+class MqttRobot:
+    """The robot link over MQTT: controls out on ``teleor/robot/ROBOT/controls``, percept
+    batches in from ``teleor/robot/ROBOT/percepts`` (the percept-script shapes,
+    docs/percepts.md), the robot's presence record followed.  The robot side
+    (``python -m sim2d.serve`` or a real robot's bridge) reads the same JSON."""
+
+    def __init__(self, link: Link, me: Address, robot: str, topics: Topics,
+                 parse: TermParser, events: Events) -> None:
+        self.link = link
+        self.me = me
+        self.name = robot
+        self.topic = topics.robot(robot, "controls")
+        self.parse = parse
+        self.events = events
+        self.sent = 0
+        self.last_t: float | None = None
+        self.online: bool | None = None
+        link.subscribe(topics.robot(robot, "percepts"), self._percepts)
+        link.subscribe(topics.robot(robot, "presence"), self._presence)
+
+    def _presence(self, topic: str, payload: bytes) -> None:
+        try:
+            rec = json.loads(payload) if payload else {}
+        except (ValueError, UnicodeDecodeError):
+            rec = {}
+        online = bool(rec.get("online")) if isinstance(rec, dict) else False
+        reason = str(rec.get("reason", "")) if isinstance(rec, dict) else ""
+        if online != self.online:
+            self.online = online
+            self.events.robot_presence(online, reason)
+
+    def _percepts(self, topic: str, payload: bytes) -> None:
+        try:
+            batch = decode_percepts(payload)
+        except WireError as err:
+            self.events.fault(err.code, topic, err.message)
+            return
+
+        def terms(texts: list[str]) -> list[Term]:
+            out = []
+            for text in texts:
+                try:
+                    out.append(self.parse(text))
+                except WireError as err:
+                    self.events.fault(BAD_PERCEPT, topic, err.message)
+            return out
+        self.last_t = batch.t
+        self.events.batch(Batch(batch.t, batch.kind, terms(batch.facts), terms(batch.remove),
+                                topic))
+
+    def ack(self) -> None:
+        """After the round that took the latest batch: its controls are out (a simulator
+        in lockstep waits for this before it steps on)."""
+        if self.last_t is not None:
+            self.link.publish(self.topic, encode_ack(self.me, self.last_t))
+
+    def finish(self) -> None:
+        return None         # the offline record says it (the robot's fail-safe follows it)
+
+    def _send(self, text: str) -> None:
         self.sent += 1
-        if self.on_sent is not None:
-            self.on_sent(message, to, mid)
+        self.link.publish(self.topic, encode_control(self.me, text))
+
+    def start(self, action: Term) -> None:
+        self._send(f"start({term_text(action)})")
+
+    def stop(self, action: Term) -> None:
+        self._send(f"stop({term_text(action)})")
+
+    def modify(self, old: Term, new: Term) -> None:
+        self._send(f"modify({term_text(old)}, {term_text(new)})")
+
+    def do(self, action: Term) -> None:
+        self._send(f"do({term_text(action)})")

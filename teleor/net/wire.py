@@ -51,8 +51,10 @@ SEND_FAILED = "net-send-failed"
 BAD_PERCEPT = "net-bad-percept"
 BAD_CONTROL = "net-bad-control"
 DUPLICATE = "net-duplicate"
+TRUNCATED = "net-truncated"
+SUBSCRIPTION_REFUSED = "net-subscription-refused"
 CODES = (BAD_JSON, OVERSIZED, BAD_FIELD, WRONG_ADDRESSEE, UNPARSABLE, ILL_TYPED, REFUSED,
-         SEND_FAILED, BAD_PERCEPT, BAD_CONTROL, DUPLICATE)
+         SEND_FAILED, BAD_PERCEPT, BAD_CONTROL, DUPLICATE, TRUNCATED, SUBSCRIPTION_REFUSED)
 
 
 class WireError(ValueError):

@@ -362,6 +362,33 @@ def _random_seed(ev: "Evaluator", args: tuple[Term, ...], ctx: Context, out: "Ro
         random.seed(term_text(seed))
 
 
+def _subscribe(ev: "Evaluator", args: tuple[Term, ...], ctx: Context, out: "Round") -> None:
+    """``subscribe(S, ID)``: S is a Pedro subscription, ``Pattern`` or ``Pattern ::
+    Condition`` (teleor.runtime.subscriptions); ID its number, or 0 when Pedro would not
+    take it (as in TeleoR 1.0; a note says why)."""
+    text = deref(args[0])
+    if type(text) is not str:
+        raise _error("eval-error", f"subscribe needs a string, not `{term_text(text)}`")
+    subs = ev.threads.subscriptions
+    sid = subs.add(text)
+    if sid == 0 and subs.refused:
+        ev.threads.notes.append(f"{subs.refused[-1]}; its number is 0")
+    if not unify(args[1], sid, ctx.trail):
+        raise _error("action-failure", f"subscribe(\"{text}\", {term_text(deref(args[1]))}): "
+                     f"the subscription's number is {sid}",
+                     Struct("action_failure", ("subscribe",)))
+
+
+def _unsubscribe(ev: "Evaluator", args: tuple[Term, ...], ctx: Context, out: "Round") -> None:
+    """``unsubscribe(ID)``: remove this agent's subscription ID (nothing if it has none of
+    that number, as in TeleoR 1.0)."""
+    sid = deref(args[0])
+    if type(sid) is not int:
+        raise _error("eval-error", f"unsubscribe needs a subscription's number, not "
+                     f"`{term_text(sid)}`")
+    ev.threads.subscriptions.remove(sid)
+
+
 def _error_raise(code: str, message: str) -> None:
     raise _error(code, message)
 
@@ -389,6 +416,8 @@ BUILTIN_ACTIONS: dict[tuple[str, int], Callable[["Evaluator", tuple[Term, ...], 
     ("exit", 0): _kill_agent,
     ("raise", 1): _raise,
     ("random_seed", 1): _random_seed,
+    ("subscribe", 2): _subscribe,
+    ("unsubscribe", 1): _unsubscribe,
     ("flush_output", 0): _noop,
     # (call_action runs thread_sleep itself, as a wait: see sleep(); this entry is reached
     # only by a caller that cannot wait)

@@ -60,6 +60,8 @@ class RobotInterface(Protocol):
 
     # optional: ``redo(action)``, a running durative action sent again (``wait``/``repeat``).
     # A robot without it gets ``stop(action)`` then ``start(action)`` (see :func:`send`).
+    # optional: ``task_controls(task, controls)``, a task's controls of one round at once
+    # (see :func:`send_for`).
 
 
 def action_key(action: Term) -> Key:
@@ -127,6 +129,17 @@ def redo(robot: RobotInterface, action: Term) -> None:
     else:
         robot.stop(action)
         robot.start(action)
+
+
+def send_for(robot: RobotInterface, controls: Sequence[Control], task: str | None) -> None:
+    """A task's controls of one round, together: to ``robot.task_controls(task,
+    controls)`` where the robot tells tasks apart (TeleoR 1.0's robot interface takes
+    each task's whole action list, ``actions(Task, List)``), else one by one."""
+    own = getattr(robot, "task_controls", None) if task is not None else None
+    if callable(own):
+        own(task, controls)
+    else:
+        send(robot, controls)
 
 
 def send(robot: RobotInterface, controls: Sequence[Control]) -> None:

@@ -28,7 +28,7 @@ from typing import Iterable, Sequence
 from teleor.logic.terms import Struct, Term, deref, term_text
 from teleor.runtime.agent import Agent, AgentRound, percept_batch, ignored_hooks
 from teleor.runtime.beliefs import ChangeSet, Update
-from teleor.runtime.controls import Control, RobotInterface, send
+from teleor.runtime.controls import Control, RobotInterface, send_for
 from teleor.runtime.evaluator import Program, Round
 from teleor.runtime.events import (ArbiterEvent, BeliefsEvent, Event, HookEvent, MessageEvent,
                                    NoteEvent, PerceptsEvent, RejectedFact, RoundEvent,
@@ -92,9 +92,11 @@ class Driver:
     def _emit(self, ev: Event) -> None:
         emit(self.sink, ev)
 
-    def _send(self, controls: list[Control]) -> None:
+    def _send(self, controls: list[Control], task: str | None = None) -> None:
+        """A task's controls of one round (``task``: whose, for a robot that tells tasks
+        apart; see controls.send_for)."""
         if self.robot is not None and controls:
-            send(self.robot, controls)
+            send_for(self.robot, controls, task)
 
     # -- inputs (terms, never text)
     def at(self, time: float | None) -> float:
@@ -174,7 +176,7 @@ class Driver:
         """End a task between rounds: its robot actions are stopped (sent to the robot and
         returned) and its resources released; ValueError if no task has that name."""
         stops = self.agent.kill_task(name)
-        self._send(stops)
+        self._send(stops, name)
         self._tasks_event(self.clock.now(), [(name, "Kill", None)])
         return stops
 
@@ -216,7 +218,7 @@ class Driver:
                 self.last[name] = r
                 self.rounds.append(r)
                 self.round_count += 1
-                self._send(r.controls)
+                self._send(r.controls, name)
                 self._emit(RoundEvent(update, now, self.names.get(name, name), cause, r,
                                       name if self.multi else None))
                 remember += r.remember
@@ -224,8 +226,8 @@ class Driver:
                 globals_.update(r.globals)
                 for msg, to in r.messages:
                     self.router.send(msg, to, self.me)
-            for stops in out.killed.values():
-                self._send(stops)
+            for name, stops in out.killed.items():
+                self._send(stops, name)
             self._hook_outputs(out, now, remember, forget, globals_)
             wakeups = [self.last[n].wakeup for n in self.agent.tasks
                        if n in self.last and self.last[n].wakeup is not None]
@@ -264,8 +266,8 @@ class Driver:
     def _hook_tasks(self, out: AgentRound, now: float) -> None:
         """The tasks a hook (outside a round) started or killed: killed tasks' actions
         stop; an arbiter event says what changed."""
-        for stops in out.killed.values():
-            self._send(stops)
+        for name, stops in out.killed.items():
+            self._send(stops, name)
         if out.sequence:
             self._note_started(out)
             self._tasks_event(now, out.sequence)

@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 from typing import Any, Callable, Iterable
 
 from teleor.logic.terms import Term, term_text
-from teleor.runtime.controls import RobotInterface, redo
+from teleor.runtime.controls import Control, RobotInterface, redo, send, send_for
 from teleor.runtime.evaluator import Program
 from teleor.runtime.faults import TASK_FAULT, ErrorLog
 from teleor.runtime.driver import Driver
@@ -69,6 +69,20 @@ class _GuardedRobot:
 
     def redo(self, action: Term) -> None:
         self._call("redo", lambda a: redo(self.robot, a), action)
+
+    def task_controls(self, task: str, controls: list[Control]) -> None:
+        """A task's controls of one round (to a robot that tells tasks apart, together;
+        else one by one, each guarded)."""
+        if not callable(getattr(self.robot, "task_controls", None)):
+            send(self, controls)
+            return
+        try:
+            send_for(self.robot, controls, task)
+        except (Exception, KeyboardInterrupt, SystemExit) as err:
+            with self.lock:
+                self.errors.append(f"robot interface: the controls of task {task} "
+                                   f"({', '.join(c.text() for c in controls)}) raised "
+                                   f"{type(err).__name__}: {err}")
 
 
 @dataclass
@@ -194,7 +208,7 @@ class RealTimeAgent:
         stopped, its resources released), so that the next update can start."""
         agent = self.replay.agent
         arb = agent.arbiter
-        from teleor.runtime.controls import compute_controls, send
+        from teleor.runtime.controls import compute_controls
         for name in [str(t) for t in arb.tasks if not arb.responded(t)]:
             ev = agent.tasks.pop(name, None)
             arb.remove_task(name, "Fail")
@@ -202,8 +216,8 @@ class RealTimeAgent:
                                  f"before the task responded"
             self.errors.append(f"task {name} failed: {agent.failed[name]}")
             if ev is not None and self.replay.robot is not None:
-                send(self.replay.robot, compute_controls(
-                    ev.last_actions, [], discrete=frozenset(agent.program.discrete)))
+                send_for(self.replay.robot, compute_controls(
+                    ev.last_actions, [], discrete=frozenset(agent.program.discrete)), name)
                 ev.last_actions = []
 
     def _handle_locked(self, items: list[_Item], now: float) -> None:

@@ -39,6 +39,7 @@ from teleor.logic.builtins import EvalError
 from teleor.logic.compile import Context, FactTable
 from teleor.logic.terms import Term, Var, deref, resolve, term_text, undo, unify
 from teleor.runtime.rounds import Round
+from teleor.runtime.subscriptions import Subscriptions
 
 MAX_SUSPENDED = 64
 """Suspended action sequences one agent keeps at most; one more is a ``too-many-suspended``
@@ -228,10 +229,12 @@ def hand_on(src: Any, into: Any) -> None:
 
 
 class ActionThreads:
-    """The agent's suspended action sequences and its ``receive`` mailbox."""
+    """The agent's suspended action sequences, its ``receive`` mailbox and its Pedro
+    subscriptions (:mod:`teleor.runtime.subscriptions`)."""
 
     def __init__(self) -> None:
         self.mailbox: list[tuple[Term, Term]] = []
+        self.subscriptions = Subscriptions()   # subscribe/2's, which transports follow
         self.suspended: list[Suspended] = []
         self.notes: list[str] = []      # faults of sequences no task owns, for the driver
         self._round_key: tuple[float, object] | None = None

@@ -10,7 +10,11 @@ from typing import Iterator
 import pytest
 
 from tests.net.broker import BrokerProc, which_broker
+from tests.net.nets import Net
+from tests.net.pedro_router import PEDRO_MISSING, PedroProc, pedro_binary
 from tests.needs import needs
+
+TRANSPORTS = ("mqtt", "pedro")
 
 
 @pytest.fixture(scope="session")
@@ -33,6 +37,35 @@ def own_broker(tmp_path: Path) -> Iterator[BrokerProc]:
     b = BrokerProc(tmp_path / "broker").start()
     yield b
     b.stop()
+
+
+@pytest.fixture(scope="session")
+def pedro_router(tmp_path_factory: pytest.TempPathFactory) -> Iterator[PedroProc]:
+    """One Pedro router (the TeleoR 1.0 build's) for the tests of this directory."""
+    needs(pedro_binary() is not None, PEDRO_MISSING)
+    r = PedroProc(tmp_path_factory.mktemp("pedro")).start()
+    yield r
+    r.stop()
+
+
+@pytest.fixture(params=TRANSPORTS)
+def net(request: pytest.FixtureRequest) -> Net:
+    """The shared router of each transport in turn: a test of what both do alike."""
+    if request.param == "mqtt":
+        return Net("mqtt", request.getfixturevalue("broker"))
+    return Net("pedro", request.getfixturevalue("pedro_router"))
+
+
+@pytest.fixture(params=TRANSPORTS)
+def own_net(request: pytest.FixtureRequest, tmp_path: Path) -> Iterator[Net]:
+    """A router of the test's own, of each transport in turn (a test that restarts it)."""
+    if request.param == "mqtt":
+        yield Net("mqtt", request.getfixturevalue("own_broker"))
+        return
+    needs(pedro_binary() is not None, PEDRO_MISSING)
+    r = PedroProc(tmp_path / "pedro").start()
+    yield Net("pedro", r)
+    r.stop()
 
 
 _ran: list[str] = []

@@ -1,5 +1,7 @@
-"""Agent processes on a real broker: messages, presence, send_failed, subscriptions, the
-allow-list, and bad input from the network (each a diagnostic; the agent carries on)."""
+"""Agent processes on a real MQTT broker: what is MQTT's own (retained presence records
+and last wills, a send to an agent never online, JSON payloads read strictly, bad input
+from the broker, bad options).  What both transports do alike is in test_transports.py,
+tested against each."""
 
 from __future__ import annotations
 
@@ -108,58 +110,6 @@ def test_bad_input_is_a_diagnostic_and_the_agent_carries_on(broker: BrokerProc,
     peer.close()
 
 
-def test_allow_list_refuses_a_task_start_from_a_stranger(broker: BrokerProc,
-                                                         tmp_path: Path) -> None:
-    boss = Peer(broker, address="boss@lab")
-    stranger = Peer(broker, address="stranger@elsewhere")
-    robot = Peer(broker)
-    robot.subscribe("teleor/robot/lamp/controls")
-    a = agent(broker, f"{P}/tasks.tr", "worker", "--allow", "boss@*", "--robot", "mqtt:lamp",
-              trace=tmp_path / "t.jsonl")
-    try:
-        stranger.send("worker@lab", "begin(red)")
-        stranger.send("worker@lab", "chat(hi)")        # no task change: delivered
-        assert wait_until(lambda: any(e["remember"] == ["heard(hi)"] for e in
-                                      trace_events(tmp_path / "t.jsonl", "hook")))
-        boss.send("worker@lab", "begin(blue)")
-        assert wait_until(lambda: any("glow(blue)" in e["actions"] for e in
-                                      trace_events(tmp_path / "t.jsonl", "round")))
-        boss.send("worker@lab", "end(blue)")
-        assert wait_until(lambda: any(["blue", "Kill", None] in e["sequence"] for e in
-                                      trace_events(tmp_path / "t.jsonl", "arbiter")))
-    finally:
-        a.stop()
-    ev = trace_events(tmp_path / "t.jsonl")
-    assert not any(e.get("task_name") == "red" for e in ev)
-    assert "[net-refused]" in a.err() and "stranger@elsewhere" in a.err()
-    refused = [e for e in ev if e["event"] == "diagnostic"]
-    assert [e["code"] for e in refused] == ["net-refused"]
-    # the task a message killed had its action stopped; the refused one never ran
-    controls = robot.controls()
-    assert controls == ["start(glow(blue))", "stop(glow(blue))"]
-    boss.close()
-    stranger.close()
-    robot.close()
-
-
-def test_pedro_style_subscription(broker: BrokerProc, tmp_path: Path) -> None:
-    pub = Peer(broker)
-    a = agent(broker, f"{P}/news.tr", "reader", "--subscribe", "news(weather, _)",
-              trace=tmp_path / "t.jsonl")
-    try:
-        for topic, n in (("weather", 1), ("sport", 2), ("weather", 3)):
-            pub.publish("teleor/pub/news/2", json.dumps(
-                {"from": "press@agency", "to": "pedro", "msg": f"news({topic}, {n})",
-                 "id": f"n{n}", "sent": time.time()}))
-        assert wait_until(lambda: len(trace_events(tmp_path / "t.jsonl", "hook")) >= 2)
-        time.sleep(0.3)
-    finally:
-        a.stop()
-    seen = [e["remember"] for e in trace_events(tmp_path / "t.jsonl", "hook")]
-    assert seen == [["seen(weather, 1)"], ["seen(weather, 3)"]]
-    pub.close()
-
-
 def test_bad_options_are_errors_not_tracebacks(broker: BrokerProc) -> None:
     from tests.net.broker import PY, Proc
     for extra, text in ((["--broker", "http://x"], "mqtt://HOST:PORT"),
@@ -171,22 +121,6 @@ def test_bad_options_are_errors_not_tracebacks(broker: BrokerProc) -> None:
         p = Proc(args, ready=None)
         assert p.wait(30) == 2
         assert text in p.err() and "Traceback" not in p.err(), p.err()
-
-
-def test_two_agent_processes_ping_pong(broker: BrokerProc, tmp_path: Path) -> None:
-    echo = agent(broker, f"{P}/echo.tr", "echo2")
-    pinger = agent(broker, f"{P}/pinger.tr", "pinger", "--task", "go(echo2@lab, 20)",
-                   trace=tmp_path / "p.jsonl")
-    try:
-        assert wait_until(lambda: any(e["message"] == "pong(20)" for e in
-                                      trace_events(tmp_path / "p.jsonl", "received")))
-    finally:
-        pinger.stop()
-        echo.stop()
-    got = [e["message"] for e in trace_events(tmp_path / "p.jsonl", "received")]
-    assert got == [f"pong({i})" for i in range(21)]
-    sent = [e["message"] for e in trace_events(tmp_path / "p.jsonl", "sent")]
-    assert sent == [f"ping({i})" for i in range(21)]
 
 
 def test_robot_link_percepts_in_bad_facts_reported(broker: BrokerProc, tmp_path: Path) -> None:
@@ -228,13 +162,12 @@ def test_status_table_shows_tasks_and_counts() -> None:
 
     from teleor.lang.parser import parse_file
     from teleor.logic.terms import Atom, Struct
-    from teleor.net.address import Address, Topics
-    from teleor.net.mqtt import Broker
     from teleor.net.process import AgentProcess, status_table
+    from teleor.net.transports import Spec
     from teleor.runtime.evaluator import Program
     prog = Program(parse_file(f"{P}/tasks.tr").program)
     p = AgentProcess(prog, [("shine_red", Struct("shine", (Atom("red"),)))],
-                     Address("s", "lab"), Broker.parse("mqtt://127.0.0.1:1"), Topics())
+                     Spec("mqtt://127.0.0.1:1", "s", "lab"))
     out = io.StringIO()
     Console(file=out, width=100).print(status_table(p))
     text = out.getvalue()
@@ -242,16 +175,3 @@ def test_status_table_shows_tasks_and_counts() -> None:
     assert "sent 0" in text and "received 0" in text
 
 
-def test_a_message_no_handler_rule_accepts_goes_to_handle_invalid_message(
-        broker: BrokerProc, tmp_path: Path) -> None:
-    peer = Peer(broker, address="gossip@test")
-    a = agent(broker, f"{P}/news.tr", "picky", trace=tmp_path / "t.jsonl")
-    try:
-        peer.send("picky@lab", "rumour(42)")
-        assert wait_until(lambda: trace_events(tmp_path / "t.jsonl", "hook"))
-    finally:
-        a.stop()
-        peer.close()
-    hooks = trace_events(tmp_path / "t.jsonl", "hook")
-    assert [(h["hook"], h["remember"]) for h in hooks] == \
-        [("handle_invalid_message", ["odd(rumour(42), gossip@test)"])]
