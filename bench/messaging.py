@@ -37,12 +37,11 @@ PER_PROCESS = 10
 def host(first: int, count: int, url: str) -> int:
     """Run echo agents e{first}..e{first+count-1}@bench in this process until SIGTERM."""
     from teleor.lang.parser import parse_file
-    from teleor.net.address import Address, Topics
-    from teleor.net.mqtt import Broker
     from teleor.net.process import AgentProcess
+    from teleor.net.transports import Spec
     from teleor.runtime.evaluator import Program
     program = Program(parse_file(str(ECHO)).program)
-    procs = [AgentProcess(program, [], Address(f"e{i}", "bench"), Broker.parse(url), Topics())
+    procs = [AgentProcess(program, [], Spec(url, f"e{i}", "bench"))
              for i in range(first, first + count)]
     for p in procs:
         p.start()

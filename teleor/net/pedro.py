@@ -135,6 +135,9 @@ class Connection:
         self.max_bytes = max_bytes
         self._pending: deque[Callable[[int], None]] = deque()
         self._lock = threading.Lock()
+        # one request at a time: after a refusal or a (un)subscription the server reads
+        # no further into what it has buffered until more bytes arrive
+        self._slot = threading.Semaphore(1)
         self._closing = False
         self._closed_once = threading.Event()
         self.server_host, ack_port, data_port = self._info(timeout)
@@ -219,17 +222,27 @@ class Connection:
 
     # -- requests
     def request(self, line: str, on_ack: Callable[[int], None]) -> None:
-        """Send one request line; ``on_ack`` gets the router's answer (0: refused; also 0
-        if the connection ends first).  Closed if it is gone already."""
+        """Send one request line once the one before has its answer (as the router needs:
+        see ``_slot``); ``on_ack`` gets the answer (0: refused; also 0 if the connection
+        ends first).  Closed if the connection is gone, or the router does not answer the
+        request before this one."""
         data = (line + "\n").encode("utf-8")
+        if not self._slot.acquire(timeout=ACK_TIMEOUT):
+            raise Closed("the Pedro router does not answer")
+
+        def answered(n: int) -> None:
+            self._slot.release()
+            on_ack(n)
         with self._lock:
             if self._closing:
+                self._slot.release()
                 raise Closed("not connected to the Pedro router")
-            self._pending.append(on_ack)
+            self._pending.append(answered)
             try:
                 self.data.sendall(data)
             except OSError as err:
                 self._pending.pop()
+                self._slot.release()
                 raise Closed(f"the connection to the router broke: {err}") from None
 
     def ask(self, line: str, timeout: float = ACK_TIMEOUT) -> int:

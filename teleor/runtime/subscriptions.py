@@ -91,9 +91,23 @@ def parse_subscription(text: str) -> tuple[Term, Term]:
     return _data(head), cond
 
 
-def condition_text(cond: Term) -> str:
-    """A condition in Pedro's syntax (functional notation throughout)."""
-    return P.write(cond)
+def _for_pedro(g: Term) -> Term:
+    """A condition as the Pedro 1.14 server can run it, with the same answers: every
+    ``not(G)`` as ``once(not(G))`` (its server loops for ever when a goal after a ``not``
+    fails), every ``(C -> T ; E)`` as ``(once(C), T ; once(not(C)), E)`` (it crashes when
+    a subscription with ``->`` is made after another with ``->`` was removed)."""
+    g = deref(g)
+    if type(g) is not Struct or (g.name, len(g.args)) not in _CONTROL:
+        return g
+    if g.name == "not":
+        return Struct("once", (Struct("not", (_for_pedro(g.args[0]),)),))
+    if g.name == ";":
+        left = deref(g.args[0])
+        if type(left) is Struct and left.name == "->" and len(left.args) == 2:
+            c, t, e = (_for_pedro(a) for a in (left.args[0], left.args[1], g.args[1]))
+            return Struct(";", (Struct(",", (Struct("once", (c,)), t)),
+                                Struct(",", (Struct("once", (Struct("not", (c,)),)), e))))
+    return Struct(g.name, tuple(_for_pedro(a) for a in g.args))
 
 
 @dataclass(frozen=True)
@@ -106,9 +120,10 @@ class Subscription:
 
     def wire(self) -> tuple[str, str]:
         """The pattern and the condition as Pedro's syntax (one naming of their
-        variables)."""
+        variables), written round two faults of the Pedro 1.14 server (see _for_pedro):
+        the same matches."""
         names: dict[int, str] = {}
-        return P.write(self.pattern, names), P.write(self.condition, names)
+        return P.write(self.pattern, names), P.write(_for_pedro(self.condition), names)
 
     @property
     def key(self) -> tuple[str, int] | None:
