@@ -360,7 +360,8 @@ class TypeTable:
         value = deref(value)
         if isinstance(t, A.TypeName):
             n = t.name
-            if n in OPEN_TYPES and n not in ("pedro_handle", "agent_handle"):
+            if n in OPEN_TYPES and n not in ("pedro_handle", "agent_handle") \
+                    and n not in self.defs:   # (a program's own `message` type decides)
                 return True
             if n == "nat":
                 return type(value) is int and value >= 0

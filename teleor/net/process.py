@@ -109,7 +109,7 @@ class NetAgent(RealTimeAgent):
                     super()._handle_locked(rest, now)
                     rest = []
                 self._remember(item.facts, now)
-            elif (item.kind == "message" and self.allow is not None
+            elif (item.kind in ("message", "invalid") and self.allow is not None
                   and item.message is not None and item.sender is not None
                   and not self.allowed(term_text(item.sender))
                   and self._changes_tasks(item.message, item.sender)):
@@ -127,8 +127,25 @@ class NetAgent(RealTimeAgent):
         self.rounds += 1
 
 
+def _invalid_arg(program: Program) -> str | None:
+    """What a refused message is handed to handle_invalid_message as: None (the program has
+    no rule of it), "string" (the message's text: TeleoR 1.0's system declaration,
+    ``handle_invalid_message(!string, !agent_handle)``, which an undeclared hook gets) or
+    "term" (the message itself, where the program declares the argument otherwise)."""
+    if ("handle_invalid_message", 2) not in program.act_rules:
+        return None
+    for it in program.ast.items:
+        if isinstance(it, A.Decl) and it.name == "handle_invalid_message" and it.params \
+                and len(it.params) == 2:
+            t = it.params[0].type
+            return "string" if isinstance(t, A.TypeName) and t.name == "string" else "term"
+    return "string"
+
+
 def _message_type(program: Program) -> A.TypeExpr | None:
-    """The declared type of handle_message's first argument (None: any term)."""
+    """The type of handle_message's first argument: as declared, else (TeleoR 1.0's
+    system declaration, ``handle_message(!message, !agent_handle)``) the program's type
+    ``message`` when it defines one; None: any term."""
     for it in program.ast.items:
         if isinstance(it, A.Decl) and it.name == "handle_message" and it.params \
                 and len(it.params) == 2:
@@ -136,6 +153,9 @@ def _message_type(program: Program) -> A.TypeExpr | None:
             if isinstance(t, A.TypeName) and t.name in ("term", "tel_term"):
                 return None
             return t
+    if ("handle_message", 2) in program.act_rules and any(
+            isinstance(it, A.TypeDef) and it.name == "message" for it in program.ast.items):
+        return A.TypeName("message")
     return None
 
 
@@ -154,6 +174,7 @@ class AgentProcess:
         self.log = log
         self.parse = term_parser(program.db)
         self.msg_type = _message_type(program)
+        self.invalid_arg = _invalid_arg(program)
         self.seen = Seen()
         self.received = 0
         self.sends = 0
@@ -247,10 +268,16 @@ class AgentProcess:
         if self.msg_type is not None and \
                 not self.agent.replay.agent.store.types.member(msg, self.msg_type):
             from teleor.lang.printer import Printer
+            invalid = self.invalid_arg
             self.diagnostic(ILL_TYPED, m.where,
                             f"`{text}` is not of type "
                             f"`{Printer('teleor1').type(self.msg_type)}` (handle_message's "
-                            f"first argument)")
+                            f"first argument): refused"
+                            + (", handed to handle_invalid_message" if invalid is not None
+                               else ""))
+            if invalid is not None:   # as TeleoR 1.0 does; with the text, where declared so
+                self.agent.invalid_message(text if invalid == "string" else msg,
+                                           Atom(m.sender))
             return
         self.received += 1
         ev: dict[str, Any] = {"event": "received", "time": round(self.now(), 6),

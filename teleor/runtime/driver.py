@@ -149,6 +149,29 @@ class Driver:
                                                globals=globals_, time=now))
         self._round("message", change)
 
+    def invalid_message(self, msg: Term, sender: Term, time: float | None = None) -> None:
+        """A message its receiver refused (not of the type of ``handle_message``'s first
+        argument: TeleoR 1.0's invalid message): only ``handle_invalid_message(Msg,
+        From)`` runs (without a rule that accepts it, a note says so); then every task
+        responds, as after any message."""
+        from teleor.runtime.agent import AgentRound
+        now = self.at(time)
+        self._emit(MessageEvent(now, msg, sender))
+        out = AgentRound(now)
+        if not self.agent._hook(out, "handle_invalid_message", (msg, sender)):
+            out.notes.append(f"message {term_text(msg)} from {term_text(sender)} refused: "
+                             f"it is not of the program's message type, and no rule of "
+                             f"handle_invalid_message accepts it")
+        self.agent.hook_tasks(out)
+        remember: list[Term] = []
+        forget: list[Term] = []
+        globals_: dict[str, int | float] = {}
+        self._hook_outputs(out, now, remember, forget, globals_)
+        self._hook_tasks(out, now)
+        change = self.agent.store.apply(Update(remember=remember, forget=forget,
+                                               globals=globals_, time=now))
+        self._round("message", change)
+
     def remember(self, facts: Iterable[Term], time: float | None = None) -> None:
         """Beliefs told from outside the program (the network runtime's ``send_failed``):
         one update, then a round of every task."""

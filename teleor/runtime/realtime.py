@@ -87,7 +87,7 @@ class _GuardedRobot:
 
 @dataclass
 class _Item:
-    kind: str                       # percepts, delta, message, start, kill, stop
+    kind: str                       # percepts, delta, message, invalid, start, kill, stop
     facts: list[Term] = field(default_factory=list)
     remove: list[Term] = field(default_factory=list)
     message: Term | None = None
@@ -135,6 +135,11 @@ class RealTimeAgent:
 
     def message(self, msg: Term, sender: Term) -> None:
         self._put(_Item("message", message=msg, sender=sender))
+
+    def invalid_message(self, msg: Term, sender: Term) -> None:
+        """A message refused for its type: only handle_invalid_message runs (see
+        Driver.invalid_message)."""
+        self._put(_Item("invalid", message=msg, sender=sender))
 
     def start_task(self, name: str, call: Term) -> None:
         self._put(_Item("start", name=name, call=call))
@@ -240,6 +245,10 @@ class RealTimeAgent:
             if item.kind == "message" and item.message is not None and item.sender is not None:
                 msg, sender = item.message, item.sender
                 self._run(lambda: drv.message(msg, sender, now))
+            elif item.kind == "invalid" and item.message is not None \
+                    and item.sender is not None:
+                msg, sender = item.message, item.sender
+                self._run(lambda: drv.invalid_message(msg, sender, now))
             elif item.kind == "start" and item.call is not None:
                 if item.name in drv.agent.tasks:
                     self.errors.append(f"start_task: a task named {item.name} exists already")
