@@ -11,17 +11,25 @@ MAX_BYTES = 64 * 1024
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("file", metavar="PROGRAM")
     p.add_argument("--name", required=True, help="the agent's name: its address is NAME@HOST")
-    p.add_argument("--host", help="the address's host part (default: this machine's name)")
+    p.add_argument("--host", help="the address's host part (default: this machine's name; "
+                                  "on Pedro, the address the router sees it at)")
     p.add_argument("--broker", default="mqtt://127.0.0.1:1883", metavar="URL",
-                   help="mqtt://[USER:PASSWORD@]HOST:PORT, or mqtts:// for TLS "
-                        "(default mqtt://127.0.0.1:1883)")
+                   help="mqtt://[USER:PASSWORD@]HOST:PORT, mqtts:// for TLS, or "
+                        "pedro://HOST:PORT for a Pedro router, TeleoR 1.0's (default "
+                        "mqtt://127.0.0.1:1883)")
     p.add_argument("--task", action="append", default=[], metavar="[NAME=]CALL",
                    help="a task to start, e.g. \"collect()\"; repeatable")
-    p.add_argument("--robot", metavar="mqtt:ROBOT",
-                   help="send controls to, and take percept batches from, robot ROBOT's topics")
+    p.add_argument("--robot", metavar="mqtt:ROBOT | pedro:ROBOT",
+                   help="send controls to, and take percept batches from, robot ROBOT: "
+                        "its topics (mqtt:), or the Pedro process of that name, speaking "
+                        "TeleoR 1.0's robot interface (pedro:, e.g. pedro:twoArmSim)")
+    p.add_argument("--convention", choices=("all", "updates"),
+                   help="a Pedro robot's percept convention (TeleoR 1.0's start_agent: all "
+                        "or updates; default: taken from its first percept message)")
     p.add_argument("--subscribe", action="append", default=[], metavar="PATTERN",
-                   help="receive messages published `to pedro` that match PATTERN, e.g. "
-                        "\"news(weather, _)\"; repeatable")
+                   help="a Pedro subscription for the whole run, PATTERN or \"PATTERN :: "
+                        "CONDITION\": messages published `to pedro` that it reaches, e.g. "
+                        "\"news(weather, T) :: T > 20\"; repeatable")
     p.add_argument("--allow", action="append", metavar="ADDRESS",
                    help="a sender whose messages may start or kill tasks (* wildcards, e.g. "
                         "\"*@lab\"); repeatable; without it every sender may")

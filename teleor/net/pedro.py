@@ -390,7 +390,7 @@ class PedroTransport:
     def __init__(self, name: str, router: Router, events: Events, host: str | None = None,
                  max_bytes: int = MAX_BYTES, reconnect_max: float = 5.0,
                  reconnect_min: float = 0.1, heartbeat: float = HEARTBEAT,
-                 lapse: float = LAPSE) -> None:
+                 lapse: float = LAPSE, convention: str | None = None) -> None:
         self.name = name
         self.router = router
         self.events = events
@@ -400,6 +400,7 @@ class PedroTransport:
         self.reconnect_max = reconnect_max
         self.heartbeat = heartbeat
         self.lapse = lapse
+        self.convention = convention
         self.connects = 0
         self._me = Address(name, host or "localhost")
         self._conn: Connection | None = None
@@ -445,7 +446,7 @@ class PedroTransport:
             conn.close()
 
     def robot(self, name: str) -> "PedroRobot":
-        self._robot = PedroRobot(self, name)
+        self._robot = PedroRobot(self, name, self.convention)
         return self._robot
 
     def online(self, address: str) -> bool | None:

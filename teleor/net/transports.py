@@ -33,6 +33,7 @@ class Spec:
     topic_root: str = "teleor"
     max_bytes: int = MAX_BYTES
     reconnect_max: float = 5.0
+    convention: str | None = None       # a Pedro robot's percept convention (None: its own)
 
     @property
     def kind(self) -> str:
@@ -50,6 +51,9 @@ class Spec:
         Address.parse(f"{self.name}@{self.host or 'localhost'}")
         if self.max_bytes <= 0:
             raise TransportError("--max-message-bytes must be positive")
+        if self.convention is not None and kind != "pedro":
+            raise TransportError("--convention is for a Pedro robot (--broker pedro://...): "
+                                 "an MQTT robot's batches say which convention they are")
         if kind == "mqtt":
             from teleor.net.mqtt import Broker
             Broker.parse(self.url, self.username, self.password, self.cafile,
@@ -72,7 +76,7 @@ class Spec:
                                  events, self.max_bytes, self.reconnect_max)
         from teleor.net.pedro import PedroTransport, Router
         return PedroTransport(self.name, Router.parse(self.url), events, self.host,
-                              self.max_bytes, self.reconnect_max)
+                              self.max_bytes, self.reconnect_max, convention=self.convention)
 
 
 def robot_of(text: str, kind: str) -> str:
@@ -91,4 +95,4 @@ def robot_of(text: str, kind: str) -> str:
 def spec_of(args: argparse.Namespace) -> Spec:
     return Spec(args.broker, args.name, args.host, args.username, args.password, args.cafile,
                 args.certfile, args.keyfile, args.tls_insecure, args.topic_root,
-                args.max_message_bytes)
+                args.max_message_bytes, convention=args.convention)
