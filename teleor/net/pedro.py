@@ -375,12 +375,6 @@ _seq = itertools.count(1)
 _session = os.urandom(4).hex()
 
 
-def _host_atom(ip: str) -> str:
-    """An address host: the router's view of this machine (an IP is a host of teleor's
-    address syntax as it is)."""
-    return ip
-
-
 class PedroTransport:
     """teleor.net.transport.Transport over a Pedro router (see the module's text)."""
 
@@ -427,7 +421,11 @@ class PedroTransport:
         return self.router.url()
 
     def start(self, timeout: float = 10.0) -> None:
-        self._connect(timeout, first=True)
+        try:
+            self._connect(timeout)
+        except OSError as err:      # the ack or data connection of the handshake
+            raise TransportError(f"cannot connect to the Pedro router at "
+                                 f"{self.router.url()}: {err.strerror or err}") from None
         self._timer = threading.Thread(target=self._tick, name="pedro-presence", daemon=True)
         self._timer.start()
 
@@ -530,10 +528,10 @@ class PedroTransport:
             return 0
 
     # -- connecting
-    def _connect(self, timeout: float, first: bool) -> None:
+    def _connect(self, timeout: float) -> None:
         conn = Connection(self.router, self._line, self._fault, self._lost, self.max_bytes,
                           timeout)
-        host = self.host or _host_atom(conn.local_ip)
+        host = self.host or conn.local_ip     # the router's view of this machine
         try:
             me = Address.parse(f"{self.name}@{host}")
         except AddressError as err:
@@ -576,7 +574,7 @@ class PedroTransport:
             if self._stopping.wait(delay):
                 return
             try:
-                self._connect(min(5.0, max(1.0, delay * 2)), first=False)
+                self._connect(min(5.0, max(1.0, delay * 2)))
                 return
             except (OSError, TransportError):
                 delay = min(self.reconnect_max, delay * 2)
@@ -588,7 +586,8 @@ class PedroTransport:
         if what == "add":
             self._subscribe(sub)
             return
-        pid = self._pedro_ids.pop(sub.id, None)
+        with self._lock:
+            pid = self._pedro_ids.pop(sub.id, None)
         conn = self._conn
         if pid is not None and conn is not None:
             try:
@@ -610,7 +609,8 @@ class PedroTransport:
                 self._fault(SUBSCRIPTION_REFUSED, f"the router refused subscription "
                                                   f"{sub.id} (\"{sub.text}\")")
             return
-        self._pedro_ids[sub.id] = pid
+        with self._lock:
+            self._pedro_ids[sub.id] = pid
 
     # -- presence
     def _announce(self) -> None:
@@ -662,9 +662,11 @@ class PedroTransport:
             robot.presence(state == "online", "" if state == "online" else "shut down")
         if state == "online" and not was:
             self.events.presence(addr, True, "")
-            if not direct:    # a newcomer: tell it that we are here
-                self.p2p(f"{PRESENCE_THREAD}:{addr}", PRESENCE_THREAD,
-                         Struct(PRESENCE, (Atom(str(self._me)), Atom("online"))))
+            if not direct:    # a newcomer: tell it that we are here (not from the reader's
+                # thread, which must go on reading while the answer waits for its ack)
+                threading.Thread(target=self.p2p, daemon=True, name="pedro-answer", args=(
+                    f"{PRESENCE_THREAD}:{addr}", PRESENCE_THREAD,
+                    Struct(PRESENCE, (Atom(str(self._me)), Atom("online"))))).start()
         elif state != "online" and was:
             self.events.presence(addr, False, "shut down")
 

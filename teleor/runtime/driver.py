@@ -139,22 +139,13 @@ class Driver:
         belief updates form the next update, after which every task responds."""
         now = self.at(time)
         self._emit(MessageEvent(now, msg, sender))
-        out = self.agent.message(now, msg, sender)
-        remember: list[Term] = []
-        forget: list[Term] = []
-        globals_: dict[str, int | float] = {}
-        self._hook_outputs(out, now, remember, forget, globals_)
-        self._hook_tasks(out, now)
-        change = self.agent.store.apply(Update(remember=remember, forget=forget,
-                                               globals=globals_, time=now))
-        self._round("message", change)
+        self._after_message(self.agent.message(now, msg, sender), now)
 
     def invalid_message(self, msg: Term, sender: Term, time: float | None = None) -> None:
         """A message its receiver refused (not of the type of ``handle_message``'s first
         argument: TeleoR 1.0's invalid message): only ``handle_invalid_message(Msg,
         From)`` runs (without a rule that accepts it, a note says so); then every task
         responds, as after any message."""
-        from teleor.runtime.agent import AgentRound
         now = self.at(time)
         self._emit(MessageEvent(now, msg, sender))
         out = AgentRound(now)
@@ -163,6 +154,11 @@ class Driver:
                              f"it is not of the program's message type, and no rule of "
                              f"handle_invalid_message accepts it")
         self.agent.hook_tasks(out)
+        self._after_message(out, now)
+
+    def _after_message(self, out: AgentRound, now: float) -> None:
+        """The hooks' belief updates (the next update), their messages and tasks; then a
+        round of every task."""
         remember: list[Term] = []
         forget: list[Term] = []
         globals_: dict[str, int | float] = {}

@@ -14,7 +14,9 @@ from tests.net.nets import Net
 from tests.net.pedro_router import PEDRO_MISSING, PedroProc, pedro_binary
 from tests.needs import needs
 
-TRANSPORTS = ("mqtt", "pedro")
+# The shared behaviour runs against both: over MQTT in the default suite (as it always
+# has), over Pedro in the slow one (.ci/run), which keeps make test's time where it was.
+TRANSPORTS = ("mqtt", pytest.param("pedro", marks=pytest.mark.slow))
 
 
 @pytest.fixture(scope="session")

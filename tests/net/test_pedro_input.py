@@ -105,3 +105,59 @@ def test_a_router_that_is_not_pedro_is_a_clear_error(tmp_path: Path) -> None:
                    "--broker", "pedro://127.0.0.1:1"], ready=None)
     assert closed.wait(30) == 2
     assert "cannot connect to the Pedro router" in closed.err(), closed.err()
+
+
+def test_thread_addresses_and_bare_names_go_out_as_pedro_writes_them(tmp_path: Path) -> None:
+    """`Msg to t7:tester@host` keeps the thread (as to_thread does), a bare name is an
+    agent on this host, `to pedro` is a notification; a message to an agent the router
+    refuses is a send_failed belief."""
+    r = FakeRouter()
+    trace = tmp_path / "t.jsonl"
+    a = Proc([PY, "-m", "teleor", "agent", "tests/net/programs/relay.tr", "--name", "relay",
+              "--broker", r.url, "--quiet", "--trace", str(trace)])
+    me = "relay @ '127.0.0.1'"
+    try:
+        assert r.requested(lambda t: t == "register(relay)")
+        for body in ("relay(ping(1), t7 : tester @ '127.0.0.1')", "relay(ping(2), tester)",
+                     "relay(news(n, 3), pedro)", "relay(ping(go('$none_')), tester)"):
+            r.send(_msg(body, to=me))
+        sent = [f"p2pmsg(t7 : {PEER}, messages : {me}, ping(1))",
+                f"p2pmsg({PEER}, messages : {me}, ping(2))", "news(n, 3)",
+                f"p2pmsg({PEER}, messages : {me}, ping(go('$none_')))"]
+        for line in sent:
+            assert r.requested(lambda t: t == line), (line, r.log)
+        assert wait_until(lambda: len(trace_events(trace, "sent")) == 4)
+    finally:
+        a.stop()
+        r.close()
+    assert [(e["message"], e["to"]) for e in trace_events(trace, "sent")] == [
+        ("ping(1)", "t7:tester@127.0.0.1"), ("ping(2)", "tester"), ("news(n, 3)", "pedro"),
+        ("ping(go())", "tester")]
+    assert "Traceback" not in a.err()
+
+
+def test_the_percept_conventions_of_teleor1s_robot_interface() -> None:
+    from teleor.logic.terms import term_text
+    from teleor.net import robot1
+
+    def dec(text: str, conv: str) -> tuple[str, list[str], list[str], int]:
+        d = robot1.decode(P.from_wire(P.read(text)), conv)
+        return (d.kind, [term_text(f) for f in d.facts], [term_text(f) for f in d.remove],
+                len(d.refused))
+    from teleor.logic import prolog_text as P
+    assert dec("[on(1, 2), holding, see(a, 3)]", "all") == \
+        ("percepts", ["on(1, 2)", "holding()", "see(a, 3)"], [], 0)
+    assert dec("holding", "all") == ("percepts", ["holding()"], [], 0)
+    assert dec("[r_(on(1, 2)), f_(on_table(1, t)), fa_(on(_, _)), u_(see_at(!(r1), b, 3, left)),"
+               " u_(level(low)), radar(5)]", "updates") == \
+        ("delta", ["on(1, 2)", "see_at(r1, b, 3, left)", "level(low)"],
+         ["on_table(1, t)", "on(_G0, _G1)", "see_at(r1, _G0, _G1, _G2)", "level(_G0)"], 1)
+    assert dec("[r_(on(1, 2))]", "all")[3] == 1
+    assert robot1.is_updates(robot1.elements(P.read("[r_(a), f_(b)]")))
+    assert not robot1.is_updates(robot1.elements(P.read("[r_(a), b]")))
+    assert robot1.encode_updates([], []) is None
+    a, b = P.read("on(1, 2)"), P.read("on(2, 3)")
+    assert term_text(robot1.encode_updates([a], [b]) or a) == "[f_(on(1, 2)), r_(on(2, 3))]"
+    assert robot1.read_actions(P.read("actions(t1, [go(1), stop])")) is not None
+    assert robot1.read_actions(P.read("actions(t1, oops)")) == ("t1", [])
+    assert robot1.read_actions(P.read("finish")) is None

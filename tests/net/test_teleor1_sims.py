@@ -23,7 +23,7 @@ from pathlib import Path
 import pytest
 
 from tests.needs import needs
-from tests.net.broker import PY, Proc, ROOT, trace_events
+from tests.net.broker import PY, ROOT, trace_events
 from tests.net.nets import Agent
 from tests.net.pedro_router import (PEDRO_MISSING, SIMS_MISSING, PedroProc, pedro_binary,
                                     sims_dir)

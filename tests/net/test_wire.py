@@ -124,3 +124,14 @@ def test_a_control_has_a_control_kind_and_an_ack_is_not_a_control() -> None:
     assert err.value.code == "net-bad-control"
     a = decode_control(encode_ack(me, 12.5), parse)
     assert isinstance(a, WireAck) and a.t == 12.5 and a.sender == me
+
+
+def test_every_network_diagnostic_code_is_in_docs_messaging() -> None:
+    """Each code a transport reports is a row of docs/messaging.md's table of bad input
+    (net-duplicate is a trace event of its own, `duplicate`, not a diagnostic)."""
+    from pathlib import Path
+
+    from teleor.net.wire import CODES, DUPLICATE
+    doc = (Path(__file__).resolve().parents[2] / "docs" / "messaging.md").read_text()
+    rows = {line.split("`")[1] for line in doc.splitlines() if line.startswith("| `net-")}
+    assert rows == set(CODES) - {DUPLICATE}
