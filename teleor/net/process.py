@@ -84,11 +84,14 @@ class NetAgent(RealTimeAgent):
     def allowed(self, sender: str) -> bool:
         return self.allow is None or any(fnmatch.fnmatchcase(sender, p) for p in self.allow)
 
-    def _changes_tasks(self, msg: Term, sender: Term) -> bool:
-        """Would handling this message start or kill a task?  (The handler's dry run.)"""
+    def _changes_tasks(self, msg: Term, sender: Term, invalid: bool = False) -> bool:
+        """Would handling this message start or kill a task?  (The handler's dry run; a
+        refused message, ``invalid``, goes to handle_invalid_message only.)"""
         prog = self.replay.program
         snap = self.replay.agent.store.snapshot()
-        for hook in ("handle_message", "handle_invalid_message"):
+        hooks = ("handle_invalid_message",) if invalid else \
+            ("handle_message", "handle_invalid_message")
+        for hook in hooks:
             if (hook, 2) not in prog.act_rules:
                 continue
             try:
@@ -112,7 +115,8 @@ class NetAgent(RealTimeAgent):
             elif (item.kind in ("message", "invalid") and self.allow is not None
                   and item.message is not None and item.sender is not None
                   and not self.allowed(term_text(item.sender))
-                  and self._changes_tasks(item.message, item.sender)):
+                  and self._changes_tasks(item.message, item.sender,
+                                          item.kind == "invalid")):
                 if self.on_refused is not None:
                     self.on_refused(item.message, item.sender)
             else:
