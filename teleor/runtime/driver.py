@@ -28,7 +28,7 @@ from typing import Iterable, Sequence
 from teleor.logic.terms import Struct, Term, deref, term_text
 from teleor.runtime.agent import COORDINATION, Agent, AgentRound, percept_batch, ignored_hooks
 from teleor.runtime.beliefs import ChangeSet, Snapshot, Update, fact_key
-from teleor.runtime.controls import Control, RobotInterface, send
+from teleor.runtime.controls import Control, RobotInterface, send_for
 from teleor.runtime.evaluator import Program, Round
 from teleor.runtime.events import (ArbiterEvent, BeliefsEvent, Event, HookEvent, MessageEvent,
                                    NoteEvent, PerceptsEvent, RejectedFact, RoundEvent,
@@ -103,9 +103,11 @@ class Driver:
     def _emit(self, ev: Event) -> None:
         emit(self.sink, ev)
 
-    def _send(self, controls: list[Control]) -> None:
+    def _send(self, controls: list[Control], task: str | None = None) -> None:
+        """A task's controls of one round (``task``: whose, for a robot that tells tasks
+        apart; see controls.send_for)."""
         if self.robot is not None and controls:
-            send(self.robot, controls)
+            send_for(self.robot, controls, task)
 
     # -- inputs (terms, never text)
     def at(self, time: float | None) -> float:
@@ -151,7 +153,26 @@ class Driver:
         belief updates form the next update, after which every task responds."""
         now = self.at(time)
         self._emit(MessageEvent(now, msg, sender))
-        out = self.agent.message(now, msg, sender)
+        self._after_message(self.agent.message(now, msg, sender), now)
+
+    def invalid_message(self, msg: Term, sender: Term, time: float | None = None) -> None:
+        """A message its receiver refused (not of the type of ``handle_message``'s first
+        argument: TeleoR 1.0's invalid message): only ``handle_invalid_message(Msg,
+        From)`` runs (without a rule that accepts it, a note says so); then every task
+        responds, as after any message."""
+        now = self.at(time)
+        self._emit(MessageEvent(now, msg, sender))
+        out = AgentRound(now)
+        if not self.agent._hook(out, "handle_invalid_message", (msg, sender)):
+            out.notes.append(f"message {term_text(msg)} from {term_text(sender)} refused: "
+                             f"it is not of the program's message type, and no rule of "
+                             f"handle_invalid_message accepts it")
+        self.agent.hook_tasks(out)
+        self._after_message(out, now)
+
+    def _after_message(self, out: AgentRound, now: float) -> None:
+        """The hooks' belief updates (the next update), their messages and tasks; then a
+        round of every task."""
         remember: list[Term] = []
         forget: list[Term] = []
         globals_: dict[str, int | float] = {}
@@ -192,7 +213,7 @@ class Driver:
         """End a task between rounds: its robot actions are stopped (sent to the robot and
         returned) and its resources released; ValueError if no task has that name."""
         stops = self.agent.kill_task(name)
-        self._send(stops)
+        self._send(stops, name)
         self._tasks_event(self.clock.now(), [(name, "Kill", None)])
         if not self.multi:
             self._emit(TaskEvent(self.clock.now(), name, self.names.get(name, name), "kill"))
@@ -236,7 +257,7 @@ class Driver:
                 self.last[name] = r
                 self.rounds.append(r)
                 self.round_count += 1
-                self._send(r.controls)
+                self._send(r.controls, name)
                 self._emit(RoundEvent(update, now, self.names.get(name, name), cause, r,
                                       name if self.multi else None))
                 remember += r.remember
@@ -244,8 +265,8 @@ class Driver:
                 globals_.update(r.globals)
                 for msg, to in r.messages:
                     self.router.send(msg, to, self.me)
-            for stops in out.killed.values():
-                self._send(stops)
+            for name, stops in out.killed.items():
+                self._send(stops, name)
             self._hook_outputs(out, now, remember, forget, globals_)
             wakeups = [self.last[n].wakeup for n in self.agent.tasks
                        if n in self.last and self.last[n].wakeup is not None]
@@ -317,8 +338,8 @@ class Driver:
     def _hook_tasks(self, out: AgentRound, now: float) -> None:
         """The tasks a hook (outside a round) started or killed: killed tasks' actions
         stop; an arbiter event says what changed."""
-        for stops in out.killed.values():
-            self._send(stops)
+        for name, stops in out.killed.items():
+            self._send(stops, name)
         if out.sequence:
             self._note_started(out)
             self._tasks_event(now, out.sequence)

@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 from typing import Any, Callable, Iterable
 
 from teleor.logic.terms import Term, term_text
-from teleor.runtime.controls import RobotInterface, redo
+from teleor.runtime.controls import Control, RobotInterface, redo, send, send_for
 from teleor.runtime.evaluator import Program
 from teleor.runtime.faults import TASK_FAULT, ErrorLog
 from teleor.runtime.driver import Driver
@@ -70,10 +70,24 @@ class _GuardedRobot:
     def redo(self, action: Term) -> None:
         self._call("redo", lambda a: redo(self.robot, a), action)
 
+    def task_controls(self, task: str, controls: list[Control]) -> None:
+        """A task's controls of one round (to a robot that tells tasks apart, together;
+        else one by one, each guarded)."""
+        if not callable(getattr(self.robot, "task_controls", None)):
+            send(self, controls)
+            return
+        try:
+            send_for(self.robot, controls, task)
+        except (Exception, KeyboardInterrupt, SystemExit) as err:
+            with self.lock:
+                self.errors.append(f"robot interface: the controls of task {task} "
+                                   f"({', '.join(c.text() for c in controls)}) raised "
+                                   f"{type(err).__name__}: {err}")
+
 
 @dataclass
 class _Item:
-    kind: str                       # percepts, delta, message, start, kill, stop
+    kind: str                       # percepts, delta, message, invalid, start, kill, stop
     facts: list[Term] = field(default_factory=list)
     remove: list[Term] = field(default_factory=list)
     message: Term | None = None
@@ -121,6 +135,11 @@ class RealTimeAgent:
 
     def message(self, msg: Term, sender: Term) -> None:
         self._put(_Item("message", message=msg, sender=sender))
+
+    def invalid_message(self, msg: Term, sender: Term) -> None:
+        """A message refused for its type: only handle_invalid_message runs (see
+        Driver.invalid_message)."""
+        self._put(_Item("invalid", message=msg, sender=sender))
 
     def start_task(self, name: str, call: Term) -> None:
         self._put(_Item("start", name=name, call=call))
@@ -194,7 +213,7 @@ class RealTimeAgent:
         stopped, its resources released), so that the next update can start."""
         agent = self.replay.agent
         arb = agent.arbiter
-        from teleor.runtime.controls import compute_controls, send
+        from teleor.runtime.controls import compute_controls
         for name in [str(t) for t in arb.tasks if not arb.responded(t)]:
             ev = agent.tasks.pop(name, None)
             arb.remove_task(name, "Fail")
@@ -202,8 +221,8 @@ class RealTimeAgent:
                                  f"before the task responded"
             self.errors.append(f"task {name} failed: {agent.failed[name]}")
             if ev is not None and self.replay.robot is not None:
-                send(self.replay.robot, compute_controls(
-                    ev.last_actions, [], discrete=frozenset(agent.program.discrete)))
+                send_for(self.replay.robot, compute_controls(
+                    ev.last_actions, [], discrete=frozenset(agent.program.discrete)), name)
                 ev.last_actions = []
 
     def _handle_locked(self, items: list[_Item], now: float) -> None:
@@ -226,6 +245,10 @@ class RealTimeAgent:
             if item.kind == "message" and item.message is not None and item.sender is not None:
                 msg, sender = item.message, item.sender
                 self._run(lambda: drv.message(msg, sender, now))
+            elif item.kind == "invalid" and item.message is not None \
+                    and item.sender is not None:
+                msg, sender = item.message, item.sender
+                self._run(lambda: drv.invalid_message(msg, sender, now))
             elif item.kind == "start" and item.call is not None:
                 if item.name in drv.agent.tasks:
                     self.errors.append(f"start_task: a task named {item.name} exists already")
