@@ -19,7 +19,10 @@ from teleor.check.parts import term_parts
 from teleor.diagnostics import Diagnostic, Span
 from teleor.lang import ast as A
 from teleor.model import BUILTIN_TYPE_NAMES, BUILTINS, Key, condition_atoms, key_of
-from teleor.model.registry import UNSUPPORTED_ACTIONS
+from teleor.model.registry import UNSUPPORTED
+
+STREAM_READS = frozenset({"get_line", "read_term", "read_op_term", "peek"})
+"""The stream actions that read (from ``stdin`` by default)."""
 from teleor.model import NUMERIC_FUNCTIONS as MODEL_NUMERIC_FUNCTIONS
 
 __all__ = ["BUILTIN_ACTIONS", "BUILTIN_FUNCTIONS", "BUILTIN_RELATIONS", "BUILTIN_TYPES",
@@ -157,6 +160,20 @@ class _Uses:
                                                f"{what} `{key[0]}/{key[1]}` is not defined "
                                                "or declared", self.file))
 
+    def unsupported(self, node: A.Call | A.Atom, what: str) -> None:
+        """An ``unsupported-builtin`` warning for a call of a 1.0 built-in this runtime
+        does not provide (or a stream action given ``stdin``, which it cannot read)."""
+        key = key_of(node)
+        why = UNSUPPORTED.get(key)
+        if why is None and key[0] in STREAM_READS and isinstance(node, A.Call) and \
+                isinstance(node.args[-1], A.Atom) and node.args[-1].name == "stdin":
+            why = UNSUPPORTED[(key[0], key[1] - 1)]
+        if why is not None:
+            self.diags.append(Diagnostic.warning(
+                d.UNSUPPORTED_BUILTIN, node.span, f"`{key[0]}/{key[1]}` is a TeleoR 1.0 "
+                f"{what} this runtime does not provide ({why}): running it raises an "
+                "`unsupported` error", self.file))
+
     # -- conditions and terms
     def cond(self, c: A.Cond) -> None:
         for x in condition_atoms(c):
@@ -168,6 +185,8 @@ class _Uses:
                     key = key_of(x)
                     if key not in self.sym.relations and key not in BUILTIN_RELATIONS:
                         self.unknown(d.UNDEFINED_RELATION, "relation", x, [self.sym.relations])
+                    elif key not in self.sym.relations:
+                        self.unsupported(x, "relation")
                     if isinstance(x, A.Call):
                         for a in x.args:
                             self.term(a)
@@ -279,11 +298,8 @@ class _Uses:
                 key = key_of(a)
                 if key not in self.sym.actions and key not in BUILTIN_ACTIONS:
                     self.unknown(d.UNDEFINED_ACTION, "action", a, [self.sym.actions])
-                elif key not in self.sym.actions and key in UNSUPPORTED_ACTIONS:
-                    self.diags.append(Diagnostic.warning(
-                        d.UNSUPPORTED_BUILTIN, a.span, f"`{key[0]}/{key[1]}` is a TeleoR 1.0 "
-                        f"action this runtime does not provide ({UNSUPPORTED_ACTIONS[key]}): "
-                        "running it raises an `unsupported` error", self.file))
+                elif key not in self.sym.actions:
+                    self.unsupported(a, "action")
                 if isinstance(a, A.Call):
                     for x in a.args:
                         self.term(x)

@@ -16,6 +16,7 @@ from teleor.logic.terms import (CONS, FALSE, TRUE, TUPLE, Atom, Struct, Term, Va
                                 is_ground, list_items, make_list, same_pairs, term_text, terms_text,
                                 undo, unify)
 from teleor.model import BASE_TYPES, Model
+from teleor.model.lattice import CODE_NAMING_TYPES
 from teleor.model import OPEN_TYPES as MODEL_OPEN_TYPES
 
 
@@ -389,6 +390,8 @@ class TypeTable:
         if isinstance(t, (A.TypeVar, A.CodeType)):
             return True                   # a type parameter, or a relation / function value
         if isinstance(t, A.TypeApp):
+            if t.name in CODE_NAMING_TYPES and t.name not in self.defs:
+                return True               # a type's or a code's name
             if t.name == "list" and len(t.args) == 1:
                 items = list_items(value)
                 return items is not None and all(self.member(i, t.args[0], depth + 1) for i in items)
@@ -520,8 +523,10 @@ def rel_type(types: TypeTable, args: Sequence[Term], trail: list[Var],
 def _register_qulog() -> None:
     """The string, term and set built-ins of the TeleoR 1.0 listing (teleor.logic.qulog)
     join the registry of built-in relations."""
+    from teleor.logic.meta import RELATIONS
     from teleor.logic.qulog import QULOG_RELATIONS
     LIST_RELATIONS.update(QULOG_RELATIONS)
+    LIST_RELATIONS.update(RELATIONS)
 
 
 _register_qulog()

@@ -46,7 +46,7 @@ def too_deep() -> EvalError:
 class Context:
     """One inference: the trail, the facts to query, the global numbers."""
 
-    __slots__ = ("facts", "globals", "trail", "depth", "clock", "start")
+    __slots__ = ("facts", "globals", "trail", "depth", "clock", "start", "task")
 
     def __init__(self, facts: FactSource, globals: Mapping[str, int | float] | None = None,
                  clock: Callable[[], float] | None = None) -> None:
@@ -56,6 +56,7 @@ class Context:
         self.depth = 0
         self.clock = clock          # the agent's clock for now(); wall time when not given
         self.start = 0.0
+        self.task: str | None = None  # the task whose evaluation this is (this_task_name)
 
     def now(self) -> float:
         return self.clock() if self.clock is not None else time.time()

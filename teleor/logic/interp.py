@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING, Any, Callable, Iterable, Iterator
 from teleor.diagnostics import Span
 from teleor.lang import ast as A
 from teleor.logic import builtins as B
+from teleor.logic import meta as M
 from teleor.logic import qulog as Q
 from teleor.logic.builtins import EvalError
 from teleor.logic.context import NONE as _NONE
@@ -244,8 +245,19 @@ class ClosureCompiler:
         if key == ("once", 1):
             return GOnce(self.ir(args[0], scope))  # type: ignore[arg-type]
         tmpls = tuple(self.term(a, scope) for a in args)
+        if key in M.CONTEXT_RELATIONS and key not in self.preds:
+            return GOther(self._context_goal(key, tmpls, span))
         kind = classify(key, self.preds, self.global_keys)
         return GCall(kind, key, tmpls, span, self.preds.get(key) if kind is CallKind.PRED else None)
+
+    def _context_goal(self, key: Key, tmpls: tuple[Any, ...], span: Span) -> Goal:
+        """A call of a built-in relation that needs the program or the context
+        (:data:`teleor.logic.meta.CONTEXT_RELATIONS`)."""
+        rel = M.CONTEXT_RELATIONS[key]
+
+        def goal(frame: list[Any], ctx: Context) -> Iterable[None]:
+            return rel(self, [build(t, frame, ctx) for t in tmpls], ctx, span)
+        return goal
 
     def _other(self, c: A.Cond, scope: Scope) -> Goal:
         if isinstance(c, A.PatternMatch):
@@ -432,6 +444,9 @@ class ClosureCompiler:
         pred = self.preds.get(key)
         if pred is not None:
             return pred.solve(args, ctx)
+        crel = M.CONTEXT_RELATIONS.get(key)
+        if crel is not None:
+            return crel(self, args, ctx, span)
         rel = B.LIST_RELATIONS.get(key)
         if rel is not None:
             return rel(args, ctx.trail, span)

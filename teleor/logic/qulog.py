@@ -252,20 +252,29 @@ def rel_term2string(args: Sequence[Term], trail: list[Var], span: Span | None) -
 
 
 def rel_string2term(args: Sequence[Term], trail: list[Var], span: Span | None) -> Iterator[None]:
+    text = _string(args[0], "string2term", span)
+    try:
+        value = parse_term(text)
+    except EvalError:
+        raise EvalError(f"string2term: `{text}` is not a term", span) from None
+    return _unify_once(args[1], value, trail)
+
+
+def parse_term(text: str) -> Term:
+    """The term ``text`` writes (variables fresh, named as written; nothing evaluated);
+    EvalError if it is not one."""
     from teleor.diagnostics import DiagnosticError
     from teleor.lang.parser import parse_text
-    text = _string(args[0], "string2term", span)
     result = parse_text(f"string2term__({text})")
     items = result.program.items
     head = items[0].head if len(items) == 1 and isinstance(items[0], A.RelRule) else None
     if not result.ok or not isinstance(head, A.Call) or len(head.args) != 1:
-        raise EvalError(f"string2term: `{text}` is not a term", span)
+        raise EvalError(f"`{text}` is not a term")
     names: dict[str, Var] = {}
     try:
-        value = ast_term(head.args[0], names)
+        return ast_term(head.args[0], names)
     except DiagnosticError:
-        raise EvalError(f"string2term: `{text}` is not a term", span) from None
-    return _unify_once(args[1], value, trail)
+        raise EvalError(f"`{text}` is not a term") from None
 
 
 def ast_term(e: A.Expr, names: dict[str, Var]) -> Term:

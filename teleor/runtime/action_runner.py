@@ -141,6 +141,16 @@ def call_action(ev: "Evaluator", term: Term, ctx: Context, out: Round,
         updated(ctx, out, items if name == "remember" else [],
                 items if name == "forget" else [])
         return None
+    if name == "do" and len(args) == 1:
+        # do(A): the action term A (checked as an act_term)
+        return (yield from call_action(ev, args[0], ctx, out, globals_, depth + 1))
+    if name == "start_embedded_agent" and len(args) == 1:
+        secs = deref(args[0])
+        if not isinstance(secs, (int, float)) or secs <= 0:
+            raise TaskError("eval-error", f"start_embedded_agent needs the seconds between "
+                            f"percept collections, not `{term_text(secs)}`", term)
+        out.tasks.append(("embedded_agent", None, secs))
+        return None
     if name == "thread_sleep" and len(args) == 1:
         yield from qulog_actions.sleep(args[0], term, out)
         return None

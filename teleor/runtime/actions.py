@@ -25,16 +25,22 @@ import random
 from typing import TYPE_CHECKING, Any, Callable, Sequence
 
 from teleor.lang import ast as A
+from teleor.logic import meta
 from teleor.logic import qulog as Q
 from teleor.logic.builtins import EvalError
 from teleor.logic.compile import Context, Scope, args_matcher, build
-from teleor.logic.terms import (Atom, Struct, Term, Var, deref, is_ground, list_items, resolve,
-                                term_text, undo, unify)
+from teleor.logic.terms import (Atom, Struct, Term, Var, deref, is_ground, list_items,
+                                make_list, resolve, term_text, undo, unify)
+from teleor.model.registry import UNSUPPORTED_ACTIONS
 from teleor.runtime.answers import first_answer
+from teleor.runtime import streams
 from teleor.runtime.sequences import EPS, Block, Seq, updated
 
 if TYPE_CHECKING:
     from teleor.runtime.evaluator import Evaluator, Round, TaskError
+
+STDIN = Atom("stdin")
+STDOUT = Atom("stdout")
 
 MAX_REPEAT = 10_000
 """``repeat`` loops at most this many times in a row without waiting (then a
@@ -188,10 +194,14 @@ def run(ev: "Evaluator", act: Any, scope: Scope, frame: list[Any], ctx: Context,
                     return frame
             raise
     if isinstance(act, A.Repeat):
+        # each round starts from the bindings before the loop; the round after which the
+        # condition holds leaves its bindings, and the condition's, to the actions after
+        # the loop (1.0's `repeat, A, C`)
         n = 0
         while True:
             waited = False
-            body = do_actions(ev, [act.action], scope, list(frame), ctx, out, globals_,
+            work = list(frame)
+            body = do_actions(ev, [act.action], scope, work, ctx, out, globals_,
                               depth + 1)
             while True:
                 try:
@@ -201,8 +211,11 @@ def run(ev: "Evaluator", act: Any, scope: Scope, frame: list[Any], ctx: Context,
                 waited = True
                 yield blk
             n = 0 if waited else n + 1   # MAX_REPEAT counts iterations with no wait
-            if act.until is not None and _first(ev, act.until, scope, frame, ctx) is not None:
-                return frame
+            if act.until is not None:
+                found = _first(ev, act.until, scope, work, ctx)
+                if found is not None:
+                    frame[:] = found
+                    return frame
             if n >= MAX_REPEAT:
                 raise _error("repeat-limit", f"`repeat` ran {MAX_REPEAT} times without "
                              "waiting and without its `until` condition holding")
@@ -315,19 +328,114 @@ def builtin_action(ev: "Evaluator", name: str, args: tuple[Term, ...], ctx: Cont
     return True
 
 
+def _stream_error(err: "streams.StreamError") -> "TaskError":
+    return _error(err.code, err.message, err.exception)
+
+
+def _emit(stream: Term, text: str, call: str, out: "Round") -> None:
+    """Write ``text`` to ``stream``: the round's output for stdout and stderr, else the
+    file stream's file."""
+    std = streams.standard(stream)
+    if std in ("stdout", "stderr"):
+        out.output.append(text)
+        return
+    if std == "stdin":
+        raise _error("eval-error", f"{call}: stdin is not open for writing",
+                     Struct("stream_not_writeable", (call,)))
+    try:
+        streams.write(stream, text, call)
+    except streams.StreamError as err:
+        raise _stream_error(err) from None
+
+
 def _write(ev: "Evaluator", args: tuple[Term, ...], ctx: Context, out: "Round") -> None:
-    stream = term_text(deref(args[1])) if len(args) > 1 else "stdout"
-    if stream not in ("stdout", "stderr"):
-        raise _error("eval-error", f"write_list: stream `{stream}` is not open here "
-                     "(only stdout and stderr)")
-    out.output.append(_text_arg(args[0]))
+    stream = args[1] if len(args) > 1 else STDOUT
+    _emit(stream, _text_arg(args[0]), term_text(Struct("write_list", (resolve(args[0]),
+                                                                      stream))), out)
+
+
+def _write_op_term(ev: "Evaluator", args: tuple[Term, ...], ctx: Context,
+                   out: "Round") -> None:
+    """``write_op_term(T, Stream)``: T written as a term (operators as operators)."""
+    stream = args[1] if len(args) > 1 else STDOUT
+    _emit(stream, term_text(resolve(args[0])), "write_op_term", out)
 
 
 def _put_line(ev: "Evaluator", args: tuple[Term, ...], ctx: Context, out: "Round") -> None:
     line = deref(args[0])
     if type(line) is not str:
         raise _error("eval-error", f"put_line needs a string, not `{term_text(line)}`")
-    out.output.append(str(line) + "\n")
+    _emit(args[1] if len(args) > 1 else STDOUT, str(line) + "\n", "put_line", out)
+
+
+def _open(ev: "Evaluator", args: tuple[Term, ...], ctx: Context, out: "Round") -> None:
+    call = term_text(Struct("open", tuple(resolve(a) for a in args)))
+    try:
+        stream = streams.open_stream(args[0], args[1], call)
+    except streams.StreamError as err:
+        raise _stream_error(err) from None
+    if not unify(args[2], stream, ctx.trail):
+        raise _error("action-failure", f"{call}: the stream is {term_text(stream)}",
+                     Struct("action_failure", (call,)))
+
+
+def _close(ev: "Evaluator", args: tuple[Term, ...], ctx: Context, out: "Round") -> None:
+    try:
+        streams.close_stream(args[0], f"close({term_text(resolve(args[0]))})")
+    except streams.StreamError as err:
+        raise _stream_error(err) from None
+
+
+def _flush(ev: "Evaluator", args: tuple[Term, ...], ctx: Context, out: "Round") -> None:
+    if args:
+        try:
+            streams.flush(args[0], f"flush_output({term_text(resolve(args[0]))})")
+        except streams.StreamError as err:
+            raise _stream_error(err) from None
+
+
+def _reading(name: str, read: Callable[[Term, str], Term]
+             ) -> Callable[["Evaluator", tuple[Term, ...], Context, "Round"], None]:
+    """A reading action ``name(X, Stream)``: X is matched with what ``read`` gives."""
+    def act(ev: "Evaluator", args: tuple[Term, ...], ctx: Context, out: "Round") -> None:
+        stream = args[1] if len(args) > 1 else STDIN
+        call = f"{name}({term_text(resolve(args[0]))}, {term_text(resolve(stream))})"
+        try:
+            if streams.standard(stream) == "stdin":
+                raise streams.stdin_unsupported(call)
+            value = read(stream, call)
+        except streams.StreamError as err:
+            raise _stream_error(err) from None
+        if not unify(args[0], value, ctx.trail):
+            raise _error("action-failure", f"{call}: read `{term_text(value)}`",
+                         Struct("action_failure", (call,)))
+    return act
+
+
+def _read_line(stream: Term, call: str) -> Term:
+    line = streams.read_line(stream, call)
+    if line is None:
+        raise streams.StreamError("action-failure", f"{call}: the end of the file",
+                                  Struct("action_failure", (call,)))
+    return line
+
+
+def _read_term(stream: Term, call: str) -> Term:
+    text = streams.read_term_text(stream, call)
+    if text is None:
+        return Atom("end_of_file")
+    try:
+        return Q.parse_term(text)
+    except EvalError:
+        what = "read_op_term_syntax_error" if call.startswith("read_op") else \
+            "read_term_syntax_error"
+        raise streams.StreamError("exception", f"{call}: `{text}` is not a term",
+                                  Struct(what, (text + ".",) if what.startswith("read_op")
+                                         else ())) from None
+
+
+def _peek(stream: Term, call: str) -> Term:
+    return Atom(streams.peek_char(stream, call))
 
 
 def _forget_remember(ev: "Evaluator", args: tuple[Term, ...], ctx: Context,
@@ -377,34 +485,143 @@ def _unsupported(reason: str) -> Callable[["Evaluator", tuple[Term, ...], Contex
     return fail
 
 
+def _set_default_message_thread(ev: "Evaluator", args: tuple[Term, ...], ctx: Context,
+                                out: "Round") -> None:
+    """``set_default_message_thread(Name)``: messages sent to this agent without a thread
+    name go to thread Name.  An agent here has one inbox, which every message reaches
+    whatever its thread name; the name is kept (``ActionThreads.default_thread``)."""
+    name = deref(args[0])
+    if type(name) is not Atom:
+        raise _error("eval-error", f"set_default_message_thread needs a thread name (an "
+                     f"atom), not `{term_text(name)}`")
+    ev.threads.default_thread = name.name
+
+
+def _respond_remote_query(ev: "Evaluator", args: tuple[Term, ...], ctx: Context,
+                          out: "Round") -> None:
+    """``respond_remote_query(QueryString, Client)``: answer another agent's remote query
+    (its ``remote_query(QueryString)`` message) against this agent's beliefs, as 1.0
+    does: each answer as ``ans(String)`` (the query's variables' values, a list written
+    as a term), at most N of them for ``N of ...`` (else 20), then
+    ``ans(no_more_solutions)``; a query that does not read or check is answered
+    ``ans(remote_query_ontology_mismatch(Why))``, one that fails with an exception
+    ``ans(remote_query_exception(E))``.  The answers are sent to Client (``to_thread``)."""
+    text, client = deref(args[0]), resolve(args[1])
+    if type(text) is not str:
+        raise _error("eval-error", f"respond_remote_query needs the query as a string, not "
+                     f"`{term_text(text)}`")
+    for answer in remote_answers(ev, text, ctx):
+        out.messages.append((Struct("ans", (answer,)), client))
+
+
+def remote_answers(ev: "Evaluator", text: str, ctx: Context) -> list[Term]:
+    """The ``ans(...)`` arguments answering the remote query ``text``."""
+    from teleor.diagnostics import DiagnosticError
+    from teleor.lang.parser import parse_query
+    from teleor.logic.solve import Query
+    limit, names, body = _query_parts(text)
+    try:
+        cond = parse_query(body)
+        query = Query(ev.program.db, cond)
+    except (DiagnosticError, EvalError) as err:
+        why = "; ".join(d.message for d in err.diagnostics) if isinstance(
+            err, DiagnosticError) else err.message
+        return [Struct("remote_query_ontology_mismatch", (f"`{body}`: {why}",))]
+    if names is None:
+        names = query.names
+    missing = [n for n in names if n not in query.names]
+    if missing:
+        return [Struct("remote_query_ontology_mismatch",
+                       (f"`{body}` has no variable {missing[0]}",))]
+    out: list[Term] = []
+    try:
+        for a in query.answers(ctx.facts, ctx.globals, limit=limit if names else 1):
+            values = make_list(a.bindings.get(n, Var()) for n in names)
+            out.append(term_text(values))
+    except EvalError as err:
+        return out + [Struct("remote_query_exception",
+                             (Struct("action_failure", (err.message,)),))]
+    return out + [Atom("no_more_solutions")]
+
+
+def _query_parts(text: str) -> tuple[int, list[str] | None, str]:
+    """(answers wanted, the variables asked for or None for all, the condition) of
+    ``N of X, Y :: Cond``, ``X: T, Y :: Cond`` or ``Cond``."""
+    import re
+    limit = 20
+    body = text.strip().rstrip(".").strip()
+    m = re.match(r"(\d+)\s+of\s+(.*)$", body, re.S)
+    if m:
+        limit, body = int(m.group(1)), m.group(2)
+    var = r"[A-Z_][A-Za-z0-9_]*(?:\s*:\s*[!?]*[a-z][A-Za-z0-9_()]*)?"
+    m = re.match(rf"({var}(?:\s*,\s*{var})*)\s*::(?!=)(.*)$", body, re.S)
+    names = None
+    if m:
+        names = [v.split(":")[0].strip() for v in m.group(1).split(",")]
+        body = m.group(2)
+    return limit, names, body.strip()
+
+
+def _hash_insert(ev: "Evaluator", args: tuple[Term, ...], ctx: Context, out: "Round") -> None:
+    table = deref(args[0])
+    if type(table) is not Atom:
+        raise _error("eval-error", f"hash_table_insert needs a table name, not "
+                     f"`{term_text(table)}`")
+    value = resolve(args[2])
+    if not is_ground(value):
+        raise _error("eval-error", f"hash_table_insert needs a ground value, not "
+                     f"`{term_text(value)}`")
+    try:
+        key = meta.hash_key(args[1], None)
+    except EvalError as err:
+        raise _error("eval-error", err.message) from None
+    meta.HASH_TABLES.setdefault(table.name, {})[key] = value
+
+
+def _hash_remove(ev: "Evaluator", args: tuple[Term, ...], ctx: Context, out: "Round") -> None:
+    table = deref(args[0])
+    if type(table) is not Atom:
+        raise _error("eval-error", f"hash_table_remove needs a table name, not "
+                     f"`{term_text(table)}`")
+    try:
+        key = meta.hash_key(args[1], None)
+    except EvalError as err:
+        raise _error("eval-error", err.message) from None
+    meta.HASH_TABLES.get(table.name, {}).pop(key, None)
+
+
 BUILTIN_ACTIONS: dict[tuple[str, int], Callable[["Evaluator", tuple[Term, ...], Context,
                                                  "Round"], None]] = {
     ("write_list", 1): _write,
     ("write_list", 2): _write,
     ("log_list", 1): _write,
+    ("write_op_term", 1): _write_op_term,
+    ("write_op_term", 2): _write_op_term,
     ("put_line", 1): _put_line,
     ("put_line", 2): _put_line,
+    ("open", 3): _open,
+    ("close", 1): _close,
+    ("get_line", 2): _reading("get_line", _read_line),
+    ("read_term", 2): _reading("read_term", _read_term),
+    ("read_op_term", 2): _reading("read_op_term", _read_term),
+    ("peek", 2): _reading("peek", _peek),
     ("forget_remember", 2): _forget_remember,
     ("kill_agent", 0): _kill_agent,
     ("exit", 0): _kill_agent,
     ("raise", 1): _raise,
     ("random_seed", 1): _random_seed,
     ("flush_output", 0): _noop,
+    ("flush_output", 1): _flush,
     # (call_action runs thread_sleep itself, as a wait: see sleep(); this entry is reached
     # only by a caller that cannot wait)
     ("thread_sleep", 1): lambda ev, args, ctx, out: _error_raise(
         "would-block", f"thread_sleep({term_text(deref(args[0]))}): it would have to wait"),
-    ("flush_output", 1): _noop,
-    ("remember_for", 2): _unsupported("remember_for (a belief that expires) is not provided; "
-                                      "remember the fact with a time and forget it in a rule"),
-    ("fork", 2): _unsupported("fork: threads are not provided; start a task instead"),
-    ("fork", 3): _unsupported("fork: threads are not provided; start a task instead"),
-    ("fork_light", 2): _unsupported("fork_light: threads are not provided; start a task"),
-    ("get_line", 1): _unsupported("get_line would block the agent's evaluation loop"),
-    ("get_line", 2): _unsupported("get_line would block the agent's evaluation loop"),
-    ("close", 1): _unsupported("streams other than stdout/stderr are not provided"),
-    ("start_agent", 2): _unsupported("start_agent: an agent here cannot start another "
-                                     "agent process; start it with `teleor agent`"),
+    ("set_default_message_thread", 1): _set_default_message_thread,
+    ("respond_remote_query", 2): _respond_remote_query,
+    ("hash_table_insert", 3): _hash_insert,
+    ("hash_table_remove", 2): _hash_remove,
+    **{key: _unsupported(f"{key[0]}/{key[1]} is not provided by this runtime: {why}")
+       for key, why in UNSUPPORTED_ACTIONS.items()},
 }
 
 

@@ -110,7 +110,8 @@ def ignored_hooks(program: Program) -> list[str]:
 
 COORDINATION = frozenset({
     ("time_", 1), ("seen_", 2), ("running_", 1), ("resources_", 3), ("task", 2),
-    ("running", 1), ("waiting", 1), ("get_active_resources", 1), ("get_waiting_resources", 1)})
+    ("running", 1), ("waiting", 1), ("get_active_resources", 1), ("get_waiting_resources", 1),
+    ("resources", 2)})
 
 
 def percept_batch(program: Program, store: BeliefStore, upd: Update,
@@ -241,7 +242,8 @@ class Agent:
     def start_task(self, name: str, call: Term) -> None:
         if name in self.tasks:
             raise ValueError(f"a task named {name} exists already")
-        self.tasks[name] = Evaluator(self.program, self._root(call), step7=self.step7)
+        self.tasks[name] = Evaluator(self.program, self._root(call), step7=self.step7,
+                                     name=name)
         self.tasks[name].threads = self.threads
         self._last.pop(name, None)
         self._wants.pop(name, None)
@@ -592,6 +594,8 @@ class Agent:
             ("waiting", 1): [(atom(t),) for t in arb.wait_order()],
             ("get_active_resources", 1): [(active,)],
             ("get_waiting_resources", 1): [(awaited,)],
+            # 1.0's resources(Task, Resources): each running task and what it holds
+            ("resources", 2): [(atom(t), sorted_list(arb.holds[t])) for t in running],
         })
         self._coord_changed = self.store.apply(upd).changed
 

@@ -90,9 +90,10 @@ class Evaluator:
 
     def __init__(self, program: Program, call: Term,
                  resource_args: Mapping[tuple[str, int], tuple[int, ...]] | None = None,
-                 step7: bool = True) -> None:
+                 step7: bool = True, name: str | None = None) -> None:
         self.program = program
         self.root = call
+        self.name = name          # the task's name (this_task_name), if it is a task
         # every call a round evaluates below the root is ground (checked before it is
         # entered): the guard memo need not check it again (teleor/runtime/shared.py)
         self._root_ground = is_ground(call)
@@ -121,7 +122,9 @@ class Evaluator:
 
     # -- rule testing
     def _ctx(self, facts: Mapping[Any, Any], globals_: Mapping[str, int | float]) -> Context:
-        return Context(facts, globals_)
+        ctx = Context(facts, globals_)
+        ctx.task = self.name
+        return ctx
 
 
     def _number(self, tmpl: Any, frame: list[Any], ctx: Context, what: str) -> float:

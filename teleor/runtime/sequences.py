@@ -234,6 +234,9 @@ class ActionThreads:
         self.mailbox: list[tuple[Term, Term]] = []
         self.suspended: list[Suspended] = []
         self.notes: list[str] = []      # faults of sequences no task owns, for the driver
+        # set_default_message_thread(Name): the thread messages without one are for (the
+        # agent has one inbox, which every message reaches)
+        self.default_thread = "messages"
         self._round_key: tuple[float, object] | None = None
         self._done: dict[int, Any] = {}   # this round's resumed output, per owner
 
@@ -245,6 +248,7 @@ class ActionThreads:
         has to wait (then keep it).  Its faults propagate (TaskError, EvalError), as an
         action's did before it could suspend."""
         own = Context(ctx.facts, globals_, ctx.clock)
+        own.task = ctx.task
         out = new_out(now, True)
         gen = make(own, out)
         seq = Suspended(gen, own, out, globals_, origin, owner, Block(""))

@@ -36,8 +36,9 @@ def _engine_relations() -> set[tuple[str, int]]:
     the list built-ins, the meta calls, true/false, and the constructs its goal compiler
     handles (type/2, not/1, once/1 called through a variable)."""
     from teleor.logic.goals import CONTROL_RELATIONS, META_CALLS
+    from teleor.logic.meta import CONTEXT_RELATIONS
     return (set(B.LIST_RELATIONS) | set(META_CALLS) | set(CONTROL_RELATIONS)
-            | {("type", 2), ("not", 1), ("once", 1)})
+            | set(CONTEXT_RELATIONS) | {("type", 2), ("not", 1), ("once", 1)})
 
 
 def test_every_engine_relation_is_known_to_the_engine_and_back() -> None:
@@ -79,13 +80,19 @@ def test_every_builtin_relation_has_modes_and_every_function_a_result_type() -> 
             assert b.decl is not None and b.decl.result is not None, b
 
 
+PROBE_ARGS = {("do", 1): (Atom("kill_agent"),)}
+"""Arguments for the probe where `a` would not reach the action itself (do/1 does its
+argument)."""
+
+
 def _do(action: tuple[str, int]) -> Exception | None:
     """Run built-in action ``action`` (every argument the atom ``a``) in an agent's
     evaluator; the error it stops with, if any."""
     from teleor.runtime.evaluator import Program, TaskError, run_action
     prog = Program(EMPTY)
     name, n = action
-    term = Struct(name, tuple(Atom("a") for _ in range(n))) if n else Atom(name)
+    args = PROBE_ARGS.get(action, tuple(Atom("a") for _ in range(n)))
+    term = Struct(name, args) if n else Atom(name)
     try:
         run_action(prog, term, {}, {})
     except (TaskError, EvalError) as err:

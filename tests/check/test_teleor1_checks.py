@@ -88,8 +88,14 @@ def test_a_directive_of_actions_is_not_run_and_the_checker_says_so() -> None:
 
 
 def test_an_unsupported_builtin_action_is_a_warning_unless_the_program_defines_it() -> None:
-    call = "dyn seen(atom)\nact go()\ngo() ~> remember_for([seen(a)], 5)\n"
+    call = "act go()\ngo() ~> exit_thread(worker)\n"
     assert codes(call) == ["unsupported-builtin"]
+    rel = "rel busy()\nbusy() <= is_thread(worker)\nact go()\ngo() ~> ?(busy())\n"
+    assert codes(rel) == ["unsupported-builtin"]
+    stdin = 'act go()\ngo() ~> get_line(L, stdin) ; write_list([L])\n'
+    assert codes(stdin) == ["unsupported-builtin"]
+    assert "unsupported-builtin" not in codes(
+        'act go(!term)\ngo(S) ~> get_line(L, S) ; write_list([L])\n')
     own = ("act close(atom)\nclose(X) ~> write_list([X, nl_])\n"
            "act go()\ngo() ~> close(door)\n")
     assert "unsupported-builtin" not in codes(own)
