@@ -128,7 +128,8 @@ DEAD_RULE = register("dead-rule", "A rule whose guard implies an earlier rule's 
 NO_REGRESSION = register("no-regression", "A called procedure's goal does not bring about an earlier rule of its caller", "guards")
 INCONCLUSIVE = register("inconclusive", "A guard analysis query that ran out of time", "guards")
 BAD_CONSTRAINT = register("bad-constraint", "A world-constraints file item that is not a `never` constraint or a helper relation", "constraints")
-MESSAGE_TYPE = register("message-type", "A message sent or handled that is not of the program's declared message type", "types")
+MESSAGE_TYPE = register("message-type", "A message handled that is not of the program's message type, or sent with a constructor no type declares", "types")
+UNDECLARED_CONSTRUCTOR = register("undeclared-constructor", "A message built with a constructor no type declares, in a program without a message type", "types")
 CONTRADICTORY_CONSTRAINT = register("contradictory-constraint", "World constraints that no belief state satisfies, with the program's facts", "constraints")
 
 

@@ -1,14 +1,25 @@
-"""Messages checked against the program's declared message type.
+"""Messages: what a rule sends, and what ``handle_message`` receives.
 
-A program that defines the type ``message`` (``message ::= help(term, nat) | retry(term)``,
-TeleoR 1.0's ``def message ::= ...``), or declares the type of ``handle_message``'s first
-argument, says what its agents send each other.  Then every message a rule sends
-(``Msg to Agent``, in a rule's actions, after ``++`` or in an action rule) must be a value
-of that type, and so must every pattern of a ``handle_message`` rule (when
-``handle_message`` has no declaration of its own; a declared one is checked with the
-other declarations, :mod:`teleor.check.types`).  A message that cannot be one is a
-``message-type`` error naming the constructor or argument at fault.  Variables fit
-anything here: what they hold is checked where they are bound.
+A sent message (``Msg to Agent``, ``Msg to_thread Thread``, in a rule's actions, after
+``++`` or in an action rule) may be any term (TeleoR 1.0's ``to`` takes ``??term``), but,
+as in TeleoR 1.0, a term built with a constructor must be built with one that something
+declares: a constructor of some declared type (the program's, or one of 1.0's own such as
+``res_(...)``), or a declared relation, action, procedure, percept or robot action (whose
+calls are terms of their call types), or a function (which is evaluated).  A constructor
+nothing declares (often a misspelt one) is a ``message-type`` error; the arguments of a
+declared one are checked against its declaration by :mod:`teleor.check.types`.
+
+When the program declares no message type, such a send is an ``undeclared-constructor``
+warning instead (the paper's own ``task_wrapper`` sends an undeclared ``help(...)``).
+
+The program's message type -- the type ``message`` (``def message ::= help(term, nat) |
+retry(term)``), or the declared type of ``handle_message``'s first argument -- only says
+what reaches ``handle_message`` (TeleoR 1.0's system declaration is
+``handle_message(!message, !agent_handle)``): every pattern of a ``handle_message`` rule
+must be a value of it (when ``handle_message`` has no declaration of its own; a declared
+one is checked with the other declarations, :mod:`teleor.check.types`).  A pattern that
+cannot be one is a ``message-type`` error naming the constructor or argument at fault.
+Variables fit anything here: what they hold is checked where they are bound.
 """
 
 from __future__ import annotations
@@ -17,7 +28,7 @@ from typing import Any, assert_never
 
 from teleor import diagnostics as d
 from teleor.check.types import expr_text
-from teleor.model import ANY, FLOAT, TOP, Model, Shapes, Types, meet
+from teleor.model import ANY, BUILTINS, FLOAT, TOP, Key, Model, Shapes, Types, key_of, meet
 from teleor.diagnostics import Diagnostic
 from teleor.lang import ast as A
 
@@ -117,29 +128,61 @@ def _sends(node: Any) -> list[A.Send]:
     return sorted(out, key=lambda s: (s.span.line, s.span.column))
 
 
+def undeclared(e: A.Expr, types: Types, known: set[Key]) -> A.Call | None:
+    """The first term inside ``e`` built with a constructor nothing declares (``known``:
+    the program's and the built-in code, by key), or None."""
+    stack: list[A.Expr] = [e]
+    while stack:
+        x = stack.pop()
+        match x:
+            case A.Call():
+                key = key_of(x)
+                if key in known:
+                    continue          # a call term or a function: its declaration checks it
+                if types.constructor(key) is None:
+                    return x
+                stack.extend(reversed(x.args))
+            case A.ListExpr() | A.TupleExpr() | A.SetExpr():
+                stack.extend(reversed(x.items))
+                if isinstance(x, A.ListExpr) and x.tail is not None:
+                    stack.append(x.tail)
+            case _:
+                pass
+    return None
+
+
 def check_messages(prog: A.Program, file: str, model: Model | None = None
                    ) -> list[Diagnostic]:
-    types = (model if model is not None else Model.of(prog)).types
-    got = message_type(types)
-    if got is None:
-        return []
-    shapes, what = got
+    model = model if model is not None else Model.of(prog)
+    types = model.types
+    known = (set(types.decls) | set(BUILTINS.entries) | model.functions
+             | set(model.rel_rules) | set(model.act_rules) | set(model.procedures))
     out = []
+    got = message_type(types)
     for send in _sends(prog.items):
-        why = fits(send.message, shapes)
-        if why is not None:
-            out.append(Diagnostic.error(
-                d.MESSAGE_TYPE, getattr(send.message, "span", send.span),
-                f"`{expr_text(send.message)}` is not a message of {what}: {why}", file))
-    if ("handle_message", 2) not in types.decls:
-        for it in prog.items:
-            if isinstance(it, A.ActRule) and isinstance(it.head, A.Call) and \
-                    it.head.name == "handle_message" and len(it.head.args) == 2:
-                pat = it.head.args[0]
-                why = fits(pat, shapes)
-                if why is not None:
-                    out.append(Diagnostic.error(
-                        d.MESSAGE_TYPE, getattr(pat, "span", it.span),
-                        f"handle_message never receives `{expr_text(pat)}`: it is not a "
-                        f"message of {what}: {why}", file))
+        bad = undeclared(send.message, types, known)
+        if bad is None:
+            continue
+        why = (f"`{expr_text(bad)}` is not a term of any declared type: no type has the "
+               f"constructor {bad.name}/{len(bad.args)}, and no relation, action or "
+               f"procedure of that name is declared")
+        if got is not None:
+            out.append(Diagnostic.error(d.MESSAGE_TYPE, bad.span, why, file))
+        else:
+            out.append(Diagnostic.warning(
+                d.UNDECLARED_CONSTRUCTOR, bad.span, why + " (TeleoR 1.0 refuses such a "
+                f"message: declare its type, e.g. `def message ::= {bad.name}(...)`)", file))
+    if got is None or ("handle_message", 2) in types.decls:
+        return out
+    shapes, what = got
+    for it in prog.items:
+        if isinstance(it, A.ActRule) and isinstance(it.head, A.Call) and \
+                it.head.name == "handle_message" and len(it.head.args) == 2:
+            pat = it.head.args[0]
+            unfit = fits(pat, shapes)
+            if unfit is not None:
+                out.append(Diagnostic.error(
+                    d.MESSAGE_TYPE, getattr(pat, "span", it.span),
+                    f"handle_message never receives `{expr_text(pat)}`: it is not a "
+                    f"message of {what}: {unfit}", file))
     return out

@@ -31,6 +31,18 @@ def variables(e: Any) -> list[A.Var]:
     return [v for v in A.variables(e, own_scopes=True) if v.name != "_"]
 
 
+_LIST_OF_ANY = A.ArgType(A.TypeApp("list", (A.TypeName("term"),), ("??",)), "!", True)
+
+
+def _inner_mode(p: A.ArgType) -> str:
+    """The mode of a list parameter's elements (``!list(??T)``: ``??``); the outer mode
+    for any other parameter."""
+    t = p.type
+    if isinstance(t, A.TypeApp) and t.name == "list" and t.arg_modes:
+        return t.arg_modes[0]
+    return p.mode
+
+
 class _Flow:
     def __init__(self, checker: "_Modes", bound: set[str], where: str) -> None:
         self.c = checker
@@ -126,10 +138,20 @@ class _Flow:
                 self.bind(c.left)
             # two unbound sides: they are made equal, and neither is ground yet
             return
-        if c.op in ("in", "=@"):
-            # `X in L` generates the members of a ground L; `X =@ T` matches X to ground T
-            self.need(c.right, f"`{c.op}` needs its right side ground")
-            self.bind(c.left)
+        if c.op == "=@":
+            # `X =@ T` matches X to T without binding T (1.0: `=@(?T, !T), =@(??T, ??T)`)
+            if not self.unbound(c.right):
+                self.bind(c.left)
+            return
+        if c.op == "in":
+            # `X in L` generates the members of a ground L; of a list written out with
+            # unbound elements it may leave X unbound (1.0: `in(??T, !list(??T))`)
+            if not self.unbound(c.right):
+                self.bind(c.left)
+                return
+            if not self.given(c.right, _LIST_OF_ANY):
+                self.need(c.right, "`in` needs its right side ground, or a list of known "
+                                   "length")
             return
         if c.op in ("@<", "@=<", "@>", "@>="):
             return                       # the standard order compares any terms
@@ -148,31 +170,55 @@ class _Flow:
             self.bind(args)
             return
         modes = BUILTINS.modes(key)
-        if decl is None and modes is None:
-            decl = BUILTINS.decl(key)
-        if modes is not None and decl is None:
+        if decl is None and modes is not None:
             ins, outs = modes
-            if key == ("append", 3):
-                if self.unbound(args[0]) or self.unbound(args[1]):
-                    self.need(args[2], "append/3 needs its first two or its last "
-                                       "argument ground")
-                self.bind(args)
-                return
             for i in ins:
                 self.need(args[i], f"argument {i + 1} of {c.name}/{len(args)} must be ground")
             for i in outs:
                 self.bind(args[i])
             return
-        if decl is None or decl.params is None or decl.kind in ("percept", "dyn"):
+        alternatives = (decl,) if decl is not None else BUILTINS.alternatives(key)
+        if not alternatives or alternatives[0].params is None \
+                or alternatives[0].kind in ("percept", "dyn"):
             self.bind(args)               # facts, coordination facts, undeclared relations
             return
-        for i, (a, p) in enumerate(zip(args, decl.params)):
-            if p.mode == "!":
-                self.need(a, f"argument {i + 1} of {c.name}/{len(args)} has mode `!` "
-                             "(it must be ground)")
-        for a, p in zip(args, decl.params):
-            if p.mode == "?":
-                self.bind(a)
+        self.moded(c.name, args, alternatives)
+
+    def moded(self, name: str, args: tuple[A.Expr, ...],
+              alternatives: tuple[A.Decl, ...]) -> None:
+        """A call of a relation with declared modes: the first of its mode alternatives
+        (1.0 declares some built-ins with several) whose `!` arguments are given binds its
+        `?` arguments; if none fits, each `!` argument the first one needs is reported."""
+        for decl in alternatives:
+            params = decl.params or ()
+            if all(p.mode != "!" or self.given(a, p) for a, p in zip(args, params)):
+                for a, p in zip(args, params):
+                    if p.mode == "?" and _inner_mode(p) != "??":
+                        self.bind(a)
+                return
+        params = alternatives[0].params or ()
+        for i, (a, p) in enumerate(zip(args, params)):
+            if p.mode == "!" and not self.given(a, p):
+                how = ("its length known" if _inner_mode(p) != "!" else "ground")
+                self.need(a, f"argument {i + 1} of {name}/{len(args)} has mode "
+                             f"`!` (it must be {how})"
+                          + (" in every one of its declared alternatives"
+                             if len(alternatives) > 1 else ""))
+                return
+
+    def given(self, a: A.Expr, p: A.ArgType) -> bool:
+        """Is argument ``a`` given as a `!` parameter needs it?  Ground, or, for a list
+        whose elements' mode is `?` or `??` (``!list(??T)``: the list's length is known),
+        a list written out without an unbound tail."""
+        if not self.unbound(a):
+            return True
+        if _inner_mode(p) == "!":
+            return False
+        while isinstance(a, A.ListExpr):
+            if a.tail is None:
+                return True
+            a = a.tail
+        return False
 
     def actions(self, items: Iterable[Any], rule: str) -> None:
         for x in items:
@@ -194,7 +240,10 @@ class _Flow:
                 inner.cond(a.cond)
                 inner.qulog(a.actions, rule)
             case A.Send():
-                self.actions([a.message, a.to], rule)
+                # the message may have unbound variables (1.0's `to` takes `??term`, and
+                # handle_template_message receives such templates); the address is given
+                self.evaluated(a.message)
+                self.actions([a.to], rule)
             case A.GlobalUpdate():
                 self.actions([a.value], rule)
             case A.Block():
@@ -208,10 +257,12 @@ class _Flow:
                 if a.test is not None:
                     self.cond(a.test)
             case A.Repeat():
+                # after the loop, what its last round bound is bound (1.0: `repeat, A, C`)
                 inner = _Flow(self.c, self.bound, self.where)
                 inner.qulog([a.action], rule)
                 if a.until is not None:
                     inner.cond(a.until)
+                self.bound |= inner.bound
             case A.Try():
                 _Flow(self.c, self.bound, self.where).qulog([a.action], rule)
                 for h in a.handlers:
@@ -252,8 +303,10 @@ class _Flow:
             return False
         args = a.args if isinstance(a, A.Call) else ()
         for x, p in zip(args, decl.params):
-            if p.mode == "!":
+            if p.mode == "!" and (_inner_mode(p) == "!" or not self.given(x, p)):
                 self.actions([x], rule)
+            elif p.mode == "!":
+                self.evaluated(x)     # `!list(??term)`: the list given, its items may not be
         for x, p in zip(args, decl.params):
             if p.mode != "!":
                 self.bind(x)
@@ -266,6 +319,7 @@ class _Modes:
         self.file = file
         self.diags: list[Diagnostic] = []
         self.decls: dict[Key, A.Decl] = model.decls
+        self.types = model.types
         self.functions: set[Key] = model.functions
         self._seen: set[tuple[int, int, str]] = set()
 
@@ -288,7 +342,7 @@ def check_modes(prog: A.Program, file: str, model: Model | None = None) -> list[
     for it in prog.items:
         match it:
             case A.RelRule():
-                f = _Flow(m, _head_inputs(it.head, m.decls.get(key_of(it.head))),
+                f = _Flow(m, _head_inputs(it.head, m.types.head_decl(key_of(it.head))),
                           f"in a clause of {it.head.name}/{key_of(it.head)[1]}")
                 for c in (it.commit, it.body):
                     if c is not None:

@@ -25,7 +25,10 @@ from teleor.model import (ANY, ATOM, EMPTY, FLOAT, INT, NAT, NUM, OPEN_TYPES, ST
                           AtomicCond, Key, Model, Shape, Shapes, Types, condition_atoms,
                           key_of, meet,
                           rhs_items)
-from teleor.model import NUMERIC_FUNCTIONS as BUILTIN_FUNCTIONS
+from teleor.model import BUILTINS
+from teleor.model import NUMERIC_FUNCTIONS as NUMERIC
+
+BUILTIN_FUNCTIONS = BUILTINS.functions
 
 __all__ = ["ANY", "ATOM", "EMPTY", "FLOAT", "INT", "NAT", "NUM", "OPEN_TYPES", "STRING",
            "TOP", "Shape", "Shapes", "Types", "art", "check_types", "expr_text", "meet",
@@ -63,6 +66,51 @@ def expr_text(e: Any) -> str:
 
 def args_of(node: Any) -> tuple[Any, ...]:
     return node.args if isinstance(node, A.Call) else ()
+
+
+PROCEDURE_KINDS = frozenset({"tel", "tel_start", "tel_atomic"})
+RELATION_KINDS = frozenset({"rel", "dyn", "percept"})
+CODE_KINDS: dict[str, frozenset[str]] = {
+    "rel": RELATION_KINDS, "dyn": frozenset({"dyn", "percept"}), "fun": frozenset({"fun"}),
+    "act": frozenset({"act"}), "tel": PROCEDURE_KINDS}
+CODE_WORDS = {"rel": "relation", "dyn": "dynamic relation", "fun": "function",
+              "act": "action", "tel": "TeleoR procedure"}
+CALL_TERMS: dict[str, tuple[frozenset[str], str]] = {
+    "tel_term": (PROCEDURE_KINDS, "a call of a TeleoR procedure"),
+    "trcall": (PROCEDURE_KINDS, "a call of a TeleoR procedure"),
+    "dyn_term": (frozenset({"dyn", "percept"}), "a fact of a declared dynamic relation"),
+    "tel_percept_term": (frozenset({"percept"}), "a declared percept"),
+    "tel_action_term": (frozenset({"durative", "discrete"}), "a declared robot action"),
+    "act_term": (frozenset({"act"}), "a call of an action"),
+    "rel_term": (RELATION_KINDS, "a call of a relation"),
+}
+"""The built-in types of call terms: which declarations a value of each is a call of."""
+
+MESSAGE_HOOKS = frozenset({("handle_message", 2), ("handle_template_message", 2)})
+
+
+def code_type(t: A.TypeExpr) -> A.CodeType | None:
+    """The code type a declared argument type names: ``rel(?nat)``, and
+    ``term_naming(rel(?nat))`` / ``atom_naming(...)`` (TeleoR 1.0's types of code names)."""
+    if isinstance(t, A.CodeType):
+        return t
+    if isinstance(t, A.TypeApp) and t.name in ("term_naming", "atom_naming") \
+            and len(t.args) == 1 and isinstance(t.args[0], A.CodeType):
+        return t.args[0]
+    return None
+
+
+def code_text(c: A.CodeType) -> str:
+    from teleor.lang.printer import Printer
+    return Printer("teleor1").type(c)
+
+
+def subtype(a: Shapes, b: Shapes) -> bool:
+    """Is every value of ``a`` one of ``b`` (as far as the lattice can tell: "any term" on
+    either side is taken to fit)?"""
+    if a == TOP or b == TOP or ANY in a or ANY in b:
+        return True
+    return meet(a, b) == a
 
 
 class _Rule:
@@ -156,7 +204,7 @@ class _Rule:
     def _call(self, e: A.Call, t: Shapes, what: str, span: Span) -> None:
         """A call in a typed place: a built-in numeric function, a declared function, or a
         constructor term."""
-        if key_of(e) in BUILTIN_FUNCTIONS and key_of(e) not in self.c.types.decls:
+        if key_of(e) in NUMERIC and key_of(e) not in self.c.types.decls:
             if not meet(NUM, t):
                 self.c.error(e.span, f"`{e.name}` returns a number, not {what}")
             for a in e.args:
@@ -226,8 +274,39 @@ class _Rule:
                 self.walk(a)
             return
         for i, (a, p) in enumerate(zip(args, decl.params)):
-            self.arg(a, self.c.types.expand(p.type), f"{art(type_text(p.type))} (argument "
-                     f"{i + 1} of {node.name}/{len(args)})", node.span)
+            where = f"argument {i + 1} of {node.name}/{len(args)}"
+            if self.c.code_arg(self, a, p.type, where):
+                continue
+            self.arg(a, self.c.types.expand(p.type), f"{art(type_text(p.type))} ({where})",
+                     node.span)
+
+    def term_value(self, e: A.Expr, what: str) -> None:
+        """A term given where any term goes (a message, ``Msg to Addr``): a term built with
+        a constructor of a declared type is checked against that type, a call of a
+        declared relation, action or procedure against its declaration (TeleoR 1.0 reads
+        these as terms of their call types); a constructor nothing declares is reported
+        by :mod:`teleor.check.messages`."""
+        match e:
+            case A.Call():
+                key = key_of(e)
+                if key in self.c.functions or key in BUILTIN_FUNCTIONS:
+                    self.walk(e)
+                    return
+                shapes = self.c.types.constructor(key)
+                if shapes is not None:
+                    self.arg(e, shapes, what, e.span)
+                    return
+                decl = self.c.types.lookup(key)
+                if decl is not None:
+                    self.call_args(e, decl)
+                    return
+                for a in e.args:
+                    self.term_value(a, what)
+            case A.ListExpr() | A.TupleExpr() | A.SetExpr():
+                for x in e.items:
+                    self.term_value(x, what)
+            case _:
+                self.walk(e)
 
     def cond(self, cond: A.Cond) -> None:
         for x in condition_atoms(cond):
@@ -307,13 +386,126 @@ class _Rule:
 
 class _Checker:
     def __init__(self, model: Model, file: str) -> None:
+        self.model = model
         self.types = model.types
+        self.functions = model.functions
         self.file = file
         self.diags: list[Diagnostic] = []
         self.fun_rules = set(model.fun_rules)
 
     def error(self, span: Span, msg: str) -> None:
         self.diags.append(Diagnostic.error(d.TYPE_MISMATCH, span, msg, self.file))
+
+    def head_decl(self, key: Key) -> A.Decl | None:
+        """What a definition's head is checked against: its declaration, else TeleoR
+        1.0's own declaration of a hook (``handle_message``'s patterns are the message
+        type's business: :mod:`teleor.check.messages`)."""
+        if key in MESSAGE_HOOKS and key not in self.types.decls:
+            return None
+        return self.types.head_decl(key)
+
+    # -- arguments that are code: a relation's name, a task's procedure call
+    def code_arg(self, r: _Rule, e: A.Expr, t: A.TypeExpr, where: str) -> bool:
+        """Check an argument whose declared type is a code type (``term_naming(rel(?nat))``,
+        ``rel(!int)``: a name of code of that type) or a call-term type (``tel_term``: a
+        call of a TeleoR procedure; ``dyn_term``, ``act_term``, ...); False if ``t`` is
+        neither (the caller checks the argument as a value)."""
+        code = code_type(t)
+        if code is not None:
+            if isinstance(e, A.Atom):
+                why = self.names_code(e.name, code)
+                if why is not None:
+                    self.error(e.span, f"`{e.name}` is not {art(code_text(code))} ({where}): "
+                               f"{why}")
+            else:
+                r.walk(e)
+            return True
+        if isinstance(t, A.TypeName) and t.name in CALL_TERMS and t.name not in self.types.defs:
+            if isinstance(e, (A.Call, A.Atom)):
+                kinds, what = CALL_TERMS[t.name]
+                decl = self.call_decl(key_of(e), kinds)
+                if decl is None:
+                    if key_of(e) in self.undeclared_code(kinds):
+                        r.walk(e)
+                    else:
+                        self.error(e.span, f"`{expr_text(e)}` is not {what} ({where} is "
+                                   f"{art(t.name)})")
+                else:
+                    r.call_args(e, decl)
+            else:
+                r.walk(e)
+            return True
+        return False
+
+    def call_decl(self, key: Key, kinds: frozenset[str]) -> A.Decl | None:
+        """The declaration of ``key`` if it is code of one of ``kinds``."""
+        decl = self.types.decls.get(key)
+        if decl is not None and decl.kind in kinds:
+            return decl
+        b = BUILTINS.get(key)
+        if decl is None and b is not None and b.decl is not None and b.decl.kind in kinds:
+            return b.decl
+        return None
+
+    def undeclared_code(self, kinds: frozenset[str]) -> set[Key]:
+        """Code of ``kinds`` that has rules but no declaration (checked as any term)."""
+        out: set[Key] = set()
+        if "rel" in kinds:
+            out |= set(self.model.rel_rules)
+        if "act" in kinds:
+            out |= set(self.model.act_rules)
+        if "fun" in kinds:
+            out |= self.fun_rules
+        if kinds & PROCEDURE_KINDS:
+            out |= set(self.model.procedures)
+        return out
+
+    def names_code(self, name: str, code: A.CodeType) -> str | None:
+        """Why the atom ``name`` does not name code of type ``code`` (None: it does)."""
+        kinds = CODE_KINDS[code.kind]
+        key = (name, len(code.params))
+        decl = self.call_decl(key, kinds)
+        if decl is None:
+            if key in self.undeclared_code(kinds) or (
+                    code.kind == "fun" and key in BUILTIN_FUNCTIONS):
+                return None
+            others = sorted({f"{k[0]}/{k[1]}" for k in self.types.decls if k[0] == name}
+                            | {f"{k[0]}/{k[1]}" for k in BUILTINS.entries if k[0] == name})
+            have = f" (there is {', '.join(others)})" if others else ""
+            return f"no {CODE_WORDS[code.kind]} {name}/{key[1]} is declared{have}"
+        if decl.params is None:
+            return None
+        for i, (want, got) in enumerate(zip(code.params, decl.params), start=1):
+            why = self.param_fits(want, got, code.kind)
+            if why is not None:
+                return f"its argument {i} is declared `{got.mode}{type_text(got.type)}`, " + why
+        if code.kind == "fun" and code.result is not None and decl.result is not None:
+            want_r, got_r = self.types.expand(code.result), self.types.expand(decl.result)
+            if not subtype(got_r, want_r):
+                return (f"it returns {type_text(decl.result)}, not always "
+                        f"{art(type_text(code.result))}")
+        return None
+
+    def param_fits(self, want: A.ArgType, got: A.ArgType, kind: str) -> str | None:
+        """Can code declared with argument ``got`` be used where ``want`` is expected?
+        (TeleoR 1.0's rules, refman 5.4: a `!` argument may be given to code that takes
+        a wider type; a `?` argument needs the same type and a code that binds it.)"""
+        w, g = self.types.expand(want.type), self.types.expand(got.type)
+        if kind in ("fun", "tel") or want.mode == "!":
+            if not subtype(w, g):
+                return f"which does not take every {type_text(want.type)}"
+            return None
+        if want.mode == "?":
+            if got.mode == "!":
+                return "so it needs that argument given"
+            if got.mode == "??":
+                return "so it may leave that argument unbound"
+            if not (subtype(w, g) and subtype(g, w)):
+                return f"not `?{type_text(want.type)}`"
+            return None
+        if not meet(w, g):
+            return f"not `??{type_text(want.type)}`"
+        return None
 
     def undeclared_function(self, e: A.Call, what: str) -> None:
         """A call used as a number that is no declared function (nor built-in one)."""
@@ -381,7 +573,7 @@ class _Checker:
                 self.qulog(r, [A.Call("forget", (a.args[0],)),
                                A.Call("remember", (a.args[1],))])
             case A.Send():
-                r.walk(a.message)
+                r.term_value(a.message, "a message")
             case A.Call() | A.Atom():
                 r.call_args(a, self.types.lookup(key_of(a)))
             case A.Var() | A.Apply():
@@ -398,7 +590,7 @@ def check_types(prog: A.Program, file: str, model: Model | None = None) -> list[
         match it:
             case A.RelRule():
                 r = _Rule(c, "clause")
-                r.head(it.head, c.types.decls.get(key_of(it.head)))
+                r.head(it.head, c.head_decl(key_of(it.head)))
                 for cond in (it.commit, it.body):
                     if cond is not None:
                         r.cond(cond)
@@ -414,7 +606,7 @@ def check_types(prog: A.Program, file: str, model: Model | None = None) -> list[
                           it.span)
             case A.ActRule():
                 r = _Rule(c, "action rule")
-                r.head(it.head, c.types.decls.get(key_of(it.head)))
+                r.head(it.head, c.head_decl(key_of(it.head)))
                 if it.guard is not None:
                     r.cond(it.guard)
                 c.qulog(r, it.actions)

@@ -22,6 +22,10 @@ OPEN_TYPES = frozenset("term trcall tel_term pedro_handle agent_handle set atomi
                        "message handle thread_handle stream_type tel_action_term "
                        "tel_percept_term dyn_term rel_term act_term".split())
 """Built-in types checked as "anything" (their values are not enumerated)."""
+CODE_NAMING_TYPES = frozenset({"typeE", "term_naming", "atom_naming"})
+"""Built-in type constructors whose values name types or code (``typeE(T)``: a type;
+``term_naming(rel(?nat))``: a relation's name or a partial call of one): "anything" to the
+lattice; :mod:`teleor.check.types` checks a code name against the code type."""
 BUILTIN_TYPE_NAMES = frozenset(BASE_TYPES) | OPEN_TYPES | {"resource"}
 """Every type name a program may use without defining it."""
 
@@ -115,6 +119,7 @@ class Types:
     decls: dict[Key, A.Decl] = field(default_factory=dict)
     resource_types: set[str] = field(default_factory=set)
     _cache: dict[str, Shapes] = field(default_factory=dict)
+    _constructors: dict[Key, Shapes] | None = None
 
     @staticmethod
     def of(prog: A.Program) -> "Types":
@@ -148,6 +153,32 @@ class Types:
                 decl = b.decl
         return decl
 
+    def head_decl(self, key: Key) -> A.Decl | None:
+        """The declaration a definition with this head is checked against: the program's,
+        else, for a hook the agent calls (``overlapping_resources``, ``handle_message``,
+        ...), TeleoR 1.0's own declaration of it."""
+        decl = self.decls.get(key)
+        if decl is None:
+            from teleor.model.registry import hook_decls
+            decl = hook_decls().get(key)
+        return decl
+
+    def constructor(self, key: Key) -> Shapes | None:
+        """The values of the constructor ``name/arity`` of the declared types (the
+        program's, then the built-in ones of TeleoR 1.0: ``sp_(int)``, ``res_(...)``,
+        the exceptions, ...), or None when no type has it."""
+        if self._constructors is None:
+            index: dict[Key, set[Shape]] = {}
+            for types in (self, builtin_types()):
+                for name in types.defs:
+                    for s in types.named(name):
+                        if s[0] == "struct":
+                            index.setdefault((s[1], len(s[2])), set()).add(s)
+                        elif s[0] == "a":
+                            index.setdefault((s[1], 0), set()).add(s)
+            self._constructors = {k: frozenset(v) for k, v in index.items()}
+        return self._constructors.get(key)
+
     def expand(self, t: A.TypeExpr, depth: int = 0) -> Shapes:
         if depth > 40:
             return TOP
@@ -163,6 +194,8 @@ class Types:
             case A.TypeApp():
                 if t.name == "list" and len(t.args) == 1:
                     return frozenset({("list", self.expand(t.args[0], depth + 1))})
+                if t.name in CODE_NAMING_TYPES and t.name not in self.defs:
+                    return TOP
                 if t.name == "set" or (t.name in self.defs and self.defs[t.name].params):
                     # sets, and instances of polymorphic types (their parameters: anything)
                     return TOP if t.name == "set" else self.named(t.name, depth)
@@ -217,3 +250,16 @@ class Types:
         s = self.expand(t)
         res = self._resources(0)
         return s != TOP and bool(s) and meet(s, res) == s
+
+
+_BUILTIN_TYPES: list[Types] = []
+
+
+def builtin_types() -> Types:
+    """The types of TeleoR 1.0's listing that programs use without defining them (the
+    layout terms of ``write_list``, the exceptions, ``res_(Task, Resources)``, ...)."""
+    if not _BUILTIN_TYPES:
+        from teleor.lang.parser import parse
+        from teleor.model.registry import BUILTIN_TYPE_DEFS
+        _BUILTIN_TYPES.append(Types.build(parse(BUILTIN_TYPE_DEFS, "<built-in types>")))
+    return _BUILTIN_TYPES[0]
