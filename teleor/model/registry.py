@@ -338,7 +338,7 @@ NUMERIC_FUNCTIONS: frozenset[Key] = frozenset({
 """Built-in functions from numbers to numbers."""
 
 EVALUATOR_ACTIONS: frozenset[Key] = frozenset({
-    ("remember", 1), ("forget", 1), ("start_task", 3),
+    ("remember", 1), ("forget", 1), ("remember_for", 2), ("start_task", 3),
     ("start_task", 2), ("start_named_task", 2), ("kill_task", 1), ("do", 1),
     ("start_embedded_agent", 1)})
 """The built-in actions the evaluator does itself (task requests, belief updates, ``do``,
@@ -359,7 +359,6 @@ UNSUPPORTED_ACTIONS: dict[Key, str] = {
     ("fork", 2): _THREADS + "; start a task instead",
     ("fork_light", 2): _THREADS + "; start a task instead",
     ("exit_thread", 1): _THREADS,
-    ("remember_for", 2): "a belief that expires is not provided",
     ("get_line", 1): _STDIN,
     ("read_term", 1): _STDIN,
     ("read_op_term", 1): _STDIN,

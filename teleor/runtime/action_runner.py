@@ -141,6 +141,18 @@ def call_action(ev: "Evaluator", term: Term, ctx: Context, out: Round,
         updated(ctx, out, items if name == "remember" else [],
                 items if name == "forget" else [])
         return None
+    if name == "remember_for" and len(args) == 2:
+        # remember now; the driver forgets them after Secs seconds (its timers)
+        items = list_items(args[0])
+        secs = deref(args[1])
+        if items is None or not isinstance(secs, (int, float)):
+            raise TaskError("eval-error", f"remember_for needs a list of facts and a number "
+                            f"of seconds, not `{term_text(resolve(term))}`", term)
+        items = [resolve(f) for f in items]
+        out.remember.extend(items)
+        out.expiring.extend((f, max(0.0, float(secs))) for f in items)
+        updated(ctx, out, items, [])
+        return None
     if name == "do" and len(args) == 1:
         # do(A): the action term A (checked as an act_term)
         return (yield from call_action(ev, args[0], ctx, out, globals_, depth + 1))

@@ -167,7 +167,7 @@ def run(ev: "Evaluator", act: Any, scope: Scope, frame: list[Any], ctx: Context,
 
         def cut(name: str, at: int) -> None:
             del getattr(out, name)[max(0, at - taken.get(name, 0)):]
-        fields = ("messages", "remember", "forget", "tasks", "output")
+        fields = ("messages", "remember", "forget", "tasks", "output", "expiring")
         marks = {f: mark(f) for f in fields}
         saved = (dict(out.globals), dict(globals_), ctx.facts, getattr(out, "slices", 0))
         try:

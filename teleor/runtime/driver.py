@@ -34,7 +34,7 @@ from teleor.runtime.events import (ArbiterEvent, BeliefsEvent, Event, HookEvent,
                                    NoteEvent, PerceptsEvent, RejectedFact, RoundEvent,
                                    WarningEvent, emit)
 from teleor.runtime.messages import InProcessRouter, Router
-from teleor.runtime.timers import SimClock
+from teleor.runtime.timers import SimClock, Timers
 from teleor.runtime.trace import NullSink, TraceSink
 
 MAX_CHAINED = 20
@@ -74,6 +74,10 @@ class Driver:
         self.round_count = 0
         self.names: dict[str, str] = {}          # task name -> its start call's text
         self.multi = len(tasks) != 1 or bool(program.atomic)
+        # remember_for(Facts, Secs): when each fact is to be forgotten (timers.py)
+        self.expiry = Timers()
+        self._expiring: dict[int, Term] = {}
+        self._expiry_seq = 0
         for name, call in tasks:
             self.agent.start_task(name, call)
             self.names[name] = term_text(call)
@@ -103,6 +107,11 @@ class Driver:
         if time is not None:
             self._timers_until(time)
             self.clock.set(max(time, self.clock.now()))
+            due = self.expiry.next_deadline()
+            if due is not None and due <= self.clock.now() + 1e-9:
+                # remember_for facts whose time is now go before the input comes
+                now = self.clock.now()
+                self._round("timer", self._expire(now))
         return self.clock.now()
 
     def percepts(self, facts: Iterable[Term], time: float | None = None) -> None:
@@ -160,7 +169,9 @@ class Driver:
     def advance(self, time: float) -> None:
         """Time passes up to ``time``: the timers that fall due run, then a round at it."""
         now = self.at(time)
-        self._round("time", ChangeSet(self.agent.store.snapshot().update, now, frozenset()))
+        change = self._expire(now)
+        self._round("time", change if change is not None else
+                    ChangeSet(self.agent.store.snapshot().update, now, frozenset()))
 
     def start_task(self, name: str, call: Term) -> None:
         """Start a task between rounds (an ``arbiter`` event says so); ValueError if a task
@@ -222,6 +233,7 @@ class Driver:
                 remember += r.remember
                 forget += r.forget
                 globals_.update(r.globals)
+                self._remember_for(r.expiring, now)
                 for msg, to in r.messages:
                     self.router.send(msg, to, self.me)
             for stops in out.killed.values():
@@ -230,6 +242,7 @@ class Driver:
             wakeups = [self.last[n].wakeup for n in self.agent.tasks
                        if n in self.last and self.last[n].wakeup is not None]
             self.wakeup = min(wakeups) if wakeups else None  # type: ignore[type-var]
+            self._wake_for_expiry()
             if self.multi:
                 self._emit(ArbiterEvent(update, now, self.agent.state(), out.steps,
                                         out.sequence, dict(self.agent.failed), out.acting,
@@ -256,6 +269,7 @@ class Driver:
             remember += r.remember
             forget += r.forget
             globals_.update(r.globals)
+            self._remember_for(r.expiring, now)
             for msg, to in r.messages:
                 self.router.send(msg, to, self.me)
         for note in out.notes:
@@ -270,8 +284,35 @@ class Driver:
             self._note_started(out)
             self._tasks_event(now, out.sequence)
 
+    # -- remember_for: beliefs forgotten after a time
+    def _remember_for(self, expiring: list[tuple[Term, float]], now: float) -> None:
+        """Facts remembered by ``remember_for(Facts, Secs)`` (they are remembered with the
+        round's other beliefs): each is forgotten ``Secs`` seconds from now, by a timer."""
+        for fact, secs in expiring:
+            self._expiry_seq += 1
+            self._expiring[self._expiry_seq] = fact
+            self.expiry.set(self._expiry_seq, now + secs)
+        if expiring:
+            self._wake_for_expiry()
+
+    def _wake_for_expiry(self) -> None:
+        due = self.expiry.next_deadline()
+        if due is not None and (self.wakeup is None or due < self.wakeup):
+            self.wakeup = due
+
+    def _expire(self, now: float) -> ChangeSet | None:
+        """Forget the facts whose remember_for time has come (one update), if any."""
+        keys = self.expiry.expired(now + 1e-9)
+        if not keys:
+            return None
+        facts = [self._expiring.pop(k) for k in keys if k in self._expiring]
+        return self.agent.store.apply(Update(forget=facts, time=now))
+
     def _timers_until(self, t: float) -> None:
         n = 0
+        due = self.expiry.next_deadline()
+        if due is not None and due < t:
+            self._wake_for_expiry()
         while self.wakeup is not None and self.wakeup < t:
             n += 1
             if n > MAX_TIMER_ROUNDS:
@@ -281,5 +322,7 @@ class Driver:
                     f"at t={round(self.clock.now(), 6)} (a periodic timer: ask for less time)"))
                 return
             self.clock.set(self.wakeup)
-            self._round("timer", ChangeSet(self.agent.store.snapshot().update, self.wakeup,
-                                           frozenset()))
+            change = self._expire(self.wakeup)
+            self._round("timer", change if change is not None else
+                        ChangeSet(self.agent.store.snapshot().update, self.wakeup,
+                                  frozenset()))

@@ -83,6 +83,8 @@ class Round:
     waiting: frozenset[Term] | None = None  # the resources the task waits for, if it waits
     tasks: list[tuple[str, Term | None, Term | None]] = field(default_factory=list)
     output: list[str] = field(default_factory=list)   # text written by write_list etc.
+    expiring: list[tuple[Term, float]] = field(default_factory=list)
+    # remember_for(Facts, Secs): each fact with the seconds after which the driver forgets it
     # ("start", Call, Name or None) and ("kill", None, Name): for the multi-task agent
     running: list[Term] = field(default_factory=list)
     # the robot actions running for the task after the round: its durative actions, and

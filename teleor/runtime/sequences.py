@@ -188,7 +188,7 @@ class Suspended:
     block: Block
 
 
-FIELDS = ("remember", "forget", "messages", "tasks", "output")
+FIELDS = ("remember", "forget", "messages", "tasks", "output", "expiring")
 
 
 class SeqRound(Round):
