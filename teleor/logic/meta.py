@@ -2,7 +2,7 @@
 rather than at beliefs: ``ground/1``, ``nonvar/1``, ``template/1``, ``isa/2``,
 ``type_info/2``, ``allowed_rel_call/1``, ``allowed_dyn_call/1``, ``allowed_act_call/1``,
 ``sort/3``, ``transform_subterms/3``, ``collect_simple_terms/4``, ``writeDebug/1``, the
-names of the task and thread asking (``this_task_name/1``, ``this_thread_name/1``), the
+agent's names (``this_agent_name/1``, ``this_task_name/1``, ``this_thread_name/1``), the
 handle normalisers (``same_agent_handle/2``, ``same_thread_handle/2``), the hash tables,
 and the relations of the listing that are not provided (an ``unsupported`` error naming the
 reason, never a silent failure).
@@ -115,6 +115,15 @@ def rel_same_thread_handle(args: Sequence[Term], trail: list[Var],
 
 
 # ---------------------------------------------------------------- the agent's names
+def rel_this_agent_name(db: "ClosureCompiler", args: Sequence[Term], ctx: "Context",
+                        span: Span | None) -> Iterable[None]:
+    """``this_agent_name(N)``: the agent's name (the process's: ``this_process_name``)."""
+    table = ctx.facts.get(("this_process_name", 1))
+    if table is None:
+        return _NONE
+    return table.solve((args[0],), ctx.trail)
+
+
 def rel_this_task_name(db: "ClosureCompiler", args: Sequence[Term], ctx: "Context",
                        span: Span | None) -> Iterable[None]:
     """``this_task_name(N)``: the name of the task whose evaluation asks (fails outside a
@@ -125,9 +134,11 @@ def rel_this_task_name(db: "ClosureCompiler", args: Sequence[Term], ctx: "Contex
 
 def rel_this_thread_name(db: "ClosureCompiler", args: Sequence[Term], ctx: "Context",
                          span: Span | None) -> Iterable[None]:
-    """``this_thread_name(N)``: the task's name in a task's evaluation, else the agent's
-    main thread, ``thread0`` (an agent here runs its tasks and handlers in one loop)."""
-    return _once(args[0], Atom(ctx.task if ctx.task is not None else "thread0"), ctx.trail)
+    """``this_thread_name(N)``: TeleoR 1.0's thread names -- ``eval_handler_`` in a task's
+    evaluation (1.0 evaluates every task in that thread), else ``thread0``, the agent's
+    main thread (an agent here runs its tasks and handlers in one loop)."""
+    return _once(args[0], Atom("eval_handler_" if ctx.task is not None else "thread0"),
+                 ctx.trail)
 
 
 # ---------------------------------------------------------------- types
@@ -430,6 +441,7 @@ CONTEXT_RELATIONS: dict[Key, ContextRel] = {
     ("sort", 3): rel_sort3,
     ("transform_subterms", 3): rel_transform_subterms,
     ("collect_simple_terms", 4): rel_collect_simple_terms,
+    ("this_agent_name", 1): rel_this_agent_name,
     ("this_task_name", 1): rel_this_task_name,
     ("this_thread_name", 1): rel_this_thread_name,
 }

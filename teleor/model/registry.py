@@ -60,6 +60,7 @@ rel seen_(?term, ?term)
 rel resources_(?term, ?term, ?term)
 rel running_(?term)
 rel resources(Task: ?atom, Resources: ?list(resource))
+rel this_process_name(Name: ?atom)
 rel isa(?term, !typeE(T))
 rel template(??term)
 rel ground(??term)
@@ -72,6 +73,7 @@ rel sort(!list(!T), ?list(T), !rel(!T, !T))
 rel transform_subterms(rel(??term, ??term), ??term, ??term)
 rel collect_simple_terms(rel(??term, ??term, ??term), ??term, ??term, ??term)
 rel writeDebug(!list(??term))
+rel this_agent_name(?atom)
 rel this_task_name(?atom)
 rel this_thread_name(Name: ?atom)
 rel same_agent_handle(!agent_handle, ?agent_handle)
@@ -321,8 +323,10 @@ class Builtin:
 COORDINATION_RELATIONS: frozenset[Key] = frozenset({
     ("time_", 1), ("seen_", 2), ("running_", 1), ("resources_", 3), ("task", 2),
     ("running", 1), ("waiting", 1), ("get_active_resources", 1),
-    ("get_waiting_resources", 1), ("resources", 2)})
-"""The multi-task agent's coordination relations: facts the agent writes each cycle."""
+    ("get_waiting_resources", 1), ("resources", 2), ("this_process_name", 1)})
+"""The multi-task agent's coordination relations: facts the agent writes each cycle (and
+``this_process_name/1``, the agent's name, which the driver writes when it is named:
+:meth:`teleor.runtime.driver.Driver.name_process`)."""
 
 LIST_MODES: dict[Key, Modes] = {
     ("type", 2): ((), (0,)), ("true", 0): ((), ()), ("false", 0): ((), ()),

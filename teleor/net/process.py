@@ -187,6 +187,7 @@ class AgentProcess:
             self.robot = NoRobot()
         self.agent = NetAgent(program, self.robot, tasks, self.sink, monitor=monitor,
                               allow=allow)
+        self.agent.replay.name_process(me.name)     # this_process_name: the --name
         self.agent.replay.router = self.router
         self.agent.on_refused = self._refused
         if isinstance(self.robot, MqttRobot):

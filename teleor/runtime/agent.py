@@ -111,7 +111,7 @@ def ignored_hooks(program: Program) -> list[str]:
 COORDINATION = frozenset({
     ("time_", 1), ("seen_", 2), ("running_", 1), ("resources_", 3), ("task", 2),
     ("running", 1), ("waiting", 1), ("get_active_resources", 1), ("get_waiting_resources", 1),
-    ("resources", 2)})
+    ("resources", 2), ("this_process_name", 1)})
 
 
 def percept_batch(program: Program, store: BeliefStore, upd: Update,

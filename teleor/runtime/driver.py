@@ -25,7 +25,7 @@ from __future__ import annotations
 from collections import deque
 from typing import Iterable, Sequence
 
-from teleor.logic.terms import Struct, Term, deref, term_text
+from teleor.logic.terms import Atom, Struct, Term, deref, term_text
 from teleor.runtime.agent import Agent, AgentRound, percept_batch, ignored_hooks
 from teleor.runtime.beliefs import ChangeSet, Update
 from teleor.runtime.controls import Control, RobotInterface, send
@@ -47,6 +47,21 @@ trace, without end.  Past it a ``warning`` event says so."""
 
 ROUND_WINDOW = 1000
 """The most recent task rounds a driver keeps (``round_count`` counts them all)."""
+
+
+DEFAULT_PROCESS_NAME = "agent"
+"""The name ``this_process_name`` gives an agent made without an address (TeleoR 1.0's
+default agent name, and the oracle's)."""
+
+
+def process_name(me: Term | None) -> str:
+    """The process name of an agent address ``name@host`` (the name part; a thread name
+    before ``:`` dropped), or :data:`DEFAULT_PROCESS_NAME`."""
+    if me is None:
+        return DEFAULT_PROCESS_NAME
+    text = term_text(deref(me)).strip("'")
+    text = text.split("@", 1)[0]
+    return text.rsplit(":", 1)[-1] or DEFAULT_PROCESS_NAME
 
 
 def _pred(fact: Term) -> tuple[str, int]:
@@ -78,11 +93,22 @@ class Driver:
         self.expiry = Timers()
         self._expiring: dict[int, Term] = {}
         self._expiry_seq = 0
+        self.process_name = ""
+        self.name_process(process_name(me))
         for name, call in tasks:
             self.agent.start_task(name, call)
             self.names[name] = term_text(call)
         for message in ignored_hooks(program):
             self._emit(WarningEvent(0.0, None, message))
+
+    def name_process(self, name: str) -> None:
+        """The agent's name, which ``this_process_name(N)`` (and ``this_agent_name``)
+        answers: ``teleor agent --name NAME`` gives it; a driver made without an address
+        (``me``) is named :data:`DEFAULT_PROCESS_NAME`, TeleoR 1.0's default (the
+        oracle's) ``agent``.  A caller that runs several agents names each."""
+        self.process_name = name
+        self.agent.store.apply(Update(coordination={("this_process_name", 1):
+                                                    [(Atom(name),)]}))
 
     @property
     def failed(self) -> dict[str, str]:
