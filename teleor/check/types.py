@@ -417,8 +417,11 @@ class _Checker:
                 if why is not None:
                     self.error(e.span, f"`{e.name}` is not {art(code_text(code))} ({where}): "
                                f"{why}")
+            elif isinstance(e, (A.Num, A.Str, A.ListExpr, A.TupleExpr, A.SetExpr)):
+                self.error(e.span, f"`{expr_text(e)}` is not {art(code_text(code))} ({where}):"
+                           f" it is no name of a {CODE_WORDS[code.kind]}")
             else:
-                r.walk(e)
+                r.walk(e)             # a variable, or a partial call such as member(a)
             return True
         if isinstance(t, A.TypeName) and t.name in CALL_TERMS and t.name not in self.types.defs:
             if isinstance(e, (A.Call, A.Atom)):
