@@ -40,8 +40,8 @@ UNSUPPORTED = {
     "watch": "watching beliefs change: use `step` and `bs`, or `teleor trace`",
     "unwatch": "watching beliefs change: use `step` and `bs`, or `teleor trace`",
     "watched": "watching beliefs change: use `step` and `bs`, or `teleor trace`",
-    "pconsult": ("loading a file from another agent's host is not provided (the MQTT "
-                 "transport of `teleor agent` carries messages, not files)"),
+    "pconsult": ("`pconsult F` loads Qu-Prolog code (F.ql), which this runtime does not "
+                 "run: define the relations and actions in the program instead"),
 }
 HELP = """\
   Cond                       answers of a condition, one at a time (`;` for the next)

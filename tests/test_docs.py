@@ -7,7 +7,7 @@ from pathlib import Path
 
 from teleor.check import check_program
 from teleor.diagnostics import REGISTRY
-from teleor.lang.parser import parse_text
+from teleor.lang import consult
 
 DOC = Path(__file__).resolve().parent.parent / "docs" / "diagnostics.md"
 SECTION = re.compile(r"^### `([\w-]+)`[^\n]*\n(.*?)(?=^### |^## |\Z)", re.M | re.S)
@@ -22,13 +22,17 @@ def test_every_registered_code_is_documented() -> None:
     assert set(sections()) == set(REGISTRY)
 
 
-def test_every_documented_example_gives_its_code() -> None:
+def test_every_documented_example_gives_its_code(tmp_path: Path) -> None:
     checked = 0
     for code, text in sections().items():
         for example in EXAMPLE.findall(text):
-            result = parse_text(example, "example.tr")
+            # loaded as a file, so that the diagnostics of consulting (`?- [file]`,
+            # `?- pconsult(F)`) are among those given
+            path = tmp_path / "example.tr"
+            path.write_text(example)
+            result = consult.load_file(str(path))
             codes = [d.code.code for d in result.diagnostics]
-            if result.ok:
+            if not any(d.is_error for d in result.diagnostics):
                 codes += [d.code.code for d in check_program(result.program,
                                                              "example.tr").diagnostics]
             assert code in codes, (code, example)

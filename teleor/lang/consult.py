@@ -47,10 +47,17 @@ def _expand(prog: A.Program, path: str, seen: set[str], diags: list[Diagnostic],
             out.append(it)
             continue
         if it.kind == "pconsult":
-            diags.append(Diagnostic.error(
-                d.CONSULT_FAILED, it.span, f"`pconsult {it.path}` loads a file from another "
-                "agent's host; the messaging transport (`teleor agent` over MQTT) carries "
-                "messages, not files: copy the file and consult it", path))
+            # TeleoR 1.0 loads Qu-Prolog code (F.ql) that defines what the program only
+            # declares; teleor does not run Qu-Prolog.  The directive stays in the program:
+            # the runtime names the file when such a definition is called.
+            found = (Path(path).parent / (it.path + ".ql")).is_file()
+            diags.append(Diagnostic.warning(
+                d.PROLOG_CODE, it.span, f"`pconsult({it.path})` loads Qu-Prolog code "
+                f"({it.path}.ql{'' if found else ', not found next to the program'}), which "
+                "this runtime does not run: what the program declares but does not define "
+                "stays declared, and calling it at run time is an error naming the file",
+                path))
+            out.append(it)
             continue
         target = resolve_path(path, it.path)
         if target is None:

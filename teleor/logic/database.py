@@ -49,6 +49,9 @@ class Database(ClosureCompiler):
         # BeliefStore's initial beliefs (TeleoR 1.0 manual 4.10.2.1: dynamic relations are
         # defined by facts that actions update), not fixed clauses (:meth:`initial_facts`)
         self.initial_heads: list[A.Call | A.Atom] = []
+        # `?- pconsult(F)`: the Qu-Prolog files (F.ql) that would define what the program
+        # declares without defining; a call of such a name is an error naming them
+        self.prolog_files: tuple[str, ...] = ()
 
     # -- loading
     @staticmethod
@@ -74,6 +77,8 @@ class Database(ClosureCompiler):
         for fr in fun_rules:
             db.fun_names.add(head_key(fr.head))
         db.global_keys = {(it.name, 1) for it in prog.items if isinstance(it, A.GlobalDecl)}
+        db.prolog_files = tuple(f"{it.path}.ql" for it in prog.items
+                                if isinstance(it, A.Consult) and it.kind == "pconsult")
         for key in db.fun_names:
             db.funs[key] = Fun(key)
         initial = [rr for rr in rel_rules if db._initial_fact(rr)]

@@ -45,6 +45,8 @@ class ClosureCompiler:
     fun_names: set[Key]
     declared: dict[Key, A.Decl]
     global_keys: set[Key]
+    dynamic: set[Key]
+    prolog_files: tuple[str, ...]
 
     # -- terms
     def is_function(self, name: str, arity: int) -> bool:
@@ -57,6 +59,8 @@ class ClosureCompiler:
         function gives the term ``name(args)``."""
         key = (name, len(args))
         if key in self.fun_names:
+            if self.foreign(key, "fun"):
+                raise EvalError(self.foreign_message(key), span)
             return self.funs[key].call(args, ctx, span)
         if key in B.BUILTIN_FUNCTIONS:
             vals = [B.num(a, f"an argument of `{name}`", span) for a in args]
@@ -144,6 +148,9 @@ class ClosureCompiler:
                 fname = e.name
                 return lambda frame, ctx: self._checked_call(
                     fname, tuple(build(a, frame, ctx) for a in args), ctx, span)
+            if key in self.fun_names and self.foreign(key, "fun"):
+                message = self.foreign_message(key)
+                return lambda frame, ctx: _raise_value(message, span)
             if key in self.fun_names:
                 fun = self.funs[key]
                 return lambda frame, ctx: fun.call(tuple(build(a, frame, ctx) for a in args),
@@ -247,6 +254,9 @@ class ClosureCompiler:
         tmpls = tuple(self.term(a, scope) for a in args)
         if key in M.CONTEXT_RELATIONS and key not in self.preds:
             return GOther(self._context_goal(key, tmpls, span))
+        if self.foreign(key, "rel"):
+            message = self.foreign_message(key)
+            return GOther(lambda frame, ctx: _raise(message, span))
         kind = classify(key, self.preds, self.global_keys)
         return GCall(kind, key, tmpls, span, self.preds.get(key) if kind is CallKind.PRED else None)
 
@@ -447,17 +457,46 @@ class ClosureCompiler:
         crel = M.CONTEXT_RELATIONS.get(key)
         if crel is not None:
             return crel(self, args, ctx, span)
+        if self.foreign(key, "rel"):
+            raise EvalError(self.foreign_message(key), span)
         rel = B.LIST_RELATIONS.get(key)
         if rel is not None:
             return rel(args, ctx.trail, span)
         table = ctx.facts.get(key)
         return table.solve(args, ctx.trail) if table is not None else _NONE
 
+    def foreign(self, key: Key, kind: str) -> bool:
+        """Is ``key`` declared as code of ``kind`` (rel, fun, act) with no definition here,
+        in a program that loads Qu-Prolog code (``?- pconsult(F)``) that would define it?"""
+        if not self.prolog_files:
+            return False
+        decl = self.declared.get(key)
+        if decl is None or decl.kind != kind:
+            return False
+        if kind == "rel":
+            return key not in self.preds and key not in self.dynamic
+        if kind == "fun":
+            return key not in self.funs or not self.funs[key].rules
+        return True
+
+    def foreign_message(self, key: Key) -> str:
+        files = " or ".join(self.prolog_files)
+        return (f"`{key[0]}/{key[1]}` is declared but defined only by Qu-Prolog code ({files}, "
+                f"loaded by `?- pconsult(...)`), which this runtime does not run")
+
     def knows(self, key: Key) -> bool:
         """Is ``key`` a relation this program defines, declares or has built in (the
         registry's relations the engine solves: teleor.model.BUILTINS)?"""
         return (key in self.preds or key in self.declared or key in self.global_keys
                 or BUILTINS.engine_relation(key))
+
+
+def _raise(message: str, span: Span) -> Iterable[None]:
+    raise EvalError(message, span)
+
+
+def _raise_value(message: str, span: Span | None) -> Term:
+    raise EvalError(message, span)
 
 
 # the ``(name, arity)`` of a head: the semantic model's one definition

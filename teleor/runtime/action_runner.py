@@ -170,6 +170,8 @@ def call_action(ev: "Evaluator", term: Term, ctx: Context, out: Round,
     if not rules and name is not None and qulog_actions.builtin_action(ev, name, args,
                                                                         ctx, out):
         return None
+    if not rules and name is not None and ev.program.db.foreign((name, len(args)), "act"):
+        raise TaskError("eval-error", ev.program.db.foreign_message((name, len(args))), term)
     if not rules:
         raise TaskError("eval-error", f"`{term_text(term)}` is not an action this agent "
                         "can do", term)

@@ -149,13 +149,14 @@ def test_a_default_argument_gives_the_shorter_call(tmp_path: Path) -> None:
     assert [d.code.code for d in out.diagnostics] == []
 
 
-def test_a_missing_or_remote_consulted_file_is_an_error(tmp_path: Path) -> None:
+def test_a_missing_consulted_file_is_an_error_and_pconsult_a_warning(tmp_path: Path) -> None:
     f = tmp_path / "main.qlg"
-    f.write_text("?- [nowhere]\n?- pconsult 'lib.qlg'\n")
+    f.write_text("?- [nowhere]\n?- pconsult(lib)\n")
     result = consult.load_file(str(f))
-    got = [(d.code.code, d.span.line) for d in result.diagnostics]
-    assert got == [("consult-failed", 0), ("consult-failed", 1)]
-    assert "carries messages, not files" in result.diagnostics[1].message
+    got = [(d.code.code, d.severity.value, d.span.line) for d in result.diagnostics]
+    assert got == [("consult-failed", "error", 0), ("prolog-code", "warning", 1)]
+    assert "Qu-Prolog code (lib.ql, not found next to the program)" in \
+        result.diagnostics[1].message
 
 
 def test_a_consulted_file_s_definitions_are_loaded(tmp_path: Path) -> None:
