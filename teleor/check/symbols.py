@@ -19,6 +19,7 @@ from teleor.check.parts import term_parts
 from teleor.diagnostics import Diagnostic, Span
 from teleor.lang import ast as A
 from teleor.model import BUILTIN_TYPE_NAMES, BUILTINS, Key, condition_atoms, key_of
+from teleor.model.lattice import builtin_types
 from teleor.model.registry import UNSUPPORTED
 
 STREAM_READS = frozenset({"get_line", "read_term", "read_op_term", "peek"})
@@ -122,7 +123,8 @@ def _check_type(t: A.TypeExpr, sym: Symbols, file: str) -> list[Diagnostic]:
         x = stack.pop()
         match x:
             case A.TypeName():
-                if x.name not in BUILTIN_TYPES and x.name not in sym.types:
+                if x.name not in BUILTIN_TYPES and x.name not in sym.types \
+                        and x.name not in builtin_types().defs:
                     out.append(Diagnostic.error(d.UNDEFINED_TYPE, x.span,
                                                 f"type `{x.name}` is not defined", file))
             case A.TypeApp():
@@ -147,9 +149,11 @@ class _Uses:
         self.diags: list[Diagnostic] = []
 
     def unknown(self, code: d.ErrorCode, what: str, node: A.Call | A.Atom,
-                tables: Iterable[dict[Key, Span]]) -> None:
+                tables: Iterable[dict[Key, Span]],
+                builtin_keys: frozenset[Key] = frozenset()) -> None:
         key = key_of(node)
-        arities = sorted({a for t in tables for a in self.sym.names(t, key[0])})
+        arities = sorted({a for t in tables for a in self.sym.names(t, key[0])}
+                         | {k[1] for k in builtin_keys if k[0] == key[0]})
         if arities:
             took = " or ".join(str(a) for a in arities)
             msg = (f"`{key[0]}` takes {took} argument{'s' if arities != [1] else ''}, "
@@ -184,7 +188,8 @@ class _Uses:
                 case A.Call() | A.Atom():
                     key = key_of(x)
                     if key not in self.sym.relations and key not in BUILTIN_RELATIONS:
-                        self.unknown(d.UNDEFINED_RELATION, "relation", x, [self.sym.relations])
+                        self.unknown(d.UNDEFINED_RELATION, "relation", x, [self.sym.relations],
+                                     BUILTIN_RELATIONS)
                     elif key not in self.sym.relations:
                         self.unsupported(x, "relation")
                     if isinstance(x, A.Call):
@@ -297,7 +302,8 @@ class _Uses:
             case A.Call() | A.Atom():
                 key = key_of(a)
                 if key not in self.sym.actions and key not in BUILTIN_ACTIONS:
-                    self.unknown(d.UNDEFINED_ACTION, "action", a, [self.sym.actions])
+                    self.unknown(d.UNDEFINED_ACTION, "action", a, [self.sym.actions],
+                                 BUILTIN_ACTIONS)
                 elif key not in self.sym.actions:
                     self.unsupported(a, "action")
                 if isinstance(a, A.Call):

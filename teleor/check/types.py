@@ -50,7 +50,9 @@ def type_text(t: A.TypeExpr) -> str:
             return f"{t.name}({', '.join(type_text(a) for a in t.args)})"
         case A.TupleType():
             return "(" + ", ".join(type_text(a) for a in t.items) + ")"
-        case A.TypeVar() | A.TypeConst() | A.CodeType():
+        case A.TypeVar():
+            return t.name
+        case A.TypeConst() | A.CodeType():
             return "?"
         case _:
             assert_never(t)

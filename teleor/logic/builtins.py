@@ -16,7 +16,7 @@ from teleor.logic.terms import (CONS, FALSE, TRUE, TUPLE, Atom, Struct, Term, Va
                                 is_ground, list_items, make_list, same_pairs, term_text, terms_text,
                                 undo, unify)
 from teleor.model import BASE_TYPES, Model
-from teleor.model.lattice import CODE_NAMING_TYPES
+from teleor.model.lattice import CODE_NAMING_TYPES, builtin_types
 from teleor.model import OPEN_TYPES as MODEL_OPEN_TYPES
 
 
@@ -349,7 +349,8 @@ class TypeTable:
 
     @staticmethod
     def from_model(model: Model) -> "TypeTable":
-        return TypeTable(model.type_defs)
+        # the program's types, and TeleoR 1.0's own that programs use undefined
+        return TypeTable({**builtin_types().defs, **model.type_defs})
 
     def is_type(self, name: str) -> bool:
         return name in self.defs or name in BUILTIN_TYPES or name in OPEN_TYPES

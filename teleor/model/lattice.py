@@ -219,6 +219,8 @@ class Types:
         if name in base:
             return base[name]
         td = self.defs.get(name)
+        if td is None and self is not builtin_types() and name in builtin_types().defs:
+            return builtin_types().named(name, depth)      # 1.0's own (type_kind_, ...)
         if td is None:
             # term, trcall, handles, ...: anything; in an enumeration, an atom constant
             return TOP if name in OPEN_TYPES else frozenset({("a", name)})

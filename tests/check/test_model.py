@@ -166,7 +166,11 @@ def test_the_model_is_built_once_per_program() -> None:
     assert CheckTypes.of(prog) is Model.of(prog).types
     other = parse(RESOURCES, "<r>")     # an equal program, another object
     assert Model.of(other) is not Model.of(prog)
-    assert B.TypeTable.from_program(prog).defs == Model.of(prog).type_defs
+    # the run-time type table: the program's types, and TeleoR 1.0's own (type_kind_, ...)
+    table = B.TypeTable.from_program(prog).defs
+    assert Model.of(prog).type_defs.items() <= table.items()
+    from teleor.model.lattice import builtin_types
+    assert set(table) == set(Model.of(prog).type_defs) | set(builtin_types().defs)
 
 
 def test_key_of_and_rhs_items() -> None:
