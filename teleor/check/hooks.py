@@ -19,23 +19,38 @@ IGNORED_HOOKS: dict[Key, str] = {
     ("init_message_handler", 0): "messages go to handle_message(Msg, From) directly",
     ("init_percept_handler", 0): "percept batches come from the robot interface or script",
     ("handle_template_message", 2): "messages go to handle_message / handle_invalid_message",
-    ("control_device", 2): "controls go to the robot interface (RobotInterface)",
+    ("control_device", 2): "controls go to the robot interface (RobotInterface); an "
+                           "embedded agent (start_embedded_agent) calls it",
     ("handle_robotic_actions", 0): "controls go to the robot interface (RobotInterface)",
-    ("poll_sensors", 1): "percept batches come from the robot interface or script",
+    ("poll_sensors", 1): "percept batches come from the robot interface or script; an "
+                         "embedded agent (start_embedded_agent) calls it",
     ("qmain", 1): "it is the entry point of TeleoR 1.0's stand-alone programs; teleor "
                   "starts tasks (`--task`, `start_task`) instead",
 }
 """A TeleoR 1.0 hook (name, arity) this runtime never calls, and what it does instead."""
 
 
+EMBEDDED_HOOKS: frozenset[Key] = frozenset({("poll_sensors", 1), ("control_device", 2)})
+"""The hooks an embedded agent calls (teleor/runtime/embedded.py): ignored only in a
+program that never starts one (``start_embedded_agent``)."""
+
+
+def starts_embedded_agent(prog: A.Program) -> bool:
+    return any(isinstance(x, A.Call) and x.name == "start_embedded_agent"
+               and len(x.args) == 1 for it in prog.items
+               if isinstance(it, (A.ActRule, A.Directive, A.Procedure)) for x in A.walk(it))
+
+
 def defined_ignored_hooks(prog: A.Program) -> list[tuple[Key, A.Item]]:
     """The ignored hooks the program defines (action or relation rules), each with its
     first definition, in program order."""
     seen: dict[Key, A.Item] = {}
+    embedded = starts_embedded_agent(prog)
     for it in prog.items:
         if isinstance(it, (A.ActRule, A.RelRule)):
             key = key_of(it.head)
-            if key in IGNORED_HOOKS and key not in seen:
+            if key in IGNORED_HOOKS and key not in seen and not (
+                    embedded and key in EMBEDDED_HOOKS):
                 seen[key] = it
     return list(seen.items())
 

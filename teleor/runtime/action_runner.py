@@ -201,6 +201,16 @@ def run_action(program: "Program", term: Term, facts: Mapping[Any, Any],
     With ``threads`` (the agent's), an action that has to wait suspends: the agent keeps
     it and resumes it in later rounds (its ``receive`` reads that mailbox); without, it is
     a ``would-block`` error, and ``receive`` reads ``mailbox``."""
+    return run_action_values(program, term, facts, globals_, mailbox, threads, now)[0]
+
+
+def run_action_values(program: "Program", term: Term, facts: Mapping[Any, Any],
+                      globals_: Mapping[str, int | float],
+                      mailbox: list[tuple[Term, Term]] | None = None,
+                      threads: ActionThreads | None = None, now: float = 0.0
+                      ) -> tuple[Round, tuple[Term, ...] | None]:
+    """:func:`run_action`, and the values the action rule gave its `?` arguments (None
+    for a built-in action, or one that suspended)."""
     from teleor.runtime.evaluator import Evaluator
     ev = Evaluator(program, term)
     if threads is not None:
@@ -210,9 +220,11 @@ def run_action(program: "Program", term: Term, facts: Mapping[Any, Any],
     out = Round([], [], [])
     g = dict(globals_)
     ctx = ev._ctx(facts, g)
+    values: tuple[Term, ...] | None = None
     if threads is None:
-        complete(call_action(ev, term, ctx, out, g, 0))
+        got = complete(call_action(ev, term, ctx, out, g, 0))
+        values = got if isinstance(got, tuple) else None
     else:
         threads.run(lambda c, o: call_action(ev, term, c, o, g, 0), ctx, g, now, out,
                     term_text(term), None)
-    return out
+    return out, values

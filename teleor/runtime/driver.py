@@ -182,12 +182,14 @@ class Driver:
                                                globals=globals_, time=now))
         self._round("message", change)
 
-    def remember(self, facts: Iterable[Term], time: float | None = None) -> None:
-        """Beliefs told from outside the program (the network runtime's ``send_failed``):
-        one update, then a round of every task."""
+    def remember(self, facts: Iterable[Term], time: float | None = None,
+                 forget: Iterable[Term] = ()) -> None:
+        """Beliefs told from outside the program (the network runtime's ``send_failed``,
+        an embedded agent's hooks: teleor/runtime/embedded.py), and beliefs forgotten
+        (patterns): one update, then a round of every task."""
         told = list(facts)
         now = self.at(time)
-        change = self.agent.store.apply(Update(remember=told, time=now))
+        change = self.agent.store.apply(Update(remember=told, forget=list(forget), time=now))
         self._emit(BeliefsEvent(now, told, [RejectedFact(r.fact, r.reason)
                                             for r in change.rejected]))
         self._round("beliefs", change)
