@@ -104,14 +104,14 @@ def rel_same_agent_handle(args: Sequence[Term], trail: list[Var],
 def rel_same_thread_handle(args: Sequence[Term], trail: list[Var],
                            span: Span | None) -> Iterator[None]:
     """``same_thread_handle(H, Full)``: Full is the thread handle of H with the host filled
-    in (``localhost``); a handle without a thread names the process's default thread,
-    written ``'':name@host`` (an agent here has one inbox)."""
+    in (``localhost``); a handle without a thread stays without one (it names the
+    process's default thread: an agent here has one inbox)."""
     h = deref(args[0])
     if type(h) is Atom and h.name == "pedro":
         yield from _once(args[1], h, trail)
         return
     thread, name, host = _handle_parts(h, "same_thread_handle", span)
-    yield from _once(args[1], _handle(thread or "", name, host or "localhost"), trail)
+    yield from _once(args[1], _handle(thread, name, host or "localhost"), trail)
 
 
 # ---------------------------------------------------------------- the agent's names
@@ -234,9 +234,10 @@ def _allowed(db: "ClosureCompiler", call: Term, kinds: frozenset[str]) -> bool:
         decl = b.decl if b is not None and b.unsupported is None else None
     if decl is None or decl.kind not in kinds or decl.params is None:
         return False
+    facts = decl.kind in ("dyn", "percept")     # (1.0: `dyn r(T)` is `rel r(?T)`)
     for a, p in zip(cargs, decl.params):
         ground = is_ground(a)
-        if p.mode == "!" and not ground:
+        if p.mode == "!" and not ground and not facts:
             return False
         if ground and not db.types.member(resolve(a), p.type):
             return False
