@@ -12,12 +12,13 @@ from teleor.check import symbols
 from teleor.lang import parser
 from teleor.lang.parser import parse_query
 from teleor.logic import builtins as B
+from teleor.logic.builtins import EvalError
 from teleor.logic.compile import CONTROL_RELATIONS
 from teleor.logic.solve import Engine
 from tests.conftest import ROOT
 
 DOC = (ROOT / "docs" / "language.md").read_text()
-ROW = re.compile(r"^\| `([a-z_][a-z0-9_]*)/(\d+)` \| ([a-z ]+) \| (.*?) \| `(.*?)` \| (.*?) \|$", re.M)
+ROW = re.compile(r"^\| `([a-z_][A-Za-z0-9_]*)/(\d+)` \| ([a-z ]+) \| (.*?) \| `(.*?)` \| (.*?) \|$", re.M)
 Key = tuple[str, int]
 
 
@@ -73,6 +74,10 @@ ENGINE = Engine(parser.parse_text("colour ::= red | green | blue\n").program)
 def test_each_example_gives_the_answer_the_table_says(key: Key, example: str,
                                                       answer: str) -> None:
     assert re.search(rf"\b{key[0]}\b", example), "the example uses its own built-in"
+    if answer == "unsupported":                # a built-in of 1.0 not provided: says why
+        with pytest.raises(EvalError, match="is not provided by this runtime"):
+            ENGINE.query(example).answers({}, {}, limit=1).__next__()
+        return
     got = [a.text() for a in ENGINE.query(example).answers({}, {}, limit=1)]
     assert (got[0] if got else "false") == answer
 

@@ -8,9 +8,10 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
-from teleor.check.builtin_sigs import RUNTIME_UNSUPPORTED
 from teleor.logic import builtins as B
+from teleor.logic import meta as META
 from teleor.logic import qulog as Q
+from teleor.model.registry import COORDINATION_RELATIONS, EVALUATOR_ACTIONS, UNSUPPORTED
 from teleor.runtime import actions as ACT
 
 ROOT = Path(__file__).resolve().parent.parent.parent
@@ -54,21 +55,23 @@ start_embedded_agent start_named_task start_task start_time str string2term sub_
 subscribe sum tan task template term2list term2string this_agent_name this_process_name
 this_task_name this_thread_name thread_sleep time_ to_thread tolist toset transform_subterms
 true type union unsubscribe var waiting writeDebug write_list write_list_to_string
-write_op_term
+write_op_term ground nonvar
 """.split()
+# (ground/1 and nonvar/1 are goal forms of 1.0's loader rather than declared built-ins)
 
 STATUSES = ("supported", "partly", "not supported")
 # provided by the evaluator and the agent themselves (not in a registry of built-ins)
-EVALUATOR = {"remember", "forget", "thread_sleep", "start_task", "start_named_task", "kill_task", "type",
-             "true", "false", "in", "call", "task", "running", "waiting",
-             "get_active_resources", "get_waiting_resources", "time_", "to_thread", "union",
-             "diff", "inter"}
+EVALUATOR = ({"thread_sleep", "type", "true", "false", "in", "call", "to_thread", "union",
+              "diff", "inter"} | {k[0] for k in EVALUATOR_ACTIONS}
+             | {k[0] for k in COORDINATION_RELATIONS})
 
 
 # the hooks the agent calls (others are only accepted as definitions); the arbiter asks
 # overlapping_resources (tests/semantics/test_overlapping_resources.py)
 CALLED_HOOKS = {("handle_message", 2), ("handle_invalid_message", 2), ("resources_hook", 0),
-                ("post_process_percepts", 2), ("overlapping_resources", 2)}
+                ("post_process_percepts", 2), ("overlapping_resources", 2),
+                # an embedded agent's (teleor/runtime/embedded.py)
+                ("poll_sensors", 1), ("control_device", 2)}
 
 
 def rows(section: str) -> dict[str, list[str]]:
@@ -104,9 +107,10 @@ def test_every_production_is_in_the_table_with_an_example_where_supported() -> N
 def _runtime_provides(name: str) -> bool:
     arities = range(0, 8)
     return (name in EVALUATOR or any(
-        (name, a) in B.LIST_RELATIONS or (name, a) in B.BUILTIN_FUNCTIONS
+        ((name, a) in B.LIST_RELATIONS and (name, a) not in UNSUPPORTED)
+        or (name, a) in META.CONTEXT_RELATIONS or (name, a) in B.BUILTIN_FUNCTIONS
         or (name, a) in Q.TERM_FUNCTIONS or (name, a) in Q.CONTEXT_FUNCTIONS
-        or ((name, a) in ACT.BUILTIN_ACTIONS and (name, a) not in RUNTIME_UNSUPPORTED
+        or ((name, a) in ACT.BUILTIN_ACTIONS and (name, a) not in UNSUPPORTED
             and ACT.BUILTIN_ACTIONS[(name, a)].__name__ != "fail")
         or (name, a) in CALLED_HOOKS for a in arities))
 

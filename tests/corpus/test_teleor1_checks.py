@@ -215,8 +215,8 @@ def test_the_term_type_and_code_builtins_give_what_teleor1_gives() -> None:
     out = run_action(p, Atom("go"), {}, {})
     # TeleoR 1.0's output for this program, line for line
     assert "".join(out.output).splitlines() == [
-        "[red, green, blue]", "enumT_([red, green, blue])", "rangeT_(1, 3)", "[g, n, t, a]",
-        "[a]", "[5, 4, 3, 1]", "pile([box(3, red), ball(blue), box(1, green)])", "2"]
+        "[red, green, blue]", "enumT_([red, green, blue])", "rangeT_(1, 3)",
+        "[g, n, t, a, d, c]", "[a, d, c]", "[5, 4, 3, 1]", "pile([box(3, red), ball(blue), box(1, green)])", "2"]
 
 
 @pytest.fixture
@@ -248,17 +248,21 @@ def test_services_answer_remote_queries_and_count(no_hash_tables: None) -> None:
     sent = [(term_text(m.message), term_text(m.to)) for m in router.sent]
     assert ("count_of(cup, 1)", "boss@hq") in sent
     answers = [(term_text(m), term_text(to)) for m, to in out.messages]
-    assert answers == [("i_am(stores)", "registry"), ('ans("[cup]")', "q1:boss@hq"),
+    assert answers == [("i_am(stores)", "registry"),
+                       ("home_is(stores@localhost)", "registry"),
+                       ("counting(cup)", "registry"), ('ans("[cup]")', "q1:boss@hq"),
                        ('ans("[plate]")', "q1:boss@hq"),
                        ("ans(no_more_solutions)", "q1:boss@hq")]
+    d.message(t(p, "uncount(cup)"), Atom("boss@hq"), time=3.0)
+    assert HASH_TABLES["counts"] == {}
     d.percepts([], time=4.5)       # spotted(plate) was remembered for 2.5 s
     assert texts(d.agent.store.snapshot().facts(("seen", 1))) == ["seen(cup)"]
     d.advance(5.5)                 # and camera(cup)'s for 5
     assert texts(d.agent.store.snapshot().facts(("seen", 1))) == []
 
 
-def test_streams_write_and_read_a_file(tmp_path: Path, monkeypatch: pytest.MonkeyPatch
-                                       ) -> None:
+def test_streams_write_and_read_a_file(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                       capsys: pytest.CaptureFixture[str]) -> None:
     monkeypatch.chdir(tmp_path)
     p = load("streams.qlg")
     out = run_action(p, Atom("go"), {}, {})
@@ -266,6 +270,7 @@ def test_streams_write_and_read_a_file(tmp_path: Path, monkeypatch: pytest.Monke
         "% a saved route\nleg(dock, shelf, 2.5).\nleg(shelf, bay, 1).\n")
     assert "".join(out.output) == ("% a saved route\nleg(dock, shelf, 2.5)\n"
                                    "leg(shelf, bay, 1)\n")
+    assert capsys.readouterr().err == "read 'route.txt' from '%'\n"      # writeDebug
     assert texts(out.remember) == ["route([leg(dock, shelf, 2.5), leg(shelf, bay, 1)])"]
 
 
