@@ -25,7 +25,7 @@ from teleor.logic.goals import (META_CALLS, CallKind, GCall, GConj, GConst, GNot
                                 GOther, classify)
 from teleor.logic.templates import SEval, Slot, build, struct_template
 from teleor.model.keys import key_of
-from teleor.model.registry import BUILTINS
+from teleor.model.registry import BUILTINS, Runs
 from teleor.logic.terms import (CONS, NIL, TUPLE, Atom, Struct, Term, Var, deref, make_list,
                                 resolve, term_text, undo, unify)
 
@@ -487,8 +487,9 @@ class ClosureCompiler:
     def knows(self, key: Key) -> bool:
         """Is ``key`` a relation this program defines, declares or has built in (the
         registry's relations the engine solves: teleor.model.BUILTINS)?"""
+        b = BUILTINS.get(key)
         return (key in self.preds or key in self.declared or key in self.global_keys
-                or BUILTINS.engine_relation(key))
+                or BUILTINS.engine_relation(key) or (b is not None and b.runs is Runs.BELIEFS))
 
 
 def _raise(message: str, span: Span) -> Iterable[None]:

@@ -83,6 +83,7 @@ rel peek_messages(Msg: ??term, Addr: ?thread_handle, Timeout: !int default -1)
 rel remote_query_call(!handle)
 rel hash_table_lookup(Table: !atom, Key: !atomic, Value: ?term)
 rel hash_table_search(Table: ?atom, Key: ?atomic, Value: ?term)
+rel received_message(?term, ?agent_handle, ?num)
 fun abs(num) -> num
 fun acos(num) -> num
 fun asin(num) -> num
@@ -297,6 +298,8 @@ class Runs(enum.Enum):
     AGENT = "the agent, as facts it writes into the BeliefStore every cycle"
     EVALUATOR = "the evaluator's own task and belief actions"
     ACTIONS = "teleor.runtime.actions.BUILTIN_ACTIONS"
+    BELIEFS = ("beliefs the agent remembers itself: received_message/3, 1.0's default "
+               "message handler's (teleor.runtime.agent.deliver)")
 
 
 Modes = tuple[tuple[int, ...], tuple[int, ...]]
@@ -327,6 +330,9 @@ COORDINATION_RELATIONS: frozenset[Key] = frozenset({
 """The multi-task agent's coordination relations: facts the agent writes each cycle (and
 ``this_process_name/1``, the agent's name, which the driver writes when it is named:
 :meth:`teleor.runtime.driver.Driver.name_process`)."""
+
+AGENT_BELIEFS: frozenset[Key] = frozenset({("received_message", 3)})
+"""Relations whose facts the agent remembers itself (ordinary beliefs, not coordination)."""
 
 LIST_MODES: dict[Key, Modes] = {
     ("type", 2): ((), (0,)), ("true", 0): ((), ()), ("false", 0): ((), ()),
@@ -489,6 +495,7 @@ def _build_registry() -> dict[Key, Builtin]:
     for key, decl in builtin_decls().items():
         kind = kinds[decl.kind]
         runs = (Runs.AGENT if key in COORDINATION_RELATIONS else
+                Runs.BELIEFS if key in AGENT_BELIEFS else
                 Runs.EVALUATOR if key in EVALUATOR_ACTIONS else
                 Runs.ACTIONS if kind is BuiltinKind.ACTION else Runs.ENGINE)
         out[key] = Builtin(key[0], key[1], kind, runs, decl, LIST_MODES.get(key),

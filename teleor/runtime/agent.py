@@ -165,6 +165,13 @@ def deliver(program: Program, store: BeliefStore, now: float, msg: Term,
         return out
     if run_hook(program, store, out, "handle_invalid_message", (msg, sender), threads):
         return out
+    if ("handle_message", 2) not in program.act_rules and is_ground(msg):
+        # TeleoR 1.0's default message handler: received_message(Msg, From, Time)
+        fact = Struct("received_message", (msg, sender, now))
+        out.hooks.append(("received_message", Round([], [], [], remember=[fact])))
+        out.notes.append(f"message {term_text(msg)} from {term_text(sender)} remembered as "
+                         "received_message/3: the program defines no handle_message")
+        return out
     what = ("no rule of handle_message accepts it" if ("handle_message", 2)
             in program.act_rules else "the program defines no handle_message")
     out.notes.append(f"message {term_text(msg)} from {term_text(sender)} ignored: {what}")

@@ -11,7 +11,8 @@ from pathlib import Path
 from teleor.logic import builtins as B
 from teleor.logic import meta as META
 from teleor.logic import qulog as Q
-from teleor.model.registry import COORDINATION_RELATIONS, EVALUATOR_ACTIONS, UNSUPPORTED
+from teleor.model.registry import (AGENT_BELIEFS, COORDINATION_RELATIONS, EVALUATOR_ACTIONS,
+                                   UNSUPPORTED)
 from teleor.runtime import actions as ACT
 
 ROOT = Path(__file__).resolve().parent.parent.parent
@@ -63,7 +64,7 @@ STATUSES = ("supported", "partly", "not supported")
 # provided by the evaluator and the agent themselves (not in a registry of built-ins)
 EVALUATOR = ({"thread_sleep", "type", "true", "false", "in", "call", "to_thread", "union",
               "diff", "inter"} | {k[0] for k in EVALUATOR_ACTIONS}
-             | {k[0] for k in COORDINATION_RELATIONS})
+             | {k[0] for k in COORDINATION_RELATIONS} | {k[0] for k in AGENT_BELIEFS})
 
 
 # the hooks the agent calls (others are only accepted as definitions); the arbiter asks

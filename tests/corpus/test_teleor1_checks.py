@@ -166,6 +166,9 @@ def test_two_arms_hooks_resources_and_post_processing() -> None:
     d.percepts([t(p, "holding(arm1, 3)")], time=1.0)
     assert texts(d.last["task1"].actions) == ["put(arm1, right)"]
     d.percepts([t(p, "on(3, right)")], time=2.0)
+    d.message(t(p, "hello(1)"), Atom("monitor"), time=2.5)
+    assert texts(d.agent.store.snapshot().facts(("received_message", 3))) == [
+        "received_message(hello(1), monitor, 2.5)"]
     sent = [term_text(m.message) for m in router.sent]
     # TeleoR 1.0 sends these too (the oracle's run of this program, messages to a robot)
     assert "holds(task1, [arm1, right])" in sent

@@ -52,13 +52,16 @@ def test_messages_go_to_handle_message_and_the_rest_to_handle_invalid_message() 
     assert hooks.count("handle_message") == 1 and hooks.count("handle_invalid_message") == 1
 
 
-def test_a_message_nobody_handles_is_reported_not_dropped() -> None:
+def test_a_message_nobody_handles_is_remembered_not_dropped() -> None:
+    # TeleoR 1.0's default message handler: received_message(Msg, From, Time)
     p = program("")
     sink = ListSink()
     r = AgentReplay(p, [("a", t(p, "makeTower([2, 1])"))], sink)
     r.feed(ScriptLine(1, 0.0, "message", message=t(p, "tell(x)"), sender=Atom("bob")))
     notes = [e["note"] for e in sink.events if e["event"] == "note"]
-    assert notes == ["message tell(x) from bob ignored: the program defines no handle_message"]
+    assert notes == ["message tell(x) from bob remembered as received_message/3: the "
+                     "program defines no handle_message"]
+    assert facts(r, "received_message") == ["received_message(tell(x), bob, 0.0)"]
 
 
 def test_resources_hook_runs_after_each_change_of_who_holds_what() -> None:
