@@ -21,9 +21,6 @@ from teleor.lang import ast as A
 from teleor.model import BUILTIN_TYPE_NAMES, BUILTINS, Key, condition_atoms, key_of
 from teleor.model.lattice import builtin_types
 from teleor.model.registry import UNSUPPORTED
-
-STREAM_READS = frozenset({"get_line", "read_term", "read_op_term", "peek"})
-"""The stream actions that read (from ``stdin`` by default)."""
 from teleor.model import NUMERIC_FUNCTIONS as MODEL_NUMERIC_FUNCTIONS
 
 __all__ = ["BUILTIN_ACTIONS", "BUILTIN_FUNCTIONS", "BUILTIN_RELATIONS", "BUILTIN_TYPES",
@@ -37,6 +34,8 @@ NUMERIC_FUNCTIONS: frozenset[Key] = MODEL_NUMERIC_FUNCTIONS
 BUILTIN_FUNCTIONS: frozenset[Key] = BUILTINS.functions
 BUILTIN_ACTIONS: frozenset[Key] = BUILTINS.actions
 BUILTIN_TYPES = BUILTIN_TYPE_NAMES
+STREAM_READS = frozenset({"get_line", "read_term", "read_op_term", "peek"})
+"""The stream actions that read (from ``stdin`` by default)."""
 
 
 @dataclass

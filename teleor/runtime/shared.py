@@ -22,9 +22,12 @@ Key = tuple[str, int]
 
 IMPURE: frozenset[Key] = frozenset({
     ("now", 0), ("exec_time", 0), ("start_time", 0), ("random_num", 0), ("random_int", 2),
-    ("map", 2), ("filter", 2), ("filter_map", 3)})
+    ("map", 2), ("filter", 2), ("filter_map", 3), ("sort", 3), ("transform_subterms", 3),
+    ("collect_simple_terms", 4), ("this_task_name", 1), ("this_thread_name", 1),
+    ("hash_table_lookup", 3), ("hash_table_search", 3), ("writeDebug", 1)})
 """Built-ins whose value is not a function of the beliefs and globals (the clock, random
-numbers), or that call a function named by a term (what it reads is not followed)."""
+numbers, the task asking, the hash tables, a write), or that call a relation or function
+named by a term (what it reads is not followed)."""
 
 MISSING: Any = object()
 """Not (yet) in a memo's table."""

@@ -80,3 +80,17 @@ def test_outside_a_task_there_is_no_task_name_and_the_thread_is_thread0() -> Non
     q = parse_query("this_task_name(T)")
     from teleor.logic.solve import Query
     assert list(Query(p.db, q).answers(facts)) == []
+
+
+def test_two_tasks_in_the_same_state_each_get_their_own_name() -> None:
+    # the tasks of one update share pure guards' answers (shared.py) and a task in the
+    # same state as another takes its round over (twins.py): a guard asking
+    # this_task_name is not pure
+    result = parse_text("tel_percept go_on()\ntel_action move(atom)\ntel_start t()\n"
+                        "t() {\n  go_on() & this_task_name(T) ~> move(T)\n  true ~> ()\n}\n",
+                        "twins.qlg")
+    p = Program(result.program)
+    d = Driver(p, [("a", t(p, "t()")), ("b", t(p, "t()"))], ListSink())
+    d.percepts([t(p, "go_on()")], time=0.0)
+    assert {n: [term_text(x) for x in r.actions] for n, r in d.last.items()} == \
+        {"a": ["move(a)"], "b": ["move(b)"]}
