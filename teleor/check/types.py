@@ -535,13 +535,17 @@ class _Checker:
 
     def qulog_action(self, r: _Rule, a: A.Action) -> None:
         match a:
-            case A.Call() if a.name in ("remember", "forget") and len(a.args) == 1 \
+            case A.Call() if (a.name in ("remember", "forget") and len(a.args) == 1
+                              or a.name == "remember_for" and len(a.args) == 2) \
                     and isinstance(a.args[0], A.ListExpr):
                 facts = a.args[0]
                 assert isinstance(facts, A.ListExpr)
                 for fact in facts.items:
                     if isinstance(fact, (A.Call, A.Atom)):
                         r.call_args(fact, self.types.lookup(key_of(fact)))
+                if a.name == "remember_for":
+                    r.arg(a.args[-1], NUM, "a number of seconds (argument 2 of "
+                          "remember_for/2)", a.span)
             case A.GlobalUpdate():
                 r.arg(a.value, NUM, f"a number (the new value of ${a.name})", a.span)
             case A.ForallAct():
