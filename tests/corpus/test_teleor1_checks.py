@@ -96,14 +96,19 @@ def test_the_slip_is_an_error_at_its_line(path: Path) -> None:
 
 # ---------------------------------------------------------------- TeleoR 1.0 agrees
 def _oracle() -> Path | None:
+    """run1.sh of the TeleoR 1.0 tools, if the oracle is built: the tools at
+    ``$TELEOR1_TOOLS``, else ``../shared/tools/teleor1`` beside the repository (or beside
+    the main checkout of a worktree), else ``/work/shared/tools/teleor1``; the install at
+    ``$TELEOR1_HOME``, else ``.tools/teleor1`` (``make oracle``; the diff lane's
+    tests/differential/oracle.py looks in the same places)."""
     home = Path(os.environ.get("TELEOR1_HOME", ROOT / ".tools" / "teleor1"))
-    run1 = ROOT.parent.parent / "shared" / "tools" / "teleor1" / "run1.sh"
     if not (home / "qulog" / "bin" / "teleor.qx").exists():
         return None
-    for candidate in (run1, Path("/work/shared/tools/teleor1/run1.sh")):
-        if candidate.exists():
-            return candidate
-    return None
+    tools = [Path(os.environ["TELEOR1_TOOLS"])] if os.environ.get("TELEOR1_TOOLS") else []
+    tools += [ROOT.parent / "shared" / "tools" / "teleor1",
+              ROOT.parent.parent / "shared" / "tools" / "teleor1",
+              Path("/work/shared/tools/teleor1")]
+    return next((t / "run1.sh" for t in tools if (t / "run1.sh").is_file()), None)
 
 
 def consults(run1: Path, program: Path, tmp: Path) -> tuple[bool, str]:
