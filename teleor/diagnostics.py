@@ -74,7 +74,8 @@ def register(code: str, description: str, category: str) -> ErrorCode:
 FILE_UNREADABLE = register("file-unreadable", "The file cannot be read", "input")
 NOT_UTF8 = register("not-utf8", "The file is not valid UTF-8 text", "input")
 BINARY_FILE = register("binary-file", "The file contains NUL bytes: it is not a program", "input")
-CONSULT_FAILED = register("consult-failed", "A consulted file (`?- [file]`, `consult`, `pconsult`) cannot be loaded", "input")
+CONSULT_FAILED = register("consult-failed", "A consulted file (`?- [file]`, `consult`) cannot be loaded", "input")
+PROLOG_CODE = register("prolog-code", "A `?- pconsult(F)` directive: Qu-Prolog code (F.ql) this runtime does not load", "input")
 SYNTAX = register("syntax", "The text does not follow the grammar", "syntax")
 UNEXPECTED_CHAR = register("unexpected-char", "A character that cannot start any token", "syntax")
 UNTERMINATED_STRING = register("unterminated-string", "A string or quoted atom is not closed", "syntax")
@@ -128,7 +129,8 @@ DEAD_RULE = register("dead-rule", "A rule whose guard implies an earlier rule's 
 NO_REGRESSION = register("no-regression", "A called procedure's goal does not bring about an earlier rule of its caller", "guards")
 INCONCLUSIVE = register("inconclusive", "A guard analysis query that ran out of time", "guards")
 BAD_CONSTRAINT = register("bad-constraint", "A world-constraints file item that is not a `never` constraint or a helper relation", "constraints")
-MESSAGE_TYPE = register("message-type", "A message sent or handled that is not of the program's declared message type", "types")
+MESSAGE_TYPE = register("message-type", "A message handled that is not of the program's message type, or sent with a constructor no type declares", "types")
+UNDECLARED_CONSTRUCTOR = register("undeclared-constructor", "A message built with a constructor no type declares, in a program without a message type", "types")
 CONTRADICTORY_CONSTRAINT = register("contradictory-constraint", "World constraints that no belief state satisfies, with the program's facts", "constraints")
 
 

@@ -19,7 +19,8 @@ from teleor.check.parts import term_parts
 from teleor.diagnostics import Diagnostic, Span
 from teleor.lang import ast as A
 from teleor.model import BUILTIN_TYPE_NAMES, BUILTINS, Key, condition_atoms, key_of
-from teleor.model.registry import UNSUPPORTED_ACTIONS
+from teleor.model.lattice import builtin_types
+from teleor.model.registry import UNSUPPORTED
 from teleor.model import NUMERIC_FUNCTIONS as MODEL_NUMERIC_FUNCTIONS
 
 __all__ = ["BUILTIN_ACTIONS", "BUILTIN_FUNCTIONS", "BUILTIN_RELATIONS", "BUILTIN_TYPES",
@@ -33,6 +34,8 @@ NUMERIC_FUNCTIONS: frozenset[Key] = MODEL_NUMERIC_FUNCTIONS
 BUILTIN_FUNCTIONS: frozenset[Key] = BUILTINS.functions
 BUILTIN_ACTIONS: frozenset[Key] = BUILTINS.actions
 BUILTIN_TYPES = BUILTIN_TYPE_NAMES
+STREAM_READS = frozenset({"get_line", "read_term", "read_op_term", "peek"})
+"""The stream actions that read (from ``stdin`` by default)."""
 
 
 @dataclass
@@ -119,7 +122,8 @@ def _check_type(t: A.TypeExpr, sym: Symbols, file: str) -> list[Diagnostic]:
         x = stack.pop()
         match x:
             case A.TypeName():
-                if x.name not in BUILTIN_TYPES and x.name not in sym.types:
+                if x.name not in BUILTIN_TYPES and x.name not in sym.types \
+                        and x.name not in builtin_types().defs:
                     out.append(Diagnostic.error(d.UNDEFINED_TYPE, x.span,
                                                 f"type `{x.name}` is not defined", file))
             case A.TypeApp():
@@ -144,9 +148,11 @@ class _Uses:
         self.diags: list[Diagnostic] = []
 
     def unknown(self, code: d.ErrorCode, what: str, node: A.Call | A.Atom,
-                tables: Iterable[dict[Key, Span]]) -> None:
+                tables: Iterable[dict[Key, Span]],
+                builtin_keys: frozenset[Key] = frozenset()) -> None:
         key = key_of(node)
-        arities = sorted({a for t in tables for a in self.sym.names(t, key[0])})
+        arities = sorted({a for t in tables for a in self.sym.names(t, key[0])}
+                         | {k[1] for k in builtin_keys if k[0] == key[0]})
         if arities:
             took = " or ".join(str(a) for a in arities)
             msg = (f"`{key[0]}` takes {took} argument{'s' if arities != [1] else ''}, "
@@ -156,6 +162,20 @@ class _Uses:
             self.diags.append(Diagnostic.error(code, node.span,
                                                f"{what} `{key[0]}/{key[1]}` is not defined "
                                                "or declared", self.file))
+
+    def unsupported(self, node: A.Call | A.Atom, what: str) -> None:
+        """An ``unsupported-builtin`` warning for a call of a 1.0 built-in this runtime
+        does not provide (or a stream action given ``stdin``, which it cannot read)."""
+        key = key_of(node)
+        why = UNSUPPORTED.get(key)
+        if why is None and key[0] in STREAM_READS and isinstance(node, A.Call) and \
+                isinstance(node.args[-1], A.Atom) and node.args[-1].name == "stdin":
+            why = UNSUPPORTED[(key[0], key[1] - 1)]
+        if why is not None:
+            self.diags.append(Diagnostic.warning(
+                d.UNSUPPORTED_BUILTIN, node.span, f"`{key[0]}/{key[1]}` is a TeleoR 1.0 "
+                f"{what} this runtime does not provide ({why}): running it raises an "
+                "`unsupported` error", self.file))
 
     # -- conditions and terms
     def cond(self, c: A.Cond) -> None:
@@ -167,7 +187,10 @@ class _Uses:
                 case A.Call() | A.Atom():
                     key = key_of(x)
                     if key not in self.sym.relations and key not in BUILTIN_RELATIONS:
-                        self.unknown(d.UNDEFINED_RELATION, "relation", x, [self.sym.relations])
+                        self.unknown(d.UNDEFINED_RELATION, "relation", x, [self.sym.relations],
+                                     BUILTIN_RELATIONS)
+                    elif key not in self.sym.relations:
+                        self.unsupported(x, "relation")
                     if isinstance(x, A.Call):
                         for a in x.args:
                             self.term(a)
@@ -278,12 +301,10 @@ class _Uses:
             case A.Call() | A.Atom():
                 key = key_of(a)
                 if key not in self.sym.actions and key not in BUILTIN_ACTIONS:
-                    self.unknown(d.UNDEFINED_ACTION, "action", a, [self.sym.actions])
-                elif key not in self.sym.actions and key in UNSUPPORTED_ACTIONS:
-                    self.diags.append(Diagnostic.warning(
-                        d.UNSUPPORTED_BUILTIN, a.span, f"`{key[0]}/{key[1]}` is a TeleoR 1.0 "
-                        f"action this runtime does not provide ({UNSUPPORTED_ACTIONS[key]}): "
-                        "running it raises an `unsupported` error", self.file))
+                    self.unknown(d.UNDEFINED_ACTION, "action", a, [self.sym.actions],
+                                 BUILTIN_ACTIONS)
+                elif key not in self.sym.actions:
+                    self.unsupported(a, "action")
                 if isinstance(a, A.Call):
                     for x in a.args:
                         self.term(x)

@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING, Any, Callable, Iterable, Iterator
 from teleor.diagnostics import Span
 from teleor.lang import ast as A
 from teleor.logic import builtins as B
+from teleor.logic import meta as M
 from teleor.logic import qulog as Q
 from teleor.logic.builtins import EvalError
 from teleor.logic.context import NONE as _NONE
@@ -24,7 +25,7 @@ from teleor.logic.goals import (META_CALLS, CallKind, GCall, GConj, GConst, GNot
                                 GOther, classify)
 from teleor.logic.templates import SEval, Slot, build, struct_template
 from teleor.model.keys import key_of
-from teleor.model.registry import BUILTINS
+from teleor.model.registry import BUILTINS, Runs
 from teleor.logic.terms import (CONS, NIL, TUPLE, Atom, Struct, Term, Var, deref, make_list,
                                 resolve, term_text, undo, unify)
 
@@ -44,6 +45,8 @@ class ClosureCompiler:
     fun_names: set[Key]
     declared: dict[Key, A.Decl]
     global_keys: set[Key]
+    dynamic: set[Key]
+    prolog_files: tuple[str, ...]
 
     # -- terms
     def is_function(self, name: str, arity: int) -> bool:
@@ -56,6 +59,8 @@ class ClosureCompiler:
         function gives the term ``name(args)``."""
         key = (name, len(args))
         if key in self.fun_names:
+            if self.foreign(key, "fun"):
+                raise EvalError(self.foreign_message(key), span)
             return self.funs[key].call(args, ctx, span)
         if key in B.BUILTIN_FUNCTIONS:
             vals = [B.num(a, f"an argument of `{name}`", span) for a in args]
@@ -143,6 +148,9 @@ class ClosureCompiler:
                 fname = e.name
                 return lambda frame, ctx: self._checked_call(
                     fname, tuple(build(a, frame, ctx) for a in args), ctx, span)
+            if key in self.fun_names and self.foreign(key, "fun"):
+                message = self.foreign_message(key)
+                return lambda frame, ctx: _raise_value(message, span)
             if key in self.fun_names:
                 fun = self.funs[key]
                 return lambda frame, ctx: fun.call(tuple(build(a, frame, ctx) for a in args),
@@ -244,8 +252,22 @@ class ClosureCompiler:
         if key == ("once", 1):
             return GOnce(self.ir(args[0], scope))  # type: ignore[arg-type]
         tmpls = tuple(self.term(a, scope) for a in args)
+        if key in M.CONTEXT_RELATIONS and key not in self.preds:
+            return GOther(self._context_goal(key, tmpls, span))
+        if self.foreign(key, "rel"):
+            message = self.foreign_message(key)
+            return GOther(lambda frame, ctx: _raise(message, span))
         kind = classify(key, self.preds, self.global_keys)
         return GCall(kind, key, tmpls, span, self.preds.get(key) if kind is CallKind.PRED else None)
+
+    def _context_goal(self, key: Key, tmpls: tuple[Any, ...], span: Span) -> Goal:
+        """A call of a built-in relation that needs the program or the context
+        (:data:`teleor.logic.meta.CONTEXT_RELATIONS`)."""
+        rel = M.CONTEXT_RELATIONS[key]
+
+        def goal(frame: list[Any], ctx: Context) -> Iterable[None]:
+            return rel(self, [build(t, frame, ctx) for t in tmpls], ctx, span)
+        return goal
 
     def _other(self, c: A.Cond, scope: Scope) -> Goal:
         if isinstance(c, A.PatternMatch):
@@ -432,17 +454,50 @@ class ClosureCompiler:
         pred = self.preds.get(key)
         if pred is not None:
             return pred.solve(args, ctx)
+        crel = M.CONTEXT_RELATIONS.get(key)
+        if crel is not None:
+            return crel(self, args, ctx, span)
+        if self.foreign(key, "rel"):
+            raise EvalError(self.foreign_message(key), span)
         rel = B.LIST_RELATIONS.get(key)
         if rel is not None:
             return rel(args, ctx.trail, span)
         table = ctx.facts.get(key)
         return table.solve(args, ctx.trail) if table is not None else _NONE
 
+    def foreign(self, key: Key, kind: str) -> bool:
+        """Is ``key`` declared as code of ``kind`` (rel, fun, act) with no definition here,
+        in a program that loads Qu-Prolog code (``?- pconsult(F)``) that would define it?"""
+        if not self.prolog_files:
+            return False
+        decl = self.declared.get(key)
+        if decl is None or decl.kind != kind:
+            return False
+        if kind == "rel":
+            return key not in self.preds and key not in self.dynamic
+        if kind == "fun":
+            return key not in self.funs or not self.funs[key].rules
+        return True
+
+    def foreign_message(self, key: Key) -> str:
+        files = " or ".join(self.prolog_files)
+        return (f"`{key[0]}/{key[1]}` is declared but defined only by Qu-Prolog code ({files}, "
+                f"loaded by `?- pconsult(...)`), which this runtime does not run")
+
     def knows(self, key: Key) -> bool:
         """Is ``key`` a relation this program defines, declares or has built in (the
         registry's relations the engine solves: teleor.model.BUILTINS)?"""
+        b = BUILTINS.get(key)
         return (key in self.preds or key in self.declared or key in self.global_keys
-                or BUILTINS.engine_relation(key))
+                or BUILTINS.engine_relation(key) or (b is not None and b.runs is Runs.BELIEFS))
+
+
+def _raise(message: str, span: Span) -> Iterable[None]:
+    raise EvalError(message, span)
+
+
+def _raise_value(message: str, span: Span | None) -> Term:
+    raise EvalError(message, span)
 
 
 # the ``(name, arity)`` of a head: the semantic model's one definition

@@ -206,6 +206,7 @@ class AgentProcess:
         self.agent = NetAgent(program, self.robot, tasks, self.sink, monitor=monitor,
                               allow=allow)
         self._agent = self.agent
+        self.agent.replay.name_process(self.transport.me.name)  # this_process_name: the --name
         self.agent.replay.router = self.transport
         self.agent.on_refused = self._refused
         if robot is not None:

@@ -141,6 +141,28 @@ def call_action(ev: "Evaluator", term: Term, ctx: Context, out: Round,
         updated(ctx, out, items if name == "remember" else [],
                 items if name == "forget" else [])
         return None
+    if name == "remember_for" and len(args) == 2:
+        # remember now; the driver forgets them after Secs seconds (its timers)
+        items = list_items(args[0])
+        secs = deref(args[1])
+        if items is None or not isinstance(secs, (int, float)):
+            raise TaskError("eval-error", f"remember_for needs a list of facts and a number "
+                            f"of seconds, not `{term_text(resolve(term))}`", term)
+        items = [resolve(f) for f in items]
+        out.remember.extend(items)
+        out.expiring.extend((f, max(0.0, float(secs))) for f in items)
+        updated(ctx, out, items, [])
+        return None
+    if name == "do" and len(args) == 1:
+        # do(A): the action term A (checked as an act_term)
+        return (yield from call_action(ev, args[0], ctx, out, globals_, depth + 1))
+    if name == "start_embedded_agent" and len(args) == 1:
+        secs = deref(args[0])
+        if not isinstance(secs, (int, float)) or secs <= 0:
+            raise TaskError("eval-error", f"start_embedded_agent needs the seconds between "
+                            f"percept collections, not `{term_text(secs)}`", term)
+        out.tasks.append(("embedded_agent", None, secs))
+        return None
     if name == "thread_sleep" and len(args) == 1:
         yield from qulog_actions.sleep(args[0], term, out)
         return None
@@ -148,6 +170,8 @@ def call_action(ev: "Evaluator", term: Term, ctx: Context, out: Round,
     if not rules and name is not None and qulog_actions.builtin_action(ev, name, args,
                                                                         ctx, out):
         return None
+    if not rules and name is not None and ev.program.db.foreign((name, len(args)), "act"):
+        raise TaskError("eval-error", ev.program.db.foreign_message((name, len(args))), term)
     if not rules:
         raise TaskError("eval-error", f"`{term_text(term)}` is not an action this agent "
                         "can do", term)
@@ -177,6 +201,16 @@ def run_action(program: "Program", term: Term, facts: Mapping[Any, Any],
     With ``threads`` (the agent's), an action that has to wait suspends: the agent keeps
     it and resumes it in later rounds (its ``receive`` reads that mailbox); without, it is
     a ``would-block`` error, and ``receive`` reads ``mailbox``."""
+    return run_action_values(program, term, facts, globals_, mailbox, threads, now)[0]
+
+
+def run_action_values(program: "Program", term: Term, facts: Mapping[Any, Any],
+                      globals_: Mapping[str, int | float],
+                      mailbox: list[tuple[Term, Term]] | None = None,
+                      threads: ActionThreads | None = None, now: float = 0.0
+                      ) -> tuple[Round, tuple[Term, ...] | None]:
+    """:func:`run_action`, and the values the action rule gave its `?` arguments (None
+    for a built-in action, or one that suspended)."""
     from teleor.runtime.evaluator import Evaluator
     ev = Evaluator(program, term)
     if threads is not None:
@@ -186,9 +220,11 @@ def run_action(program: "Program", term: Term, facts: Mapping[Any, Any],
     out = Round([], [], [])
     g = dict(globals_)
     ctx = ev._ctx(facts, g)
+    values: tuple[Term, ...] | None = None
     if threads is None:
-        complete(call_action(ev, term, ctx, out, g, 0))
+        got = complete(call_action(ev, term, ctx, out, g, 0))
+        values = got if isinstance(got, tuple) else None
     else:
         threads.run(lambda c, o: call_action(ev, term, c, o, g, 0), ctx, g, now, out,
                     term_text(term), None)
-    return out
+    return out, values

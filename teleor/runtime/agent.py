@@ -110,7 +110,8 @@ def ignored_hooks(program: Program) -> list[str]:
 
 COORDINATION = frozenset({
     ("time_", 1), ("seen_", 2), ("running_", 1), ("resources_", 3), ("task", 2),
-    ("running", 1), ("waiting", 1), ("get_active_resources", 1), ("get_waiting_resources", 1)})
+    ("running", 1), ("waiting", 1), ("get_active_resources", 1), ("get_waiting_resources", 1),
+    ("resources", 2), ("this_process_name", 1)})
 
 
 def percept_batch(program: Program, store: BeliefStore, upd: Update,
@@ -163,6 +164,13 @@ def deliver(program: Program, store: BeliefStore, now: float, msg: Term,
                                              sender, out):   # for `receive` (sequences.py)
         return out
     if run_hook(program, store, out, "handle_invalid_message", (msg, sender), threads):
+        return out
+    if ("handle_message", 2) not in program.act_rules and is_ground(msg):
+        # TeleoR 1.0's default message handler: received_message(Msg, From, Time)
+        fact = Struct("received_message", (msg, sender, now))
+        out.hooks.append(("received_message", Round([], [], [], remember=[fact])))
+        out.notes.append(f"message {term_text(msg)} from {term_text(sender)} remembered as "
+                         "received_message/3: the program defines no handle_message")
         return out
     what = ("no rule of handle_message accepts it" if ("handle_message", 2)
             in program.act_rules else "the program defines no handle_message")
@@ -241,7 +249,8 @@ class Agent:
     def start_task(self, name: str, call: Term) -> None:
         if name in self.tasks:
             raise ValueError(f"a task named {name} exists already")
-        self.tasks[name] = Evaluator(self.program, self._root(call), step7=self.step7)
+        self.tasks[name] = Evaluator(self.program, self._root(call), step7=self.step7,
+                                     name=name)
         self.tasks[name].threads = self.threads
         self._last.pop(name, None)
         self._wants.pop(name, None)
@@ -592,6 +601,8 @@ class Agent:
             ("waiting", 1): [(atom(t),) for t in arb.wait_order()],
             ("get_active_resources", 1): [(active,)],
             ("get_waiting_resources", 1): [(awaited,)],
+            # 1.0's resources(Task, Resources): each running task and what it holds
+            ("resources", 2): [(atom(t), sorted_list(arb.holds[t])) for t in running],
         })
         self._coord_changed = self.store.apply(upd).changed
 

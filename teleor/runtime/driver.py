@@ -25,7 +25,7 @@ from __future__ import annotations
 from collections import deque
 from typing import Iterable, Sequence
 
-from teleor.logic.terms import Struct, Term, deref, term_text
+from teleor.logic.terms import Atom, Struct, Term, deref, term_text
 from teleor.runtime.agent import COORDINATION, Agent, AgentRound, percept_batch, ignored_hooks
 from teleor.runtime.beliefs import ChangeSet, Snapshot, Update, fact_key
 from teleor.runtime.controls import Control, RobotInterface, send_for
@@ -34,7 +34,7 @@ from teleor.runtime.events import (ArbiterEvent, BeliefsEvent, Event, HookEvent,
                                    NoteEvent, PerceptsEvent, RejectedFact, RoundEvent,
                                    StoreEvent, TaskEvent, WarningEvent, emit)
 from teleor.runtime.messages import InProcessRouter, Router
-from teleor.runtime.timers import SimClock
+from teleor.runtime.timers import SimClock, Timers
 from teleor.runtime.trace import NullSink, TraceSink
 
 MAX_CHAINED = 20
@@ -53,6 +53,21 @@ def _fact(key: tuple[str, int], row: tuple[Term, ...]) -> Term:
     """A stored fact as a term: a relation of no arguments as ``p()``, the way programs
     declare and perceive it (the store keeps ``p`` and ``p()`` as one fact)."""
     return Struct(key[0], row)
+
+
+DEFAULT_PROCESS_NAME = "agent"
+"""The name ``this_process_name`` gives an agent made without an address (TeleoR 1.0's
+default agent name, and the oracle's)."""
+
+
+def process_name(me: Term | None) -> str:
+    """The process name of an agent address ``name@host`` (the name part; a thread name
+    before ``:`` dropped), or :data:`DEFAULT_PROCESS_NAME`."""
+    if me is None:
+        return DEFAULT_PROCESS_NAME
+    text = term_text(deref(me)).strip("'")
+    text = text.split("@", 1)[0]
+    return text.rsplit(":", 1)[-1] or DEFAULT_PROCESS_NAME
 
 
 def _pred(fact: Term) -> tuple[str, int]:
@@ -80,6 +95,12 @@ class Driver:
         self.round_count = 0
         self.names: dict[str, str] = {}          # task name -> its start call's text
         self.multi = len(tasks) != 1 or bool(program.atomic)
+        # remember_for(Facts, Secs): when each fact is to be forgotten (timers.py)
+        self.expiry = Timers()
+        self._expiring: dict[int, Term] = {}
+        self._expiry_seq = 0
+        self.process_name = ""
+        self.name_process(process_name(me))
         for name, call in tasks:
             self.agent.start_task(name, call)
             self.names[name] = term_text(call)
@@ -90,6 +111,15 @@ class Driver:
         self._percept_keys: set[tuple[str, int]] = set(self.agent.store.percept_decls)
         if self._tracing:
             self._store_event(0.0)
+
+    def name_process(self, name: str) -> None:
+        """The agent's name, which ``this_process_name(N)`` (and ``this_agent_name``)
+        answers: ``teleor agent --name NAME`` gives it; a driver made without an address
+        (``me``) is named :data:`DEFAULT_PROCESS_NAME`, TeleoR 1.0's default (the
+        oracle's) ``agent``.  A caller that runs several agents names each."""
+        self.process_name = name
+        self.agent.store.apply(Update(coordination={("this_process_name", 1):
+                                                    [(Atom(name),)]}))
 
     @property
     def failed(self) -> dict[str, str]:
@@ -116,6 +146,11 @@ class Driver:
         if time is not None:
             self._timers_until(time)
             self.clock.set(max(time, self.clock.now()))
+            due = self.expiry.next_deadline()
+            if due is not None and due <= self.clock.now() + 1e-9:
+                # remember_for facts whose time is now go before the input comes
+                now = self.clock.now()
+                self._round("timer", self._expire(now))
         return self.clock.now()
 
     def percepts(self, facts: Iterable[Term], time: float | None = None) -> None:
@@ -183,12 +218,14 @@ class Driver:
         self._store_event(now)
         self._round("message", change)
 
-    def remember(self, facts: Iterable[Term], time: float | None = None) -> None:
-        """Beliefs told from outside the program (the network runtime's ``send_failed``):
-        one update, then a round of every task."""
+    def remember(self, facts: Iterable[Term], time: float | None = None,
+                 forget: Iterable[Term] = ()) -> None:
+        """Beliefs told from outside the program (the network runtime's ``send_failed``,
+        an embedded agent's hooks: teleor/runtime/embedded.py), and beliefs forgotten
+        (patterns): one update, then a round of every task."""
         told = list(facts)
         now = self.at(time)
-        change = self.agent.store.apply(Update(remember=told, time=now))
+        change = self.agent.store.apply(Update(remember=told, forget=list(forget), time=now))
         self._emit(BeliefsEvent(now, told, [RejectedFact(r.fact, r.reason)
                                             for r in change.rejected]))
         self._store_event(now)
@@ -197,7 +234,9 @@ class Driver:
     def advance(self, time: float) -> None:
         """Time passes up to ``time``: the timers that fall due run, then a round at it."""
         now = self.at(time)
-        self._round("time", ChangeSet(self.agent.store.snapshot().update, now, frozenset()))
+        change = self._expire(now)
+        self._round("time", change if change is not None else
+                    ChangeSet(self.agent.store.snapshot().update, now, frozenset()))
 
     def start_task(self, name: str, call: Term) -> None:
         """Start a task between rounds (an ``arbiter`` event says so); ValueError if a task
@@ -263,6 +302,7 @@ class Driver:
                 remember += r.remember
                 forget += r.forget
                 globals_.update(r.globals)
+                self._remember_for(r.expiring, now)
                 for msg, to in r.messages:
                     self.router.send(msg, to, self.me)
             for name, stops in out.killed.items():
@@ -271,6 +311,7 @@ class Driver:
             wakeups = [self.last[n].wakeup for n in self.agent.tasks
                        if n in self.last and self.last[n].wakeup is not None]
             self.wakeup = min(wakeups) if wakeups else None  # type: ignore[type-var]
+            self._wake_for_expiry()
             if self.multi:
                 self._emit(ArbiterEvent(update, now, self.agent.state(), out.steps,
                                         out.sequence, dict(self.agent.failed), out.acting,
@@ -330,6 +371,7 @@ class Driver:
             remember += r.remember
             forget += r.forget
             globals_.update(r.globals)
+            self._remember_for(r.expiring, now)
             for msg, to in r.messages:
                 self.router.send(msg, to, self.me)
         for note in out.notes:
@@ -344,8 +386,35 @@ class Driver:
             self._note_started(out)
             self._tasks_event(now, out.sequence)
 
+    # -- remember_for: beliefs forgotten after a time
+    def _remember_for(self, expiring: list[tuple[Term, float]], now: float) -> None:
+        """Facts remembered by ``remember_for(Facts, Secs)`` (they are remembered with the
+        round's other beliefs): each is forgotten ``Secs`` seconds from now, by a timer."""
+        for fact, secs in expiring:
+            self._expiry_seq += 1
+            self._expiring[self._expiry_seq] = fact
+            self.expiry.set(self._expiry_seq, now + secs)
+        if expiring:
+            self._wake_for_expiry()
+
+    def _wake_for_expiry(self) -> None:
+        due = self.expiry.next_deadline()
+        if due is not None and (self.wakeup is None or due < self.wakeup):
+            self.wakeup = due
+
+    def _expire(self, now: float) -> ChangeSet | None:
+        """Forget the facts whose remember_for time has come (one update), if any."""
+        keys = self.expiry.expired(now + 1e-9)
+        if not keys:
+            return None
+        facts = [self._expiring.pop(k) for k in keys if k in self._expiring]
+        return self.agent.store.apply(Update(forget=facts, time=now))
+
     def _timers_until(self, t: float) -> None:
         n = 0
+        due = self.expiry.next_deadline()
+        if due is not None and due < t:
+            self._wake_for_expiry()
         while self.wakeup is not None and self.wakeup < t:
             n += 1
             if n > MAX_TIMER_ROUNDS:
@@ -355,5 +424,7 @@ class Driver:
                     f"at t={round(self.clock.now(), 6)} (a periodic timer: ask for less time)"))
                 return
             self.clock.set(self.wakeup)
-            self._round("timer", ChangeSet(self.agent.store.snapshot().update, self.wakeup,
-                                           frozenset()))
+            change = self._expire(self.wakeup)
+            self._round("timer", change if change is not None else
+                        ChangeSet(self.agent.store.snapshot().update, self.wakeup,
+                                  frozenset()))

@@ -88,8 +88,14 @@ def test_a_directive_of_actions_is_not_run_and_the_checker_says_so() -> None:
 
 
 def test_an_unsupported_builtin_action_is_a_warning_unless_the_program_defines_it() -> None:
-    call = "dyn seen(atom)\nact go()\ngo() ~> remember_for([seen(a)], 5)\n"
+    call = "act go()\ngo() ~> exit_thread(worker)\n"
     assert codes(call) == ["unsupported-builtin"]
+    rel = "rel busy()\nbusy() <= is_thread(worker)\nact go()\ngo() ~> ?(busy())\n"
+    assert codes(rel) == ["unsupported-builtin"]
+    stdin = 'act go()\ngo() ~> get_line(L, stdin) ; write_list([L])\n'
+    assert codes(stdin) == ["unsupported-builtin"]
+    assert "unsupported-builtin" not in codes(
+        'act go(!term)\ngo(S) ~> get_line(L, S) ; write_list([L])\n')
     own = ("act close(atom)\nclose(X) ~> write_list([X, nl_])\n"
            "act go()\ngo() ~> close(door)\n")
     assert "unsupported-builtin" not in codes(own)
@@ -143,13 +149,14 @@ def test_a_default_argument_gives_the_shorter_call(tmp_path: Path) -> None:
     assert [d.code.code for d in out.diagnostics] == []
 
 
-def test_a_missing_or_remote_consulted_file_is_an_error(tmp_path: Path) -> None:
+def test_a_missing_consulted_file_is_an_error_and_pconsult_a_warning(tmp_path: Path) -> None:
     f = tmp_path / "main.qlg"
-    f.write_text("?- [nowhere]\n?- pconsult 'lib.qlg'\n")
+    f.write_text("?- [nowhere]\n?- pconsult(lib)\n")
     result = consult.load_file(str(f))
-    got = [(d.code.code, d.span.line) for d in result.diagnostics]
-    assert got == [("consult-failed", 0), ("consult-failed", 1)]
-    assert "carries messages, not files" in result.diagnostics[1].message
+    got = [(d.code.code, d.severity.value, d.span.line) for d in result.diagnostics]
+    assert got == [("consult-failed", "error", 0), ("prolog-code", "warning", 1)]
+    assert "Qu-Prolog code (lib.ql, not found next to the program)" in \
+        result.diagnostics[1].message
 
 
 def test_a_consulted_file_s_definitions_are_loaded(tmp_path: Path) -> None:
