@@ -14,7 +14,7 @@ TLC_VERSION := 1.7.4
 TLC_SHA256  := 936a262061c914694dfd669a543be24573c45d5aa0ff20a8b96b23d01e050e88
 TLC_URL     := https://github.com/tlaplus/tlaplus/releases/download/v$(TLC_VERSION)/tla2tools.jar
 
-.PHONY: setup checkers test test-slow demo bench check check-full mutation tlc clean
+.PHONY: setup checkers test test-slow demo bench check check-full mutation tlc oracle clean
 
 # Idempotent: (re)creates .venv and installs the pinned dependencies when pyproject.toml
 # changes (`make demo` needs only this); `checkers` builds the two TLA+ checkers
@@ -95,6 +95,18 @@ mutation: $(STAMP) checkers
 	$(BIN)/mutmut run --max-children 2
 	$(BIN)/mutmut results
 
+# TeleoR 1.0, the differential tests' oracle (tests/differential/), built from the TeleoR 1.0
+# tools folder (../shared/tools/teleor1, or TELEOR1_TOOLS) into .tools/teleor1 with its
+# build.sh: about 90-190 s on two cores the first time, nothing afterwards (build.sh checks
+# its stamp).  Needs the Debian packages build-essential pkg-config libpcre2-dev
+# libglib2.0-dev python3 xz-utils (.ci/run installs them).
+TELEOR1_TOOLS ?= $(firstword $(wildcard ../shared/tools/teleor1 ../../shared/tools/teleor1 /work/shared/tools/teleor1))
+ORACLE := $(TOOLS)/teleor1
+
+oracle:
+	@test -n "$(TELEOR1_TOOLS)" && test -x "$(TELEOR1_TOOLS)/build.sh" || { echo "make oracle: the TeleoR 1.0 tools folder (build.sh, run1.sh) is not at ../shared/tools/teleor1: give TELEOR1_TOOLS=FOLDER" >&2; exit 1; }
+	sh "$(TELEOR1_TOOLS)/build.sh" "$(ORACLE)"
+
 # Fetch the pinned TLC release and verify its SHA-256 (needs internet).
 tlc: tools/tla2tools.jar
 
@@ -109,5 +121,9 @@ bench: setup
 	@$(BIN)/python -m pip install --quiet -e '.[dev,bench]'
 	$(BIN)/python bench/summary.py
 
+# Leaves the oracle (.tools/teleor1) alone: building it again takes minutes.  A .tools that
+# is a symbolic link (a worktree sharing the main checkout's tools) is not emptied.
 clean:
-	rm -rf $(VENV) $(TOOLS) .mypy_cache .pytest_cache .hypothesis $(NATIVE) teleor/lang/_lalr_native*.so
+	rm -rf $(VENV) .mypy_cache .pytest_cache .hypothesis $(NATIVE) teleor/lang/_lalr_native*.so
+	@if [ -d $(TOOLS) ] && [ ! -L $(TOOLS) ]; then \
+	  find $(TOOLS) -mindepth 1 -maxdepth 1 ! -name teleor1 -exec rm -rf {} +; fi
