@@ -44,8 +44,30 @@ def cmd_run(a: argparse.Namespace) -> int:
     if d is None:
         print(f"{case.name}: agree ({len(orecs)} steps)")
         return 0
-    print(compare.side_by_side(d))
-    return 1
+    if a.emulate:
+        print(compare.side_by_side(d))
+        return 1
+    from tests.differential import harness
+    v = harness.explain(case.program, case.steps, case.args, orecs)
+    print(f"{case.name}: {v.text()}")
+    if v.diff is not None and v.ok:
+        print(compare.side_by_side(v.diff))
+    return 0 if v.ok else 1
+
+
+def cmd_record(a: argparse.Namespace) -> int:
+    """Run TeleoR 1.0 on each case folder and store its log (oracle.jsonl)."""
+    status = 0
+    for folder in a.cases:
+        case = load(Path(folder))
+        o = oracle.run(case.program, case.script, case.args)
+        if o.refused:
+            print(f"{folder}: TeleoR 1.0 refuses:\n{o.refused}")
+            status = 2
+            continue
+        (Path(folder) / "oracle.jsonl").write_text(o.jsonl())
+        print(f"{folder}: recorded {len(o.records)} steps ({o.seconds:.1f} s)")
+    return status
 
 
 def cmd_gen(a: argparse.Namespace) -> int:
@@ -92,6 +114,9 @@ def main(argv: list[str] | None = None) -> int:
     r.add_argument("--emulate", help="1.0's ways the harness does around teleor, e.g. "
                    "percept_order,task_requests_at_once")
     r.set_defaults(func=cmd_run)
+    rec = sub.add_parser("record", help="run TeleoR 1.0 on case folders, store oracle.jsonl")
+    rec.add_argument("cases", nargs="+")
+    rec.set_defaults(func=cmd_record)
     g = sub.add_parser("gen", help="generate cases, run them on both, explain")
     g.add_argument("--seeds", default="0:20", help="LO:HI (or one seed)")
     g.add_argument("--workers", type=int, default=2)

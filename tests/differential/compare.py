@@ -182,6 +182,8 @@ def differing(o: Obs, t: Obs) -> list[str]:
         out.append("beliefs")
     if o.no_rule != t.no_rule:
         out.append("no rule")
+    if o.finished != t.finished:
+        out.append("agent ended")
     return out
 
 
@@ -191,6 +193,8 @@ def first_difference(oracle: list[Record], ours: list[Record]) -> Diff | None:
     for o, t in zip(oo, tt):
         if o.dead:
             break        # 1.0's agent was killed: nothing after it is comparable
+        if o.warning and "timeout" in o.warning:
+            return Diff(o.step, ["1.0's step ended on run1's hard timeout"], o, t)
         fields = differing(o, t)
         if fields:
             return Diff(o.step, fields, o, t)

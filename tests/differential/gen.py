@@ -88,6 +88,8 @@ class _Single:
             self.percepts.sort()
         self.dyn = rng.random() < 0.5
         self.msgs = rng.random() < 0.4
+        # timers cost 1.0's wall clock (a sleep step each): in about half the programs
+        self.allow_timers = rng.random() < 0.5
 
     def var(self, base: str) -> str:
         self.nvar += 1
@@ -236,9 +238,9 @@ class _Single:
         x = r.random()
         if proc.calls and x < 0.3:
             return self.call(r.choice(proc.calls), bound)
-        if x < 0.45:
+        if self.allow_timers and 0.3 <= x < 0.45:
             return self.timed(bound, proc)
-        if x < 0.5:
+        if 0.45 <= x < 0.5:
             return "()"
         return self.actions(bound)
 
@@ -247,6 +249,8 @@ class _Single:
         x = r.random()
         if x < 0.55:
             return guard
+        if not self.allow_timers and (0.68 <= x < 0.78 or x >= 0.92):
+            x = r.choice([0.6, 0.8, 0.9])     # the same forms without min_time
         t = r.choice(TIMES)
         if x < 0.68:
             cond = self.closed(bound)
@@ -387,22 +391,32 @@ _VARS = re.compile(r"\b[A-Z][A-Za-z0-9_]*\b")
 
 
 def _script(g: "_Single | _Multi", updates: bool, timers: bool) -> str:
+    """4 to 8 percept steps, each changing the percepts (a step that changes nothing
+    costs run1 a quiet period and shows nothing), and, with timers, one or two ``@sleep``
+    steps (at most 4 s in all: the slow suite's time is mostly 1.0's wall clock)."""
     r = g.r
-    steps = r.randint(5, 10)
+    steps = r.randint(4, 8)
     cur: list[str] = []
     lines: list[str] = []
+    slept = 0.0
     for i in range(steps):
-        nxt = g.next_set(cur) if i else [g.fact() for _ in range(r.randint(0, 2))]
+        nxt = [g.fact() for _ in range(r.randint(0, 2))] if not i else cur
+        for _ in range(6):
+            if not i or nxt != cur:
+                break
+            nxt = g.next_set(cur)
         nxt = list(dict.fromkeys(nxt))
         if updates:
             lines.append(_as_updates(r, cur, nxt) if i or nxt else "@raw []")
         else:
             lines.append(", ".join(nxt) if nxt else "@raw []")
         cur = nxt
-        if timers and i and r.random() < 0.35:
-            lines.append(f"@sleep {r.choice([1, 2, 2, 3])}")
-    if timers and not any(x.startswith("@sleep") for x in lines):
-        lines.insert(r.randint(2, len(lines)), f"@sleep {r.choice([2, 3])}")
+        if timers and i and slept < 3 and r.random() < 0.3:
+            s = r.choice([1, 2, 2, 2.5])
+            slept += s
+            lines.append(f"@sleep {s:g}")
+    if timers and not slept:
+        lines.insert(r.randint(1, len(lines)), f"@sleep {r.choice([2, 2.5])}")
     return "\n".join(lines) + "\n"
 
 
@@ -549,13 +563,13 @@ class _Multi:
         if x < 0.3:
             self.features.add("or_while")
             ready = f"ready(N) or_while hot({r.choice(res)})"
-        elif x < 0.4:
+        elif x < 0.34:
             self.features.update({"or_while", "min_time"})
             self.timers = True
             ready = f"ready(N) or_while min_time {r.choice(TIMES)}"
         msg = f" ++ got(N) to robo" if self.msgs and r.random() < 0.5 else ""
         lines.append(f"  {ready} ~> {use}{msg}")
-        if r.random() < 0.3:
+        if r.random() < 0.08:
             self.timers = True
             self.features.add("timed-sequence")
             lines.append(f"  hot({res[0]}) ~> [{prep} : {r.choice(TIMES)}, {use} : "

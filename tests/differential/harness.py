@@ -79,6 +79,7 @@ def explain(program_text: str, steps: list[Step], args: CaseArgs,
         if d is None:
             return Verdict("known" if listed else "agree", listed, steps=len(steps))
         if d.oracle.warning and "timeout" in d.oracle.warning:
+            # (a min_time firing that outlived its time: 1.0 loops; prepare() avoids it)
             return Verdict("not-comparable", listed, d,
                            f"1.0's step {d.step} ended on run1's hard timeout")
         # the fewest emulations (none first) under which the step agrees, or under which
@@ -149,6 +150,8 @@ def prepare(seed: int) -> Prepared:
         base = ours.run(g.program, steps, g.args, program=loaded)
         if base.refused:
             return Prepared(seed, attempt, g, rejected)
+        if "several-tasks" in g.features:
+            g, base = _eventful(g, loaded, base)
         if any(r.get("min_time_outlived") for r in base.records):
             rejected["min-time-outlived"] = rejected.get("min-time-outlived", 0) + 1
             continue
@@ -159,6 +162,25 @@ def prepare(seed: int) -> Prepared:
             continue
         return Prepared(seed, attempt, g, rejected)
     raise RuntimeError(f"seed {seed}: no usable candidate in {ATTEMPTS} attempts: {rejected}")
+
+
+def _eventful(g: gen.Generated, program: ours.Program, base: ours.TeleorRun
+              ) -> tuple[gen.Generated, ours.TeleorRun]:
+    """The script without its percept steps that change no task's stack in teleor's run
+    (at least four steps are kept).  For a program with task_atomic procedures such a step
+    costs run1 a second: 1.0's resources evaluator logs nothing when no stack changes, so
+    run1 waits out its grace period."""
+    lines = [x for x in g.script.splitlines() if x.strip()]
+    while len(lines) > 4:
+        quiet = next((i for i, rec in enumerate(base.records)
+                      if i and not rec["call_stacks"] and not rec["percepts"].startswith("@")),
+                     None)
+        if quiet is None:
+            break
+        del lines[quiet]
+        g = replace(g, script="\n".join(lines) + "\n")
+        base = ours.run(g.program, read_script(g.script), g.args, program=program)
+    return g, base
 
 
 @dataclass

@@ -150,6 +150,29 @@ def _or_while_re_solves(c: Context) -> bool:
     return False
 
 
+def _computed_args(c: Context) -> bool:
+    """An action argument computed by a function or arithmetic (``move(N + 1)``): teleor
+    refires when its value changes (refman 6.4: another instantiation of the rule's
+    variables is a refiring); 1.0's translator makes the computed value a fresh variable
+    that its rule identity leaves out, so the task keeps the stale action."""
+    o, t = c.diff.oracle, c.diff.ours
+    for task, news in t.news.items():
+        if o.news.get(task):
+            continue
+        for line in news:
+            depth, _, rest = line.partition(": ")
+            if not rest.endswith(" refired"):
+                continue
+            choice = rest.removesuffix(" refired")
+            d = int(depth)
+            os_ = o.stack.get(task, ())
+            call, _, rule = choice.rpartition(" - ")
+            if d < len(os_) and os_[d] == choice and _rule_has(c.program, call, int(rule),
+                                                                "computed"):
+                return True
+    return False
+
+
 def _rule_has(program: Program, call_text: str, rule: int, form: str) -> bool:
     try:
         t = deref(terms.read(call_text))
@@ -161,6 +184,8 @@ def _rule_has(program: Program, call_text: str, rule: int, form: str) -> bool:
     r = proc.rules[rule - 1]
     if form == "or_while":
         return r.while_ is not None
+    if form == "computed":
+        return bool(r.computed)
     return False
 
 
@@ -351,6 +376,12 @@ KNOWN: list[Known] = [
           "`G or_while W` continues while Wθ or Gθ holds with the same bindings (refman "
           "6.4); 1.0's code solves G again once Wθ fails and refires with its first answer.",
           "kept-or-while-same-instance", recognise=_or_while_re_solves),
+    Known("computed-action-arguments", "kept",
+          "An action argument computed by a function or arithmetic (`move(N + 1)`): "
+          "teleor refires when its value changes (refman 6.4: the same rule with another "
+          "instantiation of its variables is refired); 1.0 leaves the computed value out "
+          "of the rule's identity and keeps sending the old action.",
+          "kept-computed-action-arguments", recognise=_computed_args),
     Known("overlapping-resources", "kept",
           "A user's overlapping_resources: 1.0 calls it on (earlier task's, asker's) "
           "resource lists and lets it replace the shared-resource test; teleor calls it "
@@ -360,7 +391,7 @@ KNOWN: list[Known] = [
     Known("kill-task-clears-arbiter", "kept",
           "kill_task: 1.0 clears every task's arbiter state (a retract with an unbound "
           "task name); teleor ends only the killed task and releases only its resources.",
-          "kept-kill-task", recognise=_killed_before),
+          "kept-kill-task-clears-arbiter", recognise=_killed_before),
     Known("atomic-timer-stops-evaluator", "kept",
           "In a program with task_atomic procedures, 1.0's evaluator stops for good after "
           "the first evaluation that sets a timer (a min_time, a timed sequence): a bug "

@@ -77,9 +77,10 @@ class OracleRun:
     refused: str | None = None
     stderr: str = ""
     seconds: float = 0.0
+    raw: str = ""                  # run1's output as it printed it
 
     def jsonl(self) -> str:
-        return "".join(json.dumps(r) + "\n" for r in self.records)
+        return self.raw or "".join(json.dumps(r) + "\n" for r in self.records)
 
 
 class OracleError(RuntimeError):
@@ -114,7 +115,7 @@ def run(program: str, script: str, args: CaseArgs, quiet: float = QUIET,
 
 def parse_log(text: str, stderr: str = "") -> OracleRun:
     """run1's JSON lines (a stored ``oracle.jsonl`` or a run's output)."""
-    out = OracleRun(stderr=stderr)
+    out = OracleRun(stderr=stderr, raw=text)
     for line in text.splitlines():
         if not line.strip():
             continue
