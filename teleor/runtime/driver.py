@@ -166,6 +166,7 @@ class Driver:
         """Start a task between rounds (an ``arbiter`` event says so); ValueError if a task
         of that name runs."""
         self.agent.start_task(name, call)
+        self.last.pop(name, None)   # a task of that name that ended: its round is not this one's
         self.names[name] = term_text(call)
         self._more_tasks()
         self._tasks_event(self.clock.now(), [(name, "Start", None)])
@@ -194,6 +195,14 @@ class Driver:
             if what == "Start" and name not in self.names and name in self.agent.tasks:
                 self.names[name] = term_text(self.agent.tasks[name].root)
         self._more_tasks()
+
+    def _forget_started(self, out: AgentRound) -> None:
+        """A task started in this update has had no round yet: the latest round of an
+        ended task of the same name (its timers, such as a min time due earlier) is not
+        its own."""
+        for name, what, _ in out.sequence:
+            if what == "Start":
+                self.last.pop(name, None)
 
     def _tasks_event(self, now: float, sequence: list[tuple[str, str, list[str] | None]]
                      ) -> None:
@@ -226,6 +235,7 @@ class Driver:
                     self.router.send(msg, to, self.me)
             for stops in out.killed.values():
                 self._send(stops)
+            self._forget_started(out)
             self._hook_outputs(out, now, remember, forget, globals_)
             wakeups = [self.last[n].wakeup for n in self.agent.tasks
                        if n in self.last and self.last[n].wakeup is not None]
@@ -268,6 +278,7 @@ class Driver:
             self._send(stops)
         if out.sequence:
             self._note_started(out)
+            self._forget_started(out)
             self._tasks_event(now, out.sequence)
 
     def _timers_until(self, t: float) -> None:
