@@ -46,6 +46,7 @@ class Obs:
     outlived: bool = False    # a min_time firing outlived its time (teleor's log says)
     timer: bool = False       # a round of the step asked for a timer (teleor's log says)
     finished: bool = False    # 1.0 sent `finish`: its agent was killed in this step
+    stdout: tuple[str, ...] = ()   # what 1.0's interpreter printed in the step
     reports: int = 0          # call stacks logged in the step
     sent: int = 0             # actions messages in the step (1.0's log says)
 
@@ -117,6 +118,7 @@ def observe(records: Iterable[Record]) -> list[Obs]:
         ob.messages = tuple(sorted(terms.canon(m) for m in rec.get("messages", [])
                                    if m != "finish"))
         ob.beliefs = _beliefs(rec.get("beliefs"))
+        ob.stdout = tuple(rec.get("stdout", []))
         for text in rec.get("stdout", []):
             m = _NO_RULE.search(text)
             if m:

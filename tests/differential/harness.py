@@ -23,6 +23,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Iterator
 
+from teleor.runtime.evaluator import Program
 from tests.differential import compare, gen, known, oracle, ours
 from tests.differential.case import Case
 from tests.differential.script import CaseArgs, Step, read_script
@@ -84,7 +85,8 @@ def explain(program_text: str, steps: list[Step], args: CaseArgs,
                            f"1.0's step {d.step} ended on run1's hard timeout")
         # the fewest emulations (none first) under which the step agrees, or under which
         # what still differs there is one a classifier recognises
-        found = None
+        found: tuple[tuple[known.Known, ...], ours.Emulate, ours.TeleorRun,
+                     tuple[str, compare.Diff] | None] | None = None
         variants = list(_variants(program_text, steps, args, program, emulate, run))
         diffs = [compare.first_difference(oracle_records, r2.records) for _, _, r2 in variants]
         for (combo, e2, r2), d2 in zip(variants, diffs):   # emulations that settle it
@@ -111,7 +113,7 @@ def explain(program_text: str, steps: list[Step], args: CaseArgs,
             return Verdict("known", listed, recognised[1], steps=len(steps))
 
 
-def _variants(program_text: str, steps: list[Step], args: CaseArgs, program: ours.Program,
+def _variants(program_text: str, steps: list[Step], args: CaseArgs, program: Program,
               emulate: ours.Emulate, run: ours.TeleorRun
               ) -> Iterator[tuple[tuple[known.Known, ...], ours.Emulate, ours.TeleorRun]]:
     """The run as it is, then with each set of emulations not yet on, fewest first."""
@@ -164,7 +166,7 @@ def prepare(seed: int) -> Prepared:
     raise RuntimeError(f"seed {seed}: no usable candidate in {ATTEMPTS} attempts: {rejected}")
 
 
-def _eventful(g: gen.Generated, program: ours.Program, base: ours.TeleorRun
+def _eventful(g: gen.Generated, program: Program, base: ours.TeleorRun
               ) -> tuple[gen.Generated, ours.TeleorRun]:
     """The script without its percept steps that change no task's stack in teleor's run
     (at least four steps are kept).  For a program with task_atomic procedures such a step

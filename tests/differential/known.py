@@ -330,6 +330,19 @@ def _atomic_timer_stops_evaluator(c: Context) -> bool:
     return all(t.news.get(task, ())[:len(news)] == news for task, news in o.news.items())
 
 
+def _uncaught_throw(c: Context) -> bool:
+    """An action that throws (start_named_task with a name in use, kill_task of no task)
+    ends 1.0's evaluator thread ("Uncaught throw in thread: ..."): from then on it
+    evaluates nothing."""
+    first = next((i for i, ob in enumerate(c.oracle[:c.k + 1])
+                  if any("Uncaught throw in thread" in x for x in ob.stdout)), None)
+    if first is None:
+        return False
+    return all(ob.reports == 0 and ob.sent == 0 for ob in c.oracle[first + 1:c.k + 1]) \
+        and (first < c.k or all(c.diff.ours.news.get(t, ())[:len(n)] == n
+                                for t, n in c.diff.oracle.news.items()))
+
+
 def _idle_after_running(c: Context) -> bool:
     """Issue 29, rule 2: an idle task asking for a resource that a running task releases
     in the same update gets it at once in 1.0 (running tasks respond first); teleor's idle
@@ -356,7 +369,10 @@ def _atomic_exit(c: Context) -> bool:
     for task, before, so, st in _changed_entries(c):
         if before[0] != "running" or so[0] != "waiting" or st[0] != "running":
             continue
-        depth = next((i for i, line in enumerate(c.before(c.ours).stack.get(task, ()))
+        prev = c.before(c.ours)
+        if prev is None:
+            continue
+        depth = next((i for i, line in enumerate(prev.stack.get(task, ()))
                       if c.is_atomic(line.rsplit(" - ", 1)[0])), None)
         if depth is None:
             continue
@@ -398,6 +414,11 @@ KNOWN: list[Known] = [
           "in eval_resources_handler_ (its Delay bound to -1 by log_eval_timeout_); "
           "teleor goes on evaluating.",
           "kept-atomic-timer-stops-evaluator", recognise=_atomic_timer_stops_evaluator),
+    Known("uncaught-throw-stops-evaluator", "kept",
+          "An action that throws (start_named_task with a task name in use, kill_task of "
+          "no task): 1.0 prints `Uncaught throw in thread` and its evaluator thread ends, "
+          "so nothing is evaluated any more; teleor goes on.",
+          "kept-uncaught-throw-stops-evaluator", recognise=_uncaught_throw),
     Known("no-fireable-rule", "kept",
           "A task with no fireable rule: 1.0 kills the whole agent; teleor fails that "
           "task (its actions stopped, its resources released) and the others go on.",

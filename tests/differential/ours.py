@@ -36,12 +36,12 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
-from teleor.lang.parser import parse_query, parse_text
+from teleor.lang.parser import parse_text
 from teleor.logic.compile import Context
-from teleor.logic.ground import term_of
+from teleor.logic.ground import parse_term, term_of
 from teleor.logic.terms import Atom, Struct, Term, Var, deref, is_ground, list_items, \
     resolve, term_text, undo, unify
-from teleor.runtime.beliefs import fact_key
+from teleor.runtime.beliefs import Snapshot, fact_key
 from teleor.runtime.driver import Driver
 from teleor.runtime.evaluator import Evaluator, Program, Round
 from teleor.runtime.events import Event, RoundEvent
@@ -89,9 +89,10 @@ class _Router:
 class _Driver(Driver):
     """The driver, keeping each round it runs (typed) for the step's record."""
 
-    def __init__(self, *args: Any, **kwargs: Any) -> None:
+    def __init__(self, program: Program, tasks: list[tuple[str, Term]], sink: ListSink,
+                 router: _Router) -> None:
         self.seen: list[RoundEvent] = []
-        super().__init__(*args, **kwargs)
+        super().__init__(program, tasks, sink, router=router, monitor=True)
 
     def _emit(self, ev: Event) -> None:
         if isinstance(ev, RoundEvent):
@@ -141,7 +142,7 @@ def run(program_text: str, steps: list[Step], args: CaseArgs, clock: Clock = NOM
         program = loaded
     assert args.task is not None
     try:
-        call = term_of(parse_query(args.task, "<task>"), program.db)  # type: ignore[arg-type]
+        call = term_of(parse_term(args.task, "<task>"), program.db)
     except Exception as err:   # a start call teleor cannot read: the run is refused
         return TeleorRun(refused=f"the task call `{args.task}`: {err}")
     if not is_ground(call) or not program.is_procedure_call(call):
@@ -171,7 +172,7 @@ class _Run:
 
     def go(self, call: Term, steps: list[Step]) -> TeleorRun:
         driver = self.driver = _Driver(self.program, [(self.args.task_name, call)], self.sink,
-                                       router=self.router, monitor=True)
+                                       self.router)
         out = TeleorRun(trace=self.sink.events)
         now = 0.0
         for i, step in enumerate(steps):
@@ -220,11 +221,11 @@ class _Run:
         """1.0's ``'$forget_remember_percepts'`` on the model of its percept store, and
         the result to teleor as one whole batch, in that order."""
         for f in forgets:
-            fs = self.order.get(fact_key(f), [])  # type: ignore[arg-type]
+            fs = self.order.get(_key(f), [])
             if f in fs:
                 fs.remove(f)
         for r in remembers:
-            self.order.setdefault(fact_key(r), []).insert(0, r)  # type: ignore[arg-type]
+            self.order.setdefault(_key(r), []).insert(0, r)
         self.driver.percepts([f for fs in self.order.values() for f in fs], now)
 
     def _requests_at_once(self, mark_rounds: int, now: float) -> None:
@@ -242,7 +243,7 @@ class _Run:
     def _updates(self, items: list[Term]) -> tuple[list[Term], list[Term]]:
         """``handle_percepts_updates_`` of trSys.ql on the current percepts (matched in
         teleor's order, or 1.0's when that is emulated)."""
-        snap: Any = self.driver.agent.store.snapshot()
+        snap: Snapshot | _Ordered = self.driver.agent.store.snapshot()
         if self.emulate.percept_order:
             snap = _Ordered(self.order)
         forgets: list[Term] = []
@@ -328,7 +329,7 @@ class _Run:
             rec["min_time_outlived"] = True
         return rec
 
-    def _outlived(self, snap: Any) -> bool:
+    def _outlived(self, snap: Snapshot) -> bool:
         """Is a firing with a ``min_time`` still on a stack after its time ran out?  (Then
         TeleoR 1.0's evaluator wakes up without pause until the stack changes -- its
         timeout is never renewed -- and no step of run1 ends quietly: such a script
@@ -396,6 +397,12 @@ class _Run:
         return terms.show(built)
 
 
+def _key(f: Term) -> tuple[str, int]:
+    key = fact_key(f)
+    assert key is not None   # (a percept that passed the percept check)
+    return key
+
+
 class _Ordered:
     """The model of 1.0's percept store, asked as a snapshot is (``facts(key)``)."""
 
@@ -437,7 +444,7 @@ def _update_pattern(t: Term) -> tuple[Term, Term]:
     return Struct(t.name, tuple(pat)), Struct(t.name, tuple(fact))
 
 
-def _matches(snap: Any, pattern: Term, first: bool) -> list[Term]:
+def _matches(snap: "Snapshot | _Ordered", pattern: Term, first: bool) -> list[Term]:
     """The current percepts that match ``pattern``, in the store's order."""
     key = fact_key(pattern)
     if key is None:
