@@ -39,6 +39,7 @@ class Obs:
     how: dict[str, tuple[str, ...]] = field(default_factory=dict)   # last report's lines
     messages: tuple[str, ...] = ()
     beliefs: tuple[str, ...] | None = None
+    belief_updates: tuple[tuple[str, ...], ...] = ()   # each update's (teleor's log)
     no_rule: dict[str, str] = field(default_factory=dict)   # task -> call with no rule
     dead: bool = False        # 1.0's agent was killed before this step
     warning: str | None = None
@@ -118,6 +119,8 @@ def observe(records: Iterable[Record]) -> list[Obs]:
         ob.messages = tuple(sorted(terms.canon(m) for m in rec.get("messages", [])
                                    if m != "finish"))
         ob.beliefs = _beliefs(rec.get("beliefs"))
+        ob.belief_updates = tuple(b for b in (_beliefs(x) for x in rec.get("belief_updates", []))
+                                  if b is not None)
         ob.stdout = tuple(rec.get("stdout", []))
         for text in rec.get("stdout", []):
             m = _NO_RULE.search(text)
@@ -180,7 +183,10 @@ def differing(o: Obs, t: Obs) -> list[str]:
             out.append(f"firings of {task}")
     if o.messages != t.messages:
         out.append("messages")
-    if o.beliefs is not None and o.beliefs != t.beliefs:
+    if o.beliefs is not None and o.beliefs != t.beliefs and not (
+            t.timer and o.beliefs in t.belief_updates):
+        # (1.0 lists its beliefs when an evaluation begins, and not while a timer is
+        # pending: with a timer its last listing may be of an earlier update of the step)
         out.append("beliefs")
     if o.no_rule != t.no_rule:
         out.append("no rule")

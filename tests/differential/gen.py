@@ -90,6 +90,11 @@ class _Single:
         self.msgs = rng.random() < 0.4
         # timers cost 1.0's wall clock (a sleep step each): in about half the programs
         self.allow_timers = rng.random() < 0.5
+        # relations defined by rules over the percepts, read in guards
+        self.rels = "dist" in self.percepts and rng.random() < 0.4
+        # facts of the dyn relation in the program text (initial beliefs), and a counter
+        self.initial = [f"seen({t})" for t in THINGS if self.dyn and rng.random() < 0.2]
+        self.counter = self.dyn and rng.random() < 0.3
 
     def var(self, base: str) -> str:
         self.nvar += 1
@@ -99,13 +104,20 @@ class _Single:
     def literal(self, bound: dict[str, str]) -> tuple[str, dict[str, str]]:
         """One positive literal, and the variables it binds."""
         r = self.r
-        p = r.choice(self.percepts + (["seen"] if self.dyn else []))
+        p = r.choice(self.percepts + (["seen"] if self.dyn else [])
+                     + (["nearby", "far"] if self.rels else []))
         types = _PERCEPTS.get(p, ("thing",))
         args: list[str] = []
         new: dict[str, str] = {}
         for t in types:
             same = [v for v, vt in bound.items() if vt == t]
             x = r.random()
+            if p == "far":       # rel far(!thing): its argument is given
+                self.features.add("defined-relation")
+                args.append(r.choice(same) if same and x < 0.6 else r.choice(THINGS))
+                continue
+            if p == "nearby":
+                self.features.add("defined-relation")
             if same and x < 0.3:
                 args.append(r.choice(same))
             elif x < 0.55:
@@ -122,12 +134,16 @@ class _Single:
 
     def negative(self, bound: dict[str, str]) -> str:
         r = self.r
-        p = r.choice(self.percepts + (["seen"] if self.dyn else []))
+        p = r.choice(self.percepts + (["seen"] if self.dyn else [])
+                     + (["nearby", "far"] if self.rels else []))
         types = _PERCEPTS.get(p, ("thing",))
         args = []
         for t in types:
             same = [v for v, vt in bound.items() if vt == t]
             x = r.random()
+            if p == "far":
+                args.append(r.choice(same) if same and x < 0.6 else r.choice(THINGS))
+                continue
             if same and x < 0.4:
                 args.append(r.choice(same))
             elif x < 0.7:
@@ -200,6 +216,10 @@ class _Single:
         els = []
         for i in range(n):
             act = self.action(bound)
+            if proc.calls and self.r.random() < 0.25:
+                # an element may be a procedure call (refman 6.4): evaluated like a call
+                act = self.call(self.r.choice(proc.calls), bound)
+                self.features.add("timed-sequence-of-calls")
             if i == n - 1 and self.r.random() < 0.4:
                 self.features.add("timed-sequence-untimed-last")
                 els.append(act)
@@ -320,6 +340,12 @@ class _Single:
                     self.features.add("++")
                     body += f" ++ {aux}"
             lines.append(self.rule(f"  {head} ~> {body}", params))
+        if proc.name == "top" and self.counter and len(lines) > 2:
+            self.features.add("counter")
+            lit, _ = self.literal(params)
+            at = r.randint(1, len(lines) - 1)
+            lines.insert(at, self.rule(f"  count(C) & C < 2 & {lit} ~+> forget([count(C)]) ; "
+                                       f"remember([count(C + 1)])", params))
         lines.append("}")
         return lines
 
@@ -344,7 +370,13 @@ class _Single:
         head.append("tel_action " + ", ".join(f"{a}({', '.join(t)})"
                                               for a, t in _ACTIONS.items()))
         if self.dyn:
-            head.append("dyn seen(thing)")
+            head.append("dyn seen(thing)" + (", count(int)" if self.counter else ""))
+            head += self.initial + (["count(0)"] if self.counter else [])
+            if self.initial:
+                self.features.add("initial-beliefs")
+        if self.rels:
+            head += ["rel nearby(?thing)", "nearby(T) <= dist(T, N) & N < 3",
+                     "rel far(!thing)", "far(T) <= dist(T, N) & N >= 3"]
         head.append("tel_start top()")
         if subs:
             head.append("tel " + ", ".join(s.decl for s in subs))
@@ -479,7 +511,7 @@ class _Multi:
         r = self.r
         head = ["def res ::= r1 | r2 | r3", "def resource == res", "def jobn ::= 1..3"]
         if self.msgs:
-            head.append("def message ::= gone(jobn) | got(jobn)")
+            head.append("def message ::= gone(jobn) | got(jobn) | runs(atom) | waits(atom)")
             self.features.add("message")
         head.append("tel_percept done(jobn), ready(jobn), go(jobn), stop(jobn), hot(res)")
         head.append("tel_action use(res, jobn), prep(res, jobn), both(res, res, jobn)")
@@ -511,6 +543,21 @@ class _Multi:
             return f"start_named_task(job2({n}, {self.res[n]}, {other}), j{n})"
         return f"start_named_task(job({n}, {self.res[n]}), j{n})"
 
+    def coordination(self) -> list[str]:
+        """Rules of main that read who runs and who waits (messages say so)."""
+        r = self.r
+        if not self.msgs or r.random() < 0.5:
+            return []
+        self.features.add("coordination-facts")
+        out = []
+        n = r.randint(1, self.ntasks)
+        if r.random() < 0.5:
+            out.append(f"  running(j{n}) ~+> runs(j{n}) to robo")
+        if r.random() < 0.5:
+            m = r.randint(1, self.ntasks)
+            out.append(f"  waiting(j{m}) & task(j{m}, _) ~+> waits(j{m}) to robo")
+        return out
+
     def main(self) -> list[str]:
         r = self.r
         lines = ["main() {"]
@@ -523,12 +570,14 @@ class _Multi:
         if self.at_once:
             self.features.add("start-at-once")
             starts = " ; ".join(self.start(n) for n in range(1, self.ntasks + 1))
+            lines += self.coordination()
             lines.append(f"  true ~+> {starts}")
         else:
             self.features.add("start-on-percept")
             for n in range(1, self.ntasks + 1):
                 stop = f" & not stop({n})" if self.kills else ""
                 lines.append(f"  go({n}){stop} & not task(j{n}, _) ~+> {self.start(n)}")
+            lines += self.coordination()
             lines.append("  true ~> ()")
         lines.append("}")
         return lines

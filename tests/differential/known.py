@@ -343,6 +343,34 @@ def _uncaught_throw(c: Context) -> bool:
                                 for t, n in c.diff.oracle.news.items()))
 
 
+_WAITING = {("waiting", 1), ("get_waiting_resources", 1)}
+
+
+def _waiting_includes_idle(c: Context) -> bool:
+    """``waiting(T)`` and ``get_waiting_resources(L)``: in 1.0 every task that is not
+    running is in its wait queue (``__waiting__``), an idle one too (with no resources);
+    teleor's hold only for tasks that wait for resources.  The difference shows in a
+    firing of a procedure that reads them."""
+    readers = {key for key, reads in c.program.reads.items()
+               if reads is not None and reads & _WAITING}
+    if not readers:
+        return False
+    o, t = c.diff.oracle, c.diff.ours
+    for task in c.tasks():
+        on, tn = o.news.get(task, ()), t.news.get(task, ())
+        for line in set(on) ^ set(tn):
+            call = line.split(": ", 1)[1].rsplit(" - ", 1)[0]
+            term = c.call_term(call)
+            if term is None:
+                continue
+            term = deref(term)
+            key = (term.name, len(term.args)) if type(term) is Struct else (
+                (term.name, 0) if type(term) is Atom else None)
+            if key in readers:
+                return True
+    return False
+
+
 def _idle_after_running(c: Context) -> bool:
     """Issue 29, rule 2: an idle task asking for a resource that a running task releases
     in the same update gets it at once in 1.0 (running tasks respond first); teleor's idle
@@ -443,6 +471,13 @@ PENDING: list[Known] = [
           "Issue 28, rule 1: a new firing on the path to a running task's atomic call "
           "means the task left it: it releases and queues as the newest waiter.",
           "pending-atomic-exit-releases", recognise=_atomic_exit, owner="lane-arbiter"),
+    Known("waiting-includes-idle", "pending",
+          "Found by this harness, reported to lane arbiter: 1.0's waiting(T) and "
+          "get_waiting_resources(L) read its wait queue, which holds every task that is "
+          "not running (an idle one with no resources); teleor's hold only for tasks that "
+          "wait for resources.",
+          "pending-waiting-includes-idle", recognise=_waiting_includes_idle,
+          owner="lane-arbiter (reported)"),
 ]
 
 ALL: list[Known] = KNOWN + PENDING

@@ -17,6 +17,7 @@ import json
 import os
 import subprocess
 import tempfile
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -90,6 +91,29 @@ class OracleError(RuntimeError):
 def run(program: str, script: str, args: CaseArgs, quiet: float = QUIET,
         timeout: float = 300.0, name: str = "program") -> OracleRun:
     """Run ``program`` (TeleoR 1.0 text) on ``script`` (run1's format) on the oracle."""
+    for attempt in range(RETRIES + 1):
+        try:
+            return _run(program, script, args, quiet, timeout, name)
+        except _Infrastructure as err:
+            if attempt == RETRIES:
+                raise OracleError(f"run1 failed {RETRIES + 1} times: {err}") from None
+            time.sleep(1 + attempt)
+    raise AssertionError("unreachable")
+
+
+RETRIES = 2
+"""run1 runs that fail for want of machine (Pedro or the interpreter did not start in
+time on a loaded machine) are tried again this many times."""
+
+_REFUSALS = ("consult failed", "start command failed")
+
+
+class _Infrastructure(Exception):
+    pass
+
+
+def _run(program: str, script: str, args: CaseArgs, quiet: float, timeout: float,
+         name: str) -> OracleRun:
     tools = tools_dir()
     if tools is None or not available():
         raise OracleError(missing())
@@ -107,7 +131,10 @@ def run(program: str, script: str, args: CaseArgs, quiet: float = QUIET,
         except subprocess.TimeoutExpired as err:
             raise OracleError(f"run1 took more than {timeout} s") from err
     if proc.returncode == 2:
-        return OracleRun(refused=proc.stderr.strip() or proc.stdout.strip(), stderr=proc.stderr)
+        why = proc.stderr.strip() or proc.stdout.strip()
+        if not any(r in why for r in _REFUSALS):
+            raise _Infrastructure(why[-500:])
+        return OracleRun(refused=why, stderr=proc.stderr)
     if proc.returncode != 0:
         raise OracleError(f"run1 exited {proc.returncode}: {proc.stderr.strip()[-2000:]}")
     return parse_log(proc.stdout, proc.stderr)

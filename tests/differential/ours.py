@@ -92,10 +92,13 @@ class _Driver(Driver):
     def __init__(self, program: Program, tasks: list[tuple[str, Term]], sink: ListSink,
                  router: _Router) -> None:
         self.seen: list[RoundEvent] = []
+        self.updates: list[Snapshot] = []    # the BeliefStore each update's rounds saw
         super().__init__(program, tasks, sink, router=router, monitor=True)
 
     def _emit(self, ev: Event) -> None:
         if isinstance(ev, RoundEvent):
+            if not self.seen or self.seen[-1].update != ev.update:
+                self.updates.append(self.agent.store.snapshot())   # what the round saw
             self.seen.append(ev)
         super()._emit(ev)
 
@@ -169,6 +172,7 @@ class _Run:
         self.waiting: dict[str, bool] = {}
         self.failed: set[str] = set()
         self.ended: dict[str, int] = {}    # task name -> the update after which it ended
+        self.mark_updates = 0
 
     def go(self, call: Term, steps: list[Step]) -> TeleorRun:
         driver = self.driver = _Driver(self.program, [(self.args.task_name, call)], self.sink,
@@ -177,6 +181,7 @@ class _Run:
         now = 0.0
         for i, step in enumerate(steps):
             mark_sent, mark_rounds = len(self.router.sent), len(driver.seen)
+            self.mark_updates = len(driver.updates)
             if step.kind == "sleep":
                 now += step.seconds + self.clock.sleep_extra
                 driver.at(now)
@@ -314,11 +319,14 @@ class _Run:
         messages = [terms.show(m.message) for m in self.router.sent[mark_sent:]
                     if _to_robot(m.to, self.robot)]
         snap = driver.agent.store.snapshot()
-        beliefs = sorted(terms.show(f) for k in self.belief_keys for f in snap.facts(k))
         rec: Record = {"step": i, "percepts": step.label,
                        "current": dict(sorted(self.current.items())),
-                       "messages": messages, "beliefs": "[" + ", ".join(beliefs) + "]",
+                       "messages": messages, "beliefs": self._beliefs(snap),
                        "call_stacks": stacks, "time": round(driver.clock.now(), 6)}
+        # the BeliefStore at each update of the step: TeleoR 1.0 lists its beliefs when an
+        # evaluation begins (and not while a timer is pending), so its last listing can be
+        # of an update before the step's last
+        rec["belief_updates"] = [self._beliefs(s) for s in driver.updates[self.mark_updates:]]
         if errors:
             rec["errors"] = errors
         if killed:
@@ -328,6 +336,10 @@ class _Run:
         if self._outlived(snap):
             rec["min_time_outlived"] = True
         return rec
+
+    def _beliefs(self, snap: Snapshot) -> str:
+        return "[" + ", ".join(sorted(terms.show(f) for k in self.belief_keys
+                                      for f in snap.facts(k))) + "]"
 
     def _outlived(self, snap: Snapshot) -> bool:
         """Is a firing with a ``min_time`` still on a stack after its time ran out?  (Then
