@@ -221,8 +221,10 @@ def show_obs(ob: Obs) -> list[str]:
         if task in ob.how:
             lines.append(f"      logged: {' > '.join(ob.how[task])}")
         lines.append(f"      stack: {' > '.join(ob.stack.get(task, ())) or '-'}")
-        if ob.news.get(task):
-            lines.append(f"      new: {'; '.join(ob.news[task])}")
+        news = ob.news.get(task, ())
+        if news:
+            more = f"; ... ({len(news) - 12} more)" if len(news) > 12 else ""
+            lines.append(f"      new: {'; '.join(news[:12])}{more}")
     if ob.messages:
         lines.append(f"    messages: {', '.join(ob.messages)}")
     lines.append(f"    beliefs: {'(not listed)' if ob.beliefs is None else ', '.join(ob.beliefs)}")

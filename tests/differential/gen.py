@@ -21,7 +21,7 @@ Scripts use the ``all`` convention or (one in four) ``updates`` with ``r_``/``f_
 ``u_``/``fa_``; each step changes the percepts a little (a fact added or dropped, a
 number changed), so that firings continue, refire and change.  Timings are coarse:
 ``min_time`` and timed-sequence durations are 1.5 s or more, and a program with timers
-gets ``@sleep`` steps of 1 to 3 s.
+gets an ``@sleep`` step of 2 or 2.5 s.
 
 Names are chosen so that they are nobody's built-in in Qu-Prolog (``see/1`` is its file
 input, for instance: a percept called ``see`` does not consult).
@@ -316,7 +316,7 @@ class _Single:
         params = dict(proc.params)
         n = r.randint(2, 5)
         lines = [f"{proc.head} {{"]
-        catch_all = r.random() > 0.08
+        catch_all = r.random() > 0.04
         if not catch_all:
             self.features.add("no-catch-all")
         for i in range(n):
@@ -423,14 +423,13 @@ _VARS = re.compile(r"\b[A-Z][A-Za-z0-9_]*\b")
 
 
 def _script(g: "_Single | _Multi", updates: bool, timers: bool) -> str:
-    """4 to 8 percept steps, each changing the percepts (a step that changes nothing
-    costs run1 a quiet period and shows nothing), and, with timers, one or two ``@sleep``
-    steps (at most 4 s in all: the slow suite's time is mostly 1.0's wall clock)."""
+    """4 to 7 percept steps, each changing the percepts (a step that changes nothing
+    costs run1 a quiet period and shows nothing), and, with timers, one ``@sleep`` step
+    of 2 or 2.5 s (the slow suite's time is mostly 1.0's wall clock)."""
     r = g.r
-    steps = r.randint(4, 8)
+    steps = r.randint(4, 7)
     cur: list[str] = []
     lines: list[str] = []
-    slept = 0.0
     for i in range(steps):
         nxt = [g.fact() for _ in range(r.randint(0, 2))] if not i else cur
         for _ in range(6):
@@ -443,11 +442,7 @@ def _script(g: "_Single | _Multi", updates: bool, timers: bool) -> str:
         else:
             lines.append(", ".join(nxt) if nxt else "@raw []")
         cur = nxt
-        if timers and i and slept < 3 and r.random() < 0.3:
-            s = r.choice([1, 2, 2, 2.5])
-            slept += s
-            lines.append(f"@sleep {s:g}")
-    if timers and not slept:
+    if timers:
         lines.insert(r.randint(1, len(lines)), f"@sleep {r.choice([2, 2.5])}")
     return "\n".join(lines) + "\n"
 

@@ -9,9 +9,10 @@ entry explains is *unexplained*: a failure.
 
 :func:`prepare` turns a generated seed into a case teleor's log is sure of: a candidate
 whose teleor log changes when the steps take other lengths of time (so 1.0's wall-clock
-jitter could decide it), or in which a ``min_time`` firing outlives its time (1.0 then
-wakes its evaluator without pause and no step ends), is replaced by the next candidate of
-the same seed.  :func:`check_generated` runs one prepared case on both systems.
+jitter could decide it), in which a ``min_time`` firing outlives its time (1.0 then wakes
+its evaluator without pause and no step ends), or whose belief updates trigger each other
+without end (1.0 then evaluates for ever; teleor stops after 20 rounds at one instant), is
+replaced by the next candidate of the same seed.  :func:`check_generated` runs one prepared case on both systems.
 """
 
 from __future__ import annotations
@@ -154,8 +155,12 @@ def prepare(seed: int) -> Prepared:
             return Prepared(seed, attempt, g, rejected)
         if "several-tasks" in g.features:
             g, base = _eventful(g, loaded, base)
+            steps = read_script(g.script)
         if any(r.get("min_time_outlived") for r in base.records):
             rejected["min-time-outlived"] = rejected.get("min-time-outlived", 0) + 1
+            continue
+        if any(r.get("belief_loop") for r in base.records):
+            rejected["belief-loop"] = rejected.get("belief-loop", 0) + 1
             continue
         if not all(compare.first_difference(
                 base.records, ours.run(g.program, steps, g.args, clock, program=loaded).records)

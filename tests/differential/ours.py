@@ -173,6 +173,7 @@ class _Run:
         self.failed: set[str] = set()
         self.ended: dict[str, int] = {}    # task name -> the update after which it ended
         self.mark_updates = 0
+        self.mark_events = 0
 
     def go(self, call: Term, steps: list[Step]) -> TeleorRun:
         driver = self.driver = _Driver(self.program, [(self.args.task_name, call)], self.sink,
@@ -335,6 +336,12 @@ class _Run:
             rec["timer"] = True
         if self._outlived(snap):
             rec["min_time_outlived"] = True
+        if any(e.get("event") == "warning" and "kept triggering rounds" in e.get("message", "")
+               for e in self.sink.events[self.mark_events:]):
+            # the program's belief updates trigger each other without end: teleor stops
+            # after MAX_CHAINED rounds at one instant, 1.0 evaluates for ever
+            rec["belief_loop"] = True
+        self.mark_events = len(self.sink.events)
         return rec
 
     def _beliefs(self, snap: Snapshot) -> str:
