@@ -212,22 +212,17 @@ def _history(c: Context) -> dict[str, list[tuple[str, str | None]]]:
 
 
 def _queue_1(c: Context) -> list[str]:
-    """TeleoR 1.0's wait queue before the step: every task not running, in the order it
-    was created or last stopped running (``__waiting__``, ``check_if_should_clean_up_``)."""
-    hist = _history(c)
+    """TeleoR 1.0's wait queue before the step: every task that is not running, in the
+    order it was created or last stopped running (``__waiting__``,
+    ``check_if_should_clean_up_``); ties by name (start order)."""
     since: dict[str, int] = {}
-    for task, states in hist.items():
-        last = None
-        for i, (s, _) in enumerate(states):
-            if s == "absent":
-                last = None
-                continue
-            if s != "running" and (last is None or (i and states[i - 1][0] in ("running", "absent"))):
-                last = i
-            if s == "running":
-                last = None
-        if last is not None and states and states[-1][0] != "running":
-            since[task] = last
+    for task, states in _history(c).items():
+        if not states or states[-1][0] in ("running", "absent"):
+            continue
+        j = len(states) - 1      # back to where it last became a task that is not running
+        while j > 0 and states[j - 1][0] not in ("running", "absent"):
+            j -= 1
+        since[task] = j
     return sorted(since, key=lambda t: (since[t], t))
 
 
