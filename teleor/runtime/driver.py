@@ -34,6 +34,7 @@ from teleor.runtime.events import (ArbiterEvent, BeliefsEvent, Event, HookEvent,
                                    NoteEvent, PerceptsEvent, RejectedFact, RoundEvent,
                                    WarningEvent, emit)
 from teleor.runtime.messages import InProcessRouter, Router
+from teleor.runtime.sequences import add_updates
 from teleor.runtime.timers import SimClock
 from teleor.runtime.trace import NullSink, TraceSink
 
@@ -228,8 +229,7 @@ class Driver:
                 self._send(r.controls)
                 self._emit(RoundEvent(update, now, self.names.get(name, name), cause, r,
                                       name if self.multi else None))
-                remember += r.remember
-                forget += r.forget
+                add_updates(remember, forget, r.remember, r.forget)   # in task order
                 globals_.update(r.globals)
                 for msg, to in r.messages:
                     self.router.send(msg, to, self.me)
@@ -263,8 +263,7 @@ class Driver:
         start or kill; notes (hook faults, ignored messages) become events."""
         for name, r in out.hooks:
             self._emit(HookEvent(now, name, r))
-            remember += r.remember
-            forget += r.forget
+            add_updates(remember, forget, r.remember, r.forget)
             globals_.update(r.globals)
             for msg, to in r.messages:
                 self.router.send(msg, to, self.me)

@@ -33,7 +33,7 @@ from __future__ import annotations
 
 import weakref
 from dataclasses import dataclass
-from typing import Any, Callable, Generator, Iterator, Mapping
+from typing import Any, Callable, Generator, Iterator, Mapping, Sequence
 
 from teleor.logic.builtins import EvalError
 from teleor.logic.compile import Context, FactTable
@@ -213,13 +213,33 @@ def new_out(now: float, suspendable: bool) -> Any:
     return out
 
 
+def add_updates(remember: list[Term], forget: list[Term], more_remember: Sequence[Term],
+                more_forget: Sequence[Term]) -> None:
+    """Add the belief updates of an action sequence to those of the sequences that ran
+    before it in the same update (``remember``/``forget``, changed in place), so that the
+    store, which applies an update's forgets before its remembers, ends where running them
+    one after the other would leave it (as TeleoR 1.0 runs a round's ``++`` parts): a
+    forget cancels the earlier sequences' remembers it matches."""
+    for f in more_forget:
+        key = _key(f)
+        if key is None:
+            continue
+        pat = _row(f)
+        remember[:] = [r for r in remember if not (_key(r) == key and _matches(pat, _row(r)))]
+    forget.extend(more_forget)
+    remember.extend(more_remember)
+
+
 def hand_on(src: Any, into: Any) -> None:
-    """Move what a sequence did from its own round ``src`` into the round ``into``."""
+    """Move what a sequence did from its own round ``src`` into the round ``into`` (its
+    belief updates after those already there: :func:`add_updates`)."""
     taken: dict[str, int] = src.taken
+    add_updates(into.remember, into.forget, src.remember, src.forget)
     for name in FIELDS:
         items = getattr(src, name)
         if items:
-            getattr(into, name).extend(items)
+            if name not in ("remember", "forget"):
+                getattr(into, name).extend(items)
             taken[name] = taken.get(name, 0) + len(items)
             items.clear()
     if src.globals:
@@ -300,8 +320,10 @@ class ActionThreads:
                 if seq.owner is owner or (unowned and seq.owner is None):
                     self._step(seq, facts, globals_, now, got, raise_=seq.owner is not None)
             self._done[id(owner)] = got
+        add_updates(into.remember, into.forget, got.remember, got.forget)
         for name in FIELDS:
-            getattr(into, name).extend(getattr(got, name))
+            if name not in ("remember", "forget"):
+                getattr(into, name).extend(getattr(got, name))
         into.globals.update(got.globals)
         if got.wakeup is not None and (into.wakeup is None or got.wakeup < into.wakeup):
             into.wakeup = got.wakeup

@@ -22,13 +22,13 @@ A difference is recognised in one of two ways:
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Callable
 
 from teleor.lang.parser import parse_query
 from teleor.logic.compile import Context as EngineContext, Scope
 from teleor.logic.context import holds
-from teleor.logic.terms import Atom, Struct, Term, deref, list_items, make_list
+from teleor.logic.terms import Atom, Struct, Term, deref
 from teleor.runtime.evaluator import Program
 from tests.differential import terms
 from tests.differential.compare import Diff, Obs

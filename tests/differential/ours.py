@@ -166,11 +166,9 @@ class _Run:
         self.percept_keys = _keys(program, "percept")
         self.belief_keys = self.percept_keys | _keys(program, "dyn")
         self.robot = args.robot
-        self.stacks: dict[str, list[str]] = {}     # each task's stack lines, last reported
         self.current: dict[str, list[str]] = {}    # each task's robot actions
         self.prev: dict[str, list[tuple[str, int]]] = {}   # each task's last (call, rule)s
         self.waiting: dict[str, bool] = {}
-        self.failed: set[str] = set()
         self.ended: dict[str, int] = {}    # task name -> the update after which it ended
         self.mark_updates = 0
         self.mark_events = 0
@@ -307,7 +305,6 @@ class _Run:
             lines, changed = self._lines(name, r)
             if r.error is not None:
                 errors.append(f"{name}: [{r.error.code}] {r.error.message}")
-                self.failed.add(name)
                 self.current[name] = []
             else:
                 self.current[name] = [terms.show(a) for a in r.actions]
@@ -394,7 +391,9 @@ class _Run:
         waiting = r.waiting is not None and r.error is None
         if waiting:
             lines.append(f"wait_choice({self._awaited(name, r)})")
-        if waiting != self.waiting.get(name, False):
+        if waiting != self.waiting.get(name, False) or now != prev:
+            # (a stack can also shrink with nothing new: a timed sequence that moves on
+            # from a procedure call to a robot action; 1.0 logs that as a change)
             changed = True
         self.waiting[name] = waiting
         self.prev[name] = now
