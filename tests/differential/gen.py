@@ -21,7 +21,7 @@ Scripts use the ``all`` convention or (one in four) ``updates`` with ``r_``/``f_
 ``u_``/``fa_``; each step changes the percepts a little (a fact added or dropped, a
 number changed), so that firings continue, refire and change.  Timings are coarse:
 ``min_time`` and timed-sequence durations are 1.5 s or more, and a program with timers
-gets an ``@sleep`` step of 2 or 2.5 s.
+gets one ``@sleep 2`` step.
 
 Names are chosen so that they are nobody's built-in in Qu-Prolog (``see/1`` is its file
 input, for instance: a percept called ``see`` does not consult).
@@ -36,7 +36,7 @@ from dataclasses import dataclass, field
 from tests.differential.script import CaseArgs
 
 THINGS = ("a", "b", "c")
-TIMES = (1.5, 2, 2.5, 3)
+TIMES = (1.5, 2.5, 3)
 
 
 @dataclass
@@ -89,7 +89,7 @@ class _Single:
         self.dyn = rng.random() < 0.5
         self.msgs = rng.random() < 0.4
         # timers cost 1.0's wall clock (a sleep step each): in about half the programs
-        self.allow_timers = rng.random() < 0.5
+        self.allow_timers = rng.random() < 0.4
         # relations defined by rules over the percepts, read in guards
         self.rels = "dist" in self.percepts and rng.random() < 0.4
         # facts of the dyn relation in the program text (initial beliefs), and a counter
@@ -423,11 +423,11 @@ _VARS = re.compile(r"\b[A-Z][A-Za-z0-9_]*\b")
 
 
 def _script(g: "_Single | _Multi", updates: bool, timers: bool) -> str:
-    """4 to 7 percept steps, each changing the percepts (a step that changes nothing
-    costs run1 a quiet period and shows nothing), and, with timers, one ``@sleep`` step
-    of 2 or 2.5 s (the slow suite's time is mostly 1.0's wall clock)."""
+    """4 to 7 percept steps (6 with several tasks), each changing the percepts (a step that
+    changes nothing costs run1 a quiet period and shows nothing), and, with timers, one
+    ``@sleep 2`` step (the slow suite's time is mostly 1.0's wall clock)."""
     r = g.r
-    steps = r.randint(4, 7)
+    steps = r.randint(4, 7 if isinstance(g, _Single) else 6)
     cur: list[str] = []
     lines: list[str] = []
     for i in range(steps):
@@ -443,7 +443,7 @@ def _script(g: "_Single | _Multi", updates: bool, timers: bool) -> str:
             lines.append(", ".join(nxt) if nxt else "@raw []")
         cur = nxt
     if timers:
-        lines.insert(r.randint(1, len(lines)), f"@sleep {r.choice([2, 2.5])}")
+        lines.insert(r.randint(1, len(lines)), "@sleep 2")
     return "\n".join(lines) + "\n"
 
 

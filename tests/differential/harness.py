@@ -88,10 +88,13 @@ def explain(program_text: str, steps: list[Step], args: CaseArgs,
         # what still differs there is one a classifier recognises
         found: tuple[tuple[known.Known, ...], ours.Emulate, ours.TeleorRun,
                      tuple[str, compare.Diff] | None] | None = None
-        variants = list(_variants(program_text, steps, args, program, emulate, run))
-        diffs = [compare.first_difference(oracle_records, r2.records) for _, _, r2 in variants]
-        for (combo, e2, r2), d2 in zip(variants, diffs):   # emulations that settle it
-            if d2 is None or d2.step > d.step:
+        variants: list[tuple[tuple[known.Known, ...], ours.Emulate, ours.TeleorRun]] = []
+        diffs: list[compare.Diff | None] = []
+        for combo, e2, r2 in _variants(program_text, steps, args, program, emulate, run):
+            variants.append((combo, e2, r2))      # (run one at a time: most stop early)
+            d2 = compare.first_difference(oracle_records, r2.records)
+            diffs.append(d2)
+            if d2 is None or d2.step > d.step:      # emulations that settle it
                 found = (combo, e2, r2, None)
                 break
         for (combo, e2, r2), d2 in zip(variants, diffs):   # else what classifiers say
@@ -162,9 +165,9 @@ def prepare(seed: int) -> Prepared:
         if any(r.get("belief_loop") for r in base.records):
             rejected["belief-loop"] = rejected.get("belief-loop", 0) + 1
             continue
-        if not all(compare.first_difference(
+        if "timers" in g.features and not all(compare.first_difference(
                 base.records, ours.run(g.program, steps, g.args, clock, program=loaded).records)
-                is None for clock in ours.OTHER_CLOCKS):
+                is None for clock in ours.OTHER_CLOCKS):   # (no timer: no clock to hang on)
             rejected["timing-sensitive"] = rejected.get("timing-sensitive", 0) + 1
             continue
         return Prepared(seed, attempt, g, rejected)
