@@ -497,10 +497,17 @@ class _Multi:
         self.kills = rng.random() < 0.5
         self.msgs = rng.random() < 0.3
         self.timers = False
+        self.idle = rng.random() < 0.5
+        if self.idle:
+            # all the tasks there from the start, contending for few resources
+            self.features.add("idle-tasks")
+            self.at_once = True
         self.res = {n: rng.choice(["r1", "r2", "r3"] if self.ntasks == 3 else ["r1", "r2"])
                     for n in range(1, self.ntasks + 1)}
         if len(set(self.res.values())) == self.ntasks:   # make two tasks share one
             self.res[2] = self.res[1]
+        if self.idle and rng.random() < 0.5:
+            self.res = {n: "r1" for n in self.res}
 
     def program(self) -> str:
         r = self.r
@@ -508,7 +515,8 @@ class _Multi:
         if self.msgs:
             head.append("def message ::= gone(jobn) | got(jobn) | runs(atom) | waits(atom)")
             self.features.add("message")
-        head.append("tel_percept done(jobn), ready(jobn), go(jobn), stop(jobn), hot(res)")
+        head.append("tel_percept done(jobn), ready(jobn), go(jobn), stop(jobn), hot(res), "
+                    "want(jobn)")
         head.append("tel_action use(res, jobn), prep(res, jobn), both(res, res, jobn)")
         starts = ["main()", "job(jobn, res)"] + (["job2(jobn, res, res)"] if self.two else [])
         head.append("tel_start " + ", ".join(starts))
@@ -587,7 +595,12 @@ class _Multi:
         if r.random() < 0.3:
             lines.append("  ready(N) & hot(H) ~> work(H, N)")
             self.features.add("atomic-call-changes")
-        lines += ["  true ~> work(R, N)", "}"]
+        if self.idle:
+            # a task that is idle (in no atomic call) until it wants to work: tasks then
+            # ask for resources in turn, in every order (wait order, idle after running)
+            lines += ["  want(N) ~> work(R, N)", "  true ~> ()", "}"]
+        else:
+            lines += ["  true ~> work(R, N)", "}"]
         return lines
 
     def job2(self) -> list[str]:
@@ -624,7 +637,8 @@ class _Multi:
     # -- percepts
     def fact(self) -> str:
         r = self.r
-        p = r.choice(["done", "ready", "ready", "go", "go", "stop", "hot"])
+        p = r.choice(["done", "ready", "ready", "want", "want", "want", "hot"] if self.idle
+                     else ["done", "ready", "ready", "go", "go", "stop", "hot"])
         if p == "stop" and not self.kills:
             p = "ready"
         if p == "hot":
