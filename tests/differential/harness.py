@@ -237,11 +237,17 @@ def summary(outcomes: list[Outcome]) -> dict[str, object]:
                 by[name] = by.get(name, 0) + 1
         elif v.kind != "agree":
             by[v.kind] = by.get(v.kind, 0) + 1
+    pending: dict[str, list[int]] = {k.name: [] for k in known.PENDING}
+    for out in outcomes:
+        for name in dict.fromkeys(out.verdict.names()):
+            if name in pending:
+                pending[name].append(out.prepared.seed)
     return {"run": len(outcomes),
             "agree": sum(1 for o in outcomes if o.verdict.kind == "agree"),
             "only listed differences": sum(1 for o in outcomes if o.verdict.kind == "known"),
             "failing": sum(1 for o in outcomes if not o.verdict.ok),
-            "by difference": dict(sorted(by.items()))}
+            "by difference": dict(sorted(by.items())),
+            "seeds showing a pending difference": {k: v for k, v in pending.items() if v}}
 
 
 def dump(outcomes: list[Outcome]) -> str:
