@@ -5,9 +5,10 @@ whole list; a task that has never sent one, or is gone, wants none); the rule ch
 each call on its stack after the step (``call - N``, and ``wait_choice(C)`` when it waits
 at its atomic call C), tracked from the call stacks each system logs when a stack changes;
 the new firings the step logged (``fired``/``refired`` lines, in order); the messages sent
-to the robot (as a multiset); the percepts and ``dyn`` beliefs after the step (when 1.0
-listed them in that step: it lists them only when the BeliefStore changed); and whether a
-task found no rule to fire.  Every term is printed one way (:mod:`tests.differential.terms`).
+to the robot (as a multiset); the percepts and ``dyn`` beliefs (when 1.0 listed them in
+that step: it lists them when an evaluation begins after the BeliefStore changed, and not
+while a timer is pending); whether a task found no rule to fire, and whether the agent
+ended.  Every term is printed one way (:mod:`tests.differential.terms`).
 
 :func:`first_difference` gives the first step at which the two disagree, with what
 differs; :func:`side_by_side` prints both at that step.
@@ -19,6 +20,7 @@ import re
 from dataclasses import dataclass, field
 from typing import Any, Iterable
 
+from teleor.logic.terms import list_items
 from tests.differential import terms
 
 Record = dict[str, Any]
@@ -76,7 +78,6 @@ def _beliefs(text: str | None) -> tuple[str, ...] | None:
         return None
     text = text.replace("('$none_')", "()")
     try:
-        from teleor.logic.terms import list_items
         items = list_items(terms.read(text))
     except terms.TermSyntaxError:
         items = None

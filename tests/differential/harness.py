@@ -12,7 +12,8 @@ whose teleor log changes when the steps take other lengths of time (so 1.0's wal
 jitter could decide it), in which a ``min_time`` firing outlives its time (1.0 then wakes
 its evaluator without pause and no step ends), or whose belief updates trigger each other
 without end (1.0 then evaluates for ever; teleor stops after 20 rounds at one instant), is
-replaced by the next candidate of the same seed.  :func:`check_generated` runs one prepared case on both systems.
+replaced by the next candidate of the same seed.  :func:`check_generated` runs one
+prepared case on both systems.
 """
 
 from __future__ import annotations

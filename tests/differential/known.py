@@ -5,8 +5,10 @@ shows it, and how the harness recognises it.
 * **kept** differences: TeleoR 1.0's code breaks a guarantee the paper proves or
   contradicts its own manual (or is plainly broken); teleor does otherwise on purpose;
 * **pending** differences: teleor is wrong and another lane is fixing it (issue 28's rules 1
-  and 2 and issue 29's two rules: lane ``arbiter``).  :data:`PENDING` must be empty once
-  that lane is merged: ``tests/differential/test_known.py`` then fails until it is.
+  and 2 and issue 29's two rules: lane ``arbiter``; and ``waiting-includes-idle``, found
+  here in the same lane's code and reported to it).  :data:`PENDING` must be empty once
+  that lane is merged: ``tests/differential/test_known.py`` fails while a pending case
+  agrees.
 
 A difference is recognised in one of two ways:
 
