@@ -34,6 +34,7 @@ from teleor.runtime.events import (ArbiterEvent, BeliefsEvent, Event, HookEvent,
                                    NoteEvent, PerceptsEvent, RejectedFact, RoundEvent,
                                    StoreEvent, TaskEvent, WarningEvent, emit)
 from teleor.runtime.messages import InProcessRouter, Router
+from teleor.runtime.sequences import add_updates
 from teleor.runtime.timers import SimClock, Timers
 from teleor.runtime.trace import NullSink, TraceSink
 
@@ -242,6 +243,7 @@ class Driver:
         """Start a task between rounds (an ``arbiter`` event says so); ValueError if a task
         of that name runs."""
         self.agent.start_task(name, call)
+        self.last.pop(name, None)   # a task of that name that ended: its round is not this one's
         self.names[name] = term_text(call)
         self._more_tasks()
         self._tasks_event(self.clock.now(), [(name, "Start", None)])
@@ -275,6 +277,14 @@ class Driver:
                 self.names[name] = term_text(self.agent.tasks[name].root)
         self._more_tasks()
 
+    def _forget_started(self, out: AgentRound) -> None:
+        """A task started in this update has had no round yet: the latest round of an
+        ended task of the same name (its timers, such as a min time due earlier) is not
+        its own."""
+        for name, what, _ in out.sequence:
+            if what == "Start":
+                self.last.pop(name, None)
+
     def _tasks_event(self, now: float, sequence: list[tuple[str, str, list[str] | None]]
                      ) -> None:
         """Tasks started or killed outside a round: the spec's Start/Kill actions, so that
@@ -299,14 +309,14 @@ class Driver:
                 self._send(r.controls, name)
                 self._emit(RoundEvent(update, now, self.names.get(name, name), cause, r,
                                       name if self.multi else None))
-                remember += r.remember
-                forget += r.forget
+                add_updates(remember, forget, r.remember, r.forget)   # in task order
                 globals_.update(r.globals)
                 self._remember_for(r.expiring, now)
                 for msg, to in r.messages:
                     self.router.send(msg, to, self.me)
             for name, stops in out.killed.items():
                 self._send(stops, name)
+            self._forget_started(out)
             self._hook_outputs(out, now, remember, forget, globals_)
             wakeups = [self.last[n].wakeup for n in self.agent.tasks
                        if n in self.last and self.last[n].wakeup is not None]
@@ -368,8 +378,7 @@ class Driver:
         start or kill; notes (hook faults, ignored messages) become events."""
         for name, r in out.hooks:
             self._emit(HookEvent(now, name, r))
-            remember += r.remember
-            forget += r.forget
+            add_updates(remember, forget, r.remember, r.forget)
             globals_.update(r.globals)
             self._remember_for(r.expiring, now)
             for msg, to in r.messages:
@@ -384,6 +393,7 @@ class Driver:
             self._send(stops, name)
         if out.sequence:
             self._note_started(out)
+            self._forget_started(out)
             self._tasks_event(now, out.sequence)
 
     # -- remember_for: beliefs forgotten after a time
